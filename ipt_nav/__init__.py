@@ -1,0 +1,1 @@
+"""ipt_nav: visual navigation by inverse perspective transformation."""

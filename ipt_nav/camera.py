@@ -1,0 +1,190 @@
+"""Pinhole camera with plumb-bob distortion, mounted on base_link.
+
+Frames: base_link is REP-103 (x forward, y left, z up, origin on the floor
+under the robot centre); the camera optical frame is REP-103's ``_optical``
+convention (x right, y down, z forward). Pixels ``(u, v)`` have their origin at
+the top-left pixel centre, u to the right, v down.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from ipt_nav.config import Config
+
+# Columns are the optical axes (x right, y down, z forward) expressed in a
+# forward-left-up frame with no pitch or yaw.
+_R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0],
+                            [-1.0, 0.0, 0.0],
+                            [0.0, -1.0, 0.0]])
+
+
+def rot_z(angle_rad: float) -> np.ndarray:
+    """Return the 3x3 rotation about z by ``angle_rad`` (counter-clockwise)."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_y(angle_rad: float) -> np.ndarray:
+    """Return the 3x3 rotation about y by ``angle_rad`` (positive tilts x down)."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics of the delivered image.
+
+    Attributes:
+        K: (3, 3) float64 camera matrix [px].
+        dist: (n,) float64 plumb-bob coefficients (k1, k2, p1, p2[, k3 ...]).
+        width, height: image size [px].
+    """
+
+    K: np.ndarray
+    dist: np.ndarray
+    width: int
+    height: int
+
+    @classmethod
+    def from_config(cls, cfg: Config, width: int, height: int) -> 'Intrinsics':
+        """Intrinsics from focal length, pixel pitch and down-sampling factor.
+
+        f [px] = focal_length_mm / (pixel_size_um * 1e-3 * downsample_factor);
+        a negative principal point means the image centre (width/2, height/2).
+        """
+        f_px = cfg.focal_length_mm / (cfg.pixel_size_um * 1e-3 * cfg.downsample_factor)
+        cx = cfg.principal_point_x_px if cfg.principal_point_x_px >= 0 else width / 2.0
+        cy = cfg.principal_point_y_px if cfg.principal_point_y_px >= 0 else height / 2.0
+        K = np.array([[f_px, 0.0, cx], [0.0, f_px, cy], [0.0, 0.0, 1.0]])
+        return cls(K, np.asarray(cfg.distortion_coeffs, float), int(width), int(height))
+
+    @property
+    def has_distortion(self) -> bool:
+        """True when any distortion coefficient is non-zero."""
+        return bool(np.any(self.dist != 0.0))
+
+    def scaled_to(self, width: int, height: int) -> 'Intrinsics':
+        """Return these intrinsics rescaled to an image of another size."""
+        if (width, height) == (self.width, self.height):
+            return self
+        sx, sy = width / self.width, height / self.height
+        K = self.K.copy()
+        K[0] *= sx
+        K[1] *= sy
+        return Intrinsics(K, self.dist, int(width), int(height))
+
+
+def mount_rotation(cfg: Config) -> np.ndarray:
+    """Return R_base_optical (3, 3): optical-frame vectors to base_link."""
+    return rot_z(cfg.camera_yaw_rad) @ rot_y(cfg.camera_pitch_rad) @ _R_BODY_OPTICAL
+
+
+def mount_translation(cfg: Config) -> np.ndarray:
+    """Return the optical centre in base_link (3,) [m]."""
+    return np.array([cfg.camera_x_m, cfg.camera_y_m, cfg.camera_height_m])
+
+
+class CameraModel:
+    """Intrinsics plus the mount on base_link.
+
+    Args:
+        intrinsics: the delivered image's intrinsics.
+        cfg: the mount parameters (``camera_*``) are read from it.
+    """
+
+    def __init__(self, intrinsics: Intrinsics, cfg: Config):
+        self.intrinsics = intrinsics
+        self.R_base_cam = mount_rotation(cfg)
+        self.t_base_cam = mount_translation(cfg)
+
+    @property
+    def width(self) -> int:
+        """Image width [px]."""
+        return self.intrinsics.width
+
+    @property
+    def height(self) -> int:
+        """Image height [px]."""
+        return self.intrinsics.height
+
+    def normalized(self, uv: np.ndarray) -> np.ndarray:
+        """Undistort pixels to normalized image coordinates.
+
+        Args:
+            uv: (N, 2) pixel coordinates [px].
+        Returns:
+            (N, 2) float64 ``(x/z, y/z)`` in the optical frame.
+        """
+        uv = np.asarray(uv, np.float64).reshape(-1, 2)
+        if len(uv) == 0:
+            return np.zeros((0, 2))
+        K = self.intrinsics.K
+        if not self.intrinsics.has_distortion:
+            return np.column_stack(((uv[:, 0] - K[0, 2]) / K[0, 0],
+                                    (uv[:, 1] - K[1, 2]) / K[1, 1]))
+        pts = cv2.undistortPoints(uv.reshape(-1, 1, 2), K, self.intrinsics.dist)
+        return pts.reshape(-1, 2).astype(np.float64)
+
+    def rays_base(self, uv: np.ndarray) -> np.ndarray:
+        """Return (N, 3) viewing directions of pixels in base_link (not unit length)."""
+        xy = self.normalized(uv)
+        rays_cam = np.column_stack((xy, np.ones(len(xy))))
+        return rays_cam @ self.R_base_cam.T
+
+    def project_base(self, points: np.ndarray):
+        """Project base_link points into the image.
+
+        Args:
+            points: (N, 3) points in base_link [m].
+        Returns:
+            uv: (N, 2) float64 pixels (NaN behind the camera);
+            in_image: (N,) bool, in front of the camera and inside the image.
+        """
+        points = np.asarray(points, np.float64).reshape(-1, 3)
+        cam = (points - self.t_base_cam) @ self.R_base_cam
+        front = cam[:, 2] > 1e-9
+        uv = np.full((len(points), 2), np.nan)
+        if np.any(front):
+            img, _ = cv2.projectPoints(cam[front].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                                       self.intrinsics.K, self.intrinsics.dist)
+            uv[front] = img.reshape(-1, 2)
+        with np.errstate(invalid='ignore'):
+            in_image = front & (uv[:, 0] >= -0.5) & (uv[:, 0] <= self.width - 0.5) & \
+                (uv[:, 1] >= -0.5) & (uv[:, 1] <= self.height - 0.5)
+        return uv, in_image
+
+    def horizon_row(self) -> float:
+        """Row of the horizon (eq. 10) at the principal column [px].
+
+        Rays of rows above it point level or upwards (lambda < 0 in eq. 8).
+        Returns -inf when the whole image looks below the horizon, +inf when
+        it all looks above.
+        """
+        # Optical-frame direction whose base_link z vanishes at x = 0:
+        # z = r20 * 0 + r21 * y + r22 = 0.
+        r = self.R_base_cam[2]
+        if abs(r[1]) < 1e-12:
+            return -math.inf if r[2] < 0 else math.inf
+        y_n = -r[2] / r[1]
+        K = self.intrinsics.K
+        if not self.intrinsics.has_distortion:
+            return float(K[1, 1] * y_n + K[1, 2])
+        uv, _ = self.project_base(self.t_base_cam + self.R_base_cam @ np.array([0.0, y_n, 1.0]))
+        return float(uv[0, 1])
+
+
+def camera_model(cfg: Config, width: int, height: int,
+                 intrinsics: Optional[Intrinsics] = None) -> CameraModel:
+    """Camera model for a ``width`` x ``height`` image.
+
+    ``intrinsics`` (for instance from CameraInfo) is used when given and
+    ``cfg.use_camera_info`` is set, rescaled if the image size differs;
+    otherwise the lens parameters of ``cfg`` are used.
+    """
+    if intrinsics is not None and cfg.use_camera_info:
+        return CameraModel(intrinsics.scaled_to(width, height), cfg)
+    return CameraModel(Intrinsics.from_config(cfg, width, height), cfg)

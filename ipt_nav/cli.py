@@ -1,0 +1,36 @@
+"""Command-line entry point ``ipt_nav`` with one sub-command per tool module.
+
+Each tool module exposes ``add_parser(subparsers)``, which registers its
+sub-command(s) and sets ``func`` on the parser to a callable taking the parsed
+arguments and returning the exit code.
+"""
+
+import argparse
+import importlib
+import sys
+from typing import List, Optional
+
+# Tool modules, imported only when the command line is parsed.
+TOOL_MODULES = (
+    'ipt_nav.replay',
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the top-level parser with every tool's sub-commands."""
+    parser = argparse.ArgumentParser(
+        prog='ipt_nav', description='Visual navigation by inverse perspective transformation.')
+    subparsers = parser.add_subparsers(dest='command', required=True)
+    for name in TOOL_MODULES:
+        importlib.import_module(name).add_parser(subparsers)
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Run the sub-command named in ``argv`` (default ``sys.argv[1:]``)."""
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,300 @@
+"""Typed configuration: the single source of every ipt_nav parameter.
+
+Each field of :class:`Config` carries its default, range, unit and description in
+its metadata (see :func:`param`). The ROS node declares its parameters from this
+schema, ``config/ipt_nav.yaml`` is tested against it, and the replay and
+evaluation tools load parameter files through :func:`load_params_file`.
+Names carry their unit (``_m``, ``_rad``, ``_mm``, ``_px``, ``_s`` ...).
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
+
+import yaml
+
+NODE_NAME = 'ipt_nav_node'
+
+DETECTORS = ('sift', 'orb', 'klt')
+
+
+class ConfigError(ValueError):
+    """A parameter is unknown, of the wrong type, out of range or inconsistent."""
+
+
+def param(default, description: str, low=None, high=None, choices: Sequence[str] = (),
+          read_only: bool = False, group: str = 'core'):
+    """Declare a config field with its schema.
+
+    Args:
+        default: default value (its Python type is the parameter type).
+        description: one line, ending with the unit in brackets.
+        low, high: inclusive numeric range (ROS FloatingPointRange/IntegerRange).
+        choices: allowed strings for string parameters.
+        read_only: changing it at run time makes no sense (ROS read_only).
+        group: 'core' (pipeline) or 'node' (ROS adapter only).
+    """
+    meta = dict(description=description, low=low, high=high, choices=tuple(choices),
+                read_only=read_only, group=group)
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Config:
+    """Every ipt_nav parameter with the paper's values as defaults (Section 6)."""
+
+    # Camera mount relative to base_link (REP-103: x forward, y left, z up).
+    camera_height_m: float = param(0.43, 'Camera optical centre height above the floor [m]',
+                                   0.02, 10.0)
+    camera_pitch_rad: float = param(
+        math.radians(9.0), 'Camera pitch about base_link y, positive looks down [rad]',
+        -1.2, 1.5)
+    camera_yaw_rad: float = param(0.0, 'Camera yaw about base_link z, positive left [rad]',
+                                  -math.pi, math.pi)
+    camera_x_m: float = param(0.0, 'Camera position along base_link x [m]', -5.0, 5.0)
+    camera_y_m: float = param(0.0, 'Camera position along base_link y [m]', -5.0, 5.0)
+
+    # Intrinsics from the lens and sensor (used when no CameraInfo is available).
+    focal_length_mm: float = param(3.72, 'Lens focal length [mm]', 0.1, 200.0)
+    pixel_size_um: float = param(4.65, 'Sensor pixel pitch at full resolution [um]',
+                                 0.1, 100.0)
+    downsample_factor: float = param(
+        4.0, 'Full-resolution pixels per delivered pixel (1024x768 -> 256x192 is 4) [-]',
+        0.01, 64.0)
+    principal_point_x_px: float = param(
+        -1.0, 'Principal point column; negative means width/2 [px]', -1.0, 100000.0)
+    principal_point_y_px: float = param(
+        -1.0, 'Principal point row; negative means height/2 [px]', -1.0, 100000.0)
+    distortion_coeffs: Tuple[float, ...] = param(
+        (0.0, 0.0, 0.0, 0.0, 0.0),
+        'Plumb-bob distortion k1, k2, p1, p2, k3 of the delivered image [-]', -100.0, 100.0)
+    use_camera_info: bool = param(
+        True, 'Take K, D and size from CameraInfo when it is available [-]')
+
+    # Frame-pair selection.
+    min_baseline_m: float = param(
+        0.031, 'Minimum camera translation between the two frames of a pair [m]', 0.0, 2.0)
+    max_pair_interval_s: float = param(
+        3.0, 'Older reference frames are dropped; no pair within it means no parallax [s]',
+        0.05, 120.0)
+    odom_tolerance_s: float = param(
+        0.2, 'Largest gap between an image stamp and the odometry used for it [s]',
+        0.0, 10.0)
+
+    # Features, matching and outlier rejection (Section 3.3).
+    detector: str = param('sift', 'Feature detector: sift, orb or klt [-]', choices=DETECTORS)
+    max_features: int = param(800, 'Most features detected per frame [-]', 10, 20000)
+    ratio_test: float = param(0.8, "Lowe's ratio for descriptor matching [-]", 0.1, 1.0)
+    ransac_threshold_px: float = param(
+        1.0, 'Epipolar distance of a fundamental-matrix inlier [px]', 0.05, 50.0)
+    ransac_confidence: float = param(0.999, 'RANSAC confidence [-]', 0.5, 0.999999)
+    ransac_max_refinements: int = param(
+        5, 'Most re-estimations of F from its inliers (paper steps 3-4) [-]', 0, 100)
+    min_matches: int = param(
+        12, 'Fewest matches for a pair to be processed (>= 8 for F) [-]', 8, 10000)
+    klt_window_px: int = param(21, 'KLT search window side [px]', 5, 101)
+    klt_levels: int = param(3, 'KLT pyramid levels [-]', 0, 8)
+    klt_quality: float = param(0.01, 'Shi-Tomasi minimum corner quality [-]', 1e-5, 1.0)
+    klt_min_distance_px: float = param(5.0, 'Shi-Tomasi minimum corner spacing [px]',
+                                       1.0, 100.0)
+
+    # Classification (Sections 3.2, 4.1, 6.2).
+    beta_zone0_mm: float = param(21.0, 'Discrepancy threshold in image zone 0 [mm]',
+                                 0.0, 10000.0)
+    beta_zone1_mm: float = param(25.0, 'Discrepancy threshold in image zone 1 [mm]',
+                                 0.0, 10000.0)
+    beta_zone2_mm: float = param(60.0, 'Discrepancy threshold in image zone 2 [mm]',
+                                 0.0, 10000.0)
+    zone1_top_frac: float = param(
+        90.0 / 192.0, 'Top of zone 1 as a fraction of the image height (90/192) [-]',
+        0.0, 1.0)
+    zone0_top_frac: float = param(
+        169.0 / 192.0, 'Top of zone 0 as a fraction of the image height (169/192) [-]',
+        0.0, 1.0)
+    refine_enabled: bool = param(
+        True, 'Leave zone-1 features inside the refinement band unclassified [-]')
+    refine_low_mm: float = param(20.0, 'Lower end of the zone-1 refinement band [mm]',
+                                 0.0, 10000.0)
+    refine_high_mm: float = param(85.0, 'Upper end of the zone-1 refinement band [mm]',
+                                  0.0, 10000.0)
+
+    # Edges and obstacle contours (Section 5.1).
+    edge_sigma_px: float = param(1.0, 'Sigma of the horizontal Gaussian derivative [px]',
+                                 0.3, 10.0)
+    edge_low: float = param(40.0, 'Hysteresis low threshold [grey levels]', 0.0, 1000.0)
+    edge_high: float = param(50.0, 'Hysteresis high threshold [grey levels]', 0.0, 1000.0)
+    window_width_px: int = param(9, 'Width of the obstacle-feature edge window [px]', 1, 101)
+    window_height_px: int = param(15, 'Height of the obstacle-feature edge window [px]',
+                                  1, 201)
+    ground_stop_radius_px: int = param(
+        2, 'A contour trace stops this close to a ground feature [px]', 0, 50)
+
+    # Occupancy (Sections 5.2, 5.3).
+    roi_radius_m: float = param(1.5, 'Radius of the semicircular region of interest [m]',
+                                0.1, 20.0)
+    sector_deg: float = param(5.0, 'Angular width of one polar histogram sector [deg]',
+                              0.5, 90.0)
+    min_contacts_per_sector: int = param(
+        1, 'Contact points that make a sector forbidden [-]', 1, 10000)
+    robot_width_m: float = param(0.38, 'Robot width; narrower free gaps are excluded [m]',
+                                 0.0, 10.0)
+
+    # Velocity command (Section 6.1).
+    linear_speed_m_s: float = param(0.04, 'Forward speed while a free gap exists [m/s]',
+                                    0.0, 5.0)
+    steer_gain: float = param(1.0, 'Yaw rate per radian of steering angle [1/s]', 0.0, 50.0)
+    max_angular_rad_s: float = param(0.5, 'Yaw-rate limit [rad/s]', 0.0, 10.0)
+    startup_speed_m_s: float = param(
+        0.04, 'Straight forward speed before the first decision, to gain parallax [m/s]',
+        0.0, 5.0)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            _check_value(f, getattr(self, f.name))
+        self._check_cross_field()
+
+    def _check_cross_field(self):
+        rules = (
+            (self.edge_low <= self.edge_high, 'edge_low must not exceed edge_high'),
+            (self.refine_low_mm <= self.refine_high_mm,
+             'refine_low_mm must not exceed refine_high_mm'),
+            (self.zone1_top_frac <= self.zone0_top_frac,
+             'zone1_top_frac must not exceed zone0_top_frac'),
+            (self.window_width_px % 2 == 1 and self.window_height_px % 2 == 1,
+             'window_width_px and window_height_px must be odd'),
+            (self.klt_window_px % 2 == 1, 'klt_window_px must be odd'),
+            (len(self.distortion_coeffs) in (4, 5, 8),
+             'distortion_coeffs needs 4, 5 or 8 values'),
+        )
+        for ok, message in rules:
+            if not ok:
+                raise ConfigError(message)
+
+    def replace(self, **changes) -> 'Config':
+        """Return a copy with ``changes`` applied and validated."""
+        return from_dict(changes, base=self)
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Return ``{name: value}`` with lists for array parameters."""
+        return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+def fields() -> Tuple[dataclasses.Field, ...]:
+    """Return the schema: one dataclass field per parameter, metadata included."""
+    return dataclasses.fields(Config)
+
+
+def _plain(value):
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _field_type(f: dataclasses.Field) -> type:
+    return type(f.default) if f.default is not dataclasses.MISSING else tuple
+
+
+def _check_value(f: dataclasses.Field, value) -> None:
+    meta = f.metadata
+    kind = _field_type(f)
+    name = f.name
+    if kind is tuple:
+        if not isinstance(value, tuple) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise ConfigError(f'{name}: expected a list of numbers, got {value!r}')
+        values = value
+    elif kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f'{name}: expected true or false, got {value!r}')
+        return
+    elif kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f'{name}: expected a string, got {value!r}')
+        if meta['choices'] and value not in meta['choices']:
+            raise ConfigError(f"{name}: {value!r} is not one of {', '.join(meta['choices'])}")
+        return
+    elif kind is int:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ConfigError(f'{name}: expected an integer, got {value!r}')
+        values = (value,)
+    else:
+        if not isinstance(value, float):
+            raise ConfigError(f'{name}: expected a number, got {value!r}')
+        values = (value,)
+    for v in values:
+        if not math.isfinite(v):
+            raise ConfigError(f'{name}: {v!r} is not finite')
+        if meta['low'] is not None and v < meta['low'] or \
+                meta['high'] is not None and v > meta['high']:
+            raise ConfigError(
+                f"{name}: {v!r} is out of range [{meta['low']}, {meta['high']}]")
+
+
+def _coerce(f: dataclasses.Field, value):
+    """Accept YAML/ROS spellings: ints for floats, lists for arrays."""
+    kind = _field_type(f)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if kind is tuple and isinstance(value, (list, tuple)):
+        return tuple(float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                     for v in value)
+    return value
+
+
+def from_dict(values: Mapping[str, Any], base: Optional[Config] = None) -> Config:
+    """Build a validated :class:`Config` from ``values`` over ``base`` (or the defaults).
+
+    Raises:
+        ConfigError: naming the first unknown, mistyped or out-of-range key.
+    """
+    known = {f.name: f for f in fields()}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ConfigError(f'unknown parameter {unknown[0]!r}')
+    changes = {k: _coerce(known[k], v) for k, v in values.items()}
+    return dataclasses.replace(base or Config(), **changes)
+
+
+def params_from_yaml(data: Any, node_name: str = NODE_NAME) -> Dict[str, Any]:
+    """Extract ``ros__parameters`` for ``node_name`` from a parsed ROS 2 params file.
+
+    Entries under ``/**`` apply first, then those under the node name (with or
+    without a leading slash). Dotted nesting is not used by ipt_nav.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError('parameter file must be a mapping of node names')
+    merged: Dict[str, Any] = {}
+    matched = False
+    for key in ('/**', node_name, '/' + node_name):
+        section = data.get(key)
+        if section is None:
+            continue
+        if not isinstance(section, dict) or not isinstance(
+                section.get('ros__parameters'), dict):
+            raise ConfigError(f'{key!r} has no ros__parameters mapping')
+        merged.update(section['ros__parameters'])
+        matched = True
+    if not matched:
+        raise ConfigError(f"no '/**' or {node_name!r} section with ros__parameters")
+    return merged
+
+
+def load_params_file(path: str, base: Optional[Config] = None,
+                     node_name: str = NODE_NAME) -> Config:
+    """Load a ROS 2 parameter YAML file over ``base`` (or the defaults).
+
+    Raises:
+        ConfigError: unreadable file, wrong layout, or a bad key (named).
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except OSError as exc:
+        raise ConfigError(f'cannot read parameter file {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'parameter file {path} is not valid YAML: {exc}') from None
+    try:
+        return from_dict(params_from_yaml(data, node_name), base)
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None

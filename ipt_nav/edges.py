@@ -1,0 +1,168 @@
+"""Edge map and obstacle contours (Section 5.1).
+
+A horizontal 1-D Gaussian-derivative convolution finds vertical edges, with
+non-maximum suppression along the row and hysteresis thresholding. Edge pixels
+inside a window around each obstacle feature seed traces that follow the edge
+down the image to its last pixel or to a ground feature: the
+obstacle-to-ground contact points.
+"""
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ipt_nav.config import Config
+
+
+@dataclass(frozen=True)
+class Contours:
+    """Obstacle boundaries of one frame.
+
+    Attributes:
+        edges: (H, W) bool edge map after hysteresis.
+        obstacle: (H, W) bool edge components that touch an obstacle-feature window.
+        traces: (H, W) bool pixels visited while tracing down.
+        contact_uv: (M, 2) int32 contact pixels (u, v) [px].
+    """
+
+    edges: np.ndarray
+    obstacle: np.ndarray
+    traces: np.ndarray
+    contact_uv: np.ndarray
+
+
+def gaussian_derivative_kernel(sigma_px: float) -> np.ndarray:
+    """Return a (1, 2r+1) float32 derivative-of-Gaussian kernel, r = ceil(3 sigma).
+
+    Normalised so that an ideal step of height A gives a peak response of A.
+    """
+    r = int(np.ceil(3.0 * sigma_px))
+    x = np.arange(-r, r + 1, dtype=np.float64)
+    k = -x * np.exp(-0.5 * (x / sigma_px) ** 2)
+    k /= k[k > 0].sum()
+    return k.astype(np.float32).reshape(1, -1)
+
+
+def vertical_edge_strength(gray: np.ndarray, sigma_px: float) -> np.ndarray:
+    """|dI/du| of an (H, W) uint8 image after Gaussian smoothing [grey levels]."""
+    kernel = gaussian_derivative_kernel(sigma_px)
+    response = cv2.filter2D(gray.astype(np.float32), cv2.CV_32F, kernel[:, ::-1],
+                            borderType=cv2.BORDER_REPLICATE)
+    return np.abs(response)
+
+
+def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
+    """Edge pixels: above ``high``, or above ``low`` and 8-connected to one above ``high``.
+
+    Non-maxima along the row are suppressed first, so edges are one pixel wide.
+    """
+    left = np.pad(strength[:, :-1], ((0, 0), (1, 0)))
+    right = np.pad(strength[:, 1:], ((0, 0), (0, 1)))
+    peak = (strength >= left) & (strength > right)
+    weak = peak & (strength >= low)
+    n, labels = cv2.connectedComponents(weak.astype(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    keep[np.unique(labels[weak & (strength >= high)])] = True
+    keep[0] = False
+    return keep[labels]
+
+
+def edge_map(gray: np.ndarray, cfg: Config) -> np.ndarray:
+    """Return the (H, W) bool vertical-edge map of an (H, W) uint8 image."""
+    return hysteresis(vertical_edge_strength(gray, cfg.edge_sigma_px), cfg.edge_low,
+                      cfg.edge_high)
+
+
+def _disc_mask(shape, uv: np.ndarray, radius_px: int) -> np.ndarray:
+    mask = np.zeros(shape, np.uint8)
+    pix = np.rint(uv).astype(np.int64)
+    inside = (pix[:, 0] >= 0) & (pix[:, 0] < shape[1]) & (pix[:, 1] >= 0) & (pix[:, 1] < shape[0])
+    mask[pix[inside, 1], pix[inside, 0]] = 1
+    if radius_px > 0:
+        size = 2 * radius_px + 1
+        mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+    return mask.astype(bool)
+
+
+def window_seeds(edges: np.ndarray, uv: np.ndarray, width_px: int, height_px: int):
+    """Edge pixels inside a width x height window centred on each feature.
+
+    Args:
+        edges: (H, W) bool edge map.
+        uv: (N, 2) feature pixels [px].
+    Returns:
+        (K,) int64 rows and (K,) int64 columns of the distinct seed pixels.
+    """
+    h, w = edges.shape
+    du, dv = np.meshgrid(np.arange(width_px) - width_px // 2,
+                         np.arange(height_px) - height_px // 2)
+    centre = np.rint(np.asarray(uv, np.float64).reshape(-1, 2)).astype(np.int64)
+    cols = (centre[:, 0, None] + du.ravel()).ravel()
+    rows = (centre[:, 1, None] + dv.ravel()).ravel()
+    inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
+    flat = np.unique(rows[inside] * w + cols[inside])
+    flat = flat[edges.ravel()[flat]]
+    return flat // w, flat % w
+
+
+def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray):
+    """Follow edges downwards from seed pixels, all traces at once, one row per step.
+
+    A trace moves to the edge pixel below, below-left or below-right (in that
+    order) and ends at the last edge pixel or on entering ``stop``.
+
+    Args:
+        edges, stop: (H, W) bool edge map and ground-feature mask.
+        rows, cols: (K,) seed pixels.
+    Returns:
+        contact: (M, 2) int32 distinct end pixels (u, v);
+        visited: (H, W) bool pixels the traces passed through.
+    """
+    h, w = edges.shape
+    visited = np.zeros((h, w), bool)
+    rows, cols = rows.astype(np.int64), cols.astype(np.int64)
+    visited[rows, cols] = True
+    ends = []
+    active_stop = stop[rows, cols]
+    ends.append(rows[active_stop] * w + cols[active_stop])
+    rows, cols = rows[~active_stop], cols[~active_stop]
+    while len(rows):
+        # Traces that met share their future: keep one per pixel.
+        flat = np.unique(rows * w + cols)
+        rows, cols = flat // w, flat % w
+        below = rows + 1
+        moved = np.zeros(len(rows), bool)
+        new_cols = cols.copy()
+        for dc in (0, -1, 1):
+            c = cols + dc
+            ok = ~moved & (below < h) & (c >= 0) & (c < w)
+            ok[ok] = edges[below[ok], c[ok]]
+            new_cols[ok] = c[ok]
+            moved |= ok
+        ends.append(rows[~moved] * w + cols[~moved])
+        rows, cols = below[moved], new_cols[moved]
+        visited[rows, cols] = True
+        hit = stop[rows, cols]
+        ends.append(rows[hit] * w + cols[hit])
+        rows, cols = rows[~hit], cols[~hit]
+    flat = np.unique(np.concatenate(ends))
+    return np.column_stack((flat % w, flat // w)).astype(np.int32), visited
+
+
+def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.ndarray,
+                      cfg: Config) -> Contours:
+    """Edge map, obstacle boundaries and contact points of one (H, W) uint8 frame.
+
+    Args:
+        obstacle_uv, ground_uv: (N, 2) / (G, 2) pixels of obstacle and ground features.
+    """
+    edges = edge_map(gray, cfg)
+    rows, cols = window_seeds(edges, obstacle_uv, cfg.window_width_px, cfg.window_height_px)
+    stop = _disc_mask(edges.shape, np.asarray(ground_uv).reshape(-1, 2), cfg.ground_stop_radius_px)
+    contact, visited = trace_down(edges, stop, rows, cols)
+    n, labels = cv2.connectedComponents(edges.astype(np.uint8), connectivity=8)
+    touched = np.zeros(n, bool)
+    touched[labels[rows, cols]] = True
+    touched[0] = False
+    return Contours(edges, touched[labels], visited, contact)

@@ -1,0 +1,165 @@
+"""Feature detection, matching and fundamental-matrix outlier rejection (Section 3.3).
+
+Detectors: SIFT (paper default) and ORB match descriptors with Lowe's ratio
+test; KLT detects Shi-Tomasi corners once per frame and tracks the older
+frame's corners into the newer one with pyramidal Lucas-Kanade. Each frame's
+features are computed once (:meth:`FeatureExtractor.detect`) and reused as the
+older frame of the next pair.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from ipt_nav.config import Config
+
+
+@dataclass(frozen=True)
+class FrameFeatures:
+    """Features of one frame.
+
+    Attributes:
+        uv: (N, 2) float32 keypoint pixels [px].
+        descriptors: (N, D) descriptors (float32 SIFT, uint8 ORB) or None (KLT).
+        gray: (H, W) uint8 image, kept for KLT tracking.
+    """
+
+    uv: np.ndarray
+    descriptors: Optional[np.ndarray]
+    gray: np.ndarray
+
+
+@dataclass(frozen=True)
+class Matches:
+    """Correspondences that survived matching and the epipolar filter.
+
+    Attributes:
+        uv_prev, uv_cur: (M, 2) float64 pixels in the older and newer frame [px].
+        n_candidates: correspondences before the epipolar filter.
+        F: (3, 3) fundamental matrix (x_cur^T F x_prev = 0) or None.
+        refinements: number of re-estimations of F performed (paper steps 3-4).
+    """
+
+    uv_prev: np.ndarray
+    uv_cur: np.ndarray
+    n_candidates: int
+    F: Optional[np.ndarray]
+    refinements: int
+
+    @property
+    def inlier_ratio(self) -> float:
+        """Share of candidates kept by the epipolar filter."""
+        return len(self.uv_cur) / self.n_candidates if self.n_candidates else 0.0
+
+
+class FeatureExtractor:
+    """Detector and matcher chosen by ``cfg.detector``."""
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        if cfg.detector == 'sift':
+            self._detector = cv2.SIFT_create(nfeatures=cfg.max_features)
+            self._norm = cv2.NORM_L2
+        elif cfg.detector == 'orb':
+            self._detector = cv2.ORB_create(nfeatures=cfg.max_features)
+            self._norm = cv2.NORM_HAMMING
+        else:
+            self._detector = None
+            self._norm = None
+
+    def detect(self, gray: np.ndarray) -> FrameFeatures:
+        """Detect the features of one (H, W) uint8 frame."""
+        if self._detector is None:
+            corners = cv2.goodFeaturesToTrack(
+                gray, self.cfg.max_features, self.cfg.klt_quality, self.cfg.klt_min_distance_px)
+            uv = np.zeros((0, 2), np.float32) if corners is None else corners.reshape(-1, 2)
+            return FrameFeatures(uv.astype(np.float32), None, gray)
+        keypoints, descriptors = self._detector.detectAndCompute(gray, None)
+        uv = np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2)
+        return FrameFeatures(uv, descriptors, gray)
+
+    def correspond(self, prev: FrameFeatures, cur: FrameFeatures):
+        """Return candidate correspondences ((M, 2), (M, 2)) float64 before the epipolar filter."""
+        if self._detector is None:
+            return self._track(prev, cur)
+        empty = np.zeros((0, 2))
+        if prev.descriptors is None or cur.descriptors is None or \
+                len(prev.uv) < 2 or len(cur.uv) < 2:
+            return empty, empty
+        dtype = cv2.CV_32F if self._norm == cv2.NORM_L2 else cv2.CV_32S
+        dist, nearest = cv2.batchDistance(prev.descriptors, cur.descriptors, dtype,
+                                          normType=self._norm, K=2)
+        good = np.flatnonzero(dist[:, 0] < self.cfg.ratio_test * dist[:, 1])
+        idx = np.column_stack((good, nearest[good, 0]))
+        # One match per newer-frame keypoint: the closest one.
+        order = np.argsort(dist[good, 0], kind='stable')
+        _, first = np.unique(idx[order, 1], return_index=True)
+        idx = idx[np.sort(order[first])]
+        return prev.uv[idx[:, 0]].astype(np.float64), cur.uv[idx[:, 1]].astype(np.float64)
+
+    def _track(self, prev: FrameFeatures, cur: FrameFeatures):
+        empty = np.zeros((0, 2))
+        if len(prev.uv) == 0 or prev.gray.shape != cur.gray.shape:
+            return empty, empty
+        win = (self.cfg.klt_window_px, self.cfg.klt_window_px)
+        p0 = prev.uv.reshape(-1, 1, 2)
+        p1, status, _ = cv2.calcOpticalFlowPyrLK(prev.gray, cur.gray, p0, None, winSize=win,
+                                                 maxLevel=self.cfg.klt_levels)
+        # Forward-backward check rejects drifting tracks.
+        p0r, status_back, _ = cv2.calcOpticalFlowPyrLK(cur.gray, prev.gray, p1, None,
+                                                       winSize=win, maxLevel=self.cfg.klt_levels)
+        fb = np.linalg.norm((p0r - p0).reshape(-1, 2), axis=1)
+        ok = (status.ravel() == 1) & (status_back.ravel() == 1) & (fb < 1.0)
+        h, w = cur.gray.shape
+        p1 = p1.reshape(-1, 2)
+        ok &= (p1[:, 0] >= 0) & (p1[:, 0] <= w - 1) & (p1[:, 1] >= 0) & (p1[:, 1] <= h - 1)
+        return prev.uv[ok].astype(np.float64), p1[ok].astype(np.float64)
+
+    def match(self, prev: FrameFeatures, cur: FrameFeatures) -> Matches:
+        """Correspond two frames and remove outliers with the epipolar constraint."""
+        uv_prev, uv_cur = self.correspond(prev, cur)
+        return epipolar_filter(uv_prev, uv_cur, self.cfg)
+
+
+def sampson_distance(F: np.ndarray, uv1: np.ndarray, uv2: np.ndarray) -> np.ndarray:
+    """First-order epipolar distance of (N, 2) pixel pairs under F [px]."""
+    x1 = np.column_stack((uv1, np.ones(len(uv1))))
+    x2 = np.column_stack((uv2, np.ones(len(uv2))))
+    Fx1 = x1 @ F.T
+    Ftx2 = x2 @ F
+    num = np.einsum('ij,ij->i', x2, Fx1)
+    den = Fx1[:, 0] ** 2 + Fx1[:, 1] ** 2 + Ftx2[:, 0] ** 2 + Ftx2[:, 1] ** 2
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.sqrt(num ** 2 / den)
+
+
+def epipolar_filter(uv_prev: np.ndarray, uv_cur: np.ndarray, cfg: Config) -> Matches:
+    """RANSAC on F, then re-estimate F from the inliers and re-select (paper steps 2-4).
+
+    Steps 3-4 repeat until the inlier set stops changing or
+    ``cfg.ransac_max_refinements`` is reached. With fewer than
+    ``cfg.min_matches`` candidates, or when F cannot be estimated, no match is kept.
+    """
+    n = len(uv_cur)
+    none = Matches(np.zeros((0, 2)), np.zeros((0, 2)), n, None, 0)
+    if n < max(8, cfg.min_matches):
+        return none
+    F, mask = cv2.findFundamentalMat(uv_prev, uv_cur, cv2.FM_RANSAC, cfg.ransac_threshold_px,
+                                     cfg.ransac_confidence)
+    if F is None or F.shape != (3, 3) or mask is None:
+        return none
+    inliers = mask.ravel().astype(bool)
+    refinements = 0
+    while refinements < cfg.ransac_max_refinements and inliers.sum() >= 8:
+        F_new, _ = cv2.findFundamentalMat(uv_prev[inliers], uv_cur[inliers], cv2.FM_8POINT)
+        if F_new is None or F_new.shape != (3, 3):
+            break
+        refinements += 1
+        updated = sampson_distance(F_new, uv_prev, uv_cur) < cfg.ransac_threshold_px
+        F = F_new
+        if np.array_equal(updated, inliers):
+            break
+        inliers = updated
+    return Matches(uv_prev[inliers], uv_cur[inliers], n, F, refinements)

@@ -1,0 +1,94 @@
+"""Floor back-projection (eqs. 2-3, 5-8), generalised to any camera pose.
+
+World frame: the odometry frame (REP-103, z up, floor at z = 0). A robot pose
+is ``(x [m], y [m], yaw [rad])`` of base_link in that frame.
+"""
+
+from typing import Tuple
+
+import numpy as np
+
+from ipt_nav.camera import CameraModel, rot_z
+
+Pose2D = Tuple[float, float, float]
+
+
+def camera_pose(camera: CameraModel, pose: Pose2D) -> Tuple[np.ndarray, np.ndarray]:
+    """Compose a base_link pose with the camera mount.
+
+    Returns:
+        R_world_cam: (3, 3) optical-frame vectors to world.
+        C_world: (3,) optical centre in the world [m].
+    """
+    x, y, yaw = pose
+    R_wb = rot_z(yaw)
+    return R_wb @ camera.R_base_cam, R_wb @ camera.t_base_cam + np.array([x, y, 0.0])
+
+
+def floor_points(rays_world: np.ndarray, centre_world: np.ndarray):
+    """Intersect rays with the floor plane z = 0 (eqs. 5 and 8).
+
+    Args:
+        rays_world: (N, 3) ray directions in the world (any length).
+        centre_world: (3,) ray origin, the optical centre [m].
+    Returns:
+        xy: (N, 2) floor intersections [m]; NaN where lambda <= 0 (the ray
+            points level or up, so the point lies above the camera plane).
+        lam: (N,) lambda of eq. 8 for each ray (unit of the ray length).
+    """
+    rays_world = np.asarray(rays_world, np.float64).reshape(-1, 3)
+    dz = rays_world[:, 2]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        lam = -centre_world[2] / dz
+    lam = np.where(dz < 0.0, lam, -np.inf)
+    ok = lam > 0.0
+    xy = np.full((len(rays_world), 2), np.nan)
+    xy[ok] = centre_world[:2] + lam[ok, None] * rays_world[ok, :2]
+    return xy, lam
+
+
+def backproject_to_floor(camera: CameraModel, uv: np.ndarray, pose: Pose2D):
+    """Back-project pixels onto the floor from a robot pose (eqs. 2-3).
+
+    Args:
+        camera: camera model (intrinsics and mount).
+        uv: (N, 2) distorted pixel coordinates [px].
+        pose: base_link pose in the world.
+    Returns:
+        xy: (N, 2) world floor coordinates [m], NaN above the horizon.
+        lam: (N,) lambda (> 0 below the horizon).
+    """
+    R_wc, C_w = camera_pose(camera, pose)
+    xy_n = camera.normalized(uv)
+    rays = np.column_stack((xy_n, np.ones(len(xy_n)))) @ R_wc.T
+    return floor_points(rays, C_w)
+
+
+def discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray) -> np.ndarray:
+    """Eq. 4: distance between two floor projections of each feature.
+
+    Args:
+        xy1, xy2: (N, 2) floor points from the first and second pose [m].
+    Returns:
+        (N,) discrepancy D [mm]; NaN where either projection is undefined.
+    """
+    return 1000.0 * np.hypot(xy2[:, 0] - xy1[:, 0], xy2[:, 1] - xy1[:, 1])
+
+
+def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:
+    """Express (N, 2) world floor points in base_link at ``pose`` [m]."""
+    x, y, yaw = pose
+    c, s = np.cos(yaw), np.sin(yaw)
+    d = np.asarray(xy, np.float64).reshape(-1, 2) - (x, y)
+    return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+
+
+def range_bearing(xy_base: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Eq. 16 in base_link: range [m] and bearing [rad, positive left] of (N, 2) points."""
+    xy_base = np.asarray(xy_base, np.float64).reshape(-1, 2)
+    return np.hypot(xy_base[:, 0], xy_base[:, 1]), np.arctan2(xy_base[:, 1], xy_base[:, 0])
+
+
+def baseline_m(pose1: Pose2D, pose2: Pose2D, camera: CameraModel) -> float:
+    """Distance travelled by the optical centre between two robot poses [m]."""
+    return float(np.linalg.norm(camera_pose(camera, pose2)[1] - camera_pose(camera, pose1)[1]))
