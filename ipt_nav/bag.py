@@ -1,0 +1,286 @@
+"""Reading and writing rosbag2 bags (sqlite3 or mcap) without ROS, through rosbags.
+
+This is the only ipt_nav module that imports rosbags. Messages are the
+rosbags (de)serialised dataclasses of the ROS 2 Jazzy type store; they have
+the same field names as rclpy messages, so :mod:`ipt_nav.messages` converts
+both.
+"""
+
+from pathlib import Path
+from typing import Dict, Iterator, NamedTuple, Optional, Sequence, Tuple, Union
+
+import numpy as np
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from ipt_nav.camera import Intrinsics
+from ipt_nav.geometry import Pose2D
+from ipt_nav.messages import array_to_image_fields, header_stamp_ns, ns_to_stamp_fields
+
+IMAGE_TYPE = 'sensor_msgs/msg/Image'
+COMPRESSED_IMAGE_TYPE = 'sensor_msgs/msg/CompressedImage'
+CAMERA_INFO_TYPE = 'sensor_msgs/msg/CameraInfo'
+ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+_STORAGE_SUFFIXES = ('.mcap', '.db3')
+
+PathLike = Union[str, Path]
+
+
+class BagError(Exception):
+    """A bag cannot be read or written; the message is one line naming the problem."""
+
+
+def typestore():
+    """Return the ROS 2 Jazzy rosbags type store used for every bag."""
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+class BagWriter:
+    """Write a rosbag2 bag of camera, odometry and clock messages.
+
+    Use as a context manager; the bag is complete when the block exits
+    normally. Every message's log time equals its header stamp.
+
+    Args:
+        path: bag directory to create (must not exist).
+        storage: 'mcap' or 'sqlite3'.
+    """
+
+    def __init__(self, path: PathLike, storage: str = 'mcap'):
+        if storage not in STORAGES:
+            raise BagError(f"unknown bag storage {storage!r}; use {' or '.join(STORAGES)}")
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f'{self.path} exists already; a bag is never overwritten')
+        self.typestore = typestore()
+        self._writer = Writer(self.path, version=Writer.VERSION_LATEST,
+                              storage_plugin=STORAGES[storage])
+        self._connections: Dict[str, object] = {}
+
+    def __enter__(self) -> 'BagWriter':
+        """Create the bag directory and open the storage."""
+        self._writer.open()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        """Close the bag (abort it if the block raised)."""
+        return self._writer.__exit__(exc_type, exc, tb)
+
+    def header(self, stamp_ns: int, frame_id: str):
+        """Return a std_msgs/Header with ``stamp_ns`` [ns] and ``frame_id``."""
+        types = self.typestore.types
+        sec, nanosec = ns_to_stamp_fields(stamp_ns)
+        return types['std_msgs/msg/Header'](
+            stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
+            frame_id=frame_id)
+
+    def write_message(self, topic: str, stamp_ns: int, msg) -> None:
+        """Serialise a rosbags message (built from ``self.typestore.types``) on ``topic``.
+
+        Raises:
+            BagError: ``topic`` was already written with another type.
+        """
+        msgtype = msg.__msgtype__
+        connection = self._connections.get(topic)
+        if connection is None:
+            connection = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+            self._connections[topic] = connection
+        elif connection.msgtype != msgtype:
+            raise BagError(f'topic {topic} has type {connection.msgtype}, not {msgtype}')
+        self._writer.write(connection, int(stamp_ns),
+                           self.typestore.serialize_cdr(msg, msgtype))
+
+    def write_image(self, topic: str, stamp_ns: int, array: np.ndarray, encoding: str,
+                    frame_id: str = 'camera_optical_frame') -> None:
+        """Write a sensor_msgs/Image; ``array`` as for :func:`array_to_image_fields`."""
+        fields = array_to_image_fields(array, encoding)
+        msg = self.typestore.types[IMAGE_TYPE](
+            header=self.header(stamp_ns, frame_id), height=fields.height, width=fields.width,
+            encoding=fields.encoding, is_bigendian=0, step=fields.step,
+            data=np.frombuffer(fields.data, dtype=np.uint8))
+        self.write_message(topic, stamp_ns, msg)
+
+    def write_camera_info(self, topic: str, stamp_ns: int, intrinsics: Intrinsics,
+                          frame_id: str = 'camera_optical_frame') -> None:
+        """Write a sensor_msgs/CameraInfo of ``intrinsics`` (R = I, P = [K | 0])."""
+        types = self.typestore.types
+        K = np.asarray(intrinsics.K, dtype=np.float64).reshape(3, 3)
+        dist = np.asarray(intrinsics.dist, dtype=np.float64).ravel()
+        msg = types[CAMERA_INFO_TYPE](
+            header=self.header(stamp_ns, frame_id),
+            height=int(intrinsics.height), width=int(intrinsics.width),
+            distortion_model='plumb_bob' if len(dist) <= 5 else 'rational_polynomial',
+            d=dist, k=K.ravel(), r=np.eye(3).ravel(),
+            p=np.hstack((K, np.zeros((3, 1)))).ravel(), binning_x=0, binning_y=0,
+            roi=types['sensor_msgs/msg/RegionOfInterest'](
+                x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
+        self.write_message(topic, stamp_ns, msg)
+
+    def write_odometry(self, topic: str, stamp_ns: int, pose: Pose2D,
+                       twist: Tuple[float, float] = (0.0, 0.0), frame_id: str = 'odom',
+                       child_frame_id: str = 'base_link') -> None:
+        """Write a nav_msgs/Odometry.
+
+        Args:
+            pose: ``(x_m, y_m, yaw_rad)`` of ``child_frame_id`` in ``frame_id``.
+            twist: ``(linear_x_m_s, angular_z_rad_s)`` in ``child_frame_id``.
+        """
+        types = self.typestore.types
+        x, y, yaw = (float(v) for v in pose)
+        vector3 = types['geometry_msgs/msg/Vector3']
+        msg = types[ODOMETRY_TYPE](
+            header=self.header(stamp_ns, frame_id), child_frame_id=child_frame_id,
+            pose=types['geometry_msgs/msg/PoseWithCovariance'](
+                pose=types['geometry_msgs/msg/Pose'](
+                    position=types['geometry_msgs/msg/Point'](x=x, y=y, z=0.0),
+                    orientation=types['geometry_msgs/msg/Quaternion'](
+                        x=0.0, y=0.0, z=float(np.sin(yaw / 2.0)), w=float(np.cos(yaw / 2.0)))),
+                covariance=np.zeros(36)),
+            twist=types['geometry_msgs/msg/TwistWithCovariance'](
+                twist=types['geometry_msgs/msg/Twist'](
+                    linear=vector3(x=float(twist[0]), y=0.0, z=0.0),
+                    angular=vector3(x=0.0, y=0.0, z=float(twist[1]))),
+                covariance=np.zeros(36)))
+        self.write_message(topic, stamp_ns, msg)
+
+    def write_clock(self, stamp_ns: int, topic: str = '/clock') -> None:
+        """Write a rosgraph_msgs/Clock holding ``stamp_ns``."""
+        sec, nanosec = ns_to_stamp_fields(stamp_ns)
+        types = self.typestore.types
+        msg = types[CLOCK_TYPE](clock=types['builtin_interfaces/msg/Time'](
+            sec=sec, nanosec=nanosec))
+        self.write_message(topic, stamp_ns, msg)
+
+
+class BagMessage(NamedTuple):
+    """One deserialised message.
+
+    ``stamp_ns`` is the header stamp when the message has a non-zero one,
+    else ``log_time_ns`` (the time the recorder received it).
+    """
+
+    topic: str
+    msgtype: str
+    stamp_ns: int
+    log_time_ns: int
+    msg: object
+
+
+def _storage_path(path: Path) -> Path:
+    """Return what rosbags should open for ``path``: a bag directory or a storage file."""
+    if not path.exists():
+        raise BagError(f'bag {path} does not exist')
+    if path.is_dir():
+        if (path / 'metadata.yaml').exists():
+            return path
+        files = [p for p in sorted(path.iterdir()) if p.suffix in _STORAGE_SUFFIXES]
+        if len(files) == 1:
+            return files[0]
+        raise BagError(f'{path} is not a rosbag2 bag: no metadata.yaml and '
+                       f'{len(files) or "no"} .mcap/.db3 files')
+    if path.suffix not in _STORAGE_SUFFIXES:
+        raise BagError(f'{path} is not a rosbag2 bag: expected a bag directory '
+                       'or a .mcap or .db3 file')
+    if (path.parent / 'metadata.yaml').exists():
+        return path.parent
+    return path
+
+
+def _one_line(exc: BaseException) -> str:
+    text = ' '.join(str(exc).split())
+    return text or type(exc).__name__
+
+
+class BagReader:
+    """An open rosbag2 bag (sqlite3 or mcap) read without ROS.
+
+    Args:
+        path: the bag directory, or the .mcap/.db3 file inside it (or alone).
+    Raises:
+        BagError: missing path, not a rosbag2 bag, unreadable or corrupt file.
+    """
+
+    def __init__(self, path: PathLike):
+        self.path = Path(path)
+        self._reader = Reader(_storage_path(self.path))
+        try:
+            self._reader.open()
+        except Exception as exc:  # rosbags, sqlite3 and the OS report corruption diversely
+            raise BagError(f'cannot open bag {self.path}: {_one_line(exc)}') from None
+        self.typestore = typestore()
+        self.topics: Dict[str, str] = {}
+        self.message_counts: Dict[str, int] = {}
+        for connection in self._reader.connections:
+            known = self.topics.setdefault(connection.topic, connection.msgtype)
+            if known != connection.msgtype:
+                self.topics[connection.topic] = f'{known}|{connection.msgtype}'
+            self.message_counts[connection.topic] = (
+                self.message_counts.get(connection.topic, 0) + connection.msgcount)
+
+    def __enter__(self) -> 'BagReader':
+        """Return self (the bag is already open)."""
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        """Close the bag."""
+        self.close()
+
+    def close(self) -> None:
+        """Close the bag (idempotent)."""
+        if self._reader.is_open:
+            self._reader.close()
+
+    def describe_topics(self) -> str:
+        """Return ``'/a (type, n msgs), ...'`` for error messages."""
+        if not self.topics:
+            return 'none'
+        return ', '.join(f'{t} ({self.topics[t]}, {self.message_counts[t]} msgs)'
+                         for t in sorted(self.topics))
+
+    def require_topic(self, topic: str, msgtype: Optional[str] = None) -> None:
+        """Check that ``topic`` is in the bag (with type ``msgtype`` if given).
+
+        Raises:
+            BagError: the topic is missing (the topics present are listed) or
+                has another type.
+        """
+        if topic not in self.topics:
+            raise BagError(f'topic {topic} is not in bag {self.path}; topics present: '
+                           f'{self.describe_topics()}')
+        if msgtype is not None and self.topics[topic] != msgtype:
+            raise BagError(f'topic {topic} has type {self.topics[topic]}, expected {msgtype}')
+
+    def messages(self, topics: Sequence[str]) -> Iterator[BagMessage]:
+        """Yield the messages of ``topics``, deserialised, in recording (log time) order.
+
+        Raises:
+            BagError: a topic is missing, or the file is truncated or corrupt
+                (raised when the damaged part is reached).
+        """
+        for topic in topics:
+            self.require_topic(topic)
+        wanted = set(topics)
+        connections = [c for c in self._reader.connections if c.topic in wanted]
+        if not connections:
+            return
+        count = 0
+        stream = self._reader.messages(connections=connections)
+        while True:
+            # Only rosbags code runs inside this try: whatever it raises means a
+            # damaged file, since the consumer's code never runs in this frame.
+            try:
+                item = next(stream, None)
+                if item is None:
+                    return
+                connection, log_time_ns, raw = item
+                msg = self.typestore.deserialize_cdr(raw, connection.msgtype)
+            except Exception as exc:
+                raise BagError(f'bag {self.path} is truncated or corrupt after {count} '
+                               f'messages: {_one_line(exc)}') from None
+            count += 1
+            stamp = header_stamp_ns(msg)
+            yield BagMessage(connection.topic, connection.msgtype,
+                             log_time_ns if stamp is None else stamp, log_time_ns, msg)
