@@ -129,6 +129,8 @@ class Config:
     window_width_px: int = param(9, 'Width of the obstacle-feature edge window [px]', 1, 101)
     window_height_px: int = param(15, 'Height of the obstacle-feature edge window [px]',
                                   1, 201)
+    trace_gap_px: int = param(
+        3, 'Rows without edge a downward contour trace may jump [px]', 0, 50)
     ground_stop_radius_px: int = param(
         2, 'A contour trace stops this close to a ground feature [px]', 0, 50)
 

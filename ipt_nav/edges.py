@@ -106,15 +106,18 @@ def window_seeds(edges: np.ndarray, uv: np.ndarray, width_px: int, height_px: in
     return flat // w, flat % w
 
 
-def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray):
-    """Follow edges downwards from seed pixels, all traces at once, one row per step.
+def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+               max_gap_px: int = 0):
+    """Follow edges downwards from seed pixels, all traces at once.
 
-    A trace moves to the edge pixel below, below-left or below-right (in that
-    order) and ends at the last edge pixel or on entering ``stop``.
+    A trace steps to the nearest edge pixel in the next ``max_gap_px + 1`` rows
+    below it, drifting at most one column per row (straight down first), and
+    ends at its last edge pixel or on entering ``stop``.
 
     Args:
         edges, stop: (H, W) bool edge map and ground-feature mask.
         rows, cols: (K,) seed pixels.
+        max_gap_px: rows without edge that a trace may jump (broken borders).
     Returns:
         contact: (M, 2) int32 distinct end pixels (u, v);
         visited: (H, W) bool pixels the traces passed through.
@@ -123,25 +126,24 @@ def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.n
     visited = np.zeros((h, w), bool)
     rows, cols = rows.astype(np.int64), cols.astype(np.int64)
     visited[rows, cols] = True
-    ends = []
-    active_stop = stop[rows, cols]
-    ends.append(rows[active_stop] * w + cols[active_stop])
-    rows, cols = rows[~active_stop], cols[~active_stop]
+    at_stop = stop[rows, cols]
+    ends = [rows[at_stop] * w + cols[at_stop]]
+    rows, cols = rows[~at_stop], cols[~at_stop]
+    steps = [(k, dc) for k in range(1, max_gap_px + 2) for dc in sorted(range(-k, k + 1), key=abs)]
     while len(rows):
         # Traces that met share their future: keep one per pixel.
         flat = np.unique(rows * w + cols)
         rows, cols = flat // w, flat % w
-        below = rows + 1
         moved = np.zeros(len(rows), bool)
-        new_cols = cols.copy()
-        for dc in (0, -1, 1):
-            c = cols + dc
-            ok = ~moved & (below < h) & (c >= 0) & (c < w)
-            ok[ok] = edges[below[ok], c[ok]]
-            new_cols[ok] = c[ok]
+        new_rows, new_cols = rows.copy(), cols.copy()
+        for k, dc in steps:
+            r, c = rows + k, cols + dc
+            ok = ~moved & (r < h) & (c >= 0) & (c < w)
+            ok[ok] = edges[r[ok], c[ok]]
+            new_rows[ok], new_cols[ok] = r[ok], c[ok]
             moved |= ok
         ends.append(rows[~moved] * w + cols[~moved])
-        rows, cols = below[moved], new_cols[moved]
+        rows, cols = new_rows[moved], new_cols[moved]
         visited[rows, cols] = True
         hit = stop[rows, cols]
         ends.append(rows[hit] * w + cols[hit])
@@ -160,7 +162,7 @@ def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.n
     edges = edge_map(gray, cfg)
     rows, cols = window_seeds(edges, obstacle_uv, cfg.window_width_px, cfg.window_height_px)
     stop = _disc_mask(edges.shape, np.asarray(ground_uv).reshape(-1, 2), cfg.ground_stop_radius_px)
-    contact, visited = trace_down(edges, stop, rows, cols)
+    contact, visited = trace_down(edges, stop, rows, cols, cfg.trace_gap_px)
     n, labels = cv2.connectedComponents(edges.astype(np.uint8), connectivity=8)
     touched = np.zeros(n, bool)
     touched[labels[rows, cols]] = True

@@ -43,6 +43,7 @@ class Occupancy:
         nearest_m: (S,) nearest contact per sector [m], +inf where none.
         observed: (S,) bool, the camera sees part of the sector's floor.
         occupied: (S,) bool, the sector is forbidden.
+        roi_radius_m: radius of the ROI [m].
     """
 
     sector_edges_rad: np.ndarray
@@ -50,6 +51,7 @@ class Occupancy:
     nearest_m: np.ndarray
     observed: np.ndarray
     occupied: np.ndarray
+    roi_radius_m: float
 
     @property
     def sector_centres_rad(self) -> np.ndarray:
@@ -106,4 +108,5 @@ def polar_histogram(contacts: Contacts, observed: np.ndarray, cfg: Config) -> Oc
     nearest = np.full(n, np.inf)
     np.minimum.at(nearest, idx, contacts.range_m[sel])
     occupied = counts >= cfg.min_contacts_per_sector
-    return Occupancy(edges, counts, nearest, np.asarray(observed, bool), occupied)
+    return Occupancy(edges, counts, nearest, np.asarray(observed, bool), occupied,
+                     cfg.roi_radius_m)

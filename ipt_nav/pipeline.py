@@ -20,7 +20,9 @@ from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import Pose2D, backproject_to_floor, baseline_m, discrepancy_mm
-from ipt_nav.steering import STOP, Command
+from ipt_nav.edges import Contours
+from ipt_nav.occupancy import Contacts, Occupancy
+from ipt_nav.steering import STOP, Command, Steering
 
 LABEL_NAMES = classifier.LABEL_NAMES
 
@@ -90,10 +92,10 @@ class FrameResult:
     n_matches: int = 0
     inlier_ratio: float = 0.0
     features: Optional[Features] = None
-    contours: Optional[edges.Contours] = None
-    contacts: Optional[occupancy.Contacts] = None
-    occupancy: Optional[occupancy.Occupancy] = None
-    steering: Optional[steering.Steering] = None
+    contours: Optional[Contours] = None
+    contacts: Optional[Contacts] = None
+    occupancy: Optional[Occupancy] = None
+    steering: Optional[Steering] = None
     timings_ms: Dict[str, float] = field(default_factory=dict)
 
     @property

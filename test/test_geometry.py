@@ -1,0 +1,117 @@
+"""Closed-form geometry: back-projection, discrepancy, horizon row (eqs. 2-4, 8-10)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ipt_nav.camera import CameraModel, Intrinsics, camera_model
+from ipt_nav.config import Config
+from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm
+
+PAPER = Config()
+
+
+def paper_camera(cfg=PAPER):
+    return camera_model(cfg, 256, 192)
+
+
+def project_world(camera, pose, points):
+    """Project world points seen from a robot pose (test helper)."""
+    R_wc, C_w = camera_pose(camera, pose)
+    R_wb = np.array([[math.cos(pose[2]), -math.sin(pose[2]), 0],
+                     [math.sin(pose[2]), math.cos(pose[2]), 0], [0, 0, 1]])
+    base = (points - np.array([pose[0], pose[1], 0.0])) @ R_wb
+    return camera.project_base(base)
+
+
+def test_paper_focal_length_and_horizon_row():
+    cam = paper_camera()
+    assert cam.intrinsics.K[0, 0] == pytest.approx(3.72 / (4 * 4.65e-3))
+    # Eq. 10: v < v0 + kv f tan(phi) with phi = -9 deg: about 64.3, so "v < 65".
+    v = cam.horizon_row()
+    assert v == pytest.approx(96 - 200.0 * math.tan(math.radians(9)), abs=1e-6)
+    assert 64.0 < v < 65.0
+
+
+def test_lambda_negative_above_horizon_positive_below():
+    cam = paper_camera()
+    v_h = cam.horizon_row()
+    uv = np.array([[128.0, v_h - 1.0], [10.0, v_h - 0.2], [128.0, v_h + 1.0], [250.0, 191.0]])
+    xy, lam = backproject_to_floor(cam, uv, (0.0, 0.0, 0.0))
+    assert np.all(lam[:2] < 0) and np.all(np.isnan(xy[:2]))
+    assert np.all(lam[2:] > 0) and np.all(np.isfinite(xy[2:]))
+
+
+def paper_eq_2_3(xp, yp, f, X0, Y0, Z0, theta, phi):
+    """Eqs. (2)-(3) as printed: paper frame x right, y forward; y_p up from the centre."""
+    den = yp * math.cos(phi) + f * math.sin(phi)
+    x = X0 - (Z0 * xp * math.cos(theta) + (yp * math.sin(phi) - f * math.cos(phi))
+              * (Z0 * math.sin(theta))) / den
+    y = Y0 - (Z0 * xp * math.sin(theta) - (yp * math.sin(phi) - f * math.cos(phi))
+              * (Z0 * math.cos(theta))) / den
+    return x, y
+
+
+@pytest.mark.parametrize('yaw', [0.0, 0.4, -1.1])
+def test_matches_paper_closed_form(yaw):
+    cam = paper_camera()
+    pose = (0.7, -0.3, yaw)
+    uv = np.array([[30.0, 100.0], [128.0, 150.0], [200.0, 190.0]])
+    xy, _ = backproject_to_floor(cam, uv, pose)
+    K = cam.intrinsics.K
+    for (u, v), (x, y) in zip(uv, xy):
+        xp, yp = u - K[0, 2], -(v - K[1, 2])       # pixels, y up
+        # Paper world: x right = -y_ours, y forward = x_ours; yaw measured from forward.
+        px, py = paper_eq_2_3(xp, yp, K[0, 0], -pose[1], pose[0], 0.43, yaw,
+                              -PAPER.camera_pitch_rad)
+        assert x == pytest.approx(py, abs=1e-9)
+        assert y == pytest.approx(-px, abs=1e-9)
+
+
+@pytest.mark.parametrize('pose2', [(0.05, 0.0, 0.0), (0.3, 0.1, 0.5), (-0.2, 0.4, -0.3)])
+def test_floor_point_has_zero_discrepancy(pose2):
+    cam = paper_camera()
+    pose1 = (0.0, 0.0, 0.1)
+    rng = np.random.default_rng(0)
+    floor = np.column_stack((rng.uniform(0.6, 3.0, 50), rng.uniform(-1, 1, 50), np.zeros(50)))
+    uv1, in1 = project_world(cam, pose1, floor)
+    uv2, in2 = project_world(cam, pose2, floor)
+    ok = in1 & in2
+    assert ok.sum() > 5
+    d = discrepancy_mm(backproject_to_floor(cam, uv1[ok], pose1)[0],
+                       backproject_to_floor(cam, uv2[ok], pose2)[0])
+    np.testing.assert_allclose(d, 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize('h', [0.05, 0.15, 0.3])
+def test_forward_motion_discrepancy_closed_form(h):
+    # Under pure forward motion s a point at height h has D = s*h/(Z0 - h).
+    cfg = Config(distortion_coeffs=(-0.2, 0.05, 0.001, -0.001, 0.0))
+    cam = camera_model(cfg, 256, 192)
+    s, z0 = 0.031, cfg.camera_height_m
+    pts = np.array([[1.2, 0.2, h], [2.0, -0.3, h], [1.5, 0.0, h]])
+    uv1, in1 = project_world(cam, (0.0, 0.0, 0.0), pts)
+    uv2, in2 = project_world(cam, (s, 0.0, 0.0), pts)
+    assert np.all(in1 & in2)
+    d = discrepancy_mm(backproject_to_floor(cam, uv1, (0.0, 0.0, 0.0))[0],
+                       backproject_to_floor(cam, uv2, (s, 0.0, 0.0))[0])
+    np.testing.assert_allclose(d, 1000 * s * h / (z0 - h), rtol=1e-6)
+
+
+def test_camera_info_intrinsics_and_mount_offsets():
+    K = np.array([[300.0, 0, 159.5], [0, 310.0, 119.5], [0, 0, 1]])
+    intr = Intrinsics(K, np.zeros(5), 320, 240)
+    cfg = Config(camera_height_m=0.8, camera_pitch_rad=0.3, camera_x_m=0.2, camera_y_m=-0.1,
+                 camera_yaw_rad=0.2)
+    cam = CameraModel(intr, cfg)
+    # A floor point projects and back-projects to itself.
+    p = np.array([[2.0, 0.5, 0.0]])
+    uv, inside = cam.project_base(p)
+    assert inside[0]
+    xy, _ = backproject_to_floor(cam, uv, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(xy[0], p[0, :2], atol=1e-9)
+    assert cam.horizon_row() == pytest.approx(119.5 - 310.0 * math.tan(0.3))
+    # Rescaled CameraInfo for a half-size image.
+    half = camera_model(cfg, 160, 120, intr)
+    assert half.intrinsics.K[0, 0] == pytest.approx(150.0)
