@@ -1,0 +1,203 @@
+"""Tests of the synthetic scene renderer against closed-form geometry."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from ipt_nav import synth
+from ipt_nav.camera import CameraModel, Intrinsics
+from ipt_nav.config import Config
+from ipt_nav.geometry import backproject_to_floor, camera_pose, world_to_base
+
+POSE = (0.3, -0.2, 0.15)  # robot pose in the world (x [m], y [m], yaw [rad])
+
+
+def _distorted_camera():
+    cam = synth.paper_camera()
+    intr = Intrinsics(cam.intrinsics.K, np.array([-0.25, 0.06, 0.001, -0.001, 0.0]),
+                      cam.width, cam.height)
+    return CameraModel(intr, Config())
+
+
+CAMERAS = {'paper': synth.paper_camera(), 'distorted': _distorted_camera()}
+
+
+def _ahead(dx_m, dy_m, pose=POSE):
+    """World (x, y) of the point (dx, dy) in base_link at ``pose``."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return pose[0] + c * dx_m - s * dy_m, pose[1] + s * dx_m + c * dy_m
+
+
+def _scene():
+    bx, by = _ahead(1.6, 0.35)
+    cx, cy = _ahead(2.4, -0.6)
+    px, py = _ahead(1.0, -0.1)
+    return synth.Scene(
+        boxes=(synth.Box(bx, by, POSE[2] + 0.3, 0.4, 0.3, 0.35, texture_seed=1),),
+        cylinders=(synth.Cylinder(cx, cy, 0.12, 1.5, texture_seed=2),),
+        flat_items=(synth.FlatItem(px, py, POSE[2] + 0.2, 0.297, 0.21, texture_seed=3),),
+        floor_seed=5)
+
+
+def _pixel(uv):
+    """Integer (row, column) of the pixel containing the point ``uv`` [px]."""
+    return int(round(uv[1])), int(round(uv[0]))
+
+
+def _base_points(world_xyz, pose=POSE):
+    """(N, 3) world points to base_link at ``pose``."""
+    world_xyz = np.asarray(world_xyz, float).reshape(-1, 3)
+    return np.column_stack((world_to_base(world_xyz[:, :2], pose), world_xyz[:, 2]))
+
+
+def test_deterministic_and_shapes():
+    cam = CAMERAS['paper']
+    a = synth.render(cam, POSE, _scene())
+    synth.texture.cache_clear()
+    b = synth.render(cam, POSE, _scene())
+    for name in ('gray', 'labels', 'depth'):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == (192, 256)
+        assert x.tobytes() == y.tobytes(), name
+    assert a.gray.dtype == np.uint8 and a.labels.dtype == np.uint8
+    assert a.depth.dtype == np.float32
+    assert set(np.unique(a.labels)) == {0, 1, 2}
+    # Noise is seeded too, and changes the image.
+    n1 = synth.render(cam, POSE, _scene(), noise_std=3.0, noise_seed=7).gray
+    n2 = synth.render(cam, POSE, _scene(), noise_std=3.0, noise_seed=7).gray
+    assert n1.tobytes() == n2.tobytes() and n1.tobytes() != a.gray.tobytes()
+
+
+@pytest.mark.parametrize('name', sorted(CAMERAS))
+def test_floor_depth_is_the_floor_plane_intersection(name):
+    cam = CAMERAS[name]
+    r = synth.render(cam, POSE, synth.Scene(), supersample=1)
+    vv, uu = np.mgrid[0:cam.height, 0:cam.width]
+    uv = np.column_stack((uu.ravel(), vv.ravel())).astype(float)
+    xy, lam = backproject_to_floor(cam, uv, POSE)
+    floor = lam > 0
+    assert np.array_equal(r.labels.ravel() == synth.LABEL_FLOOR, floor)
+    R_wc, C_w = camera_pose(cam, POSE)
+    points = np.column_stack((xy[floor], np.zeros(floor.sum())))
+    depth_closed_form = ((points - C_w) @ R_wc)[:, 2]
+    np.testing.assert_allclose(r.depth.ravel()[floor], depth_closed_form, rtol=1e-6)
+    assert np.all(np.isinf(r.depth.ravel()[~floor]))
+    assert np.all(r.labels.ravel()[~floor] == synth.LABEL_NONE)
+
+
+def test_sky_above_horizon():
+    # Without distortion the horizon is a straight row (with it, the floor test
+    # above checks the labels pixel by pixel).
+    cam = CAMERAS['paper']
+    scene = _scene()
+    r = synth.render(cam, POSE, scene)
+    row = cam.horizon_row()
+    assert 60 < row < 70
+    # Where no object is in view the rows above the horizon are sky, below floor.
+    free_cols = np.flatnonzero(~np.any(r.labels == synth.LABEL_OBSTACLE, axis=0))
+    assert len(free_cols) > 50
+    top = int(math.floor(row)) - 3
+    assert np.all(r.labels[:top][:, free_cols] == synth.LABEL_NONE)
+    assert np.all(r.labels[int(math.ceil(row)) + 3:][:, free_cols] == synth.LABEL_FLOOR)
+    assert np.all(np.isinf(r.depth[:top][:, free_cols]))
+    assert np.all(r.gray[:top][:, free_cols] == round(scene.sky_gray))
+
+
+@pytest.mark.parametrize('name', sorted(CAMERAS))
+def test_box_and_paper_labels_where_they_project(name):
+    cam = CAMERAS[name]
+    scene = _scene()
+    r = synth.render(cam, POSE, scene)
+    box, cyl, paper = scene.boxes[0], scene.cylinders[0], scene.flat_items[0]
+    c, s = math.cos(box.yaw_rad), math.sin(box.yaw_rad)
+    # Points inside the box's visible faces, shrunk away from the edges.
+    box_pts = []
+    for fx, fy in ((-0.5, 0.0), (0.0, -0.5), (-0.5, -0.3), (-0.3, -0.5)):
+        for z in (0.1, 0.2, 0.3):
+            lx, ly = fx * box.length_m * 0.999, fy * box.width_m * 0.999
+            box_pts.append((box.x_m + c * lx - s * ly, box.y_m + s * lx + c * ly, z))
+    uv, ok = cam.project_base(_base_points(box_pts))
+    assert ok.all()
+    assert all(r.labels[_pixel(p)] == synth.LABEL_OBSTACLE for p in uv)
+    # The column's axis at mid-height.
+    uv, ok = cam.project_base(_base_points([(cyl.x_m, cyl.y_m, 0.5 * cyl.height_m)]))
+    assert ok.all() and r.labels[_pixel(uv[0])] == synth.LABEL_OBSTACLE
+    # The paper sheet: floor, and visibly brighter than the terrazzo around it.
+    uv, ok = cam.project_base(_base_points([(paper.x_m, paper.y_m, 0.0)]))
+    row, col = _pixel(uv[0])
+    assert ok.all() and np.all(r.labels[row - 2:row + 3, col - 3:col + 4] == synth.LABEL_FLOOR)
+    # The box depth matches the optical-frame depth of its front-face point.
+    R_wc, C_w = camera_pose(cam, POSE)
+    front = np.array(box_pts[1])
+    uv, _ = cam.project_base(_base_points(front))
+    assert r.depth[_pixel(uv[0])] == pytest.approx(((front - C_w) @ R_wc)[2], abs=0.03)
+
+
+def test_paper_is_bright_floor():
+    cam = CAMERAS['paper']
+    scene = _scene()
+    with_paper = synth.render(cam, POSE, scene)
+    without = synth.render(cam, POSE, synth.Scene(boxes=scene.boxes, cylinders=scene.cylinders,
+                                                  floor_seed=scene.floor_seed))
+    assert np.array_equal(with_paper.labels, without.labels)
+    changed = with_paper.gray != without.gray
+    rows, cols = np.nonzero(changed)
+    paper = scene.flat_items[0]
+    uv, _ = cam.project_base(_base_points([(paper.x_m, paper.y_m, 0.0)]))
+    assert abs(np.median(cols) - uv[0, 0]) < 5 and abs(np.median(rows) - uv[0, 1]) < 5
+    assert with_paper.gray[changed].mean() > without.gray[changed].mean() + 30
+
+
+@pytest.mark.parametrize('side', (1.0, -1.0))
+def test_box_left_of_the_axis_appears_on_the_left(side):
+    cam = CAMERAS['paper']
+    bx, by = _ahead(1.5, side * 0.45)
+    r = synth.render(cam, POSE, synth.Scene(boxes=(synth.Box(bx, by, 0.0, 0.3, 0.3, 0.3),)))
+    cols = np.flatnonzero(np.any(r.labels == synth.LABEL_OBSTACLE, axis=0))
+    assert len(cols) > 10
+    if side > 0:
+        assert cols.max() < cam.width / 2
+    else:
+        assert cols.min() > cam.width / 2
+
+
+def test_nearest_surface_wins_and_walls():
+    cam = CAMERAS['paper']
+    near = synth.Box(*_ahead(1.2, 0.0), POSE[2], 0.2, 0.2, 0.3, texture_seed=1)
+    walls = synth.room_walls(-2.0, 3.0, -2.0, 2.0, height_m=2.0)
+    r = synth.render(cam, (0.0, 0.0, 0.0), synth.Scene(boxes=(near,) + walls), supersample=1)
+    # Walls all round: no sky left at this height, obstacles above the horizon.
+    assert not np.any(r.labels == synth.LABEL_NONE)
+    assert np.all(r.labels[:int(cam.horizon_row()) - 1] == synth.LABEL_OBSTACLE)
+    # The middle row of the image at the front wall: depth of the plane x = 3 m.
+    R_wc, C_w = camera_pose(cam, (0.0, 0.0, 0.0))
+    col = 10
+    uv = np.array([[col, 20.0]])
+    ray = np.append(cam.normalized(uv)[0], 1.0) @ R_wc.T
+    t_wall = (3.0 - C_w[0]) / ray[0]
+    assert r.depth[20, col] == pytest.approx(t_wall, rel=1e-6)
+
+
+def test_render_is_fast():
+    cam = CAMERAS['paper']
+    scene = synth.Scene(boxes=_scene().boxes + synth.room_walls(-1.0, 4.5, -2.2, 2.2),
+                        cylinders=_scene().cylinders, flat_items=_scene().flat_items)
+    synth.render(cam, POSE, scene)
+    start = time.perf_counter()
+    for _ in range(3):
+        synth.render(cam, POSE, scene)
+    assert (time.perf_counter() - start) / 3 < 0.2
+
+
+def test_textures_are_seeded_and_rich():
+    import cv2
+    a = synth.texture('terrazzo', 1)[0]
+    assert np.array_equal(a, synth.texture('terrazzo', 1)[0])
+    assert not np.array_equal(a, synth.texture('terrazzo', 2)[0])
+    with pytest.raises(ValueError, match='unknown texture'):
+        synth.texture('marble', 0)
+    cam = CAMERAS['paper']
+    gray = synth.render(cam, POSE, _scene()).gray
+    assert len(cv2.SIFT_create().detect(gray, None)) > 300
