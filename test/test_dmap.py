@@ -1,0 +1,97 @@
+"""The discrepancy map of Section 4.2 for the paper's camera."""
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+
+from ipt_nav import cli, dmap
+from ipt_nav.camera import camera_model
+from ipt_nav.config import Config, load_params_file
+
+
+def run_dmap(argv):
+    parser = argparse.ArgumentParser()
+    dmap.add_parser(parser.add_subparsers())
+    args = parser.parse_args(['dmap'] + argv)
+    return args.func(args)
+
+
+@pytest.fixture(scope='module')
+def paper():
+    camera = camera_model(Config(), 256, 192)
+    return camera, dmap.discrepancy_map(camera, 1.5, 0.031)
+
+
+def test_floor_points_have_zero_discrepancy(paper):
+    camera, m = paper
+    assert m.on_floor.sum() > 0.2 * m.on_floor.size
+    assert np.all(np.abs(m.d_mm[m.on_floor]) < 1e-6)
+    # Every pixel at the bottom of the image sees the floor within 1.5 m.
+    assert m.on_floor[-1].all()
+    # Points off the floor do move: D > 0, tending to 0 at the floor circle.
+    off = m.d_mm[~m.on_floor & np.isfinite(m.d_mm)]
+    assert np.all(off > 1e-9) and np.median(off) > 10.0
+
+
+def test_zone3_boundary_is_the_horizon_row(paper):
+    camera, m = paper
+    horizon = camera.horizon_row()
+    assert horizon == pytest.approx(64.32, abs=0.01)  # eq. 10: v < 65 in Section 6.2
+    assert m.zones.horizon_row == math.ceil(horizon)
+    rows = np.arange(192)
+    assert np.isnan(m.d_mm[rows < horizon]).all()
+    assert np.isfinite(m.d_mm[rows > horizon]).all()
+
+
+def test_discrepancy_matches_height_formula(paper):
+    # Principal column: a sphere point at height h gives D = s h / (Z0 - h).
+    camera, m = paper
+    v = np.arange(66, 120)
+    uv = np.column_stack((np.full(len(v), 128.0), v))
+    rays = camera.rays_base(uv)
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    h = 0.43 + 1.5 * rays[:, 2]
+    np.testing.assert_allclose(m.d_mm[v, 128], 31.0 * h / (0.43 - h), rtol=1e-6)
+
+
+def test_maximum_is_at_the_horizon_not_row_50(paper):
+    # The paper reports the maximum near v = 50 at 256x192; with a correct
+    # floor back-projection D diverges as the point nears the camera height,
+    # so the maximum is the first row below the horizon (v = 65), and row 50
+    # (zone 3) has no floor projection at all.
+    camera, m = paper
+    assert int(np.nanargmax(m.profile_mm)) == m.zones.horizon_row == 65
+    assert np.isnan(m.d_mm[50]).all()
+    assert np.all(np.diff(m.profile_mm[65:120]) < 0)
+
+
+def test_zone_boundaries_ordered_and_scale_free(paper):
+    camera, m = paper
+    z = m.zones
+    assert z.horizon_row < z.zone1_top_row < z.zone0_top_row < 192
+    assert m.profile_mm[z.zone1_top_row] <= 31.0 < m.profile_mm[z.zone1_top_row - 1]
+    assert np.all(m.profile_mm[z.zone0_top_row:] < 1.0)
+    big = dmap.discrepancy_map(
+        camera_model(Config().replace(downsample_factor=1.0), 1024, 768), 1.5, 0.031)
+    for k, frac in z.fractions().items():
+        assert big.zones.fractions()[k] == pytest.approx(frac, abs=2.0 / 192)
+    assert list(z.row_zone()[[0, 64, 65, 94, 95, 123, 124, 191]]) == [3, 3, 2, 2, 1, 1, 0, 0]
+
+
+def test_dmap_command_writes_csv_png_and_overlay(tmp_path, capsys):
+    out = tmp_path / 'dm'
+    assert 'ipt_nav.dmap' in cli.TOOL_MODULES
+    assert run_dmap(['--dst', '1.0', '1.5', '--size', '128x96', '--out', str(out)]) == 0
+    text = capsys.readouterr().out
+    assert 'horizon row 16.32' in text
+    grid = np.loadtxt(out / 'dmap_1.5.csv', delimiter=',')
+    assert grid.shape == (96, 128)
+    prof = np.loadtxt(out / 'dmap_profile_1.csv', delimiter=',', skiprows=1)
+    assert prof.shape == (96, 6) and set(prof[:, 5]) == {0, 1, 2, 3}
+    for name in ('dmap_1.png', 'dmap_surface_1.5.png'):
+        assert (out / name).read_bytes()[:4] == b'\x89PNG'
+    overlay = load_params_file(str(out / 'dmap_zones.yaml'))
+    assert 0.3 < overlay.zone1_top_frac < overlay.zone0_top_frac < 1.0
+    assert run_dmap(['--size', 'big', '--out', str(out)]) == 2
