@@ -1,0 +1,58 @@
+"""Edge map, hysteresis and contour tracing (Section 5.1)."""
+
+import numpy as np
+import pytest
+
+from ipt_nav.config import Config
+from ipt_nav.edges import (gaussian_derivative_kernel, hysteresis, obstacle_contours,
+                           trace_down, vertical_edge_strength)
+
+CFG = Config()
+
+
+def test_step_edge_response_equals_step_height():
+    img = np.zeros((20, 40), np.uint8)
+    img[:, 20:] = 100
+    s = vertical_edge_strength(img, 1.0)
+    assert s.max() == pytest.approx(100.0, rel=0.02)
+    assert s[:, :15].max() == pytest.approx(0.0, abs=1e-3)
+    k = gaussian_derivative_kernel(1.5)
+    assert k.shape == (1, 11) and k.sum() == pytest.approx(0.0, abs=1e-6)
+
+
+def test_hysteresis_keeps_weak_pixels_connected_to_strong_ones():
+    s = np.zeros((10, 10), np.float32)
+    s[1:5, 2] = 45.0          # weak column ...
+    s[5, 2] = 60.0            # ... touching a strong pixel: kept
+    s[1:5, 7] = 45.0          # weak column alone: dropped
+    e = hysteresis(s, 40.0, 50.0)
+    assert e[1:6, 2].all() and not e[:, 7].any()
+
+
+def test_trace_follows_a_broken_slanted_edge_to_its_bottom_and_stops_at_ground():
+    edges = np.zeros((30, 20), bool)
+    rows = np.arange(2, 25)
+    edges[rows, 5 + rows // 6] = True
+    edges[12:14] = False                   # a 2-row break
+    stop = np.zeros_like(edges)
+    contact, visited = trace_down(edges, stop, np.array([2]), np.array([5]), max_gap_px=3)
+    assert contact.tolist() == [[5 + 24 // 6, 24]]
+    assert visited[24, 9]
+    contact, _ = trace_down(edges, stop, np.array([2]), np.array([5]), max_gap_px=0)
+    assert contact.tolist() == [[5 + 11 // 6, 11]]
+    stop[18, 5 + 18 // 6] = True
+    contact, _ = trace_down(edges, stop, np.array([2]), np.array([5]), max_gap_px=3)
+    assert contact.tolist() == [[8, 18]]
+
+
+def test_dark_box_contour_ends_where_the_box_meets_the_floor():
+    img = np.full((120, 160), 200, np.uint8)
+    img[30:90, 60:100] = 40                 # a dark box whose bottom is row 89
+    obstacle = np.array([[60.0, 40.0]])      # a feature on its left border
+    ground = np.array([[30.0, 110.0]])
+    c = obstacle_contours(img, obstacle, ground, CFG)
+    assert c.obstacle[30:90, 59:62].any(axis=1).all()
+    assert not c.obstacle[:, 95:].any()      # the right border has no obstacle feature
+    assert len(c.contact_uv) >= 1
+    assert np.all(np.abs(c.contact_uv[:, 1] - 89) <= 1)
+    assert np.all(np.abs(c.contact_uv[:, 0] - 59.5) <= 1.5)

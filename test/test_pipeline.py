@@ -1,0 +1,156 @@
+"""The five steps on a synthetic frame pair with known geometry, and the frame-pair logic."""
+
+import numpy as np
+import pytest
+
+from ipt_nav import pipeline
+from ipt_nav.classifier import GROUND, OBSTACLE
+from ipt_nav.config import Config
+from ipt_nav.pipeline import Frame, Pipeline
+from ipt_nav.synth import Box, FlatItem, Scene, render
+
+CFG = Config()
+
+
+def scene(side=1.0):
+    """A tall box ahead on one side (left for side=+1) and a sheet of paper on the floor."""
+    return Scene(boxes=(Box(1.25, side * 0.3, 0.0, 0.35, 0.35, 0.6, texture_seed=3,
+                            texture='crate'),),
+                 flat_items=(FlatItem(0.75, -side * 0.25, 0.2, 0.3, 0.21, texture_seed=1),),
+                 floor_seed=1)
+
+
+def frame(pipe, sc, x, stamp_s):
+    """Render the scene from (x, 0, 0); the box is darkened so its borders are edges."""
+    cam = pipe.camera(256, 192)
+    r = render(cam, (x, 0.0, 0.0), sc)
+    gray = np.where(r.labels == 2, r.gray // 3, r.gray).astype(np.uint8)
+    return Frame(gray, int(stamp_s * 1e9), (x, 0.0, 0.0)), r
+
+
+def run_pair(side=1.0, cfg=CFG):
+    pipe = Pipeline(cfg)
+    sc = scene(side)
+    first = pipe.process(frame(pipe, sc, 0.0, 0.0)[0])
+    f, r = frame(pipe, sc, 0.04, 1.0)
+    return first, pipe.process(f), r
+
+
+@pytest.fixture(scope='module')
+def pair():
+    return run_pair()
+
+
+def truth_at(r, uv):
+    pix = np.rint(uv).astype(int)
+    return r.labels[pix[:, 1], pix[:, 0]]
+
+
+def test_box_features_are_obstacles_and_floor_features_ground(pair):
+    first, res, r = pair
+    assert first.status == pipeline.FIRST_FRAME and not first.processed
+    assert res.status == pipeline.OK and res.processed
+    f = res.features
+    truth = truth_at(r, f.uv)
+    box, floor = truth == 2, truth == 1
+    assert box.sum() >= 10 and floor.sum() >= 50
+    # Box features above 1/3 of its height, or above the horizon, come out obstacle.
+    tall = box & (f.zone >= 2)
+    assert tall.sum() >= 5 and np.mean(f.label[tall] == OBSTACLE) >= 0.9
+    assert np.mean(f.label[floor] == GROUND) >= 0.95
+    assert np.all(f.label[f.zone == 3] == OBSTACLE)
+    assert np.all(np.isnan(f.discrepancy_mm[f.zone == 3]))
+    # Floor D is tiny where the projection is well conditioned (zone 0).
+    assert np.median(f.discrepancy_mm[floor & (f.zone == 0)]) < 5.0
+
+
+def test_paper_sheet_is_not_an_obstacle(pair):
+    _, res, r = pair
+    f = res.features
+    cam = Pipeline(CFG).camera(256, 192)
+    uv, inside = cam.project_base(np.array([[0.71, -0.25, 0.0]]))
+    assert inside[0]
+    near = np.linalg.norm(f.uv - uv, axis=1) < 12
+    assert near.sum() >= 3 and np.all(f.label[near] != OBSTACLE)
+
+
+def box_contacts(res, side):
+    """Contacts in the ROI near the box's near face (1.075 m ahead) and their bearings."""
+    c = res.contacts
+    near_box = c.in_roi & (np.abs(c.range_m - 1.1) < 0.15)
+    return np.degrees(c.bearing_rad[near_box])
+
+
+def test_contacts_locate_the_box_and_the_robot_turns_right(pair):
+    _, res, _ = pair
+    bearing = box_contacts(res, 1.0)
+    assert len(bearing) >= 1 and np.all((bearing > 0) & (bearing < 30))
+    assert res.occupancy.occupied.any()
+    assert res.steering.angle_rad < 0 and res.command.angular_rad_s < 0
+    assert res.command.linear_m_s == pytest.approx(CFG.linear_speed_m_s)
+    assert set(res.timings_ms) >= {'features', 'matching', 'classification', 'edges',
+                                   'occupancy'}
+
+
+def test_mirrored_scene_puts_the_box_on_the_right():
+    _, res, _ = run_pair(side=-1.0)
+    bearing = box_contacts(res, -1.0)
+    assert res.status == pipeline.OK
+    assert len(bearing) >= 1 and np.all((bearing < 0) & (bearing > -30))
+
+
+@pytest.mark.parametrize('detector', ['orb', 'klt'])
+def test_other_detectors_classify_the_pair(detector):
+    _, res, r = run_pair(cfg=CFG.replace(detector=detector))
+    assert res.processed
+    truth = truth_at(r, res.features.uv)
+    assert np.mean(res.features.label[truth == 1] != OBSTACLE) >= 0.9
+    assert np.mean(res.features.label[(truth == 2) & (res.features.zone >= 2)] == OBSTACLE) >= 0.8
+
+
+def test_pair_needs_the_baseline_then_holds_the_last_decision():
+    pipe = Pipeline(CFG)
+    sc = scene()
+    statuses = [pipe.process(frame(pipe, sc, x, t)[0]) for x, t in
+                [(0.0, 0.0), (0.01, 0.25), (0.02, 0.5), (0.035, 0.75), (0.045, 1.0)]]
+    assert [s.status for s in statuses] == [pipeline.FIRST_FRAME, pipeline.ACCUMULATING,
+                                            pipeline.ACCUMULATING, pipeline.OK,
+                                            pipeline.ACCUMULATING]
+    # Before a decision the robot creeps forward; afterwards the decision is held.
+    assert statuses[1].command.linear_m_s == CFG.startup_speed_m_s
+    assert statuses[4].command == statuses[3].command
+    assert statuses[3].baseline_m == pytest.approx(0.035)
+
+
+def test_standing_still_gives_no_parallax_and_stop():
+    pipe = Pipeline(CFG)
+    sc = scene()
+    f0 = frame(pipe, sc, 0.0, 0.0)[0]
+    pipe.process(f0)
+    res = pipe.process(Frame(f0.image, int((CFG.max_pair_interval_s + 0.1) * 1e9), f0.pose))
+    assert res.status == pipeline.NO_PARALLAX and res.command.stop
+    assert res.command.linear_m_s == 0.0 and 'baseline' in res.reason
+
+
+def test_time_going_backwards_restarts_the_pairing():
+    pipe = Pipeline(CFG)
+    sc = scene()
+    pipe.process(frame(pipe, sc, 0.0, 5.0)[0])
+    res = pipe.process(frame(pipe, sc, 0.05, 1.0)[0])
+    assert res.status == pipeline.FIRST_FRAME
+
+
+@pytest.mark.parametrize('image', [np.zeros((4, 4), np.uint8), np.zeros((50, 50, 2), np.uint8),
+                                   np.zeros((50, 50), np.float32), 'not an image'])
+def test_bad_image_stops_with_a_reason(image):
+    res = Pipeline(CFG).process(Frame(image, 0, (0.0, 0.0, 0.0)))
+    assert res.status == pipeline.BAD_IMAGE and res.command.stop and res.reason
+
+
+def test_featureless_pair_stops_with_a_reason():
+    pipe = Pipeline(CFG)
+    blank = np.full((192, 256), 128, np.uint8)
+    pipe.process(Frame(blank, 0, (0.0, 0.0, 0.0)))
+    res = pipe.process(Frame(blank, 10**9, (0.05, 0.0, 0.0)))
+    assert res.status == pipeline.TOO_FEW_FEATURES and res.command.stop
+    assert 'fewer than' in res.reason

@@ -1,0 +1,111 @@
+"""Polar histogram and steering invariants (Section 5.3, REP-103 signs)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ipt_nav.config import Config
+from ipt_nav.occupancy import Contacts, polar_histogram, sector_edges
+from ipt_nav.steering import command, free_gaps, min_gap_rad, steer
+
+CFG = Config()
+
+
+def contacts_at(ranges, bearings_deg):
+    rng = np.asarray(ranges, float)
+    b = np.radians(np.asarray(bearings_deg, float))
+    xy = np.column_stack((rng * np.cos(b), rng * np.sin(b)))
+    return Contacts(np.zeros((len(rng), 2)), xy, rng, b,
+                    (rng <= CFG.roi_radius_m) & (xy[:, 0] >= 0))
+
+
+def decide(ranges, bearings_deg, cfg=CFG):
+    n = len(sector_edges(cfg)) - 1
+    occ = polar_histogram(contacts_at(ranges, bearings_deg), np.ones(n, bool), cfg)
+    decision = steer(occ, cfg)
+    return occ, decision, command(decision, cfg)
+
+
+def test_free_roi_goes_straight_at_paper_speed():
+    _, decision, cmd = decide([], [])
+    assert not decision.stop and decision.angle_rad == pytest.approx(0.0)
+    assert cmd.linear_m_s == pytest.approx(0.04) and cmd.angular_rad_s == 0.0
+
+
+def test_obstacle_on_the_left_turns_right():
+    _, decision, cmd = decide([0.8, 0.9, 1.0], [5.0, 15.0, 25.0])
+    assert decision.angle_rad < 0 and cmd.angular_rad_s < 0
+
+
+def test_mirrored_scene_gives_mirrored_command():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n = int(rng.integers(1, 12))
+        r, b = rng.uniform(0.3, 1.4, n), rng.uniform(-88, 88, n)
+        _, d1, c1 = decide(r, b)
+        _, d2, c2 = decide(r, -b)
+        assert d1.stop == d2.stop
+        if not d1.stop and abs(d1.angle_rad) > 1e-9:
+            # Equal-width gaps mirrored about 0 are the only tie; it is broken to the right.
+            widths = sorted(g[1] - g[0] for g in d1.gaps)
+            if len(widths) > 1 and math.isclose(widths[-1], widths[-2]):
+                continue
+            assert d2.angle_rad == pytest.approx(-d1.angle_rad)
+            assert c2.angular_rad_s == pytest.approx(-c1.angular_rad_s)
+
+
+def test_fully_blocked_roi_stops():
+    bearings = np.arange(-87.5, 90.0, 5.0)
+    _, decision, cmd = decide(np.full(len(bearings), 1.0), bearings)
+    assert decision.stop
+    assert cmd.stop and cmd.linear_m_s == 0.0 and cmd.angular_rad_s == 0.0
+
+
+def test_gaps_narrower_than_the_robot_are_excluded():
+    # Obstacles every 10 deg leave 5 deg gaps; the robot needs 2*asin(0.19/1.5) = 14.6 deg.
+    bearings = np.arange(-87.5, 90.0, 10.0)
+    assert math.degrees(min_gap_rad(CFG)) == pytest.approx(14.55, abs=0.01)
+    _, decision, _ = decide(np.full(len(bearings), 1.0), bearings)
+    assert decision.stop
+    narrow_robot = CFG.replace(robot_width_m=0.05)
+    _, decision, _ = decide(np.full(len(bearings), 1.0), bearings, narrow_robot)
+    assert not decision.stop
+
+
+def test_contacts_outside_roi_are_ignored():
+    occ, decision, _ = decide([1.6, 3.0], [0.0, 10.0])
+    assert occ.counts.sum() == 0 and decision.angle_rad == pytest.approx(0.0)
+
+
+def test_widest_gap_centre_is_the_heading():
+    # Blocked from -90 to -30 and from 40 to 90: one gap [-30, 40], centre +5 deg.
+    bearings = list(np.arange(-87.5, -30, 5.0)) + list(np.arange(42.5, 90, 5.0))
+    _, decision, _ = decide(np.full(len(bearings), 1.0), bearings)
+    assert math.degrees(decision.angle_rad) == pytest.approx(5.0)
+    assert free_gaps(np.array([True, False, True, True]), np.arange(5.0)) == [(0, 1), (2, 4)]
+
+
+def test_command_never_exceeds_its_limits():
+    rng = np.random.default_rng(7)
+    cfg = CFG.replace(steer_gain=5.0, max_angular_rad_s=0.3)
+    for _ in range(50):
+        n = int(rng.integers(0, 30))
+        _, _, cmd = decide(rng.uniform(0.2, 1.5, n), rng.uniform(-90, 90, n), cfg)
+        assert abs(cmd.angular_rad_s) <= 0.3 + 1e-12
+        assert 0.0 <= cmd.linear_m_s <= cfg.linear_speed_m_s
+
+
+def test_laser_ranges_follow_rep117():
+    n = len(sector_edges(CFG)) - 1
+    observed = np.zeros(n, bool)
+    observed[10:26] = True
+    occ = polar_histogram(contacts_at([0.7, 0.9], [2.0, 3.0]), observed, CFG)
+    ranges = occ.laser_ranges()
+    i = int(np.searchsorted(occ.sector_edges_rad, math.radians(2.0)) - 1)
+    assert ranges[i] == pytest.approx(0.7)
+    free = observed.copy()
+    free[i] = False
+    assert np.all(np.isposinf(ranges[free]))
+    assert np.all(np.isnan(ranges[~observed]))
+    assert ranges.dtype == np.float32 and len(ranges) == 36
