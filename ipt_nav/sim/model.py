@@ -1,0 +1,338 @@
+"""MuJoCo model of a world and a Pioneer-3DX-like robot, and the simulator.
+
+The robot's body frame is base_link (REP-103, origin on the floor midway
+between the wheels). Wheel velocity servos take (v, w) commands; wheel
+odometry integrates the simulated encoder angles with seeded noise and is kept
+apart from the true pose. Every physics step checks for contacts between the
+robot and an obstacle (walls included).
+"""
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Dict, List, Tuple
+
+import cv2
+import numpy as np
+
+from ipt_nav.camera import Intrinsics, mount_rotation, mount_translation
+from ipt_nav.config import Config
+from ipt_nav.sim.textures import make_texture
+from ipt_nav.sim.world import Item, Surface, World, irregular_vertices, wall_box
+
+os.environ.setdefault('MUJOCO_GL', 'egl')
+import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
+
+# Pioneer-3DX-like dimensions [m] and masses [kg].
+WHEEL_RADIUS_M = 0.0975
+TRACK_M = 0.33
+CHASSIS_LENGTH_M = 0.455
+CHASSIS_WIDTH_M = 0.28
+ROBOT_WIDTH_M = 0.38
+_WHEEL_HALF_WIDTH_M = 0.0235
+_CASTER_RADIUS_M = 0.04
+_CASTER_X_M = -0.2
+
+LABEL_UNKNOWN, LABEL_FLOOR, LABEL_OBSTACLE = 0, 1, 2
+GROUP_FLOOR, GROUP_OBSTACLE, GROUP_FLAT, GROUP_ROBOT = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Simulator settings that are not pipeline parameters.
+
+    The camera mount and lens come from :class:`ipt_nav.config.Config`
+    (``camera_*``, ``focal_length_mm``, ``pixel_size_um``, ``downsample_factor``).
+    """
+
+    width_px: int = 256             # delivered image width [px]
+    height_px: int = 192            # delivered image height [px]
+    render_factor: int = 4          # colour is rendered this many times larger, then
+    #                                 area-downsampled (4: the paper's 1024x768 sensor)
+    camera_rate_hz: float = 5.0     # image rate [Hz]
+    timestep_s: float = 0.002       # physics step [s]
+    odom_noise_frac: float = 0.02   # std of the relative error of each wheel increment [-]
+    odom_bias_frac: float = 0.003   # std of a constant per-wheel scale error [-]
+    shadows: bool = True            # render shadows of lights that cast them
+    reflections: bool = True        # render floor reflections
+    msaa_samples: int = 0           # multisampling of the colour render [-]
+    seed: int = 0                   # odometry noise seed
+
+    def __post_init__(self):
+        checks = ((self.width_px >= 16 and self.height_px >= 16, 'image of at least 16x16 px'),
+                  (1 <= self.render_factor <= 8, 'render_factor in [1, 8]'),
+                  (0.1 <= self.camera_rate_hz <= 100.0, 'camera_rate_hz in [0.1, 100]'),
+                  (1e-4 <= self.timestep_s <= 0.01, 'timestep_s in [1e-4, 0.01]'),
+                  (self.odom_noise_frac >= 0 and self.odom_bias_frac >= 0,
+                   'non-negative odometry noise'),
+                  (self.msaa_samples in (0, 2, 4, 8), 'msaa_samples one of 0, 2, 4, 8'))
+        for ok, what in checks:
+            if not ok:
+                raise ValueError(f'SimOptions: expected {what}')
+
+
+def sim_intrinsics(cfg: Config, options: SimOptions) -> Intrinsics:
+    """Intrinsics of the delivered image: the lens of ``cfg``, centred principal point.
+
+    MuJoCo's symmetric frustum puts the principal point at ((W-1)/2, (H-1)/2)
+    in pixel-centre coordinates; no lens distortion is simulated.
+    """
+    w, h = options.width_px, options.height_px
+    f_px = cfg.focal_length_mm / (cfg.pixel_size_um * 1e-3 * cfg.downsample_factor)
+    K = np.array([[f_px, 0.0, (w - 1) / 2.0], [0.0, f_px, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
+    return Intrinsics(K, np.zeros(5), w, h)
+
+
+# ---------------------------------------------------------------- MJCF
+
+
+def _vec(values) -> str:
+    return ' '.join(f'{float(v):.6g}' for v in values)
+
+
+class _Assets:
+    """Collects textures (PNG bytes) and materials while the XML is written."""
+
+    def __init__(self):
+        self.files: Dict[str, bytes] = {}
+        self.xml: List[str] = []
+
+    def material(self, name: str, surface: Surface, cube: bool) -> str:
+        attrs = (f'specular="{surface.specular:.3g}" shininess="{surface.shininess:.3g}" '
+                 f'reflectance="{surface.reflectance:.3g}"')
+        if surface.texture == 'plain':
+            self.xml.append(f'<material name="{name}" rgba="{_vec(surface.color)} 1" {attrs}/>')
+            return name
+        png = cv2.imencode('.png', make_texture(surface.texture, surface.color,
+                                                surface.seed)[..., ::-1])[1].tobytes()
+        self.files[name + '.png'] = png
+        kind = 'cube' if cube else '2d'
+        rep = 1.0 / surface.scale_m
+        self.xml.append(f'<texture name="{name}" type="{kind}" file="{name}.png"/>')
+        self.xml.append(f'<material name="{name}" texture="{name}" texuniform="true" '
+                        f'texrepeat="{rep:.4g} {rep:.4g}" {attrs}/>')
+        return name
+
+
+def _obstacle_xml(item: Item, name: str, assets: _Assets) -> str:
+    mat = assets.material(name, item.surface, cube=True)
+    common = (f'name="{name}" material="{mat}" group="{GROUP_OBSTACLE}" '
+              'contype="1" conaffinity="1"')
+    if item.kind == 'box':
+        return (f'<geom {common} type="box" size="{_vec(np.array(item.size) / 2)}" '
+                f'pos="{_vec((*item.pos, item.size[2] / 2))}" euler="0 0 {item.yaw_rad:.6g}"/>')
+    if item.kind == 'cylinder':
+        return (f'<geom {common} type="cylinder" size="{item.radius:.6g} {item.height / 2:.6g}" '
+                f'pos="{_vec((*item.pos, item.height / 2))}"/>')
+    if item.kind == 'wall':
+        centre, length, yaw = wall_box(item)
+        size = (length / 2, item.thickness / 2, item.height / 2)
+        return (f'<geom {common} type="box" size="{_vec(size)}" '
+                f'pos="{_vec((*centre, item.height / 2))}" euler="0 0 {yaw:.6g}"/>')
+    verts = irregular_vertices(item) - np.array([item.pos[0], item.pos[1], 0.0])
+    assets.xml.append(f'<mesh name="{name}_mesh" vertex="{_vec(verts.ravel())}"/>')
+    return f'<geom {common} type="mesh" mesh="{name}_mesh" pos="{_vec((*item.pos, 0))}"/>'
+
+
+def _flat_xml(item: Item, name: str, assets: _Assets) -> str:
+    mat = assets.material(name, item.surface, cube=False)
+    size = np.array(item.size) / 2
+    return (f'<geom name="{name}" type="box" material="{mat}" group="{GROUP_FLAT}" '
+            f'contype="0" conaffinity="0" size="{_vec(size)}" '
+            f'pos="{_vec((*item.pos, size[2]))}" euler="0 0 {item.yaw_rad:.6g}"/>')
+
+
+def _camera_xml(cfg: Config, options: SimOptions) -> str:
+    R = mount_rotation(cfg)          # optical (x right, y down, z forward) -> base_link
+    # MuJoCo cameras look along -z with +y up: x_mj = x_opt, y_mj = -y_opt.
+    intr = sim_intrinsics(cfg, options)
+    fovy = math.degrees(2.0 * math.atan(options.height_px / 2.0 / intr.K[1, 1]))
+    return (f'<camera name="camera" pos="{_vec(mount_translation(cfg))}" '
+            f'xyaxes="{_vec(R[:, 0])} {_vec(-R[:, 1])}" fovy="{fovy:.8g}"/>')
+
+
+def _robot_xml(world: World, cfg: Config, options: SimOptions) -> str:
+    x, y, yaw = world.start
+    r, hw = WHEEL_RADIUS_M, _WHEEL_HALF_WIDTH_M
+    rob = f'group="{GROUP_ROBOT}" contype="1" conaffinity="1"'
+    wheels = ''.join(
+        f'<body name="wheel_{side}" pos="0 {sign * TRACK_M / 2:.6g} {r:.6g}">'
+        f'<joint name="wheel_{side}" type="hinge" axis="0 1 0" armature="0.01" damping="0.01"/>'
+        f'<geom name="wheel_{side}" {rob} type="cylinder" size="{r:.6g} {hw:.6g}" '
+        f'euler="{math.pi / 2:.6g} 0 0" mass="0.5" rgba="0.1 0.1 0.1 1" friction="1.2"/>'
+        '</body>' for side, sign in (('left', 1), ('right', -1)))
+    return (
+        f'<body name="base_link" pos="{x:.6g} {y:.6g} 0" euler="0 0 {yaw:.6g}">'
+        '<freejoint name="base"/>'
+        f'<geom name="chassis" {rob} type="box" mass="9" rgba="0.7 0.1 0.1 1" '
+        f'size="{CHASSIS_LENGTH_M / 2:.6g} {CHASSIS_WIDTH_M / 2:.6g} 0.08" pos="-0.04 0 0.16"/>'
+        f'<geom name="caster" {rob} type="sphere" size="{_CASTER_RADIUS_M}" mass="0.2" '
+        f'pos="{_CASTER_X_M} 0 {_CASTER_RADIUS_M}" condim="1" priority="1" '
+        'rgba="0.2 0.2 0.2 1"/>'
+        f'{_camera_xml(cfg, options)}{wheels}</body>')
+
+
+def build_mjcf(world: World, cfg: Config, options: SimOptions) -> Tuple[str, Dict[str, bytes]]:
+    """Return the MJCF XML of ``world`` with the robot, and its texture assets."""
+    assets = _Assets()
+    floor_mat = assets.material('floor', world.floor, cube=False)
+    bodies = [f'<geom name="floor" type="plane" material="{floor_mat}" group="{GROUP_FLOOR}" '
+              f'size="{world.size_m[0] / 2 + 0.2:.6g} {world.size_m[1] / 2 + 0.2:.6g} 0.1"/>']
+    bodies += [_obstacle_xml(o, f'obstacle{i}', assets) for i, o in enumerate(world.obstacles)]
+    bodies += [_obstacle_xml(o, f'wall{i}', assets) for i, o in enumerate(world.wall_items())]
+    bodies += [_flat_xml(f, f'flat{i}', assets) for i, f in enumerate(world.flat_items)]
+    for li in world.lights:
+        kind = 'directional' if li.directional else 'spot'
+        bodies.append(
+            f'<light type="{kind}" pos="{_vec(li.pos)}" dir="{_vec(li.dir)}" cutoff="85" '
+            f'exponent="1" diffuse="{_vec([li.diffuse] * 3)}" '
+            f'specular="{_vec([li.specular] * 3)}" castshadow="{str(li.shadows).lower()}"/>')
+    bodies.append(_robot_xml(world, cfg, options))
+    w, h = options.width_px * options.render_factor, options.height_px * options.render_factor
+    half_diag = 0.5 * math.hypot(*world.size_m) + 1.0
+    amb = world.ambient
+    xml = f"""<mujoco model="{world.name}">
+  <compiler angle="radian"/>
+  <option timestep="{options.timestep_s:.6g}" integrator="implicitfast"/>
+  <statistic extent="1" center="0 0 0.5"/>
+  <visual>
+    <global offwidth="{max(w, 640)}" offheight="{max(h, 480)}"/>
+    <quality shadowsize="4096" offsamples="{options.msaa_samples}"/>
+    <headlight ambient="{amb:.3g} {amb:.3g} {amb:.3g}" diffuse="0 0 0" specular="0 0 0"/>
+    <map znear="0.02" zfar="{4 * half_diag:.4g}" shadowclip="{2 * half_diag:.4g}"/>
+  </visual>
+  <asset>
+    {chr(10).join(assets.xml)}
+  </asset>
+  <worldbody>
+    {chr(10).join(bodies)}
+  </worldbody>
+  <actuator>
+    <velocity name="wheel_left" joint="wheel_left" kv="50" forcerange="-3 3"
+              forcelimited="true"/>
+    <velocity name="wheel_right" joint="wheel_right" kv="50" forcerange="-3 3"
+              forcelimited="true"/>
+  </actuator>
+</mujoco>
+"""
+    return xml, assets.files
+
+
+# ---------------------------------------------------------------- simulator
+
+
+class Simulator:
+    """The robot in a world: physics, wheel odometry, collisions, true camera pose.
+
+    Args:
+        world: the validated world.
+        cfg: pipeline config (camera mount and lens).
+        options: simulator settings.
+    """
+
+    def __init__(self, world: World, cfg: Config = Config(), options: SimOptions = SimOptions()):
+        self.world, self.cfg, self.options = world, cfg, options
+        xml, assets = build_mjcf(world, cfg, options)
+        self.model = mujoco.MjModel.from_xml_string(xml, assets=assets)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or ''  # noqa: E731
+        names = [name(i) for i in range(m.ngeom)]
+        self.geom_labels = np.array(
+            [LABEL_FLOOR if n == 'floor' or n.startswith('flat') else
+             LABEL_OBSTACLE if n.startswith(('obstacle', 'wall')) else LABEL_UNKNOWN
+             for n in names], np.uint8)
+        self._robot_geom = m.geom_group == GROUP_ROBOT
+        self._obstacle_geom = self.geom_labels == LABEL_OBSTACLE
+        self.camera_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, 'camera')
+        self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, 'base_link')
+        self._wheel_q = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
+                         for j in ('wheel_left', 'wheel_right')]
+        self._wheel_v = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
+                         for j in ('wheel_left', 'wheel_right')]
+        self._rng = np.random.default_rng(options.seed)
+        self._bias = 1.0 + options.odom_bias_frac * self._rng.standard_normal(2)
+        mujoco.mj_forward(m, self.data)
+        self._last_wheels = self.data.qpos[self._wheel_q].copy()
+        self.odom = tuple(world.start)     # odometry starts at the true start pose
+        self.command = (0.0, 0.0)
+        self.collisions = 0
+        self.collision_s = 0.0
+        self.in_collision = False
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def stamp_ns(self) -> int:
+        """Simulated time [ns]."""
+        return int(round(self.data.time * 1e9))
+
+    def set_command(self, linear_m_s: float, angular_rad_s: float) -> None:
+        """Set the (v [m/s], w [rad/s]) command, held until the next call."""
+        self.command = (float(linear_m_s), float(angular_rad_s))
+        v, w = self.command
+        self.data.ctrl[0] = (v - w * TRACK_M / 2.0) / WHEEL_RADIUS_M
+        self.data.ctrl[1] = (v + w * TRACK_M / 2.0) / WHEEL_RADIUS_M
+
+    def step(self, duration_s: float) -> None:
+        """Advance the physics by ``duration_s`` (rounded to whole steps)."""
+        for _ in range(max(1, int(round(duration_s / self.options.timestep_s)))):
+            mujoco.mj_step(self.model, self.data)
+            self._update_odometry()
+            self._check_contacts()
+
+    def _update_odometry(self) -> None:
+        wheels = self.data.qpos[self._wheel_q]
+        d_phi = wheels - self._last_wheels
+        self._last_wheels = wheels.copy()
+        noise = 1.0 + self.options.odom_noise_frac * self._rng.standard_normal(2)
+        d_left, d_right = WHEEL_RADIUS_M * d_phi * self._bias * noise
+        ds, dth = (d_left + d_right) / 2.0, (d_right - d_left) / TRACK_M
+        x, y, th = self.odom
+        mid = th + dth / 2.0
+        self.odom = (x + ds * math.cos(mid), y + ds * math.sin(mid),
+                     math.atan2(math.sin(th + dth), math.cos(th + dth)))
+
+    def _check_contacts(self) -> None:
+        d = self.data
+        touching = False
+        if d.ncon:
+            g = d.contact.geom[:d.ncon]
+            touching = bool(np.any((self._robot_geom[g[:, 0]] & self._obstacle_geom[g[:, 1]])
+                                   | (self._robot_geom[g[:, 1]] & self._obstacle_geom[g[:, 0]])))
+        if touching:
+            self.collision_s += self.options.timestep_s
+            if not self.in_collision:
+                self.collisions += 1
+        self.in_collision = touching
+
+    def true_pose(self) -> Tuple[float, float, float]:
+        """True base_link pose (x [m], y [m], yaw [rad]) in the world."""
+        pos = self.data.xpos[self._body]
+        R = self.data.xmat[self._body].reshape(3, 3)
+        return float(pos[0]), float(pos[1]), math.atan2(R[1, 0], R[0, 0])
+
+    def odom_twist(self) -> Tuple[float, float]:
+        """(v [m/s], w [rad/s]) from the wheel speeds (noise-free)."""
+        wl, wr = self.data.qvel[self._wheel_v] * WHEEL_RADIUS_M
+        return float((wl + wr) / 2.0), float((wr - wl) / TRACK_M)
+
+    def camera_pose(self) -> Tuple[np.ndarray, np.ndarray]:
+        """True camera pose: R_world_optical (3, 3) and the optical centre (3,) [m]."""
+        R_mj = self.data.cam_xmat[self.camera_id].reshape(3, 3)
+        return R_mj * np.array([1.0, -1.0, -1.0]), self.data.cam_xpos[self.camera_id].copy()
+
+    def ray_distance(self, bearing_rad: float, height_m: float = 0.1,
+                     max_m: float = 20.0) -> float:
+        """Distance [m] from base_link along a horizontal ray at ``bearing_rad`` to an obstacle."""
+        x, y, yaw = self.true_pose()
+        vec = np.array([math.cos(yaw + bearing_rad), math.sin(yaw + bearing_rad), 0.0])
+        geomgroup = np.zeros(6, np.uint8)
+        geomgroup[GROUP_OBSTACLE] = 1
+        geomid = np.zeros(1, np.int32)
+        dist = mujoco.mj_ray(self.model, self.data, np.array([x, y, height_m]), vec, geomgroup,
+                             1, -1, geomid)
+        return max_m if dist < 0 else min(dist, max_m)
