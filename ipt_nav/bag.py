@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Dict, Iterator, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from ipt_nav.camera import Intrinsics
@@ -47,17 +47,22 @@ class BagWriter:
     Args:
         path: bag directory to create (must not exist).
         storage: 'mcap' or 'sqlite3'.
+        compress: zstd-compress the mcap chunks (mcap only).
     """
 
-    def __init__(self, path: PathLike, storage: str = 'mcap'):
+    def __init__(self, path: PathLike, storage: str = 'mcap', compress: bool = False):
         if storage not in STORAGES:
             raise BagError(f"unknown bag storage {storage!r}; use {' or '.join(STORAGES)}")
+        if compress and storage != 'mcap':
+            raise BagError('compress needs mcap storage')
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f'{self.path} exists already; a bag is never overwritten')
         self.typestore = typestore()
         self._writer = Writer(self.path, version=Writer.VERSION_LATEST,
                               storage_plugin=STORAGES[storage])
+        if compress:
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._connections: Dict[str, object] = {}
 
     def __enter__(self) -> 'BagWriter':
