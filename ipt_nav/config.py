@@ -17,6 +17,7 @@ import yaml
 NODE_NAME = 'ipt_nav_node'
 
 DETECTORS = ('sift', 'orb', 'klt')
+CLASSIFIER_MODES = ('paper', 'signed')
 
 
 class ConfigError(ValueError):
@@ -102,6 +103,10 @@ class Config:
                                        1.0, 100.0)
 
     # Classification (Sections 3.2, 4.1, 6.2).
+    classifier_mode: str = param(
+        'paper', 'paper: |D| against beta (eq. 4); signed: the part of D pointing back along '
+        'the camera motion, which only points above the floor produce [-]',
+        choices=CLASSIFIER_MODES)
     beta_zone0_mm: float = param(21.0, 'Discrepancy threshold in image zone 0 [mm]',
                                  0.0, 10000.0)
     beta_zone1_mm: float = param(25.0, 'Discrepancy threshold in image zone 1 [mm]',

@@ -75,6 +75,24 @@ def discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray) -> np.ndarray:
     return 1000.0 * np.hypot(xy2[:, 0] - xy1[:, 0], xy2[:, 1] - xy1[:, 1])
 
 
+def signed_discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray, motion_xy: np.ndarray) -> np.ndarray:
+    """Component of the floor-projection shift that points against the camera motion.
+
+    A static point at height h projects onto the floor at C + (P - C) Z0 / (Z0 - h)
+    from a camera centre C at height Z0, so between two views its projection
+    moves by -(C2 - C1) h / (Z0 - h): backwards for points above the floor,
+    forwards for mirror images below it, not at all on the floor.
+
+    Args:
+        xy1, xy2: (N, 2) floor points from the first and second pose [m].
+        motion_xy: (2,) horizontal displacement of the optical centre [m].
+    Returns:
+        (N,) signed discrepancy [mm]; positive for points above the floor.
+    """
+    unit = np.asarray(motion_xy, np.float64) / max(float(np.hypot(*motion_xy)), 1e-12)
+    return -1000.0 * ((xy2 - xy1) @ unit)
+
+
 def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:
     """Express (N, 2) world floor points in base_link at ``pose`` [m]."""
     x, y, yaw = pose

@@ -19,7 +19,8 @@ from ipt_nav import classifier, edges, occupancy, steering
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
-from ipt_nav.geometry import Pose2D, backproject_to_floor, baseline_m, discrepancy_mm
+from ipt_nav.geometry import (Pose2D, backproject_to_floor, baseline_m, camera_pose,
+                              discrepancy_mm, signed_discrepancy_mm)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -58,6 +59,8 @@ class Features:
         uv, uv_prev: (N, 2) pixels in the newer and older frame [px].
         zone: (N,) int8 image zone 0..3.
         discrepancy_mm: (N,) D of eq. 4 [mm]; NaN above the horizon.
+        score_mm: (N,) the value compared with beta [mm]: D in 'paper' mode, the
+            signed discrepancy in 'signed' mode.
         label: (N,) int8: 1 obstacle, 0 ground, -1 unclassified.
     """
 
@@ -65,6 +68,7 @@ class Features:
     uv_prev: np.ndarray
     zone: np.ndarray
     discrepancy_mm: np.ndarray
+    score_mm: np.ndarray
     label: np.ndarray
 
     def count(self, label: int) -> int:
@@ -246,9 +250,14 @@ class Pipeline:
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
         xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, pose)
         d = discrepancy_mm(xy_prev, xy_cur)
+        if cfg.classifier_mode == 'signed':
+            motion = camera_pose(cam, pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
+            score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
+        else:
+            score = d
         zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), h, cfg)
-        label = classifier.classify(d, zone, cfg)
-        features = Features(matches.uv_cur, matches.uv_prev, zone, d, label)
+        label = classifier.classify(score, zone, cfg)
+        features = Features(matches.uv_cur, matches.uv_prev, zone, d, score, label)
         timings['classification'] = _ms(t)
 
         t = time.perf_counter()

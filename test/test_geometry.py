@@ -7,7 +7,8 @@ import pytest
 
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
-from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm
+from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm,
+                              signed_discrepancy_mm)
 
 PAPER = Config()
 
@@ -115,3 +116,20 @@ def test_camera_info_intrinsics_and_mount_offsets():
     # Rescaled CameraInfo for a half-size image.
     half = camera_model(cfg, 160, 120, intr)
     assert half.intrinsics.K[0, 0] == pytest.approx(150.0)
+
+
+@pytest.mark.parametrize('h', [0.1, -0.1])
+def test_signed_discrepancy_is_positive_above_and_negative_below_the_floor(h):
+    # Any motion, rotation included: the projection shifts by -(C2 - C1) h / (Z0 - h).
+    cam = paper_camera()
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.04, 0.01, 0.15)
+    pts = np.array([[1.2, 0.1, h], [1.6, 0.3, h]])
+    uv1, in1 = project_world(cam, pose1, pts)
+    uv2, in2 = project_world(cam, pose2, pts)
+    assert np.all(in1 & in2)
+    xy1 = backproject_to_floor(cam, uv1, pose1)[0]
+    xy2 = backproject_to_floor(cam, uv2, pose2)[0]
+    motion = camera_pose(cam, pose2)[1][:2] - camera_pose(cam, pose1)[1][:2]
+    expected = 1000 * np.hypot(*motion) * h / (0.43 - h)
+    np.testing.assert_allclose(signed_discrepancy_mm(xy1, xy2, motion), expected, rtol=1e-6)
+    np.testing.assert_allclose(discrepancy_mm(xy1, xy2), abs(expected), rtol=1e-6)

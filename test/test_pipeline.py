@@ -154,3 +154,15 @@ def test_featureless_pair_stops_with_a_reason():
     res = pipe.process(Frame(blank, 10**9, (0.05, 0.0, 0.0)))
     assert res.status == pipeline.TOO_FEW_FEATURES and res.command.stop
     assert 'fewer than' in res.reason
+
+
+def test_signed_mode_scores_box_points_positive():
+    _, res, r = run_pair(cfg=CFG.replace(classifier_mode='signed'))
+    f = res.features
+    truth = truth_at(r, f.uv)
+    below = f.zone < 3
+    assert np.median(f.score_mm[below & (truth == 2)]) > 20.0
+    assert np.mean(f.label[truth == 1] != OBSTACLE) >= 0.95
+    # Paper mode scores with |D| itself.
+    _, res, _ = run_pair()
+    np.testing.assert_array_equal(res.features.score_mm, res.features.discrepancy_mm)
