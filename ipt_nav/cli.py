@@ -12,8 +12,10 @@ from typing import List, Optional
 
 # Tool modules, imported only when the command line is parsed.
 TOOL_MODULES = (
+    'ipt_nav.config',
     'ipt_nav.replay',
     'ipt_nav.dmap',
+    'ipt_nav.evaluate',
 )
 
 

@@ -1,0 +1,87 @@
+"""The config schema, the shipped parameter file and parameter-file loading."""
+
+import math
+import os
+
+import pytest
+import yaml
+
+from ipt_nav import config
+from ipt_nav.config import Config, ConfigError, from_dict, load_params_file
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+YAML_PATH = os.path.join(ROOT, 'config', 'ipt_nav.yaml')
+
+
+def test_shipped_yaml_declares_every_parameter_at_its_default():
+    params = config.params_from_yaml(yaml.safe_load(open(YAML_PATH)))
+    names = {f.name for f in config.fields()}
+    assert set(params) == names
+    assert load_params_file(YAML_PATH) == Config()
+    with open(YAML_PATH) as stream:
+        assert stream.read() == config.to_params_yaml(), 'regenerate: ipt_nav params > ' \
+            'config/ipt_nav.yaml'
+
+
+def test_paper_values_are_the_defaults():
+    cfg = Config()
+    assert cfg.camera_height_m == 0.43 and cfg.roi_radius_m == 1.5
+    assert cfg.camera_pitch_rad == pytest.approx(0.157, abs=1e-3)
+    assert (cfg.edge_low, cfg.edge_high) == (40.0, 50.0)
+    assert cfg.beta_zone0_mm == 21.0 and (cfg.refine_low_mm, cfg.refine_high_mm) == (20.0, 85.0)
+    assert cfg.min_baseline_m == 0.031 and cfg.linear_speed_m_s == 0.04
+    assert (cfg.window_width_px, cfg.window_height_px) == (9, 15)
+
+
+def test_every_parameter_has_a_description_with_unit_and_a_range_or_choices():
+    for f in config.fields():
+        meta = f.metadata
+        assert meta['description'].endswith(']'), f.name
+        kind = type(f.default) if f.default is not f.default_factory else tuple
+        if kind in (int, float):
+            assert meta['low'] is not None and meta['high'] is not None, f.name
+            assert meta['low'] <= f.default <= meta['high'], f.name
+
+
+@pytest.mark.parametrize('values, message', [
+    ({'roi_radius_mm': 1.0}, "unknown parameter 'roi_radius_mm'"),
+    ({'roi_radius_m': 100.0}, 'roi_radius_m: 100.0 is out of range'),
+    ({'roi_radius_m': 'far'}, 'roi_radius_m: expected a number'),
+    ({'max_features': 1.5}, 'max_features: expected an integer'),
+    ({'detector': 'surf'}, "detector: 'surf' is not one of sift, orb, klt"),
+    ({'edge_low': 60.0}, 'edge_low must not exceed edge_high'),
+    ({'window_width_px': 8}, 'must be odd'),
+    ({'distortion_coeffs': [0.1, 0.2]}, 'needs 4, 5 or 8 values'),
+    ({'roi_radius_m': math.nan}, 'is not finite'),
+    ({'refine_enabled': 1}, 'expected true or false'),
+])
+def test_bad_values_are_rejected_with_the_key_named(values, message):
+    with pytest.raises(ConfigError, match=message.replace('[', r'\[').replace('(', r'\(')):
+        from_dict(values)
+
+
+def test_ints_are_accepted_for_floats_and_lists_for_arrays():
+    cfg = from_dict({'roi_radius_m': 2, 'distortion_coeffs': [0, 0, 0, 0, 0]})
+    assert cfg.roi_radius_m == 2.0 and isinstance(cfg.roi_radius_m, float)
+    assert cfg.distortion_coeffs == (0.0,) * 5
+
+
+def test_params_file_sections_and_errors(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    roi_radius_m: 2.0\n'
+                    'ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.8\n')
+    cfg = load_params_file(str(path))
+    assert (cfg.roi_radius_m, cfg.camera_height_m) == (2.0, 0.8)
+    over = load_params_file(str(path), base=Config(sector_deg=10.0))
+    assert over.sector_deg == 10.0
+    path.write_text('other_node:\n  ros__parameters:\n    x: 1\n')
+    with pytest.raises(ConfigError, match="no '/\\*\\*' or 'ipt_nav_node' section"):
+        load_params_file(str(path))
+    path.write_text('/**:\n  ros__parameters:\n    bogus_m: 1\n')
+    with pytest.raises(ConfigError, match="p.yaml: unknown parameter 'bogus_m'"):
+        load_params_file(str(path))
+    path.write_text('/**: [unclosed\n')
+    with pytest.raises(ConfigError, match='not valid YAML'):
+        load_params_file(str(path))
+    with pytest.raises(ConfigError, match='cannot read'):
+        load_params_file(str(tmp_path / 'missing.yaml'))

@@ -1,0 +1,50 @@
+"""Package hygiene: the core imports no ROS, the code passes flake8, the layout is complete."""
+
+import ast
+import glob
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROS_MODULES = {'rclpy', 'sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs',
+               'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces', 'rosbags', 'mujoco'}
+# Modules allowed to import ROS (node), rosbags (bag I/O) and mujoco (simulator).
+ALLOWED = {'node.py': {'rclpy', 'sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs',
+                       'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces'},
+           'bag.py': {'rosbags'}}
+
+
+def imported_roots(path):
+    tree = ast.parse(open(path, encoding='utf-8').read(), path)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name.split('.')[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module.split('.')[0]
+
+
+def test_core_modules_import_no_ros():
+    for path in glob.glob(os.path.join(ROOT, 'ipt_nav', '*.py')):
+        allowed = ALLOWED.get(os.path.basename(path), set())
+        bad = (set(imported_roots(path)) & ROS_MODULES) - allowed
+        assert not bad, f'{os.path.basename(path)} imports {sorted(bad)}'
+
+
+def test_sim_is_the_only_user_of_mujoco():
+    for path in glob.glob(os.path.join(ROOT, 'ipt_nav', '**', '*.py'), recursive=True):
+        if os.sep + 'sim' + os.sep in path:
+            continue
+        assert 'mujoco' not in set(imported_roots(path)), path
+
+
+def test_flake8_clean():
+    result = subprocess.run([sys.executable, '-m', 'flake8', 'ipt_nav', 'test', 'scripts',
+                             'setup.py'], cwd=ROOT, capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_required_layout():
+    for name in ('package.xml', 'setup.py', 'setup.cfg', 'ipt_nav', 'config', 'test', 'bags',
+                 'resource/ipt_nav', 'README.md', '.ci/run', 'config/ipt_nav.yaml'):
+        assert os.path.exists(os.path.join(ROOT, name)), name
