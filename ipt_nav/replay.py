@@ -1,0 +1,489 @@
+"""``ipt_nav replay``: run the pipeline offline over a rosbag2 bag and write its results.
+
+The bag holds camera images (sensor_msgs/Image or CompressedImage), optional
+CameraInfo and nav_msgs/Odometry. Each image gets the odometry pose
+interpolated at its stamp and goes through the same :class:`Pipeline` the
+node uses. Outputs in the output directory:
+
+- ``features.csv``: one row per matched feature of the newer frame of every
+  processed pair (``stamp_ns,u,v,zone,discrepancy_mm,label,prev_stamp_ns,
+  u_prev,v_prev``); pixels in that image, discrepancy empty where undefined.
+- ``steering.csv``: one row per frame that reached the pipeline.
+- ``debug/frame_<stamp_ns>.png``: annotated frames (every K-th processed pair).
+- ``summary.json``: counts, timings and the configuration used.
+"""
+
+import argparse
+import collections
+import csv
+import json
+import math
+import os
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Counter, Dict, Iterator, List, Optional, TextIO, Tuple
+
+import cv2
+import numpy as np
+
+from ipt_nav import draw
+from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, ODOMETRY_TYPE,
+                         BagError, BagReader)
+from ipt_nav.camera import Intrinsics
+from ipt_nav.config import Config, ConfigError, load_params_file
+from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsics,
+                              image_to_array, odometry_to_pose)
+from ipt_nav.odometry import OdometryBuffer
+from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
+
+PROG = 'ipt_nav replay'
+PACKAGE = 'ipt_nav'
+DEFAULT_OUT = os.path.join('out', 'replay')
+
+FEATURE_COLUMNS = ('stamp_ns', 'u', 'v', 'zone', 'discrepancy_mm', 'label', 'prev_stamp_ns',
+                   'u_prev', 'v_prev')
+STEERING_COLUMNS = ('stamp_ns', 'status', 'steer_angle_rad', 'linear_m_s', 'angular_rad_s',
+                    'stop', 'n_features', 'n_obstacle', 'n_ground', 'n_unclassified',
+                    'n_contacts', 'n_contacts_roi', 'baseline_m', 'process_ms', 'reason')
+
+_DECODERS = {IMAGE_TYPE: image_to_array, COMPRESSED_IMAGE_TYPE: compressed_image_to_array}
+# label -> name, indexed by label + 1 (labels are -1, 0, 1).
+_LABEL_TEXT = np.array([LABEL_NAMES[k] for k in (-1, 0, 1)])
+
+
+class ReplayError(Exception):
+    """The bag has nothing the pipeline can use; the message is one line."""
+
+
+def default_params_path() -> Optional[Path]:
+    """Return the package's ``config/ipt_nav.yaml``, or None when it cannot be found.
+
+    Looked for next to the source tree (a checkout or an editable install),
+    then under ``share/ipt_nav/config`` of the install prefix that holds this
+    module (colcon), of ``sys.prefix`` (pip) and of every ``AMENT_PREFIX_PATH``
+    entry.
+    """
+    here = Path(__file__).resolve()
+    candidates = [here.parent.parent / 'config' / 'ipt_nav.yaml']
+    prefixes = [here.parents[4]] if len(here.parents) > 4 else []
+    prefixes.append(Path(sys.prefix))
+    prefixes += [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    candidates += [p / 'share' / PACKAGE / 'config' / 'ipt_nav.yaml' for p in prefixes]
+    return next((p for p in candidates if p.is_file()), None)
+
+
+def load_config(params_path: Optional[str] = None) -> Tuple[Config, Optional[Path]]:
+    """Return the package defaults overlaid with ``params_path``, and the defaults file used.
+
+    Raises:
+        ConfigError: a bad file or key (named).
+    """
+    defaults = default_params_path()
+    cfg = load_params_file(str(defaults)) if defaults is not None else Config()
+    if params_path is not None:
+        cfg = load_params_file(params_path, base=cfg)
+    return cfg, defaults
+
+
+@dataclass(frozen=True)
+class Topics:
+    """Topic names read from the bag."""
+
+    image: str = '/camera/image_raw'
+    camera_info: str = '/camera/camera_info'
+    odom: str = '/odom'
+
+
+@dataclass
+class FrameStats:
+    """What happened to the images read by :func:`bag_frames`."""
+
+    images_read: int = 0
+    frames_yielded: int = 0
+    skipped_no_odometry: int = 0
+    bad_images: Counter[str] = field(default_factory=collections.Counter)
+    odometry_messages: int = 0
+    odometry_span_ns: Optional[Tuple[int, int]] = None
+    image_span_ns: Optional[Tuple[int, int]] = None
+    camera_info_messages: int = 0
+    camera_info_errors: Counter[str] = field(default_factory=collections.Counter)
+    intrinsics: Optional[Intrinsics] = None
+
+
+def _extend(span: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int]:
+    return (stamp_ns, stamp_ns) if span is None else (min(span[0], stamp_ns),
+                                                      max(span[1], stamp_ns))
+
+
+def load_odometry(reader: BagReader, topic: str, stats: FrameStats) -> OdometryBuffer:
+    """Read every odometry message of ``topic`` into one buffer.
+
+    Raises:
+        BagError: the topic is missing, has another type or holds no message.
+    """
+    reader.require_topic(topic, ODOMETRY_TYPE)
+    odometry = OdometryBuffer(history_s=math.inf)
+    for item in reader.messages([topic]):
+        stamp_ns, x, y, yaw = odometry_to_pose(item.msg)
+        odometry.add(item.stamp_ns if stamp_ns == 0 else stamp_ns, x, y, yaw)
+        stats.odometry_messages += 1
+    if not len(odometry):
+        raise BagError(f'topic {topic} holds no odometry message')
+    stats.odometry_span_ns = (odometry.oldest_stamp_ns, odometry.latest_stamp_ns)
+    return odometry
+
+
+def _same_intrinsics(a: Optional[Intrinsics], b: Optional[Intrinsics]) -> bool:
+    if a is None or b is None:
+        return a is b
+    return (a.width, a.height) == (b.width, b.height) and np.array_equal(a.K, b.K) \
+        and np.array_equal(a.dist, b.dist)
+
+
+def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats,
+               max_images: Optional[int] = None) -> Iterator[Tuple[Frame, Optional[Intrinsics]]]:
+    """Yield each decodable image of the bag with its pose, in recording order.
+
+    Odometry is read first, in full; the pose of each image is interpolated
+    at its stamp (:meth:`OdometryBuffer.pose_at` with ``cfg.odom_tolerance_s``).
+    Images without odometry that close, and images that cannot be decoded,
+    are counted in ``stats`` and skipped. CameraInfo (when present and
+    ``cfg.use_camera_info``) gives the intrinsics of the images after it.
+
+    Yields:
+        ``(frame, intrinsics)``: intrinsics from the latest valid CameraInfo
+        before the image, or None (then the lens parameters apply). The same
+        object is yielded until the calibration changes.
+    Raises:
+        BagError: a missing or mistyped topic, or a damaged file.
+    """
+    odometry = load_odometry(reader, topics.odom, stats)
+    image_type = reader.topics.get(topics.image)
+    if image_type not in _DECODERS:
+        reader.require_topic(topics.image)
+        raise BagError(f'topic {topics.image} has type {image_type}, expected '
+                       f'{IMAGE_TYPE} or {COMPRESSED_IMAGE_TYPE}')
+    decode = _DECODERS[image_type]
+    wanted = [topics.image]
+    if cfg.use_camera_info and topics.camera_info in reader.topics:
+        reader.require_topic(topics.camera_info, CAMERA_INFO_TYPE)
+        wanted.append(topics.camera_info)
+    for item in reader.messages(wanted):
+        if item.topic == topics.camera_info:
+            stats.camera_info_messages += 1
+            try:
+                intrinsics = camera_info_to_intrinsics(item.msg)
+            except ValueError as exc:
+                stats.camera_info_errors[str(exc)] += 1
+                continue
+            if not _same_intrinsics(intrinsics, stats.intrinsics):
+                stats.intrinsics = intrinsics
+            continue
+        if max_images is not None and stats.images_read >= max_images:
+            return
+        stats.images_read += 1
+        stats.image_span_ns = _extend(stats.image_span_ns, item.stamp_ns)
+        pose = odometry.pose_at(item.stamp_ns, cfg.odom_tolerance_s)
+        if pose is None:
+            stats.skipped_no_odometry += 1
+            continue
+        try:
+            image = decode(item.msg)
+        except ValueError as exc:
+            stats.bad_images[str(exc)] += 1
+            continue
+        stats.frames_yielded += 1
+        yield Frame(image, item.stamp_ns, pose), stats.intrinsics
+
+
+def _text_column(values: np.ndarray, fmt: str) -> np.ndarray:
+    """Format a numeric column; non-finite values become empty strings."""
+    values = np.asarray(values, dtype=np.float64)
+    text = np.char.mod(fmt, values).astype(object)
+    text[~np.isfinite(values)] = ''
+    return text
+
+
+def feature_rows(res: FrameResult) -> str:
+    """Return the features.csv lines (newline-terminated) of one processed pair."""
+    feats = res.features
+    n = len(feats.uv)
+    if n == 0:
+        return ''
+    columns = [
+        np.full(n, str(res.stamp_ns), dtype=object),
+        _text_column(feats.uv[:, 0], '%.3f'),
+        _text_column(feats.uv[:, 1], '%.3f'),
+        np.char.mod('%d', feats.zone).astype(object),
+        _text_column(feats.discrepancy_mm, '%.3f'),
+        _LABEL_TEXT[feats.label.astype(np.int64) + 1].astype(object),
+        np.full(n, '' if res.prev_stamp_ns is None else str(res.prev_stamp_ns), dtype=object),
+        _text_column(feats.uv_prev[:, 0], '%.3f'),
+        _text_column(feats.uv_prev[:, 1], '%.3f'),
+    ]
+    lines = columns[0]
+    for column in columns[1:]:
+        lines = lines + ',' + column
+    return '\n'.join(lines) + '\n'
+
+
+def steering_row(res: FrameResult, process_ms: float) -> List[object]:
+    """Return the steering.csv row of one frame (see :data:`STEERING_COLUMNS`)."""
+    feats, contacts, steer = res.features, res.contacts, res.steering
+    angle = '' if steer is None or steer.stop else f'{steer.angle_rad:.6f}'
+    counts = [0, 0, 0, 0] if feats is None else [
+        len(feats.label), feats.count(1), feats.count(0), feats.count(-1)]
+    n_contacts = (0, 0) if contacts is None else (len(contacts.uv),
+                                                  int(np.count_nonzero(contacts.in_roi)))
+    cmd = res.command
+    return [res.stamp_ns, res.status, angle, f'{cmd.linear_m_s:.6f}',
+            f'{cmd.angular_rad_s:.6f}', int(cmd.stop), *counts, *n_contacts,
+            f'{res.baseline_m:.6f}', f'{process_ms:.3f}', res.reason]
+
+
+class _Progress:
+    """A counter line on stderr: rewritten in place on a terminal, every 10 % otherwise."""
+
+    def __init__(self, total: int, stream: Optional[TextIO]):
+        self.total = max(total, 1)
+        self.stream = stream
+        self.tty = stream is not None and stream.isatty()
+        self._last_time = 0.0
+        self._last_decile = 0
+        self._last_line = ''
+
+    def update(self, images: int, pairs: int, final: bool = False) -> None:
+        """Show the counts (throttled); ``final`` ends the line."""
+        if self.stream is None:
+            return
+        line = f'{PROG}: {images}/{self.total} images, {pairs} pairs processed'
+        if self.tty:
+            now = time.monotonic()
+            if final or now - self._last_time >= 0.2:
+                self._last_time = now
+                self.stream.write('\r' + line + ('\n' if final else ''))
+                self.stream.flush()
+            return
+        decile = 10 * images // self.total
+        if (final or decile > self._last_decile) and line != self._last_line:
+            self._last_decile = decile
+            self._last_line = line
+            self.stream.write(line + '\n')
+            self.stream.flush()
+
+
+def _ms_stats(values: List[float]) -> Dict[str, Optional[float]]:
+    if not values:
+        return {'mean': None, 'median': None, 'max': None}
+    return {'mean': statistics.fmean(values), 'median': statistics.median(values),
+            'max': max(values)}
+
+
+def _intrinsics_dict(intr: Optional[Intrinsics]) -> Optional[Dict[str, object]]:
+    if intr is None:
+        return None
+    return {'K': np.asarray(intr.K).tolist(), 'dist': np.asarray(intr.dist).tolist(),
+            'width': intr.width, 'height': intr.height}
+
+
+def _no_frame_reason(stats: FrameStats, topics: Topics, cfg: Config) -> str:
+    """One line explaining why no image reached the pipeline."""
+    if stats.images_read == 0:
+        return f'topic {topics.image} holds no image'
+    if stats.bad_images and not stats.skipped_no_odometry:
+        reason, _ = stats.bad_images.most_common(1)[0]
+        return f'none of the {stats.images_read} images could be decoded: {reason}'
+    odo, img = stats.odometry_span_ns, stats.image_span_ns
+    return (f'no odometry within {cfg.odom_tolerance_s:g} s of any of the '
+            f'{stats.images_read} images (odometry stamps {odo[0] * 1e-9:.3f}-'
+            f'{odo[1] * 1e-9:.3f} s, images {img[0] * 1e-9:.3f}-{img[1] * 1e-9:.3f} s)')
+
+
+def _clear_debug_frames(debug_dir: Path) -> None:
+    """Remove debug frames of an earlier run so the directory shows this run only."""
+    for old in debug_dir.glob('frame_*.png'):
+        old.unlink()
+
+
+def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
+           max_frames: Optional[int] = None, debug_every: int = 1,
+           progress: Optional[TextIO] = None, params_files: Tuple[str, ...] = ()) -> dict:
+    """Replay a bag through the pipeline, write the outputs and return the summary.
+
+    Args:
+        bag_path: bag directory or storage file.
+        cfg: configuration of the pipeline.
+        out_dir: output directory (created; earlier outputs are replaced).
+        topics: topic names.
+        max_frames: stop after this many images (None: all).
+        debug_every: write the debug image of every K-th processed pair (0: none).
+        progress: stream for the progress line (None: silent).
+        params_files: parameter files that made ``cfg`` (defaults first), for the summary.
+    Returns:
+        The dictionary written to ``summary.json``.
+    Raises:
+        BagError: the bag cannot be read (missing topic, wrong type, damage).
+        ReplayError: no image reached the pipeline (after writing the outputs).
+        OSError: the outputs cannot be written.
+    """
+    out = Path(out_dir)
+    debug_dir = out / 'debug'
+    stats = FrameStats()
+    statuses: Counter[str] = collections.Counter()
+    labels: Counter[str] = collections.Counter({name: 0 for name in LABEL_NAMES.values()})
+    process_ms: List[float] = []
+    stage_ms: Dict[str, List[float]] = collections.defaultdict(list)
+    pairs = contacts = debug_written = 0
+    pipe = Pipeline(cfg)
+    with BagReader(bag_path) as reader:
+        total = reader.message_counts.get(topics.image, 0)
+        if max_frames is not None:
+            total = min(total, max_frames)
+        meter = _Progress(total, progress)
+        frames = bag_frames(reader, topics, cfg, stats, max_frames)
+        out.mkdir(parents=True, exist_ok=True)
+        if debug_every > 0:
+            debug_dir.mkdir(exist_ok=True)
+            _clear_debug_frames(debug_dir)
+        with open(out / 'features.csv', 'w', encoding='utf-8', newline='') as feat_file, \
+                open(out / 'steering.csv', 'w', encoding='utf-8', newline='') as steer_file:
+            feat_file.write(','.join(FEATURE_COLUMNS) + '\n')
+            steer_csv = csv.writer(steer_file, lineterminator='\n')
+            steer_csv.writerow(STEERING_COLUMNS)
+            for frame, intrinsics in frames:
+                pipe.set_intrinsics(intrinsics)
+                t0 = time.perf_counter()
+                res = pipe.process(frame)
+                elapsed_ms = 1000.0 * (time.perf_counter() - t0)
+                process_ms.append(elapsed_ms)
+                for stage, ms in res.timings_ms.items():
+                    stage_ms[stage].append(ms)
+                statuses[res.status] += 1
+                steer_csv.writerow(steering_row(res, elapsed_ms))
+                if res.processed:
+                    pairs += 1
+                    feat_file.write(feature_rows(res))
+                    labels.update({name: res.features.count(k)
+                                   for k, name in LABEL_NAMES.items()})
+                    contacts += 0 if res.contacts is None else len(res.contacts.uv)
+                    if debug_every > 0 and (pairs - 1) % debug_every == 0:
+                        path = debug_dir / f'frame_{res.stamp_ns}.png'
+                        if not cv2.imwrite(str(path), draw.debug_image(res, frame.image)):
+                            raise OSError(f'cannot write {path}')
+                        debug_written += 1
+                meter.update(stats.images_read, pairs)
+        meter.update(stats.images_read, pairs, final=True)
+        bag_topics = {t: {'type': reader.topics[t], 'messages': reader.message_counts[t]}
+                      for t in sorted(reader.topics)}
+    summary = {
+        'bag': str(bag_path),
+        'topics_used': {'image': topics.image, 'camera_info': topics.camera_info,
+                        'odom': topics.odom},
+        'bag_topics': bag_topics,
+        'params_files': list(params_files),
+        'images_read': stats.images_read,
+        'frames_to_pipeline': stats.frames_yielded,
+        'pairs_processed': pairs,
+        'skipped_no_odometry': stats.skipped_no_odometry,
+        'bad_images': sum(stats.bad_images.values()),
+        'bad_image_reasons': dict(stats.bad_images),
+        'odometry_messages': stats.odometry_messages,
+        'camera_info_messages': stats.camera_info_messages,
+        'camera_info_errors': dict(stats.camera_info_errors),
+        'intrinsics_from_camera_info': _intrinsics_dict(stats.intrinsics),
+        'statuses': dict(statuses),
+        'labels': dict(labels),
+        'contacts': contacts,
+        'debug_images': debug_written,
+        'process_ms': _ms_stats(process_ms),
+        'stage_ms_mean': {k: statistics.fmean(v) for k, v in stage_ms.items()},
+        'config': cfg.to_dict(),
+    }
+    if stats.frames_yielded == 0:
+        summary['error'] = _no_frame_reason(stats, topics, cfg)
+    with open(out / 'summary.json', 'w', encoding='utf-8') as stream:
+        json.dump(summary, stream, indent=2)
+        stream.write('\n')
+    if 'error' in summary:
+        raise ReplayError(summary['error'])
+    return summary
+
+
+def _warnings(summary: dict, cfg: Config) -> List[str]:
+    notes = []
+    n = summary['images_read']
+    if summary['skipped_no_odometry']:
+        notes.append(f"{summary['skipped_no_odometry']} of {n} images skipped: no odometry "
+                     f'within {cfg.odom_tolerance_s:g} s')
+    for reason, count in summary['bad_image_reasons'].items():
+        notes.append(f'{count} of {n} images skipped: {reason}')
+    for reason, count in summary['camera_info_errors'].items():
+        notes.append(f'{count} CameraInfo messages ignored: {reason}')
+    return notes
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f'expected a positive integer, got {text}')
+    return value
+
+
+def _natural_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'expected an integer >= 0, got {text}')
+    return value
+
+
+def add_parser(subparsers) -> None:
+    """Register the ``replay`` sub-command."""
+    parser = subparsers.add_parser(
+        'replay', help='run the pipeline over a rosbag2 bag and write CSV, PNG and JSON',
+        description='Replay a rosbag2 bag (sqlite3 or mcap) through the IPT pipeline: each '
+                    'image with the odometry pose interpolated at its stamp. Writes '
+                    'features.csv, steering.csv, debug/frame_<stamp_ns>.png and summary.json.')
+    parser.add_argument('bag', help='bag directory (or its .mcap/.db3 file)')
+    parser.add_argument('--params', metavar='YAML',
+                        help='ROS 2 parameter file over the defaults of config/ipt_nav.yaml')
+    parser.add_argument('--out', metavar='DIR', default=DEFAULT_OUT,
+                        help='output directory (default: %(default)s)')
+    parser.add_argument('--image-topic', default=Topics.image,
+                        help='sensor_msgs/Image or CompressedImage topic (default: %(default)s)')
+    parser.add_argument('--camera-info-topic', default=Topics.camera_info,
+                        help='optional sensor_msgs/CameraInfo topic (default: %(default)s)')
+    parser.add_argument('--odom-topic', default=Topics.odom,
+                        help='nav_msgs/Odometry topic (default: %(default)s)')
+    parser.add_argument('--max-frames', type=_positive_int, metavar='N',
+                        help='stop after N images')
+    parser.add_argument('--debug-every', type=_natural_int, default=1, metavar='K',
+                        help='write the debug image of every K-th processed pair; 0 for none '
+                             '(default: %(default)s)')
+    parser.add_argument('--quiet', action='store_true',
+                        help='no progress line, warnings or final report')
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``ipt_nav replay``; return the exit code (2 on a bad bag or parameter file)."""
+    stderr = None if args.quiet else sys.stderr
+    try:
+        cfg, defaults = load_config(args.params)
+        topics = Topics(args.image_topic, args.camera_info_topic, args.odom_topic)
+        summary = replay(args.bag, cfg, args.out, topics, args.max_frames, args.debug_every,
+                         stderr, tuple(str(p) for p in (defaults, args.params) if p))
+    except (BagError, ConfigError, ReplayError, OSError) as exc:
+        print(f'{PROG}: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f'{PROG}: interrupted', file=sys.stderr)
+        return 130
+    if stderr is not None:
+        for note in _warnings(summary, cfg):
+            print(f'{PROG}: warning: {note}', file=stderr)
+        print(f"{PROG}: {summary['images_read']} images, {summary['pairs_processed']} pairs "
+              f"processed, results in {args.out}", file=stderr)
+    return 0

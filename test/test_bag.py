@@ -1,0 +1,155 @@
+"""rosbag2 I/O without ROS: round trips in mcap and sqlite3, and one-line BagErrors."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bagutil import texture
+from ipt_nav.bag import (CAMERA_INFO_TYPE, CLOCK_TYPE, IMAGE_TYPE, ODOMETRY_TYPE, BagError,
+                         BagReader, BagWriter)
+from ipt_nav.camera import Intrinsics
+from ipt_nav.messages import camera_info_to_intrinsics, image_to_array, odometry_to_pose
+
+S = 1_000_000_000
+T0 = 1_700_000_000 * S
+INTR = Intrinsics(np.array([[210.0, 0.0, 127.5], [0.0, 205.0, 95.0], [0.0, 0.0, 1.0]]),
+                  np.array([0.01, -0.02, 0.001, 0.0, 0.003]), 64, 48)
+ENCODINGS = ('mono8', 'bgr8', 'rgb8')
+
+
+def images():
+    return [texture((48, 64), 1), texture((48, 64, 3), 2), texture((48, 64, 3), 3)]
+
+
+def write_bag(path, storage):
+    with BagWriter(path, storage=storage) as writer:
+        writer.write_camera_info('/camera/camera_info', T0, INTR)
+        for i, (encoding, image) in enumerate(zip(ENCODINGS, images())):
+            t = T0 + i * S // 10
+            writer.write_clock(t)
+            writer.write_odometry('/odom', t, (0.1 * i, -0.2 * i, 3.0 - 2.0 * i),
+                                  twist=(0.5, -0.1))
+            writer.write_image('/camera/image_raw', t + 1, image, encoding)
+
+
+def storage_file(path):
+    return next(p for p in path.iterdir() if p.suffix in ('.mcap', '.db3'))
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_round_trip(tmp_path, storage):
+    path = tmp_path / 'bag'
+    write_bag(path, storage)
+    with BagReader(path) as reader:
+        assert reader.topics == {'/camera/camera_info': CAMERA_INFO_TYPE, '/clock': CLOCK_TYPE,
+                                 '/odom': ODOMETRY_TYPE, '/camera/image_raw': IMAGE_TYPE}
+        assert reader.message_counts == {'/camera/camera_info': 1, '/clock': 3, '/odom': 3,
+                                         '/camera/image_raw': 3}
+        msgs = list(reader.messages(['/camera/image_raw', '/odom', '/camera/camera_info']))
+        clocks = list(reader.messages(['/clock']))
+    assert [m.topic for m in msgs] == ['/camera/camera_info'] + ['/odom', '/camera/image_raw'] * 3
+    assert all(m.stamp_ns == m.log_time_ns for m in msgs)
+    log_times = [m.log_time_ns for m in msgs]
+    assert log_times == sorted(log_times)
+
+    intr = camera_info_to_intrinsics(msgs[0].msg)
+    np.testing.assert_array_equal(intr.K, INTR.K)
+    np.testing.assert_array_equal(intr.dist, INTR.dist)
+    assert (intr.width, intr.height) == (64, 48)
+    assert msgs[0].msg.header.frame_id == 'camera_optical_frame'
+
+    for i, (odom, image) in enumerate(zip(msgs[1::2], msgs[2::2])):
+        stamp, x, y, yaw = odometry_to_pose(odom.msg)
+        assert stamp == odom.stamp_ns == T0 + i * S // 10
+        assert (x, y) == pytest.approx((0.1 * i, -0.2 * i))
+        assert yaw == pytest.approx(math.remainder(3.0 - 2.0 * i, 2 * math.pi))
+        assert odom.msg.child_frame_id == 'base_link' and odom.msg.header.frame_id == 'odom'
+        assert odom.msg.twist.twist.linear.x == 0.5 and odom.msg.twist.twist.angular.z == -0.1
+        assert image.stamp_ns == stamp + 1
+        assert image.msg.encoding == ENCODINGS[i]
+        np.testing.assert_array_equal(image_to_array(image.msg), images()[i])
+    assert [m.stamp_ns for m in clocks] == [T0, T0 + S // 10, T0 + 2 * S // 10]
+    assert clocks[1].msg.clock.nanosec == 100_000_000
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_storage_file_can_be_opened_directly(tmp_path, storage):
+    path = tmp_path / 'bag'
+    write_bag(path, storage)
+    with BagReader(storage_file(path)) as reader:
+        assert reader.message_counts['/odom'] == 3
+    alone = tmp_path / ('alone' + storage_file(path).suffix)
+    storage_file(path).rename(alone)
+    with BagReader(alone) as reader:
+        assert len(list(reader.messages(['/odom']))) == 3
+
+
+def test_directory_without_metadata_but_one_storage_file(tmp_path):
+    path = tmp_path / 'bag'
+    write_bag(path, 'mcap')
+    (path / 'metadata.yaml').unlink()
+    with BagReader(path) as reader:
+        assert len(list(reader.messages(['/camera/image_raw']))) == 3
+
+
+def test_missing_path(tmp_path):
+    with pytest.raises(BagError, match=r'^bag .*nope does not exist$'):
+        BagReader(tmp_path / 'nope')
+
+
+def test_not_a_bag(tmp_path):
+    with pytest.raises(BagError, match='is not a rosbag2 bag: no metadata.yaml'):
+        BagReader(tmp_path)
+    text = tmp_path / 'notes.txt'
+    text.write_text('hello')
+    with pytest.raises(BagError, match='notes.txt is not a rosbag2 bag'):
+        BagReader(text)
+    fake = tmp_path / 'fake.mcap'
+    fake.write_bytes(b'not an mcap file at all')
+    with pytest.raises(BagError, match='cannot open bag .*fake.mcap'):
+        BagReader(fake)
+
+
+def test_missing_topic_names_it_and_lists_the_present_ones(tmp_path):
+    write_bag(tmp_path / 'bag', 'mcap')
+    with BagReader(tmp_path / 'bag') as reader:
+        with pytest.raises(BagError) as info:
+            list(reader.messages(['/odom', '/camera/image_rect']))
+        text = str(info.value)
+        assert 'topic /camera/image_rect is not in bag' in text
+        assert '/odom (nav_msgs/msg/Odometry, 3 msgs)' in text
+        assert '/camera/image_raw (sensor_msgs/msg/Image, 3 msgs)' in text
+        assert '\n' not in text
+
+
+def test_wrong_message_type(tmp_path):
+    write_bag(tmp_path / 'bag', 'sqlite3')
+    with BagReader(tmp_path / 'bag') as reader:
+        reader.require_topic('/odom', ODOMETRY_TYPE)
+        with pytest.raises(BagError, match='topic /clock has type rosgraph_msgs/msg/Clock, '
+                                           'expected nav_msgs/msg/Odometry'):
+            reader.require_topic('/clock', ODOMETRY_TYPE)
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_truncated_file(tmp_path, storage):
+    path = tmp_path / 'bag'
+    write_bag(path, storage)
+    data = storage_file(path).read_bytes()
+    storage_file(path).write_bytes(data[:len(data) // 2])
+    with pytest.raises(BagError) as info:
+        with BagReader(path) as reader:
+            list(reader.messages(['/camera/image_raw']))
+    assert str(path) in str(info.value) and '\n' not in str(info.value)
+
+
+def test_writer_refuses_existing_path_unknown_storage_and_type_change(tmp_path):
+    with pytest.raises(BagError, match='exists already'):
+        BagWriter(tmp_path)
+    with pytest.raises(BagError, match="unknown bag storage 'bag'"):
+        BagWriter(tmp_path / 'x', storage='bag')
+    with BagWriter(tmp_path / 'bag') as writer:
+        writer.write_clock(S, topic='/t')
+        with pytest.raises(BagError, match='topic /t has type rosgraph_msgs/msg/Clock'):
+            writer.write_odometry('/t', S, (0.0, 0.0, 0.0))

@@ -1,0 +1,82 @@
+"""Odometry buffer: interpolation, yaw wrap, tolerance, ordering, history."""
+
+import math
+
+import pytest
+
+from ipt_nav.odometry import OdometryBuffer, wrap_angle
+
+S = 1_000_000_000
+
+
+def buffer(samples, history_s=5.0):
+    odo = OdometryBuffer(history_s)
+    for sample in samples:
+        odo.add(*sample)
+    return odo
+
+
+def test_linear_interpolation_and_exact_stamps():
+    odo = buffer([(10 * S, 0.0, 0.0, 0.0), (11 * S, 1.0, -2.0, 0.4)])
+    assert odo.pose_at(10 * S + S // 4, 0.3) == pytest.approx((0.25, -0.5, 0.1))
+    assert odo.pose_at(11 * S, 0.0) == (1.0, -2.0, 0.4)
+    assert odo.pose_at(10 * S, 0.0) == (0.0, 0.0, 0.0)
+
+
+def test_yaw_interpolates_along_the_short_arc_across_pi():
+    odo = buffer([(0, 0.0, 0.0, 3.0), (S, 0.0, 0.0, -3.0)])
+    gap = 2 * math.pi - 6.0                            # short arc from 3.0 to -3.0
+    assert odo.pose_at(S // 2, 1.0)[2] == pytest.approx(-math.pi)
+    assert odo.pose_at(S // 4, 1.0)[2] == pytest.approx(3.0 + gap / 4)
+    assert odo.pose_at(3 * S // 4, 1.0)[2] == pytest.approx(wrap_angle(3.0 + 3 * gap / 4))
+
+
+def test_outside_the_buffer_the_nearest_sample_within_tolerance():
+    odo = buffer([(10 * S, 1.0, 2.0, 0.3), (11 * S, 2.0, 2.0, 0.3)])
+    assert odo.pose_at(10 * S - S // 10, 0.2) == (1.0, 2.0, 0.3)
+    assert odo.pose_at(11 * S + S // 10, 0.2) == (2.0, 2.0, 0.3)
+    assert odo.pose_at(10 * S - S // 2, 0.2) is None
+    assert odo.pose_at(11 * S + S // 2, 0.2) is None
+
+
+def test_a_gap_in_the_odometry_is_not_bridged():
+    odo = buffer([(0, 0.0, 0.0, 0.0), (4 * S, 4.0, 0.0, 0.0)])
+    assert odo.pose_at(2 * S, 0.2) is None
+    assert odo.pose_at(S // 10, 0.2) == pytest.approx((0.1, 0.0, 0.0))
+    assert odo.pose_at(4 * S - S // 10, 0.2) == pytest.approx((3.9, 0.0, 0.0))
+
+
+def test_out_of_order_samples_are_sorted_and_duplicates_replace():
+    odo = buffer([(2 * S, 2.0, 0.0, 0.0), (0, 0.0, 0.0, 0.0), (S, 5.0, 0.0, 0.0)])
+    assert odo.latest_stamp_ns == 2 * S and odo.oldest_stamp_ns == 0
+    odo.add(S, 1.0, 0.0, 0.0)
+    assert len(odo) == 3
+    assert odo.pose_at(S // 2, 1.0) == pytest.approx((0.5, 0.0, 0.0))
+    assert odo.pose_at(3 * S // 2, 1.0) == pytest.approx((1.5, 0.0, 0.0))
+
+
+def test_history_drops_old_samples_and_detects_time_jumps():
+    odo = buffer([(k * S, float(k), 0.0, 0.0) for k in range(10)], history_s=2.0)
+    assert odo.oldest_stamp_ns == 7 * S and len(odo) == 3
+    assert odo.pose_at(5 * S, 0.2) is None
+    assert not odo.time_jumped_back(8 * S)
+    assert odo.time_jumped_back(6 * S)
+    odo.clear()
+    assert len(odo) == 0 and odo.latest_stamp_ns is None and odo.pose_at(0, 10.0) is None
+    assert not odo.time_jumped_back(0)
+
+
+def test_unlimited_history_keeps_everything():
+    odo = buffer([(k * 100 * S, float(k), 0.0, 0.0) for k in range(50)], history_s=math.inf)
+    assert len(odo) == 50 and odo.pose_at(0, 0.0) == (0.0, 0.0, 0.0)
+
+
+def test_invalid_history():
+    with pytest.raises(ValueError, match='history_s'):
+        OdometryBuffer(0.0)
+
+
+def test_wrap_angle():
+    assert wrap_angle(math.pi) == pytest.approx(-math.pi)
+    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert wrap_angle(-0.5) == pytest.approx(-0.5)

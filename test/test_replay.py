@@ -1,0 +1,237 @@
+"""``ipt_nav replay`` over bags written by the tests themselves."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+import bagutil
+from bagutil import IMAGE, INFO, ODOM, write_scene_bag
+from ipt_nav.bag import BagWriter
+from ipt_nav.cli import main
+from ipt_nav.replay import FEATURE_COLUMNS, STEERING_COLUMNS, default_params_path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def replay(bag, out, *extra):
+    return main(['replay', str(bag), '--out', str(out), '--quiet', *extra])
+
+
+def read_csv(path):
+    with open(path, newline='', encoding='utf-8') as stream:
+        return list(csv.DictReader(stream))
+
+
+def read_summary(out):
+    return json.loads((out / 'summary.json').read_text())
+
+
+def one_error_line(capsys):
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith('ipt_nav replay: error: ')
+    return lines[0]
+
+
+@pytest.fixture(scope='module')
+def scene_bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp('scene') / 'bag'
+    write_scene_bag(path, n_frames=6)
+    return path
+
+
+@pytest.fixture(scope='module')
+def scene_run(scene_bag, tmp_path_factory):
+    out = tmp_path_factory.mktemp('out')
+    assert replay(scene_bag, out) == 0
+    return out
+
+
+def test_outputs_and_columns(scene_run):
+    out = scene_run
+    steering = read_csv(out / 'steering.csv')
+    features = read_csv(out / 'features.csv')
+    summary = read_summary(out)
+    assert tuple(steering[0]) == STEERING_COLUMNS
+    assert tuple(features[0]) == FEATURE_COLUMNS
+    # One steering row per image; frames every 20 mm, pairs need 31 mm: every 2nd frame.
+    assert [int(r['stamp_ns']) for r in steering] == [bagutil.stamp(i) for i in range(6)]
+    assert [r['status'] for r in steering[:3]] == ['first_frame', 'accumulating', 'ok']
+    processed = [r for r in steering if r['status'] in ('ok', 'blocked')]
+    assert len(processed) == summary['pairs_processed'] == 2
+    assert all(r['steer_angle_rad'] == '' for r in steering if r not in processed)
+    for row in steering:
+        assert abs(float(row['angular_rad_s'])) <= 0.5 + 1e-9
+        assert row['stop'] in ('0', '1') and float(row['process_ms']) >= 0
+
+    by_stamp = {}
+    for row in features:
+        by_stamp.setdefault(row['stamp_ns'], []).append(row)
+        assert row['label'] in ('obstacle', 'ground', 'unclassified')
+        assert 0 <= float(row['u']) < 256 and 0 <= float(row['v']) < 192
+        assert row['zone'] in ('0', '1', '2', '3')
+        if row['discrepancy_mm']:
+            assert np.isfinite(float(row['discrepancy_mm']))
+    assert sorted(by_stamp) == sorted(r['stamp_ns'] for r in processed)
+    for row in processed:
+        rows = by_stamp[row['stamp_ns']]
+        assert len(rows) == int(row['n_features'])
+        assert sum(r['label'] == 'obstacle' for r in rows) == int(row['n_obstacle'])
+        assert sum(r['label'] == 'ground' for r in rows) == int(row['n_ground'])
+        assert {r['prev_stamp_ns'] for r in rows} == {str(int(row['stamp_ns']) - 10 ** 9)}
+    # Features above the horizon have no discrepancy but are obstacles.
+    above = [r for r in features if r['zone'] == '3']
+    assert all(r['discrepancy_mm'] == '' and r['label'] == 'obstacle' for r in above)
+    # The floor dominates the scene; the box gives obstacle features.
+    assert summary['labels']['ground'] > summary['labels']['obstacle'] > 0
+    assert sum(summary['labels'].values()) == len(features)
+
+    pngs = sorted((out / 'debug').glob('frame_*.png'))
+    assert [p.name for p in pngs] == [f"frame_{r['stamp_ns']}.png" for r in processed]
+    assert cv2.imread(str(pngs[0])).shape[2] == 3
+
+    assert summary['images_read'] == summary['frames_to_pipeline'] == 6
+    assert summary['skipped_no_odometry'] == summary['bad_images'] == 0
+    assert sum(summary['statuses'].values()) == 6
+    assert summary['camera_info_messages'] == 1
+    assert summary['intrinsics_from_camera_info']['K'][0][0] == pytest.approx(200.0)
+    assert summary['process_ms']['mean'] > 0
+    assert summary['config']['min_baseline_m'] == pytest.approx(0.031)
+
+
+def test_camera_info_with_every_image_does_not_break_pairs(tmp_path):
+    write_scene_bag(tmp_path / 'bag', n_frames=4, camera_info='every', storage='sqlite3')
+    assert replay(tmp_path / 'bag', tmp_path / 'out', '--debug-every', '0') == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['camera_info_messages'] == 4
+    assert summary['pairs_processed'] == 1
+    assert not (tmp_path / 'out' / 'debug').exists()
+
+
+def test_params_overlay_and_no_camera_info(scene_bag, tmp_path):
+    params = tmp_path / 'p.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    min_baseline_m: 0.015\n'
+                      '    use_camera_info: false\n')
+    assert replay(scene_bag, tmp_path / 'out', '--params', str(params),
+                  '--max-frames', '3', '--debug-every', '2') == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['config']['min_baseline_m'] == 0.015
+    assert summary['params_files'][-1] == str(params)
+    assert summary['images_read'] == 3 and summary['pairs_processed'] == 2
+    assert summary['intrinsics_from_camera_info'] is None
+    assert summary['debug_images'] == 1
+
+
+def test_bad_params_file_names_the_key(scene_bag, tmp_path, capsys):
+    params = tmp_path / 'p.yaml'
+    params.write_text('ipt_nav_node:\n  ros__parameters:\n    camera_hieght_m: 0.5\n')
+    assert replay(scene_bag, tmp_path / 'out', '--params', str(params)) == 2
+    assert "camera_hieght_m" in one_error_line(capsys)
+
+
+def test_images_without_odometry_are_skipped_and_counted(tmp_path, capsys):
+    write_scene_bag(tmp_path / 'bag', n_frames=6, odom_frames=range(4))
+    code = main(['replay', str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
+                 '--debug-every', '0'])
+    assert code == 0
+    summary = read_summary(tmp_path / 'out')
+    # Frame 4 is 0.5 s after the last odometry: beyond the 0.2 s tolerance.
+    assert summary['skipped_no_odometry'] == 2
+    assert summary['images_read'] == 6 and summary['frames_to_pipeline'] == 4
+    assert len(read_csv(tmp_path / 'out' / 'steering.csv')) == 4
+    err = capsys.readouterr().err
+    assert 'warning: 2 of 6 images skipped: no odometry within 0.2 s' in err
+
+
+def test_no_odometry_near_any_image_is_an_error(tmp_path, capsys):
+    write_scene_bag(tmp_path / 'bag', n_frames=2, odom_offset_ns=10 ** 9 * 100)
+    assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
+    assert 'no odometry within 0.2 s of any of the 2 images' in one_error_line(capsys)
+    assert 'error' in read_summary(tmp_path / 'out')
+
+
+def test_unknown_encoding_is_reported(tmp_path, capsys):
+    with BagWriter(tmp_path / 'bag') as writer:
+        types = writer.typestore.types
+        for i in range(2):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
+            msg = types['sensor_msgs/msg/Image'](
+                header=writer.header(bagutil.stamp(i), 'cam'), height=4, width=4,
+                encoding='yuv420', is_bigendian=0, step=4, data=np.zeros(16, np.uint8))
+            writer.write_message(IMAGE, bagutil.stamp(i), msg)
+    assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
+    line = one_error_line(capsys)
+    assert "none of the 2 images could be decoded: unsupported image encoding 'yuv420'" in line
+    assert read_summary(tmp_path / 'out')['bad_images'] == 2
+
+
+def test_compressed_images_are_replayed(tmp_path):
+    with BagWriter(tmp_path / 'bag', storage='sqlite3') as writer:
+        types = writer.typestore.types
+        for i in range(3):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(2 * i))
+            png = cv2.imencode('.png', bagutil.scene_image(2 * i))[1]
+            msg = types['sensor_msgs/msg/CompressedImage'](
+                header=writer.header(bagutil.stamp(i), 'cam'), format='png', data=png.ravel())
+            writer.write_message('/camera/image_raw/compressed', bagutil.stamp(i), msg)
+    assert replay(tmp_path / 'bag', tmp_path / 'out', '--image-topic',
+                  '/camera/image_raw/compressed', '--debug-every', '0') == 0
+    assert read_summary(tmp_path / 'out')['pairs_processed'] == 2
+
+
+def test_wrong_odometry_type(tmp_path, capsys):
+    with BagWriter(tmp_path / 'bag') as writer:
+        writer.write_clock(bagutil.stamp(0), topic=ODOM)
+        writer.write_image(IMAGE, bagutil.stamp(0), bagutil.texture((8, 8)), 'mono8')
+    assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
+    assert ('topic /odom has type rosgraph_msgs/msg/Clock, expected nav_msgs/msg/Odometry'
+            in one_error_line(capsys))
+
+
+def test_truncated_bag(scene_bag, tmp_path, capsys):
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    for src in scene_bag.iterdir():
+        data = src.read_bytes()
+        (bag / src.name).write_bytes(data[:len(data) // 2] if src.suffix == '.mcap' else data)
+    assert replay(bag, tmp_path / 'out') == 2
+    assert f'cannot open bag {bag}' in one_error_line(capsys)
+
+
+def run_module(*args):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, '-m', 'ipt_nav', 'replay', *args], cwd=ROOT,
+                          env=env, capture_output=True, text=True, timeout=60)
+
+
+def test_subprocess_missing_topic_and_missing_bag_give_one_line(scene_bag, tmp_path):
+    proc = run_module(str(scene_bag), '--out', str(tmp_path / 'out'), '--odom-topic',
+                      '/wheel/odom')
+    assert proc.returncode == 2
+    assert 'Traceback' not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith('ipt_nav replay: error: topic /wheel/odom is not in bag')
+    assert f'{INFO} (sensor_msgs/msg/CameraInfo, 1 msgs)' in lines[0]
+
+    proc = run_module(str(tmp_path / 'missing'), '--out', str(tmp_path / 'out'))
+    assert proc.returncode == 2 and 'Traceback' not in proc.stderr
+    assert proc.stderr.strip() == f'ipt_nav replay: error: bag {tmp_path / "missing"} ' \
+                                  'does not exist'
+
+
+def test_default_params_path_is_the_package_config():
+    path = default_params_path()
+    source = ROOT / 'config' / 'ipt_nav.yaml'
+    if source.exists():
+        assert path == source
+    else:
+        assert path is None or path.name == 'ipt_nav.yaml'
