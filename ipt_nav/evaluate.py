@@ -1,0 +1,542 @@
+"""``ipt_nav eval`` and ``ipt_nav train``: the classifier against ground truth (Section 6).
+
+The bags carry, besides the camera, odometry (and optional CameraInfo) read
+by :func:`ipt_nav.replay.bag_frames`, a ground-truth topic
+``/ground_truth/labels`` (sensor_msgs/Image mono8 with the stamp and size of
+the camera image: 0 unknown, 1 floor, 2 obstacle). Every processed pair of
+the :class:`~ipt_nav.pipeline.Pipeline` is scored: each matched feature takes
+the label at its (rounded) pixel in the newer frame of the pair; features on
+unknown pixels, and pairs whose newer frame has no label image, are not scored.
+
+Three labellings of the same features are compared, all by
+:func:`ipt_nav.classifier.classify` from the pipeline's D and zones:
+
+- ``single``: one beta (``--single-beta``, default the zone-0 beta, the paper's
+  common optimum of 21 mm) in zones 0-2, no refinement (Table 1, left);
+- ``zoned``: the configured per-zone betas, no refinement;
+- ``refined``: per-zone betas and the zone-1 refinement band (Table 1, right).
+
+Unclassified features (refinement band) are not counted in TP/FP/TN/FN but
+are in N. Zone 3 and undefined D are obstacle at every beta (ROC score +inf).
+
+``eval.json`` fields:
+
+- ``bags``: bag paths; ``params_files``: parameter files used (defaults first);
+  ``classifier``: the classification parameters and ``single_beta_mm``.
+- ``frames``: per bag ``images_read``, ``frames_to_pipeline``,
+  ``pairs_processed``, ``pairs_scored``, ``pairs_without_labels``,
+  ``features_scored``, ``features_unknown`` and ``statuses`` (count per status).
+- ``overall``: :func:`ipt_nav.metrics.summary` of all scored features pooled:
+  ``{'all'|'zone0'..'zone3': {n, n_obstacle, n_floor, auc, single|zoned|refined:
+  {tp, fp, tn, fn, unclassified, n, recall, fallout, fp_per_n}}}``.
+- ``overall_table``: Table 1's columns of ``overall['all']`` (``N``, ``FP/N``,
+  ``AUC``, ``FallOut``, ``Recall``, ``FPAF/N``, ``FallOut_ref``, ``Recall_ref``).
+- ``mean_pair_auc``: mean AUC over the pairs where it is defined.
+- ``per_bag``: ``{bag: {'summary': ..., 'table': ...}}`` like ``overall``.
+- ``pairs``: one entry per scored pair: ``bag``, ``stamp_ns``, ``prev_stamp_ns``,
+  ``baseline_m``, ``n_matches``, ``summary``, ``table``.
+- ``roc``: pooled ROC curves ``{'all'|'zone0'|'zone1'|'zone2': Roc.to_dict()}``
+  (``beta_mm``, ``fpr``, ``tpr``, ``auc``, ``n_pos``, ``n_neg``).
+- ``histograms``: per zone 1 and 2, ``bin_edges_mm`` and counts ``tp`` / ``fp`` of
+  the ``zoned`` labelling over D (last bin includes everything above), Fig. 9.
+- ``timings_ms``: median per pipeline stage over every frame.
+
+Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall),
+``pairs.txt`` (per pair), ``roc.png``, ``roc_pairs.png``, ``histograms.png``.
+
+``ipt_nav train BAG... [--delta 0.5] --out YAML`` pools the scored features of
+the bags, picks per zone the beta minimising FP + delta * FN (eq. 18,
+:func:`ipt_nav.metrics.optimum_beta`) and the zone-1 refinement band from the
+false positives' D at that beta (:func:`ipt_nav.metrics.refinement_band`), and
+writes a ROS 2 parameter overlay. It prints the before/after table on the
+training bags; score the result with ``ipt_nav eval`` on other bags.
+"""
+
+import argparse
+import collections
+import json
+import os
+import statistics
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ipt_nav import metrics
+from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
+from ipt_nav.classifier import classify
+from ipt_nav.config import Config, ConfigError
+from ipt_nav.messages import image_to_array
+from ipt_nav.pipeline import Pipeline
+from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
+
+LABELS_TOPIC = '/ground_truth/labels'
+TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
+VARIANTS = ('single', 'zoned', 'refined')
+HIST_BIN_MM = 5.0
+HIST_TOP_MM = 300.0
+CLASSIFIER_KEYS = ('beta_zone0_mm', 'beta_zone1_mm', 'beta_zone2_mm', 'zone1_top_frac',
+                   'zone0_top_frac', 'refine_enabled', 'refine_low_mm', 'refine_high_mm')
+
+
+class EvalError(Exception):
+    """Nothing could be scored; the message is one line."""
+
+
+@dataclass(frozen=True)
+class ScoredPair:
+    """The scored features of one processed pair.
+
+    Attributes:
+        bag: bag path.
+        stamp_ns, prev_stamp_ns: newer and older frame stamps [ns].
+        baseline_m: camera motion between them [m].
+        n_matches: features matched in the pair.
+        discrepancy_mm: (N,) D [mm] (NaN where undefined).
+        zone: (N,) int8 image zone.
+        truth: (N,) bool, True for obstacle.
+    """
+
+    bag: str
+    stamp_ns: int
+    prev_stamp_ns: int
+    baseline_m: float
+    n_matches: int
+    discrepancy_mm: np.ndarray
+    zone: np.ndarray
+    truth: np.ndarray
+
+
+def feature_truth(labels: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Ground-truth label at each feature's pixel.
+
+    Args:
+        labels: (H, W) uint8 label image (0 unknown, 1 floor, 2 obstacle).
+        uv: (N, 2) feature pixels [px].
+    Returns:
+        (N,) uint8 labels at the rounded, clipped pixels.
+    """
+    h, w = labels.shape
+    uv = np.rint(np.asarray(uv, np.float64).reshape(-1, 2)).astype(np.int64)
+    return labels[np.clip(uv[:, 1], 0, h - 1), np.clip(uv[:, 0], 0, w - 1)]
+
+
+def read_labels(reader: BagReader, topic: str) -> Dict[int, np.ndarray]:
+    """Return ``{stamp_ns: (H, W) uint8 labels}`` of every label image in the bag.
+
+    Raises:
+        BagError: the topic is missing or is not sensor_msgs/Image.
+    """
+    reader.require_topic(topic, IMAGE_TYPE)
+    out = {}
+    for item in reader.messages([topic]):
+        image = image_to_array(item.msg)
+        if image.ndim != 2:
+            raise BagError(f'{topic} must be mono8, got an image of shape {image.shape}')
+        out[item.stamp_ns] = image
+    return out
+
+
+def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: str = LABELS_TOPIC,
+              max_frames: Optional[int] = None):
+    """Run the pipeline over one bag and score every processed pair.
+
+    Returns:
+        ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
+        per-bag counts of ``eval.json['frames']`` and ``{stage: [ms, ...]}``.
+    Raises:
+        BagError: unreadable bag, missing or mistyped topic.
+    """
+    stats = FrameStats()
+    statuses = collections.Counter()
+    stage_ms = collections.defaultdict(list)
+    pairs: List[ScoredPair] = []
+    processed = without_labels = unknown = 0
+    pipe = Pipeline(cfg)
+    with BagReader(bag) as reader:
+        labels = read_labels(reader, labels_topic)
+        for frame, intrinsics in bag_frames(reader, topics, cfg, stats, max_frames):
+            pipe.set_intrinsics(intrinsics)
+            res = pipe.process(frame)
+            statuses[res.status] += 1
+            for stage, ms in res.timings_ms.items():
+                stage_ms[stage].append(ms)
+            if not res.processed:
+                continue
+            processed += 1
+            truth_image = labels.get(res.stamp_ns)
+            if truth_image is None or truth_image.shape != frame.image.shape[:2]:
+                without_labels += 1
+                continue
+            feats = res.features
+            truth = feature_truth(truth_image, feats.uv)
+            known = truth != TRUTH_UNKNOWN
+            unknown += int(np.count_nonzero(~known))
+            pairs.append(ScoredPair(str(bag), res.stamp_ns, res.prev_stamp_ns, res.baseline_m,
+                                    res.n_matches, feats.discrepancy_mm[known],
+                                    feats.zone[known], truth[known] == TRUTH_OBSTACLE))
+    frames = dict(images_read=stats.images_read, frames_to_pipeline=stats.frames_yielded,
+                  pairs_processed=processed, pairs_scored=len(pairs),
+                  pairs_without_labels=without_labels,
+                  features_scored=int(sum(len(p.truth) for p in pairs)),
+                  features_unknown=unknown, statuses=dict(statuses))
+    return pairs, frames, stage_ms
+
+
+def pooled(pairs: Sequence[ScoredPair]) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Concatenate the pairs' (discrepancy_mm, zone, truth)."""
+    if not pairs:
+        return np.zeros(0), np.zeros(0, np.int8), np.zeros(0, bool)
+    return (np.concatenate([p.discrepancy_mm for p in pairs]),
+            np.concatenate([p.zone for p in pairs]),
+            np.concatenate([p.truth for p in pairs]))
+
+
+def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
+                   single_beta_mm: float) -> Dict[str, np.ndarray]:
+    """Labels of the ``single``, ``zoned`` and ``refined`` variants (module docstring)."""
+    single = cfg.replace(beta_zone0_mm=single_beta_mm, beta_zone1_mm=single_beta_mm,
+                         beta_zone2_mm=single_beta_mm)
+    return {'single': classify(d, zone, single, refine=False),
+            'zoned': classify(d, zone, cfg, refine=False),
+            'refined': classify(d, zone, cfg, refine=True)}
+
+
+def summarize(d, zone, truth, cfg: Config, single_beta_mm: float) -> Tuple[Dict, Dict]:
+    """Return (:func:`metrics.summary`, Table 1 row) of one feature set."""
+    s = metrics.summary(metrics.roc_scores(d, zone), zone, truth,
+                        variant_labels(d, zone, cfg, single_beta_mm))
+    return s, metrics.table1_row(s['all'])
+
+
+def histograms(d, zone, truth, label) -> Dict:
+    """Fig. 9: per zone 1 and 2, counts of TP and FP over D (``label`` of one variant)."""
+    edges = np.arange(0.0, HIST_TOP_MM + HIST_BIN_MM, HIST_BIN_MM)
+    out = {}
+    for z in (1, 2):
+        sel = (zone == z) & (label == metrics.OBSTACLE) & np.isfinite(d)
+        clipped = np.minimum(d, edges[-1] - 1e-9)
+        out[f'zone{z}'] = dict(
+            bin_edges_mm=edges.tolist(),
+            tp=np.histogram(clipped[sel & truth], edges)[0].tolist(),
+            fp=np.histogram(clipped[sel & ~truth], edges)[0].tolist())
+    return out
+
+
+def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
+             single_beta_mm: Optional[float] = None, topics: Topics = Topics(),
+             labels_topic: str = LABELS_TOPIC, max_frames: Optional[int] = None,
+             params_files: Sequence[str] = ()) -> Dict:
+    """Score ``bags`` and, with ``out_dir``, write eval.json, tables and plots.
+
+    Returns:
+        The eval.json dictionary.
+    Raises:
+        BagError: a bag cannot be read; EvalError: no feature could be scored.
+    """
+    single = cfg.beta_zone0_mm if single_beta_mm is None else float(single_beta_mm)
+    all_pairs: List[ScoredPair] = []
+    frames, per_bag = {}, {}
+    stage_ms = collections.defaultdict(list)
+    for bag in bags:
+        pairs, frames[str(bag)], ms = score_bag(bag, cfg, topics, labels_topic, max_frames)
+        for k, v in ms.items():
+            stage_ms[k] += v
+        if pairs:
+            s, row = summarize(*pooled(pairs), cfg, single)
+            per_bag[str(bag)] = dict(summary=s, table=row)
+        all_pairs += pairs
+    d, zone, truth = pooled(all_pairs)
+    if not len(d):
+        raise EvalError('no feature could be scored: ' + '; '.join(
+            f"{b}: {f['pairs_processed']} pairs, {f['pairs_without_labels']} without labels"
+            for b, f in frames.items()))
+    overall, table = summarize(d, zone, truth, cfg, single)
+    pair_rows = []
+    for p in all_pairs:
+        s, row = summarize(p.discrepancy_mm, p.zone, p.truth, cfg, single)
+        pair_rows.append(dict(bag=p.bag, stamp_ns=p.stamp_ns, prev_stamp_ns=p.prev_stamp_ns,
+                              baseline_m=p.baseline_m, n_matches=p.n_matches, summary=s,
+                              table=row))
+    aucs = [r['table']['AUC'] for r in pair_rows if r['table']['AUC'] is not None]
+    score = metrics.roc_scores(d, zone)
+    rocs = {'all': metrics.roc(score, truth)}
+    rocs.update({f'zone{z}': metrics.roc(score[zone == z], truth[zone == z]) for z in (0, 1, 2)})
+    zoned = variant_labels(d, zone, cfg, single)['zoned']
+    result = dict(
+        bags=[str(b) for b in bags], params_files=list(params_files),
+        classifier=dict({k: getattr(cfg, k) for k in CLASSIFIER_KEYS}, single_beta_mm=single),
+        frames=frames, overall=overall, overall_table=table,
+        mean_pair_auc=statistics.fmean(aucs) if aucs else None, per_bag=per_bag,
+        pairs=pair_rows, roc={k: r.to_dict() for k, r in rocs.items()},
+        histograms=histograms(d, zone, truth, zoned),
+        timings_ms={k: statistics.median(v) for k, v in stage_ms.items()})
+    if out_dir is not None:
+        write_outputs(result, rocs, all_pairs, cfg, single, out_dir)
+    return result
+
+
+def bag_tables(result: Dict) -> str:
+    """Table 1 per bag and overall, as text."""
+    rows = {Path(b).name: v['table'] for b, v in result['per_bag'].items()}
+    rows['all'] = result['overall_table']
+    return metrics.format_table(rows)
+
+
+def write_outputs(result: Dict, rocs: Dict, pairs: Sequence[ScoredPair], cfg: Config,
+                  single_beta_mm: float, out_dir: str) -> None:
+    """Write eval.json, table.txt, pairs.txt and the PNG plots into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / 'eval.json', 'w', encoding='utf-8') as f:
+        json.dump(result, f, indent=1)
+        f.write('\n')
+    (out / 'table.txt').write_text(bag_tables(result) + '\n', encoding='utf-8')
+    pair_table = {f"{Path(r['bag']).name}@{r['stamp_ns']}": r['table'] for r in result['pairs']}
+    (out / 'pairs.txt').write_text(metrics.format_table(pair_table) + '\n', encoding='utf-8')
+    plot_roc(rocs, result['overall'], out / 'roc.png')
+    plot_pair_rocs(pairs, out / 'roc_pairs.png')
+    plot_histograms(result['histograms'], cfg, out / 'histograms.png')
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_roc(rocs: Dict[str, metrics.Roc], overall: Dict, path) -> None:
+    """Pooled ROC curves (all, zones 0-2) with the three operating points."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    for name, r in rocs.items():
+        if np.isfinite(r.auc):
+            ax.plot(r.fpr, r.tpr, lw=2 if name == 'all' else 1,
+                    label=f'{name} AUC={r.auc:.4f} ({r.n_pos}+/{r.n_neg}-)')
+    for variant, marker in zip(VARIANTS, 'osD'):
+        c = overall['all'][variant]
+        if c['fallout'] is not None and c['recall'] is not None:
+            ax.plot(c['fallout'], c['recall'], marker, ms=7, mfc='none', label=variant)
+    ax.plot([0, 1], [0, 1], 'k:', lw=0.5)
+    ax.set(xlabel='fall-out', ylabel='recall', xlim=(0, 1), ylim=(0, 1.01),
+           title='ROC over beta (pooled)')
+    ax.legend(fontsize=7, loc='lower right')
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_pair_rocs(pairs: Sequence[ScoredPair], path) -> None:
+    """One ROC curve per scored pair, like Fig. 8 (3), (6), (9), (12)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    for p in pairs:
+        r = metrics.roc(metrics.roc_scores(p.discrepancy_mm, p.zone), p.truth)
+        if np.isfinite(r.auc):
+            ax.plot(r.fpr, r.tpr, lw=0.6, alpha=0.6)
+    ax.set(xlabel='fall-out', ylabel='recall', xlim=(0, 1), ylim=(0, 1.01),
+           title=f'ROC per pair ({len(pairs)} pairs)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_histograms(hist: Dict, cfg: Config, path) -> None:
+    """Fig. 9: D of true and false positives in zones 1 and 2, with the band."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    colours = {'zone1': ('tab:blue', 'tab:red'), 'zone2': ('tab:green', 'm')}
+    for ax, (zone, h) in zip(axes, hist.items()):
+        edges = np.asarray(h['bin_edges_mm'])
+        width = np.diff(edges)
+        tp_c, fp_c = colours[zone]
+        ax.bar(edges[:-1], h['tp'], width, align='edge', color=tp_c, alpha=0.6, label='TP')
+        ax.bar(edges[:-1], h['fp'], width, align='edge', color=fp_c, alpha=0.6, label='FP')
+        if zone == 'zone1':
+            ax.axvspan(cfg.refine_low_mm, cfg.refine_high_mm, color='0.85', zorder=0,
+                       label='refinement band')
+        ax.set(xlabel=f'D [mm] (last bin: >= {edges[-2]:g})', ylabel='features',
+               title=f'{zone}: positives at the zone betas')
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+@dataclass(frozen=True)
+class Training:
+    """Outcome of :func:`train`.
+
+    Attributes:
+        overlay: parameter name -> trained value.
+        optima: zone -> :class:`metrics.Optimum` (or None when kept).
+        notes: one line per zone whose beta was kept, and why.
+    """
+
+    overlay: Dict[str, float]
+    optima: Dict[int, Optional[metrics.Optimum]]
+    notes: Tuple[str, ...]
+
+
+def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] = (1, 2),
+          percentile: float = 95.0, min_per_class: int = 5) -> Training:
+    """Train per-zone betas (eq. 18) and the zone-1 refinement band (Section 6.2).
+
+    A zone with fewer than ``min_per_class`` obstacle or floor features keeps
+    its configured beta. The band comes from the zone-1 false positives at the
+    zone-1 beta (trained or kept).
+
+    Args:
+        d, zone, truth: pooled features (see :class:`ScoredPair`).
+        cfg: the configuration trained from.
+        delta: weight of a false negative (eq. 18).
+        zones: zones whose beta is trained.
+        percentile: upper end of the band (:func:`metrics.refinement_band`).
+    """
+    score = metrics.roc_scores(d, zone)
+    overlay, optima, notes = {}, {}, []
+    for z in zones:
+        sel = zone == z
+        n_pos, n_neg = int(truth[sel].sum()), int((~truth[sel]).sum())
+        key = f'beta_zone{z}_mm'
+        if min(n_pos, n_neg) < min_per_class:
+            optima[z] = None
+            notes.append(f'zone {z}: {n_pos} obstacle and {n_neg} floor features, fewer than '
+                         f'{min_per_class}: {key} kept at {getattr(cfg, key):g}')
+            continue
+        optima[z] = metrics.optimum_beta(score[sel], truth[sel], delta)
+        overlay[key] = optima[z].beta_mm
+    beta1 = overlay.get('beta_zone1_mm', cfg.beta_zone1_mm)
+    fp1 = (zone == 1) & ~truth & (score > beta1)
+    low, high = metrics.refinement_band(score[fp1], beta1, percentile)
+    overlay.update(refine_low_mm=low, refine_high_mm=high)
+    return Training(overlay, optima, tuple(notes))
+
+
+def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
+    """Return a ROS 2 parameter file (``/**: ros__parameters:``) of ``overlay``."""
+    lines = [f'# {line}' for line in comment.splitlines()]
+    lines += ['/**:', '  ros__parameters:']
+    lines += [f'    {k}: {float(v):.3f}' for k, v in overlay.items()]
+    return '\n'.join(lines) + '\n'
+
+
+def _common_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('bags', nargs='+', metavar='BAG',
+                        help='bag directories with /ground_truth/labels')
+    parser.add_argument('--params', metavar='YAML',
+                        help='ROS 2 parameter file over the package defaults')
+    parser.add_argument('--single-beta', type=float, metavar='MM',
+                        help='beta of the single-beta columns (default: beta_zone0_mm)')
+    parser.add_argument('--image-topic', default=Topics.image)
+    parser.add_argument('--camera-info-topic', default=Topics.camera_info)
+    parser.add_argument('--odom-topic', default=Topics.odom)
+    parser.add_argument('--labels-topic', default=LABELS_TOPIC)
+    parser.add_argument('--max-frames', type=int, metavar='N', help='images per bag')
+
+
+def add_parser(subparsers) -> None:
+    """Register ``ipt_nav eval`` and ``ipt_nav train``."""
+    p = subparsers.add_parser('eval', help='score the classifier on bags with ground truth '
+                              '(ROC, AUC, recall, fall-out, Table 1)')
+    _common_args(p)
+    p.add_argument('--out', metavar='DIR', default=os.path.join('out', 'eval'),
+                   help='output directory (default: %(default)s)')
+    p.set_defaults(func=run_eval)
+    p = subparsers.add_parser('train', help='train per-zone betas and the refinement band '
+                              '(Section 6.2) into a parameter overlay')
+    _common_args(p)
+    p.add_argument('--delta', type=float, default=0.5,
+                   help='false-negative weight of FP + delta * FN (default 0.5)')
+    p.add_argument('--zones', default='1,2',
+                   help='zones whose beta is trained, comma-separated (default 1,2)')
+    p.add_argument('--band-percentile', type=float, default=95.0,
+                   help='upper end of the refinement band: this percentile of the zone-1 '
+                   'false positives\' D (default 95)')
+    p.add_argument('--out', metavar='YAML', required=True, help='parameter overlay to write')
+    p.set_defaults(func=run_train)
+
+
+def _setup(args) -> Tuple[Config, Topics, List[str]]:
+    cfg, defaults = load_config(args.params)
+    topics = Topics(args.image_topic, args.camera_info_topic, args.odom_topic)
+    return cfg, topics, [str(p) for p in (defaults, args.params) if p]
+
+
+def run_eval(args) -> int:
+    """Run ``ipt_nav eval``; return the exit code (2 on bad input)."""
+    try:
+        cfg, topics, files = _setup(args)
+        result = evaluate(args.bags, cfg, args.out, args.single_beta, topics,
+                          args.labels_topic, args.max_frames, files)
+    except (BagError, ConfigError, EvalError, OSError) as exc:
+        print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        return 2
+    print(bag_tables(result))
+    print(f"mean AUC over {len(result['pairs'])} pairs: {result['mean_pair_auc']:.4f}"
+          if result['mean_pair_auc'] is not None else 'no pair AUC defined')
+    print(_zone_lines(result['overall']))
+    print(f'results in {args.out}/ (eval.json, table.txt, pairs.txt, roc.png, '
+          'roc_pairs.png, histograms.png)')
+    return 0
+
+
+def _zone_lines(overall: Dict) -> str:
+    lines = [f"{'zone':<6}{'N':>7}{'obst':>7}{'AUC':>8}" + ''.join(
+        f'{v + " R":>11}{v + " FO":>11}' for v in VARIANTS)]
+    for part in ('zone0', 'zone1', 'zone2', 'zone3'):
+        s = overall[part]
+        cells = [f"{part:<6}{s['n']:>7}{s['n_obstacle']:>7}",
+                 f"{s['auc']:>8.4f}" if s['auc'] is not None else f"{'-':>8}"]
+        for v in VARIANTS:
+            for k in ('recall', 'fallout'):
+                x = s[v][k]
+                cells.append(f'{x:>11.4f}' if x is not None else f"{'-':>11}")
+        lines.append(''.join(cells))
+    return '\n'.join(lines)
+
+
+def run_train(args) -> int:
+    """Run ``ipt_nav train``; return the exit code (2 on bad input)."""
+    try:
+        zones = tuple(int(z) for z in args.zones.split(','))
+        if not set(zones) <= {0, 1, 2}:
+            raise ValueError(f'--zones {args.zones}: only zones 0, 1 and 2 have a beta')
+        if args.delta < 0:
+            raise ValueError('--delta must not be negative')
+        cfg, topics, files = _setup(args)
+        single = cfg.beta_zone0_mm if args.single_beta is None else args.single_beta
+        pairs = []
+        for bag in args.bags:
+            pairs += score_bag(bag, cfg, topics, args.labels_topic, args.max_frames)[0]
+        d, zone, truth = pooled(pairs)
+        if not len(d):
+            raise EvalError('no feature could be scored in the training bags')
+        trained = train(d, zone, truth, cfg, args.delta, zones, args.band_percentile)
+        new_cfg = cfg.replace(**trained.overlay)
+        comment = (f'ipt_nav train --delta {args.delta:g} --zones {args.zones} '
+                   f'--band-percentile {args.band_percentile:g}\n'
+                   f"bags: {' '.join(str(b) for b in args.bags)}\n"
+                   f'{len(pairs)} pairs, {len(d)} features ({int(truth.sum())} obstacle)')
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(overlay_yaml(trained.overlay, comment), encoding='utf-8')
+    except (BagError, ConfigError, EvalError, OSError, ValueError) as exc:
+        print(f'ipt_nav train: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        return 2
+    for note in trained.notes:
+        print(f'ipt_nav train: warning: {note}', file=sys.stderr)
+    for z, opt in trained.optima.items():
+        if opt is not None:
+            print(f'zone {z}: beta {opt.beta_mm:.2f} mm (optimal for [{opt.low_mm:.2f}, '
+                  f'{opt.high_mm:.2f}) mm), FP {opt.fp}, FN {opt.fn}, cost {opt.cost:g}')
+    print(f"refinement band {trained.overlay['refine_low_mm']:.2f}-"
+          f"{trained.overlay['refine_high_mm']:.2f} mm")
+    rows = {'before': summarize(d, zone, truth, cfg, single)[1],
+            'after': summarize(d, zone, truth, new_cfg, single)[1]}
+    print('on the training bags (score other bags with ipt_nav eval --params):')
+    print(metrics.format_table(rows))
+    print(f'wrote {args.out}')
+    return 0

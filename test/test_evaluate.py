@@ -1,0 +1,140 @@
+"""ipt_nav eval / train on small synthetic bags with ground-truth labels."""
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from ipt_nav import cli, evaluate, synth
+from ipt_nav.bag import BagWriter
+from ipt_nav.config import Config, load_params_file
+
+NS = 1_000_000_000
+STEP_M = 0.035        # forward motion per frame: every frame closes a pair [m]
+SCENES = {
+    'a': synth.Scene(boxes=(synth.Box(1.0, 0.15, 0.0, 0.3, 0.3, 0.4, texture_seed=3),
+                            synth.Box(1.6, -0.5, 0.3, 0.4, 0.3, 0.6, texture_seed=5)),
+                     flat_items=(synth.FlatItem(0.8, -0.3, 0.2, 0.3, 0.21),)),
+    'b': synth.Scene(boxes=(synth.Box(1.2, -0.2, 0.5, 0.35, 0.3, 0.5, texture_seed=8),),
+                     cylinders=(synth.Cylinder(1.4, 0.45, 0.12, 0.8, texture_seed=2),),
+                     floor_seed=4),
+}
+
+
+def write_bag(path, scene, n_frames=5, label_frames=None):
+    camera = synth.paper_camera()
+    label_frames = range(n_frames) if label_frames is None else label_frames
+    with BagWriter(path) as writer:
+        writer.write_camera_info('/camera/camera_info', NS, camera.intrinsics)
+        for i in range(n_frames):
+            stamp = NS + i * NS // 2
+            pose = (STEP_M * i, 0.0, 0.0)
+            r = synth.render(camera, pose, scene, supersample=1)
+            writer.write_odometry('/odom', stamp, pose)
+            writer.write_image('/camera/image_raw', stamp, r.gray, 'mono8')
+            if i in label_frames:
+                writer.write_image(evaluate.LABELS_TOPIC, stamp, r.labels, 'mono8')
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('bags')
+    paths = {}
+    for name, scene in SCENES.items():
+        paths[name] = str(root / name)
+        write_bag(paths[name], scene, label_frames=range(1, 5) if name == 'a' else None)
+    return paths
+
+
+def run(argv):
+    parser = argparse.ArgumentParser()
+    evaluate.add_parser(parser.add_subparsers())
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+def test_feature_truth_rounds_and_clips():
+    labels = np.array([[0, 1, 2], [2, 2, 1]], np.uint8)
+    uv = np.array([[0.4, 0.4], [1.6, 0.2], [5.0, 9.0], [-3.0, 0.6]])
+    assert list(evaluate.feature_truth(labels, uv)) == [0, 2, 1, 2]
+
+
+def test_eval_writes_documented_json(bags, tmp_path, capsys):
+    assert 'ipt_nav.evaluate' in cli.TOOL_MODULES
+    out = tmp_path / 'eval'
+    assert run(['eval', bags['a'], bags['b'], '--out', str(out)]) == 0
+    text = capsys.readouterr().out
+    assert 'FPAF/N' in text and 'all' in text
+    result = json.loads((out / 'eval.json').read_text())
+    for key in ('bags', 'params_files', 'classifier', 'frames', 'overall', 'overall_table',
+                'mean_pair_auc', 'per_bag', 'pairs', 'roc', 'histograms', 'timings_ms'):
+        assert key in result, key
+    fa = result['frames'][bags['a']]
+    # 5 frames, 4 pairs; the first pair's newer frame (1) has labels, all 4 do.
+    assert fa['pairs_processed'] == 4 and fa['pairs_scored'] == 4
+    assert result['frames'][bags['b']]['pairs_scored'] == 4
+    assert len(result['pairs']) == 8
+    overall = result['overall']
+    assert set(overall) == {'all', 'zone0', 'zone1', 'zone2', 'zone3'}
+    n = overall['all']['n']
+    assert n == sum(f['features_scored'] for f in result['frames'].values()) > 200
+    assert n == sum(overall[f'zone{z}']['n'] for z in range(4))
+    for v in evaluate.VARIANTS:
+        c = overall['all'][v]
+        assert c['tp'] + c['fp'] + c['tn'] + c['fn'] + c['unclassified'] == n
+    assert overall['all']['single']['unclassified'] == 0
+    assert 0.5 < overall['all']['auc'] <= 1.0
+    assert set(result['overall_table']) == {'N', 'FP/N', 'AUC', 'FallOut', 'Recall',
+                                            'FPAF/N', 'FallOut_ref', 'Recall_ref'}
+    roc = result['roc']['all']
+    assert roc['fpr'][0] == 0 and roc['tpr'][-1] == 1 and roc['beta_mm'][0] == 'inf'
+    h = result['histograms']['zone1']
+    assert len(h['bin_edges_mm']) == len(h['tp']) + 1
+    assert {'features', 'matching', 'classification'} <= set(result['timings_ms'])
+    for name in ('roc.png', 'roc_pairs.png', 'histograms.png'):
+        assert (out / name).read_bytes()[:4] == b'\x89PNG'
+    assert 'all' in (out / 'table.txt').read_text()
+    assert len((out / 'pairs.txt').read_text().splitlines()) == 9
+
+
+def test_eval_skips_unlabelled_pairs_and_reports_missing_topic(bags, tmp_path, capsys):
+    cfg = Config()
+    pairs, frames, _ = evaluate.score_bag(bags['a'], cfg, max_frames=5)
+    assert frames['pairs_without_labels'] == 0
+    write_bag(tmp_path / 'c', SCENES['a'], n_frames=3, label_frames=(0, 1))
+    pairs, frames, _ = evaluate.score_bag(str(tmp_path / 'c'), cfg)
+    assert frames['pairs_processed'] == 2 and frames['pairs_without_labels'] == 1
+    assert [p.stamp_ns for p in pairs] == [NS + NS // 2]
+    assert run(['eval', str(tmp_path / 'c'), '--labels-topic', '/nope', '--out',
+                str(tmp_path / 'x')]) == 2
+    assert '/nope' in capsys.readouterr().err
+
+
+def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
+    out = tmp_path / 'trained.yaml'
+    assert run(['train', bags['a'], '--delta', '0.5', '--out', str(out)]) == 0
+    text = capsys.readouterr().out
+    assert 'before' in text and 'after' in text and 'refinement band' in text
+    cfg = load_params_file(str(out))
+    assert cfg.refine_low_mm == pytest.approx(cfg.beta_zone1_mm, abs=1e-3)
+    assert cfg.refine_high_mm >= cfg.refine_low_mm
+    # Trained on a, scored on b.
+    assert run(['eval', bags['b'], '--params', str(out), '--out', str(tmp_path / 'e')]) == 0
+    result = json.loads((tmp_path / 'e' / 'eval.json').read_text())
+    assert result['classifier']['beta_zone1_mm'] == pytest.approx(cfg.beta_zone1_mm, abs=1e-3)
+    assert str(out) in result['params_files']
+
+
+def test_train_optimum_on_pooled_features():
+    # Zone 1: floor below 20 mm, obstacles above 40: cost 0 at 30 mm; zone 2
+    # lacks floor features and keeps its beta.
+    rng = np.random.default_rng(1)
+    d = np.r_[rng.uniform(0, 20, 50), rng.uniform(40, 90, 30), rng.uniform(50, 99, 10)]
+    zone = np.r_[np.ones(80, int), np.full(10, 2)]
+    truth = np.r_[np.zeros(50, bool), np.ones(40, bool)]
+    t = evaluate.train(d, zone, truth, Config())
+    assert t.optima[2] is None and 'beta_zone2_mm' not in t.overlay
+    assert t.overlay['beta_zone1_mm'] == pytest.approx(0.5 * (d[:50].max() + d[50:80].min()))
+    assert t.overlay['refine_low_mm'] == t.overlay['refine_high_mm']  # no false positive
+    assert 'zone 2' in t.notes[0]
