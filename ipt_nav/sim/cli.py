@@ -1,0 +1,180 @@
+"""``ipt_nav sim``: world files, labelled recordings and closed-loop runs.
+
+Sub-commands::
+
+    ipt_nav sim world  (--world W | --seed N) [--out YAML] [--render PNG]
+    ipt_nav sim record (--world W | --seed N) [--path scripted|wander] --out BAG
+    ipt_nav sim drive  (--world W | --seed N) --duration S --inprocess [--out DIR]
+
+``W`` is a bundled world name (scenario1, scenario2, scenario3) or a YAML
+file; ``--seed`` alone generates a random world from that seed.
+"""
+
+import argparse
+import json
+import sys
+
+from ipt_nav.config import Config, ConfigError, load_params_file
+from ipt_nav.sim import world as worlds
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f'{text} is not > 0')
+    return value
+
+
+def _add_world_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--world', metavar='W',
+                        help='bundled world name (' + ', '.join(worlds.SCENARIOS)
+                        + ') or a world YAML file; default: a random world from --seed')
+    parser.add_argument('--seed', type=int, default=0, metavar='N',
+                        help='random world (without --world) and noise seed (default 0)')
+
+
+def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
+    parser.add_argument('--params', metavar='YAML',
+                        help='ROS 2 parameter file for the camera mount/lens and pipeline')
+    parser.add_argument('--rate', type=_positive_float, default=rate_hz, metavar='HZ',
+                        help=f'camera rate (default {rate_hz:g} Hz)')
+    parser.add_argument('--render-factor', type=int, default=4, metavar='K',
+                        help='render colour K times larger and area-downsample (default 4: '
+                        'the paper 1024x768 sensor; 1 is fastest)')
+    parser.add_argument('--size', type=int, nargs=2, default=(256, 192), metavar=('W', 'H'),
+                        help='delivered image size (default 256 192)')
+    parser.add_argument('--no-shadows', action='store_true', help='do not render shadows')
+    parser.add_argument('--odom-noise', type=float, default=0.02, metavar='FRAC',
+                        help='std of the relative error of each wheel increment (default 0.02)')
+
+
+def _world(args) -> worlds.World:
+    if args.world:
+        return worlds.load(args.world)
+    return worlds.random_world(args.seed)
+
+
+def _setup(args):
+    from ipt_nav.sim.model import SimOptions
+    cfg = load_params_file(args.params) if args.params else Config()
+    options = SimOptions(width_px=args.size[0], height_px=args.size[1],
+                         render_factor=args.render_factor, camera_rate_hz=args.rate,
+                         shadows=not args.no_shadows, odom_noise_frac=args.odom_noise,
+                         seed=args.seed)
+    return _world(args), cfg, options
+
+
+def _run(func, args) -> int:
+    try:
+        return func(args)
+    except (worlds.WorldError, ConfigError, ValueError, OSError) as exc:
+        print(f'ipt_nav sim: {exc}', file=sys.stderr)
+        return 2
+
+
+def _cmd_world(args) -> int:
+    world = _world(args)
+    if args.out:
+        worlds.save(world, args.out)
+    else:
+        import yaml
+        yaml.safe_dump(world.to_dict(), sys.stdout, sort_keys=False, default_flow_style=None)
+    if args.render:
+        import cv2
+
+        from ipt_nav.sim.model import SimOptions, Simulator
+        from ipt_nav.sim.render import CameraRenderer
+        with CameraRenderer(Simulator(world, Config(), SimOptions())) as camera:
+            cv2.imwrite(args.render, camera.render().bgr)
+    return 0
+
+
+def _progress_printer(quiet: bool):
+    def show(frames, t_s):
+        if not quiet and frames % 10 == 0:
+            print(f'\r{frames} frames, {t_s:.1f} s', end='', file=sys.stderr, flush=True)
+    return show
+
+
+def _cmd_record(args) -> int:
+    from ipt_nav.bag import BagError
+    from ipt_nav.sim.record import record
+    world, cfg, options = _setup(args)
+    try:
+        summary = record(world, args.out, cfg, options, path=args.path,
+                         duration_s=args.duration, speed_m_s=args.speed, seed=args.seed,
+                         mono=args.mono, storage=args.storage, compress=not args.no_compress,
+                         progress=_progress_printer(args.quiet))
+    except BagError as exc:
+        print(f'ipt_nav sim: {exc}', file=sys.stderr)
+        return 2
+    if not args.quiet:
+        print(file=sys.stderr)
+    print(json.dumps(summary))
+    return 0
+
+
+def _cmd_drive(args) -> int:
+    if not args.inprocess:
+        print('ipt_nav sim: the DDS closed loop with ipt_nav_node is not implemented yet; '
+              'use --inprocess', file=sys.stderr)
+        return 2
+    from ipt_nav.sim.drive import drive_inprocess
+    world, cfg, options = _setup(args)
+
+    def show(t_s, report):
+        if not args.quiet:
+            print(f"\r{t_s:6.1f} s  {report['distance_m']:.2f} m  "
+                  f"{report['collisions']} collisions", end='', file=sys.stderr, flush=True)
+
+    report = drive_inprocess(world, args.duration, cfg, options, out_dir=args.out,
+                             debug_every=args.debug_every, progress=show)
+    if not args.quiet:
+        print(file=sys.stderr)
+    print(json.dumps(report))
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    """Register ``ipt_nav sim`` and its sub-commands."""
+    sim = subparsers.add_parser('sim', help='simulated Pioneer worlds (MuJoCo)',
+                                description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = sim.add_subparsers(dest='sim_command', required=True)
+
+    p = sub.add_parser('world', help='validate, print or generate a world file')
+    _add_world_args(p)
+    p.add_argument('--out', metavar='YAML', help='write the world here instead of stdout')
+    p.add_argument('--render', metavar='PNG', help='also render the view from the start pose')
+    p.set_defaults(func=lambda a: _run(_cmd_world, a))
+
+    p = sub.add_parser('record', help='record a labelled rosbag2 bag')
+    _add_world_args(p)
+    _add_sim_args(p, 5.0)
+    p.add_argument('--path', choices=('scripted', 'wander'), default='wander',
+                   help='scripted: fixed sinusoidal path; wander: ground-truth obstacle '
+                   'avoidance (default)')
+    p.add_argument('--duration', type=_positive_float, default=20.0, metavar='S',
+                   help='simulated time (default 20 s)')
+    p.add_argument('--speed', type=_positive_float, default=0.15, metavar='M_S',
+                   help='forward speed (default 0.15 m/s)')
+    p.add_argument('--mono', action='store_true', help='record mono8 instead of bgr8 images')
+    p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    p.add_argument('--no-compress', action='store_true', help='no zstd compression (mcap)')
+    p.add_argument('--out', required=True, metavar='BAG', help='bag directory to create')
+    p.add_argument('--quiet', action='store_true', help='no progress output')
+    p.set_defaults(func=lambda a: _run(_cmd_record, a))
+
+    p = sub.add_parser('drive', help='closed-loop navigation run with the pipeline')
+    _add_world_args(p)
+    _add_sim_args(p, 4.0)
+    p.add_argument('--duration', type=_positive_float, default=180.0, metavar='S',
+                   help='simulated time (default 180 s)')
+    p.add_argument('--inprocess', action='store_true',
+                   help='run the pipeline in this process (no DDS)')
+    p.add_argument('--out', metavar='DIR', default='out/sim_drive',
+                   help='report.json, trajectory.png, frames.png (default out/sim_drive)')
+    p.add_argument('--debug-every', type=int, default=10, metavar='K',
+                   help='keep the debug image of every K-th processed pair (default 10)')
+    p.add_argument('--quiet', action='store_true', help='no progress output')
+    p.set_defaults(func=lambda a: _run(_cmd_drive, a))

@@ -1,0 +1,178 @@
+"""Closed-loop runs: the simulated robot driven by the ipt_nav pipeline.
+
+The in-process loop renders a frame, gives it with the odometry pose to
+:class:`ipt_nav.pipeline.Pipeline` and applies the returned command until the
+next frame (processing time does not advance simulated time). The run report
+has ``collisions`` (contact events between the robot and an obstacle or
+wall), ``distance_m`` (true path length), ``stopped_s`` (time with a
+commanded forward speed of zero), ``duration_s`` and more; it is written to
+``DIR/report.json`` with a top-view trajectory plot ``DIR/trajectory.png``
+and a strip of debug frames ``DIR/frames.png``.
+"""
+
+import json
+import math
+import os
+from collections import Counter
+from typing import Callable, Dict, List, Optional
+
+import cv2
+import numpy as np
+
+from ipt_nav.config import Config
+from ipt_nav.draw import debug_image
+from ipt_nav.pipeline import Frame, Pipeline
+from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
+from ipt_nav.sim.render import CameraRenderer
+from ipt_nav.sim.world import World
+
+STRIP_FRAMES = 8
+
+
+class RunLog:
+    """Trajectory, commands and debug frames collected during a run."""
+
+    def __init__(self):
+        self.true_xy: List[tuple] = []
+        self.odom_xy: List[tuple] = []
+        self.collision_xy: List[tuple] = []
+        self.statuses: Counter = Counter()
+        self.process_ms: List[float] = []
+        self.debug: List[np.ndarray] = []
+        self.stopped_s = 0.0
+
+
+def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
+                    options: SimOptions = SimOptions(), out_dir: Optional[str] = None,
+                    debug_every: int = 10,
+                    progress: Optional[Callable[[float, Dict], None]] = None) -> Dict:
+    """Run the pipeline in the loop for ``duration_s`` of simulated time.
+
+    Args:
+        world: the world to drive in.
+        duration_s: simulated time [s].
+        cfg: pipeline configuration (also the camera mount of the simulator).
+        options: simulator settings (camera rate, render resolution, noise seed).
+        out_dir: where report.json, trajectory.png and frames.png go (None: nowhere).
+        debug_every: keep the debug image of every n-th processed pair.
+        progress: called with (simulated time [s], partial report) after each frame.
+    Returns:
+        the report dictionary.
+    """
+    sim = Simulator(world, cfg, options)
+    pipe = Pipeline(cfg, sim_intrinsics(cfg, options))
+    period = 1.0 / options.camera_rate_hz
+    log = RunLog()
+    distance = 0.0
+    processed = 0
+    last = sim.true_pose()
+    with CameraRenderer(sim) as camera:
+        while sim.time_s < duration_s - 1e-9:
+            frame = camera.render()
+            res = pipe.process(Frame(frame.bgr, frame.stamp_ns, sim.odom))
+            log.statuses[res.status] += 1
+            if res.processed:
+                processed += 1
+                log.process_ms.append(res.process_ms)
+                if (processed - 1) % debug_every == 0:
+                    log.debug.append(debug_image(res, frame.bgr))
+            cmd = res.command
+            v, w = (0.0, 0.0) if cmd.stop else (cmd.linear_m_s, cmd.angular_rad_s)
+            sim.set_command(v, w)
+            collisions_before = sim.collisions
+            step = min(period, duration_s - sim.time_s)
+            sim.step(step)
+            if abs(v) < 1e-3:
+                log.stopped_s += step
+            pose = sim.true_pose()
+            distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
+            last = pose
+            log.true_xy.append(pose[:2])
+            log.odom_xy.append(tuple(sim.odom[:2]))
+            if sim.collisions > collisions_before:
+                log.collision_xy.append(pose[:2])
+            report = _report(world, sim, cfg, log, distance, processed)
+            if progress:
+                progress(sim.time_s, report)
+    report = _report(world, sim, cfg, log, distance, processed)
+    if out_dir:
+        write_outputs(out_dir, world, report, log)
+    return report
+
+
+def _report(world: World, sim: Simulator, cfg: Config, log: RunLog, distance: float,
+            processed: int) -> Dict:
+    x, y, yaw = sim.true_pose()
+    ox, oy, _ = sim.odom
+    possible = cfg.linear_speed_m_s * sim.time_s
+    return dict(
+        world=world.name, collisions=sim.collisions, collision_s=round(sim.collision_s, 3),
+        distance_m=round(distance, 3), stopped_s=round(log.stopped_s, 3),
+        duration_s=round(sim.time_s, 3),
+        exploration_ratio=round(distance / possible, 3) if possible > 0 else 0.0,
+        frames=sum(log.statuses.values()), pairs=processed,
+        statuses=dict(log.statuses),
+        mean_process_ms=round(float(np.mean(log.process_ms)), 1) if log.process_ms else None,
+        final_pose=[round(x, 3), round(y, 3), round(yaw, 3)],
+        odom_error_m=round(math.hypot(ox - x, oy - y), 3),
+        camera_rate_hz=sim.options.camera_rate_hz, render_factor=sim.options.render_factor)
+
+
+def write_outputs(out_dir: str, world: World, report: Dict, log: RunLog) -> None:
+    """Write report.json, trajectory.png and frames.png into ``out_dir``."""
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, 'report.json'), 'w', encoding='utf-8') as stream:
+        json.dump(report, stream, indent=2)
+    plot_trajectory(os.path.join(out_dir, 'trajectory.png'), world, log, report)
+    if log.debug:
+        cv2.imwrite(os.path.join(out_dir, 'frames.png'), frame_strip(log.debug))
+
+
+def frame_strip(images: List[np.ndarray], columns: int = 2) -> np.ndarray:
+    """Tile up to STRIP_FRAMES evenly chosen images (same shape) into a grid."""
+    pick = np.unique(np.linspace(0, len(images) - 1, min(STRIP_FRAMES, len(images))).astype(int))
+    tiles = [images[i] for i in pick]
+    tiles += [np.zeros_like(tiles[0])] * (-len(tiles) % columns)
+    rows = [np.hstack(tiles[i:i + columns]) for i in range(0, len(tiles), columns)]
+    return np.vstack(rows)
+
+
+def plot_trajectory(path: str, world: World, log: RunLog, report: Dict) -> None:
+    """Top view of the world map with the true and odometry trajectories (like Fig. 16)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot as plt
+    from matplotlib.patches import Polygon, Rectangle
+
+    sx, sy = world.size_m
+    fig, ax = plt.subplots(figsize=(max(4.0, min(12.0, sx * 0.9)), max(3.0, min(9.0, sy * 0.9))))
+    ax.add_patch(Rectangle((-sx / 2, -sy / 2), sx, sy, fill=False, color='k', lw=1.5))
+    for item in world.flat_items:
+        ax.add_patch(Polygon(item.footprint(), closed=True, fc='#e8e0a0', ec='#b0a060',
+                             lw=0.5, label=None))
+    for item in world.all_obstacles():
+        ax.add_patch(Polygon(item.footprint(), closed=True, fc='0.45', ec='k', lw=0.5))
+    if log.true_xy:
+        t = np.array([world.start[:2]] + log.true_xy)
+        o = np.array([world.start[:2]] + log.odom_xy)
+        ax.plot(t[:, 0], t[:, 1], '-', color='tab:blue', lw=1.5, label='true path')
+        ax.plot(o[:, 0], o[:, 1], '--', color='tab:orange', lw=1.0, label='odometry')
+        ax.plot(t[-1, 0], t[-1, 1], 'o', color='tab:blue', ms=5)
+    x0, y0, yaw0 = world.start
+    ax.arrow(x0, y0, 0.3 * math.cos(yaw0), 0.3 * math.sin(yaw0), width=0.03, color='tab:green',
+             length_includes_head=True, label='start')
+    if log.collision_xy:
+        c = np.array(log.collision_xy)
+        ax.plot(c[:, 0], c[:, 1], 'x', color='red', ms=8, mew=2, label='collision')
+    ax.set_xlim(-sx / 2 - 0.2, sx / 2 + 0.2)
+    ax.set_ylim(-sy / 2 - 0.2, sy / 2 + 0.2)
+    ax.set_aspect('equal')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title(f"{world.name}: {report['distance_m']:.2f} m in {report['duration_s']:.0f} s, "
+                 f"{report['collisions']} collisions, stopped {report['stopped_s']:.0f} s",
+                 fontsize=9)
+    ax.legend(loc='upper right', fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
