@@ -14,6 +14,7 @@ node uses. Outputs in the output directory:
 """
 
 import argparse
+import bisect
 import collections
 import csv
 import json
@@ -110,7 +111,7 @@ class FrameStats:
     image_span_ns: Optional[Tuple[int, int]] = None
     camera_info_messages: int = 0
     camera_info_errors: Counter[str] = field(default_factory=collections.Counter)
-    intrinsics: Optional[Intrinsics] = None
+    intrinsics: Optional[Intrinsics] = None      # of the last frame yielded
 
 
 def _extend(span: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int]:
@@ -118,70 +119,98 @@ def _extend(span: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int]:
                                                       max(span[1], stamp_ns))
 
 
-def load_odometry(reader: BagReader, topic: str, stats: FrameStats) -> OdometryBuffer:
-    """Read every odometry message of ``topic`` into one buffer.
+class Calibration:
+    """Intrinsics from CameraInfo over time, kept only where they change."""
 
-    Raises:
-        BagError: the topic is missing, has another type or holds no message.
-    """
-    reader.require_topic(topic, ODOMETRY_TYPE)
-    odometry = OdometryBuffer(history_s=math.inf)
-    for item in reader.messages([topic]):
-        stamp_ns, x, y, yaw = odometry_to_pose(item.msg)
-        odometry.add(item.stamp_ns if stamp_ns == 0 else stamp_ns, x, y, yaw)
-        stats.odometry_messages += 1
-    if not len(odometry):
-        raise BagError(f'topic {topic} holds no odometry message')
-    stats.odometry_span_ns = (odometry.oldest_stamp_ns, odometry.latest_stamp_ns)
-    return odometry
+    def __init__(self):
+        self._stamps: List[int] = []
+        self._intrinsics: List[Intrinsics] = []
+
+    def add(self, stamp_ns: int, intrinsics: Intrinsics) -> None:
+        """Record the calibration received at ``stamp_ns`` (messages in stamp order)."""
+        if not self._intrinsics or not _same_intrinsics(intrinsics, self._intrinsics[-1]):
+            self._stamps.append(int(stamp_ns))
+            self._intrinsics.append(intrinsics)
+
+    def at(self, stamp_ns: int) -> Optional[Intrinsics]:
+        """Return the latest calibration at or before ``stamp_ns``, else the first one.
+
+        None when no CameraInfo was valid. Images before the first CameraInfo
+        (a driver publishes it just after the image) get the first calibration.
+        """
+        if not self._intrinsics:
+            return None
+        return self._intrinsics[max(bisect.bisect_right(self._stamps, int(stamp_ns)) - 1, 0)]
 
 
-def _same_intrinsics(a: Optional[Intrinsics], b: Optional[Intrinsics]) -> bool:
-    if a is None or b is None:
-        return a is b
+def _same_intrinsics(a: Intrinsics, b: Intrinsics) -> bool:
     return (a.width, a.height) == (b.width, b.height) and np.array_equal(a.K, b.K) \
         and np.array_equal(a.dist, b.dist)
+
+
+def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
+                  stats: FrameStats) -> Tuple[OdometryBuffer, Calibration]:
+    """Read every odometry message and (if used) every CameraInfo of the bag.
+
+    CameraInfo is read when ``cfg.use_camera_info`` and the topic exists;
+    invalid ones (e.g. an uncalibrated camera's zero K) are counted in
+    ``stats.camera_info_errors`` and ignored.
+
+    Raises:
+        BagError: the odometry topic is missing, has another type or holds no
+            message; the CameraInfo topic has another type.
+    """
+    reader.require_topic(topics.odom, ODOMETRY_TYPE)
+    wanted = [topics.odom]
+    if cfg.use_camera_info and topics.camera_info in reader.topics:
+        reader.require_topic(topics.camera_info, CAMERA_INFO_TYPE)
+        wanted.append(topics.camera_info)
+    odometry = OdometryBuffer(history_s=math.inf)
+    calibration = Calibration()
+    for item in reader.messages(wanted):
+        if item.topic == topics.odom:
+            _, x, y, yaw = odometry_to_pose(item.msg)
+            odometry.add(item.stamp_ns, x, y, yaw)
+            stats.odometry_messages += 1
+            continue
+        stats.camera_info_messages += 1
+        try:
+            calibration.add(item.stamp_ns, camera_info_to_intrinsics(item.msg))
+        except ValueError as exc:
+            stats.camera_info_errors[str(exc)] += 1
+    if not len(odometry):
+        raise BagError(f'topic {topics.odom} holds no odometry message')
+    stats.odometry_span_ns = (odometry.oldest_stamp_ns, odometry.latest_stamp_ns)
+    return odometry, calibration
 
 
 def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats,
                max_images: Optional[int] = None) -> Iterator[Tuple[Frame, Optional[Intrinsics]]]:
     """Yield each decodable image of the bag with its pose, in recording order.
 
-    Odometry is read first, in full; the pose of each image is interpolated
-    at its stamp (:meth:`OdometryBuffer.pose_at` with ``cfg.odom_tolerance_s``).
-    Images without odometry that close, and images that cannot be decoded,
-    are counted in ``stats`` and skipped. CameraInfo (when present and
-    ``cfg.use_camera_info``) gives the intrinsics of the images after it.
+    Odometry (and CameraInfo) is read first, in full, by :func:`load_odometry`;
+    the pose of each image is interpolated at its stamp
+    (:meth:`OdometryBuffer.pose_at` with ``cfg.odom_tolerance_s``). Images
+    without odometry that close, and images that cannot be decoded, are
+    counted in ``stats`` and skipped.
 
     Yields:
-        ``(frame, intrinsics)``: intrinsics from the latest valid CameraInfo
-        before the image, or None (then the lens parameters apply). The same
-        object is yielded until the calibration changes.
+        ``(frame, intrinsics)``: intrinsics of the latest valid CameraInfo at
+        or before the image (see :meth:`Calibration.at`), or None (then the
+        lens parameters apply). The same object is yielded until the
+        calibration changes, so it can go straight to
+        :meth:`Pipeline.set_intrinsics`.
     Raises:
         BagError: a missing or mistyped topic, or a damaged file.
     """
-    odometry = load_odometry(reader, topics.odom, stats)
     image_type = reader.topics.get(topics.image)
     if image_type not in _DECODERS:
         reader.require_topic(topics.image)
         raise BagError(f'topic {topics.image} has type {image_type}, expected '
                        f'{IMAGE_TYPE} or {COMPRESSED_IMAGE_TYPE}')
     decode = _DECODERS[image_type]
-    wanted = [topics.image]
-    if cfg.use_camera_info and topics.camera_info in reader.topics:
-        reader.require_topic(topics.camera_info, CAMERA_INFO_TYPE)
-        wanted.append(topics.camera_info)
-    for item in reader.messages(wanted):
-        if item.topic == topics.camera_info:
-            stats.camera_info_messages += 1
-            try:
-                intrinsics = camera_info_to_intrinsics(item.msg)
-            except ValueError as exc:
-                stats.camera_info_errors[str(exc)] += 1
-                continue
-            if not _same_intrinsics(intrinsics, stats.intrinsics):
-                stats.intrinsics = intrinsics
-            continue
+    odometry, calibration = load_odometry(reader, topics, cfg, stats)
+    for item in reader.messages([topics.image]):
         if max_images is not None and stats.images_read >= max_images:
             return
         stats.images_read += 1
@@ -196,6 +225,7 @@ def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats
             stats.bad_images[str(exc)] += 1
             continue
         stats.frames_yielded += 1
+        stats.intrinsics = calibration.at(item.stamp_ns)
         yield Frame(image, item.stamp_ns, pose), stats.intrinsics
 
 

@@ -153,3 +153,14 @@ def test_writer_refuses_existing_path_unknown_storage_and_type_change(tmp_path):
         writer.write_clock(S, topic='/t')
         with pytest.raises(BagError, match='topic /t has type rosgraph_msgs/msg/Clock'):
             writer.write_odometry('/t', S, (0.0, 0.0, 0.0))
+
+
+def test_compressed_mcap_round_trip(tmp_path):
+    image = texture((48, 64), 5)
+    with BagWriter(tmp_path / 'bag', compress=True) as writer:
+        writer.write_image('/camera/image_raw', T0, image, 'mono8')
+    with BagReader(tmp_path / 'bag') as reader:
+        (msg,) = reader.messages(['/camera/image_raw'])
+    np.testing.assert_array_equal(image_to_array(msg.msg), image)
+    with pytest.raises(BagError, match='compress needs mcap'):
+        BagWriter(tmp_path / 'x', storage='sqlite3', compress=True)

@@ -14,8 +14,10 @@ import pytest
 import bagutil
 from bagutil import IMAGE, INFO, ODOM, write_scene_bag
 from ipt_nav.bag import BagWriter
+from ipt_nav.camera import Intrinsics
 from ipt_nav.cli import main
-from ipt_nav.replay import FEATURE_COLUMNS, STEERING_COLUMNS, default_params_path
+from ipt_nav.replay import (FEATURE_COLUMNS, STEERING_COLUMNS, Calibration,
+                            default_params_path)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -235,3 +237,32 @@ def test_default_params_path_is_the_package_config():
         assert path == source
     else:
         assert path is None or path.name == 'ipt_nav.yaml'
+
+
+def test_calibration_timeline():
+    a = bagutil.camera().intrinsics
+    b = Intrinsics(a.K * [[2], [2], [1]], a.dist, a.width * 2, a.height * 2)
+    cal = Calibration()
+    assert cal.at(0) is None
+    cal.add(10, a)
+    cal.add(20, Intrinsics(a.K.copy(), a.dist.copy(), a.width, a.height))   # same values
+    cal.add(30, b)
+    assert cal.at(5) is a and cal.at(10) is a and cal.at(29) is a
+    assert cal.at(30) is b and cal.at(10 ** 12) is b
+
+
+def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
+    bad = Intrinsics(np.zeros((3, 3)), np.zeros(5), 256, 192)
+    with BagWriter(tmp_path / 'bag') as writer:
+        for i in range(3):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(2 * i))
+            writer.write_image(IMAGE, bagutil.stamp(i), bagutil.scene_image(2 * i), 'mono8')
+            writer.write_camera_info(INFO, bagutil.stamp(i), bad)
+    assert main(['replay', str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
+                 '--debug-every', '0']) == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['camera_info_messages'] == 3
+    assert summary['intrinsics_from_camera_info'] is None
+    assert summary['pairs_processed'] == 2
+    assert 'warning: 3 CameraInfo messages ignored: CameraInfo K has no positive focal' \
+        in capsys.readouterr().err
