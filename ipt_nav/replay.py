@@ -186,31 +186,38 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
 
 def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats,
                max_images: Optional[int] = None) -> Iterator[Tuple[Frame, Optional[Intrinsics]]]:
-    """Yield each decodable image of the bag with its pose, in recording order.
+    """Return an iterator over the decodable images of the bag with their poses.
 
-    Odometry (and CameraInfo) is read first, in full, by :func:`load_odometry`;
-    the pose of each image is interpolated at its stamp
+    The topics are checked and odometry (and CameraInfo) is read in full by
+    :func:`load_odometry` before this returns, so a bad bag fails here. The
+    pose of each image is interpolated at its stamp
     (:meth:`OdometryBuffer.pose_at` with ``cfg.odom_tolerance_s``). Images
     without odometry that close, and images that cannot be decoded, are
     counted in ``stats`` and skipped.
 
     Yields:
-        ``(frame, intrinsics)``: intrinsics of the latest valid CameraInfo at
-        or before the image (see :meth:`Calibration.at`), or None (then the
-        lens parameters apply). The same object is yielded until the
-        calibration changes, so it can go straight to
+        ``(frame, intrinsics)`` in recording order: intrinsics of the latest
+        valid CameraInfo at or before the image (see :meth:`Calibration.at`),
+        or None (then the lens parameters apply). The same object is yielded
+        until the calibration changes, so it can go straight to
         :meth:`Pipeline.set_intrinsics`.
     Raises:
-        BagError: a missing or mistyped topic, or a damaged file.
+        BagError: a missing or mistyped topic, or a damaged file (also while
+            iterating).
     """
     image_type = reader.topics.get(topics.image)
     if image_type not in _DECODERS:
         reader.require_topic(topics.image)
         raise BagError(f'topic {topics.image} has type {image_type}, expected '
                        f'{IMAGE_TYPE} or {COMPRESSED_IMAGE_TYPE}')
-    decode = _DECODERS[image_type]
     odometry, calibration = load_odometry(reader, topics, cfg, stats)
-    for item in reader.messages([topics.image]):
+    return _frames(reader, topics.image, _DECODERS[image_type], odometry, calibration, cfg,
+                   stats, max_images)
+
+
+def _frames(reader, topic, decode, odometry, calibration, cfg, stats, max_images):
+    """Generator behind :func:`bag_frames`."""
+    for item in reader.messages([topic]):
         if max_images is not None and stats.images_read >= max_images:
             return
         stats.images_read += 1

@@ -266,3 +266,10 @@ def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
     assert summary['pairs_processed'] == 2
     assert 'warning: 3 CameraInfo messages ignored: CameraInfo K has no positive focal' \
         in capsys.readouterr().err
+
+
+def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
+    out = tmp_path / 'out'
+    assert replay(scene_bag, out, '--image-topic', '/camera/image_rect') == 2
+    assert 'topic /camera/image_rect is not in bag' in one_error_line(capsys)
+    assert not out.exists()
