@@ -201,3 +201,85 @@ def test_textures_are_seeded_and_rich():
     cam = CAMERAS['paper']
     gray = synth.render(cam, POSE, _scene()).gray
     assert len(cv2.SIFT_create().detect(gray, None)) > 300
+
+
+def _load_script():
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / 'scripts' / 'make_sample_bag.py'
+    spec = importlib.util.spec_from_file_location('make_sample_bag', path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _read_bag(path):
+    from ipt_nav.bag import BagReader
+    from ipt_nav.messages import image_to_array, odometry_to_pose
+    out = {}
+    with BagReader(path) as bag:
+        topics = dict(bag.topics)
+        for m in bag.messages(sorted(topics)):
+            if m.topic == '/ground_truth/depth':
+                value = np.frombuffer(bytes(m.msg.data), np.float32).reshape(
+                    m.msg.height, m.msg.width)
+            elif m.msgtype == 'sensor_msgs/msg/Image':
+                value = image_to_array(m.msg)
+            elif m.msgtype == 'nav_msgs/msg/Odometry':
+                value = odometry_to_pose(m.msg)[1:]
+            else:
+                value = None
+            out.setdefault(m.topic, []).append((m.stamp_ns, value))
+    return topics, out
+
+
+def test_sample_bag_script(tmp_path, monkeypatch):
+    script = _load_script()
+    monkeypatch.setattr(script, 'DURATION_S', 0.3)
+    out = tmp_path / 'sample'
+    assert script.main(['--out', str(out)]) == 0
+    assert script.main(['--out', str(out)]) == 1          # never overwritten silently
+    topics, msgs = _read_bag(out)
+    assert topics['/camera/image_raw'] == 'sensor_msgs/msg/Image'
+    assert topics['/ground_truth/pose'] == 'nav_msgs/msg/Odometry'
+    images = msgs['/camera/image_raw']
+    assert len(images) == 4 and len(msgs['/camera/camera_info']) == 4
+    stamps = [s for s, _ in images]
+    assert np.all(np.diff(stamps) == 100_000_000)
+    assert [s for s, _ in msgs['/ground_truth/labels']] == stamps
+    assert [s for s, _ in msgs['/ground_truth/depth']] == stamps
+    assert np.all(np.diff([s for s, _ in msgs['/odom']]) == 20_000_000)
+    assert msgs['/odom'][0][0] < stamps[0] and msgs['/odom'][-1][0] > stamps[-1]
+    assert len(msgs['/clock']) == len(msgs['/odom']) == len(msgs['/ground_truth/pose'])
+    # Ground truth matches a fresh render at the true pose of each image.
+    camera = synth.paper_camera()
+    truth = dict(msgs['/ground_truth/pose'])
+    for (stamp, gray), (_, labels), (_, depth) in zip(
+            images, msgs['/ground_truth/labels'], msgs['/ground_truth/depth']):
+        pose = truth[stamp]
+        r = synth.render(camera, pose, script.SCENE)
+        assert gray.shape == labels.shape == depth.shape == (192, 256)
+        assert np.array_equal(labels, r.labels)
+        finite = np.isfinite(r.depth)
+        assert np.array_equal(np.isfinite(depth), finite)
+        assert np.max(np.abs(depth[finite] - r.depth[finite])) <= script.DEPTH_STEP_M
+        assert np.abs(gray.astype(int) - r.gray).mean() < 2.0   # only sensor noise
+    # The robot moves forward; odometry is close to, but not exactly, the truth.
+    odom = dict(msgs['/odom'])
+    x_true, _, _ = truth[stamps[-1]]
+    x_odom, _, _ = odom[stamps[-1]]
+    assert x_true == pytest.approx(0.03, abs=1e-5)           # 0.1 m/s for 0.3 s
+    assert x_odom != x_true and abs(x_odom - x_true) < 0.005
+
+
+def test_committed_sample_bag():
+    from pathlib import Path
+    from ipt_nav.bag import BagReader
+    path = Path(__file__).resolve().parents[1] / 'bags' / 'sample'
+    size = sum(p.stat().st_size for p in path.iterdir())
+    assert size < 8e6
+    with BagReader(path) as bag:
+        counts = bag.message_counts
+    assert counts['/camera/image_raw'] == counts['/ground_truth/labels'] == 81
+    assert counts['/ground_truth/depth'] == counts['/camera/camera_info'] == 81
+    assert counts['/odom'] == counts['/ground_truth/pose'] == counts['/clock'] == 421
