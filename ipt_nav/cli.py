@@ -16,6 +16,7 @@ TOOL_MODULES = (
     'ipt_nav.replay',
     'ipt_nav.dmap',
     'ipt_nav.evaluate',
+    'ipt_nav.bench',
     'ipt_nav.sim.cli',
 )
 

@@ -1,0 +1,260 @@
+"""``ipt_nav bench``: per-stage cost of the pipeline, its memory and its scaling.
+
+Frames come from the bags given (:func:`ipt_nav.replay.bag_frames`, at their
+recorded size) or, without bags, from :mod:`ipt_nav.synth`: a room with boxes,
+a column and a sheet of paper seen while driving straight ahead, one pair per
+frame (step ``1.03 * min_baseline_m``), rendered at ``--size`` before any timing
+with the paper's field of view (``downsample_factor = 4 * 256 / width``).
+
+Figures (all times [ms] per frame that closed a pair, unless stated):
+
+- ``stages``: median and 90th percentile of each pipeline stage from
+  ``FrameResult.timings_ms`` (conversion, features, matching = matching and
+  RANSAC or KLT tracking, classification, edges = edges and contours,
+  occupancy = occupancy and steering), plus ``message_decode`` (sensor_msgs
+  Image fields -> numpy, done by the node before the pipeline) and ``total``
+  (wall time of ``Pipeline.process``);
+- ``fps``: 1000 / median total;
+- ``detection_alone_ms``: median of :meth:`FeatureExtractor.detect` run by
+  itself on the same frames; ``ratio_to_detection``: median total / that;
+  ``overhead_fraction``: (median total - median features) / median features,
+  i.e. everything but detection relative to detection;
+- ``peak_memory``: ``tracemalloc_mib`` (Python and numpy allocations during a
+  separate untimed pass) and ``max_rss_mib`` (process high-water mark);
+- ``scaling``: the same per ``max_features`` value (``--features``): mean
+  matched features and median per stage, and per stage the least-squares
+  slope [ms per 100 features] with the fraction of variance it explains.
+
+``--json`` prints one JSON object with these keys (plus ``detector``,
+``size``, ``frames``, ``pairs`` and ``source``).
+"""
+
+import json
+import resource
+import statistics
+import sys
+import time
+import tracemalloc
+from types import SimpleNamespace
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ipt_nav import synth
+from ipt_nav.bag import BagError, BagReader
+from ipt_nav.camera import Intrinsics, camera_model
+from ipt_nav.config import DETECTORS, Config, ConfigError
+from ipt_nav.dmap import SIZES, parse_size
+from ipt_nav.features import FeatureExtractor
+from ipt_nav.messages import array_to_image_fields, image_to_array
+from ipt_nav.pipeline import Frame, Pipeline, to_gray
+from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
+
+STAGES = ('message_decode', 'conversion', 'features', 'matching', 'classification', 'edges',
+          'occupancy', 'total')
+SCALED_STAGES = ('features', 'matching', 'classification', 'edges', 'occupancy', 'total')
+BENCH_SCENE = synth.Scene(
+    boxes=(synth.Box(1.3, 0.25, 0.0, 0.3, 0.3, 0.4, texture_seed=3),
+           synth.Box(1.9, -0.5, 0.3, 0.4, 0.3, 0.6, texture_seed=5))
+    + synth.room_walls(-1.0, 3.5, -1.5, 1.5),
+    cylinders=(synth.Cylinder(1.6, 0.6, 0.12, 0.8, texture_seed=2),),
+    flat_items=(synth.FlatItem(0.8, -0.3, 0.2, 0.3, 0.21),), floor_seed=1)
+
+FrameList = List[Tuple[Frame, Optional[Intrinsics]]]
+
+
+def synthetic_frames(cfg: Config, width: int, height: int, n_frames: int) -> FrameList:
+    """Render ``n_frames`` of :data:`BENCH_SCENE` at ``width`` x ``height`` (see module doc)."""
+    camera = camera_model(cfg, width, height)
+    step = 1.03 * max(cfg.min_baseline_m, 1e-3)
+    frames = []
+    for i in range(n_frames):
+        pose = (step * i, 0.0, 0.0)
+        gray = synth.render(camera, pose, BENCH_SCENE, supersample=1).gray
+        frames.append((Frame(gray, (i + 1) * 500_000_000, pose), camera.intrinsics))
+    return frames
+
+
+def read_bag_frames(bags: Sequence[str], cfg: Config, max_frames: int) -> FrameList:
+    """Decoded frames of ``bags`` (at most ``max_frames`` per bag), held in memory."""
+    frames: FrameList = []
+    for bag in bags:
+        with BagReader(bag) as reader:
+            frames += list(bag_frames(reader, Topics(), cfg, FrameStats(), max_frames))
+    return frames
+
+
+def _image_message(gray: np.ndarray) -> SimpleNamespace:
+    fields = array_to_image_fields(gray, 'mono8')
+    return SimpleNamespace(height=fields.height, width=fields.width, encoding=fields.encoding,
+                           is_bigendian=0, step=fields.step, data=fields.data)
+
+
+def _run(cfg: Config, frames: FrameList) -> Tuple[Dict[str, List[float]], List[int]]:
+    """Time one pass; return per-stage lists over processed frames and their matches."""
+    pipe = Pipeline(cfg)
+    times: Dict[str, List[float]] = {s: [] for s in STAGES}
+    matches: List[int] = []
+    for frame, intrinsics in frames:
+        msg = _image_message(frame.image)
+        t0 = time.perf_counter()
+        image_to_array(msg)
+        decode_ms = 1000.0 * (time.perf_counter() - t0)
+        pipe.set_intrinsics(intrinsics)
+        t0 = time.perf_counter()
+        res = pipe.process(frame)
+        total_ms = 1000.0 * (time.perf_counter() - t0)
+        if not res.processed:
+            continue
+        times['message_decode'].append(decode_ms)
+        times['total'].append(total_ms)
+        for stage in STAGES[1:-1]:
+            times[stage].append(res.timings_ms.get(stage, 0.0))
+        matches.append(res.n_matches)
+    return times, matches
+
+
+def _stats(values: List[float]) -> Dict[str, Optional[float]]:
+    if not values:
+        return {'median': None, 'p90': None}
+    return {'median': statistics.median(values), 'p90': float(np.percentile(values, 90))}
+
+
+def detection_alone_ms(cfg: Config, frames: FrameList) -> Optional[float]:
+    """Median time of the detector alone on each frame [ms]."""
+    extractor = FeatureExtractor(cfg)
+    times = []
+    for frame, _ in frames:
+        gray = to_gray(frame.image)
+        t0 = time.perf_counter()
+        extractor.detect(gray)
+        times.append(1000.0 * (time.perf_counter() - t0))
+    return statistics.median(times) if times else None
+
+
+def peak_memory(cfg: Config, frames: FrameList) -> Dict[str, float]:
+    """Peak traced allocation of one untimed pass and the process max RSS [MiB]."""
+    tracemalloc.start()
+    try:
+        _run(cfg, frames)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    rss_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {'tracemalloc_mib': peak / 2**20, 'max_rss_mib': rss_kib / 1024.0}
+
+
+def scaling(cfg: Config, frames: FrameList, counts: Sequence[int]) -> Dict:
+    """Per-stage medians per ``max_features`` and the linear fit against matches."""
+    rows = []
+    for n in counts:
+        times, matches = _run(cfg.replace(max_features=int(n)), frames)
+        rows.append(dict(max_features=int(n),
+                         mean_matches=statistics.fmean(matches) if matches else 0.0,
+                         median_ms={s: _stats(times[s])['median'] for s in SCALED_STAGES}))
+    x = np.array([r['mean_matches'] for r in rows])
+    fits = {}
+    for stage in SCALED_STAGES:
+        y = np.array([r['median_ms'][stage] or 0.0 for r in rows])
+        if len(x) >= 2 and np.ptp(x) > 0:
+            slope, icpt = np.polyfit(x, y, 1)
+            resid = y - (slope * x + icpt)
+            r2 = 1.0 - float(resid @ resid) / max(float(((y - y.mean()) ** 2).sum()), 1e-12)
+            fits[stage] = {'ms_per_100_features': 100.0 * float(slope),
+                           'intercept_ms': float(icpt), 'r2': r2}
+    return {'rows': rows, 'fit': fits}
+
+
+def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = ()) -> Dict:
+    """All figures of the module docstring for ``frames`` under ``cfg``."""
+    times, matches = _run(cfg, frames)
+    stages = {s: _stats(times[s]) for s in STAGES}
+    total = stages['total']['median']
+    feat = stages['features']['median']
+    alone = detection_alone_ms(cfg, frames)
+    return dict(
+        detector=cfg.detector, frames=len(frames), pairs=len(times['total']),
+        mean_matches=statistics.fmean(matches) if matches else 0.0, stages=stages,
+        fps=1000.0 / total if total else None, detection_alone_ms=alone,
+        ratio_to_detection=total / alone if total and alone else None,
+        overhead_fraction=(total - feat) / feat if total and feat else None,
+        peak_memory=peak_memory(cfg, frames),
+        scaling=scaling(cfg, frames, feature_counts) if feature_counts else None)
+
+
+def format_report(result: Dict) -> str:
+    """Human-readable tables of :func:`bench`'s result."""
+    lines = [f"{result['source']}: {result['detector']} {result['size']}, {result['pairs']} "
+             f"pairs of {result['frames']} frames, {result['mean_matches']:.0f} matches/pair",
+             f"{'stage':<16}{'median ms':>10}{'p90 ms':>10}"]
+    for stage, s in result['stages'].items():
+        if s['median'] is not None:
+            lines.append(f"{stage:<16}{s['median']:>10.2f}{s['p90']:>10.2f}")
+    fmt = (lambda v, f: '-' if v is None else format(v, f))
+    mem = result['peak_memory']
+    lines += [f"fps {fmt(result['fps'], '.1f')}, detection alone "
+              f"{fmt(result['detection_alone_ms'], '.2f')} ms, pipeline / detection "
+              f"{fmt(result['ratio_to_detection'], '.2f')}, everything but detection "
+              f"{fmt(result['overhead_fraction'], '.1%')} of detection",
+              f"peak memory: traced {mem['tracemalloc_mib']:.1f} MiB, "
+              f"max RSS {mem['max_rss_mib']:.0f} MiB"]
+    sc = result['scaling']
+    if sc:
+        lines.append(f"{'max_features':>12}{'matches':>9}" +
+                     ''.join(f'{s:>15}' for s in SCALED_STAGES))
+        for r in sc['rows']:
+            lines.append(f"{r['max_features']:>12}{r['mean_matches']:>9.0f}" + ''.join(
+                f"{fmt(r['median_ms'][s], '.2f'):>15}" for s in SCALED_STAGES))
+        lines.append(f"{'ms/100 feat':>21}" + ''.join(
+            f"{fmt(sc['fit'].get(s, {}).get('ms_per_100_features'), '.3f'):>15}"
+            for s in SCALED_STAGES))
+        lines.append(f"{'r2':>21}" + ''.join(
+            f"{fmt(sc['fit'].get(s, {}).get('r2'), '.2f'):>15}" for s in SCALED_STAGES))
+    return '\n'.join(lines)
+
+
+def add_parser(subparsers) -> None:
+    """Register ``ipt_nav bench``."""
+    p = subparsers.add_parser('bench', help='per-stage timings, memory and feature scaling')
+    p.add_argument('bags', nargs='*', metavar='BAG',
+                   help='bags to take frames from (default: synthetic frames)')
+    p.add_argument('--detector', choices=DETECTORS, help='override the configured detector')
+    p.add_argument('--size', default='256x192',
+                   help=f"synthetic frame size, {'|'.join(SIZES)} or any WxH (default 256x192)")
+    p.add_argument('--frames', type=int, default=12, help='frames per bag or synthetic run '
+                   '(default 12)')
+    p.add_argument('--features', default='100,200,400,800',
+                   help="max_features values of the scaling run, comma-separated; '' skips it "
+                   '(default 100,200,400,800)')
+    p.add_argument('--params', metavar='YAML', help='ROS 2 parameter file over the defaults')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Run ``ipt_nav bench``; return the exit code (2 on bad input)."""
+    try:
+        cfg, _ = load_config(args.params)
+        if args.detector:
+            cfg = cfg.replace(detector=args.detector)
+        counts = [int(c) for c in args.features.split(',') if c.strip()]
+        if args.frames < 2:
+            raise ValueError('--frames must be at least 2')
+        if args.bags:
+            frames = read_bag_frames(args.bags, cfg, args.frames)
+            source = ' '.join(args.bags)
+        else:
+            width, height = parse_size(args.size)
+            cfg = cfg.replace(downsample_factor=4.0 * 256.0 / width)
+            frames = synthetic_frames(cfg, width, height, args.frames)
+            source = 'synthetic'
+        if not frames:
+            raise ValueError('no frame to time')
+        result = bench(cfg, frames, counts)
+    except (BagError, ConfigError, ValueError) as exc:
+        print(f'ipt_nav bench: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        return 2
+    h, w = frames[0][0].image.shape[:2]
+    result.update(source=source, size=f'{w}x{h}')
+    print(json.dumps(result, indent=1) if args.json else format_report(result))
+    return 0

@@ -1,0 +1,64 @@
+"""ipt_nav bench on a few small synthetic frames (structure, not speed)."""
+
+import argparse
+import json
+
+import pytest
+
+from ipt_nav import bench, cli
+from ipt_nav.config import Config
+
+
+def run(argv):
+    parser = argparse.ArgumentParser()
+    bench.add_parser(parser.add_subparsers())
+    args = parser.parse_args(['bench'] + argv)
+    return args.func(args)
+
+
+CFG = Config().replace(downsample_factor=8.0)   # the paper's field of view at 128x96
+
+
+@pytest.fixture(scope='module')
+def frames():
+    return bench.synthetic_frames(CFG, 128, 96, 4)
+
+
+def test_synthetic_frames_close_a_pair_each(frames):
+    assert len(frames) == 4 and frames[0][0].image.shape == (96, 128)
+    times, matches = bench._run(CFG, frames)
+    assert len(times['total']) == 3 and all(m > 0 for m in matches)
+
+
+def test_bench_figures(frames):
+    r = bench.bench(CFG, frames, feature_counts=(50, 100))
+    assert r['pairs'] == 3 and set(r['stages']) == set(bench.STAGES)
+    st = r['stages']
+    assert st['total']['median'] >= st['features']['median'] > 0
+    assert st['total']['p90'] >= st['total']['median']
+    assert r['fps'] == pytest.approx(1000.0 / st['total']['median'])
+    assert r['ratio_to_detection'] > 1.0 and r['detection_alone_ms'] > 0
+    assert r['peak_memory']['tracemalloc_mib'] > 0 and r['peak_memory']['max_rss_mib'] > 10
+    rows = r['scaling']['rows']
+    assert [row['max_features'] for row in rows] == [50, 100]
+    assert rows[0]['mean_matches'] <= 50 < rows[1]['mean_matches']
+    assert 'classification' in r['scaling']['fit']
+
+
+@pytest.mark.parametrize('detector', ['orb', 'klt'])
+def test_bench_command_json(detector, capsys):
+    assert 'ipt_nav.bench' in cli.TOOL_MODULES
+    assert run(['--detector', detector, '--size', '160x120', '--frames', '3', '--features',
+                '', '--json']) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r['detector'] == detector and r['size'] == '160x120' and r['scaling'] is None
+    assert r['pairs'] == 2 and r['stages']['total']['median'] > 0
+
+
+def test_bench_text_and_errors(capsys):
+    assert run(['--size', '128x96', '--frames', '3', '--features', '50,100']) == 0
+    text = capsys.readouterr().out
+    assert 'fps' in text and 'ms/100 feat' in text and 'peak memory' in text
+    assert run(['--size', 'huge']) == 2
+    assert run(['/nonexistent/bag']) == 2
+    assert 'does not exist' in capsys.readouterr().err
