@@ -146,10 +146,11 @@ class Render:
 
 def paper_camera(cfg: Optional[Config] = None, width: int = 256,
                  height: int = 192) -> CameraModel:
-    """Camera of the paper (Config defaults: h 0.43 m, 9 deg down, 3.72 mm, 4 x 4.65 um).
+    """Return the paper's camera (Config defaults: 0.43 m high, 9 deg down, 3.72 mm lens).
 
     The intrinsics come from the lens parameters of ``cfg`` (default
-    ``Config()``) at ``width`` x ``height`` pixels.
+    ``Config()``: f = 3.72 mm, 4 x 4.65 um pixels) at ``width`` x ``height``
+    pixels; the mount from its ``camera_*`` parameters.
     """
     return camera_model(cfg or Config(), width, height)
 
@@ -157,7 +158,7 @@ def paper_camera(cfg: Optional[Config] = None, width: int = 256,
 def room_walls(x_min_m: float, x_max_m: float, y_min_m: float, y_max_m: float,
                height_m: float = 2.0, thickness_m: float = 0.1,
                texture_seed: int = 100) -> Tuple[Box, ...]:
-    """Four plaster walls whose inner faces bound the rectangle [x_min, x_max] x [y_min, y_max].
+    """Return four plaster walls whose inner faces bound [x_min, x_max] x [y_min, y_max] [m].
 
     Returns:
         Four :class:`Box` (front, back, left, right), seeds ``texture_seed`` + 0..3.
@@ -174,7 +175,7 @@ def room_walls(x_min_m: float, x_max_m: float, y_min_m: float, y_max_m: float,
 # ----------------------------------------------------------------------------- textures
 
 def _wrap_blur(img: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian blur of a periodic (tileable) image."""
+    """Blur a periodic (tileable) image with a Gaussian of ``sigma`` [texels]."""
     if sigma <= 0:
         return img
     pad = int(math.ceil(3 * sigma))
@@ -183,7 +184,7 @@ def _wrap_blur(img: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def _noise(rng: np.random.Generator, size: int, sigma: float) -> np.ndarray:
-    """Tileable (size, size) band-limited noise, zero mean, unit standard deviation."""
+    """Return tileable (size, size) band-limited noise, zero mean, unit deviation."""
     n = _wrap_blur(rng.standard_normal((size, size)).astype(np.float32), sigma)
     return (n - n.mean()) / (n.std() + 1e-12)
 
@@ -196,7 +197,7 @@ def _wrapped(draw, size: int, x: float, y: float) -> None:
 
 
 def _terrazzo(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Mid-grey cement with dense dark and bright chips of 2-9 texels."""
+    """Draw mid-grey cement with dense dark and bright chips of 2-9 texels."""
     img = 0.5 + 0.06 * _noise(rng, n, 12.0) + 0.04 * _noise(rng, n, 3.0)
     for _ in range(n * n // 94):
         x, y = rng.uniform(0, n, 2)
@@ -209,7 +210,7 @@ def _terrazzo(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _crate(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Cardboard with printed patches and dots."""
+    """Draw cardboard with printed patches and dots."""
     img = 0.55 + 0.08 * _noise(rng, n, 20.0) + 0.05 * _noise(rng, n, 2.0)
     for _ in range(60):
         x, y = rng.uniform(0, n, 2)
@@ -226,7 +227,7 @@ def _crate(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _paper(rng: np.random.Generator, n: int) -> np.ndarray:
-    """A white printed page: margins and lines of dark word blocks."""
+    """Draw a white printed page: margins and lines of dark word blocks."""
     img = 0.93 + 0.015 * _noise(rng, n, 1.0)
     margin = n // 10
     y = margin
@@ -243,7 +244,7 @@ def _paper(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _plaster(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Painted wall: soft blotches and a few small marks."""
+    """Draw a painted wall: soft blotches and a few small marks."""
     img = 0.7 + 0.08 * _noise(rng, n, 16.0) + 0.05 * _noise(rng, n, 4.0)
     for _ in range(120):
         x, y = rng.uniform(0, n, 2)
@@ -282,7 +283,7 @@ def texture(kind: str, seed: int) -> Tuple[np.ndarray, ...]:
 
 
 def _remap(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bilinear, wrapped lookup of ``img`` at (M,) texel coordinates."""
+    """Look ``img`` up bilinearly (wrapped) at (M,) texel coordinates."""
     m = len(x)
     rows = -(-m // _REMAP_COLS)
     mx = np.zeros(rows * _REMAP_COLS, np.float32)
@@ -295,7 +296,10 @@ def _remap(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def _sample(kind: str, seed: int, a_m: np.ndarray, b_m: np.ndarray, tile_a_m: float,
             tile_b_m: float, footprint_m: np.ndarray) -> np.ndarray:
-    """Albedo in [0, 1] at surface coordinates (a, b) [m], filtered for the footprint [m]."""
+    """Return the albedo (M,) in [0, 1] at surface coordinates (a, b) [m].
+
+    The texture level is chosen for the sample footprint [m] (no aliasing).
+    """
     levels = texture(kind, seed)
     n = levels[0].shape[0]
     x = np.mod(a_m * (n / tile_a_m), n)
@@ -336,13 +340,13 @@ class _Rays:
 
 
 def _shade(normals: np.ndarray) -> np.ndarray:
-    """Lambert-like shade factor (M,) in [_AMBIENT, 1] of (M, 3) unit world normals."""
+    """Return the Lambert-like shade (M,) in [_AMBIENT, 1] of (M, 3) unit world normals."""
     return (_AMBIENT + (1.0 - _AMBIENT) * np.maximum(normals @ _LIGHT, 0.0)).astype(np.float32)
 
 
 def _box_corners(x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float,
                  height_m: float) -> np.ndarray:
-    """(8, 3) world corners of an upright box, ordered as :data:`_BOX_EDGES` expects."""
+    """Return the (8, 3) world corners of an upright box, ordered for :data:`_BOX_EDGES`."""
     k = np.arange(8)
     local = np.column_stack((((k & 1) > 0) - 0.5, ((k & 2) > 0) - 0.5, (k & 4) > 0))
     local = local * (length_m, width_m, height_m)
@@ -352,7 +356,7 @@ def _box_corners(x_m: float, y_m: float, yaw_rad: float, length_m: float, width_
 
 
 def _candidates(corners: np.ndarray, rays: _Rays) -> np.ndarray:
-    """Indices (K,) of the rays that can hit the box with these (8, 3) world corners.
+    """Return the indices (K,) of the rays that can hit a box with (8, 3) world corners.
 
     The box is clipped to the half-space in front of the camera; its image is
     the convex hull of the clipped vertices' projections, so rays outside their
@@ -386,7 +390,7 @@ def _to_local(x_m: float, y_m: float, yaw_rad: float, origin: np.ndarray, dirs: 
 
 
 def _box_slab(box: Box, origin: np.ndarray, dirs: np.ndarray):
-    """Slab test of (M, 3) rays from ``origin`` against the box.
+    """Intersect (M, 3) rays from ``origin`` with the box (slab test).
 
     Returns:
         t: (M,) entry parameter, +inf on a miss (or from inside the box).
@@ -413,12 +417,13 @@ def _box_slab(box: Box, origin: np.ndarray, dirs: np.ndarray):
 
 
 def _box_t(box: Box, origin: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """Return the ray parameter (M,) where the rays enter the box, +inf on a miss."""
     return _box_slab(box, origin, dirs)[0]
 
 
 def _box_surface(box: Box, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray,
                  footprint_m: np.ndarray) -> np.ndarray:
-    """Shaded albedo (M,) of the box where the (M, 3) rays hit it at ``t``."""
+    """Return the shaded albedo (M,) of the box where the (M, 3) rays hit it at ``t``."""
     _, axis, lo, ld = _box_slab(box, origin, dirs)
     p = lo + t[:, None] * ld
     rows = np.arange(len(t))
@@ -442,7 +447,7 @@ def _box_surface(box: Box, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray,
 
 
 def _cylinder_parts(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray):
-    """Side and top-cap intersection parameters (M,) each, +inf on a miss."""
+    """Return the side and top-cap ray parameters (M,) each, +inf on a miss."""
     ox, oy, oz = origin[0] - cyl.x_m, origin[1] - cyl.y_m, origin[2]
     dx, dy, dz = dirs[:, 0], dirs[:, 1], dirs[:, 2]
     a = dx * dx + dy * dy
@@ -460,12 +465,13 @@ def _cylinder_parts(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray):
 
 
 def _cylinder_t(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """Return the ray parameter (M,) of the first cylinder hit, +inf on a miss."""
     return np.fmin(*_cylinder_parts(cyl, origin, dirs))
 
 
 def _cylinder_surface(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray,
                       footprint_m: np.ndarray) -> np.ndarray:
-    """Shaded albedo (M,) of the cylinder where the (M, 3) rays hit it at ``t``."""
+    """Return the shaded albedo (M,) of the cylinder where the (M, 3) rays hit it at ``t``."""
     t_side, t_top = _cylinder_parts(cyl, origin, dirs)
     top = t_top < t_side
     px = origin[0] - cyl.x_m + t * dirs[:, 0]
@@ -485,7 +491,7 @@ def _cylinder_surface(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray, t: np
 
 
 def _solids(scene: Scene) -> list:
-    """(solid, (8, 3) bounding corners, intersection fn, surface fn) per obstacle."""
+    """List (solid, (8, 3) bounding corners, intersection fn, surface fn) per obstacle."""
     return [(b, _box_corners(b.x_m, b.y_m, b.yaw_rad, b.length_m, b.width_m, b.height_m),
              _box_t, _box_surface) for b in scene.boxes] + \
         [(c, _box_corners(c.x_m, c.y_m, 0.0, 2 * c.radius_m, 2 * c.radius_m, c.height_m),
@@ -493,7 +499,7 @@ def _solids(scene: Scene) -> list:
 
 
 def _cast(scene: Scene, rays: _Rays, solids: list):
-    """Nearest hit of each ray.
+    """Find the nearest hit of each ray.
 
     Returns:
         t: (M,) ray parameter (optical-axis depth) of the nearest hit [m], +inf for none.
@@ -515,7 +521,7 @@ def _cast(scene: Scene, rays: _Rays, solids: list):
 
 
 def _floor_albedo(scene: Scene, xy: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
-    """Albedo (M,) of the floor and the flat items on it at (M, 2) world points [m]."""
+    """Return the albedo (M,) of the floor and its flat items at (M, 2) world points [m]."""
     albedo = _sample('terrazzo', scene.floor_seed, xy[:, 0], xy[:, 1], scene.floor_scale_m,
                      scene.floor_scale_m, footprint_m)
     for item in scene.flat_items:
@@ -532,7 +538,10 @@ def _floor_albedo(scene: Scene, xy: np.ndarray, footprint_m: np.ndarray) -> np.n
 
 
 def _gray(scene: Scene, rays: _Rays, solids: list, f_px: float) -> np.ndarray:
-    """Grey value (M,) float32 in [0, 255] of each ray; ``f_px`` is samples per radian."""
+    """Return the grey value (M,) float32 in [0, 255] of each ray.
+
+    ``f_px`` is the sampling density, samples per unit of normalized coordinate.
+    """
     t, hit = _cast(scene, rays, solids)
     out = np.full(len(t), scene.sky_gray / 255.0, np.float32)
     dirs = rays.dirs
@@ -556,7 +565,7 @@ _GRID_CACHE: Dict[bytes, np.ndarray] = {}
 
 
 def _grid_normalized(camera: CameraModel, supersample: int) -> np.ndarray:
-    """Normalized coordinates (M, 2) of a supersampled pixel grid, row-major.
+    """Return normalized coordinates (M, 2) of a supersampled pixel grid, row-major.
 
     Sample (i, j) of the (H*s, W*s) grid sits at pixel
     ``((j + 0.5) / s - 0.5, (i + 0.5) / s - 0.5)``, so s = 1 gives pixel centres
@@ -580,7 +589,7 @@ def _grid_normalized(camera: CameraModel, supersample: int) -> np.ndarray:
 
 
 def _camera_rays(camera: CameraModel, pose: Pose2D, supersample: int) -> _Rays:
-    """Rays of the supersampled pixel grid of ``camera`` on a robot at ``pose``."""
+    """Return the rays of the supersampled pixel grid of ``camera`` on a robot at ``pose``."""
     R_wc, C_w = camera_pose(camera, pose)
     xy = _grid_normalized(camera, supersample)
     return _Rays(C_w, R_wc, xy, xy @ R_wc[:, :2].T + R_wc[:, 2])

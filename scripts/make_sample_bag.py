@@ -64,8 +64,9 @@ SCENE = synth.Scene(
 
 
 def true_pose(t_s: float):
-    """True base_link pose (x [m], y [m], yaw [rad]) ``t_s`` seconds after the first image.
+    """Return the true base_link pose (x [m], y [m], yaw [rad]) at ``t_s``.
 
+    ``t_s`` counts seconds from the first image.
     Constant speed and yaw rate from the origin (exact arc); before the first
     image (t < 0) the robot stands still at the origin.
     """
@@ -78,12 +79,12 @@ def true_pose(t_s: float):
 
 
 def true_twist(t_s: float):
-    """True (linear [m/s], angular [rad/s]) at ``t_s``."""
+    """Return the true twist (linear [m/s], angular [rad/s]) at ``t_s``."""
     return (SPEED_M_S, TURN_RAD_S) if t_s >= 0.0 else (0.0, 0.0)
 
 
 def noisy_odometry(times_s: np.ndarray, rng: np.random.Generator):
-    """Wheel odometry at ``times_s`` (K,): integrated noisy speeds.
+    """Integrate seeded noisy wheel speeds into odometry at ``times_s`` (K,) [s].
 
     Returns:
         poses: (K, 3) (x [m], y [m], yaw [rad]); twists: (K, 2) measured speeds.
@@ -137,7 +138,7 @@ def write_sample_bag(out: Path) -> int:
 
 
 def main(argv=None) -> int:
-    """Command-line entry: parse ``argv`` and write the bag; return the exit code."""
+    """Parse ``argv``, write the bag and return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=Path, default=Path('bags/sample'),
                         help='bag directory to create (default: bags/sample)')
