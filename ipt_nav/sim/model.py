@@ -34,6 +34,8 @@ _CASTER_RADIUS_M = 0.04
 _CASTER_X_M = -0.2
 
 LABEL_UNKNOWN, LABEL_FLOOR, LABEL_OBSTACLE = 0, 1, 2
+# Contacts closer together than this belong to one collision event [s].
+COLLISION_GAP_S = 0.5
 GROUP_FLOOR, GROUP_OBSTACLE, GROUP_FLAT, GROUP_ROBOT = 0, 1, 2, 3
 
 
@@ -224,6 +226,13 @@ def build_mjcf(world: World, cfg: Config, options: SimOptions) -> Tuple[str, Dic
 class Simulator:
     """The robot in a world: physics, wheel odometry, collisions, true camera pose.
 
+    Attributes:
+        odom: wheel-odometry pose (x [m], y [m], yaw [rad]); starts at the true start.
+        collisions: collision events (robot-obstacle contacts; contacts less than
+            COLLISION_GAP_S apart belong to one event).
+        collision_s: simulated time in contact with an obstacle [s].
+        in_collision: in contact after the last physics step.
+
     Args:
         world: the validated world.
         cfg: pipeline config (camera mount and lens).
@@ -259,6 +268,7 @@ class Simulator:
         self.collisions = 0
         self.collision_s = 0.0
         self.in_collision = False
+        self._last_touch_s = -math.inf
 
     @property
     def time_s(self) -> float:
@@ -305,8 +315,9 @@ class Simulator:
                                    | (self._robot_geom[g[:, 1]] & self._obstacle_geom[g[:, 0]])))
         if touching:
             self.collision_s += self.options.timestep_s
-            if not self.in_collision:
+            if self.time_s - self._last_touch_s > COLLISION_GAP_S:
                 self.collisions += 1
+            self._last_touch_s = self.time_s
         self.in_collision = touching
 
     def true_pose(self) -> Tuple[float, float, float]:

@@ -154,7 +154,8 @@ class World:
                 if it.kind == 'irregular':
                     d.update(seed=it.seed, yaw_deg=math.degrees(it.yaw_rad))
             else:
-                d.update(pos=list(it.pos), size=list(it.size), yaw_deg=math.degrees(it.yaw_rad))
+                size = it.size[:2] if it.kind in FLAT_TYPES else it.size
+                d.update(pos=list(it.pos), size=list(size), yaw_deg=math.degrees(it.yaw_rad))
             d.update(surf(it.surface))
             return d
 

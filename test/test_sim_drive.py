@@ -1,0 +1,51 @@
+"""In-process closed loop: the pipeline steers the simulated robot around a box in its path."""
+
+import json
+
+import numpy as np
+
+from ipt_nav import cli
+from ipt_nav.config import Config
+from ipt_nav.sim import world
+from ipt_nav.sim.drive import drive_inprocess
+from ipt_nav.sim.model import SimOptions, Simulator
+
+BOX_AHEAD = dict(
+    name='box_ahead', size_m=[5.0, 4.0],
+    floor=dict(texture='terrazzo', seed=3, color=[0.6, 0.55, 0.5]),
+    ambient=0.35, lights=[dict(pos=[0, 0, 2.8], diffuse=0.6)],
+    obstacles=[dict(type='box', pos=[-0.9, 0.0], size=[0.4, 0.4, 0.5], yaw_deg=10,
+                    texture='print', seed=5, color=[0.7, 0.6, 0.4])],
+    robot=dict(start=[-2.0, 0.0, 0.0]))
+FAST = SimOptions(render_factor=1, shadows=False, reflections=False, camera_rate_hz=4.0)
+DURATION_S = 40.0
+
+
+def test_straight_ahead_hits_the_box():
+    sim = Simulator(world.from_dict(BOX_AHEAD), Config(), FAST)
+    sim.set_command(Config().linear_speed_m_s, 0.0)
+    sim.step(DURATION_S)
+    assert sim.collisions >= 1
+
+
+def test_pipeline_avoids_the_box(tmp_path):
+    w = world.from_dict(BOX_AHEAD)
+    report = drive_inprocess(w, DURATION_S, Config(), FAST, out_dir=str(tmp_path),
+                             debug_every=5)
+    assert report['collisions'] == 0
+    assert report['duration_s'] == DURATION_S
+    assert report['distance_m'] > 0.75 * Config().linear_speed_m_s * DURATION_S
+    assert report['pairs'] > 20
+    saved = json.loads((tmp_path / 'report.json').read_text())
+    assert {'collisions', 'distance_m', 'stopped_s', 'duration_s'} <= set(saved)
+    assert (tmp_path / 'trajectory.png').stat().st_size > 10000
+    assert (tmp_path / 'frames.png').stat().st_size > 10000
+    # It steered: the final position is off the straight line through the box.
+    assert abs(report['final_pose'][1]) > 0.3 or report['final_pose'][0] > -0.6
+    box = w.obstacles[0].footprint()
+    assert np.all(np.abs(box[:, 1]) < 0.3)
+
+
+def test_drive_cli_needs_a_mode(capsys):
+    assert cli.main(['sim', 'drive', '--world', 'scenario1', '--duration', '1']) == 2
+    assert '--inprocess' in capsys.readouterr().err

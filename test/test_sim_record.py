@@ -1,0 +1,73 @@
+"""``ipt_nav sim record``: a labelled bag with every topic that ``ipt_nav replay`` reads."""
+
+import json
+
+import numpy as np
+import pytest
+
+from ipt_nav import cli
+from ipt_nav.bag import BagReader
+from ipt_nav.messages import camera_info_to_intrinsics, image_to_array
+
+TOPICS = {'/camera/image_raw': 'sensor_msgs/msg/Image',
+          '/camera/camera_info': 'sensor_msgs/msg/CameraInfo',
+          '/odom': 'nav_msgs/msg/Odometry', '/clock': 'rosgraph_msgs/msg/Clock',
+          '/ground_truth/labels': 'sensor_msgs/msg/Image',
+          '/ground_truth/depth': 'sensor_msgs/msg/Image',
+          '/ground_truth/pose': 'nav_msgs/msg/Odometry'}
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp('sim') / 'scenario1'
+    code = cli.main(['sim', 'record', '--world', 'scenario1', '--path', 'scripted',
+                     '--duration', '3', '--rate', '4', '--render-factor', '1', '--no-shadows',
+                     '--out', str(path), '--quiet'])
+    assert code == 0
+    return path
+
+
+def test_bag_topics_and_ground_truth(bag):
+    with BagReader(bag) as reader:
+        assert reader.topics == TOPICS
+        counts = reader.message_counts
+        assert counts['/camera/image_raw'] == counts['/ground_truth/labels'] == 13
+        assert counts['/odom'] == counts['/ground_truth/pose'] == counts['/clock'] == 61
+        msgs = {}
+        for m in reader.messages(['/camera/image_raw', '/ground_truth/labels',
+                                  '/ground_truth/depth', '/camera/camera_info']):
+            msgs.setdefault(m.topic, []).append(m)
+    stamps = {t: [m.stamp_ns for m in v] for t, v in msgs.items()}
+    assert stamps['/camera/image_raw'] == stamps['/ground_truth/labels'] == \
+        stamps['/ground_truth/depth'] == stamps['/camera/camera_info']
+    assert stamps['/camera/image_raw'][1] - stamps['/camera/image_raw'][0] == 250_000_000
+    image, labels, depth = (msgs[t][-1].msg for t in (
+        '/camera/image_raw', '/ground_truth/labels', '/ground_truth/depth'))
+    assert (image.encoding, labels.encoding, depth.encoding) == ('bgr8', 'mono8', '32FC1')
+    assert image_to_array(image).shape == (192, 256, 3)
+    lab = image_to_array(labels)
+    assert lab.shape == (192, 256) and set(np.unique(lab)) <= {0, 1, 2}
+    assert (lab == 1).mean() > 0.3 and (lab == 0)[0].all() and (lab == 2).any()
+    dep = np.frombuffer(bytes(depth.data), np.float32).reshape(192, 256)
+    assert np.isnan(dep[lab == 0]).all() and np.all(dep[lab == 1] > 0.5)
+    intr = camera_info_to_intrinsics(msgs['/camera/camera_info'][0].msg)
+    assert intr.K[0, 0] == pytest.approx(200.0) and intr.K[0, 2] == 127.5
+
+
+def test_bag_replays(bag, tmp_path):
+    out = tmp_path / 'replay'
+    assert cli.main(['replay', str(bag), '--out', str(out), '--quiet']) == 0
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['frames_to_pipeline'] == 13 and summary['skipped_no_odometry'] == 0
+    assert summary['pairs_processed'] >= 3
+    assert summary['intrinsics_from_camera_info']['K'][0][2] == 127.5
+
+
+def test_record_errors(tmp_path, capsys):
+    assert cli.main(['sim', 'record', '--world', 'nowhere', '--out', str(tmp_path / 'b'),
+                     '--quiet']) == 2
+    assert 'no such world file' in capsys.readouterr().err
+    (tmp_path / 'exists').mkdir()
+    assert cli.main(['sim', 'record', '--world', 'scenario1', '--duration', '0.1',
+                     '--out', str(tmp_path / 'exists'), '--quiet']) == 2
+    assert 'exists already' in capsys.readouterr().err

@@ -1,0 +1,132 @@
+"""MuJoCo simulator: determinism, ground-truth depth and labels, drive, odometry, collisions."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from ipt_nav.camera import camera_model
+from ipt_nav.config import Config
+from ipt_nav.geometry import camera_pose, floor_points
+from ipt_nav.sim import world
+from ipt_nav.sim.model import (LABEL_FLOOR, LABEL_OBSTACLE, LABEL_UNKNOWN, SimOptions,
+                               Simulator, sim_intrinsics)
+from ipt_nav.sim.render import CameraRenderer
+
+WORLD = world.from_dict(dict(
+    name='gt', size_m=[6.0, 4.0], walls=False,
+    floor=dict(texture='terrazzo', seed=2), ambient=0.3,
+    lights=[dict(pos=[0.0, 0.0, 2.5], diffuse=0.6, shadows=True)],
+    obstacles=[dict(type='box', pos=[0.2, 0.5], size=[0.4, 0.4, 0.6], texture='print', seed=1),
+               dict(type='cylinder', pos=[2.5, -1.5], radius=0.2, height=0.5)],
+    flat_items=[dict(type='sheet', pos=[-0.6, -0.25], size=[0.3, 0.4], yaw_deg=0)],
+    robot=dict(start=[-1.8, 0.0, 0.0])))
+# Small render, shadows and reflections on: every code path, still fast.
+OPTIONS = SimOptions(width_px=128, height_px=96, render_factor=2)
+CFG = Config(downsample_factor=8.0)
+
+
+@pytest.fixture(scope='module')
+def rendered():
+    sim = Simulator(WORLD, CFG, OPTIONS)
+    sim.step(0.2)                     # settle on the wheels
+    with CameraRenderer(sim) as camera:
+        return sim, camera.render()
+
+
+def test_intrinsics_match_renderer_fov():
+    intr = sim_intrinsics(CFG, OPTIONS)
+    assert intr.K[0, 0] == pytest.approx(3.72 / (4.65e-3 * 8.0))
+    assert (intr.K[0, 2], intr.K[1, 2]) == (63.5, 47.5)
+    sim = Simulator(WORLD, CFG, OPTIONS)
+    fovy = sim.model.cam_fovy[sim.camera_id]
+    assert 96 / 2 / math.tan(math.radians(fovy) / 2) == pytest.approx(intr.K[1, 1])
+
+
+def test_camera_pose_is_the_configured_mount(rendered):
+    sim, _ = rendered
+    R_sim, C_sim = sim.camera_pose()
+    R_cfg, C_cfg = camera_pose(camera_model(CFG, 128, 96), sim.true_pose())
+    assert np.allclose(R_sim, R_cfg, atol=2e-3)
+    assert np.allclose(C_sim, C_cfg, atol=2e-3)      # the body sinks < 2 mm into the floor
+
+
+def test_floor_depth_is_the_ray_floor_intersection(rendered):
+    sim, frame = rendered
+    R_wc, C_w = sim.camera_pose()
+    cam = camera_model(CFG, 128, 96, sim_intrinsics(CFG, OPTIONS))
+    v, u = np.nonzero(frame.labels == LABEL_FLOOR)
+    assert len(u) > 0.3 * frame.labels.size
+    xy_n = cam.normalized(np.column_stack((u, v)))
+    rays = np.column_stack((xy_n, np.ones(len(xy_n)))) @ R_wc.T
+    _, lam = floor_points(rays, C_w)                 # lambda = depth along the optical axis
+    err = np.abs(frame.depth_m[v, u] - lam)
+    on_sheet = err > 0.005
+    assert np.median(err) < 1e-3 and np.percentile(err, 99) < 0.01
+    # Only the 1 mm paper sheet stands off the floor plane, and by little.
+    assert on_sheet.mean() < 0.1 and err.max() < 0.03
+
+
+def test_labels_sheet_is_floor_box_is_obstacle_sky_unknown(rendered):
+    sim, frame = rendered
+    cam = camera_model(CFG, 128, 96, sim_intrinsics(CFG, OPTIONS))
+    R_wc, C_w = sim.camera_pose()
+
+    def pixel(xyz):
+        p_cam = (np.asarray(xyz, float) - C_w) @ R_wc
+        uv = cam.intrinsics.K @ (p_cam / p_cam[2])
+        return int(round(uv[1])), int(round(uv[0]))
+
+    sheet = pixel((-0.6, -0.25, 0.001))
+    assert frame.labels[sheet] == LABEL_FLOOR
+    assert frame.bgr[sheet].mean() > frame.bgr[pixel((-0.6, 0.25, 0.0))].mean() + 40
+    box_face = pixel((0.0, 0.5, 0.3))
+    assert frame.labels[box_face] == LABEL_OBSTACLE
+    assert frame.depth_m[box_face] == pytest.approx(
+        ((np.array([0.0, 0.5, 0.3]) - C_w) @ R_wc)[2], abs=0.01)
+    assert np.all(frame.labels[0] == LABEL_UNKNOWN) and np.all(np.isnan(frame.depth_m[0]))
+    assert set(np.unique(frame.labels)) == {0, 1, 2}
+
+
+def test_same_seed_same_images_and_odometry():
+    runs = []
+    for seed in (5, 5, 6):
+        sim = Simulator(WORLD, CFG, SimOptions(width_px=64, height_px=48, render_factor=1,
+                                               seed=seed))
+        sim.set_command(0.2, 0.3)
+        sim.step(0.5)
+        with CameraRenderer(sim) as camera:
+            runs.append((camera.render(), sim.odom, sim.true_pose()))
+    (a, odom_a, pose_a), (b, odom_b, pose_b), (_, odom_c, pose_c) = runs
+    assert np.array_equal(a.bgr, b.bgr) and np.array_equal(a.labels, b.labels)
+    assert np.array_equal(a.depth_m, b.depth_m, equal_nan=True)
+    assert odom_a == odom_b and pose_a == pose_b
+    assert pose_c == pose_a and odom_c != odom_a      # the seed only changes the noise
+
+
+def test_diff_drive_odometry_and_collision():
+    sim = Simulator(WORLD, CFG, SimOptions(odom_noise_frac=0.0, odom_bias_frac=0.0))
+    sim.set_command(0.3, 0.0)
+    sim.step(2.0)
+    x, y, yaw = sim.true_pose()
+    assert x - (-1.8) == pytest.approx(0.6, abs=0.05) and abs(y) < 0.01 and abs(yaw) < 0.01
+    assert np.allclose(sim.odom, (x, y, yaw), atol=0.01)
+    sim.set_command(0.0, 0.5)
+    sim.step(2.0)
+    assert sim.true_pose()[2] == pytest.approx(1.0, abs=0.1)
+    # Turning on the spot scrubs the wide wheels: a few per cent of yaw error.
+    assert sim.odom[2] == pytest.approx(sim.true_pose()[2], abs=0.05)
+    assert sim.collisions == 0
+    # Drive into the box at (0.2, 0.5).
+    sim = Simulator(dataclasses.replace(WORLD, start=(-1.0, 0.5, 0.0)), CFG, SimOptions())
+    sim.set_command(0.3, 0.0)
+    sim.step(1.0)
+    assert sim.collisions == 0 and not sim.in_collision
+    sim.step(5.0)
+    assert sim.collisions == 1 and sim.collision_s > 0.5 and sim.in_collision
+    assert sim.true_pose()[0] < 0.2 - 0.2             # it did not drive through the box
+    noisy = Simulator(WORLD, CFG, SimOptions(odom_noise_frac=0.05, odom_bias_frac=0.02))
+    noisy.set_command(0.3, 0.0)
+    noisy.step(3.0)
+    assert noisy.odom != pytest.approx(noisy.true_pose(), abs=1e-4)

@@ -1,0 +1,109 @@
+"""World YAML schema: bundled and random worlds, validation errors, round trip."""
+
+import copy
+
+import numpy as np
+import pytest
+import yaml
+
+from ipt_nav import cli
+from ipt_nav.sim import world
+from ipt_nav.sim.textures import make_texture
+
+GOOD = dict(
+    name='t', size_m=[5.0, 4.0],
+    obstacles=[dict(type='box', pos=[1.0, 0.0], size=[0.4, 0.4, 0.5]),
+               dict(type='cylinder', pos=[0.0, 1.2], radius=0.2, height=0.6)],
+    flat_items=[dict(type='sheet', pos=[-1.0, 0.0])],
+    robot=dict(start=[-2.0, 0.0, 0.0]))
+
+
+def with_change(path, value):
+    """Copy of GOOD with the key at ``path`` (a tuple of keys/indices) set or deleted."""
+    data = copy.deepcopy(GOOD)
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    if value is KeyError:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return data
+
+
+def test_bundled_scenarios_load():
+    for name in world.SCENARIOS:
+        w = world.load(name)
+        assert w.name == name
+        assert len(w.obstacles) >= 5
+        assert any(f.kind == 'sheet' for f in w.flat_items)
+    assert world.load('scenario3').ambient < world.load('scenario1').ambient
+    assert world.load('scenario3').floor.reflectance > world.load('scenario1').floor.reflectance
+
+
+@pytest.mark.parametrize('path, value, message', [
+    (('obstacles', 1, 'radius'), -0.2, 'obstacles[1].radius'),
+    (('obstacles', 0, 'type'), 'sphere', 'obstacles[0].type'),
+    (('obstacles', 0, 'colour'), [1, 0, 0], 'obstacles[0].colour: unknown key'),
+    (('obstacles', 0, 'size'), [0.4, 0.4], 'obstacles[0].size: expected a list of 3'),
+    (('obstacles', 0, 'pos'), [2.4, 0.0], 'obstacles[0]: lies (partly) outside'),
+    (('size_m',), KeyError, 'size_m: missing required key'),
+    (('floor',), dict(texture='marble'), 'floor.texture'),
+    (('robot', 'start'), [1.0, 0.0, 0.0], 'robot overlaps obstacles[0]'),
+    (('robot', 'start'), [2.4, 0.0, 0.0], 'robot.start'),
+    (('lights',), [dict(pos=[0, 0])], 'lights[0].pos'),
+])
+def test_bad_world_names_the_problem(path, value, message):
+    with pytest.raises(world.WorldError) as err:
+        world.from_dict(with_change(path, value), 'bad.yaml')
+    assert message in str(err.value)
+    assert str(err.value).startswith('bad.yaml: ')
+
+
+def test_bad_files(tmp_path, capsys):
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('size_m: [5, 4\n')
+    with pytest.raises(world.WorldError, match='not valid YAML'):
+        world.load(str(broken))
+    with pytest.raises(world.WorldError, match='no such world file or bundled world'):
+        world.load('scenario9')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(yaml.safe_dump(with_change(('obstacles', 1, 'height'), 'tall')))
+    assert cli.main(['sim', 'world', '--world', str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert 'obstacles[1].height: expected a number' in err and '\n' not in err
+
+
+def test_random_worlds_valid_deterministic_and_round_trip(tmp_path):
+    for seed in range(20):
+        w = world.random_world(seed)
+        assert w == world.random_world(seed)
+        assert 5 <= len(w.obstacles) <= 10
+        for it in w.obstacles:
+            assert world.polygon_distance(it.footprint(), w.start[:2]) > 1.0
+    assert world.random_world(1) != world.random_world(2)
+    path = tmp_path / 'w.yaml'
+    world.save(world.random_world(7), str(path))
+    assert world.load(str(path)) == world.random_world(7)
+    assert cli.main(['sim', 'world', '--seed', '7', '--out', str(tmp_path / 'c.yaml')]) == 0
+    assert world.load(str(tmp_path / 'c.yaml')) == world.random_world(7)
+
+
+def test_footprints():
+    w = world.from_dict(GOOD)
+    box = w.obstacles[0].footprint()
+    assert np.allclose(box.min(axis=0), [0.8, -0.2]) and np.allclose(box.max(axis=0), [1.2, 0.2])
+    assert world.polygon_distance(box, (1.0, 0.0)) == 0.0
+    assert world.polygon_distance(box, (2.0, 0.0)) == pytest.approx(0.8)
+    assert len(w.wall_items()) == 4
+    assert not world.from_dict(dict(GOOD, walls=False)).wall_items()
+
+
+def test_textures_seeded():
+    for kind in world.TEXTURES:
+        a = make_texture(kind, (0.5, 0.5, 0.5), 3, 64)
+        assert a.shape == (64, 64, 3) and a.dtype == np.uint8
+        assert np.array_equal(a, make_texture(kind, (0.5, 0.5, 0.5), 3, 64))
+        if kind != 'plain':
+            assert a.std() > 5
+            assert not np.array_equal(a, make_texture(kind, (0.5, 0.5, 0.5), 4, 64))
