@@ -7,7 +7,9 @@ node uses. Outputs in the output directory:
 
 - ``features.csv``: one row per matched feature of the newer frame of every
   processed pair (``stamp_ns,u,v,zone,discrepancy_mm,label,prev_stamp_ns,
-  u_prev,v_prev``); pixels in that image, discrepancy empty where undefined.
+  u_prev,v_prev,score_mm``); pixels in that image, discrepancy empty where
+  undefined; ``score_mm`` is what was compared with beta (D itself in the
+  paper's classifier mode, the signed discrepancy in 'signed' mode).
 - ``steering.csv``: one row per frame that reached the pipeline.
 - ``debug/frame_<stamp_ns>.png``: annotated frames (every K-th processed pair).
 - ``summary.json``: counts, timings and the configuration used.
@@ -45,7 +47,7 @@ PACKAGE = 'ipt_nav'
 DEFAULT_OUT = os.path.join('out', 'replay')
 
 FEATURE_COLUMNS = ('stamp_ns', 'u', 'v', 'zone', 'discrepancy_mm', 'label', 'prev_stamp_ns',
-                   'u_prev', 'v_prev')
+                   'u_prev', 'v_prev', 'score_mm')
 STEERING_COLUMNS = ('stamp_ns', 'status', 'steer_angle_rad', 'linear_m_s', 'angular_rad_s',
                     'stop', 'n_features', 'n_obstacle', 'n_ground', 'n_unclassified',
                     'n_contacts', 'n_contacts_roi', 'baseline_m', 'process_ms', 'reason')
@@ -260,6 +262,7 @@ def feature_rows(res: FrameResult) -> str:
         np.full(n, '' if res.prev_stamp_ns is None else str(res.prev_stamp_ns), dtype=object),
         _text_column(feats.uv_prev[:, 0], '%.3f'),
         _text_column(feats.uv_prev[:, 1], '%.3f'),
+        _text_column(feats.score_mm, '%.3f'),
     ]
     lines = columns[0]
     for column in columns[1:]:

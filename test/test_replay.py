@@ -82,6 +82,8 @@ def test_outputs_and_columns(scene_run):
         assert row['zone'] in ('0', '1', '2', '3')
         if row['discrepancy_mm']:
             assert np.isfinite(float(row['discrepancy_mm']))
+        # Paper mode compares D itself with beta.
+        assert row['score_mm'] == row['discrepancy_mm']
     assert sorted(by_stamp) == sorted(r['stamp_ns'] for r in processed)
     for row in processed:
         rows = by_stamp[row['stamp_ns']]
