@@ -5,6 +5,7 @@ Sub-commands::
     ipt_nav sim world  (--world W | --seed N) [--out YAML] [--render PNG]
     ipt_nav sim record (--world W | --seed N) [--path scripted|wander] --out BAG
     ipt_nav sim drive  (--world W | --seed N) --duration S --inprocess [--out DIR]
+    ipt_nav sim batch  [--scenarios] [--seeds A-B] --duration S [--out DIR]
 
 ``W`` is a bundled world name (scenario1, scenario2, scenario3) or a YAML
 file; ``--seed`` alone generates a random world from that seed.
@@ -135,6 +136,38 @@ def _cmd_drive(args) -> int:
     return 0
 
 
+def _seed_range(text: str) -> range:
+    try:
+        lo, _, hi = text.partition('-')
+        seeds = range(int(lo), int(hi or lo) + 1)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not N or A-B') from None
+    if not seeds:
+        raise argparse.ArgumentTypeError(f'{text!r} is an empty range')
+    return seeds
+
+
+def _cmd_batch(args) -> int:
+    from ipt_nav.sim.drive import batch
+    args.world = None
+    _, cfg, options = _setup(args)
+    runs = [worlds.load(name) for name in (worlds.SCENARIOS if args.scenarios else ())]
+    runs += [worlds.random_world(seed) for seed in (args.seeds or ())]
+    if not runs:
+        print('ipt_nav sim: nothing to run; give --scenarios and/or --seeds', file=sys.stderr)
+        return 2
+
+    def show(name, report):
+        if not args.quiet:
+            print(f"{name}: {report['collisions']} collisions, {report['distance_m']:.2f} m, "
+                  f"stopped {report['stopped_s']:.0f} s", file=sys.stderr, flush=True)
+
+    batch(runs, args.duration, cfg, options, args.out, progress=show)
+    with open(f'{args.out}/table.md', encoding='utf-8') as stream:
+        print(stream.read())
+    return 0
+
+
 def add_parser(subparsers) -> None:
     """Register ``ipt_nav sim`` and its sub-commands."""
     sim = subparsers.add_parser('sim', help='simulated Pioneer worlds (MuJoCo)',
@@ -178,3 +211,16 @@ def add_parser(subparsers) -> None:
                    help='keep the debug image of every K-th processed pair (default 10)')
     p.add_argument('--quiet', action='store_true', help='no progress output')
     p.set_defaults(func=lambda a: _run(_cmd_drive, a))
+
+    p = sub.add_parser('batch', help='in-process closed-loop runs in many worlds, one table')
+    p.add_argument('--scenarios', action='store_true', help='the three bundled scenarios')
+    p.add_argument('--seeds', type=_seed_range, metavar='A-B',
+                   help='random worlds from these seeds, e.g. 0-19')
+    p.add_argument('--seed', type=int, default=0, metavar='N', help='odometry noise seed')
+    _add_sim_args(p, 4.0)
+    p.add_argument('--duration', type=_positive_float, default=180.0, metavar='S',
+                   help='simulated time per run (default 180 s)')
+    p.add_argument('--out', metavar='DIR', default='out/sim_batch',
+                   help='per-run outputs, runs.csv, table.md, summary.json')
+    p.add_argument('--quiet', action='store_true', help='no progress output')
+    p.set_defaults(func=lambda a: _run(_cmd_batch, a))

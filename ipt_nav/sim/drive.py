@@ -68,7 +68,7 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
     last = sim.true_pose()
     with CameraRenderer(sim) as camera:
         while sim.time_s < duration_s - 1e-9:
-            frame = camera.render()
+            frame = camera.render(ground_truth=False)
             res = pipe.process(Frame(frame.bgr, frame.stamp_ns, sim.odom))
             log.statuses[res.status] += 1
             if res.processed:
@@ -176,3 +176,46 @@ def plot_trajectory(path: str, world: World, log: RunLog, report: Dict) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+TABLE_KEYS = ('world', 'collisions', 'distance_m', 'exploration_ratio', 'stopped_s',
+              'duration_s', 'pairs', 'mean_process_ms', 'odom_error_m')
+
+
+def batch(worlds: List[World], duration_s: float, cfg: Config, options: SimOptions,
+          out_dir: str, progress: Optional[Callable[[str, Dict], None]] = None) -> List[Dict]:
+    """Run :func:`drive_inprocess` in each world; write per-run outputs and a table.
+
+    Writes ``out_dir/<world name>/`` for each run, ``out_dir/runs.csv``,
+    ``out_dir/table.md`` (one row per run and a total row) and
+    ``out_dir/summary.json``.
+
+    Returns:
+        the reports, in the order of ``worlds``.
+    """
+    reports = []
+    for w in worlds:
+        reports.append(drive_inprocess(w, duration_s, cfg, options,
+                                       out_dir=os.path.join(out_dir, w.name)))
+        if progress:
+            progress(w.name, reports[-1])
+    rows = [[r[k] for k in TABLE_KEYS] for r in reports]
+    with open(os.path.join(out_dir, 'runs.csv'), 'w', encoding='utf-8') as stream:
+        stream.write(','.join(TABLE_KEYS) + '\n')
+        stream.writelines(','.join(str(v) for v in row) + '\n' for row in rows)
+    total = dict(runs=len(reports), collisions=sum(r['collisions'] for r in reports),
+                 runs_with_collisions=sum(r['collisions'] > 0 for r in reports),
+                 distance_m=round(sum(r['distance_m'] for r in reports), 2),
+                 mean_exploration_ratio=round(float(np.mean(
+                     [r['exploration_ratio'] for r in reports])), 3) if reports else 0.0)
+    with open(os.path.join(out_dir, 'table.md'), 'w', encoding='utf-8') as stream:
+        stream.write('| ' + ' | '.join(TABLE_KEYS) + ' |\n')
+        stream.write('|' + '---|' * len(TABLE_KEYS) + '\n')
+        stream.writelines('| ' + ' | '.join(str(v) for v in row) + ' |\n' for row in rows)
+        stream.write(f"\n{total['runs']} runs of {duration_s:g} s: {total['collisions']} "
+                     f"collisions in {total['runs_with_collisions']} runs, "
+                     f"{total['distance_m']} m in all, mean exploration ratio "
+                     f"{total['mean_exploration_ratio']}\n")
+    with open(os.path.join(out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
+        json.dump(dict(total=total, runs=reports), stream, indent=2)
+    return reports

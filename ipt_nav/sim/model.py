@@ -117,7 +117,8 @@ class _Assets:
 
 
 def _obstacle_xml(item: Item, name: str, assets: _Assets) -> str:
-    mat = assets.material(name, item.surface, cube=True)
+    # Boxes take a 2-D texture on each face; round and irregular shapes a cube map.
+    mat = assets.material(name, item.surface, cube=item.kind in ('cylinder', 'irregular'))
     common = (f'name="{name}" material="{mat}" group="{GROUP_OBSTACLE}" '
               'contype="1" conaffinity="1"')
     if item.kind == 'box':
@@ -199,7 +200,7 @@ def build_mjcf(world: World, cfg: Config, options: SimOptions) -> Tuple[str, Dic
   <statistic extent="1" center="0 0 0.5"/>
   <visual>
     <global offwidth="{max(w, 640)}" offheight="{max(h, 480)}"/>
-    <quality shadowsize="4096" offsamples="{options.msaa_samples}"/>
+    <quality shadowsize="2048" offsamples="{options.msaa_samples}"/>
     <headlight ambient="{amb:.3g} {amb:.3g} {amb:.3g}" diffuse="0 0 0" specular="0 0 0"/>
     <map znear="0.02" zfar="{4 * half_diag:.4g}" shadowclip="{2 * half_diag:.4g}"/>
   </visual>

@@ -8,6 +8,7 @@ size so that every value belongs to the pixel centre.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import cv2
 import numpy as np
@@ -22,15 +23,15 @@ class CameraFrame:
     Attributes:
         bgr: (H, W, 3) uint8 colour image, BGR.
         depth_m: (H, W) float32 depth along the optical axis [m]; NaN where no
-            surface was hit.
+            surface was hit (None when ground truth was not rendered).
         labels: (H, W) uint8, 0 unknown or sky, 1 floor (flat items included),
-            2 obstacle.
+            2 obstacle (None when ground truth was not rendered).
         stamp_ns: simulated time of the frame [ns].
     """
 
     bgr: np.ndarray
-    depth_m: np.ndarray
-    labels: np.ndarray
+    depth_m: Optional[np.ndarray]
+    labels: Optional[np.ndarray]
     stamp_ns: int
 
 
@@ -55,14 +56,17 @@ class CameraRenderer:
         option.geomgroup[:] = 1
         self._option = option
 
-    def render(self) -> CameraFrame:
-        """Render colour, depth and labels at the simulator's current state."""
+    def render(self, ground_truth: bool = True) -> CameraFrame:
+        """Render colour (and depth and labels if ``ground_truth``) at the current state."""
         sim, o = self.sim, self.sim.options
         cam = sim.camera_id
         self._colour.update_scene(sim.data, cam, self._option)
         rgb = self._colour.render()
         if o.render_factor > 1:
             rgb = cv2.resize(rgb, (o.width_px, o.height_px), interpolation=cv2.INTER_AREA)
+        bgr = np.ascontiguousarray(rgb[..., ::-1])
+        if not ground_truth:
+            return CameraFrame(bgr, None, None, sim.stamp_ns)
         self._truth.update_scene(sim.data, cam, self._option)
         self._truth.enable_depth_rendering()
         depth = self._truth.render()
@@ -74,7 +78,7 @@ class CameraRenderer:
         labels = np.full(geom.shape, LABEL_UNKNOWN, np.uint8)
         labels[hit] = sim.geom_labels[geom[hit]]
         depth = np.where(geom >= 0, depth, np.nan).astype(np.float32)
-        return CameraFrame(np.ascontiguousarray(rgb[..., ::-1]), depth, labels, sim.stamp_ns)
+        return CameraFrame(bgr, depth, labels, sim.stamp_ns)
 
     def close(self) -> None:
         """Free the GL contexts."""

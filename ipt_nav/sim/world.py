@@ -509,13 +509,15 @@ def random_world(seed: int) -> World:
         flats.append(dict(type='mat', pos=[0.0, round(float(rng.uniform(-0.3, 0.3)) * hy, 3)],
                           size=[0.8, 0.5], color=colour(), seed=int(rng.integers(1 << 16))))
     floor_tex = str(rng.choice(('terrazzo', 'tiles', 'wood')))
+    grey = float(rng.uniform(0.35, 0.75))
+    floor_colour = [round(grey + float(t), 3) for t in rng.uniform(-0.08, 0.08, 3)]
     lights = [dict(pos=[round(float(rng.uniform(-hx, hx) / 2), 2),
                         round(float(rng.uniform(-hy, hy) / 2), 2), 2.8],
                    diffuse=round(float(rng.uniform(0.4, 0.8)), 2), shadows=i == 0)
               for i in range(int(rng.integers(1, 4)))]
     data = dict(name=f'random{seed}', description=f'Random world from seed {seed}.',
                 size_m=[round(sx, 2), round(sy, 2)],
-                floor=dict(texture=floor_tex, color=colour(), seed=int(rng.integers(1 << 16)),
+                floor=dict(texture=floor_tex, color=floor_colour, seed=int(rng.integers(1 << 16)),
                            scale_m=round(float(rng.uniform(0.6, 1.5)), 2),
                            reflectance=round(float(rng.uniform(0.0, 0.15)), 3)),
                 ambient=round(float(rng.uniform(0.15, 0.35)), 2), lights=lights,

@@ -7,7 +7,7 @@ size_m: [7.0, 6.0]
 floor: {texture: terrazzo, color: [0.62, 0.57, 0.5], scale_m: 1.2, reflectance: 0.08,
         specular: 0.3, shininess: 0.4, seed: 11}
 walls: {height_m: 1.2, texture: plain, color: [0.82, 0.8, 0.74]}
-ambient: 0.25
+ambient: 0.4
 lights:
   - {pos: [-1.0, 0.5, 2.8], diffuse: 0.55, shadows: true}
   - {pos: [1.8, -1.0, 2.8], diffuse: 0.45, shadows: true}
