@@ -6,7 +6,8 @@ by :func:`ipt_nav.replay.bag_frames`, a ground-truth topic
 the camera image: 0 unknown, 1 floor, 2 obstacle). Every processed pair of
 the :class:`~ipt_nav.pipeline.Pipeline` is scored: each matched feature takes
 the label at its (rounded) pixel in the newer frame of the pair; features on
-unknown pixels, and pairs whose newer frame has no label image, are not scored.
+unknown pixels (and, with ``--margin-px``, near a floor/obstacle boundary), and
+pairs whose newer frame has no label image, are not scored.
 
 Three labellings of the same features are compared, all by
 :func:`ipt_nav.classifier.classify` from the pipeline's D and zones:
@@ -22,15 +23,18 @@ are in N. Zone 3 and undefined D are obstacle at every beta (ROC score +inf).
 ``eval.json`` fields:
 
 - ``bags``: bag paths; ``params_files``: parameter files used (defaults first);
-  ``classifier``: the classification parameters and ``single_beta_mm``.
+  ``classifier``: the classification parameters and ``single_beta_mm``;
+  ``margin_px``: the label-boundary margin (``--margin-px``, see :func:`feature_truth`).
 - ``frames``: per bag ``images_read``, ``frames_to_pipeline``,
   ``pairs_processed``, ``pairs_scored``, ``pairs_without_labels``,
   ``features_scored``, ``features_unknown`` and ``statuses`` (count per status).
 - ``overall``: :func:`ipt_nav.metrics.summary` of all scored features pooled:
   ``{'all'|'zone0'..'zone3': {n, n_obstacle, n_floor, auc, single|zoned|refined:
-  {tp, fp, tn, fn, unclassified, n, recall, fallout, fp_per_n}}}``.
+  {tp, fp, tn, fn, unclassified, unclassified_obstacle, n, recall, recall_all,
+  fallout, fp_per_n}}}`` (rates None where undefined).
 - ``overall_table``: Table 1's columns of ``overall['all']`` (``N``, ``FP/N``,
-  ``AUC``, ``FallOut``, ``Recall``, ``FPAF/N``, ``FallOut_ref``, ``Recall_ref``).
+  ``AUC``, ``FallOut``, ``Recall``, ``FPAF/N``, ``FallOut_ref``, ``Recall_ref``)
+  and ``Uncl/N``, the share of features the refinement left unclassified.
 - ``mean_pair_auc``: mean AUC over the pairs where it is defined.
 - ``per_bag``: ``{bag: {'summary': ..., 'table': ...}}`` like ``overall``.
 - ``pairs``: one entry per scored pair: ``bag``, ``stamp_ns``, ``prev_stamp_ns``,
@@ -62,6 +66,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
+import cv2
 import numpy as np
 
 from ipt_nav import metrics
@@ -109,16 +114,24 @@ class ScoredPair:
     truth: np.ndarray
 
 
-def feature_truth(labels: np.ndarray, uv: np.ndarray) -> np.ndarray:
+def feature_truth(labels: np.ndarray, uv: np.ndarray, margin_px: int = 0) -> np.ndarray:
     """Ground-truth label at each feature's pixel.
 
     Args:
         labels: (H, W) uint8 label image (0 unknown, 1 floor, 2 obstacle).
         uv: (N, 2) feature pixels [px].
+        margin_px: pixels with both floor and obstacle within this Chebyshev
+            distance count as unknown (a feature at an occluding edge may
+            track either side) [px].
     Returns:
         (N,) uint8 labels at the rounded, clipped pixels.
     """
     h, w = labels.shape
+    if margin_px > 0:
+        kernel = np.ones((2 * margin_px + 1, 2 * margin_px + 1), np.uint8)
+        near_floor = cv2.dilate((labels == TRUTH_FLOOR).astype(np.uint8), kernel)
+        near_obstacle = cv2.dilate((labels == TRUTH_OBSTACLE).astype(np.uint8), kernel)
+        labels = np.where((near_floor & near_obstacle) > 0, TRUTH_UNKNOWN, labels)
     uv = np.rint(np.asarray(uv, np.float64).reshape(-1, 2)).astype(np.int64)
     return labels[np.clip(uv[:, 1], 0, h - 1), np.clip(uv[:, 0], 0, w - 1)]
 
@@ -140,8 +153,10 @@ def read_labels(reader: BagReader, topic: str) -> Dict[int, np.ndarray]:
 
 
 def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: str = LABELS_TOPIC,
-              max_frames: Optional[int] = None):
+              max_frames: Optional[int] = None, margin_px: int = 0):
     """Run the pipeline over one bag and score every processed pair.
+
+    ``margin_px`` is passed to :func:`feature_truth`.
 
     Returns:
         ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
@@ -171,7 +186,7 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
                 without_labels += 1
                 continue
             feats = res.features
-            truth = feature_truth(truth_image, feats.uv)
+            truth = feature_truth(truth_image, feats.uv, margin_px)
             known = truth != TRUTH_UNKNOWN
             unknown += int(np.count_nonzero(~known))
             pairs.append(ScoredPair(str(bag), res.stamp_ns, res.prev_stamp_ns, res.baseline_m,
@@ -228,7 +243,7 @@ def histograms(d, zone, truth, label) -> Dict:
 def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
              single_beta_mm: Optional[float] = None, topics: Topics = Topics(),
              labels_topic: str = LABELS_TOPIC, max_frames: Optional[int] = None,
-             params_files: Sequence[str] = ()) -> Dict:
+             params_files: Sequence[str] = (), margin_px: int = 0) -> Dict:
     """Score ``bags`` and, with ``out_dir``, write eval.json, tables and plots.
 
     Returns:
@@ -241,7 +256,8 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
     frames, per_bag = {}, {}
     stage_ms = collections.defaultdict(list)
     for bag in bags:
-        pairs, frames[str(bag)], ms = score_bag(bag, cfg, topics, labels_topic, max_frames)
+        pairs, frames[str(bag)], ms = score_bag(bag, cfg, topics, labels_topic, max_frames,
+                                                margin_px)
         for k, v in ms.items():
             stage_ms[k] += v
         if pairs:
@@ -268,6 +284,7 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
     result = dict(
         bags=[str(b) for b in bags], params_files=list(params_files),
         classifier=dict({k: getattr(cfg, k) for k in CLASSIFIER_KEYS}, single_beta_mm=single),
+        margin_px=margin_px,
         frames=frames, overall=overall, overall_table=table,
         mean_pair_auc=statistics.fmean(aucs) if aucs else None, per_bag=per_bag,
         pairs=pair_rows, roc={k: r.to_dict() for k, r in rocs.items()},
@@ -382,12 +399,17 @@ class Training:
 
 
 def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] = (1, 2),
-          percentile: float = 95.0, min_per_class: int = 5) -> Training:
+          percentile: float = 95.0, min_per_class: int = 5,
+          band_method: str = 'percentile') -> Training:
     """Train per-zone betas (eq. 18) and the zone-1 refinement band (Section 6.2).
 
     A zone with fewer than ``min_per_class`` obstacle or floor features keeps
-    its configured beta. The band comes from the zone-1 false positives at the
-    zone-1 beta (trained or kept).
+    its configured beta. The band starts at the zone-1 beta (trained or kept);
+    its upper end is, with ``band_method`` 'percentile', the ``percentile`` of
+    the zone-1 false positives' D (:func:`metrics.refinement_band`, the paper's
+    reading of Fig. 9), or with 'cost' the end that minimises the false
+    positives left above it plus ``delta`` times the true obstacles inside it
+    (:func:`metrics.cost_band_high`), capped by the same percentile.
 
     Args:
         d, zone, truth: pooled features (see :class:`ScoredPair`).
@@ -395,6 +417,7 @@ def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] 
         delta: weight of a false negative (eq. 18).
         zones: zones whose beta is trained.
         percentile: upper end of the band (:func:`metrics.refinement_band`).
+        band_method: 'percentile' or 'cost'.
     """
     score = metrics.roc_scores(d, zone)
     overlay, optima, notes = {}, {}, []
@@ -412,6 +435,11 @@ def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] 
     beta1 = overlay.get('beta_zone1_mm', cfg.beta_zone1_mm)
     fp1 = (zone == 1) & ~truth & (score > beta1)
     low, high = metrics.refinement_band(score[fp1], beta1, percentile)
+    if band_method == 'cost':
+        z1 = zone == 1
+        high = min(high, metrics.cost_band_high(score[z1], truth[z1], beta1, delta))
+    elif band_method != 'percentile':
+        raise ValueError(f"band_method {band_method!r} is neither 'percentile' nor 'cost'")
     overlay.update(refine_low_mm=low, refine_high_mm=high)
     return Training(overlay, optima, tuple(notes))
 
@@ -436,6 +464,9 @@ def _common_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--odom-topic', default=Topics.odom)
     parser.add_argument('--labels-topic', default=LABELS_TOPIC)
     parser.add_argument('--max-frames', type=int, metavar='N', help='images per bag')
+    parser.add_argument('--margin-px', type=int, default=0, metavar='PX',
+                        help='features within PX of both floor and obstacle pixels are not '
+                        'scored (default 0: the label at the pixel)')
 
 
 def add_parser(subparsers) -> None:
@@ -456,6 +487,10 @@ def add_parser(subparsers) -> None:
     p.add_argument('--band-percentile', type=float, default=95.0,
                    help='upper end of the refinement band: this percentile of the zone-1 '
                    'false positives\' D (default 95)')
+    p.add_argument('--band-method', choices=('percentile', 'cost'), default='percentile',
+                   help='percentile: the band covers the zone-1 false positives up to '
+                   '--band-percentile; cost: its end also minimises FP above it + delta * '
+                   'obstacles inside it (default percentile)')
     p.add_argument('--out', metavar='YAML', required=True, help='parameter overlay to write')
     p.set_defaults(func=run_train)
 
@@ -471,7 +506,7 @@ def run_eval(args) -> int:
     try:
         cfg, topics, files = _setup(args)
         result = evaluate(args.bags, cfg, args.out, args.single_beta, topics,
-                          args.labels_topic, args.max_frames, files)
+                          args.labels_topic, args.max_frames, files, args.margin_px)
     except (BagError, ConfigError, EvalError, OSError) as exc:
         print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
@@ -511,14 +546,17 @@ def run_train(args) -> int:
         single = cfg.beta_zone0_mm if args.single_beta is None else args.single_beta
         pairs = []
         for bag in args.bags:
-            pairs += score_bag(bag, cfg, topics, args.labels_topic, args.max_frames)[0]
+            pairs += score_bag(bag, cfg, topics, args.labels_topic, args.max_frames,
+                               args.margin_px)[0]
         d, zone, truth = pooled(pairs)
         if not len(d):
             raise EvalError('no feature could be scored in the training bags')
-        trained = train(d, zone, truth, cfg, args.delta, zones, args.band_percentile)
+        trained = train(d, zone, truth, cfg, args.delta, zones, args.band_percentile,
+                        band_method=args.band_method)
         new_cfg = cfg.replace(**trained.overlay)
         comment = (f'ipt_nav train --delta {args.delta:g} --zones {args.zones} '
-                   f'--band-percentile {args.band_percentile:g}\n'
+                   f'--band-percentile {args.band_percentile:g} '
+                   f'--band-method {args.band_method}\n'
                    f"bags: {' '.join(str(b) for b in args.bags)}\n"
                    f'{len(pairs)} pairs, {len(d)} features ({int(truth.sum())} obstacle)')
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,9 @@ Conventions (all arrays are per feature, shape (N,)):
   score ``+inf``: :func:`roc_scores` builds the scores.
 - ``label``: int8 from :func:`ipt_nav.classifier.classify` (1 obstacle,
   0 ground, -1 unclassified). Unclassified features (the refinement band of
-  Section 6.2) are not counted in TP/FP/TN/FN; they are reported apart.
+  Section 6.2) are not counted in TP/FP/TN/FN, so recall and fall-out are
+  those of the classified features (as Table 1 suggests: its recall can rise
+  with refinement); ``recall_all`` counts unclassified obstacles as missed.
 
 The ROC curve is traced over every beta; its AUC closes the curve at (0, 0)
 and (1, 1), which equals the probability that an obstacle feature scores above
@@ -113,18 +115,29 @@ def roc(score: np.ndarray, truth: np.ndarray) -> Roc:
 
 @dataclass(frozen=True)
 class Counts:
-    """Confusion counts of one labelling against the truth."""
+    """Confusion counts of one labelling against the truth.
+
+    ``unclassified`` counts every unclassified feature, ``unclassified_obstacle``
+    those of them that are obstacles.
+    """
 
     tp: int
     fp: int
     tn: int
     fn: int
     unclassified: int
+    unclassified_obstacle: int = 0
 
     @property
     def recall(self) -> float:
         """TP / (TP + FN), eq. 17; NaN without classified obstacles."""
         return self.tp / (self.tp + self.fn) if self.tp + self.fn else float('nan')
+
+    @property
+    def recall_all(self) -> float:
+        """TP over every obstacle feature, unclassified ones included; NaN without any."""
+        n = self.tp + self.fn + self.unclassified_obstacle
+        return self.tp / n if n else float('nan')
 
     @property
     def fallout(self) -> float:
@@ -144,8 +157,10 @@ class Counts:
     def to_dict(self) -> Dict:
         """Return counts and rates as a JSON-ready dict (NaN as None)."""
         d = dict(tp=self.tp, fp=self.fp, tn=self.tn, fn=self.fn,
-                 unclassified=self.unclassified, n=self.n)
-        d.update({k: _json_float(getattr(self, k)) for k in ('recall', 'fallout', 'fp_per_n')})
+                 unclassified=self.unclassified,
+                 unclassified_obstacle=self.unclassified_obstacle, n=self.n)
+        d.update({k: _json_float(getattr(self, k))
+                  for k in ('recall', 'recall_all', 'fallout', 'fp_per_n')})
         return d
 
 
@@ -158,10 +173,11 @@ def confusion(label: np.ndarray, truth: np.ndarray) -> Counts:
     """
     label = np.asarray(label)
     truth = np.asarray(truth, bool)
-    obst, ground = label == OBSTACLE, label == GROUND
+    obst, ground, uncl = label == OBSTACLE, label == GROUND, label == UNCLASSIFIED
     return Counts(tp=int(np.sum(obst & truth)), fp=int(np.sum(obst & ~truth)),
                   tn=int(np.sum(ground & ~truth)), fn=int(np.sum(ground & truth)),
-                  unclassified=int(np.sum(label == UNCLASSIFIED)))
+                  unclassified=int(np.sum(uncl)),
+                  unclassified_obstacle=int(np.sum(uncl & truth)))
 
 
 @dataclass(frozen=True)
@@ -244,6 +260,31 @@ def refinement_band(fp_score_mm: np.ndarray, beta_mm: float,
     return float(beta_mm), float(max(beta_mm, np.percentile(d, percentile)))
 
 
+def cost_band_high(score: np.ndarray, truth: np.ndarray, beta_mm: float,
+                   delta: float = 0.5) -> float:
+    """Upper end H of the zone-1 band [beta, H] minimising FP(D > H) + delta * TP_in_band.
+
+    The false positives left above the band weigh against the true obstacles
+    the band leaves unclassified, with the weight of eq. 18.
+
+    Args:
+        score: (N,) zone-1 scores [mm]; truth: (N,) bool, True for obstacle.
+        beta_mm: zone-1 beta, the band's lower end [mm].
+        delta: weight of an obstacle lost to the band.
+    Returns:
+        H [mm] (``beta_mm`` when no band pays off); the lowest optimum.
+    """
+    score = np.asarray(score, np.float64)
+    truth = np.asarray(truth, bool)
+    above = np.isfinite(score) & (score > beta_mm)
+    fp = np.sort(score[above & ~truth])
+    tp = np.sort(score[above & truth])
+    cand = np.unique(np.r_[beta_mm, fp])
+    cost = (len(fp) - np.searchsorted(fp, cand, side='right')) + \
+        delta * np.searchsorted(tp, cand, side='right')
+    return float(cand[int(np.argmin(cost))])
+
+
 def summary(score: np.ndarray, zone: np.ndarray, truth: np.ndarray,
             labels: Mapping[str, np.ndarray]) -> Dict:
     """Metrics of one feature set, overall and per zone.
@@ -277,17 +318,21 @@ def table1_row(part: Mapping, single: str = 'single', refined: str = 'refined') 
 
     Returns:
         dict with N, FP/N, AUC, fall-out and recall for the single beta without
-        refinement, FPAF/N, fall-out and recall with per-zone beta and refinement.
+        refinement, FPAF/N, fall-out and recall with per-zone beta and refinement,
+        and (not in the paper) Uncl/N, the share left unclassified by refinement.
     """
+    n = part[refined]['n']
     return {'N': part['n'], 'FP/N': part[single]['fp_per_n'], 'AUC': part['auc'],
             'FallOut': part[single]['fallout'], 'Recall': part[single]['recall'],
             'FPAF/N': part[refined]['fp_per_n'], 'FallOut_ref': part[refined]['fallout'],
-            'Recall_ref': part[refined]['recall']}
+            'Recall_ref': part[refined]['recall'],
+            'Uncl/N': part[refined]['unclassified'] / n if n else None}
 
 
 def format_table(rows: Mapping[str, Mapping]) -> str:
     """Render ``{scene: table1_row}`` as a fixed-width text table like Table 1."""
-    cols = ('N', 'FP/N', 'AUC', 'FallOut', 'Recall', 'FPAF/N', 'FallOut_ref', 'Recall_ref')
+    cols = ('N', 'FP/N', 'AUC', 'FallOut', 'Recall', 'FPAF/N', 'FallOut_ref', 'Recall_ref',
+            'Uncl/N')
     width = max([5] + [len(s) for s in rows])
     lines = [f"{'scene':<{width}} " + ' '.join(f'{c:>11}' for c in cols)]
     for scene, row in rows.items():

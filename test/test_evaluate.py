@@ -58,6 +58,10 @@ def test_feature_truth_rounds_and_clips():
     labels = np.array([[0, 1, 2], [2, 2, 1]], np.uint8)
     uv = np.array([[0.4, 0.4], [1.6, 0.2], [5.0, 9.0], [-3.0, 0.6]])
     assert list(evaluate.feature_truth(labels, uv)) == [0, 2, 1, 2]
+    labels = np.ones((5, 6), np.uint8)
+    labels[:, 4:] = 2
+    uv = np.array([[0.0, 2.0], [2.0, 2.0], [3.0, 2.0], [4.0, 2.0], [5.0, 2.0]])
+    assert list(evaluate.feature_truth(labels, uv, margin_px=1)) == [1, 1, 0, 0, 2]
 
 
 def test_eval_writes_documented_json(bags, tmp_path, capsys):
@@ -67,8 +71,9 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     text = capsys.readouterr().out
     assert 'FPAF/N' in text and 'all' in text
     result = json.loads((out / 'eval.json').read_text())
-    for key in ('bags', 'params_files', 'classifier', 'frames', 'overall', 'overall_table',
-                'mean_pair_auc', 'per_bag', 'pairs', 'roc', 'histograms', 'timings_ms'):
+    for key in ('bags', 'params_files', 'classifier', 'margin_px', 'frames', 'overall',
+                'overall_table', 'mean_pair_auc', 'per_bag', 'pairs', 'roc', 'histograms',
+                'timings_ms'):
         assert key in result, key
     fa = result['frames'][bags['a']]
     # 5 frames, 4 pairs; the first pair's newer frame (1) has labels, all 4 do.
@@ -86,7 +91,7 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     assert overall['all']['single']['unclassified'] == 0
     assert 0.5 < overall['all']['auc'] <= 1.0
     assert set(result['overall_table']) == {'N', 'FP/N', 'AUC', 'FallOut', 'Recall',
-                                            'FPAF/N', 'FallOut_ref', 'Recall_ref'}
+                                            'FPAF/N', 'FallOut_ref', 'Recall_ref', 'Uncl/N'}
     roc = result['roc']['all']
     assert roc['fpr'][0] == 0 and roc['tpr'][-1] == 1 and roc['beta_mm'][0] == 'inf'
     h = result['histograms']['zone1']
@@ -138,3 +143,15 @@ def test_train_optimum_on_pooled_features():
     assert t.overlay['beta_zone1_mm'] == pytest.approx(0.5 * (d[:50].max() + d[50:80].min()))
     assert t.overlay['refine_low_mm'] == t.overlay['refine_high_mm']  # no false positive
     assert 'zone 2' in t.notes[0]
+    # Zone-1 false positives at 40-60 mm over obstacles at 30-100 mm: the
+    # percentile band covers them all, the cost band stops where obstacles
+    # outweigh the false positives left above.
+    d = np.r_[rng.uniform(0, 20, 200), np.linspace(40, 60, 20), rng.uniform(30, 100, 100)]
+    zone = np.ones(len(d), int)
+    truth = np.r_[np.zeros(220, bool), np.ones(100, bool)]
+    p = evaluate.train(d, zone, truth, Config(), zones=(), percentile=100)
+    assert (p.overlay['refine_low_mm'], p.overlay['refine_high_mm']) == (25.0, 60.0)
+    c = evaluate.train(d, zone, truth, Config(), zones=(), percentile=100, band_method='cost')
+    assert c.overlay['refine_low_mm'] == 25.0 and c.overlay['refine_high_mm'] < 60.0
+    with pytest.raises(ValueError):
+        evaluate.train(d, zone, truth, Config(), band_method='median')

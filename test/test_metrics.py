@@ -76,7 +76,9 @@ def test_confusion_recall_fallout():
     truth = np.array([1, 0, 0, 1, 1, 1], bool)
     c = metrics.confusion(label, truth)
     assert (c.tp, c.fp, c.tn, c.fn, c.unclassified) == (2, 1, 1, 1, 1)
+    assert c.unclassified_obstacle == 1
     assert c.recall == pytest.approx(2 / 3)
+    assert c.recall_all == pytest.approx(2 / 4)
     assert c.fallout == pytest.approx(1 / 2)
     assert c.n == 6 and c.fp_per_n == pytest.approx(1 / 6)
     assert math.isnan(metrics.confusion([0], [True]).fallout)
@@ -144,6 +146,19 @@ def test_refinement_band_percentile():
     assert metrics.refinement_band([], 21.0) == (21.0, 21.0)
 
 
+def test_cost_band_high_by_hand():
+    # beta 20; false positives at 25, 30, 300; obstacles at 28, 40, 50, 60.
+    # H = 20 costs 3; H = 25: 2 + 0; H = 30: 1 + 0.5 (28); H = 300: 0 + 2.
+    score = np.array([25, 30, 300, 28, 40, 50, 60, 10], float)
+    truth = np.array([0, 0, 0, 1, 1, 1, 1, 0], bool)
+    assert metrics.cost_band_high(score, truth, 20.0, delta=0.5) == 30.0
+    # Obstacles costlier: only the band (20, 25] without obstacles is kept.
+    assert metrics.cost_band_high(score, truth, 20.0, delta=3.0) == 25.0
+    # An obstacle below the only false positive: no band pays off.
+    assert metrics.cost_band_high([25.0, 22.0], [False, True], 20.0, delta=3.0) == 20.0
+    assert metrics.cost_band_high([], [], 20.0) == 20.0
+
+
 def test_summary_and_table():
     zone = np.array([3, 2, 1, 1, 0, 0])
     labels = {'single': np.array([1, 1, 1, 1, 0, 0], np.int8),
@@ -154,5 +169,6 @@ def test_summary_and_table():
     assert s['zone3']['auc'] is None
     row = metrics.table1_row(s['all'])
     assert row['FP/N'] == pytest.approx(1 / 6) and row['FPAF/N'] == 0.0
+    assert row['Uncl/N'] == pytest.approx(1 / 6)
     text = metrics.format_table({'scene 1': row})
     assert 'scene 1' in text and 'FPAF/N' in text and '0.9444' in text
