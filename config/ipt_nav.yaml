@@ -54,8 +54,14 @@
     klt_quality: 0.01
     # Shi-Tomasi minimum corner spacing [px] range [1.0, 100.0]
     klt_min_distance_px: 5.0
-    # paper: |D| against beta (eq. 4); signed: the part of D pointing back along the camera motion, which only points above the floor produce [-]
+    # paper: |D| against the zone beta (eq. 4); signed: the part of D pointing back along the camera motion, which only points above the floor produce; adaptive: signed D against its own pixel-noise level and a minimum height [-]
     classifier_mode: paper
+    # adaptive: largest feature-position noise; the per-pair estimate from floor features is capped at it and replaced by it when there are too few [px] range [0.02, 20.0]
+    feature_noise_px: 0.5
+    # adaptive: signed D above this many standard deviations is obstacle [-] range [0.5, 20.0]
+    noise_sigmas: 3.0
+    # adaptive: lowest point height taken as obstacle [m] range [0.0, 5.0]
+    min_obstacle_height_m: 0.03
     # Discrepancy threshold in image zone 0 [mm] range [0.0, 10000.0]
     beta_zone0_mm: 21.0
     # Discrepancy threshold in image zone 1 [mm] range [0.0, 10000.0]

@@ -32,6 +32,64 @@ def zones(v: np.ndarray, above_horizon: np.ndarray, height: int, cfg: Config) ->
     return np.where(above_horizon, 3, zone).astype(np.int8)
 
 
+MIN_NOISE_SAMPLES = 20
+
+
+def estimate_noise_px(signed_mm: np.ndarray, gain_mm_per_px: np.ndarray, cfg: Config) -> float:
+    """Feature position noise of this pair from its floor features [px].
+
+    Floor points scatter symmetrically about zero signed discrepancy while
+    points above the floor only add positive values, so the negative side of
+    ``signed / gain`` measures the noise (its median is 0.6745 sigma). With
+    fewer than MIN_NOISE_SAMPLES negative values, ``cfg.feature_noise_px`` is
+    returned; the estimate is kept between 0.02 px and that prior.
+
+    Args:
+        signed_mm: (N,) signed discrepancy [mm].
+        gain_mm_per_px: (N,) its sensitivity to one pixel of feature noise [mm/px].
+    """
+    with np.errstate(invalid='ignore', divide='ignore'):
+        r = np.asarray(signed_mm, np.float64) / gain_mm_per_px
+    neg = -r[np.isfinite(r) & (r < 0)]
+    if len(neg) < MIN_NOISE_SAMPLES:
+        return cfg.feature_noise_px
+    return float(np.clip(np.median(neg) / 0.6745, 0.02, cfg.feature_noise_px))
+
+
+def adaptive_classify(signed_mm: np.ndarray, sigma_mm: np.ndarray, zone: np.ndarray,
+                      baseline_m: float, cfg: Config) -> np.ndarray:
+    """Label features by their signed discrepancy against its own noise level.
+
+    A static point at height h shifts its floor projection back along the
+    camera motion by s h / (Z0 - h) for a baseline s and camera height Z0.
+    Where the pixel noise allows a point at half the camera height to stand
+    out (``noise_sigmas`` standard deviations below s), a feature is obstacle
+    when its signed discrepancy exceeds both that noise and the shift of a
+    point at ``min_obstacle_height_m``, ground otherwise. Elsewhere (rows just
+    below the horizon, whose floor lies far away) the noise decides nothing
+    and the zone's beta does, as in the paper (:func:`classify`).
+
+    Args:
+        signed_mm: (N,) signed discrepancy [mm], positive for points above the floor.
+        sigma_mm: (N,) its standard deviation from pixel noise [mm].
+        zone: (N,) image zone (3: above the horizon).
+        baseline_m: camera translation between the two frames [m].
+    Returns:
+        (N,) int8 labels.
+    """
+    s_mm = 1000.0 * baseline_m
+    z0 = cfg.camera_height_m
+    h = min(cfg.min_obstacle_height_m, 0.9 * z0)
+    noise = cfg.noise_sigmas * np.asarray(sigma_mm, np.float64)
+    score = np.asarray(signed_mm, np.float64)
+    label = classify(score, zone, cfg)
+    with np.errstate(invalid='ignore'):
+        decidable = (zone != 3) & (noise < s_mm)
+        obstacle = score > np.maximum(noise, s_mm * h / (z0 - h))
+    label[decidable] = np.where(obstacle[decidable], OBSTACLE, GROUND)
+    return label
+
+
 def classify(discrepancy_mm: np.ndarray, zone: np.ndarray, cfg: Config,
              refine: bool = None) -> np.ndarray:
     """Label features by eq. 4 with a per-zone beta and the refinement filter.

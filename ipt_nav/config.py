@@ -18,7 +18,7 @@ import yaml
 NODE_NAME = 'ipt_nav_node'
 
 DETECTORS = ('sift', 'orb', 'klt')
-CLASSIFIER_MODES = ('paper', 'signed')
+CLASSIFIER_MODES = ('paper', 'signed', 'adaptive')
 
 
 class ConfigError(ValueError):
@@ -105,9 +105,18 @@ class Config:
 
     # Classification (Sections 3.2, 4.1, 6.2).
     classifier_mode: str = param(
-        'paper', 'paper: |D| against beta (eq. 4); signed: the part of D pointing back along '
-        'the camera motion, which only points above the floor produce [-]',
+        'paper', 'paper: |D| against the zone beta (eq. 4); signed: the part of D pointing '
+        'back along the camera motion, which only points above the floor produce; adaptive: '
+        'signed D against its own pixel-noise level and a minimum height [-]',
         choices=CLASSIFIER_MODES)
+    feature_noise_px: float = param(
+        0.5, 'adaptive: largest feature-position noise; the per-pair estimate from floor '
+        'features is capped at it and replaced by it when there are too few [px]', 0.02, 20.0)
+    noise_sigmas: float = param(
+        3.0, 'adaptive: signed D above this many standard deviations is obstacle [-]',
+        0.5, 20.0)
+    min_obstacle_height_m: float = param(
+        0.03, 'adaptive: lowest point height taken as obstacle [m]', 0.0, 5.0)
     beta_zone0_mm: float = param(21.0, 'Discrepancy threshold in image zone 0 [mm]',
                                  0.0, 10000.0)
     beta_zone1_mm: float = param(25.0, 'Discrepancy threshold in image zone 1 [mm]',

@@ -93,6 +93,24 @@ def signed_discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray, motion_xy: np.ndarra
     return -1000.0 * ((xy2 - xy1) @ unit)
 
 
+def floor_gradient_mm_per_px(camera: CameraModel, uv: np.ndarray, pose: Pose2D,
+                             direction_xy: np.ndarray, step_px: float = 0.5) -> np.ndarray:
+    """Shift of the floor projection along a unit floor direction per pixel of image motion.
+
+    Args:
+        uv: (N, 2) pixels [px]; pose: robot pose of that image.
+        direction_xy: (2,) unit vector on the floor (world frame).
+    Returns:
+        (N, 2) derivatives with respect to u and v [mm/px] (central differences;
+        NaN where a neighbour does not reach the floor).
+    """
+    uv = np.asarray(uv, np.float64).reshape(-1, 2)
+    offsets = np.array([[step_px, 0.0], [-step_px, 0.0], [0.0, step_px], [0.0, -step_px]])
+    xy, _ = backproject_to_floor(camera, (uv[:, None, :] + offsets).reshape(-1, 2), pose)
+    along = 1000.0 * (xy @ np.asarray(direction_xy, np.float64)).reshape(-1, 4)
+    return np.column_stack((along[:, 0] - along[:, 1], along[:, 2] - along[:, 3])) / (2 * step_px)
+
+
 def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:
     """Express (N, 2) world floor points in base_link at ``pose`` [m]."""
     x, y, yaw = pose

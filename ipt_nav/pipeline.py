@@ -20,7 +20,7 @@ from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, baseline_m, camera_pose,
-                              discrepancy_mm, signed_discrepancy_mm)
+                              discrepancy_mm, floor_gradient_mm_per_px, signed_discrepancy_mm)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -250,13 +250,23 @@ class Pipeline:
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
         xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, pose)
         d = discrepancy_mm(xy_prev, xy_cur)
-        if cfg.classifier_mode == 'signed':
+        above = ~(lam > 0)
+        zone = classifier.zones(matches.uv_cur[:, 1], above, h, cfg)
+        if cfg.classifier_mode == 'paper':
+            score = d
+            label = classifier.classify(score, zone, cfg)
+        else:
             motion = camera_pose(cam, pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
             score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
-        else:
-            score = d
-        zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), h, cfg)
-        label = classifier.classify(score, zone, cfg)
+            if cfg.classifier_mode == 'signed':
+                label = classifier.classify(score, zone, cfg)
+            else:
+                unit = motion / max(float(np.linalg.norm(motion)), 1e-12)
+                grads = np.hstack((floor_gradient_mm_per_px(cam, matches.uv_prev, ref.pose, unit),
+                                   floor_gradient_mm_per_px(cam, matches.uv_cur, pose, unit)))
+                gain = np.sqrt(np.sum(grads ** 2, axis=1))
+                noise_px = classifier.estimate_noise_px(score, gain, cfg)
+                label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
         features = Features(matches.uv_cur, matches.uv_prev, zone, d, score, label)
         timings['classification'] = _ms(t)
 

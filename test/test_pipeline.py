@@ -166,3 +166,13 @@ def test_signed_mode_scores_box_points_positive():
     # Paper mode scores with |D| itself.
     _, res, _ = run_pair()
     np.testing.assert_array_equal(res.features.score_mm, res.features.discrepancy_mm)
+
+
+def test_adaptive_mode_classifies_the_pair():
+    _, res, r = run_pair(cfg=CFG.replace(classifier_mode='adaptive'))
+    f = res.features
+    truth = truth_at(r, f.uv)
+    assert np.mean(f.label[truth == 1] == GROUND) >= 0.95
+    tall = (truth == 2) & (f.zone >= 2)
+    assert np.mean(f.label[tall] == OBSTACLE) >= 0.9
+    assert res.command.angular_rad_s < 0
