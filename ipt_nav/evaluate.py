@@ -43,6 +43,11 @@ are in N. Zone 3 and undefined D are obstacle at every beta (ROC score +inf).
   (``beta_mm``, ``fpr``, ``tpr``, ``auc``, ``n_pos``, ``n_neg``).
 - ``histograms``: per zone 1 and 2, ``bin_edges_mm`` and counts ``tp`` / ``fp`` of
   the ``zoned`` labelling over D (last bin includes everything above), Fig. 9.
+- ``contacts``: None without ``/ground_truth/depth``; else for ``all`` contact
+  points and those in the ``roi``: ``n``, ``range_abs_err_m``, ``range_rel_err``
+  (over the true range) and ``bearing_abs_err_deg`` as ``{median, p90}``, and
+  ``range_bias_m`` (median signed error); the truth is the depth image's scene
+  point at the contact pixel, on the floor plane of base_link.
 - ``timings_ms``: median per pipeline stage over every frame.
 
 Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall),
@@ -62,7 +67,7 @@ import json
 import os
 import statistics
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -71,13 +76,17 @@ import numpy as np
 
 from ipt_nav import metrics
 from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
+from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
 from ipt_nav.config import Config, ConfigError
+from ipt_nav.geometry import range_bearing
 from ipt_nav.messages import image_to_array
+from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
 from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
 
 LABELS_TOPIC = '/ground_truth/labels'
+DEPTH_TOPIC = '/ground_truth/depth'
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
 VARIANTS = ('single', 'zoned', 'refined')
 HIST_BIN_MM = 5.0
@@ -102,6 +111,11 @@ class ScoredPair:
         discrepancy_mm: (N,) D [mm] (NaN where undefined).
         zone: (N,) int8 image zone.
         truth: (N,) bool, True for obstacle.
+        contact_range_err_m, contact_bearing_err_rad: (M,) estimated minus true
+            range [m] and bearing [rad] of the contact points whose pixel has a
+            ground-truth depth (empty without depth).
+        contact_true_range_m: (M,) their true range [m].
+        contact_in_roi: (M,) bool, the estimate lies in the ROI.
     """
 
     bag: str
@@ -112,6 +126,36 @@ class ScoredPair:
     discrepancy_mm: np.ndarray
     zone: np.ndarray
     truth: np.ndarray
+    contact_range_err_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_bearing_err_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_true_range_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_in_roi: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+
+def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray):
+    """Error of the contact points' range and bearing against a depth image (eq. 16).
+
+    The true point of a contact pixel is the scene point the depth image
+    gives (depth along the optical axis); its range and bearing are taken on
+    the floor plane in base_link.
+
+    Args:
+        camera: camera model of the image.
+        contacts: the pipeline's contact points.
+        depth_m: (H, W) float depth along the optical axis [m]; NaN/inf: no hit.
+    Returns:
+        (range_err_m, bearing_err_rad, true_range_m, in_roi), each (M,) over the
+        contacts with a finite depth; bearing errors wrapped to [-pi, pi).
+    """
+    h, w = depth_m.shape
+    uv = np.asarray(contacts.uv, np.float64).reshape(-1, 2)
+    px = np.rint(uv).astype(np.int64)
+    z = depth_m[np.clip(px[:, 1], 0, h - 1), np.clip(px[:, 0], 0, w - 1)].astype(np.float64)
+    ok = np.isfinite(z) & (z > 0) & np.isfinite(contacts.range_m)
+    cam = np.column_stack((camera.normalized(uv[ok]), np.ones(int(ok.sum())))) * z[ok, None]
+    true_rng, true_bearing = range_bearing((cam @ camera.R_base_cam.T + camera.t_base_cam)[:, :2])
+    bearing_err = np.mod(contacts.bearing_rad[ok] - true_bearing + np.pi, 2 * np.pi) - np.pi
+    return contacts.range_m[ok] - true_rng, bearing_err, true_rng, contacts.in_roi[ok]
 
 
 def feature_truth(labels: np.ndarray, uv: np.ndarray, margin_px: int = 0) -> np.ndarray:
@@ -136,27 +180,45 @@ def feature_truth(labels: np.ndarray, uv: np.ndarray, margin_px: int = 0) -> np.
     return labels[np.clip(uv[:, 1], 0, h - 1), np.clip(uv[:, 0], 0, w - 1)]
 
 
-def read_labels(reader: BagReader, topic: str) -> Dict[int, np.ndarray]:
-    """Return ``{stamp_ns: (H, W) uint8 labels}`` of every label image in the bag.
+def depth_to_array(msg) -> np.ndarray:
+    """Decode a 32FC1 sensor_msgs/Image-like depth message into (H, W) float32 [m].
 
     Raises:
-        BagError: the topic is missing or is not sensor_msgs/Image.
+        BagError: another encoding, or data too short for the size.
+    """
+    if str(msg.encoding) != '32FC1':
+        raise BagError(f'depth image encoding {msg.encoding!r} is not 32FC1')
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    data = np.frombuffer(memoryview(msg.data).cast('B'), np.uint8)
+    if step < 4 * w or len(data) < step * h:
+        raise BagError(f'{w}x{h} 32FC1 depth image: step {step}, {len(data)} bytes')
+    dtype = np.dtype('>f4' if msg.is_bigendian else '<f4')
+    return np.ndarray((h, w), dtype, data, strides=(step, 4)).astype(np.float32)
+
+
+def read_images(reader: BagReader, topic: str, decode=image_to_array) -> Dict[int, np.ndarray]:
+    """Return ``{stamp_ns: (H, W) array}`` of every image of ``topic``, decoded by ``decode``.
+
+    Raises:
+        BagError: the topic is missing, is not sensor_msgs/Image, or has colour.
     """
     reader.require_topic(topic, IMAGE_TYPE)
     out = {}
     for item in reader.messages([topic]):
-        image = image_to_array(item.msg)
+        image = decode(item.msg)
         if image.ndim != 2:
-            raise BagError(f'{topic} must be mono8, got an image of shape {image.shape}')
+            raise BagError(f'{topic} must be single-channel, got an image of shape {image.shape}')
         out[item.stamp_ns] = image
     return out
 
 
 def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: str = LABELS_TOPIC,
-              max_frames: Optional[int] = None, margin_px: int = 0):
+              max_frames: Optional[int] = None, margin_px: int = 0,
+              depth_topic: Optional[str] = DEPTH_TOPIC):
     """Run the pipeline over one bag and score every processed pair.
 
-    ``margin_px`` is passed to :func:`feature_truth`.
+    ``margin_px`` is passed to :func:`feature_truth`. Contact points are
+    scored (:func:`contact_errors`) when the bag has ``depth_topic``.
 
     Returns:
         ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
@@ -171,7 +233,9 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     processed = without_labels = unknown = 0
     pipe = Pipeline(cfg)
     with BagReader(bag) as reader:
-        labels = read_labels(reader, labels_topic)
+        labels = read_images(reader, labels_topic)
+        depths = read_images(reader, depth_topic, depth_to_array) \
+            if depth_topic in reader.topics else {}
         for frame, intrinsics in bag_frames(reader, topics, cfg, stats, max_frames):
             pipe.set_intrinsics(intrinsics)
             res = pipe.process(frame)
@@ -189,14 +253,19 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
             truth = feature_truth(truth_image, feats.uv, margin_px)
             known = truth != TRUTH_UNKNOWN
             unknown += int(np.count_nonzero(~known))
+            depth = depths.get(res.stamp_ns)
+            errors = () if depth is None or res.contacts is None or \
+                depth.shape != truth_image.shape else contact_errors(
+                    pipe.camera(depth.shape[1], depth.shape[0]), res.contacts, depth)
             pairs.append(ScoredPair(str(bag), res.stamp_ns, res.prev_stamp_ns, res.baseline_m,
                                     res.n_matches, feats.discrepancy_mm[known],
-                                    feats.zone[known], truth[known] == TRUTH_OBSTACLE))
+                                    feats.zone[known], truth[known] == TRUTH_OBSTACLE,
+                                    *errors))
     frames = dict(images_read=stats.images_read, frames_to_pipeline=stats.frames_yielded,
                   pairs_processed=processed, pairs_scored=len(pairs),
                   pairs_without_labels=without_labels,
                   features_scored=int(sum(len(p.truth) for p in pairs)),
-                  features_unknown=unknown, statuses=dict(statuses))
+                  features_unknown=unknown, depth=bool(depths), statuses=dict(statuses))
     return pairs, frames, stage_ms
 
 
@@ -237,6 +306,30 @@ def histograms(d, zone, truth, label) -> Dict:
             bin_edges_mm=edges.tolist(),
             tp=np.histogram(clipped[sel & truth], edges)[0].tolist(),
             fp=np.histogram(clipped[sel & ~truth], edges)[0].tolist())
+    return out
+
+
+def _median_p90(x: np.ndarray) -> Dict[str, Optional[float]]:
+    if not len(x):
+        return {'median': None, 'p90': None}
+    return {'median': float(np.median(x)), 'p90': float(np.percentile(x, 90))}
+
+
+def contact_summary(pairs: Sequence[ScoredPair]) -> Optional[Dict]:
+    """Pooled contact-point errors (eval.json ``contacts``); None without depth."""
+    rng = np.concatenate([p.contact_range_err_m for p in pairs]) if pairs else np.zeros(0)
+    if not len(rng):
+        return None
+    bearing = np.concatenate([p.contact_bearing_err_rad for p in pairs])
+    true_rng = np.concatenate([p.contact_true_range_m for p in pairs])
+    roi = np.concatenate([p.contact_in_roi for p in pairs])
+    out = {}
+    for name, sel in (('all', np.ones(len(rng), bool)), ('roi', roi)):
+        e = rng[sel]
+        out[name] = dict(n=int(sel.sum()), range_abs_err_m=_median_p90(np.abs(e)),
+                         range_bias_m=float(np.median(e)) if len(e) else None,
+                         range_rel_err=_median_p90(np.abs(e) / np.maximum(true_rng[sel], 1e-6)),
+                         bearing_abs_err_deg=_median_p90(np.degrees(np.abs(bearing[sel]))))
     return out
 
 
@@ -288,7 +381,7 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
         frames=frames, overall=overall, overall_table=table,
         mean_pair_auc=statistics.fmean(aucs) if aucs else None, per_bag=per_bag,
         pairs=pair_rows, roc={k: r.to_dict() for k, r in rocs.items()},
-        histograms=histograms(d, zone, truth, zoned),
+        histograms=histograms(d, zone, truth, zoned), contacts=contact_summary(all_pairs),
         timings_ms={k: statistics.median(v) for k, v in stage_ms.items()})
     if out_dir is not None:
         write_outputs(result, rocs, all_pairs, cfg, single, out_dir)
@@ -514,6 +607,15 @@ def run_eval(args) -> int:
     print(f"mean AUC over {len(result['pairs'])} pairs: {result['mean_pair_auc']:.4f}"
           if result['mean_pair_auc'] is not None else 'no pair AUC defined')
     print(_zone_lines(result['overall']))
+    c = result['contacts']
+    if c is not None and c['roi']['n']:
+        r = c['roi']
+        print(f"contact points in the ROI: {r['n']}, range error median "
+              f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
+              f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
+              f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
+              f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
+              f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
     print(f'results in {args.out}/ (eval.json, table.txt, pairs.txt, roc.png, '
           'roc_pairs.png, histograms.png)')
     return 0

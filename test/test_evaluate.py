@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from ipt_nav import cli, evaluate, synth
+from ipt_nav import cli, evaluate, occupancy, synth
 from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config, load_params_file
 
@@ -22,7 +22,7 @@ SCENES = {
 }
 
 
-def write_bag(path, scene, n_frames=5, label_frames=None):
+def write_bag(path, scene, n_frames=5, label_frames=None, depth=False):
     camera = synth.paper_camera()
     label_frames = range(n_frames) if label_frames is None else label_frames
     with BagWriter(path) as writer:
@@ -35,6 +35,8 @@ def write_bag(path, scene, n_frames=5, label_frames=None):
             writer.write_image('/camera/image_raw', stamp, r.gray, 'mono8')
             if i in label_frames:
                 writer.write_image(evaluate.LABELS_TOPIC, stamp, r.labels, 'mono8')
+            if depth:
+                writer.write_image(evaluate.DEPTH_TOPIC, stamp, r.depth, '32FC1')
 
 
 @pytest.fixture(scope='module')
@@ -43,7 +45,8 @@ def bags(tmp_path_factory):
     paths = {}
     for name, scene in SCENES.items():
         paths[name] = str(root / name)
-        write_bag(paths[name], scene, label_frames=range(1, 5) if name == 'a' else None)
+        write_bag(paths[name], scene, label_frames=range(1, 5) if name == 'a' else None,
+                  depth=name == 'b')
     return paths
 
 
@@ -62,6 +65,22 @@ def test_feature_truth_rounds_and_clips():
     labels[:, 4:] = 2
     uv = np.array([[0.0, 2.0], [2.0, 2.0], [3.0, 2.0], [4.0, 2.0], [5.0, 2.0]])
     assert list(evaluate.feature_truth(labels, uv, margin_px=1)) == [1, 1, 0, 0, 2]
+
+
+def test_contact_errors_against_depth():
+    # Floor pixels: the estimate is exact; an obstacle face 1 m ahead seen
+    # above its foot projects beyond it (positive range error).
+    camera = synth.paper_camera()
+    scene = synth.Scene(boxes=(synth.Box(1.2, 0.0, 0.0, 0.2, 0.6, 0.3),))
+    r = synth.render(camera, (0.0, 0.0, 0.0), scene, supersample=1)
+    foot = np.flatnonzero(r.labels[:, 128] == 2)[-1]
+    uv = np.array([[128.0, 180.0], [60.0, 150.0], [128.0, foot - 3.0]])
+    contacts = occupancy.contact_points(camera, uv, Config())
+    err, bearing, true_rng, roi = evaluate.contact_errors(camera, contacts, r.depth)
+    assert np.all(np.abs(err[:2]) < 0.01) and np.all(np.abs(bearing) < 1e-6)
+    assert true_rng[2] == pytest.approx(1.1, abs=0.02) and err[2] > 0.05
+    sky = np.full_like(r.depth, np.inf)
+    assert len(evaluate.contact_errors(camera, contacts, sky)[0]) == 0
 
 
 def test_eval_writes_documented_json(bags, tmp_path, capsys):
@@ -97,6 +116,10 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     h = result['histograms']['zone1']
     assert len(h['bin_edges_mm']) == len(h['tp']) + 1
     assert {'features', 'matching', 'classification'} <= set(result['timings_ms'])
+    assert result['frames'][bags['b']]['depth'] and not result['frames'][bags['a']]['depth']
+    c = result['contacts']
+    assert c['all']['n'] >= c['roi']['n'] and set(c['all']) == {
+        'n', 'range_abs_err_m', 'range_rel_err', 'range_bias_m', 'bearing_abs_err_deg'}
     for name in ('roc.png', 'roc_pairs.png', 'histograms.png'):
         assert (out / name).read_bytes()[:4] == b'\x89PNG'
     assert 'all' in (out / 'table.txt').read_text()
