@@ -108,3 +108,17 @@
     max_angular_rad_s: 0.5
     # Straight forward speed before the first decision, to gain parallax [m/s] range [0.0, 5.0]
     startup_speed_m_s: 0.04
+    # Zero velocity when the last image or odometry is older than this [s] range [0.05, 60.0]
+    watchdog_timeout_s: 1.0
+    # Rate at which the current command is re-published on cmd_vel [Hz] range [1.0, 100.0]
+    cmd_rate_hz: 10.0
+    # Publish geometry_msgs/TwistStamped instead of Twist on cmd_vel [-]
+    use_twist_stamped: false
+    # Frame of the occupancy scan and of a TwistStamped command [-]
+    base_frame_id: base_link
+    # Odometry kept for interpolation at the image stamps [s] range [0.1, 60.0]
+    odom_history_s: 2.0
+    # Render ~/debug_image (only while it has subscribers) [-]
+    debug_image_enabled: true
+    # Period of the /diagnostics status [s] range [0.1, 60.0]
+    diagnostics_period_s: 1.0

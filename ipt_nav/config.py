@@ -168,6 +168,28 @@ class Config:
         0.04, 'Straight forward speed before the first decision, to gain parallax [m/s]',
         0.0, 5.0)
 
+    # ---- ROS node only (ipt_nav_node, group='node'; replay and tools ignore these) ----
+    watchdog_timeout_s: float = param(
+        1.0, 'Zero velocity when the last image or odometry is older than this [s]',
+        0.05, 60.0, group='node')
+    cmd_rate_hz: float = param(
+        10.0, 'Rate at which the current command is re-published on cmd_vel [Hz]',
+        1.0, 100.0, read_only=True, group='node')
+    use_twist_stamped: bool = param(
+        False, 'Publish geometry_msgs/TwistStamped instead of Twist on cmd_vel [-]',
+        read_only=True, group='node')
+    base_frame_id: str = param(
+        'base_link', 'Frame of the occupancy scan and of a TwistStamped command [-]',
+        read_only=True, group='node')
+    odom_history_s: float = param(
+        2.0, 'Odometry kept for interpolation at the image stamps [s]', 0.1, 60.0,
+        read_only=True, group='node')
+    debug_image_enabled: bool = param(
+        True, 'Render ~/debug_image (only while it has subscribers) [-]', group='node')
+    diagnostics_period_s: float = param(
+        1.0, 'Period of the /diagnostics status [s]', 0.1, 60.0, read_only=True,
+        group='node')
+
     def __post_init__(self):
         for f in dataclasses.fields(self):
             _check_value(f, getattr(self, f.name))
