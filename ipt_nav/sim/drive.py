@@ -64,7 +64,7 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
     period = 1.0 / options.camera_rate_hz
     log = RunLog()
     distance = 0.0
-    processed = 0
+    processed = n_frames = 0
     last = sim.true_pose()
     with CameraRenderer(sim) as camera:
         while sim.time_s < duration_s - 1e-9:
@@ -80,10 +80,11 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
             v, w = (0.0, 0.0) if cmd.stop else (cmd.linear_m_s, cmd.angular_rad_s)
             sim.set_command(v, w)
             collisions_before = sim.collisions
-            step = min(period, duration_s - sim.time_s)
-            sim.step(step)
+            t_before = sim.time_s
+            n_frames += 1
+            sim.step_to(min(n_frames * period, duration_s))
             if abs(v) < 1e-3:
-                log.stopped_s += step
+                log.stopped_s += sim.time_s - t_before
             pose = sim.true_pose()
             distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
             last = pose

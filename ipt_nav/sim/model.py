@@ -295,6 +295,13 @@ class Simulator:
             self._update_odometry()
             self._check_contacts()
 
+    def step_to(self, time_s: float) -> None:
+        """Advance the physics to the step nearest ``time_s`` (no drift over many calls)."""
+        dt = self.options.timestep_s
+        n = int(round(time_s / dt)) - int(round(self.data.time / dt))
+        if n > 0:
+            self.step(n * dt)
+
     def _update_odometry(self) -> None:
         wheels = self.data.qpos[self._wheel_q]
         d_phi = wheels - self._last_wheels

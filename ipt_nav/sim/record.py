@@ -98,7 +98,7 @@ def record(world: World, out: str, cfg: Config = Config(), options: SimOptions =
     """Drive through ``world`` for ``duration_s`` and write the bag ``out``.
 
     Odometry, ground-truth pose and clock are written at ODOM_RATE_HZ, images
-    at ``options.camera_rate_hz`` on the same time grid (stamps coincide).
+    at ``options.camera_rate_hz``; both from t = 0 s.
 
     Returns:
         summary with the frame count, distance travelled [m] and collisions.
@@ -109,28 +109,31 @@ def record(world: World, out: str, cfg: Config = Config(), options: SimOptions =
     drive = Wanderer(speed_m_s, seed) if path == 'wander' else scripted(speed_m_s)
     intrinsics = sim_intrinsics(cfg, options)
     topics = Topics()
-    dt = 1.0 / ODOM_RATE_HZ
-    ticks_per_frame = max(1, int(round(ODOM_RATE_HZ / options.camera_rate_hz)))
-    n_ticks = int(round(duration_s / dt))
+    odom_times = np.arange(int(duration_s * ODOM_RATE_HZ + 1e-9) + 1) / ODOM_RATE_HZ
+    frame_times = np.arange(int(duration_s * options.camera_rate_hz + 1e-9) + 1) \
+        / options.camera_rate_hz
+    events = sorted(set(np.round(np.concatenate((odom_times, frame_times)), 9)))
+    odom_set, frame_set = set(np.round(odom_times, 9)), set(np.round(frame_times, 9))
     frames, distance = 0, 0.0
     last = sim.true_pose()
     with BagWriter(out, storage=storage, compress=compress) as bag, \
             CameraRenderer(sim) as camera:
-        for tick in range(n_ticks + 1):
+        for t in events:
+            sim.step_to(t)
             stamp = sim.stamp_ns
-            bag.write_clock(stamp)
-            bag.write_odometry(topics.odom, stamp, sim.odom, sim.odom_twist())
-            pose = sim.true_pose()
-            bag.write_odometry(topics.pose, stamp, pose, sim.odom_twist(), frame_id='world')
-            distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
-            last = pose
-            if tick % ticks_per_frame == 0:
+            if t in odom_set:
+                sim.set_command(*drive(sim, sim.time_s))
+                bag.write_clock(stamp)
+                bag.write_odometry(topics.odom, stamp, sim.odom, sim.odom_twist())
+                pose = sim.true_pose()
+                bag.write_odometry(topics.pose, stamp, pose, sim.odom_twist(),
+                                   frame_id='world')
+                distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
+                last = pose
+            if t in frame_set:
                 write_frame(bag, topics, camera.render(), intrinsics, mono)
                 frames += 1
                 if progress:
                     progress(frames, sim.time_s)
-            if tick < n_ticks:
-                sim.set_command(*drive(sim, sim.time_s))
-                sim.step(dt)
     return dict(bag=str(out), world=world.name, frames=frames, duration_s=sim.time_s,
                 distance_m=distance, collisions=sim.collisions)
