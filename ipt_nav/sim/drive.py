@@ -30,9 +30,9 @@ STRIP_FRAMES = 8
 
 
 class RunLog:
-    """Trajectory, commands and debug frames collected during a run."""
+    """Trajectory, commands, statuses and debug frames collected during a run."""
 
-    def __init__(self):
+    def __init__(self, sim: Simulator):
         self.true_xy: List[tuple] = []
         self.odom_xy: List[tuple] = []
         self.collision_xy: List[tuple] = []
@@ -40,6 +40,50 @@ class RunLog:
         self.process_ms: List[float] = []
         self.debug: List[np.ndarray] = []
         self.stopped_s = 0.0
+        self.distance_m = 0.0
+        self.pairs = 0
+        self._last = sim.true_pose()
+
+    def add_result(self, res, image: np.ndarray, debug_every: int) -> None:
+        """Count a pipeline result; keep every ``debug_every``-th pair's debug image."""
+        self.statuses[res.status] += 1
+        if res.processed:
+            self.pairs += 1
+            self.process_ms.append(res.process_ms)
+            if (self.pairs - 1) % debug_every == 0:
+                self.debug.append(debug_image(res, image))
+
+    def add_motion(self, sim: Simulator, linear_m_s: float, dt_s: float,
+                   new_collision: bool) -> None:
+        """Account for ``dt_s`` of motion under a forward-speed command of ``linear_m_s``."""
+        if abs(linear_m_s) < 1e-3:
+            self.stopped_s += dt_s
+        pose = sim.true_pose()
+        self.distance_m += math.hypot(pose[0] - self._last[0], pose[1] - self._last[1])
+        self._last = pose
+        self.true_xy.append(pose[:2])
+        self.odom_xy.append(tuple(sim.odom[:2]))
+        if new_collision:
+            self.collision_xy.append(pose[:2])
+
+    def report(self, world: World, sim: Simulator, cfg: Config) -> Dict:
+        """Return the run report (see the module docstring)."""
+        x, y, yaw = sim.true_pose()
+        ox, oy, _ = sim.odom
+        possible = cfg.linear_speed_m_s * sim.time_s
+        return dict(
+            world=world.name, collisions=sim.collisions,
+            collision_s=round(sim.collision_s, 3), distance_m=round(self.distance_m, 3),
+            stopped_s=round(self.stopped_s, 3), duration_s=round(sim.time_s, 3),
+            exploration_ratio=round(self.distance_m / possible, 3) if possible > 0 else 0.0,
+            frames=sum(self.statuses.values()), pairs=self.pairs,
+            statuses=dict(self.statuses),
+            mean_process_ms=round(float(np.mean(self.process_ms)), 1)
+            if self.process_ms else None,
+            final_pose=[round(x, 3), round(y, 3), round(yaw, 3)],
+            odom_error_m=round(math.hypot(ox - x, oy - y), 3),
+            camera_rate_hz=sim.options.camera_rate_hz,
+            render_factor=sim.options.render_factor)
 
 
 def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
@@ -62,61 +106,26 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
     sim = Simulator(world, cfg, options)
     pipe = Pipeline(cfg, sim_intrinsics(cfg, options))
     period = 1.0 / options.camera_rate_hz
-    log = RunLog()
-    distance = 0.0
-    processed = n_frames = 0
-    last = sim.true_pose()
+    log = RunLog(sim)
+    n_frames = 0
     with CameraRenderer(sim) as camera:
         while sim.time_s < duration_s - 1e-9:
             frame = camera.render(ground_truth=False)
             res = pipe.process(Frame(frame.bgr, frame.stamp_ns, sim.odom))
-            log.statuses[res.status] += 1
-            if res.processed:
-                processed += 1
-                log.process_ms.append(res.process_ms)
-                if (processed - 1) % debug_every == 0:
-                    log.debug.append(debug_image(res, frame.bgr))
+            log.add_result(res, frame.bgr, debug_every)
             cmd = res.command
             v, w = (0.0, 0.0) if cmd.stop else (cmd.linear_m_s, cmd.angular_rad_s)
             sim.set_command(v, w)
-            collisions_before = sim.collisions
-            t_before = sim.time_s
+            collisions, t_before = sim.collisions, sim.time_s
             n_frames += 1
             sim.step_to(min(n_frames * period, duration_s))
-            if abs(v) < 1e-3:
-                log.stopped_s += sim.time_s - t_before
-            pose = sim.true_pose()
-            distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
-            last = pose
-            log.true_xy.append(pose[:2])
-            log.odom_xy.append(tuple(sim.odom[:2]))
-            if sim.collisions > collisions_before:
-                log.collision_xy.append(pose[:2])
-            report = _report(world, sim, cfg, log, distance, processed)
+            log.add_motion(sim, v, sim.time_s - t_before, sim.collisions > collisions)
             if progress:
-                progress(sim.time_s, report)
-    report = _report(world, sim, cfg, log, distance, processed)
+                progress(sim.time_s, log.report(world, sim, cfg))
+    report = log.report(world, sim, cfg)
     if out_dir:
         write_outputs(out_dir, world, report, log)
     return report
-
-
-def _report(world: World, sim: Simulator, cfg: Config, log: RunLog, distance: float,
-            processed: int) -> Dict:
-    x, y, yaw = sim.true_pose()
-    ox, oy, _ = sim.odom
-    possible = cfg.linear_speed_m_s * sim.time_s
-    return dict(
-        world=world.name, collisions=sim.collisions, collision_s=round(sim.collision_s, 3),
-        distance_m=round(distance, 3), stopped_s=round(log.stopped_s, 3),
-        duration_s=round(sim.time_s, 3),
-        exploration_ratio=round(distance / possible, 3) if possible > 0 else 0.0,
-        frames=sum(log.statuses.values()), pairs=processed,
-        statuses=dict(log.statuses),
-        mean_process_ms=round(float(np.mean(log.process_ms)), 1) if log.process_ms else None,
-        final_pose=[round(x, 3), round(y, 3), round(yaw, 3)],
-        odom_error_m=round(math.hypot(ox - x, oy - y), 3),
-        camera_rate_hz=sim.options.camera_rate_hz, render_factor=sim.options.render_factor)
 
 
 def write_outputs(out_dir: str, world: World, report: Dict, log: RunLog) -> None:
