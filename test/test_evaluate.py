@@ -2,6 +2,7 @@
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -178,3 +179,14 @@ def test_train_optimum_on_pooled_features():
     assert c.overlay['refine_low_mm'] == 25.0 and c.overlay['refine_high_mm'] < 60.0
     with pytest.raises(ValueError):
         evaluate.train(d, zone, truth, Config(), band_method='median')
+
+
+def test_eval_on_the_sample_bag(tmp_path):
+    sample = Path(__file__).resolve().parent.parent / 'bags' / 'sample'
+    result = evaluate.evaluate([str(sample)], Config(), str(tmp_path), max_frames=30)
+    frames = result['frames'][str(sample)]
+    assert frames['images_read'] == 30 and frames['pairs_scored'] > 3
+    assert frames['pairs_without_labels'] == 0 and frames['depth']
+    assert result['overall']['all']['auc'] > 0.9
+    saved = json.loads((tmp_path / 'eval.json').read_text())
+    assert saved['overall_table'] == result['overall_table']
