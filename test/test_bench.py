@@ -2,6 +2,7 @@
 
 import argparse
 import json
+from pathlib import Path
 
 import pytest
 
@@ -62,3 +63,11 @@ def test_bench_text_and_errors(capsys):
     assert run(['--size', 'huge']) == 2
     assert run(['/nonexistent/bag']) == 2
     assert 'does not exist' in capsys.readouterr().err
+
+
+def test_bench_on_the_sample_bag(capsys):
+    sample = Path(__file__).resolve().parent.parent / 'bags' / 'sample'
+    assert run([str(sample), '--frames', '12', '--features', '', '--json']) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r['frames'] == 12 and r['pairs'] >= 2 and r['source'] == str(sample)
+    assert r['size'] == '256x192'
