@@ -28,6 +28,7 @@ setup(
     entry_points={
         'console_scripts': [
             'ipt_nav = ipt_nav.cli:main',
+            'ipt_nav_node = ipt_nav.node:main',
         ],
     },
 )

@@ -1,0 +1,641 @@
+"""ROS 2 node ``ipt_nav_node``: the pipeline on live topics, driving the base safely.
+
+A thin adapter and the only module that imports rclpy and message packages. It
+decodes messages with :mod:`ipt_nav.messages`, pairs each image with the
+odometry pose interpolated at its stamp (:class:`ipt_nav.odometry.OdometryBuffer`),
+runs the same :class:`ipt_nav.pipeline.Pipeline` as ``ipt_nav replay`` and
+publishes what it decided. No algorithm lives here.
+
+Topics (relative names, remappable the ROS way; inputs use sensor-data QoS so
+that best-effort and reliable publishers are both received, outputs are
+reliable):
+
+- subscribes ``camera/image_raw`` (sensor_msgs/Image), ``camera/camera_info``
+  (sensor_msgs/CameraInfo, optional) and ``odom`` (nav_msgs/Odometry);
+- publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped), ``~/occupancy``
+  (sensor_msgs/LaserScan), ``~/debug_image`` (bgr8) and ``/diagnostics``.
+
+Threads: the executor runs the subscriptions and two steady-clock timers (the
+command re-publication with its watchdog, and diagnostics); one worker thread
+processes only the newest image, so that a slow pair never delays the watchdog
+and a backlog never builds up (superseded frames are dropped and counted).
+Stamps and ages use the node clock, so ``use_sim_time`` is honoured; the
+watchdog also counts wall time, so that inputs stopping together with a
+simulated clock still stop the robot.
+"""
+
+import array
+import math
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Dict, List, Optional
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
+from rclpy.logging import get_logger
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
+from sensor_msgs.msg import CameraInfo, Image, LaserScan
+
+from ipt_nav import config, draw, messages
+from ipt_nav.config import NODE_NAME, Config, ConfigError
+from ipt_nav.odometry import OdometryBuffer
+from ipt_nav.pipeline import ACCUMULATING, BAD_IMAGE, BLOCKED, FIRST_FRAME, OK, Frame, Pipeline
+from ipt_nav.steering import STOP, Command
+
+NS_PER_S = 1_000_000_000
+THROTTLE_S = 5.0            # period of repeated warnings [s]
+SCAN_RANGE_MIN_M = 0.01     # LaserScan range_min: contacts are never this close [m]
+ACK_TIMEOUT_S = 0.5         # how long the final zero command waits for acknowledgement [s]
+DIAGNOSTIC_NAME = NODE_NAME + ': visual navigation'
+
+WATCHDOG = 'watchdog'
+NO_ODOMETRY = 'no_odometry'
+ERROR = 'error'
+STARTING = 'starting'
+
+LEVEL_OK = DiagnosticStatus.OK
+LEVEL_WARN = DiagnosticStatus.WARN
+LEVEL_ERROR = DiagnosticStatus.ERROR
+# Pipeline statuses that mean "working as intended"; other stops are warnings,
+# and node-side failures (watchdog, errors, bad input) are errors.
+_STATUS_LEVELS = {OK: LEVEL_OK, FIRST_FRAME: LEVEL_OK, ACCUMULATING: LEVEL_OK,
+                  BLOCKED: LEVEL_WARN, BAD_IMAGE: LEVEL_ERROR}
+
+_PARAMETER_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+                    float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+                    tuple: ParameterType.PARAMETER_DOUBLE_ARRAY}
+
+DEFAULTS = Config()
+
+
+def parameter_descriptor(f) -> ParameterDescriptor:
+    """Return the ParameterDescriptor of config field ``f`` (a :func:`config.fields` item).
+
+    The description carries the unit; numeric bounds become a FloatingPointRange
+    or IntegerRange (bounds of array parameters apply to each element and are
+    stated in ``additional_constraints``, as are the choices of a string).
+    """
+    meta = f.metadata
+    kind = type(getattr(DEFAULTS, f.name))
+    descriptor = ParameterDescriptor(name=f.name, type=_PARAMETER_TYPES[kind],
+                                     description=meta['description'],
+                                     read_only=meta['read_only'])
+    low, high = meta['low'], meta['high']
+    if low is not None and kind is float:
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+    elif low is not None and kind is int:
+        descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
+                                                 step=1)]
+    elif low is not None:
+        descriptor.additional_constraints = f'each value in [{low}, {high}]'
+    if meta['choices']:
+        descriptor.additional_constraints = 'one of: ' + ', '.join(meta['choices'])
+    return descriptor
+
+
+def _to_ros(value):
+    """Config value -> parameter value (tuples become lists)."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _from_ros(value):
+    """Parameter value -> config value (arrays become lists)."""
+    return list(value) if isinstance(value, (array.array, np.ndarray, tuple)) else value
+
+
+def watchdog_reason(image_age_s: Optional[float], odom_age_s: Optional[float],
+                    timeout_s: float, image_topic: str, odom_topic: str) -> Optional[str]:
+    """Return why the inputs are stale, or None when both are fresh.
+
+    Args:
+        image_age_s, odom_age_s: age of the last image / odometry message [s],
+            None when none has arrived yet.
+        timeout_s: largest acceptable age [s].
+    """
+    for what, topic, age_s in (('image', image_topic, image_age_s),
+                               ('odometry', odom_topic, odom_age_s)):
+        if age_s is None:
+            return f'no {what} received yet on {topic}'
+        if age_s > timeout_s:
+            return f'last {what} on {topic} is {age_s:.2f} s old (watchdog_timeout_s ' \
+                   f'{timeout_s:g} s)'
+    return None
+
+
+class _Arrival:
+    """When a topic last delivered a message, on the node clock and on the wall clock.
+
+    The age is the larger of the two: node time honours ``use_sim_time``, wall
+    time still runs when a simulation or a bag stops publishing its clock.
+    """
+
+    def __init__(self):
+        self.node_ns: Optional[int] = None
+        self.wall_ns: Optional[int] = None
+
+    def mark(self, node_ns: int) -> None:
+        """Record an arrival at node time ``node_ns`` [ns] (and now on the wall clock)."""
+        self.node_ns, self.wall_ns = node_ns, time.monotonic_ns()
+
+    def forget(self) -> None:
+        """Behave as if nothing had arrived yet (the node clock went back)."""
+        self.node_ns = self.wall_ns = None
+
+    def age_s(self, node_now_ns: int) -> Optional[float]:
+        """Age of the last arrival [s], None before the first."""
+        if self.node_ns is None:
+            return None
+        return max(node_now_ns - self.node_ns, time.monotonic_ns() - self.wall_ns) / NS_PER_S
+
+
+def scan_fields(occupancy, range_max_m: float) -> Dict[str, object]:
+    """Return the LaserScan fields of a polar histogram, REP-117 style.
+
+    One range per sector (nearest contact, +inf observed free, NaN unobserved),
+    from ``angle_min`` = the first sector edge (-pi/2) to ``angle_max`` = the
+    last (+pi/2), so beam i is at ``angle_min + i * angle_increment``.
+    ``intensities`` hold the contact-point counts per sector.
+
+    Args:
+        occupancy: an :class:`ipt_nav.occupancy.Occupancy` with S sectors.
+        range_max_m: the ROI radius [m].
+    """
+    ranges = occupancy.laser_ranges()
+    edges = occupancy.sector_edges_rad
+    angle_min, angle_max = float(edges[0]), float(edges[-1])
+    n = len(ranges)
+    return dict(angle_min=angle_min, angle_max=angle_max,
+                angle_increment=(angle_max - angle_min) / (n - 1) if n > 1 else 0.0,
+                time_increment=0.0, scan_time=0.0, range_min=SCAN_RANGE_MIN_M,
+                range_max=float(range_max_m), ranges=array.array('f', ranges.tobytes()),
+                intensities=array.array('f', occupancy.counts.astype(np.float32).tobytes()))
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A command with why it was chosen.
+
+    Attributes:
+        command: velocity command in base_link.
+        status: a pipeline status or one of the node's (watchdog, no_odometry, error).
+        reason: one human-readable sentence.
+        level: DiagnosticStatus level (bytes).
+    """
+
+    command: Command
+    status: str
+    reason: str
+    level: bytes
+
+
+class LatestOnly:
+    """Single-slot mailbox between threads: a new item replaces an unread one.
+
+    ``dropped`` counts the items replaced before they were taken.
+    """
+
+    def __init__(self):
+        self._cond = threading.Condition()
+        self._item = None
+        self._closed = False
+        self.dropped = 0
+
+    def put(self, item) -> None:
+        """Offer ``item`` (not None), replacing an unread one."""
+        with self._cond:
+            if self._item is not None:
+                self.dropped += 1
+            self._item = item
+            self._cond.notify()
+
+    def get(self):
+        """Wait for an item and return it; return None once :meth:`close` was called."""
+        with self._cond:
+            while self._item is None and not self._closed:
+                self._cond.wait()
+            if self._closed:
+                return None
+            item, self._item = self._item, None
+            return item
+
+    def close(self) -> None:
+        """Make every present and future :meth:`get` return None."""
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+
+class IptNavNode(Node):
+    """The ``ipt_nav_node`` node; ``kwargs`` go to :class:`rclpy.node.Node`.
+
+    Raises:
+        ParameterException: a parameter override of the wrong type or out of range.
+        ConfigError: the parameters break a cross-field rule.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._schema = {f.name: f for f in config.fields()}
+        self.declare_parameters('', [(f.name, _to_ros(getattr(DEFAULTS, f.name)),
+                                      parameter_descriptor(f)) for f in config.fields()])
+        self._cfg = config.from_dict(
+            {name: _from_ros(self.get_parameter(name).value) for name in self._schema})
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        cfg = self._cfg
+
+        self._lock = threading.Lock()          # guards the fields below
+        self._decision = Decision(STOP, STARTING, 'waiting for the first image', LEVEL_WARN)
+        self._image_rx = _Arrival()
+        self._odom_rx = _Arrival()
+        self._last_tick_ns: Optional[int] = None
+        self._requests: Dict[str, object] = {}
+        self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
+                            images_without_odometry=0, errors=0, time_resets=0)
+        self._last_stop = 'none yet'
+        self._process_ms: List[float] = []
+        self._halted = False
+
+        self._odom_lock = threading.Lock()
+        self._odometry = OdometryBuffer(cfg.odom_history_s)
+        self._info_key = None
+        self._intrinsics_source = 'parameters'
+        self._intrinsics_logged = False
+        self._pipe = Pipeline(cfg)
+        self._last_image_stamp_ns: Optional[int] = None  # worker thread only
+
+        reliable = QoSProfile(depth=10)
+        self._cmd_pub = self.create_publisher(
+            TwistStamped if cfg.use_twist_stamped else Twist, 'cmd_vel', reliable)
+        self._scan_pub = self.create_publisher(LaserScan, '~/occupancy', reliable)
+        self._debug_pub = self.create_publisher(Image, '~/debug_image', reliable)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        self._publish_lock = threading.Lock()
+
+        self._image_sub = self.create_subscription(
+            Image, 'camera/image_raw', self._on_image, qos_profile_sensor_data)
+        self._info_sub = self.create_subscription(
+            CameraInfo, 'camera/camera_info', self._on_camera_info, qos_profile_sensor_data)
+        self._odom_sub = self.create_subscription(
+            Odometry, 'odom', self._on_odometry, qos_profile_sensor_data)
+
+        self._inbox = LatestOnly()
+        self._worker = threading.Thread(target=self._work, name='ipt_nav_worker', daemon=True)
+        self._worker.start()
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diag_counts = dict(self._counts)
+        self._diag_time_s = time.monotonic()
+        self.create_timer(1.0 / cfg.cmd_rate_hz, self._on_command_timer, clock=steady)
+        self.create_timer(cfg.diagnostics_period_s, self._on_diagnostics_timer, clock=steady)
+        self.get_logger().info(
+            f'listening on {self._image_sub.topic_name}, {self._odom_sub.topic_name} and '
+            f'{self._info_sub.topic_name}; commands on {self._cmd_pub.topic_name} '
+            f'({"TwistStamped" if cfg.use_twist_stamped else "Twist"}) at '
+            f'{cfg.cmd_rate_hz:g} Hz')
+
+    @property
+    def config(self) -> Config:
+        """The configuration in use (updated by accepted parameter changes)."""
+        return self._cfg
+
+    # ---- parameters -------------------------------------------------------------------
+
+    def _changes(self, params) -> Dict[str, object]:
+        return {p.name: _from_ros(p.value) for p in params if p.name in self._schema}
+
+    def _validate_parameters(self, params) -> SetParametersResult:
+        """Accept a change only if the whole resulting Config is valid."""
+        try:
+            config.from_dict(self._changes(params), base=self._cfg)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params) -> None:
+        """Hand the accepted Config to the pipeline (applied before the next image)."""
+        changes = self._changes(params)
+        if not changes:
+            return
+        self._cfg = config.from_dict(changes, base=self._cfg)
+        requests = dict(cfg=self._cfg)
+        if 'use_camera_info' in changes:
+            self._info_key = None
+            if not self._cfg.use_camera_info:
+                requests['intrinsics'] = None
+                self._intrinsics_source = 'parameters'
+        self._request(**requests)
+        self.get_logger().info('parameters changed: ' + ', '.join(
+            f'{name}={value!r}' for name, value in sorted(changes.items())))
+
+    def _request(self, **requests) -> None:
+        """Queue pipeline changes (cfg, intrinsics, reset) for the worker thread."""
+        with self._lock:
+            self._requests.update(requests)
+
+    # ---- inputs (executor thread) -----------------------------------------------------
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_image(self, msg: Image) -> None:
+        now = self._now_ns()
+        with self._lock:
+            self._image_rx.mark(now)
+            self._counts['images'] += 1
+        self._inbox.put(msg)
+
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        with self._lock:
+            self._counts['camera_info'] += 1
+        if not self._cfg.use_camera_info:
+            return
+        try:
+            intrinsics = messages.camera_info_to_intrinsics(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring {self._info_sub.topic_name}: {exc}',
+                                      throttle_duration_sec=THROTTLE_S)
+            return
+        key = (intrinsics.width, intrinsics.height, tuple(np.ravel(intrinsics.K)),
+               tuple(np.ravel(intrinsics.dist)))
+        if key == self._info_key:
+            return
+        self._info_key = key
+        self._intrinsics_source = 'camera_info'
+        self._request(intrinsics=intrinsics)
+        K = intrinsics.K
+        self.get_logger().info(
+            f'using CameraInfo from {self._info_sub.topic_name}: {intrinsics.width}x'
+            f'{intrinsics.height}, fx {K[0, 0]:.1f} fy {K[1, 1]:.1f} cx {K[0, 2]:.1f} '
+            f'cy {K[1, 2]:.1f} px')
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        stamp_ns, x, y, yaw = messages.odometry_to_pose(msg)
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            self.get_logger().warning(
+                f'ignoring {self._odom_sub.topic_name}: non-finite pose ({x}, {y}, {yaw})',
+                throttle_duration_sec=THROTTLE_S)
+            return
+        with self._odom_lock:
+            latest = self._odometry.latest_stamp_ns
+            jumped = latest is not None and stamp_ns < latest
+            if jumped:
+                self._odometry.clear()
+            self._odometry.add(stamp_ns, x, y, yaw)
+        now = self._now_ns()
+        with self._lock:
+            self._odom_rx.mark(now)
+            self._counts['odometry'] += 1
+            if jumped:
+                self._counts['time_resets'] += 1
+                self._requests['reset'] = True
+        if jumped:
+            self.get_logger().warning(
+                f'odometry stamp went back by {(latest - stamp_ns) / NS_PER_S:.3f} s '
+                '(bag looped or clock reset): history cleared, pipeline reset')
+
+    # ---- command and watchdog ---------------------------------------------------------
+
+    def _current(self, now_ns: int) -> Decision:
+        """The worker's decision unless the inputs are stale (call with the lock held)."""
+        if self._halted:
+            return Decision(STOP, 'shutdown', 'node shutting down', LEVEL_OK)
+        reason = watchdog_reason(self._image_rx.age_s(now_ns), self._odom_rx.age_s(now_ns),
+                                 self._cfg.watchdog_timeout_s, self._image_sub.topic_name,
+                                 self._odom_sub.topic_name)
+        if reason is not None:
+            return Decision(STOP, WATCHDOG, reason, LEVEL_ERROR)
+        return self._decision
+
+    def _on_command_timer(self) -> None:
+        """Re-publish the current command; stop when the inputs went stale."""
+        now = self._now_ns()
+        with self._lock:
+            if self._last_tick_ns is not None and now < self._last_tick_ns:
+                # The node clock went back (a simulation or bag restarted).
+                self._image_rx.forget()
+                self._odom_rx.forget()
+                self._requests['reset'] = True
+                self._counts['time_resets'] += 1
+            self._last_tick_ns = now
+        decision = self._publish_current()
+        if decision.status == WATCHDOG:
+            self.get_logger().warning(f'stopping: {decision.reason}',
+                                      throttle_duration_sec=THROTTLE_S)
+
+    def _publish_current(self) -> Decision:
+        now = self._now_ns()
+        with self._lock:
+            decision = self._current(now)
+            if decision.command.stop or decision.command.linear_m_s == 0.0:
+                self._last_stop = f'{decision.status}: {decision.reason}'
+        self._publish_command(decision.command, now)
+        return decision
+
+    def _publish_command(self, command: Command, now_ns: int) -> None:
+        twist = Twist()
+        twist.linear.x = float(command.linear_m_s)
+        twist.angular.z = float(command.angular_rad_s)
+        if self._cfg.use_twist_stamped:
+            msg = TwistStamped(twist=twist)
+            msg.header.stamp = Time(nanoseconds=now_ns).to_msg()
+            msg.header.frame_id = self._cfg.base_frame_id
+        else:
+            msg = twist
+        with self._publish_lock:
+            self._cmd_pub.publish(msg)
+
+    def halt(self) -> None:
+        """Stop processing and send a final zero command (idempotent)."""
+        with self._lock:
+            if self._halted:
+                return
+            self._halted = True
+        self._inbox.close()
+        self._worker.join(timeout=5.0)
+        if self.context.ok():
+            self._publish_command(STOP, self._now_ns())
+            self._cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+
+    def destroy_node(self) -> None:
+        """Halt (final zero command), then destroy the node."""
+        self.halt()
+        super().destroy_node()
+
+    # ---- processing (worker thread) ---------------------------------------------------
+
+    def _work(self) -> None:
+        while True:
+            msg = self._inbox.get()
+            if msg is None:
+                return
+            try:
+                self._handle_image(msg)
+            except Exception as exc:  # the safety net: any failure means stop, never die
+                self._pipe.reset()
+                with self._lock:
+                    self._counts['errors'] += 1
+                reason = f'processing raised {type(exc).__name__}: {exc}'
+                self.get_logger().error(reason, throttle_duration_sec=THROTTLE_S)
+                self._decide(Decision(STOP, ERROR, reason, LEVEL_ERROR))
+
+    def _decide(self, decision: Decision) -> None:
+        with self._lock:
+            self._decision = decision
+        self._publish_current()
+
+    def _apply_requests(self) -> None:
+        with self._lock:
+            requests, self._requests = self._requests, {}
+        if 'cfg' in requests:
+            self._pipe.configure(requests['cfg'])
+        if 'intrinsics' in requests:
+            self._pipe.set_intrinsics(requests['intrinsics'])
+        if requests.get('reset'):
+            self._pipe.reset()
+            self._last_image_stamp_ns = None
+
+    def _handle_image(self, msg: Image) -> None:
+        self._apply_requests()
+        cfg = self._pipe.cfg
+        topic = self._image_sub.topic_name
+        try:
+            image = messages.image_to_array(msg)
+        except (messages.ImageEncodingError, messages.ImageFormatError) as exc:
+            with self._lock:
+                self._counts['bad_images'] += 1
+            self.get_logger().error(f'{topic}: {exc}', throttle_duration_sec=THROTTLE_S)
+            self._decide(Decision(STOP, BAD_IMAGE, str(exc), LEVEL_ERROR))
+            return
+        stamp_ns = messages.stamp_to_ns(msg.header.stamp)
+        if self._last_image_stamp_ns is not None and stamp_ns < self._last_image_stamp_ns:
+            self._pipe.reset()
+            with self._lock:
+                self._counts['time_resets'] += 1
+            self.get_logger().warning(
+                f'{topic} stamp went back by '
+                f'{(self._last_image_stamp_ns - stamp_ns) / NS_PER_S:.3f} s: pipeline reset')
+        self._last_image_stamp_ns = stamp_ns
+        with self._odom_lock:
+            pose = self._odometry.pose_at(stamp_ns, cfg.odom_tolerance_s)
+        if pose is None:
+            with self._lock:
+                self._counts['images_without_odometry'] += 1
+            reason = (f'no odometry on {self._odom_sub.topic_name} within '
+                      f'{cfg.odom_tolerance_s:g} s of the image stamp')
+            self.get_logger().warning(f'image not used: {reason}',
+                                      throttle_duration_sec=THROTTLE_S)
+            self._decide(Decision(STOP, NO_ODOMETRY, reason, LEVEL_ERROR))
+            return
+        if not self._intrinsics_logged and self._intrinsics_source == 'parameters':
+            self._intrinsics_logged = True
+            self.get_logger().info(
+                f'no CameraInfo on {self._info_sub.topic_name} (or use_camera_info is false): '
+                f'using the intrinsics parameters (focal_length_mm {cfg.focal_length_mm:g}, '
+                f'pixel_size_um {cfg.pixel_size_um:g}, downsample_factor '
+                f'{cfg.downsample_factor:g})')
+        res = self._pipe.process(Frame(image, stamp_ns, pose))
+        with self._lock:
+            self._counts['pairs'] += int(res.processed)
+            self._process_ms.append(res.process_ms)
+        self._decide(Decision(res.command, res.status, res.reason,
+                              _STATUS_LEVELS.get(res.status, LEVEL_WARN)))
+        if res.occupancy is not None:
+            scan = LaserScan(**scan_fields(res.occupancy, cfg.roi_radius_m))
+            scan.header.stamp = msg.header.stamp
+            scan.header.frame_id = cfg.base_frame_id
+            self._scan_pub.publish(scan)
+        if cfg.debug_image_enabled and self._debug_pub.get_subscription_count() > 0:
+            fields = messages.array_to_image_fields(draw.debug_image(res, image), 'bgr8')
+            self._debug_pub.publish(Image(header=msg.header, height=fields.height,
+                                          width=fields.width, encoding=fields.encoding,
+                                          is_bigendian=0, step=fields.step, data=fields.data))
+
+    # ---- diagnostics ------------------------------------------------------------------
+
+    def _on_diagnostics_timer(self) -> None:
+        now = self._now_ns()
+        wall = time.monotonic()
+        with self._lock:
+            decision = self._current(now)
+            counts = dict(self._counts)
+            times, self._process_ms = self._process_ms, []
+            ages = [self._image_rx.age_s(now), self._odom_rx.age_s(now)]
+            last_stop = self._last_stop
+        elapsed = max(wall - self._diag_time_s, 1e-9)
+        rates = {k: (counts[k] - self._diag_counts[k]) / elapsed
+                 for k in ('images', 'odometry', 'camera_info')}
+        self._diag_counts, self._diag_time_s = counts, wall
+        values = {
+            'image_rate_hz': f"{rates['images']:.2f}",
+            'odometry_rate_hz': f"{rates['odometry']:.2f}",
+            'camera_info_rate_hz': f"{rates['camera_info']:.2f}",
+            'image_age_s': 'never' if ages[0] is None else f'{ages[0]:.3f}',
+            'odometry_age_s': 'never' if ages[1] is None else f'{ages[1]:.3f}',
+            'process_ms_mean': f'{np.mean(times):.1f}' if times else 'n/a',
+            'process_ms_max': f'{np.max(times):.1f}' if times else 'n/a',
+            'status': decision.status,
+            'reason': decision.reason,
+            'last_stop_reason': last_stop,
+            'linear_m_s': f'{decision.command.linear_m_s:.3f}',
+            'angular_rad_s': f'{decision.command.angular_rad_s:.3f}',
+            'intrinsics_source': self._intrinsics_source,
+            'frames_dropped': str(self._inbox.dropped),
+        }
+        values.update((k, str(v)) for k, v in counts.items())
+        status = DiagnosticStatus(level=decision.level, name=DIAGNOSTIC_NAME,
+                                  message=f'{decision.status}: {decision.reason}',
+                                  hardware_id=self._cfg.base_frame_id,
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = Time(nanoseconds=now).to_msg()
+        self._diag_pub.publish(msg)
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run ``ipt_nav_node`` until SIGINT or SIGTERM, then send a final zero command.
+
+    rclpy's own signal handlers are not installed: they shut the context down
+    before a last message could be published. SIGTERM is mapped to
+    KeyboardInterrupt like SIGINT; the steady command timer keeps the executor
+    waking, so the signal is seen within one command period.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    node = None
+    code = 0
+    try:
+        node = IptNavNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterException, ConfigError) as exc:
+        get_logger(NODE_NAME).fatal(f'bad parameters: {exc}')
+        code = 2
+    finally:
+        if node is not None:
+            node.halt()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
