@@ -4,7 +4,7 @@ Sub-commands::
 
     ipt_nav sim world  (--world W | --seed N) [--out YAML] [--render PNG]
     ipt_nav sim record (--world W | --seed N) [--path scripted|wander] --out BAG
-    ipt_nav sim drive  (--world W | --seed N) --duration S --inprocess [--out DIR]
+    ipt_nav sim drive  (--world W | --seed N) --duration S [--inprocess] [--out DIR]
     ipt_nav sim batch  [--scenarios] [--seeds A-B] --duration S [--out DIR]
 
 ``W`` is a bundled world name (scenario1, scenario2, scenario3) or a YAML
@@ -116,11 +116,6 @@ def _cmd_record(args) -> int:
 
 
 def _cmd_drive(args) -> int:
-    if not args.inprocess:
-        print('ipt_nav sim: the DDS closed loop with ipt_nav_node is not implemented yet; '
-              'use --inprocess', file=sys.stderr)
-        return 2
-    from ipt_nav.sim.drive import drive_inprocess
     world, cfg, options = _setup(args)
 
     def show(t_s, report):
@@ -128,8 +123,22 @@ def _cmd_drive(args) -> int:
             print(f"\r{t_s:6.1f} s  {report['distance_m']:.2f} m  "
                   f"{report['collisions']} collisions", end='', file=sys.stderr, flush=True)
 
-    report = drive_inprocess(world, args.duration, cfg, options, out_dir=args.out,
-                             debug_every=args.debug_every, progress=show)
+    if args.inprocess:
+        from ipt_nav.sim.drive import drive_inprocess
+        report = drive_inprocess(world, args.duration, cfg, options, out_dir=args.out,
+                                 debug_every=args.debug_every, progress=show)
+    else:
+        import os
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        os.environ.setdefault('ROS_DOMAIN_ID', str(60 + os.getpid() % 40))
+        from ipt_nav.sim.ros_loop import drive_dds
+        try:
+            report = drive_dds(world, args.duration, cfg, options, out_dir=args.out,
+                               params_file=args.params, real_time_factor=args.rtf,
+                               debug_every=args.debug_every, progress=show)
+        except RuntimeError as exc:
+            print(f'\nipt_nav sim: {exc} (see {args.out}/node.log)', file=sys.stderr)
+            return 1
     if not args.quiet:
         print(file=sys.stderr)
     print(json.dumps(report))
@@ -204,7 +213,9 @@ def add_parser(subparsers) -> None:
     p.add_argument('--duration', type=_positive_float, default=180.0, metavar='S',
                    help='simulated time (default 180 s)')
     p.add_argument('--inprocess', action='store_true',
-                   help='run the pipeline in this process (no DDS)')
+                   help='run the pipeline in this process (no DDS, faster than real time)')
+    p.add_argument('--rtf', type=_positive_float, default=1.0, metavar='X',
+                   help='DDS mode: simulated seconds per wall-clock second (default 1)')
     p.add_argument('--out', metavar='DIR', default='out/sim_drive',
                    help='report.json, trajectory.png, frames.png (default out/sim_drive)')
     p.add_argument('--debug-every', type=int, default=10, metavar='K',

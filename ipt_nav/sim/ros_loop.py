@@ -1,0 +1,223 @@
+"""DDS closed loop: the simulator as a ROS 2 node driving against ``ipt_nav_node``.
+
+The simulator publishes ``/camera/image_raw`` (bgr8), ``/camera/camera_info``,
+``/odom`` (20 Hz) and ``/clock`` (100 Hz) and applies the latest ``/cmd_vel``
+(geometry_msgs/Twist); ``ipt_nav_node`` runs in its own process on sim time.
+Simulated time advances with the wall clock times ``real_time_factor``, so the
+node's processing latency and frame dropping act as on a robot.
+
+This module and ``ipt_nav/node.py`` are the only ones importing rclpy.
+"""
+
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image
+
+from ipt_nav.camera import Intrinsics
+from ipt_nav.config import Config
+from ipt_nav.messages import array_to_image_fields, image_to_array, ns_to_stamp_fields
+from ipt_nav.sim.drive import RunLog, write_outputs
+from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
+from ipt_nav.sim.record import ODOM_RATE_HZ, Topics
+from ipt_nav.sim.render import CameraRenderer
+from ipt_nav.sim.world import World
+
+CLOCK_RATE_HZ = 100.0
+NODE_NAME = 'ipt_nav_node'
+
+
+def _stamp(msg_stamp, stamp_ns: int) -> None:
+    msg_stamp.sec, msg_stamp.nanosec = ns_to_stamp_fields(stamp_ns)
+
+
+def image_msg(array: np.ndarray, encoding: str, stamp_ns: int, frame_id: str) -> Image:
+    """Build a sensor_msgs/Image from an array (see ``array_to_image_fields``)."""
+    fields = array_to_image_fields(array, encoding)
+    msg = Image(height=fields.height, width=fields.width, encoding=fields.encoding,
+                is_bigendian=0, step=fields.step, data=fields.data)
+    _stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def camera_info_msg(intr: Intrinsics, stamp_ns: int, frame_id: str) -> CameraInfo:
+    """Build a sensor_msgs/CameraInfo (plumb_bob, R = I, P = [K | 0])."""
+    K = np.asarray(intr.K, float)
+    msg = CameraInfo(height=intr.height, width=intr.width, distortion_model='plumb_bob',
+                     d=[float(v) for v in intr.dist], k=[float(v) for v in K.ravel()],
+                     r=[float(v) for v in np.eye(3).ravel()],
+                     p=[float(v) for v in np.hstack((K, np.zeros((3, 1)))).ravel()])
+    _stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def odometry_msg(pose, twist, stamp_ns: int) -> Odometry:
+    """Build a nav_msgs/Odometry of base_link in odom from (x, y, yaw) and (v, w)."""
+    msg = Odometry()
+    _stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id, msg.child_frame_id = 'odom', 'base_link'
+    x, y, yaw = (float(v) for v in pose)
+    msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(yaw / 2), \
+        math.cos(yaw / 2)
+    msg.twist.twist.linear.x, msg.twist.twist.angular.z = (float(v) for v in twist)
+    return msg
+
+
+class SimNode(Node):
+    """Publishers of the simulated sensors and the /cmd_vel subscriber."""
+
+    def __init__(self, debug_topic: str):
+        super().__init__('ipt_nav_sim')
+        qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+        topics = Topics()
+        self.image = self.create_publisher(Image, topics.image, qos)
+        self.camera_info = self.create_publisher(CameraInfo, topics.camera_info, qos)
+        self.odom = self.create_publisher(Odometry, topics.odom, qos)
+        self.clock = self.create_publisher(Clock, '/clock', qos)
+        self.create_subscription(Twist, '/cmd_vel', self._on_cmd, 10)
+        self.create_subscription(Image, debug_topic, self._on_debug, 2)
+        self.lock = threading.Lock()
+        self.command = (0.0, 0.0)
+        self.n_commands = 0
+        self.debug: List[np.ndarray] = []
+
+    def _on_cmd(self, msg: Twist) -> None:
+        with self.lock:
+            self.command = (float(msg.linear.x), float(msg.angular.z))
+            self.n_commands += 1
+
+    def _on_debug(self, msg: Image) -> None:
+        with self.lock:
+            self.debug.append(image_to_array(msg))
+
+    def publish_clock(self, stamp_ns: int) -> None:
+        """Publish /clock."""
+        msg = Clock()
+        _stamp(msg.clock, stamp_ns)
+        self.clock.publish(msg)
+
+
+def start_node(params_file: Optional[str], log_path: str) -> subprocess.Popen:
+    """Start ipt_nav_node on sim time in a child process (output into ``log_path``)."""
+    args = [sys.executable, '-c', 'import sys; from ipt_nav.node import main; sys.exit(main())',
+            '--ros-args', '-p', 'use_sim_time:=true']
+    if params_file:
+        args += ['--params-file', params_file]
+    log = open(log_path, 'w', encoding='utf-8')
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+
+
+def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
+              options: SimOptions = SimOptions(), out_dir: str = 'out/sim_drive',
+              params_file: Optional[str] = None, real_time_factor: float = 1.0,
+              debug_every: int = 10, startup_timeout_s: float = 30.0,
+              progress: Optional[Callable[[float, Dict], None]] = None) -> Dict:
+    """Run ``ipt_nav_node`` in the loop over DDS for ``duration_s`` of simulated time.
+
+    ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the
+    environment (the child inherits them). Writes the same outputs as the
+    in-process loop plus ``node.log``.
+
+    Raises:
+        RuntimeError: the node did not subscribe to the camera within
+            ``startup_timeout_s`` or exited early.
+    """
+    os.makedirs(out_dir, exist_ok=True)
+    sim = Simulator(world, cfg, options)
+    intr = sim_intrinsics(cfg, options)
+    log = RunLog(sim)
+    node_proc = start_node(params_file, os.path.join(out_dir, 'node.log'))
+    rclpy.init()
+    node = SimNode(f'/{NODE_NAME}/debug_image')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
+    spinner.start()
+    try:
+        _wait_for_node(node, node_proc, startup_timeout_s)
+        with CameraRenderer(sim) as camera:
+            _loop(sim, camera, node, intr, log, duration_s, real_time_factor, world, cfg,
+                  progress)
+        with node.lock:
+            log.debug = node.debug[::max(1, debug_every)]
+            n_commands = node.n_commands
+    finally:
+        node_proc.terminate()
+        try:
+            exit_code = node_proc.wait(10)
+        except subprocess.TimeoutExpired:
+            node_proc.kill()
+            exit_code = node_proc.wait()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    report = log.report(world, sim, cfg)
+    report.update(mode='dds', commands_received=n_commands, node_exit_code=exit_code,
+                  real_time_factor=real_time_factor)
+    write_outputs(out_dir, world, report, log)
+    return report
+
+
+def _spin(executor) -> None:
+    try:
+        executor.spin()
+    except (ExternalShutdownException, KeyboardInterrupt):
+        pass
+
+
+def _wait_for_node(node: SimNode, proc: subprocess.Popen, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while node.image.get_subscription_count() == 0 or node.clock.get_subscription_count() == 0:
+        if proc.poll() is not None:
+            raise RuntimeError(f'{NODE_NAME} exited with code {proc.returncode} at start-up')
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'{NODE_NAME} did not subscribe to the camera and /clock '
+                               f'within {timeout_s:g} s')
+        time.sleep(0.05)
+
+
+def _loop(sim, camera, node, intr, log, duration_s, rtf, world, cfg, progress) -> None:
+    dt = 1.0 / CLOCK_RATE_HZ
+    odom_every = int(round(CLOCK_RATE_HZ / ODOM_RATE_HZ))
+    next_frame_s = 0.0
+    wall0 = time.monotonic()
+    for tick in range(int(round(duration_s * CLOCK_RATE_HZ)) + 1):
+        t = tick * dt
+        t_before, collisions, applied_v = sim.time_s, sim.collisions, sim.command[0]
+        sim.step_to(t)
+        if tick:
+            log.add_motion(sim, applied_v, sim.time_s - t_before, sim.collisions > collisions)
+        with node.lock:
+            v, w = node.command
+        stamp = sim.stamp_ns
+        node.publish_clock(stamp)
+        if tick % odom_every == 0:
+            node.odom.publish(odometry_msg(sim.odom, sim.odom_twist(), stamp))
+        if t >= next_frame_s - 1e-9:
+            next_frame_s += 1.0 / sim.options.camera_rate_hz
+            frame = camera.render(ground_truth=False)
+            node.camera_info.publish(camera_info_msg(intr, stamp, 'camera_optical_frame'))
+            node.image.publish(image_msg(frame.bgr, 'bgr8', stamp, 'camera_optical_frame'))
+            log.statuses['published'] += 1
+            if progress:
+                progress(sim.time_s, log.report(world, sim, cfg))
+        sim.set_command(v, w)
+        delay = wall0 + t / rtf - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
