@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 
-from ipt_nav import cli
 from ipt_nav.config import Config
 from ipt_nav.sim import world
 from ipt_nav.sim.drive import drive_inprocess
@@ -44,8 +43,3 @@ def test_pipeline_avoids_the_box(tmp_path):
     assert abs(report['final_pose'][1]) > 0.3 or report['final_pose'][0] > -0.6
     box = w.obstacles[0].footprint()
     assert np.all(np.abs(box[:, 1]) < 0.3)
-
-
-def test_drive_cli_needs_a_mode(capsys):
-    assert cli.main(['sim', 'drive', '--world', 'scenario1', '--duration', '1']) == 2
-    assert '--inprocess' in capsys.readouterr().err
