@@ -90,6 +90,10 @@
     window_height_px: 15
     # Rows without edge a downward contour trace may jump [px] range [0, 50]
     trace_gap_px: 3
+    # Obstacle features triangulated from the two views also count as contact points, under their 3-D position; false is the paper's contour rule only [-]
+    triangulate_obstacles: true
+    # Smallest angle between the two rays of a triangulated feature [rad] range [0.0, 0.5]
+    min_parallax_rad: 0.005
     # A contour trace stops this close to a ground feature [px] range [0, 50]
     ground_stop_radius_px: 2
     # Radius of the semicircular region of interest [m] range [0.1, 20.0]
@@ -98,14 +102,24 @@
     sector_deg: 5.0
     # Contact points that make a sector forbidden [-] range [1, 10000]
     min_contacts_per_sector: 1
+    # Triangulated obstacle points that make a sector occupied [-] range [1, 10000]
+    min_triangulated_per_sector: 2
     # Robot width; narrower free gaps are excluded [m] range [0.0, 10.0]
     robot_width_m: 0.38
+    # Clearance kept around contact points when choosing a heading; 0 is the paper's rule [m] range [0.0, 5.0]
+    obstacle_inflation_m: 0.25
+    # Contacts seen during this time are remembered (in odometry) for sectors the camera does not see now; 0 forgets at once [s] range [0.0, 600.0]
+    contact_memory_s: 10.0
     # Forward speed while a free gap exists [m/s] range [0.0, 5.0]
     linear_speed_m_s: 0.04
     # Yaw rate per radian of steering angle [1/s] range [0.0, 50.0]
     steer_gain: 1.0
     # Yaw-rate limit [rad/s] range [0.0, 10.0]
     max_angular_rad_s: 0.5
+    # Yaw rate of the turn in place after a stop (blocked or featureless view); 0 stays stopped as in the paper [rad/s] range [0.0, 5.0]
+    blocked_turn_rad_s: 0.3
+    # Angle turned in place before driving on after a stop [rad] range [0.0, 6.283185307179586]
+    blocked_turn_rad: 1.2
     # Straight forward speed before the first decision, to gain parallax [m/s] range [0.0, 5.0]
     startup_speed_m_s: 0.04
     # Zero velocity when the last image or odometry is older than this [s] range [0.05, 60.0]

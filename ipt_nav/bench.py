@@ -91,8 +91,12 @@ def _image_message(gray: np.ndarray) -> SimpleNamespace:
 
 
 def _run(cfg: Config, frames: FrameList) -> Tuple[Dict[str, List[float]], List[int]]:
-    """Time one pass; return per-stage lists over processed frames and their matches."""
-    pipe = Pipeline(cfg)
+    """Time one pass; return per-stage lists over processed frames and their matches.
+
+    Turning in place after a stop is disabled so that every frame of the
+    scripted path closes a pair.
+    """
+    pipe = Pipeline(cfg.replace(blocked_turn_rad_s=0.0))
     times: Dict[str, List[float]] = {s: [] for s in STAGES}
     matches: List[int] = []
     for frame, intrinsics in frames:

@@ -146,6 +146,12 @@ class Config:
                                   1, 201)
     trace_gap_px: int = param(
         3, 'Rows without edge a downward contour trace may jump [px]', 0, 50)
+    triangulate_obstacles: bool = param(
+        True, 'Obstacle features triangulated from the two views also count as contact '
+        "points, under their 3-D position; false is the paper's contour rule only [-]")
+    min_parallax_rad: float = param(
+        0.005, 'Smallest angle between the two rays of a triangulated feature [rad]',
+        0.0, 0.5)
     ground_stop_radius_px: int = param(
         2, 'A contour trace stops this close to a ground feature [px]', 0, 50)
 
@@ -156,14 +162,27 @@ class Config:
                               0.5, 90.0)
     min_contacts_per_sector: int = param(
         1, 'Contact points that make a sector forbidden [-]', 1, 10000)
+    min_triangulated_per_sector: int = param(
+        2, 'Triangulated obstacle points that make a sector occupied [-]', 1, 10000)
     robot_width_m: float = param(0.38, 'Robot width; narrower free gaps are excluded [m]',
                                  0.0, 10.0)
+    obstacle_inflation_m: float = param(
+        0.25, 'Clearance kept around contact points when choosing a heading; 0 is the '
+        "paper's rule [m]", 0.0, 5.0)
+    contact_memory_s: float = param(
+        10.0, 'Contacts seen during this time are remembered (in odometry) for sectors the '
+        'camera does not see now; 0 forgets at once [s]', 0.0, 600.0)
 
     # Velocity command (Section 6.1).
     linear_speed_m_s: float = param(0.04, 'Forward speed while a free gap exists [m/s]',
                                     0.0, 5.0)
     steer_gain: float = param(1.0, 'Yaw rate per radian of steering angle [1/s]', 0.0, 50.0)
     max_angular_rad_s: float = param(0.5, 'Yaw-rate limit [rad/s]', 0.0, 10.0)
+    blocked_turn_rad_s: float = param(
+        0.3, 'Yaw rate of the turn in place after a stop (blocked or featureless view); '
+        "0 stays stopped as in the paper [rad/s]", 0.0, 5.0)
+    blocked_turn_rad: float = param(
+        1.2, 'Angle turned in place before driving on after a stop [rad]', 0.0, 2 * math.pi)
     startup_speed_m_s: float = param(
         0.04, 'Straight forward speed before the first decision, to gain parallax [m/s]',
         0.0, 5.0)

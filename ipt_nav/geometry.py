@@ -64,6 +64,33 @@ def backproject_to_floor(camera: CameraModel, uv: np.ndarray, pose: Pose2D):
     return floor_points(rays, C_w)
 
 
+def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
+                pose2: Pose2D):
+    """Midpoint triangulation of (N, 2) pixel pairs seen from two robot poses.
+
+    Returns:
+        points: (N, 3) world points [m], NaN where the rays are parallel or the
+            point lies behind either camera.
+        parallax_rad: (N,) angle between the two rays [rad].
+    """
+    (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
+    n1, n2 = camera.normalized(uv1), camera.normalized(uv2)
+    d1 = np.column_stack((n1, np.ones(len(n1)))) @ R1.T
+    d2 = np.column_stack((n2, np.ones(len(n2)))) @ R2.T
+    d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
+    d2 /= np.linalg.norm(d2, axis=1, keepdims=True)
+    w0 = C1 - C2
+    b = np.einsum('ij,ij->i', d1, d2)
+    d, e = d1 @ w0, d2 @ w0
+    denom = 1.0 - b ** 2
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t1 = (b * e - d) / denom
+        t2 = (e - b * d) / denom
+    points = 0.5 * (C1 + t1[:, None] * d1 + C2 + t2[:, None] * d2)
+    points[~((denom > 1e-12) & (t1 > 0) & (t2 > 0))] = np.nan
+    return points, np.arccos(np.clip(b, -1.0, 1.0))
+
+
 def discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray) -> np.ndarray:
     """Eq. 4: distance between two floor projections of each feature.
 
@@ -117,6 +144,14 @@ def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     d = np.asarray(xy, np.float64).reshape(-1, 2) - (x, y)
     return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+
+
+def base_to_world(xy_base: np.ndarray, pose: Pose2D) -> np.ndarray:
+    """Express (N, 2) base_link floor points at ``pose`` in the world [m]."""
+    x, y, yaw = pose
+    c, s = np.cos(yaw), np.sin(yaw)
+    p = np.asarray(xy_base, np.float64).reshape(-1, 2)
+    return np.column_stack((x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]))
 
 
 def range_bearing(xy_base: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:

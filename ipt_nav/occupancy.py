@@ -24,6 +24,8 @@ class Contacts:
         range_m: (M,) distance from the base_link origin [m].
         bearing_rad: (M,) bearing, positive left [rad].
         in_roi: (M,) bool, inside the semicircular ROI.
+        triangulated: (M,) bool, the floor point under a triangulated obstacle
+            feature rather than the end of a traced contour.
     """
 
     uv: np.ndarray
@@ -31,6 +33,7 @@ class Contacts:
     range_m: np.ndarray
     bearing_rad: np.ndarray
     in_roi: np.ndarray
+    triangulated: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -39,10 +42,12 @@ class Occupancy:
 
     Attributes:
         sector_edges_rad: (S+1,) sector boundaries from -pi/2 to +pi/2 [rad].
-        counts: (S,) int contact points per sector.
-        nearest_m: (S,) nearest contact per sector [m], +inf where none.
+        counts: (S,) int obstacle points per sector.
+        nearest_m: (S,) range of occupied sectors [m], +inf elsewhere.
         observed: (S,) bool, the camera sees part of the sector's floor.
-        occupied: (S,) bool, the sector is forbidden.
+        occupied: (S,) bool, enough points fall in the sector.
+        blocked: (S,) bool, occupied or within the inflation of an occupied
+            sector: headings the robot must not take.
         roi_radius_m: radius of the ROI [m].
     """
 
@@ -51,6 +56,7 @@ class Occupancy:
     nearest_m: np.ndarray
     observed: np.ndarray
     occupied: np.ndarray
+    blocked: np.ndarray
     roi_radius_m: float
 
     @property
@@ -74,14 +80,25 @@ def sector_edges(cfg: Config) -> np.ndarray:
     return np.linspace(-math.pi / 2, math.pi / 2, n + 1)
 
 
-def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config) -> Contacts:
-    """Range and bearing in base_link of (M, 2) contact pixels, and ROI membership."""
+def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
+                   feature_uv: np.ndarray = np.zeros((0, 2)),
+                   feature_xy_base: np.ndarray = np.zeros((0, 2))) -> Contacts:
+    """Contacts in base_link from traced contour ends and triangulated features.
+
+    Args:
+        uv: (M, 2) contour-end pixels [px], back-projected onto the floor.
+        feature_uv, feature_xy_base: (K, 2) pixels of triangulated obstacle
+            features and the floor points under them in base_link [m].
+    """
     uv = np.asarray(uv, np.float64).reshape(-1, 2)
     xy, _ = backproject_to_floor(camera, uv, (0.0, 0.0, 0.0))
+    xy = np.vstack((xy, np.asarray(feature_xy_base, np.float64).reshape(-1, 2)))
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         in_roi = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
-    return Contacts(uv, xy, rng, bearing, in_roi)
+    triangulated = np.arange(len(xy)) >= len(uv)
+    return Contacts(np.vstack((uv, np.asarray(feature_uv, np.float64).reshape(-1, 2))), xy, rng,
+                    bearing, in_roi, triangulated)
 
 
 def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.ndarray:
@@ -98,15 +115,50 @@ def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.
     return in_image.reshape(n, -1).any(axis=1)
 
 
-def polar_histogram(contacts: Contacts, observed: np.ndarray, cfg: Config) -> Occupancy:
-    """Count ROI contact points per sector; sectors with enough of them are occupied."""
-    edges = sector_edges(cfg)
+def _per_sector(xy_base: np.ndarray, edges: np.ndarray, cfg: Config, k: int):
+    """Count ROI points per sector and return each sector's k-th nearest range (+inf)."""
     n = len(edges) - 1
-    sel = contacts.in_roi
-    idx = np.clip(np.searchsorted(edges, contacts.bearing_rad[sel], side='right') - 1, 0, n - 1)
+    xy = np.asarray(xy_base, np.float64).reshape(-1, 2)
+    rng, bearing = range_bearing(xy)
+    with np.errstate(invalid='ignore'):
+        sel = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
+    rng, bearing = rng[sel], bearing[sel]
+    idx = np.clip(np.searchsorted(edges, bearing, side='right') - 1, 0, n - 1)
     counts = np.bincount(idx, minlength=n)
-    nearest = np.full(n, np.inf)
-    np.minimum.at(nearest, idx, contacts.range_m[sel])
-    occupied = counts >= cfg.min_contacts_per_sector
-    return Occupancy(edges, counts, nearest, np.asarray(observed, bool), occupied,
+    order = np.lexsort((rng, idx))
+    kth = np.searchsorted(idx[order], np.arange(n)) + k - 1
+    reach = np.full(n, np.inf)
+    enough = counts >= k
+    reach[enough] = rng[order][kth[enough]]
+    return counts, reach
+
+
+def polar_histogram(traced_xy: np.ndarray, observed: np.ndarray, cfg: Config,
+                    triangulated_xy: np.ndarray = np.zeros((0, 2))) -> Occupancy:
+    """Polar histogram of obstacle points inside the ROI.
+
+    A sector is occupied when it holds ``min_contacts_per_sector`` contour
+    contacts (the paper's rule) or ``min_triangulated_per_sector`` triangulated
+    points (more, because a single mismatched feature triangulates anywhere);
+    its range is the nearest such point (the k-th nearest triangulated one).
+    Bearings within ``asin(obstacle_inflation_m / range)`` of an occupied
+    sector are blocked too, so a heading inside a free sector keeps the body
+    clear of the obstacle.
+
+    Args:
+        traced_xy: (M, 2) contour contacts in base_link [m].
+        observed: (S,) bool, sectors the camera sees.
+        triangulated_xy: (K, 2) floor points under triangulated obstacle
+            features (and remembered points) in base_link [m].
+    """
+    edges = sector_edges(cfg)
+    c_t, r_t = _per_sector(traced_xy, edges, cfg, cfg.min_contacts_per_sector)
+    c_k, r_k = _per_sector(triangulated_xy, edges, cfg, cfg.min_triangulated_per_sector)
+    nearest = np.minimum(r_t, r_k)
+    occupied = np.isfinite(nearest)
+    half = np.arcsin(np.minimum(1.0, cfg.obstacle_inflation_m / np.maximum(nearest, 1e-6)))
+    lo, hi = (edges[:-1] - half)[occupied], (edges[1:] + half)[occupied]
+    overlap = (lo[:, None] < edges[None, 1:] - 1e-9) & (hi[:, None] > edges[None, :-1] + 1e-9)
+    blocked = overlap.any(axis=0) | occupied
+    return Occupancy(edges, c_t + c_k, nearest, np.asarray(observed, bool), occupied, blocked,
                      cfg.roi_radius_m)

@@ -10,7 +10,7 @@ drive it the same way.
 
 import time
 from dataclasses import dataclass, field
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -19,8 +19,10 @@ from ipt_nav import classifier, edges, occupancy, steering
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
-from ipt_nav.geometry import (Pose2D, backproject_to_floor, baseline_m, camera_pose,
-                              discrepancy_mm, floor_gradient_mm_per_px, signed_discrepancy_mm)
+from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, baseline_m,
+                              camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
+                              range_bearing, signed_discrepancy_mm, triangulate,
+                              world_to_base)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -34,6 +36,7 @@ ACCUMULATING = 'accumulating'
 NO_PARALLAX = 'no_parallax'
 TOO_FEW_FEATURES = 'too_few_features'
 BAD_IMAGE = 'bad_image'
+TURNING = 'turning'
 
 
 @dataclass(frozen=True)
@@ -100,6 +103,7 @@ class FrameResult:
     contacts: Optional[Contacts] = None
     occupancy: Optional[Occupancy] = None
     steering: Optional[Steering] = None
+    remembered_xy_base: Optional[np.ndarray] = None
     timings_ms: Dict[str, float] = field(default_factory=dict)
 
     @property
@@ -132,7 +136,15 @@ def to_gray(image: np.ndarray) -> np.ndarray:
 
 
 class Pipeline:
-    """Frame-pair selection and the five steps.
+    """Frame-pair selection, the five steps, and what the robot does in between.
+
+    Between pairs the last decision is held (before the first one the robot
+    creeps straight ahead at ``startup_speed_m_s`` to gain parallax). After a
+    stop (blocked, or too few features to judge) it turns in place by
+    ``blocked_turn_rad`` towards the clearer side, then starts pairing again;
+    ``blocked_turn_rad_s = 0`` keeps the paper's plain stop. Contacts are
+    remembered in the odometry frame for ``contact_memory_s`` and fill the
+    sectors the camera does not see at the moment.
 
     Args:
         cfg: validated configuration.
@@ -150,7 +162,7 @@ class Pipeline:
         return self._cfg
 
     def configure(self, cfg: Config) -> None:
-        """Use a new configuration; the reference frame is dropped."""
+        """Use a new configuration; the pairing state is dropped."""
         self._cfg = cfg
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[CameraModel],
@@ -166,9 +178,12 @@ class Pipeline:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the reference frame and the last decision (e.g. time jumped back)."""
+        """Forget the reference frame, the last decision and the remembered contacts."""
         self._ref: Optional[_Keyframe] = None
         self._last_command: Optional[Command] = None
+        self._turn: Optional[_Turn] = None
+        self._memory: List[Tuple[int, np.ndarray]] = []
+        self._last_stamp_ns: Optional[int] = None
 
     def camera(self, width: int, height: int) -> CameraModel:
         """Camera model for a ``width`` x ``height`` image (cached)."""
@@ -190,106 +205,201 @@ class Pipeline:
 
     def process(self, frame: Frame) -> FrameResult:
         """Process one frame; a pair is classified once the baseline is reached."""
-        cfg = self._cfg
         t0 = time.perf_counter()
         try:
             gray = to_gray(frame.image)
         except ValueError as exc:
             return FrameResult(frame.stamp_ns, BAD_IMAGE, str(exc), STOP)
-        h, w = gray.shape
-        cam, observed = self._camera_and_observed(w, h)
         stamp_ns = int(frame.stamp_ns)
-        pose = tuple(float(p) for p in frame.pose)
-        timings = {'conversion': _ms(t0)}
-        ref = self._ref
-
-        def result(status, reason, command, **kw):
-            return FrameResult(stamp_ns, status, reason, command, timings_ms=timings,
-                               horizon_row=cam.horizon_row(), **kw)
-
-        def keyframe():
-            t = time.perf_counter()
-            feats = self._extractor.detect(gray)
-            timings['features'] = _ms(t)
-            self._ref = _Keyframe(stamp_ns, pose, feats)
-            return feats
-
-        if ref is not None and (stamp_ns <= ref.stamp_ns or ref.features.gray.shape != gray.shape):
+        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             self.reset()
+        self._last_stamp_ns = stamp_ns
+        cam, observed = self._camera_and_observed(gray.shape[1], gray.shape[0])
+        ctx = _Context(gray, stamp_ns, tuple(float(p) for p in frame.pose), cam, observed,
+                       {'conversion': _ms(t0)})
+        if self._turn is not None:
+            turning = self._turning(ctx)
+            if turning is not None:
+                return turning
+        return self._pairing(ctx)
+
+    def _result(self, ctx: '_Context', status: str, reason: str, command: Command, **kw):
+        return FrameResult(ctx.stamp_ns, status, reason, command, timings_ms=ctx.timings,
+                           horizon_row=ctx.camera.horizon_row(), **kw)
+
+    def _keyframe(self, ctx: '_Context') -> FrameFeatures:
+        t = time.perf_counter()
+        feats = self._extractor.detect(ctx.gray)
+        ctx.timings['features'] = _ms(t)
+        self._ref = _Keyframe(ctx.stamp_ns, ctx.pose, feats)
+        return feats
+
+    def _turning(self, ctx: '_Context') -> Optional[FrameResult]:
+        """Continue a turn in place; None once it is complete."""
+        turn = self._turn
+        turned = turn.turned_rad + abs(_wrap(ctx.pose[2] - turn.last_yaw_rad))
+        if turned >= self._cfg.blocked_turn_rad:
+            self._turn = None
+            self._ref = None
+            self._last_command = None
+            return None
+        self._turn = _Turn(turn.direction, turned, ctx.pose[2], turn.reason)
+        cmd = Command(0.0, turn.direction * self._cfg.blocked_turn_rad_s, False)
+        return self._result(ctx, TURNING, f'{turn.reason}: turning '
+                            f'{np.degrees(self._cfg.blocked_turn_rad - turned):.0f} deg more '
+                            f'to the {"left" if turn.direction > 0 else "right"}', cmd)
+
+    def _stop(self, ctx: '_Context', occ: Optional[Occupancy], reason: str) -> Command:
+        """Stop; start a turn in place towards the clearer side when enabled."""
+        self._last_command = STOP
+        if self._cfg.blocked_turn_rad_s > 0 and self._cfg.blocked_turn_rad > 0:
+            direction = 1.0
+            if occ is not None:
+                clear = np.where(occ.observed, np.minimum(occ.nearest_m, occ.roi_radius_m), 0.0)
+                left = occ.sector_centres_rad > 0
+                direction = 1.0 if clear[left].sum() >= clear[~left].sum() else -1.0
+            self._turn = _Turn(direction, 0.0, ctx.pose[2], reason)
+        return STOP
+
+    def _pairing(self, ctx: '_Context') -> FrameResult:
+        cfg, ref = self._cfg, self._ref
+        if ref is not None and ref.features.gray.shape != ctx.gray.shape:
             ref = None
         if ref is None:
-            feats = keyframe()
-            return result(FIRST_FRAME, 'first frame: waiting for the camera to move',
-                          self._held_command(), n_keypoints=len(feats.uv))
-        base = baseline_m(ref.pose, pose, cam)
+            feats = self._keyframe(ctx)
+            return self._result(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
+                                self._held_command(), n_keypoints=len(feats.uv))
+        base = baseline_m(ref.pose, ctx.pose, ctx.camera)
         if base < cfg.min_baseline_m:
-            if (stamp_ns - ref.stamp_ns) * 1e-9 <= cfg.max_pair_interval_s:
-                return result(ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
-                              self._held_command(), baseline_m=base)
-            feats = keyframe()
-            self._last_command = None
-            return result(NO_PARALLAX,
-                          f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
-                          f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline', STOP,
-                          baseline_m=base, n_keypoints=len(feats.uv))
-        feats = keyframe()
-
+            if (ctx.stamp_ns - ref.stamp_ns) * 1e-9 <= cfg.max_pair_interval_s:
+                return self._result(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
+                                    self._held_command(), baseline_m=base)
+            feats = self._keyframe(ctx)
+            if self._last_command is None or not self._last_command.stop:
+                self._last_command = None     # commanded motion did not happen: creep again
+            return self._result(
+                ctx, NO_PARALLAX, f'camera moved {1000 * base:.1f} mm in '
+                f'{cfg.max_pair_interval_s:g} s, less than the '
+                f'{1000 * cfg.min_baseline_m:.0f} mm baseline', STOP, baseline_m=base,
+                n_keypoints=len(feats.uv))
+        feats = self._keyframe(ctx)
         t = time.perf_counter()
         matches = self._extractor.match(ref.features, feats)
-        timings['matching'] = _ms(t)
+        ctx.timings['matching'] = _ms(t)
         pair = dict(baseline_m=base, prev_stamp_ns=ref.stamp_ns, n_matches=len(matches.uv_cur),
                     inlier_ratio=matches.inlier_ratio, n_keypoints=len(feats.uv))
         if len(matches.uv_cur) < cfg.min_matches:
-            self._last_command = None
-            return result(TOO_FEW_FEATURES,
-                          f'{len(matches.uv_cur)} consistent matches '
-                          f'({matches.n_candidates} candidates), fewer than {cfg.min_matches}',
-                          STOP, **pair)
+            reason = (f'{len(matches.uv_cur)} consistent matches ({matches.n_candidates} '
+                      f'candidates), fewer than {cfg.min_matches}')
+            return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, None, reason),
+                                **pair)
+        return self._five_steps(ctx, ref, matches, pair)
 
-        t = time.perf_counter()
+    def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> Features:
+        """Step 1: discrepancy, zones and labels of the matched features."""
+        cfg, cam = self._cfg, ctx.camera
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
-        xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, pose)
+        xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, ctx.pose)
         d = discrepancy_mm(xy_prev, xy_cur)
-        above = ~(lam > 0)
-        zone = classifier.zones(matches.uv_cur[:, 1], above, h, cfg)
+        zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), ctx.gray.shape[0], cfg)
         if cfg.classifier_mode == 'paper':
-            score = d
+            return Features(matches.uv_cur, matches.uv_prev, zone, d, d,
+                            classifier.classify(d, zone, cfg))
+        motion = camera_pose(cam, ctx.pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
+        score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
+        if cfg.classifier_mode == 'signed':
             label = classifier.classify(score, zone, cfg)
         else:
-            motion = camera_pose(cam, pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
-            score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
-            if cfg.classifier_mode == 'signed':
-                label = classifier.classify(score, zone, cfg)
-            else:
-                unit = motion / max(float(np.linalg.norm(motion)), 1e-12)
-                grads = np.hstack((floor_gradient_mm_per_px(cam, matches.uv_prev, ref.pose, unit),
-                                   floor_gradient_mm_per_px(cam, matches.uv_cur, pose, unit)))
-                gain = np.sqrt(np.sum(grads ** 2, axis=1))
-                noise_px = classifier.estimate_noise_px(score, gain, cfg)
-                label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
-        features = Features(matches.uv_cur, matches.uv_prev, zone, d, score, label)
-        timings['classification'] = _ms(t)
+            unit = motion / max(float(np.linalg.norm(motion)), 1e-12)
+            grads = np.hstack((floor_gradient_mm_per_px(cam, matches.uv_prev, ref.pose, unit),
+                               floor_gradient_mm_per_px(cam, matches.uv_cur, ctx.pose, unit)))
+            gain = np.sqrt(np.sum(grads ** 2, axis=1))
+            noise_px = classifier.estimate_noise_px(score, gain, cfg)
+            label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
+        return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label)
 
-        t = time.perf_counter()
-        contours = edges.obstacle_contours(gray, matches.uv_cur[label == classifier.OBSTACLE],
-                                           matches.uv_cur[label == classifier.GROUND], cfg)
-        timings['edges'] = _ms(t)
+    def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features):
+        """Pixels and floor points (base_link) under well-triangulated obstacle features."""
+        cfg = self._cfg
+        if not cfg.triangulate_obstacles:
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        sel = features.label == classifier.OBSTACLE
+        points, parallax = triangulate(ctx.camera, features.uv_prev[sel], ref.pose,
+                                       features.uv[sel], ctx.pose)
+        with np.errstate(invalid='ignore'):
+            good = (parallax >= cfg.min_parallax_rad) & (points[:, 2] >= cfg.min_obstacle_height_m)
+        return features.uv[sel][good], world_to_base(points[good, :2], ctx.pose)
 
-        t = time.perf_counter()
-        contacts = occupancy.contact_points(cam, contours.contact_uv, cfg)
-        occ = occupancy.polar_histogram(contacts, observed, cfg)
-        decision = steering.steer(occ, cfg)
-        cmd = steering.command(decision, cfg)
-        timings['occupancy'] = _ms(t)
-        self._last_command = cmd
-        if decision.stop:
-            status, reason = BLOCKED, 'no free gap as wide as the robot inside the ROI'
+    def _remembered(self, ctx: '_Context', contacts: Contacts) -> np.ndarray:
+        """Store this pair's ROI contacts; return remembered ones in unobserved sectors (base)."""
+        cfg = self._cfg
+        keep_ns = cfg.contact_memory_s * 1e9
+        self._memory = [(t, xy) for t, xy in self._memory if ctx.stamp_ns - t <= keep_ns]
+        if not self._memory:
+            old = np.zeros((0, 2))
         else:
-            status = OK
-            reason = f'heading {np.degrees(decision.angle_rad):+.0f} deg'
-        return result(status, reason, cmd, processed=True, features=features,
-                      contours=contours, contacts=contacts, occupancy=occ, steering=decision,
-                      **pair)
+            old = world_to_base(np.vstack([xy for _, xy in self._memory]), ctx.pose)
+        if keep_ns > 0 and contacts.in_roi.any():
+            self._memory.append((ctx.stamp_ns,
+                                 base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
+        _, bearing = range_bearing(old)
+        edges = occupancy.sector_edges(cfg)
+        idx = np.clip(np.searchsorted(edges, bearing, side='right') - 1, 0, len(edges) - 2)
+        return old[~ctx.observed[idx]]
+
+    def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
+        cfg = self._cfg
+        t = time.perf_counter()
+        features = self._classify(ctx, ref, matches, pair['baseline_m'])
+        ctx.timings['classification'] = _ms(t)
+
+        t = time.perf_counter()
+        label = features.label
+        contours = edges.obstacle_contours(ctx.gray, features.uv[label == classifier.OBSTACLE],
+                                           features.uv[label == classifier.GROUND], cfg)
+        ctx.timings['edges'] = _ms(t)
+
+        t = time.perf_counter()
+        contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
+                                            *self._triangulated(ctx, ref, features))
+        remembered = self._remembered(ctx, contacts)
+        occ = occupancy.polar_histogram(
+            contacts.xy_base[contacts.in_roi & ~contacts.triangulated], ctx.observed, cfg,
+            np.vstack((contacts.xy_base[contacts.in_roi & contacts.triangulated], remembered)))
+        decision = steering.steer(occ, cfg)
+        ctx.timings['occupancy'] = _ms(t)
+        kw = dict(processed=True, features=features, contours=contours, contacts=contacts,
+                  remembered_xy_base=remembered, occupancy=occ, steering=decision, **pair)
+        if decision.stop:
+            reason = 'no free gap as wide as the robot inside the ROI'
+            return self._result(ctx, BLOCKED, reason, self._stop(ctx, occ, reason), **kw)
+        self._last_command = steering.command(decision, cfg)
+        return self._result(ctx, OK, f'heading {np.degrees(decision.angle_rad):+.0f} deg',
+                            self._last_command, **kw)
+
+
+@dataclass(frozen=True)
+class _Turn:
+    direction: float        # +1 left, -1 right
+    turned_rad: float
+    last_yaw_rad: float
+    reason: str
+
+
+@dataclass
+class _Context:
+    """What every stage of one frame needs."""
+
+    gray: np.ndarray
+    stamp_ns: int
+    pose: Pose2D
+    camera: CameraModel
+    observed: np.ndarray
+    timings: Dict[str, float]
+
+
+def _wrap(angle_rad: float) -> float:
+    return (angle_rad + np.pi) % (2 * np.pi) - np.pi
 
 
 def _ms(t0: float) -> float:

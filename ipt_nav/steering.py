@@ -62,11 +62,11 @@ def free_gaps(free: np.ndarray, edges: np.ndarray) -> List[Tuple[float, float]]:
 
 
 def steer(occupancy: Occupancy, cfg: Config) -> Steering:
-    """Head for the centre of the widest gap at least as wide as the robot.
+    """Head for the centre of the widest unblocked gap at least as wide as the robot.
 
     Ties go to the gap whose centre is nearest straight ahead.
     """
-    gaps = [g for g in free_gaps(~occupancy.occupied, occupancy.sector_edges_rad)
+    gaps = [g for g in free_gaps(~occupancy.blocked, occupancy.sector_edges_rad)
             if g[1] - g[0] >= min_gap_rad(cfg) - 1e-9]
     if not gaps:
         return Steering(0.0, True, [])

@@ -8,7 +8,7 @@ import pytest
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm,
-                              signed_discrepancy_mm)
+                              signed_discrepancy_mm, triangulate)
 
 PAPER = Config()
 
@@ -133,3 +133,16 @@ def test_signed_discrepancy_is_positive_above_and_negative_below_the_floor(h):
     expected = 1000 * np.hypot(*motion) * h / (0.43 - h)
     np.testing.assert_allclose(signed_discrepancy_mm(xy1, xy2, motion), expected, rtol=1e-6)
     np.testing.assert_allclose(discrepancy_mm(xy1, xy2), abs(expected), rtol=1e-6)
+
+
+def test_triangulation_recovers_points_and_flags_parallel_rays():
+    cam = paper_camera()
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.05, 0.02, 0.1)
+    pts = np.array([[1.0, 0.3, 0.2], [0.8, -0.2, 0.6], [1.5, 0.1, 0.0]])
+    uv1, _ = project_world(cam, pose1, pts)
+    uv2, _ = project_world(cam, pose2, pts)
+    got, parallax = triangulate(cam, uv1, pose1, uv2, pose2)
+    np.testing.assert_allclose(got, pts, atol=1e-6)
+    assert np.all(parallax > 0)
+    same, parallax = triangulate(cam, uv1, pose1, uv1, pose1)
+    assert np.all(np.isnan(same)) and np.allclose(parallax, 0.0)

@@ -176,3 +176,78 @@ def test_adaptive_mode_classifies_the_pair():
     tall = (truth == 2) & (f.zone >= 2)
     assert np.mean(f.label[tall] == OBSTACLE) >= 0.9
     assert res.command.angular_rad_s < 0
+
+
+# A robot this wide fits only through gaps of 2 asin(1 / 1.5) = 84 deg.
+WIDE = CFG.replace(robot_width_m=2.0)
+
+
+def wall_scene():
+    """A dark wall across the whole view 0.9 m ahead."""
+    return Scene(boxes=(Box(1.0, 0.0, 0.0, 0.2, 4.0, 0.8, texture_seed=5, texture='crate'),),
+                 floor_seed=2)
+
+
+def drive(pipe, sc, poses):
+    """Process frames at poses [(x, y, yaw, t)], returning the results."""
+    cam = pipe.camera(256, 192)
+    out = []
+    for x, y, yaw, t in poses:
+        r = render(cam, (x, y, yaw), sc)
+        gray = np.where(r.labels == 2, r.gray // 3, r.gray).astype(np.uint8)
+        out.append(pipe.process(Frame(gray, int(t * 1e9), (x, y, yaw))))
+    return out
+
+
+def test_wall_ahead_is_found_by_triangulated_features_only():
+    # The wall has no vertical border in view: only triangulation finds it.
+    res = drive(Pipeline(CFG), wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    c = res.contacts
+    tri = c.triangulated & c.in_roi
+    assert tri.sum() >= 5 and not (c.in_roi & ~c.triangulated).any()
+    assert np.all(np.abs(c.xy_base[tri, 0] - 0.9) < 0.1)
+    assert res.occupancy.blocked[res.occupancy.observed].all()
+    assert abs(res.steering.angle_rad) > np.radians(45)
+    paper = drive(Pipeline(CFG.replace(triangulate_obstacles=False)), wall_scene(),
+                  [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert not paper.contacts.in_roi.any() and paper.steering.angle_rad == 0.0
+
+
+def test_blocked_view_stops_then_turns_in_place_then_drives_on():
+    pipe = Pipeline(WIDE)
+    first, blocked = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+    assert blocked.status == pipeline.BLOCKED and blocked.command.stop
+    turns = drive(pipe, wall_scene(), [(0.04, 0.0, -0.4 * k, 1.0 + k) for k in range(1, 5)])
+    assert [r.status for r in turns[:2]] == [pipeline.TURNING] * 2
+    assert all(r.command.linear_m_s == 0.0 and abs(r.command.angular_rad_s) == 0.3
+               for r in turns[:2])
+    # 1.2 rad turned: pairing starts again, creeping forward.
+    assert [r.status for r in turns[2:]] == [pipeline.FIRST_FRAME, pipeline.ACCUMULATING]
+    assert all(r.command.linear_m_s == CFG.startup_speed_m_s for r in turns[2:])
+
+
+def test_without_turning_a_blocked_robot_stays_stopped():
+    pipe = Pipeline(WIDE.replace(blocked_turn_rad_s=0.0))
+    drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+    later = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 2.0), (0.04, 0.0, 0.0, 5.0),
+                                       (0.04, 0.0, 0.0, 6.0)])
+    assert [r.status for r in later] == [pipeline.ACCUMULATING, pipeline.NO_PARALLAX,
+                                         pipeline.ACCUMULATING]
+    assert all(r.command.stop and r.command.linear_m_s == 0.0 for r in later)
+
+
+def test_contacts_out_of_view_are_remembered_for_a_while():
+    sc = scene()          # the box ahead-left
+    pipe = Pipeline(CFG)
+    first = drive(pipe, sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert first.status == pipeline.OK and first.contacts.in_roi.any()
+    # Turned 0.9 rad right, the box is out of view but still in the ROI on the left.
+    later = drive(pipe, sc, [(0.05, 0.0, -0.9, 2.0), (0.09, -0.04, -0.9, 3.0)])[1]
+    assert later.processed
+    rng, bearing = later.remembered_xy_base[:, 0], later.remembered_xy_base[:, 1]
+    assert len(rng) >= 1 and np.all(np.arctan2(bearing, rng) > np.radians(33))
+    assert later.occupancy.blocked[later.occupancy.sector_centres_rad > 0.6].any()
+    forgetful = Pipeline(CFG.replace(contact_memory_s=0.0))
+    drive(forgetful, sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+    later = drive(forgetful, sc, [(0.05, 0.0, -0.9, 2.0), (0.09, -0.04, -0.9, 3.0)])[1]
+    assert len(later.remembered_xy_base) == 0

@@ -6,23 +6,22 @@ import numpy as np
 import pytest
 
 from ipt_nav.config import Config
-from ipt_nav.occupancy import Contacts, polar_histogram, sector_edges
+from ipt_nav.occupancy import polar_histogram, sector_edges
 from ipt_nav.steering import command, free_gaps, min_gap_rad, steer
 
-CFG = Config()
+# The paper's rule: no inflation of contact points.
+CFG = Config(obstacle_inflation_m=0.0)
 
 
-def contacts_at(ranges, bearings_deg):
+def points_at(ranges, bearings_deg):
     rng = np.asarray(ranges, float)
     b = np.radians(np.asarray(bearings_deg, float))
-    xy = np.column_stack((rng * np.cos(b), rng * np.sin(b)))
-    return Contacts(np.zeros((len(rng), 2)), xy, rng, b,
-                    (rng <= CFG.roi_radius_m) & (xy[:, 0] >= 0))
+    return np.column_stack((rng * np.cos(b), rng * np.sin(b)))
 
 
 def decide(ranges, bearings_deg, cfg=CFG):
     n = len(sector_edges(cfg)) - 1
-    occ = polar_histogram(contacts_at(ranges, bearings_deg), np.ones(n, bool), cfg)
+    occ = polar_histogram(points_at(ranges, bearings_deg), np.ones(n, bool), cfg)
     decision = steer(occ, cfg)
     return occ, decision, command(decision, cfg)
 
@@ -100,7 +99,7 @@ def test_laser_ranges_follow_rep117():
     n = len(sector_edges(CFG)) - 1
     observed = np.zeros(n, bool)
     observed[10:26] = True
-    occ = polar_histogram(contacts_at([0.7, 0.9], [2.0, 3.0]), observed, CFG)
+    occ = polar_histogram(points_at([0.7, 0.9], [2.0, 3.0]), observed, CFG)
     ranges = occ.laser_ranges()
     i = int(np.searchsorted(occ.sector_edges_rad, math.radians(2.0)) - 1)
     assert ranges[i] == pytest.approx(0.7)
@@ -109,3 +108,30 @@ def test_laser_ranges_follow_rep117():
     assert np.all(np.isposinf(ranges[free]))
     assert np.all(np.isnan(ranges[~observed]))
     assert ranges.dtype == np.float32 and len(ranges) == 36
+
+
+def test_inflation_keeps_the_body_clear_of_near_contacts():
+    cfg = CFG.replace(obstacle_inflation_m=0.25)
+    # A single contact 0.5 m ahead, 12 deg left: without inflation the robot would head
+    # for the centre of [-90, 10], passing it; inflated, its sector [10, 15] blocks
+    # 30 deg more on either side.
+    occ, decision, _ = decide([0.5], [12.0], cfg)
+    assert occ.occupied.sum() == 1 and occ.blocked.sum() == 13
+    blocked = np.degrees(occ.sector_edges_rad)[np.flatnonzero(occ.blocked)[[0, -1]] + [0, 1]]
+    assert blocked.tolist() == pytest.approx([-20.0, 45.0])
+    assert math.degrees(decision.angle_rad) == pytest.approx(-55.0)
+    # Far contacts block less: 1.4 m away, asin(0.25 / 1.4) = 10.3 deg.
+    occ, _, _ = decide([1.4], [2.5], cfg)
+    assert occ.blocked.sum() == 7
+    # LaserScan ranges stay the nearest contact per occupied sector.
+    assert np.isfinite(occ.laser_ranges()).sum() == 1
+
+
+def test_a_lone_triangulated_point_does_not_occupy_a_sector():
+    n = len(sector_edges(CFG)) - 1
+    lone = polar_histogram(np.zeros((0, 2)), np.ones(n, bool), CFG, points_at([0.3], [0.0]))
+    assert not lone.occupied.any()
+    pair = polar_histogram(np.zeros((0, 2)), np.ones(n, bool), CFG,
+                           points_at([0.3, 0.9, 1.0], [1.0, 2.0, 3.0]))
+    # Occupied at the second-nearest range: one outlier cannot pull it in.
+    assert pair.occupied.sum() == 1 and pair.nearest_m[pair.occupied][0] == pytest.approx(0.9)
