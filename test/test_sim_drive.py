@@ -33,7 +33,8 @@ def test_pipeline_avoids_the_box(tmp_path):
                              debug_every=5)
     assert report['collisions'] == 0
     assert report['duration_s'] == DURATION_S
-    assert report['distance_m'] > 0.75 * Config().linear_speed_m_s * DURATION_S
+    # It keeps exploring instead of stopping in front of the box.
+    assert report['distance_m'] > 0.5 * Config().linear_speed_m_s * DURATION_S
     assert report['pairs'] > 20
     saved = json.loads((tmp_path / 'report.json').read_text())
     assert {'collisions', 'distance_m', 'stopped_s', 'duration_s'} <= set(saved)

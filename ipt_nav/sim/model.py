@@ -99,7 +99,12 @@ class _Assets:
         self.files: Dict[str, bytes] = {}
         self.xml: List[str] = []
 
-    def material(self, name: str, surface: Surface, cube: bool) -> str:
+    def material(self, name: str, surface: Surface, mapping: str) -> str:
+        """Add the material of ``surface``; ``mapping`` is '2d', 'cube' or 'uv'.
+
+        '2d' and 'cube' tile the texture every ``surface.scale_m`` metres in the
+        geom's frame; 'uv' leaves the scale to the mesh texture coordinates.
+        """
         attrs = (f'specular="{surface.specular:.3g}" shininess="{surface.shininess:.3g}" '
                  f'reflectance="{surface.reflectance:.3g}"')
         if surface.texture == 'plain':
@@ -108,37 +113,70 @@ class _Assets:
         png = cv2.imencode('.png', make_texture(surface.texture, surface.color,
                                                 surface.seed)[..., ::-1])[1].tobytes()
         self.files[name + '.png'] = png
-        kind = 'cube' if cube else '2d'
-        rep = 1.0 / surface.scale_m
+        kind = 'cube' if mapping == 'cube' else '2d'
+        rep = 1.0 if mapping == 'uv' else 1.0 / surface.scale_m
+        uniform = 'false' if mapping == 'uv' else 'true'
         self.xml.append(f'<texture name="{name}" type="{kind}" file="{name}.png"/>')
-        self.xml.append(f'<material name="{name}" texture="{name}" texuniform="true" '
+        self.xml.append(f'<material name="{name}" texture="{name}" texuniform="{uniform}" '
                         f'texrepeat="{rep:.4g} {rep:.4g}" {attrs}/>')
         return name
 
 
+# Outward normal n and face axes (a, b) with a x b = n, for the six faces of a box.
+_BOX_FACES = (((1, 0, 0), (0, 1, 0), (0, 0, 1)), ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
+              ((0, 1, 0), (-1, 0, 0), (0, 0, 1)), ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+              ((0, 0, 1), (1, 0, 0), (0, 1, 0)), ((0, 0, -1), (0, 1, 0), (1, 0, 0)))
+
+
+def box_mesh(half_size, scale_m: float):
+    """Box mesh with per-face texture coordinates (the texture tiles every ``scale_m``).
+
+    Returns:
+        vertices (24, 3) [m], texcoords (24, 2), faces (12, 3) int; faces wind
+        counter-clockwise seen from outside.
+    """
+    h = np.asarray(half_size, float)
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+    verts, uv = [], []
+    for n, a, b in _BOX_FACES:
+        n, a, b = (np.array(v, float) for v in (n, a, b))
+        pts = (n + corners[:, :1] * a + corners[:, 1:] * b) * h
+        verts.append(pts)
+        uv.append(np.column_stack((pts @ a, pts @ b)) / scale_m)
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    faces = np.vstack([faces + 4 * i for i in range(6)])
+    return np.vstack(verts), np.vstack(uv), faces
+
+
 def _obstacle_xml(item: Item, name: str, assets: _Assets) -> str:
-    # Boxes take a 2-D texture on each face; round and irregular shapes a cube map.
-    mat = assets.material(name, item.surface, cube=item.kind in ('cylinder', 'irregular'))
+    # Boxes and walls are meshes with per-face texture coordinates, so that every
+    # face shows the texture at its scale; round and irregular shapes use a cube map.
+    mapping = 'uv' if item.kind in ('box', 'wall') else 'cube'
+    mat = assets.material(name, item.surface, mapping)
     common = (f'name="{name}" material="{mat}" group="{GROUP_OBSTACLE}" '
               'contype="1" conaffinity="1"')
-    if item.kind == 'box':
-        return (f'<geom {common} type="box" size="{_vec(np.array(item.size) / 2)}" '
-                f'pos="{_vec((*item.pos, item.size[2] / 2))}" euler="0 0 {item.yaw_rad:.6g}"/>')
+    if item.kind in ('box', 'wall'):
+        if item.kind == 'box':
+            centre, yaw, size = item.pos, item.yaw_rad, np.array(item.size) / 2
+        else:
+            centre, length, yaw = wall_box(item)
+            size = np.array((length, item.thickness, item.height)) / 2
+        verts, uv, faces = box_mesh(size, item.surface.scale_m)
+        assets.xml.append(f'<mesh name="{name}_mesh" vertex="{_vec(verts.ravel())}" '
+                          f'texcoord="{_vec(uv.ravel())}" '
+                          f'face="{" ".join(str(i) for i in faces.ravel())}"/>')
+        return (f'<geom {common} type="mesh" mesh="{name}_mesh" '
+                f'pos="{_vec((*centre, size[2]))}" euler="0 0 {yaw:.6g}"/>')
     if item.kind == 'cylinder':
         return (f'<geom {common} type="cylinder" size="{item.radius:.6g} {item.height / 2:.6g}" '
                 f'pos="{_vec((*item.pos, item.height / 2))}"/>')
-    if item.kind == 'wall':
-        centre, length, yaw = wall_box(item)
-        size = (length / 2, item.thickness / 2, item.height / 2)
-        return (f'<geom {common} type="box" size="{_vec(size)}" '
-                f'pos="{_vec((*centre, item.height / 2))}" euler="0 0 {yaw:.6g}"/>')
     verts = irregular_vertices(item) - np.array([item.pos[0], item.pos[1], 0.0])
     assets.xml.append(f'<mesh name="{name}_mesh" vertex="{_vec(verts.ravel())}"/>')
     return f'<geom {common} type="mesh" mesh="{name}_mesh" pos="{_vec((*item.pos, 0))}"/>'
 
 
 def _flat_xml(item: Item, name: str, assets: _Assets) -> str:
-    mat = assets.material(name, item.surface, cube=False)
+    mat = assets.material(name, item.surface, '2d')
     size = np.array(item.size) / 2
     return (f'<geom name="{name}" type="box" material="{mat}" group="{GROUP_FLAT}" '
             f'contype="0" conaffinity="0" size="{_vec(size)}" '
@@ -178,7 +216,7 @@ def _robot_xml(world: World, cfg: Config, options: SimOptions) -> str:
 def build_mjcf(world: World, cfg: Config, options: SimOptions) -> Tuple[str, Dict[str, bytes]]:
     """Return the MJCF XML of ``world`` with the robot, and its texture assets."""
     assets = _Assets()
-    floor_mat = assets.material('floor', world.floor, cube=False)
+    floor_mat = assets.material('floor', world.floor, '2d')
     bodies = [f'<geom name="floor" type="plane" material="{floor_mat}" group="{GROUP_FLOOR}" '
               f'size="{world.size_m[0] / 2 + 0.2:.6g} {world.size_m[1] / 2 + 0.2:.6g} 0.1"/>']
     bodies += [_obstacle_xml(o, f'obstacle{i}', assets) for i, o in enumerate(world.obstacles)]

@@ -70,6 +70,14 @@ def _print(rng, base, n):
     return img
 
 
+def _plaster(rng, base, n):
+    mottle = 0.05 * _blurred_noise(rng, n, 30.0, 30.0) + 0.03 * _blurred_noise(rng, n, 4.0, 4.0)
+    img = base * (1.0 + mottle)[..., None] + 0.02 * rng.standard_normal((n, n, 1))
+    marks = _blurred_noise(rng, n, 1.5, 1.5) > 2.6
+    img[marks] *= 0.55
+    return img
+
+
 def make_texture(kind: str, color: Sequence[float], seed: int, size_px: int = SIZE_PX
                  ) -> np.ndarray:
     """Return the (size_px, size_px, 3) uint8 RGB texture ``kind`` tinted by ``color``.
@@ -87,5 +95,5 @@ def make_texture(kind: str, color: Sequence[float], seed: int, size_px: int = SI
         img = np.broadcast_to(base, (size_px, size_px, 3))
     else:
         img = {'terrazzo': _terrazzo, 'tiles': _tiles, 'wood': _wood,
-               'print': _print}[kind](rng, base, size_px)
+               'print': _print, 'plaster': _plaster}[kind](rng, base, size_px)
     return np.clip(np.round(img * 255.0), 0, 255).astype(np.uint8)

@@ -31,7 +31,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
-TEXTURES = ('plain', 'terrazzo', 'tiles', 'wood', 'print')
+TEXTURES = ('plain', 'terrazzo', 'tiles', 'wood', 'print', 'plaster')
 OBSTACLE_TYPES = ('box', 'cylinder', 'wall', 'irregular')
 FLAT_TYPES = ('sheet', 'mat')
 SCENARIOS = ('scenario1', 'scenario2', 'scenario3')
@@ -520,7 +520,9 @@ def random_world(seed: int) -> World:
                 floor=dict(texture=floor_tex, color=floor_colour, seed=int(rng.integers(1 << 16)),
                            scale_m=round(float(rng.uniform(0.6, 1.5)), 2),
                            reflectance=round(float(rng.uniform(0.0, 0.15)), 3)),
-                ambient=round(float(rng.uniform(0.15, 0.35)), 2), lights=lights,
+                walls=dict(texture='plaster', color=[round(float(rng.uniform(0.7, 0.9)), 3)] * 3,
+                           seed=int(rng.integers(1 << 16))),
+                ambient=round(float(rng.uniform(0.25, 0.4)), 2), lights=lights,
                 obstacles=obstacles, flat_items=flats,
                 robot=dict(start=[round(v, 3) for v in start]))
     return from_dict(data, f'random world {seed}')

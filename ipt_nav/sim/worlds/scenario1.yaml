@@ -6,7 +6,7 @@ description: Room with boxes, bins and irregular obstacles, shadows and inter-re
 size_m: [7.0, 6.0]
 floor: {texture: terrazzo, color: [0.62, 0.57, 0.5], scale_m: 1.2, reflectance: 0.08,
         specular: 0.3, shininess: 0.4, seed: 11}
-walls: {height_m: 1.2, texture: plain, color: [0.82, 0.8, 0.74]}
+walls: {height_m: 1.2, texture: plaster, color: [0.82, 0.8, 0.74], seed: 12}
 ambient: 0.4
 lights:
   - {pos: [-1.0, 0.5, 2.8], diffuse: 0.55, shadows: true}

@@ -5,7 +5,7 @@ description: Corridor with a granulated specular floor, columns, walls and specu
 size_m: [14.0, 2.8]
 floor: {texture: terrazzo, color: [0.55, 0.52, 0.48], scale_m: 0.5, reflectance: 0.12,
         specular: 0.8, shininess: 0.8, seed: 21}
-walls: {height_m: 2.0, texture: plain, color: [0.78, 0.76, 0.7], specular: 0.4}
+walls: {height_m: 2.0, texture: plaster, color: [0.78, 0.76, 0.7], specular: 0.4, seed: 26}
 ambient: 0.35
 lights:
   - {pos: [-4.5, 0.0, 2.5], diffuse: 0.4, specular: 0.6, shadows: true}
