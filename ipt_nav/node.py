@@ -279,6 +279,7 @@ class IptNavNode(Node):
         self._intrinsics_logged = False
         self._pipe = Pipeline(cfg)
         self._last_image_stamp_ns: Optional[int] = None  # worker thread only
+        self._last_image_error = ''                       # worker thread only
 
         reliable = QoSProfile(depth=10)
         self._cmd_pub = self.create_publisher(
@@ -511,6 +512,14 @@ class IptNavNode(Node):
             self._pipe.reset()
             self._last_image_stamp_ns = None
 
+    def _log_image_error(self, text: str) -> None:
+        """Log a new kind of image error at once, repetitions of the last one throttled."""
+        if text != self._last_image_error:
+            self._last_image_error = text
+            self.get_logger().error(text)
+        else:
+            self.get_logger().error(text, throttle_duration_sec=THROTTLE_S)
+
     def _handle_image(self, msg: Image) -> None:
         self._apply_requests()
         cfg = self._pipe.cfg
@@ -520,7 +529,7 @@ class IptNavNode(Node):
         except (messages.ImageEncodingError, messages.ImageFormatError) as exc:
             with self._lock:
                 self._counts['bad_images'] += 1
-            self.get_logger().error(f'{topic}: {exc}', throttle_duration_sec=THROTTLE_S)
+            self._log_image_error(f'{topic}: {exc}')
             self._decide(Decision(STOP, BAD_IMAGE, str(exc), LEVEL_ERROR))
             return
         stamp_ns = messages.stamp_to_ns(msg.header.stamp)
