@@ -130,3 +130,24 @@ def test_diff_drive_odometry_and_collision():
     noisy.set_command(0.3, 0.0)
     noisy.step(3.0)
     assert noisy.odom != pytest.approx(noisy.true_pose(), abs=1e-4)
+
+
+def test_lens_distortion_is_rendered_and_published():
+    cfg = CFG.replace(distortion_coeffs=(-0.25, 0.06, 0.0, 0.0, 0.0))
+    sim = Simulator(WORLD, cfg, OPTIONS)
+    intr = sim_intrinsics(cfg, OPTIONS)
+    assert intr.has_distortion and intr.dist[0] == -0.25
+    with CameraRenderer(sim) as camera:
+        frame = camera.render()
+    R_wc, C_w = sim.camera_pose()
+    cam = camera_model(cfg, 128, 96, intr)
+    v, u = np.nonzero(frame.labels == LABEL_FLOOR)
+    xy_n = cam.normalized(np.column_stack((u, v)))            # undistorts
+    _, lam = floor_points(np.column_stack((xy_n, np.ones(len(xy_n)))) @ R_wc.T, C_w)
+    err = np.abs(frame.depth_m[v, u] - lam)
+    # Inverse depth is resampled bilinearly (exact on planes), nearest at label edges.
+    assert np.median(err) < 1e-3 and np.percentile(err, 90) < 0.005
+    # Without undistortion the same check fails clearly: the distortion is really there.
+    xy_pin = (np.column_stack((u, v)) - intr.K[:2, 2]) / intr.K[0, 0]
+    _, lam_pin = floor_points(np.column_stack((xy_pin, np.ones(len(u)))) @ R_wc.T, C_w)
+    assert np.median(np.abs(frame.depth_m[v, u] - lam_pin)) > 5 * np.median(err)

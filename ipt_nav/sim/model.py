@@ -77,12 +77,43 @@ def sim_intrinsics(cfg: Config, options: SimOptions) -> Intrinsics:
     """Intrinsics of the delivered image: the lens of ``cfg``, centred principal point.
 
     MuJoCo's symmetric frustum puts the principal point at ((W-1)/2, (H-1)/2)
-    in pixel-centre coordinates; no lens distortion is simulated.
+    in pixel-centre coordinates. The distortion is ``cfg.distortion_coeffs``
+    (plumb bob); the renderer applies it by resampling a wider pinhole render.
     """
     w, h = options.width_px, options.height_px
     f_px = cfg.focal_length_mm / (cfg.pixel_size_um * 1e-3 * cfg.downsample_factor)
     K = np.array([[f_px, 0.0, (w - 1) / 2.0], [0.0, f_px, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
-    return Intrinsics(K, np.zeros(5), w, h)
+    return Intrinsics(K, np.asarray(cfg.distortion_coeffs, float), w, h)
+
+
+def pixel_grid(width: int, height: int) -> np.ndarray:
+    """Return the (H*W, 2) pixel centres (u, v) of an image, row by row."""
+    v, u = np.mgrid[0:height, 0:width]
+    return np.column_stack((u.ravel(), v.ravel())).astype(np.float64)
+
+
+def undistorted_grid(intr: Intrinsics) -> np.ndarray:
+    """Normalised undistorted coordinates (H, W, 2) of every pixel of ``intr``'s image."""
+    uv = pixel_grid(intr.width, intr.height).reshape(-1, 1, 2)
+    xy = cv2.undistortPoints(uv, intr.K, intr.dist) if intr.has_distortion else \
+        (uv - intr.K[:2, 2]) / np.diag(intr.K)[:2]
+    return xy.reshape(intr.height, intr.width, 2)
+
+
+def render_focal_px(cfg: Config, options: SimOptions) -> float:
+    """Focal length [px at the delivered size] of the undistorted pinhole render.
+
+    Equal to the lens's without distortion; shorter with it, so that the
+    render covers every ray of the distorted image (plus a 2 % margin).
+    """
+    intr = sim_intrinsics(cfg, options)
+    f = intr.K[0, 0]
+    if not intr.has_distortion:
+        return f
+    xy = np.abs(undistorted_grid(intr))
+    half_w, half_h = (options.width_px - 1) / 2.0, (options.height_px - 1) / 2.0
+    need = max(float(xy[..., 0].max()) * f / half_w, float(xy[..., 1].max()) * f / half_h, 1.0)
+    return f / (1.02 * need)
 
 
 # ---------------------------------------------------------------- MJCF
@@ -186,8 +217,8 @@ def _flat_xml(item: Item, name: str, assets: _Assets) -> str:
 def _camera_xml(cfg: Config, options: SimOptions) -> str:
     R = mount_rotation(cfg)          # optical (x right, y down, z forward) -> base_link
     # MuJoCo cameras look along -z with +y up: x_mj = x_opt, y_mj = -y_opt.
-    intr = sim_intrinsics(cfg, options)
-    fovy = math.degrees(2.0 * math.atan(options.height_px / 2.0 / intr.K[1, 1]))
+    f_px = render_focal_px(cfg, options)
+    fovy = math.degrees(2.0 * math.atan(options.height_px / 2.0 / f_px))
     return (f'<camera name="camera" pos="{_vec(mount_translation(cfg))}" '
             f'xyaxes="{_vec(R[:, 0])} {_vec(-R[:, 1])}" fovy="{fovy:.8g}"/>')
 

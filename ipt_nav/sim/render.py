@@ -5,6 +5,10 @@ area-downsampled, like a 1024x768 sensor binned to 256x192. Depth (metres
 along the optical axis, REP-118) comes from the renderer's own depth pass and
 labels from its segmentation pass, both rendered directly at the delivered
 size so that every value belongs to the pixel centre.
+
+With lens distortion (``distortion_coeffs`` of the config) a wider pinhole
+view is rendered and resampled through the plumb-bob model: colour bilinearly
+at the high resolution, depth and labels by nearest neighbour.
 """
 
 from dataclasses import dataclass
@@ -13,7 +17,34 @@ from typing import Optional
 import cv2
 import numpy as np
 
-from ipt_nav.sim.model import LABEL_UNKNOWN, Simulator, mujoco
+from ipt_nav.camera import Intrinsics
+from ipt_nav.sim.model import (LABEL_UNKNOWN, Simulator, mujoco, render_focal_px,
+                               sim_intrinsics, undistorted_grid)
+
+
+def _resample_map(intr: Intrinsics, render_f_px: float):
+    """cv2.remap maps that take a centred pinhole render to ``intr``'s distorted image."""
+    xy = undistorted_grid(intr)
+    map_x = (render_f_px * xy[..., 0] + (intr.width - 1) / 2.0).astype(np.float32)
+    map_y = (render_f_px * xy[..., 1] + (intr.height - 1) / 2.0).astype(np.float32)
+    return map_x, map_y
+
+
+def _resample_truth(labels: np.ndarray, depth: np.ndarray, maps):
+    """Resample labels (nearest) and depth through the distortion maps.
+
+    Inside a surface the inverse depth is interpolated bilinearly, which is
+    exact for planes (1/z is affine in pinhole image coordinates); where the
+    neighbouring labels differ the nearest depth is kept.
+    """
+    lab = cv2.remap(labels, *maps, cv2.INTER_NEAREST)
+    near = cv2.remap(depth, *maps, cv2.INTER_NEAREST)
+    mixed = cv2.remap(labels.astype(np.float32), *maps, cv2.INTER_LINEAR) != lab
+    with np.errstate(divide='ignore', invalid='ignore'):
+        inv = cv2.remap(np.nan_to_num(1.0 / depth, nan=0.0), *maps, cv2.INTER_LINEAR)
+        smooth = 1.0 / inv
+    keep = mixed | np.isnan(near) | ~(inv > 0)
+    return lab, np.where(keep, near, smooth).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -55,6 +86,15 @@ class CameraRenderer:
         option = mujoco.MjvOption()
         option.geomgroup[:] = 1
         self._option = option
+        intr = sim_intrinsics(sim.cfg, o)
+        self._maps = None
+        if intr.has_distortion:
+            k = o.render_factor
+            f_r = render_focal_px(sim.cfg, o)
+            w, h, f = o.width_px * k, o.height_px * k, intr.K[0, 0] * k
+            hi = Intrinsics(np.array([[f, 0.0, (w - 1) / 2.0], [0.0, f, (h - 1) / 2.0],
+                                      [0.0, 0.0, 1.0]]), intr.dist, w, h)
+            self._maps = (_resample_map(hi, f_r * k), _resample_map(intr, f_r))
 
     def render(self, ground_truth: bool = True) -> CameraFrame:
         """Render colour (and depth and labels if ``ground_truth``) at the current state."""
@@ -62,6 +102,8 @@ class CameraRenderer:
         cam = sim.camera_id
         self._colour.update_scene(sim.data, cam, self._option)
         rgb = self._colour.render()
+        if self._maps is not None:
+            rgb = cv2.remap(rgb, *self._maps[0], cv2.INTER_LINEAR)
         if o.render_factor > 1:
             rgb = cv2.resize(rgb, (o.width_px, o.height_px), interpolation=cv2.INTER_AREA)
         bgr = np.ascontiguousarray(rgb[..., ::-1])
@@ -78,6 +120,8 @@ class CameraRenderer:
         labels = np.full(geom.shape, LABEL_UNKNOWN, np.uint8)
         labels[hit] = sim.geom_labels[geom[hit]]
         depth = np.where(geom >= 0, depth, np.nan).astype(np.float32)
+        if self._maps is not None:
+            labels, depth = _resample_truth(labels, depth, self._maps[1])
         return CameraFrame(bgr, depth, labels, sim.stamp_ns)
 
     def close(self) -> None:
