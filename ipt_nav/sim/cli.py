@@ -131,7 +131,12 @@ def _cmd_drive(args) -> int:
         import os
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         os.environ.setdefault('ROS_DOMAIN_ID', str(60 + os.getpid() % 40))
-        from ipt_nav.sim.ros_loop import drive_dds
+        try:
+            from ipt_nav.sim.ros_loop import drive_dds
+        except ImportError as exc:
+            print(f'ipt_nav sim: the DDS loop needs rclpy and ipt_nav.node ({exc}); '
+                  'use --inprocess', file=sys.stderr)
+            return 2
         try:
             report = drive_dds(world, args.duration, cfg, options, out_dir=args.out,
                                params_file=args.params, real_time_factor=args.rtf,
