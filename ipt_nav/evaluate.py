@@ -218,7 +218,9 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     """Run the pipeline over one bag and score every processed pair.
 
     ``margin_px`` is passed to :func:`feature_truth`. Contact points are
-    scored (:func:`contact_errors`) when the bag has ``depth_topic``.
+    scored (:func:`contact_errors`) when the bag has ``depth_topic``. The turn
+    in place after a stop is disabled (``blocked_turn_rad_s = 0``): the
+    recorded robot does not obey the pipeline, and every pair must be scored.
 
     Returns:
         ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
@@ -231,7 +233,7 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     stage_ms = collections.defaultdict(list)
     pairs: List[ScoredPair] = []
     processed = without_labels = unknown = 0
-    pipe = Pipeline(cfg)
+    pipe = Pipeline(cfg.replace(blocked_turn_rad_s=0.0))
     with BagReader(bag) as reader:
         labels = read_images(reader, labels_topic)
         depths = read_images(reader, depth_topic, depth_to_array) \
