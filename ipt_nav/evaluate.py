@@ -44,10 +44,13 @@ are in N. Zone 3 and undefined D are obstacle at every beta (ROC score +inf).
 - ``histograms``: per zone 1 and 2, ``bin_edges_mm`` and counts ``tp`` / ``fp`` of
   the ``zoned`` labelling over D (last bin includes everything above), Fig. 9.
 - ``contacts``: None without ``/ground_truth/depth``; else for ``all`` contact
-  points and those in the ``roi``: ``n``, ``range_abs_err_m``, ``range_rel_err``
-  (over the true range) and ``bearing_abs_err_deg`` as ``{median, p90}``, and
+  points, those in the ``roi`` and these split into ``roi_traced`` (end of a
+  traced contour, the paper's) and ``roi_triangulated``: ``n``,
+  ``range_abs_err_m``, ``range_rel_err`` (over the true range) and
+  ``bearing_abs_err_deg`` as ``{median, p90}``, and
   ``range_bias_m`` (median signed error); the truth is the depth image's scene
-  point at the contact pixel, on the floor plane of base_link.
+  point at the contact pixel, on the floor plane of base_link. Selecting by
+  the estimate (ROI) favours under-estimated ranges: mind the bias there.
 - ``timings_ms``: median per pipeline stage over every frame.
 
 Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall),
@@ -116,6 +119,7 @@ class ScoredPair:
             ground-truth depth (empty without depth).
         contact_true_range_m: (M,) their true range [m].
         contact_in_roi: (M,) bool, the estimate lies in the ROI.
+        contact_triangulated: (M,) bool, a triangulated feature, not a traced contour.
     """
 
     bag: str
@@ -130,6 +134,7 @@ class ScoredPair:
     contact_bearing_err_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_true_range_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_in_roi: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    contact_triangulated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
 
 def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray):
@@ -144,8 +149,9 @@ def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray)
         contacts: the pipeline's contact points.
         depth_m: (H, W) float depth along the optical axis [m]; NaN/inf: no hit.
     Returns:
-        (range_err_m, bearing_err_rad, true_range_m, in_roi), each (M,) over the
-        contacts with a finite depth; bearing errors wrapped to [-pi, pi).
+        (range_err_m, bearing_err_rad, true_range_m, in_roi, triangulated), each
+        (M,) over the contacts with a finite depth; bearing errors wrapped to
+        [-pi, pi).
     """
     h, w = depth_m.shape
     uv = np.asarray(contacts.uv, np.float64).reshape(-1, 2)
@@ -155,7 +161,8 @@ def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray)
     cam = np.column_stack((camera.normalized(uv[ok]), np.ones(int(ok.sum())))) * z[ok, None]
     true_rng, true_bearing = range_bearing((cam @ camera.R_base_cam.T + camera.t_base_cam)[:, :2])
     bearing_err = np.mod(contacts.bearing_rad[ok] - true_bearing + np.pi, 2 * np.pi) - np.pi
-    return contacts.range_m[ok] - true_rng, bearing_err, true_rng, contacts.in_roi[ok]
+    return (contacts.range_m[ok] - true_rng, bearing_err, true_rng, contacts.in_roi[ok],
+            contacts.triangulated[ok])
 
 
 def feature_truth(labels: np.ndarray, uv: np.ndarray, margin_px: int = 0) -> np.ndarray:
@@ -325,8 +332,10 @@ def contact_summary(pairs: Sequence[ScoredPair]) -> Optional[Dict]:
     bearing = np.concatenate([p.contact_bearing_err_rad for p in pairs])
     true_rng = np.concatenate([p.contact_true_range_m for p in pairs])
     roi = np.concatenate([p.contact_in_roi for p in pairs])
+    tri = np.concatenate([p.contact_triangulated for p in pairs])
     out = {}
-    for name, sel in (('all', np.ones(len(rng), bool)), ('roi', roi)):
+    for name, sel in (('all', np.ones(len(rng), bool)), ('roi', roi),
+                      ('roi_traced', roi & ~tri), ('roi_triangulated', roi & tri)):
         e = rng[sel]
         out[name] = dict(n=int(sel.sum()), range_abs_err_m=_median_p90(np.abs(e)),
                          range_bias_m=float(np.median(e)) if len(e) else None,
@@ -610,14 +619,15 @@ def run_eval(args) -> int:
           if result['mean_pair_auc'] is not None else 'no pair AUC defined')
     print(_zone_lines(result['overall']))
     c = result['contacts']
-    if c is not None and c['roi']['n']:
-        r = c['roi']
-        print(f"contact points in the ROI: {r['n']}, range error median "
-              f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
-              f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
-              f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
-              f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
-              f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
+    for part in ('roi_traced', 'roi_triangulated'):
+        r = None if c is None else c[part]
+        if r is not None and r['n']:
+            print(f"contact points in the ROI, {part[4:]}: {r['n']}, range error median "
+                  f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
+                  f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
+                  f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
+                  f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
+                  f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
     print(f'results in {args.out}/ (eval.json, table.txt, pairs.txt, roc.png, '
           'roc_pairs.png, histograms.png)')
     return 0
