@@ -34,6 +34,10 @@
     odom_tolerance_s: 0.2
     # Feature detector: sift, orb or klt [-]
     detector: sift
+    # Frames with fewer features are detected again after contrast equalisation [-] range [0, 20000]
+    min_keypoints: 100
+    # CLAHE clip limit (8x8 tiles) of that equalisation; 0 disables it [-] range [0.0, 40.0]
+    contrast_clip_limit: 3.0
     # Most features detected per frame [-] range [10, 20000]
     max_features: 800
     # Lowe's ratio for descriptor matching [-] range [0.1, 1.0]
@@ -110,8 +114,12 @@
     obstacle_inflation_m: 0.25
     # Contacts seen during this time are remembered (in odometry) for sectors the camera does not see now; 0 forgets at once [s] range [0.0, 600.0]
     contact_memory_s: 10.0
+    # widest: centre of the widest free gap (the paper); nearest: the heading closest to straight ahead inside a free gap [-]
+    steering_rule: nearest
     # Forward speed while a free gap exists [m/s] range [0.0, 5.0]
     linear_speed_m_s: 0.04
+    # Share of the forward speed kept when steering 90 deg off (1: the paper's constant speed) [-] range [0.0, 1.0]
+    min_speed_fraction: 0.3
     # Yaw rate per radian of steering angle [1/s] range [0.0, 50.0]
     steer_gain: 1.0
     # Yaw-rate limit [rad/s] range [0.0, 10.0]

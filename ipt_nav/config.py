@@ -19,6 +19,7 @@ NODE_NAME = 'ipt_nav_node'
 
 DETECTORS = ('sift', 'orb', 'klt')
 CLASSIFIER_MODES = ('paper', 'signed', 'adaptive')
+STEERING_RULES = ('nearest', 'widest')
 
 
 class ConfigError(ValueError):
@@ -88,6 +89,12 @@ class Config:
 
     # Features, matching and outlier rejection (Section 3.3).
     detector: str = param('sift', 'Feature detector: sift, orb or klt [-]', choices=DETECTORS)
+    min_keypoints: int = param(
+        100, 'Frames with fewer features are detected again after contrast equalisation [-]',
+        0, 20000)
+    contrast_clip_limit: float = param(
+        3.0, 'CLAHE clip limit (8x8 tiles) of that equalisation; 0 disables it [-]',
+        0.0, 40.0)
     max_features: int = param(800, 'Most features detected per frame [-]', 10, 20000)
     ratio_test: float = param(0.8, "Lowe's ratio for descriptor matching [-]", 0.1, 1.0)
     ransac_threshold_px: float = param(
@@ -173,9 +180,16 @@ class Config:
         10.0, 'Contacts seen during this time are remembered (in odometry) for sectors the '
         'camera does not see now; 0 forgets at once [s]', 0.0, 600.0)
 
+    steering_rule: str = param(
+        'nearest', "widest: centre of the widest free gap (the paper); nearest: the heading "
+        'closest to straight ahead inside a free gap [-]', choices=STEERING_RULES)
+
     # Velocity command (Section 6.1).
     linear_speed_m_s: float = param(0.04, 'Forward speed while a free gap exists [m/s]',
                                     0.0, 5.0)
+    min_speed_fraction: float = param(
+        0.3, "Share of the forward speed kept when steering 90 deg off (1: the paper's "
+        'constant speed) [-]', 0.0, 1.0)
     steer_gain: float = param(1.0, 'Yaw rate per radian of steering angle [1/s]', 0.0, 50.0)
     max_angular_rad_s: float = param(0.5, 'Yaw-rate limit [rad/s]', 0.0, 10.0)
     blocked_turn_rad_s: float = param(

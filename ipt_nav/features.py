@@ -23,7 +23,7 @@ class FrameFeatures:
     Attributes:
         uv: (N, 2) float32 keypoint pixels [px].
         descriptors: (N, D) descriptors (float32 SIFT, uint8 ORB) or None (KLT).
-        gray: (H, W) uint8 image, kept for KLT tracking.
+        gray: (H, W) uint8 image they were detected in, kept for KLT tracking.
     """
 
     uv: np.ndarray
@@ -59,6 +59,8 @@ class FeatureExtractor:
 
     def __init__(self, cfg: Config):
         self.cfg = cfg
+        self._clahe = (cv2.createCLAHE(clipLimit=cfg.contrast_clip_limit, tileGridSize=(8, 8))
+                       if cfg.contrast_clip_limit > 0 else None)
         if cfg.detector == 'sift':
             self._detector = cv2.SIFT_create(nfeatures=cfg.max_features)
             self._norm = cv2.NORM_L2
@@ -70,7 +72,17 @@ class FeatureExtractor:
             self._norm = None
 
     def detect(self, gray: np.ndarray) -> FrameFeatures:
-        """Detect the features of one (H, W) uint8 frame."""
+        """Detect the features of one (H, W) uint8 frame.
+
+        A frame with fewer than ``min_keypoints`` features (dim or flat) is
+        detected again after CLAHE contrast equalisation, when enabled.
+        """
+        feats = self._detect(gray)
+        if len(feats.uv) < self.cfg.min_keypoints and self._clahe is not None:
+            feats = max(feats, self._detect(self._clahe.apply(gray)), key=lambda f: len(f.uv))
+        return feats
+
+    def _detect(self, gray: np.ndarray) -> FrameFeatures:
         if self._detector is None:
             corners = cv2.goodFeaturesToTrack(
                 gray, self.cfg.max_features, self.cfg.klt_quality, self.cfg.klt_min_distance_px)

@@ -62,22 +62,38 @@ def free_gaps(free: np.ndarray, edges: np.ndarray) -> List[Tuple[float, float]]:
 
 
 def steer(occupancy: Occupancy, cfg: Config) -> Steering:
-    """Head for the centre of the widest unblocked gap at least as wide as the robot.
+    """Choose a heading inside a free gap at least as wide as the robot, or stop.
 
-    Ties go to the gap whose centre is nearest straight ahead.
+    ``steering_rule`` 'widest' heads for the centre of the widest gap (the
+    paper; ties go to the centre nearest straight ahead); 'nearest' keeps the
+    heading closest to straight ahead that stays half the robot's gap angle
+    inside a gap, so the robot only turns as much as an obstacle requires.
     """
+    need = min_gap_rad(cfg)
     gaps = [g for g in free_gaps(~occupancy.blocked, occupancy.sector_edges_rad)
-            if g[1] - g[0] >= min_gap_rad(cfg) - 1e-9]
+            if g[1] - g[0] >= need - 1e-9]
     if not gaps:
         return Steering(0.0, True, [])
-    best = max(gaps, key=lambda g: (round(g[1] - g[0], 9), -abs(g[0] + g[1])))
-    return Steering(0.5 * (best[0] + best[1]), False, gaps)
+    if cfg.steering_rule == 'widest':
+        best = max(gaps, key=lambda g: (round(g[1] - g[0], 9), -abs(g[0] + g[1])))
+        return Steering(0.5 * (best[0] + best[1]), False, gaps)
+    inner = [(g[0] + 0.5 * need, g[1] - 0.5 * need) for g in gaps]
+    headings = [min(max(0.0, lo), hi) if lo <= hi else 0.5 * (lo + hi) for lo, hi in inner]
+    best = min(range(len(gaps)), key=lambda i: (round(abs(headings[i]), 9),
+                                                -(gaps[i][1] - gaps[i][0])))
+    return Steering(headings[best], False, gaps)
 
 
 def command(steering: Steering, cfg: Config) -> Command:
-    """Forward speed with a yaw rate proportional to the steering angle, or stop."""
+    """Yaw rate proportional to the steering angle, or stop.
+
+    The forward speed is ``linear_speed_m_s`` scaled down linearly with the
+    steering angle to ``min_speed_fraction`` of it at 90 degrees, so that sharp
+    turns happen nearly on the spot while still giving parallax.
+    """
     if steering.stop:
         return STOP
     w = float(np.clip(cfg.steer_gain * steering.angle_rad, -cfg.max_angular_rad_s,
                       cfg.max_angular_rad_s))
-    return Command(cfg.linear_speed_m_s, w, False)
+    share = 1.0 - (1.0 - cfg.min_speed_fraction) * min(1.0, abs(steering.angle_rad) / (np.pi / 2))
+    return Command(cfg.linear_speed_m_s * share, w, False)

@@ -87,7 +87,7 @@ def test_contacts_locate_the_box_and_the_robot_turns_right(pair):
     assert len(bearing) >= 1 and np.all((bearing > 0) & (bearing < 30))
     assert res.occupancy.occupied.any()
     assert res.steering.angle_rad < 0 and res.command.angular_rad_s < 0
-    assert res.command.linear_m_s == pytest.approx(CFG.linear_speed_m_s)
+    assert 0.0 < res.command.linear_m_s <= CFG.linear_speed_m_s
     assert set(res.timings_ms) >= {'features', 'matching', 'classification', 'edges',
                                    'occupancy'}
 
@@ -205,7 +205,7 @@ def test_wall_ahead_is_found_by_triangulated_features_only():
     c = res.contacts
     tri = c.triangulated & c.in_roi
     assert tri.sum() >= 5 and not (c.in_roi & ~c.triangulated).any()
-    assert np.all(np.abs(c.xy_base[tri, 0] - 0.9) < 0.1)
+    assert np.all(np.abs(c.xy_base[tri, 0] - 0.86) < 0.05)    # the face, from x = 0.04
     assert res.occupancy.blocked[res.occupancy.observed].all()
     assert abs(res.steering.angle_rad) > np.radians(45)
     paper = drive(Pipeline(CFG.replace(triangulate_obstacles=False)), wall_scene(),

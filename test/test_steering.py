@@ -9,8 +9,8 @@ from ipt_nav.config import Config
 from ipt_nav.occupancy import polar_histogram, sector_edges
 from ipt_nav.steering import command, free_gaps, min_gap_rad, steer
 
-# The paper's rule: no inflation of contact points.
-CFG = Config(obstacle_inflation_m=0.0)
+# The paper's rules: no inflation of contact points, the centre of the widest gap.
+CFG = Config(obstacle_inflation_m=0.0, steering_rule='widest')
 
 
 def points_at(ranges, bearings_deg):
@@ -135,3 +135,23 @@ def test_a_lone_triangulated_point_does_not_occupy_a_sector():
                            points_at([0.3, 0.9, 1.0], [1.0, 2.0, 3.0]))
     # Occupied at the second-nearest range: one outlier cannot pull it in.
     assert pair.occupied.sum() == 1 and pair.nearest_m[pair.occupied][0] == pytest.approx(0.9)
+
+
+def test_nearest_rule_turns_only_as_much_as_needed():
+    cfg = Config()
+    assert cfg.steering_rule == 'nearest'
+    # Nothing ahead: straight on.
+    _, decision, _ = decide([], [], cfg)
+    assert decision.angle_rad == 0.0
+    # A contact 1 m ahead, slightly left: sectors [0, 5] +- 14.5 deg are blocked, so the
+    # nearest heading clear of them by half the robot's gap angle is -14.5 - 7.3 deg.
+    occ, decision, cmd = decide([1.0], [2.0], cfg)
+    lo = occ.sector_edges_rad[np.flatnonzero(occ.blocked)[0]]
+    assert decision.angle_rad == pytest.approx(lo - 0.5 * min_gap_rad(cfg))
+    assert cmd.angular_rad_s < 0
+    # Turning slows the robot down: 30% of the speed at 90 deg.
+    share = 1.0 - 0.7 * abs(decision.angle_rad) / (np.pi / 2)
+    assert cmd.linear_m_s == pytest.approx(cfg.linear_speed_m_s * share)
+    # Mirrored.
+    _, mirrored, _ = decide([1.0], [-2.0], cfg)
+    assert mirrored.angle_rad == pytest.approx(-decision.angle_rad)
