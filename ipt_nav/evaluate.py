@@ -9,21 +9,30 @@ the label at its (rounded) pixel in the newer frame of the pair; features on
 unknown pixels (and, with ``--margin-px``, near a floor/obstacle boundary), and
 pairs whose newer frame has no label image, are not scored.
 
-Three labellings of the same features are compared, all by
-:func:`ipt_nav.classifier.classify` from the pipeline's D and zones:
+The score of a feature is what the pipeline's classifier compares with beta
+(``Features.score_mm``: D of eq. 4 in ``classifier_mode`` 'paper', the signed D
+in 'signed' and 'adaptive'); the ROC runs over beta on it. Four labellings of
+the same features are compared, the first three by
+:func:`ipt_nav.classifier.classify` from the score and zones:
 
 - ``single``: one beta (``--single-beta``, default the zone-0 beta, the paper's
   common optimum of 21 mm) in zones 0-2, no refinement (Table 1, left);
 - ``zoned``: the configured per-zone betas, no refinement;
-- ``refined``: per-zone betas and the zone-1 refinement band (Table 1, right).
+- ``refined``: per-zone betas and the zone-1 refinement band (Table 1, right);
+- ``pipeline``: the labels the pipeline gave (in 'adaptive' mode the only one
+  that uses the noise model).
+
+``--modes paper,signed,adaptive`` runs the whole evaluation once per mode into
+``OUT/<mode>/`` and prints the modes side by side.
 
 Unclassified features (refinement band) are not counted in TP/FP/TN/FN but
-are in N. Zone 3 and undefined D are obstacle at every beta (ROC score +inf).
+are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
 
 ``eval.json`` fields:
 
 - ``bags``: bag paths; ``params_files``: parameter files used (defaults first);
-  ``classifier``: the classification parameters and ``single_beta_mm``;
+  ``classifier``: the classification parameters (``classifier_mode`` included)
+  and ``single_beta_mm``;
   ``margin_px``: the label-boundary margin (``--margin-px``, see :func:`feature_truth`).
 - ``frames``: per bag ``images_read``, ``frames_to_pipeline``,
   ``pairs_processed``, ``pairs_scored``, ``pairs_without_labels``,
@@ -31,7 +40,8 @@ are in N. Zone 3 and undefined D are obstacle at every beta (ROC score +inf).
 - ``overall``: :func:`ipt_nav.metrics.summary` of all scored features pooled:
   ``{'all'|'zone0'..'zone3': {n, n_obstacle, n_floor, auc, single|zoned|refined:
   {tp, fp, tn, fn, unclassified, unclassified_obstacle, n, recall, recall_all,
-  fallout, fp_per_n}}}`` (rates None where undefined).
+  fallout, fp_per_n}}}`` with ``single|zoned|refined|pipeline`` the variants
+  (rates None where undefined).
 - ``overall_table``: Table 1's columns of ``overall['all']`` (``N``, ``FP/N``,
   ``AUC``, ``FallOut``, ``Recall``, ``FPAF/N``, ``FallOut_ref``, ``Recall_ref``)
   and ``Uncl/N``, the share of features the refinement left unclassified.
@@ -81,7 +91,7 @@ from ipt_nav import metrics
 from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
-from ipt_nav.config import Config, ConfigError
+from ipt_nav.config import CLASSIFIER_MODES, Config, ConfigError
 from ipt_nav.geometry import range_bearing
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
@@ -91,11 +101,12 @@ from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
-VARIANTS = ('single', 'zoned', 'refined')
+VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
 HIST_TOP_MM = 300.0
-CLASSIFIER_KEYS = ('beta_zone0_mm', 'beta_zone1_mm', 'beta_zone2_mm', 'zone1_top_frac',
-                   'zone0_top_frac', 'refine_enabled', 'refine_low_mm', 'refine_high_mm')
+CLASSIFIER_KEYS = ('classifier_mode', 'beta_zone0_mm', 'beta_zone1_mm', 'beta_zone2_mm',
+                   'zone1_top_frac', 'zone0_top_frac', 'refine_enabled', 'refine_low_mm',
+                   'refine_high_mm')
 
 
 class EvalError(Exception):
@@ -111,9 +122,12 @@ class ScoredPair:
         stamp_ns, prev_stamp_ns: newer and older frame stamps [ns].
         baseline_m: camera motion between them [m].
         n_matches: features matched in the pair.
-        discrepancy_mm: (N,) D [mm] (NaN where undefined).
+        score_mm: (N,) what the classifier compares with beta [mm]
+            (``Features.score_mm``: D in 'paper' mode, the signed D otherwise);
+            NaN where undefined.
         zone: (N,) int8 image zone.
         truth: (N,) bool, True for obstacle.
+        label: (N,) int8 labels the pipeline gave (its ``classifier_mode``).
         contact_range_err_m, contact_bearing_err_rad: (M,) estimated minus true
             range [m] and bearing [rad] of the contact points whose pixel has a
             ground-truth depth (empty without depth).
@@ -127,9 +141,10 @@ class ScoredPair:
     prev_stamp_ns: int
     baseline_m: float
     n_matches: int
-    discrepancy_mm: np.ndarray
+    score_mm: np.ndarray
     zone: np.ndarray
     truth: np.ndarray
+    label: np.ndarray
     contact_range_err_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_bearing_err_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_true_range_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -267,9 +282,9 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
                 depth.shape != truth_image.shape else contact_errors(
                     pipe.camera(depth.shape[1], depth.shape[0]), res.contacts, depth)
             pairs.append(ScoredPair(str(bag), res.stamp_ns, res.prev_stamp_ns, res.baseline_m,
-                                    res.n_matches, feats.discrepancy_mm[known],
+                                    res.n_matches, feats.score_mm[known],
                                     feats.zone[known], truth[known] == TRUTH_OBSTACLE,
-                                    *errors))
+                                    feats.label[known], *errors))
     frames = dict(images_read=stats.images_read, frames_to_pipeline=stats.frames_yielded,
                   pairs_processed=processed, pairs_scored=len(pairs),
                   pairs_without_labels=without_labels,
@@ -278,18 +293,22 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     return pairs, frames, stage_ms
 
 
-def pooled(pairs: Sequence[ScoredPair]) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Concatenate the pairs' (discrepancy_mm, zone, truth)."""
+def pooled(pairs: Sequence[ScoredPair]) -> Tuple[np.ndarray, ...]:
+    """Concatenate the pairs' (score_mm, zone, truth, label)."""
     if not pairs:
-        return np.zeros(0), np.zeros(0, np.int8), np.zeros(0, bool)
-    return (np.concatenate([p.discrepancy_mm for p in pairs]),
-            np.concatenate([p.zone for p in pairs]),
-            np.concatenate([p.truth for p in pairs]))
+        return np.zeros(0), np.zeros(0, np.int8), np.zeros(0, bool), np.zeros(0, np.int8)
+    return tuple(np.concatenate([getattr(p, k) for p in pairs])
+                 for k in ('score_mm', 'zone', 'truth', 'label'))
 
 
 def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
                    single_beta_mm: float) -> Dict[str, np.ndarray]:
-    """Labels of the ``single``, ``zoned`` and ``refined`` variants (module docstring)."""
+    """Labels of the ``single``, ``zoned`` and ``refined`` variants (module docstring).
+
+    Args:
+        d: (N,) scores [mm]; zone: (N,) zones; cfg: betas and refinement band.
+        single_beta_mm: beta of the ``single`` variant [mm].
+    """
     single = cfg.replace(beta_zone0_mm=single_beta_mm, beta_zone1_mm=single_beta_mm,
                          beta_zone2_mm=single_beta_mm)
     return {'single': classify(d, zone, single, refine=False),
@@ -297,10 +316,16 @@ def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
             'refined': classify(d, zone, cfg, refine=True)}
 
 
-def summarize(d, zone, truth, cfg: Config, single_beta_mm: float) -> Tuple[Dict, Dict]:
-    """Return (:func:`metrics.summary`, Table 1 row) of one feature set."""
-    s = metrics.summary(metrics.roc_scores(d, zone), zone, truth,
-                        variant_labels(d, zone, cfg, single_beta_mm))
+def summarize(d, zone, truth, label, cfg: Config, single_beta_mm: float) -> Tuple[Dict, Dict]:
+    """Return (:func:`metrics.summary`, Table 1 row) of one feature set.
+
+    ``label`` (the pipeline's labels, or None to leave the ``pipeline``
+    variant out) is scored next to the three variants of :func:`variant_labels`.
+    """
+    labels = variant_labels(d, zone, cfg, single_beta_mm)
+    if label is not None:
+        labels['pipeline'] = label
+    s = metrics.summary(metrics.roc_scores(d, zone), zone, truth, labels)
     return s, metrics.table1_row(s['all'])
 
 
@@ -368,15 +393,15 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
             s, row = summarize(*pooled(pairs), cfg, single)
             per_bag[str(bag)] = dict(summary=s, table=row)
         all_pairs += pairs
-    d, zone, truth = pooled(all_pairs)
+    d, zone, truth, label = pooled(all_pairs)
     if not len(d):
         raise EvalError('no feature could be scored: ' + '; '.join(
             f"{b}: {f['pairs_processed']} pairs, {f['pairs_without_labels']} without labels"
             for b, f in frames.items()))
-    overall, table = summarize(d, zone, truth, cfg, single)
+    overall, table = summarize(d, zone, truth, label, cfg, single)
     pair_rows = []
     for p in all_pairs:
-        s, row = summarize(p.discrepancy_mm, p.zone, p.truth, cfg, single)
+        s, row = summarize(p.score_mm, p.zone, p.truth, p.label, cfg, single)
         pair_rows.append(dict(bag=p.bag, stamp_ns=p.stamp_ns, prev_stamp_ns=p.prev_stamp_ns,
                               baseline_m=p.baseline_m, n_matches=p.n_matches, summary=s,
                               table=row))
@@ -437,7 +462,7 @@ def plot_roc(rocs: Dict[str, metrics.Roc], overall: Dict, path) -> None:
         if np.isfinite(r.auc):
             ax.plot(r.fpr, r.tpr, lw=2 if name == 'all' else 1,
                     label=f'{name} AUC={r.auc:.4f} ({r.n_pos}+/{r.n_neg}-)')
-    for variant, marker in zip(VARIANTS, 'osD'):
+    for variant, marker in zip(VARIANTS, 'osD*'):
         c = overall['all'][variant]
         if c['fallout'] is not None and c['recall'] is not None:
             ax.plot(c['fallout'], c['recall'], marker, ms=7, mfc='none', label=variant)
@@ -455,7 +480,7 @@ def plot_pair_rocs(pairs: Sequence[ScoredPair], path) -> None:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5))
     for p in pairs:
-        r = metrics.roc(metrics.roc_scores(p.discrepancy_mm, p.zone), p.truth)
+        r = metrics.roc(metrics.roc_scores(p.score_mm, p.zone), p.truth)
         if np.isfinite(r.auc):
             ax.plot(r.fpr, r.tpr, lw=0.6, alpha=0.6)
     ax.set(xlabel='fall-out', ylabel='recall', xlim=(0, 1), ylim=(0, 1.01),
@@ -580,6 +605,9 @@ def add_parser(subparsers) -> None:
     _common_args(p)
     p.add_argument('--out', metavar='DIR', default=os.path.join('out', 'eval'),
                    help='output directory (default: %(default)s)')
+    p.add_argument('--modes', metavar='M,M',
+                   help=f"classifier modes to compare side by side ({','.join(CLASSIFIER_MODES)}"
+                   '), each into OUT/<mode>/ (default: the configured mode only)')
     p.set_defaults(func=run_eval)
     p = subparsers.add_parser('train', help='train per-zone betas and the refinement band '
                               '(Section 6.2) into a parameter overlay')
@@ -607,13 +635,30 @@ def _setup(args) -> Tuple[Config, Topics, List[str]]:
 
 def run_eval(args) -> int:
     """Run ``ipt_nav eval``; return the exit code (2 on bad input)."""
+    results = {}
     try:
         cfg, topics, files = _setup(args)
-        result = evaluate(args.bags, cfg, args.out, args.single_beta, topics,
-                          args.labels_topic, args.max_frames, files, args.margin_px)
+        modes = args.modes.split(',') if args.modes else [cfg.classifier_mode]
+        for mode in modes:
+            out = os.path.join(args.out, mode) if args.modes else args.out
+            results[mode] = evaluate(args.bags, cfg.replace(classifier_mode=mode), out,
+                                     args.single_beta, topics, args.labels_topic,
+                                     args.max_frames, files, args.margin_px)
     except (BagError, ConfigError, EvalError, OSError) as exc:
         print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
+    for mode, result in results.items():
+        print(f"classifier_mode {mode}:")
+        _print_result(result)
+    if len(results) > 1:
+        print('modes side by side (all features; R/FO/FP/N of the pipeline\'s own labels):')
+        print(_mode_lines(results))
+    print(f'results in {args.out}/ (eval.json, table.txt, pairs.txt, roc.png, '
+          'roc_pairs.png, histograms.png' + (' per mode)' if args.modes else ')'))
+    return 0
+
+
+def _print_result(result: Dict) -> None:
     print(bag_tables(result))
     print(f"mean AUC over {len(result['pairs'])} pairs: {result['mean_pair_auc']:.4f}"
           if result['mean_pair_auc'] is not None else 'no pair AUC defined')
@@ -628,9 +673,20 @@ def run_eval(args) -> int:
                   f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
                   f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
                   f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
-    print(f'results in {args.out}/ (eval.json, table.txt, pairs.txt, roc.png, '
-          'roc_pairs.png, histograms.png)')
-    return 0
+
+
+def _mode_lines(results: Dict[str, Dict]) -> str:
+    cols = ('N', 'AUC', 'Recall', 'FallOut', 'FP/N', 'Recall_ref', 'FallOut_ref')
+    lines = [f"{'mode':<10}" + ''.join(f'{c:>12}' for c in cols)]
+    for mode, result in results.items():
+        part = result['overall']['all']
+        own = part['pipeline']
+        values = (part['n'], part['auc'], own['recall'], own['fallout'], own['fp_per_n'],
+                  part['refined']['recall'], part['refined']['fallout'])
+        lines.append(f'{mode:<10}' + ''.join(
+            f"{'-':>12}" if v is None else f'{v:>12d}' if isinstance(v, int) else f'{v:>12.4f}'
+            for v in values))
+    return '\n'.join(lines)
 
 
 def _zone_lines(overall: Dict) -> str:
@@ -662,7 +718,7 @@ def run_train(args) -> int:
         for bag in args.bags:
             pairs += score_bag(bag, cfg, topics, args.labels_topic, args.max_frames,
                                args.margin_px)[0]
-        d, zone, truth = pooled(pairs)
+        d, zone, truth, _ = pooled(pairs)
         if not len(d):
             raise EvalError('no feature could be scored in the training bags')
         trained = train(d, zone, truth, cfg, args.delta, zones, args.band_percentile,
@@ -686,8 +742,8 @@ def run_train(args) -> int:
                   f'{opt.high_mm:.2f}) mm), FP {opt.fp}, FN {opt.fn}, cost {opt.cost:g}')
     print(f"refinement band {trained.overlay['refine_low_mm']:.2f}-"
           f"{trained.overlay['refine_high_mm']:.2f} mm")
-    rows = {'before': summarize(d, zone, truth, cfg, single)[1],
-            'after': summarize(d, zone, truth, new_cfg, single)[1]}
+    rows = {'before': summarize(d, zone, truth, None, cfg, single)[1],
+            'after': summarize(d, zone, truth, None, new_cfg, single)[1]}
     print('on the training bags (score other bags with ipt_nav eval --params):')
     print(metrics.format_table(rows))
     print(f'wrote {args.out}')

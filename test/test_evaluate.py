@@ -109,6 +109,8 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
         c = overall['all'][v]
         assert c['tp'] + c['fp'] + c['tn'] + c['fn'] + c['unclassified'] == n
     assert overall['all']['single']['unclassified'] == 0
+    # Paper mode with refinement: the pipeline's labels are the refined ones.
+    assert overall['all']['pipeline'] == overall['all']['refined']
     assert 0.5 < overall['all']['auc'] <= 1.0
     assert set(result['overall_table']) == {'N', 'FP/N', 'AUC', 'FallOut', 'Recall',
                                             'FPAF/N', 'FallOut_ref', 'Recall_ref', 'Uncl/N'}
@@ -139,6 +141,19 @@ def test_eval_skips_unlabelled_pairs_and_reports_missing_topic(bags, tmp_path, c
     assert run(['eval', str(tmp_path / 'c'), '--labels-topic', '/nope', '--out',
                 str(tmp_path / 'x')]) == 2
     assert '/nope' in capsys.readouterr().err
+
+
+def test_eval_modes_side_by_side(bags, tmp_path, capsys):
+    out = tmp_path / 'modes'
+    assert run(['eval', bags['b'], '--modes', 'paper,signed', '--max-frames', '3',
+                '--out', str(out)]) == 0
+    text = capsys.readouterr().out
+    assert 'modes side by side' in text and 'signed' in text.splitlines()[-2]
+    paper = json.loads((out / 'paper' / 'eval.json').read_text())
+    signed = json.loads((out / 'signed' / 'eval.json').read_text())
+    assert signed['classifier']['classifier_mode'] == 'signed'
+    assert paper['overall']['all']['n'] == signed['overall']['all']['n']
+    assert run(['eval', bags['b'], '--modes', 'best', '--out', str(out)]) == 2
 
 
 def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
