@@ -44,7 +44,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.logging import get_logger
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
@@ -621,18 +621,26 @@ def main(args: Optional[List[str]] = None) -> int:
     """Run ``ipt_nav_node`` until SIGINT or SIGTERM, then send a final zero command.
 
     rclpy's own signal handlers are not installed: they shut the context down
-    before a last message could be published. SIGTERM is mapped to
-    KeyboardInterrupt like SIGINT; the steady command timer keeps the executor
-    waking, so the signal is seen within one command period.
+    before a last message could be published. Nor do the signals raise
+    KeyboardInterrupt, which could surface inside rclpy's C++ calls as another
+    exception: they only set a flag, which the spin loop checks at least once
+    per command period (the steady command timer keeps the executor waking).
+
+    Returns:
+        0 after a signal, 2 when the parameters are invalid.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    signalled: List[int] = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, _frame: signalled.append(number))
     node = None
     code = 0
     try:
         node = IptNavNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not signalled:
+            executor.spin_once(timeout_sec=1.0 / node.config.cmd_rate_hz)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterException, ConfigError) as exc:

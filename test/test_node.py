@@ -1,0 +1,245 @@
+"""ipt_nav_node in this process: parameters from the schema, validated changes, threading.
+
+The end-to-end behaviour over DDS between processes is in test_node_e2e.py.
+"""
+
+import math
+import os
+import signal
+import threading
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from geometry_msgs.msg import TwistStamped
+from rcl_interfaces.msg import ParameterType
+from rclpy.context import Context
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+from nav_msgs.msg import Odometry
+
+from ipt_nav import config
+from ipt_nav.config import ConfigError
+from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
+from ipt_nav.node import (DEFAULTS, IptNavNode, LatestOnly, main, scan_fields,
+                          watchdog_reason)
+from ros_helpers import NS, Probe, unique_domain_id
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+YAML = os.path.join(ROOT, 'config', 'ipt_nav.yaml')
+PARAMS_FILE = ['--ros-args', '--params-file', YAML]
+
+
+@pytest.fixture(scope='module')
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=unique_domain_id(1))
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def node(context):
+    n = IptNavNode(context=context, cli_args=PARAMS_FILE)
+    yield n
+    n.destroy_node()
+
+
+def test_every_key_of_the_params_file_is_declared_and_in_range(node):
+    params = config.params_from_yaml(yaml.safe_load(open(YAML)))
+    assert set(params) == {f.name for f in config.fields()}
+    for name, value in params.items():
+        assert node.has_parameter(name), name
+        declared = node.get_parameter(name).value
+        assert (list(declared) if isinstance(value, list) else declared) == value, name
+        descriptor = node.describe_parameter(name)
+        for ranges in (descriptor.floating_point_range, descriptor.integer_range):
+            for r in ranges:
+                assert r.from_value <= value <= r.to_value, name
+    assert node.config == config.load_params_file(YAML)
+
+
+def test_descriptors_come_from_the_schema(node):
+    types = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+             float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+             tuple: ParameterType.PARAMETER_DOUBLE_ARRAY}
+    for f in config.fields():
+        meta = f.metadata
+        d = node.describe_parameter(f.name)
+        kind = type(getattr(DEFAULTS, f.name))
+        assert d.type == types[kind], f.name
+        assert d.description == meta['description'] and d.description.endswith(']')
+        assert d.read_only == meta['read_only'], f.name
+        if meta['low'] is not None and kind in (int, float):
+            r = (d.floating_point_range or d.integer_range)[0]
+            assert (r.from_value, r.to_value) == (meta['low'], meta['high']), f.name
+        elif meta['low'] is not None:
+            assert f"[{meta['low']}, {meta['high']}]" in d.additional_constraints
+        for choice in meta['choices']:
+            assert choice in d.additional_constraints, f.name
+    assert node.describe_parameter('cmd_rate_hz').read_only
+    assert not node.describe_parameter('roi_radius_m').read_only
+
+
+def test_set_parameters_are_validated_as_a_whole_then_applied(node):
+    # Cross-field rule: edge_low <= edge_high (50 by default).
+    result = node.set_parameters([Parameter('edge_low', value=60.0)])[0]
+    assert not result.successful and 'edge_low must not exceed edge_high' in result.reason
+    assert node.get_parameter('edge_low').value == 40.0 and node.config.edge_low == 40.0
+    result = node.set_parameters_atomically([Parameter('edge_low', value=60.0),
+                                             Parameter('edge_high', value=70.0)])
+    assert result.successful, result.reason
+    assert (node.config.edge_low, node.config.edge_high) == (60.0, 70.0)
+    # Choices, ranges, types and read-only flags are enforced too.
+    for name, value, words in (('detector', 'surf', 'not one of sift, orb, klt'),
+                               ('roi_radius_m', 100.0, ''),
+                               ('roi_radius_m', 'far', ''),
+                               ('cmd_rate_hz', 20.0, 'read-only'),
+                               ('window_width_px', 10, 'must be odd')):
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and words in result.reason, (name, value, result.reason)
+    assert node.config.roi_radius_m == 1.5 and node.config.detector == 'sift'
+
+
+def _image(stamp_ns: int, value: int = 0) -> Image:
+    fields = array_to_image_fields(
+        np.random.default_rng(value).integers(0, 256, (96, 128), dtype=np.uint8), 'mono8')
+    msg = Image(height=fields.height, width=fields.width, encoding=fields.encoding,
+                step=fields.step, data=fields.data)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp_fields(stamp_ns)
+    return msg
+
+
+def _odometry(stamp_ns: int, x_m: float) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp_fields(stamp_ns)
+    msg.pose.pose.position.x = x_m
+    msg.pose.pose.orientation.w = 1.0
+    return msg
+
+
+def test_accepted_parameters_reach_the_running_pipeline(node, context):
+    assert node.set_parameters([Parameter('detector', value='orb')])[0].successful
+    probe = Probe(context=context, debug=False)
+    probe._executor.add_node(node)
+    try:
+        images = probe.publishers_by_topic['/camera/image_raw']
+        assert probe.spin_until(lambda: images.get_subscription_count() > 0, 5.0)
+        probe.publishers_by_topic['/odom'].publish(_odometry(NS, 0.0))
+        assert probe.spin_until(lambda: node._odometry.latest_stamp_ns == NS, 5.0)
+        images.publish(_image(NS))
+        assert probe.spin_until(lambda: node._pipe.cfg.detector == 'orb', 5.0)
+    finally:
+        probe._executor.remove_node(node)
+        probe.destroy_node()
+
+
+def test_slow_processing_neither_delays_the_commands_nor_queues_frames(node, context):
+    calls = []
+    real_process = node._pipe.process
+
+    def slow_process(frame):
+        calls.append(time.monotonic())
+        time.sleep(0.6)
+        return real_process(frame)
+    node._pipe.process = slow_process
+    probe = Probe(context=context, debug=False)
+    probe._executor.add_node(node)
+    try:
+        images = probe.publishers_by_topic['/camera/image_raw']
+        odom = probe.publishers_by_topic['/odom']
+        assert probe.spin_until(lambda: images.get_subscription_count() > 0, 5.0)
+        start = time.monotonic()
+        for k in range(10):                         # 20 Hz for half a second
+            stamp = NS + k * NS // 20
+            odom.publish(_odometry(stamp, 0.01 * k))
+            images.publish(_image(stamp, k))
+            probe.spin_for(0.05)
+        probe.spin_for(0.5)
+        window = [t for t, _ in probe.received['cmd_vel'] if t > start]
+        # 10 Hz commands throughout, although each frame takes 0.6 s.
+        assert len(window) >= 8 and np.max(np.diff(window)) < 0.35
+        probe.spin_until(lambda: node._inbox.dropped + len(calls) >= 10, 3.0)
+        assert len(calls) <= 3 and node._inbox.dropped >= 7
+    finally:
+        probe._executor.remove_node(node)
+        probe.destroy_node()
+
+
+def test_twist_stamped_output_in_the_base_frame(context):
+    node = IptNavNode(context=context, cli_args=PARAMS_FILE + [
+        '-p', 'use_twist_stamped:=true', '-p', 'base_frame_id:=base_footprint'])
+    probe = Probe(context=context, debug=False, cmd_type=TwistStamped)
+    probe._executor.add_node(node)
+    try:
+        assert probe.spin_until(lambda: len(probe.received['cmd_vel']) >= 2, 5.0)
+        msg = probe.last('cmd_vel')
+        assert msg.header.frame_id == 'base_footprint'
+        assert msg.twist.linear.x == 0.0 and msg.twist.angular.z == 0.0  # no input yet
+    finally:
+        probe._executor.remove_node(node)
+        probe.destroy_node()
+        node.destroy_node()
+
+
+def test_a_params_file_error_names_the_key(context, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    roi_radius_m: 2\n')
+    with pytest.raises(InvalidParameterTypeException, match='roi_radius_m'):
+        IptNavNode(context=context, cli_args=['--ros-args', '--params-file', str(bad)])
+    bad.write_text('/**:\n  ros__parameters:\n    refine_low_mm: 90.0\n')
+    with pytest.raises(ConfigError, match='refine_low_mm must not exceed refine_high_mm'):
+        IptNavNode(context=context, cli_args=['--ros-args', '--params-file', str(bad)])
+
+
+def test_main_returns_2_on_bad_parameters(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    detector: surf\n')
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        assert main(['ipt_nav_node', '--ros-args', '--params-file', str(bad)]) == 2
+    finally:
+        for s, h in handlers.items():
+            signal.signal(s, h)
+
+
+def test_latest_only_keeps_the_newest_and_counts_drops():
+    box = LatestOnly()
+    for item in range(3):
+        box.put(item)
+    assert box.get() == 2 and box.dropped == 2
+    got = []
+    reader = threading.Thread(target=lambda: got.append(box.get()))
+    reader.start()
+    box.put('x')
+    reader.join(2.0)
+    assert got == ['x']
+    box.put('y')
+    box.close()
+    assert box.get() is None
+
+
+def test_watchdog_reason_names_the_stale_input():
+    assert watchdog_reason(0.1, 0.2, 1.0, '/img', '/odom') is None
+    assert watchdog_reason(None, 0.2, 1.0, '/img', '/odom') == 'no image received yet on /img'
+    assert 'odometry on /odom is 1.50 s old' in watchdog_reason(0.1, 1.5, 1.0, '/img', '/odom')
+    assert 'image on /img is 2.00 s old' in watchdog_reason(2.0, 1.5, 1.0, '/img', '/odom')
+
+
+def test_scan_fields_follow_rep117():
+    edges = np.linspace(-math.pi / 2, math.pi / 2, 5)
+    occ = SimpleNamespace(  # the Occupancy fields scan_fields reads
+        sector_edges_rad=edges, counts=np.array([0, 3, 0, 0]),
+        laser_ranges=lambda: np.array([np.nan, 0.8, np.inf, np.nan], np.float32))
+    f = scan_fields(occ, 1.5)
+    assert f['angle_min'] == -math.pi / 2 and f['angle_max'] == math.pi / 2
+    assert f['angle_increment'] == pytest.approx(math.pi / 3)
+    ranges = np.array(f['ranges'])
+    assert np.isnan(ranges[0]) and ranges[1] == pytest.approx(0.8) and np.isposinf(ranges[2])
+    assert np.isnan(ranges[3])
+    assert list(f['intensities']) == [0.0, 3.0, 0.0, 0.0]
+    assert f['range_max'] == 1.5 and 0.0 < f['range_min'] < 0.8
