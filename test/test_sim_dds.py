@@ -36,4 +36,5 @@ def test_node_drives_the_simulated_robot(ros_env, tmp_path):
     saved = json.loads((tmp_path / 'report.json').read_text())
     assert {'collisions', 'distance_m', 'stopped_s', 'duration_s'} <= set(saved)
     assert (tmp_path / 'trajectory.png').exists()
+    assert report['debug_images'] > 0 and (tmp_path / 'frames.png').exists()
     assert 'CameraInfo' in (tmp_path / 'node.log').read_text()

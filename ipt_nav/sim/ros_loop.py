@@ -82,8 +82,9 @@ def odometry_msg(pose, twist, stamp_ns: int) -> Odometry:
 class SimNode(Node):
     """Publishers of the simulated sensors and the /cmd_vel subscriber."""
 
-    def __init__(self, debug_topic: str):
+    def __init__(self, debug_topic: str, debug_every: int):
         super().__init__('ipt_nav_sim')
+        self.debug_every, self.n_debug = max(1, debug_every), 0
         qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
         topics = Topics()
         self.image = self.create_publisher(Image, topics.image, qos)
@@ -103,8 +104,11 @@ class SimNode(Node):
             self.n_commands += 1
 
     def _on_debug(self, msg: Image) -> None:
-        with self.lock:
-            self.debug.append(image_to_array(msg))
+        self.n_debug += 1
+        if (self.n_debug - 1) % self.debug_every == 0:
+            image = image_to_array(msg)
+            with self.lock:
+                self.debug.append(image)
 
     def publish_clock(self, stamp_ns: int) -> None:
         """Publish /clock."""
@@ -144,7 +148,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     log = RunLog(sim)
     node_proc = start_node(params_file, os.path.join(out_dir, 'node.log'))
     rclpy.init()
-    node = SimNode(f'/{NODE_NAME}/debug_image')
+    node = SimNode(f'/{NODE_NAME}/debug_image', debug_every)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
@@ -155,7 +159,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
             _loop(sim, camera, node, intr, log, duration_s, real_time_factor, world, cfg,
                   progress)
         with node.lock:
-            log.debug = node.debug[::max(1, debug_every)]
+            log.debug = list(node.debug)
             n_commands = node.n_commands
     finally:
         node_proc.terminate()
@@ -169,7 +173,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
         rclpy.try_shutdown()
     report = log.report(world, sim, cfg)
     report.update(mode='dds', commands_received=n_commands, node_exit_code=exit_code,
-                  real_time_factor=real_time_factor)
+                  real_time_factor=real_time_factor, debug_images=node.n_debug)
     write_outputs(out_dir, world, report, log)
     return report
 
