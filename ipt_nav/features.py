@@ -105,10 +105,12 @@ class FeatureExtractor:
                                           normType=self._norm, K=2)
         good = np.flatnonzero(dist[:, 0] < self.cfg.ratio_test * dist[:, 1])
         idx = np.column_stack((good, nearest[good, 0]))
-        # One match per newer-frame keypoint: the closest one.
-        order = np.argsort(dist[good, 0], kind='stable')
-        _, first = np.unique(idx[order, 1], return_index=True)
-        idx = idx[np.sort(order[first])]
+        # One match per keypoint position in either frame (SIFT gives several
+        # orientations at one position): the closest one.
+        idx = idx[np.argsort(dist[good, 0], kind='stable')]
+        for frame, column in ((cur, 1), (prev, 0)):
+            _, first = np.unique(frame.uv[idx[:, column]], axis=0, return_index=True)
+            idx = idx[np.sort(first)]
         return prev.uv[idx[:, 0]].astype(np.float64), cur.uv[idx[:, 1]].astype(np.float64)
 
     def _track(self, prev: FrameFeatures, cur: FrameFeatures):

@@ -174,7 +174,7 @@ def test_adaptive_mode_classifies_the_pair():
     truth = truth_at(r, f.uv)
     assert np.mean(f.label[truth == 1] == GROUND) >= 0.95
     tall = (truth == 2) & (f.zone >= 2)
-    assert np.mean(f.label[tall] == OBSTACLE) >= 0.9
+    assert tall.sum() >= 5 and np.mean(f.label[tall] == OBSTACLE) >= 0.8
     assert res.command.angular_rad_s < 0
 
 

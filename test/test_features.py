@@ -1,0 +1,52 @@
+"""Detection, matching and the fundamental-matrix filter (Section 3.3)."""
+
+import numpy as np
+import pytest
+
+from ipt_nav.config import Config
+from ipt_nav.features import FeatureExtractor, epipolar_filter, sampson_distance
+from ipt_nav.synth import Box, Scene, paper_camera, render
+
+CFG = Config()
+SCENE = Scene(boxes=(Box(1.4, 0.2, 0.3, 0.4, 0.4, 0.6, texture_seed=4),), floor_seed=3)
+
+
+def pair_images(dx=0.04):
+    cam = paper_camera()
+    return render(cam, (0.0, 0.0, 0.0), SCENE).gray, render(cam, (dx, 0.0, 0.02), SCENE).gray
+
+
+@pytest.mark.parametrize('detector', ['sift', 'orb', 'klt'])
+def test_matches_survive_the_epipolar_filter_and_are_unique(detector):
+    ext = FeatureExtractor(CFG.replace(detector=detector))
+    a, b = pair_images()
+    m = ext.match(ext.detect(a), ext.detect(b))
+    assert len(m.uv_cur) >= 50 and m.F is not None
+    assert 0.5 < m.inlier_ratio <= 1.0
+    assert len(np.unique(m.uv_cur, axis=0)) == len(m.uv_cur)
+    assert np.all(sampson_distance(m.F, m.uv_prev, m.uv_cur) < CFG.ransac_threshold_px)
+
+
+def test_refinement_re_estimates_f_and_drops_injected_outliers():
+    ext = FeatureExtractor(CFG)
+    a, b = pair_images()
+    uv1, uv2 = ext.correspond(ext.detect(a), ext.detect(b))
+    rng = np.random.default_rng(1)
+    bad = rng.uniform([0, 0], [256, 192], (20, 2))
+    m = epipolar_filter(np.vstack((uv1, bad)), np.vstack((uv2, bad[::-1])), CFG)
+    assert m.refinements >= 1
+    kept = {tuple(p) for p in np.round(m.uv_prev, 6)}
+    assert sum(tuple(p) in kept for p in np.round(bad, 6)) <= 1
+    none = epipolar_filter(uv1[:5], uv2[:5], CFG)
+    assert len(none.uv_cur) == 0 and none.F is None
+
+
+def test_dim_frames_are_detected_again_after_contrast_equalisation():
+    a, _ = pair_images()
+    dim = (a * 0.15 + 10).astype(np.uint8)
+    plain = FeatureExtractor(CFG.replace(contrast_clip_limit=0.0)).detect(dim)
+    equalised = FeatureExtractor(CFG).detect(dim)
+    assert len(plain.uv) < CFG.min_keypoints <= len(equalised.uv)
+    # A normal frame is left as it is.
+    normal = FeatureExtractor(CFG).detect(a)
+    assert normal.gray is a
