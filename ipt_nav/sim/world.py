@@ -21,6 +21,18 @@ Example (every key except ``size_m`` has a default)::
     flat_items:
       - {type: sheet, pos: [1.0, -0.4], size: [0.21, 0.297], yaw_deg: 10}
     robot: {start: [-2.0, 0.0, 0.0]}
+
+Keys: ``name``, ``description``, ``size_m`` [x, y] (required), ``floor`` and
+``walls`` (a surface; ``walls: false`` for none, ``height_m``), ``ambient``
+[0, 1], ``lights`` (``pos``, ``dir``, ``diffuse``, ``specular``, ``shadows``,
+``directional``), ``obstacles`` (``type`` box: ``pos``, ``size`` [x, y, z],
+``yaw_deg``; cylinder: ``pos``, ``radius``, ``height``; wall: ``from``, ``to``,
+``thickness``, ``height``; irregular: ``pos``, ``radius``, ``height``,
+``seed`` of the shape), ``flat_items`` (``type`` sheet or mat: ``pos``,
+``size`` [x, y], ``yaw_deg``) and ``robot.start`` [x, y, yaw_deg]. Every
+obstacle and flat item also takes the surface keys ``texture`` (one of
+TEXTURES), ``color`` [r, g, b], ``scale_m`` (texture tile side), ``reflectance``,
+``specular``, ``shininess`` and ``seed``. Unknown keys are errors.
 """
 
 import math
@@ -320,7 +332,8 @@ def _item(data: Any, where: str, kinds: Sequence[str], flat: bool) -> Item:
                                 None if default_size is None else default_size[:2], 0.0005,
                                 50.0),
                   yaw_rad=math.radians(r.number('yaw_deg', 0.0)),
-                  surface=_surface(r, 'plain' if kind == 'sheet' else 'tiles', color))
+                  surface=_surface(r, {'sheet': 'plain', 'mat': 'tiles'}.get(kind, texture),
+                                   color))
         if flat:
             it = Item(kind, pos=it.pos, size=it.size + (default_size[2],), yaw_rad=it.yaw_rad,
                       surface=it.surface)
