@@ -22,12 +22,12 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 from nav_msgs.msg import Odometry
 
-from ipt_nav import config
+from ipt_nav import config, draw
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
 from ipt_nav.node import (DEFAULTS, IptNavNode, LatestOnly, main, scan_fields,
                           watchdog_reason)
-from ros_helpers import NS, Probe, unique_domain_id
+from ros_helpers import NS, Probe, diagnostic_values, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 YAML = os.path.join(ROOT, 'config', 'ipt_nav.yaml')
@@ -105,6 +105,11 @@ def test_set_parameters_are_validated_as_a_whole_then_applied(node):
     assert node.config.roi_radius_m == 1.5 and node.config.detector == 'sift'
 
 
+def diagnostics(probe):
+    msg = probe.last('diagnostics')
+    return diagnostic_values(msg) if msg is not None else {}
+
+
 def _image(stamp_ns: int, value: int = 0) -> Image:
     fields = array_to_image_fields(
         np.random.default_rng(value).integers(0, 256, (96, 128), dtype=np.uint8), 'mono8')
@@ -122,7 +127,9 @@ def _odometry(stamp_ns: int, x_m: float) -> Odometry:
     return msg
 
 
-def test_accepted_parameters_reach_the_running_pipeline(node, context):
+def test_accepted_parameters_reach_the_running_pipeline(node, context, monkeypatch):
+    renders = []
+    monkeypatch.setattr(draw, 'debug_image', lambda *a: renders.append(a))
     assert node.set_parameters([Parameter('detector', value='orb')])[0].successful
     probe = Probe(context=context, debug=False)
     probe._executor.add_node(node)
@@ -132,7 +139,11 @@ def test_accepted_parameters_reach_the_running_pipeline(node, context):
         probe.publishers_by_topic['/odom'].publish(_odometry(NS, 0.0))
         assert probe.spin_until(lambda: node._odometry.latest_stamp_ns == NS, 5.0)
         images.publish(_image(NS))
-        assert probe.spin_until(lambda: node._pipe.cfg.detector == 'orb', 5.0)
+        assert probe.spin_until(lambda: node._counts['images'] == 1
+                                and node._inbox._item is None, 5.0)
+        assert node._pipe.cfg.detector == 'orb'
+        assert probe.spin_until(lambda: diagnostics(probe).get('status') == 'first_frame', 3.0)
+        assert renders == [], 'no debug image without a subscriber'
     finally:
         probe._executor.remove_node(node)
         probe.destroy_node()

@@ -236,6 +236,8 @@ def test_obstacle_ahead_left_turns_right_with_scan_and_debug_image(node, probe, 
     diag = [d for d in probe.since('diagnostics', start)
             if d.status and d.status[0].name == DIAGNOSTIC_NAME]
     assert diag
+    # use_sim_time: the node's clock is the played /clock.
+    assert T0_NS <= _stamp_ns(diag[-1].header) <= node.timeline_ns
     values = diagnostic_values(diag[-1])
     assert values['intrinsics_source'] == 'camera_info'
     assert float(values['image_rate_hz']) > 0.0 and int(values['pairs']) >= 1
