@@ -15,6 +15,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.srv import SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, LaserScan
@@ -178,6 +180,21 @@ class Probe(Node):
             self.publishers_by_topic[topic].publish(msg)
             sent.append((topic, stamp_ns, time.monotonic()))
         return sent
+
+    def set_remote_parameters(self, node_name: str, timeout_s: float = 10.0,
+                              **values) -> list:
+        """Call ``/<node_name>/set_parameters`` over DDS; return the SetParametersResults."""
+        client = self.create_client(SetParameters, f'/{node_name}/set_parameters')
+        try:
+            assert client.wait_for_service(timeout_sec=timeout_s), 'no parameter service'
+            request = SetParameters.Request(parameters=[
+                Parameter(name, value=value).to_parameter_msg()
+                for name, value in values.items()])
+            future = client.call_async(request)
+            assert self.spin_until(future.done, timeout_s), 'set_parameters timed out'
+            return list(future.result().results)
+        finally:
+            self.destroy_client(client)
 
     def last(self, key: str):
         """The newest message received on ``key``, or None."""

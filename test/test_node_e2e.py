@@ -244,12 +244,27 @@ def test_obstacle_ahead_left_turns_right_with_scan_and_debug_image(node, probe, 
     assert values['process_ms_mean'] != 'n/a' or float(values['image_rate_hz']) == 0.0
 
 
+def test_run_time_parameter_changes_over_dds_are_validated(node, probe):
+    results = probe.set_remote_parameters('ipt_nav_node', edge_low=60.0)
+    assert not results[0].successful
+    assert 'edge_low must not exceed edge_high' in results[0].reason
+    results = probe.set_remote_parameters('ipt_nav_node', cmd_rate_hz=5.0)
+    assert not results[0].successful and 'read-only' in results[0].reason
+
+
 def test_blocked_view_gives_no_forward_motion(node, probe, bags):
-    sent = play(probe, node, bags['wall'])
-    probe.spin_for(0.5)
+    # A robot as wide as the ROI fits no gap once any sector holds a contact.
+    results = probe.set_remote_parameters('ipt_nav_node', robot_width_m=2.0 * ROI_M)
+    assert results[0].successful, results[0].reason
+    try:
+        sent = play(probe, node, bags['wall'])
+    finally:
+        default = Config().robot_width_m
+        assert probe.set_remote_parameters('ipt_nav_node', robot_width_m=default)[0].successful
     decided = moving_commands(probe, sent)
     assert decided and decided[-1].linear.x == 0.0, [(c.linear.x, c.angular.z)
                                                      for c in decided]
+    assert "parameters changed: robot_width_m=3.2" in node.log()
 
 
 def test_stale_inputs_give_zero_velocity_within_the_timeout(node, probe, bags):
