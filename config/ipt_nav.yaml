@@ -124,10 +124,14 @@
     steer_gain: 1.0
     # Yaw-rate limit [rad/s] range [0.0, 10.0]
     max_angular_rad_s: 0.5
+    # An obstacle this close ahead in the robot's corridor (from base_link) stops forward motion: the robot turns in place to its heading [m] range [0.0, 10.0]
+    stop_distance_m: 0.45
     # Yaw rate of the turn in place after a stop (blocked or featureless view); 0 stays stopped as in the paper [rad/s] range [0.0, 5.0]
     blocked_turn_rad_s: 0.3
     # Angle turned in place before driving on after a stop [rad] range [0.0, 6.283185307179586]
     blocked_turn_rad: 1.2
+    # Smallest turn in place towards a heading when an obstacle is close ahead [rad] range [0.0, 3.141592653589793]
+    min_turn_rad: 0.3
     # Straight forward speed before the first decision, to gain parallax [m/s] range [0.0, 5.0]
     startup_speed_m_s: 0.04
     # Zero velocity when the last image or odometry is older than this [s] range [0.05, 60.0]

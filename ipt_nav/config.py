@@ -192,11 +192,17 @@ class Config:
         'constant speed) [-]', 0.0, 1.0)
     steer_gain: float = param(1.0, 'Yaw rate per radian of steering angle [1/s]', 0.0, 50.0)
     max_angular_rad_s: float = param(0.5, 'Yaw-rate limit [rad/s]', 0.0, 10.0)
+    stop_distance_m: float = param(
+        0.45, 'An obstacle this close ahead in the robot\'s corridor (from base_link) '
+        'stops forward motion: the robot turns in place to its heading [m]', 0.0, 10.0)
     blocked_turn_rad_s: float = param(
         0.3, 'Yaw rate of the turn in place after a stop (blocked or featureless view); '
         "0 stays stopped as in the paper [rad/s]", 0.0, 5.0)
     blocked_turn_rad: float = param(
         1.2, 'Angle turned in place before driving on after a stop [rad]', 0.0, 2 * math.pi)
+    min_turn_rad: float = param(
+        0.3, 'Smallest turn in place towards a heading when an obstacle is close ahead [rad]',
+        0.0, math.pi)
     startup_speed_m_s: float = param(
         0.04, 'Straight forward speed before the first decision, to gain parallax [m/s]',
         0.0, 5.0)

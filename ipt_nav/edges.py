@@ -57,6 +57,11 @@ def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
 
     Non-maxima along the row are suppressed first, so edges are one pixel wide.
     """
+    return _hysteresis_components(strength, low, high)[0]
+
+
+def _hysteresis_components(strength: np.ndarray, low: float, high: float):
+    """Return the (H, W) bool edge map and the (H, W) int32 component labels (0: none)."""
     left = np.pad(strength[:, :-1], ((0, 0), (1, 0)))
     right = np.pad(strength[:, 1:], ((0, 0), (0, 1)))
     peak = (strength >= left) & (strength > right)
@@ -65,7 +70,8 @@ def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
     keep = np.zeros(n, bool)
     keep[np.unique(labels[weak & (strength >= high)])] = True
     keep[0] = False
-    return keep[labels]
+    edges = keep[labels]
+    return edges, np.where(edges, labels, 0)
 
 
 def edge_map(gray: np.ndarray, cfg: Config) -> np.ndarray:
@@ -106,13 +112,37 @@ def window_seeds(edges: np.ndarray, uv: np.ndarray, width_px: int, height_px: in
     return flat // w, flat % w
 
 
+def _successors(edges: np.ndarray, stop: np.ndarray, max_gap_px: int) -> np.ndarray:
+    """(H*W,) flat index of the pixel each edge pixel's trace steps to; itself at an end.
+
+    The step goes to the first edge pixel, in order of distance, among the
+    next ``max_gap_px + 1`` rows below, drifting at most one column per row.
+    Pixels in ``stop`` end their trace.
+    """
+    h, w = edges.shape
+    steps = np.array([(k, dc) for k in range(1, max_gap_px + 2)
+                      for dc in sorted(range(-k, k + 1), key=abs)])
+    nxt = np.arange(h * w)
+    ey, ex = np.nonzero(edges & ~stop)
+    rows, cols = ey[:, None] + steps[:, 0], ex[:, None] + steps[:, 1]
+    valid = (rows < h) & (cols >= 0) & (cols < w)
+    hit = np.zeros(rows.shape, bool)
+    hit[valid] = edges[rows[valid], cols[valid]]
+    first = hit.argmax(axis=1)
+    moves = hit[np.arange(len(ey)), first]
+    pick = np.arange(len(ey))[moves], first[moves]
+    nxt[ey[moves] * w + ex[moves]] = rows[pick] * w + cols[pick]
+    return nxt
+
+
 def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
                max_gap_px: int = 0):
-    """Follow edges downwards from seed pixels, all traces at once.
+    """Follow edges downwards from seed pixels to their ends.
 
     A trace steps to the nearest edge pixel in the next ``max_gap_px + 1`` rows
     below it, drifting at most one column per row (straight down first), and
-    ends at its last edge pixel or on entering ``stop``.
+    ends at its last edge pixel or on entering ``stop``. Every pixel's end is
+    found at once by pointer doubling over the successor map.
 
     Args:
         edges, stop: (H, W) bool edge map and ground-feature mask.
@@ -123,33 +153,20 @@ def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.n
         visited: (H, W) bool pixels the traces passed through.
     """
     h, w = edges.shape
-    visited = np.zeros((h, w), bool)
-    rows, cols = rows.astype(np.int64), cols.astype(np.int64)
-    visited[rows, cols] = True
-    at_stop = stop[rows, cols]
-    ends = [rows[at_stop] * w + cols[at_stop]]
-    rows, cols = rows[~at_stop], cols[~at_stop]
-    steps = [(k, dc) for k in range(1, max_gap_px + 2) for dc in sorted(range(-k, k + 1), key=abs)]
-    while len(rows):
-        # Traces that met share their future: keep one per pixel.
-        flat = np.unique(rows * w + cols)
-        rows, cols = flat // w, flat % w
-        moved = np.zeros(len(rows), bool)
-        new_rows, new_cols = rows.copy(), cols.copy()
-        for k, dc in steps:
-            r, c = rows + k, cols + dc
-            ok = ~moved & (r < h) & (c >= 0) & (c < w)
-            ok[ok] = edges[r[ok], c[ok]]
-            new_rows[ok], new_cols[ok] = r[ok], c[ok]
-            moved |= ok
-        ends.append(rows[~moved] * w + cols[~moved])
-        rows, cols = new_rows[moved], new_cols[moved]
-        visited[rows, cols] = True
-        hit = stop[rows, cols]
-        ends.append(rows[hit] * w + cols[hit])
-        rows, cols = rows[~hit], cols[~hit]
-    flat = np.unique(np.concatenate(ends))
-    return np.column_stack((flat % w, flat // w)).astype(np.int32), visited
+    step = _successors(edges, stop, max_gap_px)
+    seeds = np.unique(rows.astype(np.int64) * w + cols.astype(np.int64))
+    visited = np.zeros(h * w, bool)
+    cur = seeds
+    while len(cur):
+        visited[cur] = True
+        moved = step[cur]
+        cur = np.unique(moved[moved != cur])
+    end = step.copy()
+    for _ in range(int(np.ceil(np.log2(h + 1))) + 1):
+        end = end[end]
+    flat = np.unique(end[seeds])
+    return (np.column_stack((flat % w, flat // w)).astype(np.int32),
+            visited.reshape(h, w))
 
 
 def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.ndarray,
@@ -159,12 +176,12 @@ def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.n
     Args:
         obstacle_uv, ground_uv: (N, 2) / (G, 2) pixels of obstacle and ground features.
     """
-    edges = edge_map(gray, cfg)
+    edges, labels = _hysteresis_components(
+        vertical_edge_strength(gray, cfg.edge_sigma_px), cfg.edge_low, cfg.edge_high)
     rows, cols = window_seeds(edges, obstacle_uv, cfg.window_width_px, cfg.window_height_px)
     stop = _disc_mask(edges.shape, np.asarray(ground_uv).reshape(-1, 2), cfg.ground_stop_radius_px)
     contact, visited = trace_down(edges, stop, rows, cols, cfg.trace_gap_px)
-    n, labels = cv2.connectedComponents(edges.astype(np.uint8), connectivity=8)
-    touched = np.zeros(n, bool)
+    touched = np.zeros(labels.max() + 1, bool)
     touched[labels[rows, cols]] = True
     touched[0] = False
     return Contours(edges, touched[labels], visited, contact)

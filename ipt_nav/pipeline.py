@@ -140,9 +140,11 @@ class Pipeline:
 
     Between pairs the last decision is held (before the first one the robot
     creeps straight ahead at ``startup_speed_m_s`` to gain parallax). After a
-    stop (blocked, or too few features to judge) it turns in place by
-    ``blocked_turn_rad`` towards the clearer side, then starts pairing again;
-    ``blocked_turn_rad_s = 0`` keeps the paper's plain stop. Contacts are
+    stop (blocked, or too few features to judge) the command turns in place
+    towards the clearer side until ``blocked_turn_rad`` is turned (then pairing
+    starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
+    keeps the paper's plain stop. Pairs are processed whenever the baseline
+    is reached, so replayed recordings are classified whatever was commanded. Contacts are
     remembered in the odometry frame for ``contact_memory_s`` and fill the
     sectors the camera does not see at the moment.
 
@@ -198,7 +200,9 @@ class Pipeline:
         return cam, observed
 
     def _held_command(self) -> Command:
-        """The last decision, or the start-up creep before any."""
+        """The turn in progress, the last decision, or the start-up creep before any."""
+        if self._turn is not None:
+            return Command(0.0, self._turn.direction * self._cfg.blocked_turn_rad_s, False)
         if self._last_command is not None:
             return self._last_command
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
@@ -218,9 +222,7 @@ class Pipeline:
         ctx = _Context(gray, stamp_ns, tuple(float(p) for p in frame.pose), cam, observed,
                        {'conversion': _ms(t0)})
         if self._turn is not None:
-            turning = self._turning(ctx)
-            if turning is not None:
-                return turning
+            self._advance_turn(ctx.pose[2])
         return self._pairing(ctx)
 
     def _result(self, ctx: '_Context', status: str, reason: str, command: Command, **kw):
@@ -234,32 +236,38 @@ class Pipeline:
         self._ref = _Keyframe(ctx.stamp_ns, ctx.pose, feats)
         return feats
 
-    def _turning(self, ctx: '_Context') -> Optional[FrameResult]:
-        """Continue a turn in place; None once it is complete."""
+    def _advance_turn(self, yaw_rad: float) -> None:
+        """Add the yaw turned since the last frame; once complete, pair afresh and creep."""
         turn = self._turn
-        turned = turn.turned_rad + abs(_wrap(ctx.pose[2] - turn.last_yaw_rad))
-        if turned >= self._cfg.blocked_turn_rad:
-            self._turn = None
-            self._ref = None
-            self._last_command = None
-            return None
-        self._turn = _Turn(turn.direction, turned, ctx.pose[2], turn.reason)
-        cmd = Command(0.0, turn.direction * self._cfg.blocked_turn_rad_s, False)
-        return self._result(ctx, TURNING, f'{turn.reason}: turning '
-                            f'{np.degrees(self._cfg.blocked_turn_rad - turned):.0f} deg more '
-                            f'to the {"left" if turn.direction > 0 else "right"}', cmd)
+        turned = turn.turned_rad + abs(_wrap(yaw_rad - turn.last_yaw_rad))
+        if turned < turn.target_rad:
+            self._turn = _Turn(turn.direction, turned, yaw_rad, turn.reason, turn.target_rad)
+            return
+        self._turn = None
+        self._ref = None
+        self._last_command = None
+
+    def _waiting(self, ctx: '_Context', status: str, reason: str, **kw) -> FrameResult:
+        """A frame that closes no pair: hold the command, or go on turning."""
+        turn = self._turn
+        if turn is not None:
+            status = TURNING
+            reason = (f'{turn.reason}; turning {np.degrees(turn.target_rad - turn.turned_rad):.0f}'
+                      f' deg more to the {"left" if turn.direction > 0 else "right"}')
+        return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _stop(self, ctx: '_Context', occ: Optional[Occupancy], reason: str) -> Command:
-        """Stop; start a turn in place towards the clearer side when enabled."""
+        """Stop; turn in place towards the clearer side when enabled (one turn at a time)."""
         self._last_command = STOP
-        if self._cfg.blocked_turn_rad_s > 0 and self._cfg.blocked_turn_rad > 0:
+        if self._turn is None and self._cfg.blocked_turn_rad_s > 0 and \
+                self._cfg.blocked_turn_rad > 0:
             direction = 1.0
             if occ is not None:
                 clear = np.where(occ.observed, np.minimum(occ.nearest_m, occ.roi_radius_m), 0.0)
                 left = occ.sector_centres_rad > 0
                 direction = 1.0 if clear[left].sum() >= clear[~left].sum() else -1.0
-            self._turn = _Turn(direction, 0.0, ctx.pose[2], reason)
-        return STOP
+            self._turn = _Turn(direction, 0.0, ctx.pose[2], reason, self._cfg.blocked_turn_rad)
+        return self._held_command()
 
     def _pairing(self, ctx: '_Context') -> FrameResult:
         cfg, ref = self._cfg, self._ref
@@ -267,21 +275,23 @@ class Pipeline:
             ref = None
         if ref is None:
             feats = self._keyframe(ctx)
-            return self._result(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
-                                self._held_command(), n_keypoints=len(feats.uv))
+            return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
+                                 n_keypoints=len(feats.uv))
         base = baseline_m(ref.pose, ctx.pose, ctx.camera)
         if base < cfg.min_baseline_m:
             if (ctx.stamp_ns - ref.stamp_ns) * 1e-9 <= cfg.max_pair_interval_s:
-                return self._result(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
-                                    self._held_command(), baseline_m=base)
+                return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
+                                     baseline_m=base)
             feats = self._keyframe(ctx)
+            reason = (f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
+                      f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline')
+            if self._turn is not None:          # turning in place gives no parallax
+                return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
+                                     n_keypoints=len(feats.uv))
             if self._last_command is None or not self._last_command.stop:
                 self._last_command = None     # commanded motion did not happen: creep again
-            return self._result(
-                ctx, NO_PARALLAX, f'camera moved {1000 * base:.1f} mm in '
-                f'{cfg.max_pair_interval_s:g} s, less than the '
-                f'{1000 * cfg.min_baseline_m:.0f} mm baseline', STOP, baseline_m=base,
-                n_keypoints=len(feats.uv))
+            return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
+                                n_keypoints=len(feats.uv))
         feats = self._keyframe(ctx)
         t = time.perf_counter()
         matches = self._extractor.match(ref.features, feats)
@@ -373,9 +383,18 @@ class Pipeline:
         if decision.stop:
             reason = 'no free gap as wide as the robot inside the ROI'
             return self._result(ctx, BLOCKED, reason, self._stop(ctx, occ, reason), **kw)
+        heading = f'heading {np.degrees(decision.angle_rad):+.0f} deg'
+        if decision.clearance_m < cfg.stop_distance_m:
+            reason = f'obstacle {decision.clearance_m:.2f} m ahead'
+            if self._turn is None and cfg.blocked_turn_rad_s > 0:
+                self._turn = _Turn(1.0 if decision.angle_rad >= 0 else -1.0, 0.0, ctx.pose[2],
+                                   reason, max(abs(decision.angle_rad), cfg.min_turn_rad))
+            self._last_command = STOP
+            return self._result(ctx, OK, f'{reason}: turning in place, {heading}',
+                                self._held_command(), **kw)
+        self._turn = None
         self._last_command = steering.command(decision, cfg)
-        return self._result(ctx, OK, f'heading {np.degrees(decision.angle_rad):+.0f} deg',
-                            self._last_command, **kw)
+        return self._result(ctx, OK, heading, self._last_command, **kw)
 
 
 @dataclass(frozen=True)
@@ -384,6 +403,7 @@ class _Turn:
     turned_rad: float
     last_yaw_rad: float
     reason: str
+    target_rad: float
 
 
 @dataclass

@@ -19,11 +19,14 @@ class Steering:
             (0 when stopped).
         stop: no free gap is wide enough for the robot.
         gaps: free gaps wide enough for the robot, as (low, high) bearings [rad].
+        clearance_m: distance ahead to the nearest occupied sector inside the
+            corridor the robot sweeps driving straight on [m] (+inf if none).
     """
 
     angle_rad: float
     stop: bool
     gaps: List[Tuple[float, float]]
+    clearance_m: float = float('inf')
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,22 @@ def free_gaps(free: np.ndarray, edges: np.ndarray) -> List[Tuple[float, float]]:
     return [(float(edges[a]), float(edges[b])) for a, b in zip(change[::2], change[1::2])]
 
 
+def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
+    """Forward distance to the nearest occupied sector in the robot's corridor [m].
+
+    The corridor is the band within ``obstacle_inflation_m`` of the straight-ahead
+    line; +inf when nothing occupies it.
+    """
+    edges = occupancy.sector_edges_rad
+    lo, hi = edges[:-1], edges[1:]
+    # The sector's bearing nearest straight ahead.
+    b = np.where((lo <= 0) & (hi >= 0), 0.0, np.where(hi < 0, hi, lo))
+    r = occupancy.nearest_m
+    with np.errstate(invalid='ignore'):
+        inside = occupancy.occupied & (np.abs(r * np.sin(b)) < cfg.obstacle_inflation_m)
+    return float(np.min(r[inside] * np.cos(b[inside]), initial=np.inf))
+
+
 def steer(occupancy: Occupancy, cfg: Config) -> Steering:
     """Choose a heading inside a free gap at least as wide as the robot, or stop.
 
@@ -72,16 +91,17 @@ def steer(occupancy: Occupancy, cfg: Config) -> Steering:
     need = min_gap_rad(cfg)
     gaps = [g for g in free_gaps(~occupancy.blocked, occupancy.sector_edges_rad)
             if g[1] - g[0] >= need - 1e-9]
+    clearance = corridor_clearance_m(occupancy, cfg)
     if not gaps:
-        return Steering(0.0, True, [])
+        return Steering(0.0, True, [], clearance)
     if cfg.steering_rule == 'widest':
         best = max(gaps, key=lambda g: (round(g[1] - g[0], 9), -abs(g[0] + g[1])))
-        return Steering(0.5 * (best[0] + best[1]), False, gaps)
+        return Steering(0.5 * (best[0] + best[1]), False, gaps, clearance)
     inner = [(g[0] + 0.5 * need, g[1] - 0.5 * need) for g in gaps]
     headings = [min(max(0.0, lo), hi) if lo <= hi else 0.5 * (lo + hi) for lo, hi in inner]
     best = min(range(len(gaps)), key=lambda i: (round(abs(headings[i]), 9),
                                                 -(gaps[i][1] - gaps[i][0])))
-    return Steering(headings[best], False, gaps)
+    return Steering(headings[best], False, gaps, clearance)
 
 
 def command(steering: Steering, cfg: Config) -> Command:

@@ -148,12 +148,16 @@ def test_bad_image_stops_with_a_reason(image):
 
 
 def test_featureless_pair_stops_with_a_reason():
-    pipe = Pipeline(CFG)
-    blank = np.full((192, 256), 128, np.uint8)
-    pipe.process(Frame(blank, 0, (0.0, 0.0, 0.0)))
-    res = pipe.process(Frame(blank, 10**9, (0.05, 0.0, 0.0)))
-    assert res.status == pipeline.TOO_FEW_FEATURES and res.command.stop
-    assert 'fewer than' in res.reason
+    for cfg in (CFG, CFG.replace(blocked_turn_rad_s=0.0)):
+        pipe = Pipeline(cfg)
+        blank = np.full((192, 256), 128, np.uint8)
+        pipe.process(Frame(blank, 0, (0.0, 0.0, 0.0)))
+        res = pipe.process(Frame(blank, 10**9, (0.05, 0.0, 0.0)))
+        assert res.status == pipeline.TOO_FEW_FEATURES and 'fewer than' in res.reason
+        # Never forward: turn in place to look elsewhere, or stop as in the paper.
+        assert res.command.linear_m_s == 0.0
+        assert abs(res.command.angular_rad_s) == cfg.blocked_turn_rad_s
+        assert res.command.stop == (cfg.blocked_turn_rad_s == 0.0)
 
 
 def test_signed_mode_scores_box_points_positive():
@@ -216,7 +220,8 @@ def test_wall_ahead_is_found_by_triangulated_features_only():
 def test_blocked_view_stops_then_turns_in_place_then_drives_on():
     pipe = Pipeline(WIDE)
     first, blocked = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
-    assert blocked.status == pipeline.BLOCKED and blocked.command.stop
+    assert blocked.status == pipeline.BLOCKED
+    assert blocked.command.linear_m_s == 0.0 and abs(blocked.command.angular_rad_s) == 0.3
     turns = drive(pipe, wall_scene(), [(0.04, 0.0, -0.4 * k, 1.0 + k) for k in range(1, 5)])
     assert [r.status for r in turns[:2]] == [pipeline.TURNING] * 2
     assert all(r.command.linear_m_s == 0.0 and abs(r.command.angular_rad_s) == 0.3
@@ -224,6 +229,16 @@ def test_blocked_view_stops_then_turns_in_place_then_drives_on():
     # 1.2 rad turned: pairing starts again, creeping forward.
     assert [r.status for r in turns[2:]] == [pipeline.FIRST_FRAME, pipeline.ACCUMULATING]
     assert all(r.command.linear_m_s == CFG.startup_speed_m_s for r in turns[2:])
+
+
+def test_replayed_straight_drive_is_classified_after_a_stop():
+    # The recorded robot did not turn: pairs are still processed and a free view
+    # ends the turn.
+    pipe = Pipeline(WIDE)
+    drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+    res = drive(pipe, Scene(floor_seed=2), [(0.05, 0.0, 0.0, 1.5), (0.09, 0.0, 0.0, 2.0)])
+    assert [r.status for r in res] == [pipeline.TURNING, pipeline.OK]
+    assert res[1].command.linear_m_s > 0
 
 
 def test_without_turning_a_blocked_robot_stays_stopped():
@@ -251,3 +266,14 @@ def test_contacts_out_of_view_are_remembered_for_a_while():
     drive(forgetful, sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
     later = drive(forgetful, sc, [(0.05, 0.0, -0.9, 2.0), (0.09, -0.04, -0.9, 3.0)])[1]
     assert len(later.remembered_xy_base) == 0
+
+
+def test_obstacle_close_ahead_turns_in_place_towards_the_heading():
+    sc = Scene(boxes=(Box(0.6, 0.1, 0.0, 0.2, 0.3, 0.6, texture_seed=3),), floor_seed=1)
+    res = drive(Pipeline(CFG), sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert res.status == pipeline.OK and res.steering.clearance_m < CFG.stop_distance_m
+    assert res.command.linear_m_s == 0.0
+    assert np.sign(res.command.angular_rad_s) == np.sign(res.steering.angle_rad) != 0
+    paper = drive(Pipeline(CFG.replace(blocked_turn_rad_s=0.0)), sc,
+                  [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert paper.command.stop

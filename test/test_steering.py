@@ -155,3 +155,12 @@ def test_nearest_rule_turns_only_as_much_as_needed():
     # Mirrored.
     _, mirrored, _ = decide([1.0], [-2.0], cfg)
     assert mirrored.angle_rad == pytest.approx(-decision.angle_rad)
+
+
+def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
+    cfg = Config()
+    occ, decision, _ = decide([0.6], [3.0], cfg)
+    assert decision.clearance_m == pytest.approx(0.6, abs=0.01)
+    # 1 m away at 40 deg is 0.64 m to the side: outside the 0.25 m corridor.
+    _, decision, _ = decide([1.0], [40.0], cfg)
+    assert decision.clearance_m == np.inf
