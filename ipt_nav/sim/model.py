@@ -23,7 +23,8 @@ from ipt_nav.sim.world import Item, Surface, World, irregular_vertices, wall_box
 os.environ.setdefault('MUJOCO_GL', 'egl')
 import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
 
-# Pioneer-3DX-like dimensions [m] and masses [kg].
+# Pioneer-3DX-like dimensions [m]: the body is centred on the wheel axle
+# (swing radius about 0.27 m, like the P3-DX's 0.26 m).
 WHEEL_RADIUS_M = 0.0975
 TRACK_M = 0.33
 CHASSIS_LENGTH_M = 0.455
@@ -35,7 +36,7 @@ _CASTER_X_M = -0.2
 LABEL_UNKNOWN, LABEL_FLOOR, LABEL_OBSTACLE = 0, 1, 2
 # Contacts closer together than this belong to one collision event [s].
 COLLISION_GAP_S = 0.5
-GROUP_FLOOR, GROUP_OBSTACLE, GROUP_FLAT, GROUP_ROBOT = 0, 1, 2, 3
+GROUP_FLOOR, GROUP_OBSTACLE, GROUP_FLAT, GROUP_ROBOT, GROUP_HIDDEN = 0, 1, 2, 3, 5
 
 
 @dataclass(frozen=True)
@@ -235,8 +236,11 @@ def _robot_xml(world: World, cfg: Config, options: SimOptions) -> str:
     return (
         f'<body name="base_link" pos="{x:.6g} {y:.6g} 0" euler="0 0 {yaw:.6g}">'
         '<freejoint name="base"/>'
-        f'<geom name="chassis" {rob} type="box" mass="9" rgba="0.7 0.1 0.1 1" '
-        f'size="{CHASSIS_LENGTH_M / 2:.6g} {CHASSIS_WIDTH_M / 2:.6g} 0.08" pos="-0.04 0 0.16"/>'
+        f'<geom name="chassis" {rob} type="box" mass="3" rgba="0.7 0.1 0.1 1" '
+        f'size="{CHASSIS_LENGTH_M / 2:.6g} {CHASSIS_WIDTH_M / 2:.6g} 0.08" pos="0 0 0.16"/>'
+        # Batteries behind the axle keep the centre of mass over the wheels and caster.
+        f'<geom name="ballast" group="{GROUP_HIDDEN}" contype="0" conaffinity="0" '
+        'type="sphere" size="0.05" mass="6" pos="-0.1 0 0.14" rgba="0 0 0 0"/>'
         f'<geom name="caster" {rob} type="sphere" size="{_CASTER_RADIUS_M}" mass="0.2" '
         f'pos="{_CASTER_X_M} 0 {_CASTER_RADIUS_M}" condim="1" priority="1" '
         'rgba="0.2 0.2 0.2 1"/>'

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from ipt_nav.camera import Intrinsics
-from ipt_nav.sim.model import (LABEL_UNKNOWN, Simulator, mujoco, render_focal_px,
+from ipt_nav.sim.model import (GROUP_HIDDEN, LABEL_UNKNOWN, Simulator, mujoco, render_focal_px,
                                sim_intrinsics, undistorted_grid)
 
 
@@ -85,6 +85,7 @@ class CameraRenderer:
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
         option = mujoco.MjvOption()
         option.geomgroup[:] = 1
+        option.geomgroup[GROUP_HIDDEN] = 0
         self._option = option
         intr = sim_intrinsics(sim.cfg, o)
         self._maps = None
