@@ -1,6 +1,7 @@
 """``ipt_nav sim record``: a labelled bag with every topic that ``ipt_nav replay`` reads."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,3 +72,13 @@ def test_record_errors(tmp_path, capsys):
     assert cli.main(['sim', 'record', '--world', 'scenario1', '--duration', '0.1',
                      '--out', str(tmp_path / 'exists'), '--quiet']) == 2
     assert 'exists already' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('name', ['scenario1', 'scenario2', 'scenario3'])
+def test_bundled_scenario_bags(name):
+    path = Path(__file__).resolve().parent.parent / 'bags' / name
+    with BagReader(path) as reader:
+        assert reader.topics == TOPICS
+        assert reader.message_counts['/ground_truth/labels'] == 31
+        first = next(reader.messages(['/ground_truth/labels']))
+    assert set(np.unique(image_to_array(first.msg))) == {0, 1, 2}
