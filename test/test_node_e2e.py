@@ -325,7 +325,8 @@ def test_unsupported_encoding_and_malformed_image_stop_without_crashing(node, pr
     probe.spin_for(0.4)
     node.timeline_ns += NS
     assert node.proc.poll() is None, node.log()
-    assert all(_is_zero(m) for m in probe.since('cmd_vel', start + 0.3))
+    zeros = [t for t, m in probe.received['cmd_vel'] if t > start and _is_zero(m)]
+    assert zeros and all(_is_zero(m) for m in probe.since('cmd_vel', zeros[0]))
     assert probe.spin_until(lambda: int(diagnostic_values(
         probe.last('diagnostics'))['bad_images']) >= 3, 3.0)
     log = node.log()
