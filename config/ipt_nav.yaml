@@ -51,7 +51,7 @@
     # Fewest matches for a pair to be processed (>= 8 for F) [-] range [8, 10000]
     min_matches: 12
     # KLT search window side [px] range [5, 101]
-    klt_window_px: 21
+    klt_window_px: 15
     # KLT pyramid levels [-] range [0, 8]
     klt_levels: 3
     # Shi-Tomasi minimum corner quality [-] range [1e-05, 1.0]

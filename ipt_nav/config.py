@@ -104,7 +104,7 @@ class Config:
         5, 'Most re-estimations of F from its inliers (paper steps 3-4) [-]', 0, 100)
     min_matches: int = param(
         12, 'Fewest matches for a pair to be processed (>= 8 for F) [-]', 8, 10000)
-    klt_window_px: int = param(21, 'KLT search window side [px]', 5, 101)
+    klt_window_px: int = param(15, 'KLT search window side [px]', 5, 101)
     klt_levels: int = param(3, 'KLT pyramid levels [-]', 0, 8)
     klt_quality: float = param(0.01, 'Shi-Tomasi minimum corner quality [-]', 1e-5, 1.0)
     klt_min_distance_px: float = param(5.0, 'Shi-Tomasi minimum corner spacing [px]',

@@ -100,16 +100,10 @@ def window_seeds(edges: np.ndarray, uv: np.ndarray, width_px: int, height_px: in
     Returns:
         (K,) int64 rows and (K,) int64 columns of the distinct seed pixels.
     """
-    h, w = edges.shape
-    du, dv = np.meshgrid(np.arange(width_px) - width_px // 2,
-                         np.arange(height_px) - height_px // 2)
-    centre = np.rint(np.asarray(uv, np.float64).reshape(-1, 2)).astype(np.int64)
-    cols = (centre[:, 0, None] + du.ravel()).ravel()
-    rows = (centre[:, 1, None] + dv.ravel()).ravel()
-    inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
-    flat = np.unique(rows[inside] * w + cols[inside])
-    flat = flat[edges.ravel()[flat]]
-    return flat // w, flat % w
+    centres = _disc_mask(edges.shape, np.asarray(uv, np.float64).reshape(-1, 2), 0)
+    window = cv2.dilate(centres.astype(np.uint8), np.ones((height_px, width_px), np.uint8))
+    rows, cols = np.nonzero(edges & window.astype(bool))
+    return rows.astype(np.int64), cols.astype(np.int64)
 
 
 def _successors(edges: np.ndarray, stop: np.ndarray, max_gap_px: int) -> np.ndarray:
@@ -160,7 +154,8 @@ def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.n
     while len(cur):
         visited[cur] = True
         moved = step[cur]
-        cur = np.unique(moved[moved != cur])
+        # A trace entering a visited pixel follows one that went on already.
+        cur = moved[(moved != cur) & ~visited[moved]]
     end = step.copy()
     for _ in range(int(np.ceil(np.log2(h + 1))) + 1):
         end = end[end]
