@@ -104,7 +104,8 @@ def _cmd_record(args) -> int:
     try:
         summary = record(world, args.out, cfg, options, path=args.path,
                          duration_s=args.duration, speed_m_s=args.speed, seed=args.seed,
-                         mono=args.mono, storage=args.storage, compress=not args.no_compress,
+                         mono=args.mono, storage=args.storage,
+                         compress=args.storage == 'mcap' and not args.no_compress,
                          progress=_progress_printer(args.quiet))
     except BagError as exc:
         print(f'ipt_nav sim: {exc}', file=sys.stderr)
