@@ -472,7 +472,9 @@ class IptNavNode(Node):
         self._worker.join(timeout=5.0)
         if self.context.ok():
             self._publish_command(STOP, self._now_ns())
-            self._cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+            acked = self._cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+            self.get_logger().info('final zero command sent' + (
+                '' if acked else f', not acknowledged within {ACK_TIMEOUT_S:g} s'))
 
     def destroy_node(self) -> None:
         """Halt (final zero command), then destroy the node."""

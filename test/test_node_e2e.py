@@ -21,6 +21,7 @@ import pytest
 import rclpy
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from rclpy.context import Context
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image
 
 from ipt_nav import synth
@@ -309,29 +310,39 @@ def _bad_image(stamp_ns: int, **fields) -> Image:
     return msg
 
 
+def stream_bad_images(probe, node, seconds: float, **fields) -> float:
+    """Publish a broken camera at 5 Hz, odometry and clock alive; return the start time."""
+    start = time.monotonic()
+    for k in range(int(round(seconds * 5))):
+        stamp = node.timeline_ns + k * NS // 5
+        probe.publish_clock(stamp)
+        odom = Odometry()
+        odom.header.stamp.sec, odom.header.stamp.nanosec = ns_to_stamp_fields(stamp)
+        odom.pose.pose.orientation.w = 1.0
+        probe.publishers_by_topic[ODOM].publish(odom)
+        probe.publishers_by_topic[IMAGE].publish(_bad_image(stamp, **fields))
+        probe.spin_for(0.2)
+    node.timeline_ns += int(seconds * NS)
+    return start
+
+
 def test_unsupported_encoding_and_malformed_image_stop_without_crashing(node, probe, bags):
     play(probe, node, bags['left'])
     assert not _is_zero(probe.last('cmd_vel'))
-    image_pub = probe.publishers_by_topic[IMAGE]
-    t = node.timeline_ns
-    start = time.monotonic()
-    probe.publish_clock(t)
-    image_pub.publish(_bad_image(t, encoding='32FC1', step=256 * 4, data=bytes(256 * 192 * 4)))
-    probe.spin_for(0.4)
-    assert _is_zero(probe.last('cmd_vel'))
-    image_pub.publish(_bad_image(t + NS // 10, step=100))          # step < width
-    probe.spin_for(0.4)
-    image_pub.publish(_bad_image(t + NS // 5, data=bytes(1000)))  # data too short
-    probe.spin_for(0.4)
-    node.timeline_ns += NS
-    assert node.proc.poll() is None, node.log()
-    zeros = [t for t, m in probe.received['cmd_vel'] if t > start and _is_zero(m)]
-    assert zeros and all(_is_zero(m) for m in probe.since('cmd_vel', zeros[0]))
-    assert probe.spin_until(lambda: int(diagnostic_values(
-        probe.last('diagnostics'))['bad_images']) >= 3, 3.0)
-    log = node.log()
-    assert "unsupported image encoding '32FC1'; supported: mono8" in log
-    assert 'step 100 is smaller than width' in log and 'data has 1000 bytes' in log
+    for fields, words in (
+            (dict(encoding='32FC1', step=256 * 4, data=bytes(256 * 192 * 4)),
+             "unsupported image encoding '32FC1'; supported: mono8"),
+            (dict(step=100), 'step 100 is smaller than width'),
+            (dict(data=bytes(1000)), 'data has 1000 bytes')):
+        start = stream_bad_images(probe, node, 1.4, **fields)
+        assert node.proc.poll() is None, node.log()
+        # The camera keeps publishing, so the watchdog is quiet: the stop is the node's answer
+        # to the bad images, and it says why.
+        assert _is_zero(probe.last('cmd_vel'))
+        reasons = [diagnostic_values(d) for d in probe.since('diagnostics', start)]
+        assert any(v['status'] == 'bad_image' and words in v['reason'] for v in reasons), \
+            reasons
+        assert words in node.log()
     # It keeps answering: good images drive it again.
     sent = play(probe, node, bags['left'])
     assert moving_commands(probe, sent)[-1].angular.z < 0.0
@@ -355,7 +366,7 @@ def test_sigterm_sends_a_final_zero_and_exits_cleanly(node, probe, bags):
     probe.spin_for(0.3)
     assert node.proc.wait(5) == 0, node.log()
     after = probe.since('cmd_vel', signalled)
-    assert after and _is_zero(after[-1])
+    assert after and _is_zero(after[-1]), node.log()
 
 
 def test_bad_parameter_file_fails_with_the_reason(installed, tmp_path):
