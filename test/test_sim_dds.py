@@ -38,3 +38,4 @@ def test_node_drives_the_simulated_robot(ros_env, tmp_path):
     assert (tmp_path / 'trajectory.png').exists()
     assert report['debug_images'] > 0 and (tmp_path / 'frames.png').exists()
     assert 'CameraInfo' in (tmp_path / 'node.log').read_text()
+    assert report['node_diagnostics'].get('intrinsics_source')

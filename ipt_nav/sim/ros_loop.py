@@ -19,6 +19,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -93,6 +94,8 @@ class SimNode(Node):
         self.clock = self.create_publisher(Clock, '/clock', qos)
         self.create_subscription(Twist, '/cmd_vel', self._on_cmd, 10)
         self.create_subscription(Image, debug_topic, self._on_debug, 2)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
+        self.diagnostics: Dict[str, str] = {}
         self.lock = threading.Lock()
         self.command = (0.0, 0.0)
         self.n_commands = 0
@@ -109,6 +112,12 @@ class SimNode(Node):
             image = image_to_array(msg)
             with self.lock:
                 self.debug.append(image)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if NODE_NAME in status.name:
+                with self.lock:
+                    self.diagnostics = {kv.key: kv.value for kv in status.values}
 
     def publish_clock(self, stamp_ns: int) -> None:
         """Publish /clock."""
@@ -161,6 +170,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
         with node.lock:
             log.debug = list(node.debug)
             n_commands = node.n_commands
+            diagnostics = dict(node.diagnostics)
     finally:
         node_proc.terminate()
         try:
@@ -173,7 +183,8 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
         rclpy.try_shutdown()
     report = log.report(world, sim, cfg)
     report.update(mode='dds', commands_received=n_commands, node_exit_code=exit_code,
-                  real_time_factor=real_time_factor, debug_images=node.n_debug)
+                  real_time_factor=real_time_factor, debug_images=node.n_debug,
+                  node_diagnostics=diagnostics)
     write_outputs(out_dir, world, report, log)
     return report
 
