@@ -2,7 +2,8 @@
 
 The simulator publishes ``/camera/image_raw`` (bgr8), ``/camera/camera_info``,
 ``/odom`` (20 Hz) and ``/clock`` (100 Hz) and applies the latest ``/cmd_vel``
-(geometry_msgs/Twist); ``ipt_nav_node`` runs in its own process on sim time.
+(geometry_msgs/Twist, TwistStamped with ``use_twist_stamped``); ``ipt_nav_node``
+runs in its own process on sim time.
 Simulated time advances with the wall clock times ``real_time_factor``, so the
 node's processing latency and frame dropping act as on a robot.
 
@@ -20,7 +21,7 @@ from typing import Callable, Dict, List, Optional
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -83,7 +84,7 @@ def odometry_msg(pose, twist, stamp_ns: int) -> Odometry:
 class SimNode(Node):
     """Publishers of the simulated sensors and the /cmd_vel subscriber."""
 
-    def __init__(self, debug_topic: str, debug_every: int):
+    def __init__(self, debug_topic: str, debug_every: int, twist_stamped: bool):
         super().__init__('ipt_nav_sim')
         self.debug_every, self.n_debug = max(1, debug_every), 0
         qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
@@ -92,7 +93,8 @@ class SimNode(Node):
         self.camera_info = self.create_publisher(CameraInfo, topics.camera_info, qos)
         self.odom = self.create_publisher(Odometry, topics.odom, qos)
         self.clock = self.create_publisher(Clock, '/clock', qos)
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd, 10)
+        self.create_subscription(TwistStamped if twist_stamped else Twist, '/cmd_vel',
+                                 self._on_cmd, 10)
         self.create_subscription(Image, debug_topic, self._on_debug, 2)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.diagnostics: Dict[str, str] = {}
@@ -101,7 +103,8 @@ class SimNode(Node):
         self.n_commands = 0
         self.debug: List[np.ndarray] = []
 
-    def _on_cmd(self, msg: Twist) -> None:
+    def _on_cmd(self, msg) -> None:
+        msg = getattr(msg, 'twist', msg)          # TwistStamped or Twist
         with self.lock:
             self.command = (float(msg.linear.x), float(msg.angular.z))
             self.n_commands += 1
@@ -157,7 +160,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     log = RunLog(sim)
     node_proc = start_node(params_file, os.path.join(out_dir, 'node.log'))
     rclpy.init()
-    node = SimNode(f'/{NODE_NAME}/debug_image', debug_every)
+    node = SimNode(f'/{NODE_NAME}/debug_image', debug_every, cfg.use_twist_stamped)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
