@@ -32,6 +32,8 @@
     max_pair_interval_s: 3.0
     # Largest gap between an image stamp and the odometry used for it [s] range [0.0, 10.0]
     odom_tolerance_s: 0.2
+    # Search range of the correction of the odometry yaw between the two frames, found from the floor features; 0 trusts odometry as the paper does [rad] range [0.0, 0.5]
+    yaw_refine_rad: 0.02
     # Feature detector: sift, orb or klt [-]
     detector: sift
     # Frames with fewer features are detected again after contrast equalisation [-] range [0, 20000]

@@ -87,6 +87,10 @@ class Config:
         0.2, 'Largest gap between an image stamp and the odometry used for it [s]',
         0.0, 10.0)
 
+    yaw_refine_rad: float = param(
+        0.02, 'Search range of the correction of the odometry yaw between the two frames, '
+        "found from the floor features; 0 trusts odometry as the paper does [rad]", 0.0, 0.5)
+
     # Features, matching and outlier rejection (Section 3.3).
     detector: str = param('sift', 'Feature detector: sift, orb or klt [-]', choices=DETECTORS)
     min_keypoints: int = param(

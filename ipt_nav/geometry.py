@@ -91,6 +91,45 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
     return points, np.arccos(np.clip(b, -1.0, 1.0))
 
 
+def refine_yaw(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
+               pose2: Pose2D, half_range_rad: float, steps: int = 81, cap_mm: float = 20.0,
+               max_range_m: float = 3.0) -> float:
+    """Correction of the second pose's yaw that best reconciles the floor projections.
+
+    Floor points project to the same place from both poses only when the
+    relative pose is right; wheel odometry's yaw is off by tenths of a degree
+    between frames, which shifts far projections by centimetres. The
+    correction minimises the sum of min(D, cap) over the features that project
+    within ``max_range_m`` of the first camera (mostly floor; the cap bounds
+    what obstacle points add), over a grid of yaw offsets: the floor point of
+    a ray rotates about the robot position with the robot.
+
+    Args:
+        uv1, uv2: (N, 2) matched pixels in the first and second frame [px].
+        half_range_rad: search interval [-h, h] [rad]; 0 returns 0.
+    Returns:
+        the yaw offset to add to ``pose2`` [rad] (0 with fewer than 8 usable features).
+    """
+    if half_range_rad <= 0:
+        return 0.0
+    xy1, _ = backproject_to_floor(camera, uv1, pose1)
+    xy2, _ = backproject_to_floor(camera, uv2, pose2)
+    c1 = camera_pose(camera, pose1)[1][:2]
+    with np.errstate(invalid='ignore'):
+        near = np.isfinite(xy1[:, 0]) & np.isfinite(xy2[:, 0]) & \
+            (np.hypot(*(xy1 - c1).T) < max_range_m)
+    if near.sum() < 8:
+        return 0.0
+    p = np.array(pose2[:2])
+    offsets = np.linspace(-half_range_rad, half_range_rad, steps)
+    c, s = np.cos(offsets)[:, None], np.sin(offsets)[:, None]
+    rel = xy2[near] - p
+    x = p[0] + c * rel[:, 0] - s * rel[:, 1] - xy1[near, 0]
+    y = p[1] + s * rel[:, 0] + c * rel[:, 1] - xy1[near, 1]
+    cost = np.minimum(1000.0 * np.hypot(x, y), cap_mm).sum(axis=1)
+    return float(offsets[int(np.argmin(cost))])
+
+
 def discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray) -> np.ndarray:
     """Eq. 4: distance between two floor projections of each feature.
 

@@ -21,8 +21,8 @@ from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, baseline_m,
                               camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
-                              range_bearing, signed_discrepancy_mm, triangulate,
-                              world_to_base)
+                              range_bearing, refine_yaw, signed_discrepancy_mm,
+                              triangulate, world_to_base)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -104,6 +104,7 @@ class FrameResult:
     occupancy: Optional[Occupancy] = None
     steering: Optional[Steering] = None
     remembered_xy_base: Optional[np.ndarray] = None
+    yaw_correction_rad: float = 0.0
     timings_ms: Dict[str, float] = field(default_factory=dict)
 
     @property
@@ -305,40 +306,44 @@ class Pipeline:
                                 **pair)
         return self._five_steps(ctx, ref, matches, pair)
 
-    def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> Features:
-        """Step 1: discrepancy, zones and labels of the matched features."""
+    def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float,
+                  pose: Pose2D) -> Features:
+        """Step 1: discrepancy, zones and labels of the matched features.
+
+        ``pose`` is the newer frame's pose with the refined yaw.
+        """
         cfg, cam = self._cfg, ctx.camera
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
-        xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, ctx.pose)
+        xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, pose)
         d = discrepancy_mm(xy_prev, xy_cur)
         zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), ctx.gray.shape[0], cfg)
         if cfg.classifier_mode == 'paper':
             return Features(matches.uv_cur, matches.uv_prev, zone, d, d,
                             classifier.classify(d, zone, cfg))
-        motion = camera_pose(cam, ctx.pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
+        motion = camera_pose(cam, pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
         score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
         if cfg.classifier_mode == 'signed':
             label = classifier.classify(score, zone, cfg)
         else:
             unit = motion / max(float(np.linalg.norm(motion)), 1e-12)
             grads = np.hstack((floor_gradient_mm_per_px(cam, matches.uv_prev, ref.pose, unit),
-                               floor_gradient_mm_per_px(cam, matches.uv_cur, ctx.pose, unit)))
+                               floor_gradient_mm_per_px(cam, matches.uv_cur, pose, unit)))
             gain = np.sqrt(np.sum(grads ** 2, axis=1))
             noise_px = classifier.estimate_noise_px(score, gain, cfg)
             label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
         return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label)
 
-    def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features):
+    def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D):
         """Pixels and floor points (base_link) under well-triangulated obstacle features."""
         cfg = self._cfg
         if not cfg.triangulate_obstacles:
             return np.zeros((0, 2)), np.zeros((0, 2))
         sel = features.label == classifier.OBSTACLE
         points, parallax = triangulate(ctx.camera, features.uv_prev[sel], ref.pose,
-                                       features.uv[sel], ctx.pose)
+                                       features.uv[sel], pose)
         with np.errstate(invalid='ignore'):
             good = (parallax >= cfg.min_parallax_rad) & (points[:, 2] >= cfg.min_obstacle_height_m)
-        return features.uv[sel][good], world_to_base(points[good, :2], ctx.pose)
+        return features.uv[sel][good], world_to_base(points[good, :2], pose)
 
     def _remembered(self, ctx: '_Context', contacts: Contacts) -> np.ndarray:
         """Store this pair's ROI contacts; return remembered ones in unobserved sectors (base)."""
@@ -360,7 +365,10 @@ class Pipeline:
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
         t = time.perf_counter()
-        features = self._classify(ctx, ref, matches, pair['baseline_m'])
+        yaw_fix = refine_yaw(ctx.camera, matches.uv_prev, ref.pose, matches.uv_cur, ctx.pose,
+                             cfg.yaw_refine_rad)
+        pose = (ctx.pose[0], ctx.pose[1], ctx.pose[2] + yaw_fix)
+        features = self._classify(ctx, ref, matches, pair['baseline_m'], pose)
         ctx.timings['classification'] = _ms(t)
 
         t = time.perf_counter()
@@ -371,14 +379,15 @@ class Pipeline:
 
         t = time.perf_counter()
         contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
-                                            *self._triangulated(ctx, ref, features))
+                                            *self._triangulated(ctx, ref, features, pose))
         remembered = self._remembered(ctx, contacts)
         occ = occupancy.polar_histogram(
             contacts.xy_base[contacts.in_roi & ~contacts.triangulated], ctx.observed, cfg,
             np.vstack((contacts.xy_base[contacts.in_roi & contacts.triangulated], remembered)))
         decision = steering.steer(occ, cfg)
         ctx.timings['occupancy'] = _ms(t)
-        kw = dict(processed=True, features=features, contours=contours, contacts=contacts,
+        kw = dict(processed=True, yaw_correction_rad=yaw_fix, features=features,
+                  contours=contours, contacts=contacts,
                   remembered_xy_base=remembered, occupancy=occ, steering=decision, **pair)
         if decision.stop:
             reason = 'no free gap as wide as the robot inside the ROI'

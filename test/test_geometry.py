@@ -8,7 +8,7 @@ import pytest
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm,
-                              signed_discrepancy_mm, triangulate)
+                              refine_yaw, signed_discrepancy_mm, triangulate)
 
 PAPER = Config()
 
@@ -146,3 +146,22 @@ def test_triangulation_recovers_points_and_flags_parallel_rays():
     assert np.all(parallax > 0)
     same, parallax = triangulate(cam, uv1, pose1, uv1, pose1)
     assert np.all(np.isnan(same)) and np.allclose(parallax, 0.0)
+
+
+def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():
+    cam = paper_camera()
+    rng = np.random.default_rng(4)
+    floor = np.column_stack((rng.uniform(0.8, 2.5, 80), rng.uniform(-0.6, 0.6, 80),
+                             np.zeros(80)))
+    boxes = np.column_stack((rng.uniform(1.0, 2.0, 15), rng.uniform(-0.3, 0.3, 15),
+                             rng.uniform(0.05, 0.3, 15)))
+    pts = np.vstack((floor, boxes))
+    pose1, true2 = (0.0, 0.0, 0.0), (0.04, 0.003, 0.01)
+    uv1, in1 = project_world(cam, pose1, pts)
+    uv2, in2 = project_world(cam, true2, pts)
+    ok = in1 & in2
+    odom2 = (true2[0], true2[1], true2[2] + 0.006)       # odometry yaw off by 0.34 deg
+    fix = refine_yaw(cam, uv1[ok], pose1, uv2[ok], odom2, 0.02)
+    assert fix == pytest.approx(-0.006, abs=0.0006)
+    assert refine_yaw(cam, uv1[ok], pose1, uv2[ok], odom2, 0.0) == 0.0
+    assert refine_yaw(cam, uv1[:3], pose1, uv2[:3], odom2, 0.02) == 0.0
