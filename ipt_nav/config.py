@@ -80,6 +80,9 @@ class Config:
     # Frame-pair selection.
     min_baseline_m: float = param(
         0.031, 'Minimum camera translation between the two frames of a pair [m]', 0.0, 2.0)
+    max_baseline_m: float = param(
+        0.1, 'A pair reaches back to the oldest recent keyframe within this baseline; '
+        "min_baseline_m pairs consecutive keyframes as the paper does [m]", 0.0, 5.0)
     max_pair_interval_s: float = param(
         3.0, 'Older reference frames are dropped; no pair within it means no parallax [s]',
         0.05, 120.0)

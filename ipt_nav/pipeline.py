@@ -28,6 +28,7 @@ from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
 
 LABEL_NAMES = classifier.LABEL_NAMES
+MAX_KEYFRAMES = 16
 
 OK = 'ok'
 BLOCKED = 'blocked'
@@ -182,7 +183,7 @@ class Pipeline:
 
     def reset(self) -> None:
         """Forget the reference frame, the last decision and the remembered contacts."""
-        self._ref: Optional[_Keyframe] = None
+        self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
         self._last_command: Optional[Command] = None
         self._turn: Optional[_Turn] = None
         self._memory: List[Tuple[int, np.ndarray]] = []
@@ -230,12 +231,33 @@ class Pipeline:
         return FrameResult(ctx.stamp_ns, status, reason, command, timings_ms=ctx.timings,
                            horizon_row=ctx.camera.horizon_row(), **kw)
 
-    def _keyframe(self, ctx: '_Context') -> FrameFeatures:
+    def _keyframe(self, ctx: '_Context', keep: bool = True) -> FrameFeatures:
+        """Detect this frame's features and make it the newest keyframe.
+
+        Keyframes older than ``max_pair_interval_s`` are dropped; with
+        ``keep=False`` all earlier ones are.
+        """
         t = time.perf_counter()
         feats = self._extractor.detect(ctx.gray)
         ctx.timings['features'] = _ms(t)
-        self._ref = _Keyframe(ctx.stamp_ns, ctx.pose, feats)
+        limit_ns = self._cfg.max_pair_interval_s * 1e9
+        kept = [k for k in self._keys if ctx.stamp_ns - k.stamp_ns <= limit_ns] if keep else []
+        self._keys = kept[-MAX_KEYFRAMES + 1:] + [_Keyframe(ctx.stamp_ns, ctx.pose, feats)]
         return feats
+
+    def _partner(self, ctx: '_Context') -> Tuple[_Keyframe, float]:
+        """Return the keyframe to pair with and its baseline [m].
+
+        That is the oldest recent keyframe within ``max_baseline_m``, else the newest.
+        """
+        cfg = self._cfg
+        limit_ns = cfg.max_pair_interval_s * 1e9
+        for key in self._keys:
+            base = baseline_m(key.pose, ctx.pose, ctx.camera)
+            if ctx.stamp_ns - key.stamp_ns <= limit_ns and \
+                    cfg.min_baseline_m <= base <= cfg.max_baseline_m:
+                return key, base
+        return self._keys[-1], baseline_m(self._keys[-1].pose, ctx.pose, ctx.camera)
 
     def _advance_turn(self, yaw_rad: float) -> None:
         """Add the yaw turned since the last frame; once complete, pair afresh and creep."""
@@ -245,7 +267,7 @@ class Pipeline:
             self._turn = _Turn(turn.direction, turned, yaw_rad, turn.reason, turn.target_rad)
             return
         self._turn = None
-        self._ref = None
+        self._keys = []
         self._last_command = None
 
     def _waiting(self, ctx: '_Context', status: str, reason: str, **kw) -> FrameResult:
@@ -271,11 +293,10 @@ class Pipeline:
         return self._held_command()
 
     def _pairing(self, ctx: '_Context') -> FrameResult:
-        cfg, ref = self._cfg, self._ref
-        if ref is not None and ref.features.gray.shape != ctx.gray.shape:
-            ref = None
-        if ref is None:
-            feats = self._keyframe(ctx)
+        cfg = self._cfg
+        ref = self._keys[-1] if self._keys else None
+        if ref is None or ref.features.gray.shape != ctx.gray.shape:
+            feats = self._keyframe(ctx, keep=False)
             return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
                                  n_keypoints=len(feats.uv))
         base = baseline_m(ref.pose, ctx.pose, ctx.camera)
@@ -283,7 +304,7 @@ class Pipeline:
             if (ctx.stamp_ns - ref.stamp_ns) * 1e-9 <= cfg.max_pair_interval_s:
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
                                      baseline_m=base)
-            feats = self._keyframe(ctx)
+            feats = self._keyframe(ctx, keep=False)
             reason = (f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
                       f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline')
             if self._turn is not None:          # turning in place gives no parallax
@@ -293,6 +314,7 @@ class Pipeline:
                 self._last_command = None     # commanded motion did not happen: creep again
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
                                 n_keypoints=len(feats.uv))
+        ref, base = self._partner(ctx)
         feats = self._keyframe(ctx)
         t = time.perf_counter()
         matches = self._extractor.match(ref.features, feats)

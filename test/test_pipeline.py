@@ -277,3 +277,13 @@ def test_obstacle_close_ahead_turns_in_place_towards_the_heading():
     paper = drive(Pipeline(CFG.replace(blocked_turn_rad_s=0.0)), sc,
                   [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert paper.command.stop
+
+
+def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
+    poses = [(0.02 * k, 0.0, 0.0, 0.25 * k) for k in range(12)]
+    wide = [r for r in drive(Pipeline(CFG), scene(), poses) if r.processed]
+    paper = [r for r in drive(Pipeline(CFG.replace(max_baseline_m=CFG.min_baseline_m)),
+                              scene(), poses) if r.processed]
+    # Keyframes every 40 mm; the paper pairs consecutive ones, max_baseline_m = 0.1 two back.
+    assert [round(r.baseline_m, 3) for r in paper] == [0.04] * len(paper)
+    assert [round(r.baseline_m, 3) for r in wide] == [0.04, 0.08, 0.08, 0.08, 0.08]
