@@ -152,7 +152,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
 
     Raises:
         RuntimeError: the node did not subscribe to the camera within
-            ``startup_timeout_s`` or exited early.
+            ``startup_timeout_s`` or exited before the end of the run.
     """
     os.makedirs(out_dir, exist_ok=True)
     sim = Simulator(world, cfg, options)
@@ -168,8 +168,8 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     try:
         _wait_for_node(node, node_proc, startup_timeout_s)
         with CameraRenderer(sim) as camera:
-            _loop(sim, camera, node, intr, log, duration_s, real_time_factor, world, cfg,
-                  progress)
+            _loop(sim, camera, node, node_proc, intr, log, duration_s, real_time_factor, world,
+                  cfg, progress)
         with node.lock:
             log.debug = list(node.debug)
             n_commands = node.n_commands
@@ -210,7 +210,7 @@ def _wait_for_node(node: SimNode, proc: subprocess.Popen, timeout_s: float) -> N
         time.sleep(0.05)
 
 
-def _loop(sim, camera, node, intr, log, duration_s, rtf, world, cfg, progress) -> None:
+def _loop(sim, camera, node, proc, intr, log, duration_s, rtf, world, cfg, progress) -> None:
     dt = 1.0 / CLOCK_RATE_HZ
     odom_every = int(round(CLOCK_RATE_HZ / ODOM_RATE_HZ))
     next_frame_s = 0.0
@@ -228,6 +228,9 @@ def _loop(sim, camera, node, intr, log, duration_s, rtf, world, cfg, progress) -
         if tick % odom_every == 0:
             node.odom.publish(odometry_msg(sim.odom, sim.odom_twist(), stamp))
         if t >= next_frame_s - 1e-9:
+            if proc.poll() is not None:
+                raise RuntimeError(f'{NODE_NAME} exited with code {proc.returncode} '
+                                   f'at t = {sim.time_s:.2f} s')
             next_frame_s += 1.0 / sim.options.camera_rate_hz
             frame = camera.render(ground_truth=False)
             node.camera_info.publish(camera_info_msg(intr, stamp, 'camera_optical_frame'))
