@@ -44,3 +44,11 @@ def test_pipeline_avoids_the_box(tmp_path):
     assert abs(report['final_pose'][1]) > 0.3 or report['final_pose'][0] > -0.6
     box = w.obstacles[0].footprint()
     assert np.all(np.abs(box[:, 1]) < 0.3)
+
+
+def test_closed_loop_is_deterministic():
+    w = world.from_dict(BOX_AHEAD)
+    runs = [drive_inprocess(w, 8.0, Config(), FAST) for _ in range(2)]
+    for report in runs:
+        report.pop('mean_process_ms')               # wall-clock timing
+    assert runs[0] == runs[1]
