@@ -4,3 +4,11 @@
 and cv2; ``model``, ``render`` and the tools built on them import mujoco, which
 is used nowhere else in ipt_nav.
 """
+
+
+GL_HINT = ('offscreen rendering needs the Debian packages libegl1 libegl-mesa0 libgl1-mesa-dri '
+           'libopengl0 (MUJOCO_GL=egl, the default) or libosmesa6 (MUJOCO_GL=osmesa)')
+
+
+class RenderError(RuntimeError):
+    """MuJoCo or its offscreen OpenGL context is unavailable; the message says why."""

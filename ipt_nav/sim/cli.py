@@ -16,7 +16,7 @@ import json
 import sys
 
 from ipt_nav.config import Config, ConfigError, load_params_file
-from ipt_nav.sim import world as worlds
+from ipt_nav.sim import RenderError, world as worlds
 
 
 def _positive_float(text: str) -> float:
@@ -68,7 +68,7 @@ def _setup(args):
 def _run(func, args) -> int:
     try:
         return func(args)
-    except (worlds.WorldError, ConfigError, ValueError, OSError) as exc:
+    except (worlds.WorldError, ConfigError, ValueError, OSError, RenderError) as exc:
         print(f'ipt_nav sim: {exc}', file=sys.stderr)
         return 2
 

@@ -17,11 +17,16 @@ import numpy as np
 
 from ipt_nav.camera import Intrinsics, mount_rotation, mount_translation
 from ipt_nav.config import Config
+from ipt_nav.sim import GL_HINT, RenderError
 from ipt_nav.sim.textures import make_texture
 from ipt_nav.sim.world import Item, Surface, World, irregular_vertices, wall_box
 
 os.environ.setdefault('MUJOCO_GL', 'egl')
-import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
+try:
+    import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
+except Exception as exc:  # a missing GL library surfaces as diverse errors
+    raise RenderError(f"mujoco failed to load with MUJOCO_GL={os.environ['MUJOCO_GL']} "
+                      f'({type(exc).__name__}: {exc}); {GL_HINT}') from None
 
 # Pioneer-3DX-like dimensions [m]: the body is centred on the wheel axle
 # (swing radius about 0.27 m, like the P3-DX's 0.26 m).

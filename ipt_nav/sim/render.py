@@ -11,6 +11,7 @@ view is rendered and resampled through the plumb-bob model: colour bilinearly
 at the high resolution, depth and labels by nearest neighbour.
 """
 
+import os
 from dataclasses import dataclass
 from typing import Optional
 
@@ -18,6 +19,7 @@ import cv2
 import numpy as np
 
 from ipt_nav.camera import Intrinsics
+from ipt_nav.sim import GL_HINT, RenderError
 from ipt_nav.sim.model import (GROUP_HIDDEN, LABEL_UNKNOWN, Simulator, mujoco, render_focal_px,
                                sim_intrinsics, undistorted_grid)
 
@@ -66,19 +68,32 @@ class CameraFrame:
     stamp_ns: int
 
 
+def _renderer(model, height: int, width: int):
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:  # EGL/OSMesa/PyOpenGL report missing libraries diversely
+        backend = os.environ.get('MUJOCO_GL', '')
+        raise RenderError(f'offscreen rendering with MUJOCO_GL={backend} failed '
+                          f'({type(exc).__name__}: {exc}); {GL_HINT}') from None
+
+
 class CameraRenderer:
-    """Renders the simulator's camera (call :meth:`close` or use ``with``)."""
+    """Renders the simulator's camera (call :meth:`close` or use ``with``).
+
+    Raises:
+        RenderError: no offscreen OpenGL context could be created.
+    """
 
     def __init__(self, sim: Simulator):
         o = sim.options
         self.sim = sim
-        self._colour = mujoco.Renderer(sim.model, o.height_px * o.render_factor,
-                                       o.width_px * o.render_factor)
+        self._colour = _renderer(sim.model, o.height_px * o.render_factor,
+                                 o.width_px * o.render_factor)
         flags = self._colour.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = o.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = o.reflections
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
-        self._truth = mujoco.Renderer(sim.model, o.height_px, o.width_px)
+        self._truth = _renderer(sim.model, o.height_px, o.width_px)
         flags = self._truth.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
