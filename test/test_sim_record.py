@@ -1,6 +1,7 @@
 """``ipt_nav sim record``: a labelled bag with every topic that ``ipt_nav replay`` reads."""
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,9 @@ import pytest
 from ipt_nav import cli
 from ipt_nav.bag import BagReader
 from ipt_nav.messages import camera_info_to_intrinsics, image_to_array
+from ipt_nav.sim import world
+from ipt_nav.sim.model import Simulator
+from ipt_nav.sim.record import Wanderer
 
 TOPICS = {'/camera/image_raw': 'sensor_msgs/msg/Image',
           '/camera/camera_info': 'sensor_msgs/msg/CameraInfo',
@@ -82,3 +86,15 @@ def test_bundled_scenario_bags(name):
         assert reader.message_counts['/ground_truth/labels'] == 31
         first = next(reader.messages(['/ground_truth/labels']))
     assert set(np.unique(image_to_array(first.msg))) == {0, 1, 2}
+
+
+def test_wander_path_is_collision_free():
+    for w in (world.load('scenario2'), world.random_world(3)):
+        sim = Simulator(w)
+        drive = Wanderer(0.15, seed=1)
+        start = sim.true_pose()
+        for _ in range(60 * 20):                      # 60 s at 20 Hz
+            sim.set_command(*drive(sim, sim.time_s))
+            sim.step(0.05)
+        assert sim.collisions == 0
+        assert math.dist(start[:2], sim.true_pose()[:2]) > 1.0
