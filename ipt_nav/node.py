@@ -13,7 +13,8 @@ reliable):
 - subscribes ``camera/image_raw`` (sensor_msgs/Image), ``camera/camera_info``
   (sensor_msgs/CameraInfo, optional) and ``odom`` (nav_msgs/Odometry);
 - publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped), ``~/occupancy``
-  (sensor_msgs/LaserScan), ``~/debug_image`` (bgr8) and ``/diagnostics``.
+  (sensor_msgs/LaserScan), ``~/debug_image`` (bgr8, one per processed frame pair) and
+  ``/diagnostics``.
 
 Threads: the executor runs the subscriptions and two steady-clock timers (the
 command re-publication with its watchdog, and diagnostics); one worker thread
@@ -572,7 +573,8 @@ class IptNavNode(Node):
             scan.header.stamp = msg.header.stamp
             scan.header.frame_id = cfg.base_frame_id
             self._scan_pub.publish(scan)
-        if cfg.debug_image_enabled and self._debug_pub.get_subscription_count() > 0:
+        if res.processed and cfg.debug_image_enabled and \
+                self._debug_pub.get_subscription_count() > 0:
             fields = messages.array_to_image_fields(draw.debug_image(res, image), 'bgr8')
             self._debug_pub.publish(Image(header=msg.header, height=fields.height,
                                           width=fields.width, encoding=fields.encoding,

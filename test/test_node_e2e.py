@@ -243,6 +243,11 @@ def test_obstacle_ahead_left_turns_right_with_scan_and_debug_image(node, probe, 
     assert values['intrinsics_source'] == 'camera_info'
     assert float(values['image_rate_hz']) > 0.0 and int(values['pairs']) >= 1
     assert values['process_ms_mean'] != 'n/a' or float(values['image_rate_hz']) == 0.0
+    # An overlay only for processed pairs: the frames that also gave a scan (the two
+    # topics' messages may be taken in either order).
+    assert probe.spin_until(
+        lambda: {_stamp_ns(i.header) for i in images}
+        <= {_stamp_ns(m.header) for _, m in probe.received['occupancy']}, 2.0)
 
 
 def test_run_time_parameter_changes_over_dds_are_validated(node, probe):
