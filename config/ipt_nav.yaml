@@ -114,8 +114,8 @@
     min_triangulated_per_sector: 2
     # Robot width; narrower free gaps are excluded [m] range [0.0, 10.0]
     robot_width_m: 0.38
-    # Clearance kept around contact points when choosing a heading; 0 is the paper's rule [m] range [0.0, 5.0]
-    obstacle_inflation_m: 0.25
+    # Clearance kept around contact points when choosing a heading: the half diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is the paper's rule [m] range [0.0, 5.0]
+    obstacle_inflation_m: 0.32
     # Contacts seen during this time are remembered (in odometry) for sectors the camera does not see now; 0 forgets at once [s] range [0.0, 600.0]
     contact_memory_s: 10.0
     # widest: centre of the widest free gap (the paper); nearest: the heading closest to straight ahead inside a free gap [-]
@@ -128,6 +128,8 @@
     steer_gain: 1.0
     # Yaw-rate limit [rad/s] range [0.0, 10.0]
     max_angular_rad_s: 0.5
+    # Ground features needed in the corridor ahead (robot width, ROI) to drive on; fewer means an unseen (featureless) obstacle may be there: turn; 0 as the paper [-] range [0, 1000]
+    min_floor_features: 3
     # An obstacle this close ahead in the robot's corridor (from base_link) stops forward motion: the robot turns in place to its heading [m] range [0.0, 10.0]
     stop_distance_m: 0.45
     # Yaw rate of the turn in place after a stop (blocked or featureless view); 0 stays stopped as in the paper [rad/s] range [0.0, 5.0]

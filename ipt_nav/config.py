@@ -181,8 +181,9 @@ class Config:
     robot_width_m: float = param(0.38, 'Robot width; narrower free gaps are excluded [m]',
                                  0.0, 10.0)
     obstacle_inflation_m: float = param(
-        0.25, 'Clearance kept around contact points when choosing a heading; 0 is the '
-        "paper's rule [m]", 0.0, 5.0)
+        0.32, 'Clearance kept around contact points when choosing a heading: the half '
+        "diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is "
+        "the paper's rule [m]", 0.0, 5.0)
     contact_memory_s: float = param(
         10.0, 'Contacts seen during this time are remembered (in odometry) for sectors the '
         'camera does not see now; 0 forgets at once [s]', 0.0, 600.0)
@@ -199,6 +200,10 @@ class Config:
         'constant speed) [-]', 0.0, 1.0)
     steer_gain: float = param(1.0, 'Yaw rate per radian of steering angle [1/s]', 0.0, 50.0)
     max_angular_rad_s: float = param(0.5, 'Yaw-rate limit [rad/s]', 0.0, 10.0)
+    min_floor_features: int = param(
+        3, 'Ground features needed in the corridor ahead (robot width, ROI) to drive on; '
+        "fewer means an unseen (featureless) obstacle may be there: turn; 0 as the paper [-]",
+        0, 1000)
     stop_distance_m: float = param(
         0.45, 'An obstacle this close ahead in the robot\'s corridor (from base_link) '
         'stops forward motion: the robot turns in place to its heading [m]', 0.0, 10.0)

@@ -279,17 +279,14 @@ class Pipeline:
                       f' deg more to the {"left" if turn.direction > 0 else "right"}')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
-    def _stop(self, ctx: '_Context', occ: Optional[Occupancy], reason: str) -> Command:
-        """Stop; turn in place towards the clearer side when enabled (one turn at a time)."""
+    def _stop(self, ctx: '_Context', reason: str, left: float = 1.0,
+              right: float = 0.0) -> Command:
+        """Stop; turn in place when enabled (one turn at a time), left if ``left >= right``."""
         self._last_command = STOP
         if self._turn is None and self._cfg.blocked_turn_rad_s > 0 and \
                 self._cfg.blocked_turn_rad > 0:
-            direction = 1.0
-            if occ is not None:
-                clear = np.where(occ.observed, np.minimum(occ.nearest_m, occ.roi_radius_m), 0.0)
-                left = occ.sector_centres_rad > 0
-                direction = 1.0 if clear[left].sum() >= clear[~left].sum() else -1.0
-            self._turn = _Turn(direction, 0.0, ctx.pose[2], reason, self._cfg.blocked_turn_rad)
+            self._turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason,
+                               self._cfg.blocked_turn_rad)
         return self._held_command()
 
     def _pairing(self, ctx: '_Context') -> FrameResult:
@@ -324,8 +321,7 @@ class Pipeline:
         if len(matches.uv_cur) < cfg.min_matches:
             reason = (f'{len(matches.uv_cur)} consistent matches ({matches.n_candidates} '
                       f'candidates), fewer than {cfg.min_matches}')
-            return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, None, reason),
-                                **pair)
+            return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
         return self._five_steps(ctx, ref, matches, pair)
 
     def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float,
@@ -366,6 +362,16 @@ class Pipeline:
         with np.errstate(invalid='ignore'):
             good = (parallax >= cfg.min_parallax_rad) & (points[:, 2] >= cfg.min_obstacle_height_m)
         return features.uv[sel][good], world_to_base(points[good, :2], pose)
+
+    def _corridor_floor(self, ctx: '_Context', features: Features) -> np.ndarray:
+        """(K, 2) base_link floor points of ground features in the corridor ahead, in the ROI."""
+        cfg = self._cfg
+        xy, _ = backproject_to_floor(ctx.camera, features.uv[features.label == classifier.GROUND],
+                                     (0.0, 0.0, 0.0))
+        with np.errstate(invalid='ignore'):
+            inside = (xy[:, 0] > 0) & (np.hypot(xy[:, 0], xy[:, 1]) <= cfg.roi_radius_m) & \
+                (np.abs(xy[:, 1]) <= 0.5 * cfg.robot_width_m)
+        return xy[inside]
 
     def _remembered(self, ctx: '_Context', contacts: Contacts) -> np.ndarray:
         """Store this pair's ROI contacts; return remembered ones in unobserved sectors (base)."""
@@ -413,7 +419,19 @@ class Pipeline:
                   remembered_xy_base=remembered, occupancy=occ, steering=decision, **pair)
         if decision.stop:
             reason = 'no free gap as wide as the robot inside the ROI'
-            return self._result(ctx, BLOCKED, reason, self._stop(ctx, occ, reason), **kw)
+            clear = np.where(occ.observed, np.minimum(occ.nearest_m, occ.roi_radius_m), 0.0)
+            left = occ.sector_centres_rad > 0
+            return self._result(ctx, BLOCKED, reason,
+                                self._stop(ctx, reason, clear[left].sum(), clear[~left].sum()),
+                                **kw)
+        floor = self._corridor_floor(ctx, features)
+        if len(floor) < cfg.min_floor_features:
+            reason = (f'{len(floor)} ground features in the corridor ahead, fewer than '
+                      f'{cfg.min_floor_features}: the floor there is not seen')
+            ground = features.label == classifier.GROUND
+            side = features.uv[ground, 0] < ctx.camera.intrinsics.K[0, 2]   # left half
+            return self._result(ctx, BLOCKED, reason,
+                                self._stop(ctx, reason, side.sum(), (~side).sum()), **kw)
         heading = f'heading {np.degrees(decision.angle_rad):+.0f} deg'
         if decision.clearance_m < cfg.stop_distance_m:
             reason = f'obstacle {decision.clearance_m:.2f} m ahead'
