@@ -128,8 +128,8 @@
     steer_gain: 1.0
     # Yaw-rate limit [rad/s] range [0.0, 10.0]
     max_angular_rad_s: 0.5
-    # Ground features needed in the corridor ahead (robot width, ROI) to drive on; fewer means an unseen (featureless) obstacle may be there: turn; 0 as the paper [-] range [0, 1000]
-    min_floor_features: 3
+    # Ground features needed in the corridor ahead (robot width, ROI) to drive on; fewer means a featureless obstacle may be there: turn. 0 (the paper) drives on; 3 avoids plain walls but also stops on glossy, untextured floors [-] range [0, 1000]
+    min_floor_features: 0
     # An obstacle this close ahead in the robot's corridor (from base_link) stops forward motion: the robot turns in place to its heading [m] range [0.0, 10.0]
     stop_distance_m: 0.45
     # Yaw rate of the turn in place after a stop (blocked or featureless view); 0 stays stopped as in the paper [rad/s] range [0.0, 5.0]

@@ -201,9 +201,9 @@ class Config:
     steer_gain: float = param(1.0, 'Yaw rate per radian of steering angle [1/s]', 0.0, 50.0)
     max_angular_rad_s: float = param(0.5, 'Yaw-rate limit [rad/s]', 0.0, 10.0)
     min_floor_features: int = param(
-        3, 'Ground features needed in the corridor ahead (robot width, ROI) to drive on; '
-        "fewer means an unseen (featureless) obstacle may be there: turn; 0 as the paper [-]",
-        0, 1000)
+        0, 'Ground features needed in the corridor ahead (robot width, ROI) to drive on; '
+        'fewer means a featureless obstacle may be there: turn. 0 (the paper) drives on; 3 '
+        'avoids plain walls but also stops on glossy, untextured floors [-]', 0, 1000)
     stop_distance_m: float = param(
         0.45, 'An obstacle this close ahead in the robot\'s corridor (from base_link) '
         'stops forward motion: the robot turns in place to its heading [m]', 0.0, 10.0)

@@ -289,16 +289,17 @@ def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
     assert [round(r.baseline_m, 3) for r in wide] == [0.04, 0.08, 0.08, 0.08, 0.08]
 
 
-def test_a_featureless_wall_ahead_is_not_driven_into():
+def test_a_featureless_wall_ahead_is_not_driven_into_when_floor_is_required():
     # A plain wall fills the bottom of the view: no feature, no edge, no contact, but
     # no floor is seen in the corridor either.
     sc = Scene(boxes=(Box(0.69, 0.0, 0.0, 0.2, 3.0, 1.0, texture_seed=1, texture='plaster'),),
                floor_seed=1)
     cam = Pipeline(CFG).camera(256, 192)
     assert np.all(render(cam, (0.04, 0.0, 0.0), sc).labels[150:, 64:192] == 2)
-    res = drive(Pipeline(CFG), sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    res = drive(Pipeline(CFG.replace(min_floor_features=3)), sc,
+                [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert res.status == pipeline.BLOCKED and 'not seen' in res.reason
     assert res.command.linear_m_s == 0.0 and res.command.angular_rad_s != 0.0
-    paper = drive(Pipeline(CFG.replace(min_floor_features=0)), sc,
-                  [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    # By default (the paper) the wall is invisible.
+    paper = drive(Pipeline(CFG), sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert paper.command.linear_m_s > 0.0
