@@ -58,6 +58,8 @@
     klt_window_px: 15
     # KLT pyramid levels [-] range [0, 8]
     klt_levels: 3
+    # KLT forward-backward check: tracks that do not return this close are dropped; 0 skips the check (half the tracking time) [px] range [0.0, 50.0]
+    klt_max_fb_error_px: 0.0
     # Shi-Tomasi minimum corner quality [-] range [1e-05, 1.0]
     klt_quality: 0.01
     # Shi-Tomasi minimum corner spacing [px] range [1.0, 100.0]

@@ -121,11 +121,13 @@ class FeatureExtractor:
         p0 = prev.uv.reshape(-1, 1, 2)
         p1, status, _ = cv2.calcOpticalFlowPyrLK(prev.gray, cur.gray, p0, None, winSize=win,
                                                  maxLevel=self.cfg.klt_levels)
-        # Forward-backward check rejects drifting tracks.
-        p0r, status_back, _ = cv2.calcOpticalFlowPyrLK(cur.gray, prev.gray, p1, None,
-                                                       winSize=win, maxLevel=self.cfg.klt_levels)
-        fb = np.linalg.norm((p0r - p0).reshape(-1, 2), axis=1)
-        ok = (status.ravel() == 1) & (status_back.ravel() == 1) & (fb < 1.0)
+        ok = status.ravel() == 1
+        if self.cfg.klt_max_fb_error_px > 0:
+            # Tracking back again rejects drifting tracks (doubles the cost).
+            p0r, status_back, _ = cv2.calcOpticalFlowPyrLK(
+                cur.gray, prev.gray, p1, None, winSize=win, maxLevel=self.cfg.klt_levels)
+            fb = np.linalg.norm((p0r - p0).reshape(-1, 2), axis=1)
+            ok &= (status_back.ravel() == 1) & (fb < self.cfg.klt_max_fb_error_px)
         h, w = cur.gray.shape
         p1 = p1.reshape(-1, 2)
         ok &= (p1[:, 0] >= 0) & (p1[:, 0] <= w - 1) & (p1[:, 1] >= 0) & (p1[:, 1] <= h - 1)

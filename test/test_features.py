@@ -50,3 +50,14 @@ def test_dim_frames_are_detected_again_after_contrast_equalisation():
     # A normal frame is left as it is.
     normal = FeatureExtractor(CFG).detect(a)
     assert normal.gray is a
+
+
+def test_klt_forward_backward_check_only_drops_tracks():
+    a, b = pair_images()
+    plain = FeatureExtractor(CFG.replace(detector='klt'))
+    checked = FeatureExtractor(CFG.replace(detector='klt', klt_max_fb_error_px=0.5))
+    fa, fb = plain.detect(a), plain.detect(b)
+    u_plain, _ = plain.correspond(fa, fb)
+    u_checked, _ = checked.correspond(fa, fb)
+    kept = {tuple(p) for p in u_plain}
+    assert 0 < len(u_checked) <= len(u_plain) and all(tuple(p) in kept for p in u_checked)
