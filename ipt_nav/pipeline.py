@@ -424,9 +424,9 @@ class Pipeline:
             return self._result(ctx, BLOCKED, reason,
                                 self._stop(ctx, reason, clear[left].sum(), clear[~left].sum()),
                                 **kw)
-        floor = self._corridor_floor(ctx, features)
-        if len(floor) < cfg.min_floor_features:
-            reason = (f'{len(floor)} ground features in the corridor ahead, fewer than '
+        n_floor = len(self._corridor_floor(ctx, features)) if cfg.min_floor_features else 0
+        if n_floor < cfg.min_floor_features:
+            reason = (f'{n_floor} ground features in the corridor ahead, fewer than '
                       f'{cfg.min_floor_features}: the floor there is not seen')
             ground = features.label == classifier.GROUND
             side = features.uv[ground, 0] < ctx.camera.intrinsics.K[0, 2]   # left half
