@@ -92,7 +92,7 @@ from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
 from ipt_nav.config import CLASSIFIER_MODES, Config, ConfigError
-from ipt_nav.geometry import range_bearing
+from ipt_nav.geometry import range_bearing, wrap_angle
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
@@ -175,7 +175,7 @@ def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray)
     ok = np.isfinite(z) & (z > 0) & np.isfinite(contacts.range_m)
     cam = np.column_stack((camera.normalized(uv[ok]), np.ones(int(ok.sum())))) * z[ok, None]
     true_rng, true_bearing = range_bearing((cam @ camera.R_base_cam.T + camera.t_base_cam)[:, :2])
-    bearing_err = np.mod(contacts.bearing_rad[ok] - true_bearing + np.pi, 2 * np.pi) - np.pi
+    bearing_err = wrap_angle(contacts.bearing_rad[ok] - true_bearing)
     return (contacts.range_m[ok] - true_rng, bearing_err, true_rng, contacts.in_roi[ok],
             contacts.triangulated[ok])
 

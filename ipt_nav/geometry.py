@@ -13,6 +13,11 @@ from ipt_nav.camera import CameraModel, rot_z
 Pose2D = Tuple[float, float, float]
 
 
+def wrap_angle(angle_rad):
+    """Wrap an angle (float or array) into [-pi, pi) [rad]."""
+    return (angle_rad + np.pi) % (2.0 * np.pi) - np.pi
+
+
 def camera_pose(camera: CameraModel, pose: Pose2D) -> Tuple[np.ndarray, np.ndarray]:
     """Compose a base_link pose with the camera mount.
 

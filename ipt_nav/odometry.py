@@ -8,14 +8,9 @@ import bisect
 import math
 from typing import List, Optional
 
-from ipt_nav.geometry import Pose2D
+from ipt_nav.geometry import Pose2D, wrap_angle
 
 NS_PER_S = 1e9
-
-
-def wrap_angle(angle_rad: float) -> float:
-    """Return ``angle_rad`` wrapped into [-pi, pi) [rad]."""
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class OdometryBuffer:

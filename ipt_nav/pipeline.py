@@ -22,7 +22,7 @@ from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, baseline_m,
                               camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
                               range_bearing, refine_yaw, signed_discrepancy_mm,
-                              triangulate, world_to_base)
+                              triangulate, world_to_base, wrap_angle)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -262,7 +262,7 @@ class Pipeline:
     def _advance_turn(self, yaw_rad: float) -> None:
         """Add the yaw turned since the last frame; once complete, pair afresh and creep."""
         turn = self._turn
-        turned = turn.turned_rad + abs(_wrap(yaw_rad - turn.last_yaw_rad))
+        turned = turn.turned_rad + abs(wrap_angle(yaw_rad - turn.last_yaw_rad))
         if turned < turn.target_rad:
             self._turn = _Turn(turn.direction, turned, yaw_rad, turn.reason, turn.target_rad)
             return
@@ -465,10 +465,6 @@ class _Context:
     camera: CameraModel
     observed: np.ndarray
     timings: Dict[str, float]
-
-
-def _wrap(angle_rad: float) -> float:
-    return (angle_rad + np.pi) % (2 * np.pi) - np.pi
 
 
 def _ms(t0: float) -> float:

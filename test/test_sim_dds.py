@@ -1,27 +1,20 @@
 """DDS closed loop: the simulator drives ipt_nav_node (a child process) over real topics."""
 
 import json
-import os
 
 import pytest
+from ros_helpers import unique_domain_id
+from simworlds import BOX_AHEAD
 
 from ipt_nav.config import Config
 from ipt_nav.sim import world
 from ipt_nav.sim.model import SimOptions
 
-BOX_AHEAD = dict(
-    name='box_ahead', size_m=[5.0, 4.0],
-    floor=dict(texture='terrazzo', seed=3, color=[0.6, 0.55, 0.5]),
-    ambient=0.35, lights=[dict(pos=[0, 0, 2.8], diffuse=0.6)],
-    obstacles=[dict(type='box', pos=[-0.9, 0.0], size=[0.4, 0.4, 0.5], yaw_deg=10,
-                    texture='print', seed=5, color=[0.7, 0.6, 0.4])],
-    robot=dict(start=[-2.0, 0.0, 0.0]))
-
 
 @pytest.fixture
 def ros_env(monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(120 + os.getpid() % 60))
+    """The second of this test process's two domains (conftest.py), localhost only."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(unique_domain_id(1)))
 
 
 def test_node_drives_the_simulated_robot(ros_env, tmp_path):

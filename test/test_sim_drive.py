@@ -3,19 +3,13 @@
 import json
 
 import numpy as np
+from simworlds import BOX_AHEAD
 
 from ipt_nav.config import Config
 from ipt_nav.sim import world
 from ipt_nav.sim.drive import drive_inprocess
 from ipt_nav.sim.model import SimOptions, Simulator
 
-BOX_AHEAD = dict(
-    name='box_ahead', size_m=[5.0, 4.0],
-    floor=dict(texture='terrazzo', seed=3, color=[0.6, 0.55, 0.5]),
-    ambient=0.35, lights=[dict(pos=[0, 0, 2.8], diffuse=0.6)],
-    obstacles=[dict(type='box', pos=[-0.9, 0.0], size=[0.4, 0.4, 0.5], yaw_deg=10,
-                    texture='print', seed=5, color=[0.7, 0.6, 0.4])],
-    robot=dict(start=[-2.0, 0.0, 0.0]))
 FAST = SimOptions(render_factor=1, shadows=False, reflections=False, camera_rate_hz=4.0)
 DURATION_S = 40.0
 
