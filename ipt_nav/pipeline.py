@@ -279,14 +279,16 @@ class Pipeline:
                       f' deg more to the {"left" if turn.direction > 0 else "right"}')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
-    def _stop(self, ctx: '_Context', reason: str, left: float = 1.0,
-              right: float = 0.0) -> Command:
-        """Stop; turn in place when enabled (one turn at a time), left if ``left >= right``."""
+    def _stop(self, ctx: '_Context', reason: str, left: float = 1.0, right: float = 0.0,
+              target_rad: Optional[float] = None) -> Command:
+        """Stop; turn in place when enabled (one turn at a time), left if ``left >= right``.
+
+        The turn covers ``target_rad`` (default ``blocked_turn_rad``).
+        """
         self._last_command = STOP
-        if self._turn is None and self._cfg.blocked_turn_rad_s > 0 and \
-                self._cfg.blocked_turn_rad > 0:
-            self._turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason,
-                               self._cfg.blocked_turn_rad)
+        target = self._cfg.blocked_turn_rad if target_rad is None else target_rad
+        if self._turn is None and self._cfg.blocked_turn_rad_s > 0 and target > 0:
+            self._turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason, target)
         return self._held_command()
 
     def _pairing(self, ctx: '_Context') -> FrameResult:
@@ -435,12 +437,9 @@ class Pipeline:
         heading = f'heading {np.degrees(decision.angle_rad):+.0f} deg'
         if decision.clearance_m < cfg.stop_distance_m:
             reason = f'obstacle {decision.clearance_m:.2f} m ahead'
-            if self._turn is None and cfg.blocked_turn_rad_s > 0:
-                self._turn = _Turn(1.0 if decision.angle_rad >= 0 else -1.0, 0.0, ctx.pose[2],
-                                   reason, max(abs(decision.angle_rad), cfg.min_turn_rad))
-            self._last_command = STOP
-            return self._result(ctx, OK, f'{reason}: turning in place, {heading}',
-                                self._held_command(), **kw)
+            cmd = self._stop(ctx, reason, decision.angle_rad, 0.0,
+                             max(abs(decision.angle_rad), cfg.min_turn_rad))
+            return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
         self._turn = None
         self._last_command = steering.command(decision, cfg)
         return self._result(ctx, OK, heading, self._last_command, **kw)
