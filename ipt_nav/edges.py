@@ -61,17 +61,18 @@ def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
 
 
 def _hysteresis_components(strength: np.ndarray, low: float, high: float):
-    """Return the (H, W) bool edge map and the (H, W) int32 component labels (0: none)."""
-    left = np.pad(strength[:, :-1], ((0, 0), (1, 0)))
-    right = np.pad(strength[:, 1:], ((0, 0), (0, 1)))
-    peak = (strength >= left) & (strength > right)
+    """Return the (H, W) bool edge map and (H, W) int32 component labels (valid on edges)."""
+    peak = np.zeros(strength.shape, bool)
+    peak[:, 1:-1] = (strength[:, 1:-1] >= strength[:, :-2]) & (strength[:, 1:-1] > strength[:, 2:])
+    peak[:, 0] = strength[:, 0] > strength[:, 1]
+    peak[:, -1] = strength[:, -1] >= strength[:, -2]
     weak = peak & (strength >= low)
-    n, labels = cv2.connectedComponents(weak.astype(np.uint8), connectivity=8)
+    n, labels = cv2.connectedComponents(weak.view(np.uint8), connectivity=8)
     keep = np.zeros(n, bool)
-    keep[np.unique(labels[weak & (strength >= high)])] = True
-    keep[0] = False
-    edges = keep[labels]
-    return edges, np.where(edges, labels, 0)
+    keep[labels[weak & (strength >= high)]] = True
+    on = np.flatnonzero(weak)
+    weak.ravel()[on] = keep[labels.ravel()[on]]
+    return weak, labels
 
 
 def edge_map(gray: np.ndarray, cfg: Config) -> np.ndarray:
@@ -106,27 +107,35 @@ def window_seeds(edges: np.ndarray, uv: np.ndarray, width_px: int, height_px: in
     return rows.astype(np.int64), cols.astype(np.int64)
 
 
-def _successors(edges: np.ndarray, stop: np.ndarray, max_gap_px: int) -> np.ndarray:
-    """(H*W,) flat index of the pixel each edge pixel's trace steps to; itself at an end.
+def _successors(edges: np.ndarray, stop: np.ndarray, max_gap_px: int):
+    """Where each edge pixel's trace steps to, over the E edge pixels in row-major order.
 
     The step goes to the first edge pixel, in order of distance, among the
     next ``max_gap_px + 1`` rows below, drifting at most one column per row.
     Pixels in ``stop`` end their trace.
+
+    Returns:
+        (E,) int64 index of the next edge pixel (itself at an end) and the (E,)
+        int64 flat pixel index of each edge pixel, ascending.
     """
     h, w = edges.shape
-    steps = np.array([(k, dc) for k in range(1, max_gap_px + 2)
-                      for dc in sorted(range(-k, k + 1), key=abs)])
-    nxt = np.arange(h * w)
-    ey, ex = np.nonzero(edges & ~stop)
-    rows, cols = ey[:, None] + steps[:, 0], ex[:, None] + steps[:, 1]
-    valid = (rows < h) & (cols >= 0) & (cols < w)
-    hit = np.zeros(rows.shape, bool)
-    hit[valid] = edges[rows[valid], cols[valid]]
+    pad = max_gap_px + 1
+    wide = w + 2 * pad
+    padded = np.zeros((h + pad, wide), bool)      # no bounds checks: off-image is no edge
+    padded[:h, pad:pad + w] = edges
+    offsets = np.array([k * wide + dc for k in range(1, pad + 1)
+                        for dc in sorted(range(-k, k + 1), key=abs)])
+    flat = np.flatnonzero(edges)
+    nxt = np.arange(len(flat))
+    go = np.flatnonzero(~stop.ravel()[flat])
+    ey, ex = np.divmod(flat[go], w)
+    targets = (ey * wide + ex + pad)[:, None] + offsets
+    hit = padded.ravel()[targets]
     first = hit.argmax(axis=1)
-    moves = hit[np.arange(len(ey)), first]
-    pick = np.arange(len(ey))[moves], first[moves]
-    nxt[ey[moves] * w + ex[moves]] = rows[pick] * w + cols[pick]
-    return nxt
+    rows = np.flatnonzero(hit[np.arange(len(go)), first])
+    ty, tx = np.divmod(targets[rows, first[rows]], wide)
+    nxt[go[rows]] = np.searchsorted(flat, ty * w + tx - pad)
+    return nxt, flat
 
 
 def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
@@ -135,33 +144,36 @@ def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.n
 
     A trace steps to the nearest edge pixel in the next ``max_gap_px + 1`` rows
     below it, drifting at most one column per row (straight down first), and
-    ends at its last edge pixel or on entering ``stop``. Every pixel's end is
-    found at once by pointer doubling over the successor map.
+    ends at its last edge pixel or on entering ``stop``. Every edge pixel's end
+    is found at once by pointer doubling over the successor map.
 
     Args:
         edges, stop: (H, W) bool edge map and ground-feature mask.
-        rows, cols: (K,) seed pixels.
+        rows, cols: (K,) seed pixels, on the edge map.
         max_gap_px: rows without edge that a trace may jump (broken borders).
     Returns:
         contact: (M, 2) int32 distinct end pixels (u, v);
         visited: (H, W) bool pixels the traces passed through.
     """
     h, w = edges.shape
-    step = _successors(edges, stop, max_gap_px)
-    seeds = np.unique(rows.astype(np.int64) * w + cols.astype(np.int64))
-    visited = np.zeros(h * w, bool)
+    step, flat = _successors(edges, stop, max_gap_px)
+    pixels = np.unique(rows.astype(np.int64) * w + cols.astype(np.int64))
+    seeds = np.searchsorted(flat, pixels)
+    seeds = seeds[flat[np.minimum(seeds, len(flat) - 1)] == pixels] if len(flat) else seeds[:0]
+    seen = np.zeros(len(flat), bool)
     cur = seeds
     while len(cur):
-        visited[cur] = True
+        seen[cur] = True
         moved = step[cur]
         # A trace entering a visited pixel follows one that went on already.
-        cur = moved[(moved != cur) & ~visited[moved]]
-    end = step.copy()
+        cur = moved[(moved != cur) & ~seen[moved]]
+    end = step
     for _ in range(int(np.ceil(np.log2(h + 1))) + 1):
         end = end[end]
-    flat = np.unique(end[seeds])
-    return (np.column_stack((flat % w, flat // w)).astype(np.int32),
-            visited.reshape(h, w))
+    v, u = np.divmod(flat[np.unique(end[seeds])], w)
+    visited = np.zeros(h * w, bool)
+    visited[flat[seen]] = True
+    return np.column_stack((u, v)).astype(np.int32), visited.reshape(h, w)
 
 
 def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.ndarray,
@@ -178,5 +190,7 @@ def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.n
     contact, visited = trace_down(edges, stop, rows, cols, cfg.trace_gap_px)
     touched = np.zeros(labels.max() + 1, bool)
     touched[labels[rows, cols]] = True
-    touched[0] = False
-    return Contours(edges, touched[labels], visited, contact)
+    on = np.flatnonzero(edges)
+    obstacle = np.zeros(edges.shape, bool)
+    obstacle.ravel()[on] = touched[labels.ravel()[on]]
+    return Contours(edges, obstacle, visited, contact)

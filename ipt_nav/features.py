@@ -100,16 +100,14 @@ class FeatureExtractor:
         if prev.descriptors is None or cur.descriptors is None or \
                 len(prev.uv) < 2 or len(cur.uv) < 2:
             return empty, empty
-        dtype = cv2.CV_32F if self._norm == cv2.NORM_L2 else cv2.CV_32S
-        dist, nearest = cv2.batchDistance(prev.descriptors, cur.descriptors, dtype,
-                                          normType=self._norm, K=2)
+        dist, nearest = two_nearest(prev.descriptors, cur.descriptors, self._norm)
         good = np.flatnonzero(dist[:, 0] < self.cfg.ratio_test * dist[:, 1])
-        idx = np.column_stack((good, nearest[good, 0]))
+        idx = np.column_stack((good, nearest[good]))
         # One match per keypoint position in either frame (SIFT gives several
         # orientations at one position): the closest one.
         idx = idx[np.argsort(dist[good, 0], kind='stable')]
         for frame, column in ((cur, 1), (prev, 0)):
-            _, first = np.unique(frame.uv[idx[:, column]], axis=0, return_index=True)
+            _, first = np.unique(_position_keys(frame.uv)[idx[:, column]], return_index=True)
             idx = idx[np.sort(first)]
         return prev.uv[idx[:, 0]].astype(np.float64), cur.uv[idx[:, 1]].astype(np.float64)
 
@@ -137,6 +135,35 @@ class FeatureExtractor:
         """Correspond two frames and remove outliers with the epipolar constraint."""
         uv_prev, uv_cur = self.correspond(prev, cur)
         return epipolar_filter(uv_prev, uv_cur, self.cfg)
+
+
+def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
+    """Nearest and second-nearest row of ``b`` for each row of ``a``.
+
+    Args:
+        a, b: (N, D) and (M, D) descriptors, M >= 2; float32 with ``cv2.NORM_L2``
+            (one matrix product, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b), uint8 with
+            ``cv2.NORM_HAMMING``.
+    Returns:
+        (N, 2) float distances (nearest, second) and (N,) int index of the nearest in ``b``.
+    """
+    if norm != cv2.NORM_L2:
+        dist, nearest = cv2.batchDistance(a, b, cv2.CV_32S, normType=norm, K=2)
+        return dist.astype(np.float64), nearest[:, 0]
+    # OpenCV's product, not numpy's: OpenBLAS threads left spinning would slow SIFT.
+    part = cv2.gemm(a, np.ascontiguousarray(b.T), -2.0, None, 0.0)
+    part += np.einsum('ij,ij->i', b, b)[None, :]
+    rows = np.arange(len(a))
+    nearest = part.argmin(axis=1)
+    first = part[rows, nearest]
+    part[rows, nearest] = np.inf
+    sq = np.einsum('ij,ij->i', a, a)[:, None] + np.column_stack((first, part.min(axis=1)))
+    return np.sqrt(np.maximum(sq, 0.0)), nearest
+
+
+def _position_keys(uv: np.ndarray) -> np.ndarray:
+    """(N,) int64 key equal for equal (N, 2) float32 pixel positions."""
+    return np.ascontiguousarray(uv, np.float32).view(np.int64).ravel()
 
 
 def sampson_distance(F: np.ndarray, uv1: np.ndarray, uv2: np.ndarray) -> np.ndarray:
