@@ -118,8 +118,16 @@
     robot_width_m: 0.38
     # Clearance kept around contact points when choosing a heading: the half diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is the paper's rule [m] range [0.0, 5.0]
     obstacle_inflation_m: 0.32
-    # Contacts seen during this time are remembered (in odometry) for sectors the camera does not see now; 0 forgets at once [s] range [0.0, 600.0]
+    # Contacts seen during this time are remembered (in odometry) where the camera does not see the floor now (out of view or nearer than the image bottom); 0 forgets at once [s] range [0.0, 600.0]
     contact_memory_s: 10.0
+    # Where a textured floor ends nearer than this below an image band without any keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 is the paper's rule (no such contact) [m] range [0.0, 20.0]
+    floor_end_range_m: 1.0
+    # Vertical image bands in which the floor end is sought [-] range [1, 1000]
+    floor_end_columns: 32
+    # Ground features a band needs for its floor to count as textured [-] range [1, 1000]
+    floor_end_min_features: 3
+    # Keypoints this close above the floor end (on the boundary) do not count as texture of the obstacle [px] range [0.0, 1000.0]
+    floor_end_margin_px: 6.0
     # widest: centre of the widest free gap (the paper); nearest: the heading closest to straight ahead inside a free gap [-]
     steering_rule: nearest
     # Forward speed while a free gap exists [m/s] range [0.0, 5.0]

@@ -188,8 +188,20 @@ class Config:
         "diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is "
         "the paper's rule [m]", 0.0, 5.0)
     contact_memory_s: float = param(
-        10.0, 'Contacts seen during this time are remembered (in odometry) for sectors the '
-        'camera does not see now; 0 forgets at once [s]', 0.0, 600.0)
+        10.0, 'Contacts seen during this time are remembered (in odometry) where the camera '
+        'does not see the floor now (out of view or nearer than the image bottom); 0 '
+        'forgets at once [s]', 0.0, 600.0)
+    floor_end_range_m: float = param(
+        1.0, 'Where a textured floor ends nearer than this below an image band without any '
+        "keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 is "
+        "the paper's rule (no such contact) [m]", 0.0, 20.0)
+    floor_end_columns: int = param(
+        32, 'Vertical image bands in which the floor end is sought [-]', 1, 1000)
+    floor_end_min_features: int = param(
+        3, 'Ground features a band needs for its floor to count as textured [-]', 1, 1000)
+    floor_end_margin_px: float = param(
+        6.0, 'Keypoints this close above the floor end (on the boundary) do not count as '
+        'texture of the obstacle [px]', 0.0, 1000.0)
 
     steering_rule: str = param(
         'nearest', "widest: centre of the widest free gap (the paper); nearest: the heading "

@@ -127,11 +127,13 @@ def refine_yaw(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndar
         return 0.0
     p = np.array(pose2[:2])
     offsets = np.linspace(-half_range_rad, half_range_rad, steps)
-    c, s = np.cos(offsets)[:, None], np.sin(offsets)[:, None]
-    rel = xy2[near] - p
-    x = p[0] + c * rel[:, 0] - s * rel[:, 1] - xy1[near, 0]
-    y = p[1] + s * rel[:, 0] + c * rel[:, 1] - xy1[near, 1]
-    cost = np.minimum(1000.0 * np.hypot(x, y), cap_mm).sum(axis=1)
+    # Rotating r = xy2 - p by t about p: |p + R(t) r - xy1|^2 = a - 2 (b cos t + c sin t).
+    r, q = xy2[near] - p, xy1[near] - p
+    a = np.einsum('ij,ij->i', r, r) + np.einsum('ij,ij->i', q, q)
+    b = np.einsum('ij,ij->i', r, q)
+    c = r[:, 0] * q[:, 1] - r[:, 1] * q[:, 0]
+    sq = a - 2.0 * (np.cos(offsets)[:, None] * b + np.sin(offsets)[:, None] * c)
+    cost = np.minimum(1000.0 * np.sqrt(np.maximum(sq, 0.0)), cap_mm).sum(axis=1)
     return float(offsets[int(np.argmin(cost))])
 
 

@@ -26,6 +26,8 @@ class Contacts:
         in_roi: (M,) bool, inside the semicircular ROI.
         triangulated: (M,) bool, the floor point under a triangulated obstacle
             feature rather than the end of a traced contour.
+        floor_end: (M,) bool, where a textured floor ends at a featureless
+            obstacle (:func:`floor_end_pixels`).
     """
 
     uv: np.ndarray
@@ -34,6 +36,7 @@ class Contacts:
     bearing_rad: np.ndarray
     in_roi: np.ndarray
     triangulated: np.ndarray
+    floor_end: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -82,23 +85,71 @@ def sector_edges(cfg: Config) -> np.ndarray:
 
 def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
                    feature_uv: np.ndarray = np.zeros((0, 2)),
-                   feature_xy_base: np.ndarray = np.zeros((0, 2))) -> Contacts:
-    """Contacts in base_link from traced contour ends and triangulated features.
+                   feature_xy_base: np.ndarray = np.zeros((0, 2)),
+                   floor_end_uv: np.ndarray = np.zeros((0, 2))) -> Contacts:
+    """Contacts in base_link from traced contour ends, floor ends and triangulated features.
 
     Args:
         uv: (M, 2) contour-end pixels [px], back-projected onto the floor.
         feature_uv, feature_xy_base: (K, 2) pixels of triangulated obstacle
             features and the floor points under them in base_link [m].
+        floor_end_uv: (F, 2) floor-end pixels [px], back-projected onto the floor.
     """
-    uv = np.asarray(uv, np.float64).reshape(-1, 2)
-    xy, _ = backproject_to_floor(camera, uv, (0.0, 0.0, 0.0))
+    pixels = np.vstack((np.asarray(uv, np.float64).reshape(-1, 2),
+                        np.asarray(floor_end_uv, np.float64).reshape(-1, 2)))
+    xy, _ = backproject_to_floor(camera, pixels, (0.0, 0.0, 0.0))
     xy = np.vstack((xy, np.asarray(feature_xy_base, np.float64).reshape(-1, 2)))
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         in_roi = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
-    triangulated = np.arange(len(xy)) >= len(uv)
-    return Contacts(np.vstack((uv, np.asarray(feature_uv, np.float64).reshape(-1, 2))), xy, rng,
-                    bearing, in_roi, triangulated)
+    index = np.arange(len(xy))
+    return Contacts(np.vstack((pixels, np.asarray(feature_uv, np.float64).reshape(-1, 2))), xy,
+                    rng, bearing, in_roi, index >= len(pixels),
+                    (index >= len(pixels) - len(floor_end_uv)) & (index < len(pixels)))
+
+
+def floor_end_pixels(camera: CameraModel, ground_uv: np.ndarray, keypoint_uv: np.ndarray,
+                     cfg: Config) -> np.ndarray:
+    """Pixels where a textured floor ends at a featureless obstacle.
+
+    The image is cut into ``floor_end_columns`` vertical bands. In a band with
+    at least ``floor_end_min_features`` ground features, the topmost of them is
+    the farthest floor seen there. When no keypoint at all lies between the
+    horizon and ``floor_end_margin_px`` above it, the floor beyond is hidden by
+    something without texture (a plain wall or box): that ground feature is a
+    floor end when it back-projects within ``floor_end_range_m`` of base_link.
+    On an open textured floor the features go on towards the horizon; on an
+    untextured floor there are too few to start with.
+
+    Args:
+        ground_uv: (G, 2) pixels of the ground features [px].
+        keypoint_uv: (K, 2) all keypoints detected in the frame [px].
+    Returns:
+        (F, 2) float64 pixels of floor ends, at most one per band.
+    """
+    n = cfg.floor_end_columns
+    ground_uv = np.asarray(ground_uv, np.float64).reshape(-1, 2)
+    if n == 0 or cfg.floor_end_range_m <= 0 or len(ground_uv) == 0:
+        return np.zeros((0, 2))
+
+    def band(uv):
+        return np.clip((uv[:, 0] * (n / camera.width)).astype(np.int64), 0, n - 1)
+
+    g = band(ground_uv)
+    order = np.lexsort((ground_uv[:, 1], g))
+    top = order[np.minimum(np.searchsorted(g[order], np.arange(n)), len(order) - 1)]
+    textured = np.bincount(g, minlength=n) >= cfg.floor_end_min_features
+    top_v = np.where(textured, ground_uv[top, 1], -np.inf)
+    keypoint_uv = np.asarray(keypoint_uv, np.float64).reshape(-1, 2)
+    k = band(keypoint_uv)
+    above = (keypoint_uv[:, 1] < top_v[k] - cfg.floor_end_margin_px) & \
+        (keypoint_uv[:, 1] > camera.horizon_row())
+    hidden = textured.copy()
+    hidden[k[above]] = False
+    ends = ground_uv[top[hidden]]
+    xy, _ = backproject_to_floor(camera, ends, (0.0, 0.0, 0.0))
+    with np.errstate(invalid='ignore'):
+        return ends[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
 
 
 def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.ndarray:

@@ -203,17 +203,17 @@ def drive(pipe, sc, poses):
     return out
 
 
-def test_wall_ahead_is_found_by_triangulated_features_only():
-    # The wall has no vertical border in view: only triangulation finds it.
+def test_wall_ahead_is_found_by_triangulated_features_not_contours():
+    # The wall has no vertical border in view: no contour is traced, triangulation finds it.
     res = drive(Pipeline(CFG), wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     c = res.contacts
     tri = c.triangulated & c.in_roi
-    assert tri.sum() >= 5 and not (c.in_roi & ~c.triangulated).any()
+    assert tri.sum() >= 5 and not (c.in_roi & ~c.triangulated & ~c.floor_end).any()
     assert np.all(np.abs(c.xy_base[tri, 0] - 0.86) < 0.05)    # the face, from x = 0.04
     assert res.occupancy.blocked[res.occupancy.observed].all()
     assert abs(res.steering.angle_rad) > np.radians(45)
-    paper = drive(Pipeline(CFG.replace(triangulate_obstacles=False)), wall_scene(),
-                  [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    paper = drive(Pipeline(CFG.replace(triangulate_obstacles=False, floor_end_range_m=0.0)),
+                  wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert not paper.contacts.in_roi.any() and paper.steering.angle_rad == 0.0
 
 
@@ -300,6 +300,47 @@ def test_a_featureless_wall_ahead_is_not_driven_into_when_floor_is_required():
                 [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert res.status == pipeline.BLOCKED and 'not seen' in res.reason
     assert res.command.linear_m_s == 0.0 and res.command.angular_rad_s != 0.0
-    # By default (the paper) the wall is invisible.
+    # Without that rule the wall, its base below the image, is not seen.
     paper = drive(Pipeline(CFG), sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert paper.command.linear_m_s > 0.0
+
+
+def plain_wall(face_x):
+    """A plaster (featureless) wall across the view, its face at ``face_x`` [m]."""
+    return Scene(boxes=(Box(face_x + 0.1, 0.0, 0.0, 0.2, 3.0, 1.0, texture_seed=1,
+                            texture='plaster'),), floor_seed=1)
+
+
+def test_a_plain_wall_is_found_where_the_textured_floor_ends():
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
+    res = drive(Pipeline(CFG), plain_wall(0.9), poses)[1]
+    c = res.contacts
+    end = c.floor_end & c.in_roi
+    assert end.sum() >= 5 and not (c.in_roi & ~end).any()
+    # On the floor at the face (0.86 m from x = 0.04), across the view.
+    assert np.all((c.xy_base[end, 0] > 0.7) & (c.xy_base[end, 0] < 0.95))
+    assert np.ptp(c.xy_base[end, 1]) > 0.4
+    assert res.occupancy.blocked[res.occupancy.observed].all()
+    paper = drive(Pipeline(CFG.replace(floor_end_range_m=0.0)), plain_wall(0.9), poses)[1]
+    assert not paper.contacts.in_roi.any() and paper.command.linear_m_s > 0.0
+
+
+def test_open_floor_boxes_and_a_paper_sheet_end_no_floor():
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
+    for sc in (Scene(floor_seed=2), scene()):
+        assert not drive(Pipeline(CFG), sc, poses)[1].contacts.floor_end.any()
+
+
+def test_a_contact_nearer_than_the_image_bottom_is_remembered_in_view():
+    # The plain wall is seen 0.86 m ahead; 0.3 m later its base is below the image.
+    pipe = Pipeline(CFG.replace(blocked_turn_rad_s=0.0, stop_distance_m=0.0))
+    drive(pipe, plain_wall(0.9), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+    cam = pipe.camera(256, 192)
+    _, seen = cam.project_base(np.array([[0.56, 0.0, 0.0]]))
+    assert not seen[0]
+    later = drive(pipe, plain_wall(0.9), [(0.3, 0.0, 0.0, 2.0), (0.34, 0.0, 0.0, 3.0)])[1]
+    assert later.processed
+    ahead = later.remembered_xy_base
+    # The floor ends seen before, now 0.3 m nearer: ahead, in sectors the camera observes.
+    assert len(ahead) >= 5 and np.all((ahead[:, 0] > 0.45) & (ahead[:, 0] < 0.65))
+    assert np.all(np.abs(ahead[:, 1]) < 0.55)

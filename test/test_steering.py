@@ -164,3 +164,24 @@ def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
     # 1 m away at 40 deg is 0.64 m to the side: outside the 0.25 m corridor.
     _, decision, _ = decide([1.0], [40.0], cfg)
     assert decision.clearance_m == np.inf
+
+
+def test_floor_end_is_the_top_ground_feature_of_a_band_without_texture_above():
+    from ipt_nav.camera import camera_model
+    from ipt_nav.occupancy import floor_end_pixels
+    cfg = Config(floor_end_columns=4)          # bands of 64 px at 256x192
+    cam = camera_model(cfg, 256, 192)
+    horizon = cam.horizon_row()
+    column = [[20.0, v] for v in (185.0, 175.0, 165.0)]
+    ground = np.array(column + [[u + 64.0, v] for u, v in column]
+                      + [[u + 128.0, v] for u, v in column] + [[200.0, 180.0]])
+    keypoints = np.vstack((ground, [[80.0, 120.0],               # texture above band 1
+                                    [150.0, horizon - 5.0],      # above the horizon: ignored
+                                    [30.0, 162.0]]))             # on the boundary (margin)
+    ends = floor_end_pixels(cam, ground, keypoints, cfg)
+    # Bands 0 and 2 end at their top feature; band 1 has texture above, band 3 too few.
+    assert ends.tolist() == [[20.0, 165.0], [148.0, 165.0]]
+    assert len(floor_end_pixels(cam, ground, keypoints, cfg.replace(floor_end_range_m=0.5))) == 0
+    assert len(floor_end_pixels(cam, ground, keypoints, cfg.replace(floor_end_range_m=0.0))) == 0
+    fewer = cfg.replace(floor_end_min_features=4)
+    assert len(floor_end_pixels(cam, ground, keypoints, fewer)) == 0
