@@ -192,9 +192,9 @@ class Config:
         'does not see the floor now (out of view or nearer than the image bottom); 0 '
         'forgets at once [s]', 0.0, 600.0)
     floor_end_range_m: float = param(
-        1.0, 'Where a textured floor ends nearer than this below an image band without any '
-        "keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 is "
-        "the paper's rule (no such contact) [m]", 0.0, 20.0)
+        1.0, 'Where a textured floor ends nearer than this below a plain image band without '
+        "any keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 "
+        "is the paper's rule (no such contact) [m]", 0.0, 20.0)
     floor_end_columns: int = param(
         32, 'Vertical image bands in which the floor end is sought [-]', 1, 1000)
     floor_end_min_features: int = param(
@@ -202,6 +202,12 @@ class Config:
     floor_end_margin_px: float = param(
         6.0, 'Keypoints this close above the floor end (on the boundary) do not count as '
         'texture of the obstacle [px]', 0.0, 1000.0)
+    floor_end_patch_px: int = param(
+        12, 'Rows of the patch above the margin that must be plain for a floor end [px]',
+        1, 1000)
+    floor_end_max_std: float = param(
+        3.0, 'Grey-level standard deviation below which that patch is plain (sparse floor '
+        'texture is not) [grey levels]', 0.0, 255.0)
 
     steering_rule: str = param(
         'nearest', "widest: centre of the widest free gap (the paper); nearest: the heading "

@@ -108,20 +108,22 @@ def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
                     (index >= len(pixels) - len(floor_end_uv)) & (index < len(pixels)))
 
 
-def floor_end_pixels(camera: CameraModel, ground_uv: np.ndarray, keypoint_uv: np.ndarray,
-                     cfg: Config) -> np.ndarray:
+def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarray,
+                     keypoint_uv: np.ndarray, cfg: Config) -> np.ndarray:
     """Pixels where a textured floor ends at a featureless obstacle.
 
     The image is cut into ``floor_end_columns`` vertical bands. In a band with
     at least ``floor_end_min_features`` ground features, the topmost of them is
-    the farthest floor seen there. When no keypoint at all lies between the
-    horizon and ``floor_end_margin_px`` above it, the floor beyond is hidden by
-    something without texture (a plain wall or box): that ground feature is a
-    floor end when it back-projects within ``floor_end_range_m`` of base_link.
-    On an open textured floor the features go on towards the horizon; on an
-    untextured floor there are too few to start with.
+    the farthest floor seen there. The floor beyond is hidden by something
+    without texture (a plain wall or box) when no keypoint at all lies between
+    the horizon and ``floor_end_margin_px`` above it, and the band-wide patch
+    of ``floor_end_patch_px`` rows above that margin is plain (grey-level
+    standard deviation below ``floor_end_max_std``; sparse floor texture is
+    not). That ground feature is a floor end when it back-projects within
+    ``floor_end_range_m`` of base_link.
 
     Args:
+        gray: (H, W) uint8 image.
         ground_uv: (G, 2) pixels of the ground features [px].
         keypoint_uv: (K, 2) all keypoints detected in the frame [px].
     Returns:
@@ -129,11 +131,12 @@ def floor_end_pixels(camera: CameraModel, ground_uv: np.ndarray, keypoint_uv: np
     """
     n = cfg.floor_end_columns
     ground_uv = np.asarray(ground_uv, np.float64).reshape(-1, 2)
-    if n == 0 or cfg.floor_end_range_m <= 0 or len(ground_uv) == 0:
+    if cfg.floor_end_range_m <= 0 or len(ground_uv) == 0:
         return np.zeros((0, 2))
+    width = camera.width / n
 
     def band(uv):
-        return np.clip((uv[:, 0] * (n / camera.width)).astype(np.int64), 0, n - 1)
+        return np.clip((uv[:, 0] / width).astype(np.int64), 0, n - 1)
 
     g = band(ground_uv)
     order = np.lexsort((ground_uv[:, 1], g))
@@ -146,7 +149,17 @@ def floor_end_pixels(camera: CameraModel, ground_uv: np.ndarray, keypoint_uv: np
         (keypoint_uv[:, 1] > camera.horizon_row())
     hidden = textured.copy()
     hidden[k[above]] = False
-    ends = ground_uv[top[hidden]]
+    cand = np.flatnonzero(hidden)
+    # The plain patch above each candidate: rows [v - margin - patch, v - margin).
+    h = gray.shape[0]
+    bottom = np.floor(top_v[cand] - cfg.floor_end_margin_px).astype(np.int64)
+    rows = np.clip(bottom[:, None, None] - 1 - np.arange(cfg.floor_end_patch_px)[:, None], 0,
+                   h - 1)
+    cols = np.clip((cand * width).astype(np.int64)[:, None, None]
+                   + np.arange(max(1, int(width)))[None, :], 0, gray.shape[1] - 1)
+    patch = gray[rows, cols].reshape(len(cand), rows.shape[1] * cols.shape[2])
+    plain = patch.std(axis=1) < cfg.floor_end_max_std
+    ends = ground_uv[top[cand[plain]]]
     xy, _ = backproject_to_floor(camera, ends, (0.0, 0.0, 0.0))
     with np.errstate(invalid='ignore'):
         return ends[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]

@@ -410,7 +410,8 @@ class Pipeline:
         ctx.timings['edges'] = _ms(t)
 
         t = time.perf_counter()
-        ends = occupancy.floor_end_pixels(ctx.camera, features.uv[label == classifier.GROUND],
+        ends = occupancy.floor_end_pixels(ctx.camera, ctx.gray,
+                                          features.uv[label == classifier.GROUND],
                                           self._keys[-1].features.uv, cfg)
         contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
                                             *self._triangulated(ctx, ref, features, pose), ends)

@@ -166,7 +166,7 @@ def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
     assert decision.clearance_m == np.inf
 
 
-def test_floor_end_is_the_top_ground_feature_of_a_band_without_texture_above():
+def test_floor_end_is_the_top_ground_feature_of_a_band_plain_above():
     from ipt_nav.camera import camera_model
     from ipt_nav.occupancy import floor_end_pixels
     cfg = Config(floor_end_columns=4)          # bands of 64 px at 256x192
@@ -178,10 +178,14 @@ def test_floor_end_is_the_top_ground_feature_of_a_band_without_texture_above():
     keypoints = np.vstack((ground, [[80.0, 120.0],               # texture above band 1
                                     [150.0, horizon - 5.0],      # above the horizon: ignored
                                     [30.0, 162.0]]))             # on the boundary (margin)
-    ends = floor_end_pixels(cam, ground, keypoints, cfg)
+    plain = np.full((192, 256), 90, np.uint8)
+    ends = floor_end_pixels(cam, plain, ground, keypoints, cfg)
     # Bands 0 and 2 end at their top feature; band 1 has texture above, band 3 too few.
     assert ends.tolist() == [[20.0, 165.0], [148.0, 165.0]]
-    assert len(floor_end_pixels(cam, ground, keypoints, cfg.replace(floor_end_range_m=0.5))) == 0
-    assert len(floor_end_pixels(cam, ground, keypoints, cfg.replace(floor_end_range_m=0.0))) == 0
-    fewer = cfg.replace(floor_end_min_features=4)
-    assert len(floor_end_pixels(cam, ground, keypoints, fewer)) == 0
+    # Sparse floor texture without keypoints just above band 2 (rows 147-158) is no end.
+    sparse = plain.copy()
+    sparse[147:159, 128:192:4] = 150
+    assert floor_end_pixels(cam, sparse, ground, keypoints, cfg).tolist() == [[20.0, 165.0]]
+    for other in (cfg.replace(floor_end_range_m=0.5), cfg.replace(floor_end_range_m=0.0),
+                  cfg.replace(floor_end_min_features=4)):
+        assert len(floor_end_pixels(cam, plain, ground, keypoints, other)) == 0
