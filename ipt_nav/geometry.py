@@ -97,8 +97,17 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
 
 
 def refine_yaw(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
-               pose2: Pose2D, half_range_rad: float, steps: int = 81, cap_mm: float = 20.0,
-               max_range_m: float = 3.0) -> float:
+               pose2: Pose2D, half_range_rad: float, **kw) -> float:
+    """:func:`yaw_correction` of two views of (N, 2) matched pixels [rad]."""
+    xy1, _ = backproject_to_floor(camera, uv1, pose1)
+    xy2, _ = backproject_to_floor(camera, uv2, pose2)
+    return yaw_correction(xy1, xy2, camera_pose(camera, pose1)[1][:2], pose2, half_range_rad,
+                          **kw)
+
+
+def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pose2: Pose2D,
+                   half_range_rad: float, steps: int = 81, cap_mm: float = 20.0,
+                   max_range_m: float = 3.0) -> float:
     """Correction of the second pose's yaw that best reconciles the floor projections.
 
     Floor points project to the same place from both poses only when the
@@ -107,22 +116,21 @@ def refine_yaw(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndar
     correction minimises the sum of min(D, cap) over the features that project
     within ``max_range_m`` of the first camera (mostly floor; the cap bounds
     what obstacle points add), over a grid of yaw offsets: the floor point of
-    a ray rotates about the robot position with the robot.
+    a ray rotates about the robot position with the robot (:func:`rotate_about`).
 
     Args:
-        uv1, uv2: (N, 2) matched pixels in the first and second frame [px].
+        xy1, xy2: (N, 2) floor projections of matched features from the first
+            pose and from the second, odometry, pose [m] (NaN above the horizon).
+        centre1_xy: (2,) optical centre of the first view [m].
         half_range_rad: search interval [-h, h] [rad]; 0 returns 0.
     Returns:
         the yaw offset to add to ``pose2`` [rad] (0 with fewer than 8 usable features).
     """
     if half_range_rad <= 0:
         return 0.0
-    xy1, _ = backproject_to_floor(camera, uv1, pose1)
-    xy2, _ = backproject_to_floor(camera, uv2, pose2)
-    c1 = camera_pose(camera, pose1)[1][:2]
     with np.errstate(invalid='ignore'):
         near = np.isfinite(xy1[:, 0]) & np.isfinite(xy2[:, 0]) & \
-            (np.hypot(*(xy1 - c1).T) < max_range_m)
+            (np.hypot(*(xy1 - centre1_xy).T) < max_range_m)
     if near.sum() < 8:
         return 0.0
     p = np.array(pose2[:2])
@@ -135,6 +143,17 @@ def refine_yaw(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndar
     sq = a - 2.0 * (np.cos(offsets)[:, None] * b + np.sin(offsets)[:, None] * c)
     cost = np.minimum(1000.0 * np.sqrt(np.maximum(sq, 0.0)), cap_mm).sum(axis=1)
     return float(offsets[int(np.argmin(cost))])
+
+
+def rotate_about(xy: np.ndarray, pivot_xy, angle_rad: float) -> np.ndarray:
+    """Rotate (N, 2) floor points by ``angle_rad`` about ``pivot_xy`` [m].
+
+    The floor projections of a view move so when its robot yaw changes by that angle.
+    """
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    d = xy - np.asarray(pivot_xy, np.float64)[:2]
+    return np.column_stack((pivot_xy[0] + c * d[:, 0] - s * d[:, 1],
+                            pivot_xy[1] + s * d[:, 0] + c * d[:, 1]))
 
 
 def discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray) -> np.ndarray:

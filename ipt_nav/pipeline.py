@@ -21,7 +21,7 @@ from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, baseline_m,
                               camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
-                              refine_yaw, signed_discrepancy_mm,
+                              rotate_about, signed_discrepancy_mm, yaw_correction,
                               triangulate, world_to_base, wrap_angle)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
@@ -326,20 +326,24 @@ class Pipeline:
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
         return self._five_steps(ctx, ref, matches, pair)
 
-    def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float,
-                  pose: Pose2D) -> Features:
-        """Step 1: discrepancy, zones and labels of the matched features.
+    def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> \
+            Tuple[Features, Pose2D]:
+        """Step 1: yaw refinement, discrepancy, zones and labels of the matched features.
 
-        ``pose`` is the newer frame's pose with the refined yaw.
+        Returns the features and the newer frame's pose with the refined yaw.
         """
         cfg, cam = self._cfg, ctx.camera
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
-        xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, pose)
+        xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, ctx.pose)
+        yaw_fix = yaw_correction(xy_prev, xy_cur, camera_pose(cam, ref.pose)[1][:2], ctx.pose,
+                                 cfg.yaw_refine_rad)
+        pose = (ctx.pose[0], ctx.pose[1], ctx.pose[2] + yaw_fix)
+        xy_cur = rotate_about(xy_cur, pose, yaw_fix)
         d = discrepancy_mm(xy_prev, xy_cur)
         zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), ctx.gray.shape[0], cfg)
         if cfg.classifier_mode == 'paper':
             return Features(matches.uv_cur, matches.uv_prev, zone, d, d,
-                            classifier.classify(d, zone, cfg))
+                            classifier.classify(d, zone, cfg)), pose
         motion = camera_pose(cam, pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
         score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
         if cfg.classifier_mode == 'signed':
@@ -351,7 +355,7 @@ class Pipeline:
             gain = np.sqrt(np.sum(grads ** 2, axis=1))
             noise_px = classifier.estimate_noise_px(score, gain, cfg)
             label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
-        return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label)
+        return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label), pose
 
     def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D):
         """Pixels and floor points (base_link) under well-triangulated obstacle features."""
@@ -397,10 +401,8 @@ class Pipeline:
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
         t = time.perf_counter()
-        yaw_fix = refine_yaw(ctx.camera, matches.uv_prev, ref.pose, matches.uv_cur, ctx.pose,
-                             cfg.yaw_refine_rad)
-        pose = (ctx.pose[0], ctx.pose[1], ctx.pose[2] + yaw_fix)
-        features = self._classify(ctx, ref, matches, pair['baseline_m'], pose)
+        features, pose = self._classify(ctx, ref, matches, pair['baseline_m'])
+        yaw_fix = pose[2] - ctx.pose[2]
         ctx.timings['classification'] = _ms(t)
 
         t = time.perf_counter()

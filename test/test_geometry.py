@@ -165,3 +165,13 @@ def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():
     assert fix == pytest.approx(-0.006, abs=0.0006)
     assert refine_yaw(cam, uv1[ok], pose1, uv2[ok], odom2, 0.0) == 0.0
     assert refine_yaw(cam, uv1[:3], pose1, uv2[:3], odom2, 0.02) == 0.0
+
+
+def test_a_yaw_change_rotates_the_floor_projections_about_the_robot():
+    from ipt_nav.geometry import rotate_about
+    cam = paper_camera()
+    uv = np.array([[30.0, 150.0], [128.0, 100.0], [220.0, 180.0]])
+    pose = (0.7, -0.2, 0.3)
+    xy, _ = backproject_to_floor(cam, uv, pose)
+    turned, _ = backproject_to_floor(cam, uv, (0.7, -0.2, 0.3 + 0.05))
+    np.testing.assert_allclose(rotate_about(xy, pose, 0.05), turned, atol=1e-12)
