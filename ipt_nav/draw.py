@@ -1,8 +1,8 @@
 """Debug overlay in the style of the chapter's figures 11-15 (OpenCV drawing only).
 
 Left: the newer frame with ground features blue, obstacle features red,
-unclassified ones grey, obstacle contours orange, contact points pink and the
-horizon row. Right: a bird's-eye view of the semicircular ROI with the polar
+unclassified ones grey, obstacle contours orange, contact points pink (triangles
+where a textured floor ends at a plain obstacle) and the horizon row. Right: a bird's-eye view of the semicircular ROI with the polar
 histogram (occupied sectors shaded, unobserved ones hatched grey), the contact
 points and the steering vector in green (red cross when stopped).
 """
@@ -50,8 +50,9 @@ def annotate_frame(result, image: np.ndarray) -> np.ndarray:
                 cv2.circle(canvas, (int(u), int(v)), 2 * k, colour, -1, cv2.LINE_AA)
     if result.contacts is not None:
         pix = np.rint((result.contacts.uv + 0.5) * k).astype(np.int32)
-        for (u, v), inside in zip(pix, result.contacts.in_roi):
-            cv2.drawMarker(canvas, (int(u), int(v)), PINK, cv2.MARKER_DIAMOND,
+        for (u, v), inside, end in zip(pix, result.contacts.in_roi, result.contacts.floor_end):
+            cv2.drawMarker(canvas, (int(u), int(v)), PINK,
+                           cv2.MARKER_TRIANGLE_UP if end else cv2.MARKER_DIAMOND,
                            4 * k if inside else 2 * k, 1 + int(inside))
     text = f'{result.status}: {result.reason}'
     cv2.putText(canvas, text[:60], (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, WHITE, 1,
