@@ -8,6 +8,8 @@ obstacle-to-ground contact points.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Tuple
 
 import cv2
 import numpy as np
@@ -19,17 +21,36 @@ from ipt_nav.config import Config
 class Contours:
     """Obstacle boundaries of one frame.
 
+    ``obstacle`` and ``traces`` are only for display and computed on first use.
+
     Attributes:
         edges: (H, W) bool edge map after hysteresis.
-        obstacle: (H, W) bool edge components that touch an obstacle-feature window.
-        traces: (H, W) bool pixels visited while tracing down.
         contact_uv: (M, 2) int32 contact pixels (u, v) [px].
+        trace: the traced edge graph (:class:`Trace`).
+        labels: (H, W) int32 edge component labels, valid on ``edges``.
+        seed_labels: (K,) labels of the components holding a seed.
     """
 
     edges: np.ndarray
-    obstacle: np.ndarray
-    traces: np.ndarray
     contact_uv: np.ndarray
+    trace: 'Trace'
+    labels: np.ndarray
+    seed_labels: np.ndarray
+
+    @cached_property
+    def obstacle(self) -> np.ndarray:
+        """(H, W) bool edge components that touch an obstacle-feature window."""
+        touched = np.zeros(self.labels.max() + 1, bool)
+        touched[self.seed_labels] = True
+        on = np.flatnonzero(self.edges)
+        obstacle = np.zeros(self.edges.shape, bool)
+        obstacle.ravel()[on] = touched[self.labels.ravel()[on]]
+        return obstacle
+
+    @cached_property
+    def traces(self) -> np.ndarray:
+        """(H, W) bool pixels visited while tracing down."""
+        return self.trace.visited()
 
 
 def gaussian_derivative_kernel(sigma_px: float) -> np.ndarray:
@@ -138,6 +159,56 @@ def _successors(edges: np.ndarray, stop: np.ndarray, max_gap_px: int):
     return nxt, flat
 
 
+@dataclass(frozen=True)
+class Trace:
+    """Downward traces over the E edge pixels of an (H, W) map.
+
+    Attributes:
+        shape: (H, W).
+        step: (E,) index of the edge pixel each one steps to (itself at an end).
+        flat: (E,) ascending flat pixel index of each edge pixel.
+        seeds: (K,) distinct edge indices the traces start from.
+    """
+
+    shape: Tuple[int, int]
+    step: np.ndarray
+    flat: np.ndarray
+    seeds: np.ndarray
+
+    @classmethod
+    def build(cls, edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+              max_gap_px: int) -> 'Trace':
+        """Successor map (:func:`_successors`) and the seeds among the edge pixels."""
+        w = edges.shape[1]
+        step, flat = _successors(edges, stop, max_gap_px)
+        pixels = np.unique(rows.astype(np.int64) * w + cols.astype(np.int64))
+        seeds = np.searchsorted(flat, pixels)
+        seeds = seeds[flat[np.minimum(seeds, len(flat) - 1)] == pixels] if len(flat) \
+            else seeds[:0]
+        return cls(edges.shape, step, flat, seeds)
+
+    def ends(self) -> np.ndarray:
+        """(M, 2) int32 distinct end pixels (u, v) of the seeds' traces, by pointer doubling."""
+        end = self.step
+        for _ in range(int(np.ceil(np.log2(self.shape[0] + 1))) + 1):
+            end = end[end]
+        v, u = np.divmod(self.flat[np.unique(end[self.seeds])], self.shape[1])
+        return np.column_stack((u, v)).astype(np.int32)
+
+    def visited(self) -> np.ndarray:
+        """(H, W) bool pixels the seeds' traces pass through."""
+        seen = np.zeros(len(self.flat), bool)
+        cur = self.seeds
+        while len(cur):
+            seen[cur] = True
+            moved = self.step[cur]
+            # A trace entering a visited pixel follows one that went on already.
+            cur = moved[(moved != cur) & ~seen[moved]]
+        visited = np.zeros(self.shape[0] * self.shape[1], bool)
+        visited[self.flat[seen]] = True
+        return visited.reshape(self.shape)
+
+
 def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
                max_gap_px: int = 0):
     """Follow edges downwards from seed pixels to their ends.
@@ -155,25 +226,8 @@ def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.n
         contact: (M, 2) int32 distinct end pixels (u, v);
         visited: (H, W) bool pixels the traces passed through.
     """
-    h, w = edges.shape
-    step, flat = _successors(edges, stop, max_gap_px)
-    pixels = np.unique(rows.astype(np.int64) * w + cols.astype(np.int64))
-    seeds = np.searchsorted(flat, pixels)
-    seeds = seeds[flat[np.minimum(seeds, len(flat) - 1)] == pixels] if len(flat) else seeds[:0]
-    seen = np.zeros(len(flat), bool)
-    cur = seeds
-    while len(cur):
-        seen[cur] = True
-        moved = step[cur]
-        # A trace entering a visited pixel follows one that went on already.
-        cur = moved[(moved != cur) & ~seen[moved]]
-    end = step
-    for _ in range(int(np.ceil(np.log2(h + 1))) + 1):
-        end = end[end]
-    v, u = np.divmod(flat[np.unique(end[seeds])], w)
-    visited = np.zeros(h * w, bool)
-    visited[flat[seen]] = True
-    return np.column_stack((u, v)).astype(np.int32), visited.reshape(h, w)
+    trace = Trace.build(edges, stop, rows, cols, max_gap_px)
+    return trace.ends(), trace.visited()
 
 
 def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.ndarray,
@@ -187,10 +241,5 @@ def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.n
         vertical_edge_strength(gray, cfg.edge_sigma_px), cfg.edge_low, cfg.edge_high)
     rows, cols = window_seeds(edges, obstacle_uv, cfg.window_width_px, cfg.window_height_px)
     stop = _disc_mask(edges.shape, np.asarray(ground_uv).reshape(-1, 2), cfg.ground_stop_radius_px)
-    contact, visited = trace_down(edges, stop, rows, cols, cfg.trace_gap_px)
-    touched = np.zeros(labels.max() + 1, bool)
-    touched[labels[rows, cols]] = True
-    on = np.flatnonzero(edges)
-    obstacle = np.zeros(edges.shape, bool)
-    obstacle.ravel()[on] = touched[labels.ravel()[on]]
-    return Contours(edges, obstacle, visited, contact)
+    trace = Trace.build(edges, stop, rows, cols, cfg.trace_gap_px)
+    return Contours(edges, trace.ends(), trace, labels, labels[rows, cols])
