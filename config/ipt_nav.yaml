@@ -118,7 +118,7 @@
     robot_width_m: 0.38
     # Clearance kept around contact points when choosing a heading: the half diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is the paper's rule [m] range [0.0, 5.0]
     obstacle_inflation_m: 0.32
-    # Contacts seen during this time are remembered (in odometry) where the camera does not see the floor now (out of view or nearer than the image bottom); 0 forgets at once [s] range [0.0, 600.0]
+    # Contacts seen during this time are remembered (in odometry) for sectors the camera does not see now; 0 forgets at once [s] range [0.0, 600.0]
     contact_memory_s: 10.0
     # Where a textured floor ends nearer than this below a plain image band without any keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 is the paper's rule (no such contact) [m] range [0.0, 20.0]
     floor_end_range_m: 1.0
@@ -128,10 +128,10 @@
     floor_end_min_features: 3
     # Keypoints this close above the floor end (on the boundary) do not count as texture of the obstacle [px] range [0.0, 1000.0]
     floor_end_margin_px: 6.0
-    # Rows of the patch above the margin that must be plain for a floor end [px] range [1, 1000]
-    floor_end_patch_px: 12
-    # Grey-level standard deviation below which that patch is plain (sparse floor texture is not) [grey levels] range [0.0, 255.0]
-    floor_end_max_std: 3.0
+    # Rows of the plain patch whose bottom is the obstacle base at a floor end [px] range [1, 1000]
+    floor_end_patch_px: 24
+    # Grey-level standard deviation below which that patch is plain (floor texture is not) [grey levels] range [0.0, 255.0]
+    floor_end_max_std: 6.0
     # widest: centre of the widest free gap (the paper); nearest: the heading closest to straight ahead inside a free gap [-]
     steering_rule: nearest
     # Forward speed while a free gap exists [m/s] range [0.0, 5.0]

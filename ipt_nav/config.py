@@ -188,9 +188,8 @@ class Config:
         "diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is "
         "the paper's rule [m]", 0.0, 5.0)
     contact_memory_s: float = param(
-        10.0, 'Contacts seen during this time are remembered (in odometry) where the camera '
-        'does not see the floor now (out of view or nearer than the image bottom); 0 '
-        'forgets at once [s]', 0.0, 600.0)
+        10.0, 'Contacts seen during this time are remembered (in odometry) for sectors the '
+        'camera does not see now; 0 forgets at once [s]', 0.0, 600.0)
     floor_end_range_m: float = param(
         1.0, 'Where a textured floor ends nearer than this below a plain image band without '
         "any keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 "
@@ -203,11 +202,11 @@ class Config:
         6.0, 'Keypoints this close above the floor end (on the boundary) do not count as '
         'texture of the obstacle [px]', 0.0, 1000.0)
     floor_end_patch_px: int = param(
-        12, 'Rows of the patch above the margin that must be plain for a floor end [px]',
+        24, 'Rows of the plain patch whose bottom is the obstacle base at a floor end [px]',
         1, 1000)
     floor_end_max_std: float = param(
-        3.0, 'Grey-level standard deviation below which that patch is plain (sparse floor '
-        'texture is not) [grey levels]', 0.0, 255.0)
+        6.0, 'Grey-level standard deviation below which that patch is plain (floor texture '
+        'is not) [grey levels]', 0.0, 255.0)
 
     steering_rule: str = param(
         'nearest', "widest: centre of the widest free gap (the paper); nearest: the heading "

@@ -7,6 +7,7 @@ left, the histogram spans [-pi/2, +pi/2] over the semicircular ROI.
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ipt_nav.camera import CameraModel
@@ -116,11 +117,11 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     at least ``floor_end_min_features`` ground features, the topmost of them is
     the farthest floor seen there. The floor beyond is hidden by something
     without texture (a plain wall or box) when no keypoint at all lies between
-    the horizon and ``floor_end_margin_px`` above it, and the band-wide patch
-    of ``floor_end_patch_px`` rows above that margin is plain (grey-level
-    standard deviation below ``floor_end_max_std``; sparse floor texture is
-    not). That ground feature is a floor end when it back-projects within
-    ``floor_end_range_m`` of base_link.
+    the horizon and ``floor_end_margin_px`` above it, and a plain patch (the
+    band wide, ``floor_end_patch_px`` rows high, grey-level standard deviation
+    below ``floor_end_max_std``; floor texture is not plain) lies in between:
+    that ground feature, at or just before the obstacle's base, is a floor end
+    when it back-projects within ``floor_end_range_m`` of base_link.
 
     Args:
         gray: (H, W) uint8 image.
@@ -133,7 +134,8 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     ground_uv = np.asarray(ground_uv, np.float64).reshape(-1, 2)
     if cfg.floor_end_range_m <= 0 or len(ground_uv) == 0:
         return np.zeros((0, 2))
-    width = camera.width / n
+    h, w = gray.shape
+    width = w / n
 
     def band(uv):
         return np.clip((uv[:, 0] / width).astype(np.int64), 0, n - 1)
@@ -145,21 +147,29 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     top_v = np.where(textured, ground_uv[top, 1], -np.inf)
     keypoint_uv = np.asarray(keypoint_uv, np.float64).reshape(-1, 2)
     k = band(keypoint_uv)
+    horizon = camera.horizon_row()
     above = (keypoint_uv[:, 1] < top_v[k] - cfg.floor_end_margin_px) & \
-        (keypoint_uv[:, 1] > camera.horizon_row())
+        (keypoint_uv[:, 1] > horizon)
     hidden = textured.copy()
     hidden[k[above]] = False
     cand = np.flatnonzero(hidden)
-    # The plain patch above each candidate: rows [v - margin - patch, v - margin).
-    h = gray.shape[0]
-    bottom = np.floor(top_v[cand] - cfg.floor_end_margin_px).astype(np.int64)
-    rows = np.clip(bottom[:, None, None] - 1 - np.arange(cfg.floor_end_patch_px)[:, None], 0,
-                   h - 1)
-    cols = np.clip((cand * width).astype(np.int64)[:, None, None]
-                   + np.arange(max(1, int(width)))[None, :], 0, gray.shape[1] - 1)
-    patch = gray[rows, cols].reshape(len(cand), rows.shape[1] * cols.shape[2])
-    plain = patch.std(axis=1) < cfg.floor_end_max_std
-    ends = ground_uv[top[cand[plain]]]
+    # Standard deviation of the patch of rows [r - patch, r) of each candidate band, all r.
+    total, squares = cv2.integral2(gray)
+    c0 = np.minimum((cand * width).astype(np.int64), w - 1)
+    c1 = np.maximum(np.minimum(((cand + 1) * width).astype(np.int64), w), c0 + 1)
+    patch = cfg.floor_end_patch_px
+    r = np.arange(patch, h + 1)
+
+    def box(table):
+        t = table.astype(np.float64)
+        return (t[r][:, c1] - t[r][:, c0] - t[r - patch][:, c1] + t[r - patch][:, c0]).T
+
+    area = patch * (c1 - c0)[:, None]
+    var = box(squares) / area - (box(total) / area) ** 2
+    bottom = top_v[cand, None] - cfg.floor_end_margin_px
+    plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom) & \
+        (r[None, :] > horizon)
+    ends = ground_uv[top[cand[plain.any(axis=1)]]]
     xy, _ = backproject_to_floor(camera, ends, (0.0, 0.0, 0.0))
     with np.errstate(invalid='ignore'):
         return ends[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]

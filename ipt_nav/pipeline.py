@@ -21,8 +21,8 @@ from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, baseline_m,
                               camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
-                              rotate_about, signed_discrepancy_mm, yaw_correction,
-                              triangulate, world_to_base, wrap_angle)
+                              range_bearing, rotate_about, signed_discrepancy_mm,
+                              triangulate, world_to_base, wrap_angle, yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -147,8 +147,8 @@ class Pipeline:
     starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
     keeps the paper's plain stop. Pairs are processed whenever the baseline
     is reached, so replayed recordings are classified whatever was commanded. Contacts are
-    remembered in the odometry frame for ``contact_memory_s`` and count where
-    the camera does not see the floor at the moment.
+    remembered in the odometry frame for ``contact_memory_s`` and fill the
+    sectors the camera does not see at the moment.
 
     Args:
         cfg: validated configuration.
@@ -380,11 +380,7 @@ class Pipeline:
         return xy[inside]
 
     def _remembered(self, ctx: '_Context', contacts: Contacts) -> np.ndarray:
-        """Store this pair's ROI contacts; return remembered ones the camera cannot see (base).
-
-        A remembered point is used where its floor is out of the image now:
-        outside the field of view, or nearer than the bottom row.
-        """
+        """Store this pair's ROI contacts; return remembered ones in unobserved sectors (base)."""
         cfg = self._cfg
         keep_ns = cfg.contact_memory_s * 1e9
         self._memory = [(t, xy) for t, xy in self._memory if ctx.stamp_ns - t <= keep_ns]
@@ -395,8 +391,10 @@ class Pipeline:
         if keep_ns > 0 and contacts.in_roi.any():
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
-        _, seen = ctx.camera.project_base(np.column_stack((old, np.zeros(len(old)))))
-        return old[~seen]
+        _, bearing = range_bearing(old)
+        edges = occupancy.sector_edges(cfg)
+        idx = np.clip(np.searchsorted(edges, bearing, side='right') - 1, 0, len(edges) - 2)
+        return old[~ctx.observed[idx]]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg

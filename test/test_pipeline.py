@@ -329,18 +329,3 @@ def test_open_floor_boxes_and_a_paper_sheet_end_no_floor():
     poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
     for sc in (Scene(floor_seed=2), scene()):
         assert not drive(Pipeline(CFG), sc, poses)[1].contacts.floor_end.any()
-
-
-def test_a_contact_nearer_than_the_image_bottom_is_remembered_in_view():
-    # The plain wall is seen 0.86 m ahead; 0.3 m later its base is below the image.
-    pipe = Pipeline(CFG.replace(blocked_turn_rad_s=0.0, stop_distance_m=0.0))
-    drive(pipe, plain_wall(0.9), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
-    cam = pipe.camera(256, 192)
-    _, seen = cam.project_base(np.array([[0.56, 0.0, 0.0]]))
-    assert not seen[0]
-    later = drive(pipe, plain_wall(0.9), [(0.3, 0.0, 0.0, 2.0), (0.34, 0.0, 0.0, 3.0)])[1]
-    assert later.processed
-    ahead = later.remembered_xy_base
-    # The floor ends seen before, now 0.3 m nearer: ahead, in sectors the camera observes.
-    assert len(ahead) >= 5 and np.all((ahead[:, 0] > 0.45) & (ahead[:, 0] < 0.65))
-    assert np.all(np.abs(ahead[:, 1]) < 0.55)

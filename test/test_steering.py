@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ipt_nav.config import Config
+from ipt_nav.geometry import backproject_to_floor
 from ipt_nav.occupancy import polar_histogram, sector_edges
 from ipt_nav.steering import command, free_gaps, min_gap_rad, steer
 
@@ -166,26 +167,29 @@ def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
     assert decision.clearance_m == np.inf
 
 
-def test_floor_end_is_the_top_ground_feature_of_a_band_plain_above():
+def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     from ipt_nav.camera import camera_model
     from ipt_nav.occupancy import floor_end_pixels
     cfg = Config(floor_end_columns=4)          # bands of 64 px at 256x192
     cam = camera_model(cfg, 256, 192)
     horizon = cam.horizon_row()
-    column = [[20.0, v] for v in (185.0, 175.0, 165.0)]
+    column = [[20.0, v] for v in (185.0, 178.0, 172.0)]
     ground = np.array(column + [[u + 64.0, v] for u, v in column]
                       + [[u + 128.0, v] for u, v in column] + [[200.0, 180.0]])
     keypoints = np.vstack((ground, [[80.0, 120.0],               # texture above band 1
                                     [150.0, horizon - 5.0],      # above the horizon: ignored
-                                    [30.0, 162.0]]))             # on the boundary (margin)
-    plain = np.full((192, 256), 90, np.uint8)
-    ends = floor_end_pixels(cam, plain, ground, keypoints, cfg)
+                                    [30.0, 168.0]]))             # on the boundary (margin)
+    # A plain wall down to row 159, textured floor below.
+    image = np.full((192, 256), 90, np.uint8)
+    image[160:] = np.random.default_rng(1).integers(40, 200, (32, 256))
+    ends = floor_end_pixels(cam, image, ground, keypoints, cfg)
     # Bands 0 and 2 end at their top feature; band 1 has texture above, band 3 too few.
-    assert ends.tolist() == [[20.0, 165.0], [148.0, 165.0]]
-    # Sparse floor texture without keypoints just above band 2 (rows 147-158) is no end.
-    sparse = plain.copy()
-    sparse[147:159, 128:192:4] = 150
-    assert floor_end_pixels(cam, sparse, ground, keypoints, cfg).tolist() == [[20.0, 165.0]]
+    assert ends.tolist() == [[20.0, 172.0], [148.0, 172.0]]
+    xy, _ = backproject_to_floor(cam, ends, (0.0, 0.0, 0.0))
+    assert np.all((xy[:, 0] > 0.6) & (xy[:, 0] < 1.0))
+    # Floor texture up to the horizon, without keypoints in it, ends nothing.
+    floor = np.random.default_rng(2).integers(40, 200, (192, 256)).astype(np.uint8)
+    assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
     for other in (cfg.replace(floor_end_range_m=0.5), cfg.replace(floor_end_range_m=0.0),
                   cfg.replace(floor_end_min_features=4)):
-        assert len(floor_end_pixels(cam, plain, ground, keypoints, other)) == 0
+        assert len(floor_end_pixels(cam, image, ground, keypoints, other)) == 0
