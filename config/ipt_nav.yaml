@@ -126,6 +126,8 @@
     floor_end_columns: 32
     # Ground features a band needs for its floor to count as textured [-] range [1, 1000]
     floor_end_min_features: 3
+    # Adjacent bands a floor end must span (obstacles are wider than gaps in the floor texture) [-] range [1, 1000]
+    floor_end_min_run: 3
     # Keypoints this close above the floor end (on the boundary) do not count as texture of the obstacle [px] range [0.0, 1000.0]
     floor_end_margin_px: 6.0
     # Rows of the plain patch whose bottom is the obstacle base at a floor end [px] range [1, 1000]

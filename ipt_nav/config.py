@@ -198,6 +198,9 @@ class Config:
         32, 'Vertical image bands in which the floor end is sought [-]', 1, 1000)
     floor_end_min_features: int = param(
         3, 'Ground features a band needs for its floor to count as textured [-]', 1, 1000)
+    floor_end_min_run: int = param(
+        3, 'Adjacent bands a floor end must span (obstacles are wider than gaps in the floor '
+        'texture) [-]', 1, 1000)
     floor_end_margin_px: float = param(
         6.0, 'Keypoints this close above the floor end (on the boundary) do not count as '
         'texture of the obstacle [px]', 0.0, 1000.0)

@@ -113,27 +113,29 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
                      keypoint_uv: np.ndarray, cfg: Config) -> np.ndarray:
     """Pixels where a textured floor ends at a featureless obstacle.
 
-    The image is cut into ``floor_end_columns`` vertical bands. In a band with
-    at least ``floor_end_min_features`` ground features, the topmost of them is
-    the farthest floor seen there. The floor beyond is hidden by something
-    without texture (a plain wall or box) when no keypoint at all lies between
+    The image is cut into ``floor_end_columns`` vertical bands; the topmost
+    ground feature of a band is the farthest floor seen there (the bottom row
+    for a band without any). The floor beyond is hidden by something without
+    texture (a plain wall, box or column) when no keypoint at all lies between
     the horizon and ``floor_end_margin_px`` above it, and a plain patch (the
     band wide, ``floor_end_patch_px`` rows high, grey-level standard deviation
-    below ``floor_end_max_std``; floor texture is not plain) lies in between:
-    that ground feature, at or just before the obstacle's base, is a floor end
-    when it back-projects within ``floor_end_range_m`` of base_link.
+    below ``floor_end_max_std``; floor texture is not plain) lies in between.
+    That is only taken as evidence where the floor is textured (the band has
+    ``floor_end_min_features`` ground features, or a quarter of all bands
+    have) and in runs of at least ``floor_end_min_run`` adjacent bands. The
+    end pixel is a floor end when it back-projects within ``floor_end_range_m``
+    of base_link.
 
     Args:
         gray: (H, W) uint8 image.
         ground_uv: (G, 2) pixels of the ground features [px].
         keypoint_uv: (K, 2) all keypoints detected in the frame [px].
     Returns:
-        (F, 2) float64 pixels of floor ends, at most one per band.
+        (F, 2) float64 pixels of floor ends (the topmost ground feature, or the
+        band centre on the bottom row), at most one per band.
     """
     n = cfg.floor_end_columns
     ground_uv = np.asarray(ground_uv, np.float64).reshape(-1, 2)
-    if cfg.floor_end_range_m <= 0 or len(ground_uv) == 0:
-        return np.zeros((0, 2))
     h, w = gray.shape
     width = w / n
 
@@ -141,18 +143,25 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
         return np.clip((uv[:, 0] / width).astype(np.int64), 0, n - 1)
 
     g = band(ground_uv)
+    count = np.bincount(g, minlength=n)
+    textured = count >= cfg.floor_end_min_features
+    if cfg.floor_end_range_m <= 0 or not textured.any():
+        return np.zeros((0, 2))
     order = np.lexsort((ground_uv[:, 1], g))
     top = order[np.minimum(np.searchsorted(g[order], np.arange(n)), len(order) - 1)]
-    textured = np.bincount(g, minlength=n) >= cfg.floor_end_min_features
-    top_v = np.where(textured, ground_uv[top, 1], -np.inf)
+    centre = (np.arange(n) + 0.5) * width
+    ends = np.where((count > 0)[:, None], ground_uv[top], np.column_stack(
+        (centre, np.full(n, h - 0.5))))
     keypoint_uv = np.asarray(keypoint_uv, np.float64).reshape(-1, 2)
     k = band(keypoint_uv)
     horizon = camera.horizon_row()
-    above = (keypoint_uv[:, 1] < top_v[k] - cfg.floor_end_margin_px) & \
+    above = (keypoint_uv[:, 1] < ends[k, 1] - cfg.floor_end_margin_px) & \
         (keypoint_uv[:, 1] > horizon)
-    hidden = textured.copy()
+    hidden = textured | (textured.sum() >= n / 4)
     hidden[k[above]] = False
     cand = np.flatnonzero(hidden)
+    if len(cand) == 0:
+        return np.zeros((0, 2))
     # Standard deviation of the patch of rows [r - patch, r) of each candidate band, all r.
     total, squares = cv2.integral2(gray)
     c0 = np.minimum((cand * width).astype(np.int64), w - 1)
@@ -166,13 +175,21 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
 
     area = patch * (c1 - c0)[:, None]
     var = box(squares) / area - (box(total) / area) ** 2
-    bottom = top_v[cand, None] - cfg.floor_end_margin_px
+    bottom = ends[cand, 1, None] - cfg.floor_end_margin_px
     plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom) & \
         (r[None, :] > horizon)
-    ends = ground_uv[top[cand[plain.any(axis=1)]]]
-    xy, _ = backproject_to_floor(camera, ends, (0.0, 0.0, 0.0))
+    hidden[cand] = plain.any(axis=1)
+    # Only runs of floor_end_min_run adjacent bands: obstacles are wider than texture gaps.
+    bounds = np.flatnonzero(np.diff(np.concatenate(([0], hidden.astype(np.int8), [0]))))
+    starts, stops = bounds[::2], bounds[1::2]
+    keep = stops - starts >= cfg.floor_end_min_run
+    marks = np.zeros(n + 1, np.int64)
+    marks[starts[keep]] = 1
+    marks[stops[keep]] -= 1
+    found = ends[np.cumsum(marks)[:n] > 0]
+    xy, _ = backproject_to_floor(camera, found, (0.0, 0.0, 0.0))
     with np.errstate(invalid='ignore'):
-        return ends[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
+        return found[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
 
 
 def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.ndarray:

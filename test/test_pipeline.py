@@ -317,8 +317,10 @@ def test_a_plain_wall_is_found_where_the_textured_floor_ends():
     c = res.contacts
     end = c.floor_end & c.in_roi
     assert end.sum() >= 5 and not (c.in_roi & ~end).any()
-    # On the floor at the face (0.86 m from x = 0.04), across the view.
-    assert np.all((c.xy_base[end, 0] > 0.7) & (c.xy_base[end, 0] < 0.95))
+    # On the floor before the face (0.86 m from x = 0.04; the image shows it from 0.62 m),
+    # across the view.
+    assert np.all((c.xy_base[end, 0] > 0.6) & (c.xy_base[end, 0] < 0.95))
+    assert 0.75 < np.median(c.xy_base[end, 0]) < 0.9
     assert np.ptp(c.xy_base[end, 1]) > 0.4
     assert res.occupancy.blocked[res.occupancy.observed].all()
     paper = drive(Pipeline(CFG.replace(floor_end_range_m=0.0)), plain_wall(0.9), poses)[1]

@@ -170,7 +170,7 @@ def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
 def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     from ipt_nav.camera import camera_model
     from ipt_nav.occupancy import floor_end_pixels
-    cfg = Config(floor_end_columns=4)          # bands of 64 px at 256x192
+    cfg = Config(floor_end_columns=4, floor_end_min_run=1)     # bands of 64 px at 256x192
     cam = camera_model(cfg, 256, 192)
     horizon = cam.horizon_row()
     column = [[20.0, v] for v in (185.0, 178.0, 172.0)]
@@ -183,13 +183,19 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     image = np.full((192, 256), 90, np.uint8)
     image[160:] = np.random.default_rng(1).integers(40, 200, (32, 256))
     ends = floor_end_pixels(cam, image, ground, keypoints, cfg)
-    # Bands 0 and 2 end at their top feature; band 1 has texture above, band 3 too few.
-    assert ends.tolist() == [[20.0, 172.0], [148.0, 172.0]]
+    # Bands 0, 2 and 3 end at their top feature (band 3 has one ground feature, but the
+    # floor is textured in a quarter of the bands); band 1 has texture above.
+    assert ends.tolist() == [[20.0, 172.0], [148.0, 172.0], [200.0, 180.0]]
     xy, _ = backproject_to_floor(cam, ends, (0.0, 0.0, 0.0))
     assert np.all((xy[:, 0] > 0.6) & (xy[:, 0] < 1.0))
+    # Without any ground feature, a band of a textured floor ends on the bottom row.
+    bare = floor_end_pixels(cam, image, ground[ground[:, 0] < 192],
+                            keypoints[keypoints[:, 0] < 192], cfg)
+    assert bare.tolist() == [[20.0, 172.0], [148.0, 172.0], [224.0, 191.5]]
     # Floor texture up to the horizon, without keypoints in it, ends nothing.
     floor = np.random.default_rng(2).integers(40, 200, (192, 256)).astype(np.uint8)
     assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
+    # Bands 2 and 3 are a run of two, not three; without a band of 3 ground features no end.
     for other in (cfg.replace(floor_end_range_m=0.5), cfg.replace(floor_end_range_m=0.0),
-                  cfg.replace(floor_end_min_features=4)):
+                  cfg.replace(floor_end_min_features=4), cfg.replace(floor_end_min_run=3)):
         assert len(floor_end_pixels(cam, image, ground, keypoints, other)) == 0
