@@ -55,7 +55,7 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   the ``zoned`` labelling over D (last bin includes everything above), Fig. 9.
 - ``contacts``: None without ``/ground_truth/depth``; else for ``all`` contact
   points, those in the ``roi`` and these split into ``roi_traced`` (end of a
-  traced contour, the paper's) and ``roi_triangulated``: ``n``,
+  traced contour, the paper's), ``roi_triangulated`` and ``roi_floor_end``: ``n``,
   ``range_abs_err_m``, ``range_rel_err`` (over the true range) and
   ``bearing_abs_err_deg`` as ``{median, p90}``, and
   ``range_bias_m`` (median signed error); the truth is the depth image's scene
@@ -134,6 +134,7 @@ class ScoredPair:
         contact_true_range_m: (M,) their true range [m].
         contact_in_roi: (M,) bool, the estimate lies in the ROI.
         contact_triangulated: (M,) bool, a triangulated feature, not a traced contour.
+        contact_floor_end: (M,) bool, a floor end (featureless obstacle).
     """
 
     bag: str
@@ -150,6 +151,7 @@ class ScoredPair:
     contact_true_range_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_in_roi: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     contact_triangulated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    contact_floor_end: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
 
 def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray):
@@ -164,7 +166,7 @@ def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray)
         contacts: the pipeline's contact points.
         depth_m: (H, W) float depth along the optical axis [m]; NaN/inf: no hit.
     Returns:
-        (range_err_m, bearing_err_rad, true_range_m, in_roi, triangulated), each
+        (range_err_m, bearing_err_rad, true_range_m, in_roi, triangulated, floor_end), each
         (M,) over the contacts with a finite depth; bearing errors wrapped to
         [-pi, pi).
     """
@@ -177,7 +179,7 @@ def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray)
     true_rng, true_bearing = range_bearing((cam @ camera.R_base_cam.T + camera.t_base_cam)[:, :2])
     bearing_err = wrap_angle(contacts.bearing_rad[ok] - true_bearing)
     return (contacts.range_m[ok] - true_rng, bearing_err, true_rng, contacts.in_roi[ok],
-            contacts.triangulated[ok])
+            contacts.triangulated[ok], contacts.floor_end[ok])
 
 
 def feature_truth(labels: np.ndarray, uv: np.ndarray, margin_px: int = 0) -> np.ndarray:
@@ -358,9 +360,11 @@ def contact_summary(pairs: Sequence[ScoredPair]) -> Optional[Dict]:
     true_rng = np.concatenate([p.contact_true_range_m for p in pairs])
     roi = np.concatenate([p.contact_in_roi for p in pairs])
     tri = np.concatenate([p.contact_triangulated for p in pairs])
+    end = np.concatenate([p.contact_floor_end for p in pairs])
     out = {}
     for name, sel in (('all', np.ones(len(rng), bool)), ('roi', roi),
-                      ('roi_traced', roi & ~tri), ('roi_triangulated', roi & tri)):
+                      ('roi_traced', roi & ~tri & ~end), ('roi_triangulated', roi & tri),
+                      ('roi_floor_end', roi & end)):
         e = rng[sel]
         out[name] = dict(n=int(sel.sum()), range_abs_err_m=_median_p90(np.abs(e)),
                          range_bias_m=float(np.median(e)) if len(e) else None,
@@ -664,10 +668,11 @@ def _print_result(result: Dict) -> None:
           if result['mean_pair_auc'] is not None else 'no pair AUC defined')
     print(_zone_lines(result['overall']))
     c = result['contacts']
-    for part in ('roi_traced', 'roi_triangulated'):
+    for part in ('roi_traced', 'roi_triangulated', 'roi_floor_end'):
         r = None if c is None else c[part]
         if r is not None and r['n']:
-            print(f"contact points in the ROI, {part[4:]}: {r['n']}, range error median "
+            print(f"contact points in the ROI, {part[4:].replace('_', ' ')}: {r['n']}, range "
+                  f"error median "
                   f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
                   f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
                   f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "

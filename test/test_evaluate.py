@@ -76,8 +76,9 @@ def test_contact_errors_against_depth():
     r = synth.render(camera, (0.0, 0.0, 0.0), scene, supersample=1)
     foot = np.flatnonzero(r.labels[:, 128] == 2)[-1]
     uv = np.array([[128.0, 180.0], [60.0, 150.0], [128.0, foot - 3.0]])
-    contacts = occupancy.contact_points(camera, uv, Config())
-    err, bearing, true_rng, roi, tri = evaluate.contact_errors(camera, contacts, r.depth)
+    contacts = occupancy.contact_points(camera, uv[:2], Config(), floor_end_uv=uv[2:])
+    err, bearing, true_rng, roi, tri, end = evaluate.contact_errors(camera, contacts, r.depth)
+    assert end.tolist() == [False, False, True] and not tri.any()
     assert np.all(np.abs(err[:2]) < 0.01) and np.all(np.abs(bearing) < 1e-6)
     assert true_rng[2] == pytest.approx(1.1, abs=0.02) and err[2] > 0.05
     sky = np.full_like(r.depth, np.inf)
@@ -121,7 +122,8 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     assert {'features', 'matching', 'classification'} <= set(result['timings_ms'])
     assert result['frames'][bags['b']]['depth'] and not result['frames'][bags['a']]['depth']
     c = result['contacts']
-    assert c['all']['n'] >= c['roi']['n'] == c['roi_traced']['n'] + c['roi_triangulated']['n']
+    assert c['all']['n'] >= c['roi']['n'] == \
+        c['roi_traced']['n'] + c['roi_triangulated']['n'] + c['roi_floor_end']['n']
     assert set(c['all']) == {
         'n', 'range_abs_err_m', 'range_rel_err', 'range_bias_m', 'bearing_abs_err_deg'}
     for name in ('roc.png', 'roc_pairs.png', 'histograms.png'):
