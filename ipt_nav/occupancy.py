@@ -7,7 +7,6 @@ left, the histogram spans [-pi/2, +pi/2] over the semicircular ROI.
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from ipt_nav.camera import CameraModel
@@ -162,19 +161,22 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     cand = np.flatnonzero(hidden)
     if len(cand) == 0:
         return np.zeros((0, 2))
-    # Standard deviation of the patch of rows [r - patch, r) of each candidate band, all r.
-    total, squares = cv2.integral2(gray)
-    c0 = np.minimum((cand * width).astype(np.int64), w - 1)
-    c1 = np.maximum(np.minimum(((cand + 1) * width).astype(np.int64), w), c0 + 1)
+    # Grey-level variance of the patch of rows [r - patch, r) of each candidate band, all r.
+    starts = np.minimum((cand * width).astype(np.int64), w - 1)
+    stops = np.maximum(np.minimum(((cand + 1) * width).astype(np.int64), w), starts + 1)
+    columns = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)])
+    strip = gray[:, columns].astype(np.int64)
+    first = np.concatenate(([0], np.cumsum(stops - starts)[:-1]))
     patch = cfg.floor_end_patch_px
     r = np.arange(patch, h + 1)
 
-    def box(table):
-        t = table.astype(np.float64)
-        return (t[r][:, c1] - t[r][:, c0] - t[r - patch][:, c1] + t[r - patch][:, c0]).T
+    def windows(values):
+        rows = np.cumsum(np.add.reduceat(values, first, axis=1), axis=0)
+        rows = np.vstack((np.zeros((1, len(cand)), np.int64), rows))
+        return (rows[r] - rows[r - patch]).T
 
-    area = patch * (c1 - c0)[:, None]
-    var = box(squares) / area - (box(total) / area) ** 2
+    area = patch * (stops - starts)[:, None]
+    var = windows(strip * strip) / area - (windows(strip) / area) ** 2
     bottom = ends[cand, 1, None] - cfg.floor_end_margin_px
     plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom) & \
         (r[None, :] > horizon)
