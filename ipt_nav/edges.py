@@ -161,7 +161,12 @@ def _successors(edges: np.ndarray, stop: np.ndarray, max_gap_px: int):
 
 @dataclass(frozen=True)
 class Trace:
-    """Downward traces over the E edge pixels of an (H, W) map.
+    """Downward traces from seed pixels over the E edge pixels of an (H, W) map.
+
+    A trace steps to the nearest edge pixel in the next ``max_gap_px + 1`` rows
+    below it, drifting at most one column per row (straight down first), and
+    ends at its last edge pixel or on entering the ground-feature mask. Every
+    edge pixel's end is found at once by pointer doubling over the successor map.
 
     Attributes:
         shape: (H, W).
@@ -177,8 +182,14 @@ class Trace:
 
     @classmethod
     def build(cls, edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
-              max_gap_px: int) -> 'Trace':
-        """Successor map (:func:`_successors`) and the seeds among the edge pixels."""
+              max_gap_px: int = 0) -> 'Trace':
+        """Successor map (:func:`_successors`) and the seeds among the edge pixels.
+
+        Args:
+            edges, stop: (H, W) bool edge map and ground-feature mask.
+            rows, cols: (K,) seed pixels; those off the edge map are ignored.
+            max_gap_px: rows without edge that a trace may jump (broken borders).
+        """
         w = edges.shape[1]
         step, flat = _successors(edges, stop, max_gap_px)
         pixels = np.unique(rows.astype(np.int64) * w + cols.astype(np.int64))
@@ -207,27 +218,6 @@ class Trace:
         visited = np.zeros(self.shape[0] * self.shape[1], bool)
         visited[self.flat[seen]] = True
         return visited.reshape(self.shape)
-
-
-def trace_down(edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
-               max_gap_px: int = 0):
-    """Follow edges downwards from seed pixels to their ends.
-
-    A trace steps to the nearest edge pixel in the next ``max_gap_px + 1`` rows
-    below it, drifting at most one column per row (straight down first), and
-    ends at its last edge pixel or on entering ``stop``. Every edge pixel's end
-    is found at once by pointer doubling over the successor map.
-
-    Args:
-        edges, stop: (H, W) bool edge map and ground-feature mask.
-        rows, cols: (K,) seed pixels, on the edge map.
-        max_gap_px: rows without edge that a trace may jump (broken borders).
-    Returns:
-        contact: (M, 2) int32 distinct end pixels (u, v);
-        visited: (H, W) bool pixels the traces passed through.
-    """
-    trace = Trace.build(edges, stop, rows, cols, max_gap_px)
-    return trace.ends(), trace.visited()
 
 
 def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.ndarray,

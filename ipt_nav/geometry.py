@@ -96,15 +96,6 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
     return points, np.arccos(np.clip(b, -1.0, 1.0))
 
 
-def refine_yaw(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
-               pose2: Pose2D, half_range_rad: float, **kw) -> float:
-    """:func:`yaw_correction` of two views of (N, 2) matched pixels [rad]."""
-    xy1, _ = backproject_to_floor(camera, uv1, pose1)
-    xy2, _ = backproject_to_floor(camera, uv2, pose2)
-    return yaw_correction(xy1, xy2, camera_pose(camera, pose1)[1][:2], pose2, half_range_rad,
-                          **kw)
-
-
 def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pose2: Pose2D,
                    half_range_rad: float, steps: int = 81, cap_mm: float = 20.0,
                    max_range_m: float = 3.0) -> float:

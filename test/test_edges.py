@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from ipt_nav.config import Config
-from ipt_nav.edges import (gaussian_derivative_kernel, hysteresis, obstacle_contours,
-                           trace_down, vertical_edge_strength)
+from ipt_nav.edges import (Trace, gaussian_derivative_kernel, hysteresis, obstacle_contours,
+                           vertical_edge_strength)
 
 CFG = Config()
 
@@ -35,14 +35,14 @@ def test_trace_follows_a_broken_slanted_edge_to_its_bottom_and_stops_at_ground()
     edges[rows, 5 + rows // 6] = True
     edges[12:14] = False                   # a 2-row break
     stop = np.zeros_like(edges)
-    contact, visited = trace_down(edges, stop, np.array([2]), np.array([5]), max_gap_px=3)
-    assert contact.tolist() == [[5 + 24 // 6, 24]]
-    assert visited[24, 9]
-    contact, _ = trace_down(edges, stop, np.array([2]), np.array([5]), max_gap_px=0)
-    assert contact.tolist() == [[5 + 11 // 6, 11]]
+    seed = np.array([2]), np.array([5])
+    trace = Trace.build(edges, stop, *seed, max_gap_px=3)
+    assert trace.ends().tolist() == [[5 + 24 // 6, 24]]
+    visited = trace.visited()
+    assert visited[24, 9] and visited.sum() == edges.sum()
+    assert Trace.build(edges, stop, *seed, max_gap_px=0).ends().tolist() == [[5 + 11 // 6, 11]]
     stop[18, 5 + 18 // 6] = True
-    contact, _ = trace_down(edges, stop, np.array([2]), np.array([5]), max_gap_px=3)
-    assert contact.tolist() == [[8, 18]]
+    assert Trace.build(edges, stop, *seed, max_gap_px=3).ends().tolist() == [[8, 18]]
 
 
 def test_dark_box_contour_ends_where_the_box_meets_the_floor():

@@ -8,7 +8,7 @@ import pytest
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm,
-                              refine_yaw, signed_discrepancy_mm, triangulate)
+                              signed_discrepancy_mm, triangulate, yaw_correction)
 
 PAPER = Config()
 
@@ -161,10 +161,13 @@ def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():
     uv2, in2 = project_world(cam, true2, pts)
     ok = in1 & in2
     odom2 = (true2[0], true2[1], true2[2] + 0.006)       # odometry yaw off by 0.34 deg
-    fix = refine_yaw(cam, uv1[ok], pose1, uv2[ok], odom2, 0.02)
+    xy1, _ = backproject_to_floor(cam, uv1[ok], pose1)
+    xy2, _ = backproject_to_floor(cam, uv2[ok], odom2)
+    centre1 = camera_pose(cam, pose1)[1][:2]
+    fix = yaw_correction(xy1, xy2, centre1, odom2, 0.02)
     assert fix == pytest.approx(-0.006, abs=0.0006)
-    assert refine_yaw(cam, uv1[ok], pose1, uv2[ok], odom2, 0.0) == 0.0
-    assert refine_yaw(cam, uv1[:3], pose1, uv2[:3], odom2, 0.02) == 0.0
+    assert yaw_correction(xy1, xy2, centre1, odom2, 0.0) == 0.0
+    assert yaw_correction(xy1[:3], xy2[:3], centre1, odom2, 0.02) == 0.0
 
 
 def test_a_yaw_change_rotates_the_floor_projections_about_the_robot():
