@@ -161,9 +161,29 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     cand = np.flatnonzero(hidden)
     if len(cand) == 0:
         return np.zeros((0, 2))
-    # Grey-level variance of the patch of rows [r - patch, r) of each candidate band, all r.
     starts = np.minimum((cand * width).astype(np.int64), w - 1)
     stops = np.maximum(np.minimum(((cand + 1) * width).astype(np.int64), w), starts + 1)
+    hidden[cand] = _plain_patch_above(gray, starts, stops, ends[cand, 1] - cfg.floor_end_margin_px,
+                                      horizon, cfg)
+    # Only runs of floor_end_min_run adjacent bands: obstacles are wider than texture gaps.
+    keep = np.zeros(n, bool)
+    for a, b in zip(*true_runs(hidden)):
+        keep[a:b] = b - a >= cfg.floor_end_min_run
+    found = ends[keep]
+    xy, _ = backproject_to_floor(camera, found, (0.0, 0.0, 0.0))
+    with np.errstate(invalid='ignore'):
+        return found[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
+
+
+def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
+                       bottom: np.ndarray, horizon: float, cfg: Config) -> np.ndarray:
+    """(K,) bool: columns [starts, stops) of ``gray`` hold a plain patch below the horizon.
+
+    A patch is ``floor_end_patch_px`` rows [r - patch, r) with r <= ``bottom``
+    (K,) and r below the horizon row, plain when its grey-level standard
+    deviation is below ``floor_end_max_std`` (variances from exact integer sums).
+    """
+    h = gray.shape[0]
     columns = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)])
     strip = gray[:, columns].astype(np.int64)
     first = np.concatenate(([0], np.cumsum(stops - starts)[:-1]))
@@ -172,26 +192,20 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
 
     def windows(values):
         rows = np.cumsum(np.add.reduceat(values, first, axis=1), axis=0)
-        rows = np.vstack((np.zeros((1, len(cand)), np.int64), rows))
+        rows = np.vstack((np.zeros((1, len(starts)), np.int64), rows))
         return (rows[r] - rows[r - patch]).T
 
     area = patch * (stops - starts)[:, None]
     var = windows(strip * strip) / area - (windows(strip) / area) ** 2
-    bottom = ends[cand, 1, None] - cfg.floor_end_margin_px
-    plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom) & \
+    plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom[:, None]) & \
         (r[None, :] > horizon)
-    hidden[cand] = plain.any(axis=1)
-    # Only runs of floor_end_min_run adjacent bands: obstacles are wider than texture gaps.
-    bounds = np.flatnonzero(np.diff(np.concatenate(([0], hidden.astype(np.int8), [0]))))
-    starts, stops = bounds[::2], bounds[1::2]
-    keep = stops - starts >= cfg.floor_end_min_run
-    marks = np.zeros(n + 1, np.int64)
-    marks[starts[keep]] = 1
-    marks[stops[keep]] -= 1
-    found = ends[np.cumsum(marks)[:n] > 0]
-    xy, _ = backproject_to_floor(camera, found, (0.0, 0.0, 0.0))
-    with np.errstate(invalid='ignore'):
-        return found[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
+    return plain.any(axis=1)
+
+
+def true_runs(mask: np.ndarray):
+    """Runs of True in an (S,) bool array: (R,) start and (R,) stop (exclusive) indices."""
+    bounds = np.flatnonzero(np.diff(np.concatenate(([0], np.asarray(mask, np.int8), [0]))))
+    return bounds[::2], bounds[1::2]
 
 
 def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.ndarray:

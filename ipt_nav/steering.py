@@ -7,7 +7,7 @@ from typing import List, Tuple
 import numpy as np
 
 from ipt_nav.config import Config
-from ipt_nav.occupancy import Occupancy
+from ipt_nav.occupancy import Occupancy, true_runs
 
 
 @dataclass(frozen=True)
@@ -59,9 +59,7 @@ def free_gaps(free: np.ndarray, edges: np.ndarray) -> List[Tuple[float, float]]:
         free: (S,) bool per sector.
         edges: (S+1,) sector boundaries [rad].
     """
-    padded = np.concatenate(([False], free, [False])).astype(np.int8)
-    change = np.flatnonzero(np.diff(padded))
-    return [(float(edges[a]), float(edges[b])) for a, b in zip(change[::2], change[1::2])]
+    return [(float(edges[a]), float(edges[b])) for a, b in zip(*true_runs(free))]
 
 
 def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
