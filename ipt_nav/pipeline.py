@@ -404,14 +404,13 @@ class Pipeline:
         ctx.timings['classification'] = _ms(t)
 
         t = time.perf_counter()
-        label = features.label
-        contours = edges.obstacle_contours(ctx.gray, features.uv[label == classifier.OBSTACLE],
-                                           features.uv[label == classifier.GROUND], cfg)
+        ground_uv = features.uv[features.label == classifier.GROUND]
+        contours = edges.obstacle_contours(
+            ctx.gray, features.uv[features.label == classifier.OBSTACLE], ground_uv, cfg)
         ctx.timings['edges'] = _ms(t)
 
         t = time.perf_counter()
-        ends = occupancy.floor_end_pixels(ctx.camera, ctx.gray,
-                                          features.uv[label == classifier.GROUND],
+        ends = occupancy.floor_end_pixels(ctx.camera, ctx.gray, ground_uv,
                                           self._keys[-1].features.uv, cfg)
         contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
                                             *self._triangulated(ctx, ref, features, pose), ends)
