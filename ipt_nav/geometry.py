@@ -141,10 +141,8 @@ def rotate_about(xy: np.ndarray, pivot_xy, angle_rad: float) -> np.ndarray:
 
     The floor projections of a view move so when its robot yaw changes by that angle.
     """
-    c, s = np.cos(angle_rad), np.sin(angle_rad)
-    d = xy - np.asarray(pivot_xy, np.float64)[:2]
-    return np.column_stack((pivot_xy[0] + c * d[:, 0] - s * d[:, 1],
-                            pivot_xy[1] + s * d[:, 0] + c * d[:, 1]))
+    return base_to_world(xy - np.asarray(pivot_xy, np.float64)[:2],
+                         (pivot_xy[0], pivot_xy[1], angle_rad))
 
 
 def discrepancy_mm(xy1: np.ndarray, xy2: np.ndarray) -> np.ndarray:

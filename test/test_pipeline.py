@@ -289,11 +289,16 @@ def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
     assert [round(r.baseline_m, 3) for r in wide] == [0.04, 0.08, 0.08, 0.08, 0.08]
 
 
+def plain_wall(centre_x):
+    """A plaster (featureless) wall across the view, 0.2 m thick, centred at ``centre_x`` [m]."""
+    return Scene(boxes=(Box(centre_x, 0.0, 0.0, 0.2, 3.0, 1.0, texture_seed=1,
+                            texture='plaster'),), floor_seed=1)
+
+
 def test_a_featureless_wall_ahead_is_not_driven_into_when_floor_is_required():
     # A plain wall fills the bottom of the view: no feature, no edge, no contact, but
     # no floor is seen in the corridor either.
-    sc = Scene(boxes=(Box(0.69, 0.0, 0.0, 0.2, 3.0, 1.0, texture_seed=1, texture='plaster'),),
-               floor_seed=1)
+    sc = plain_wall(0.69)
     cam = Pipeline(CFG).camera(256, 192)
     assert np.all(render(cam, (0.04, 0.0, 0.0), sc).labels[150:, 64:192] == 2)
     res = drive(Pipeline(CFG.replace(min_floor_features=3)), sc,
@@ -305,15 +310,9 @@ def test_a_featureless_wall_ahead_is_not_driven_into_when_floor_is_required():
     assert paper.command.linear_m_s > 0.0
 
 
-def plain_wall(face_x):
-    """A plaster (featureless) wall across the view, its face at ``face_x`` [m]."""
-    return Scene(boxes=(Box(face_x + 0.1, 0.0, 0.0, 0.2, 3.0, 1.0, texture_seed=1,
-                            texture='plaster'),), floor_seed=1)
-
-
 def test_a_plain_wall_is_found_where_the_textured_floor_ends():
     poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
-    res = drive(Pipeline(CFG), plain_wall(0.9), poses)[1]
+    res = drive(Pipeline(CFG), plain_wall(1.0), poses)[1]
     c = res.contacts
     end = c.floor_end & c.in_roi
     assert end.sum() >= 5 and not (c.in_roi & ~end).any()
@@ -323,7 +322,7 @@ def test_a_plain_wall_is_found_where_the_textured_floor_ends():
     assert 0.75 < np.median(c.xy_base[end, 0]) < 0.9
     assert np.ptp(c.xy_base[end, 1]) > 0.4
     assert res.occupancy.blocked[res.occupancy.observed].all()
-    paper = drive(Pipeline(CFG.replace(floor_end_range_m=0.0)), plain_wall(0.9), poses)[1]
+    paper = drive(Pipeline(CFG.replace(floor_end_range_m=0.0)), plain_wall(1.0), poses)[1]
     assert not paper.contacts.in_roi.any() and paper.command.linear_m_s > 0.0
 
 
