@@ -80,14 +80,14 @@ import json
 import os
 import statistics
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
 
-from ipt_nav import metrics
+from ipt_nav import classifier, metrics
 from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
@@ -128,6 +128,7 @@ class ScoredPair:
         zone: (N,) int8 image zone.
         truth: (N,) bool, True for obstacle.
         label: (N,) int8 labels the pipeline gave (its ``classifier_mode``).
+        row_frac: (N,) feature row over the image height [-], to re-zone features.
         contact_range_err_m, contact_bearing_err_rad: (M,) estimated minus true
             range [m] and bearing [rad] of the contact points whose pixel has a
             ground-truth depth (empty without depth).
@@ -146,6 +147,7 @@ class ScoredPair:
     zone: np.ndarray
     truth: np.ndarray
     label: np.ndarray
+    row_frac: np.ndarray
     contact_range_err_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_bearing_err_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_true_range_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -286,7 +288,8 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
             pairs.append(ScoredPair(str(bag), res.stamp_ns, res.prev_stamp_ns, res.baseline_m,
                                     res.n_matches, feats.score_mm[known],
                                     feats.zone[known], truth[known] == TRUTH_OBSTACLE,
-                                    feats.label[known], *errors))
+                                    feats.label[known],
+                                    feats.uv[known, 1] / truth_image.shape[0], *errors))
     frames = dict(images_read=stats.images_read, frames_to_pipeline=stats.frames_yielded,
                   pairs_processed=processed, pairs_scored=len(pairs),
                   pairs_without_labels=without_labels,
@@ -295,12 +298,14 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     return pairs, frames, stage_ms
 
 
-def pooled(pairs: Sequence[ScoredPair]) -> Tuple[np.ndarray, ...]:
-    """Concatenate the pairs' (score_mm, zone, truth, label)."""
+def pooled(pairs: Sequence[ScoredPair],
+           keys: Sequence[str] = ('score_mm', 'zone', 'truth', 'label')) -> Tuple[np.ndarray, ...]:
+    """Concatenate the pairs' arrays named by ``keys`` (default: score_mm, zone, truth, label)."""
+    empty = dict(score_mm=np.zeros(0), zone=np.zeros(0, np.int8), truth=np.zeros(0, bool),
+                 label=np.zeros(0, np.int8), row_frac=np.zeros(0))
     if not pairs:
-        return np.zeros(0), np.zeros(0, np.int8), np.zeros(0, bool), np.zeros(0, np.int8)
-    return tuple(np.concatenate([getattr(p, k) for p in pairs])
-                 for k in ('score_mm', 'zone', 'truth', 'label'))
+        return tuple(empty[k] for k in keys)
+    return tuple(np.concatenate([getattr(p, k) for p in pairs]) for k in keys)
 
 
 def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
@@ -524,25 +529,56 @@ class Training:
         overlay: parameter name -> trained value.
         optima: zone -> :class:`metrics.Optimum` (or None when kept).
         notes: one line per zone whose beta was kept, and why.
+        split_costs: ``zone1_top_frac`` -> cost of the refined labels, for
+            every split tried (empty when the split was not trained).
     """
 
     overlay: Dict[str, float]
     optima: Dict[int, Optional[metrics.Optimum]]
     notes: Tuple[str, ...]
+    split_costs: Dict[float, float] = field(default_factory=dict)
+
+
+SPLIT_STEP = 0.02
+
+
+def split_candidates(row_frac: np.ndarray, zone: np.ndarray, cfg: Config) -> np.ndarray:
+    """Return the ``zone1_top_frac`` values :func:`train` tries for the zone split.
+
+    Every SPLIT_STEP from the highest feature row below the horizon down to
+    ``zone0_top_frac`` (exclusive); ``row_frac`` and ``zone`` as in :func:`train`.
+    """
+    below = row_frac[zone != 3]
+    top = np.floor(below.min() / SPLIT_STEP) * SPLIT_STEP if len(below) else 0.0
+    return np.round(np.arange(top, cfg.zone0_top_frac, SPLIT_STEP), 4)
 
 
 def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] = (1, 2),
           percentile: float = 95.0, min_per_class: int = 5,
-          band_method: str = 'percentile') -> Training:
-    """Train per-zone betas (eq. 18) and the zone-1 refinement band (Section 6.2).
+          band_method: str = 'percentile', balanced: bool = False,
+          row_frac: Optional[np.ndarray] = None, split_fracs: Sequence[float] = ()) -> Training:
+    """Train per-zone betas (eq. 18), the zone-1 refinement band (Section 6.2), the zone split.
 
-    A zone with fewer than ``min_per_class`` obstacle or floor features keeps
-    its configured beta. The band starts at the zone-1 beta (trained or kept);
-    its upper end is, with ``band_method`` 'percentile', the ``percentile`` of
-    the zone-1 false positives' D (:func:`metrics.refinement_band`, the paper's
-    reading of Fig. 9), or with 'cost' the end that minimises the false
-    positives left above it plus ``delta`` times the true obstacles inside it
+    With ``balanced`` the cost weighs error rates instead of counts,
+    FP / N_floor + delta * FN / N_obstacle per zone: eq. 18 with delta scaled
+    by the zone's floor-to-obstacle ratio, so a zone where floor features
+    outnumber obstacles (zone 1, five to one) does not favour fall-out over
+    recall by that ratio. A zone with fewer than ``min_per_class`` obstacle
+    or floor features keeps its configured beta. The band starts at the
+    zone-1 beta (trained or kept); its upper end is, with ``band_method``
+    'percentile', the ``percentile`` of the zone-1 false positives' D
+    (:func:`metrics.refinement_band`, the paper's reading of Fig. 9), or with
+    'cost' the end that minimises the false positives left above it plus
+    ``delta`` (scaled alike) times the true obstacles inside it
     (:func:`metrics.cost_band_high`), capped by the same percentile.
+
+    The split (not in the paper, whose zones come from Fig. 6): for each
+    ``zone1_top_frac`` in ``split_fracs`` the features are re-zoned from
+    ``row_frac`` and trained as above; the split whose refined labels cost
+    least on the training features is kept, the cost being FP + w * FN over
+    all of them (unclassified features count for nothing, as in Table 1's
+    refined columns) with w = delta, or delta * N_floor / N_obstacle with
+    ``balanced``.
 
     Args:
         d, zone, truth: pooled features (see :class:`ScoredPair`).
@@ -551,26 +587,60 @@ def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] 
         zones: zones whose beta is trained.
         percentile: upper end of the band (:func:`metrics.refinement_band`).
         band_method: 'percentile' or 'cost'.
+        balanced: weigh rates, not counts.
+        row_frac: (N,) feature rows over the image height, needed with ``split_fracs``.
+        split_fracs: ``zone1_top_frac`` values to try (:func:`split_candidates`).
     """
+    if not len(split_fracs):
+        return _train_zones(d, zone, truth, cfg, delta, zones, percentile, min_per_class,
+                            band_method, balanced)
+    if row_frac is None:
+        raise ValueError('training the zone split needs the features\' row_frac')
+    n_pos = int(np.sum(truth))
+    weight = delta * (len(truth) - n_pos) / max(n_pos, 1) if balanced else delta
+    costs, best = {}, None
+    for frac in split_fracs:
+        split = cfg.replace(zone1_top_frac=float(frac))
+        rezoned = classifier.zones(row_frac, zone == 3, 1, split)
+        trained = _train_zones(d, rezoned, truth, split, delta, zones, percentile,
+                               min_per_class, band_method, balanced)
+        counts = metrics.confusion(
+            classify(d, rezoned, split.replace(**trained.overlay), refine=True), truth)
+        costs[float(frac)] = counts.fp + weight * counts.fn
+        if best is None or costs[float(frac)] < costs[best[0]]:
+            best = (float(frac), trained)
+    frac, trained = best
+    return Training({**trained.overlay, 'zone1_top_frac': frac}, trained.optima,
+                    trained.notes, costs)
+
+
+def _train_zones(d, zone, truth, cfg: Config, delta: float, zones: Sequence[int],
+                 percentile: float, min_per_class: int, band_method: str,
+                 balanced: bool) -> Training:
+    """:func:`train` with the configured zones."""
     score = metrics.roc_scores(d, zone)
     overlay, optima, notes = {}, {}, []
+    n_pos = np.bincount(zone[truth], minlength=4)
+    n_neg = np.bincount(zone[~truth], minlength=4)
+    weight = delta * n_neg / np.maximum(n_pos, 1) if balanced else np.full(4, delta)
     for z in zones:
         sel = zone == z
-        n_pos, n_neg = int(truth[sel].sum()), int((~truth[sel]).sum())
         key = f'beta_zone{z}_mm'
-        if min(n_pos, n_neg) < min_per_class:
+        if min(n_pos[z], n_neg[z]) < min_per_class:
             optima[z] = None
-            notes.append(f'zone {z}: {n_pos} obstacle and {n_neg} floor features, fewer than '
-                         f'{min_per_class}: {key} kept at {getattr(cfg, key):g}')
+            notes.append(f'zone {z}: {n_pos[z]} obstacle and {n_neg[z]} floor features, '
+                         f'fewer than {min_per_class}: {key} kept at {getattr(cfg, key):g}')
             continue
-        optima[z] = metrics.optimum_beta(score[sel], truth[sel], delta)
-        overlay[key] = optima[z].beta_mm
+        optima[z] = metrics.optimum_beta(score[sel], truth[sel], weight[z])
+        # The middle of an optimal interval open to a huge floor D can exceed the range.
+        high = next(f.metadata['high'] for f in fields(Config) if f.name == key)
+        overlay[key] = min(optima[z].beta_mm, high)
     beta1 = overlay.get('beta_zone1_mm', cfg.beta_zone1_mm)
     fp1 = (zone == 1) & ~truth & (score > beta1)
     low, high = metrics.refinement_band(score[fp1], beta1, percentile)
     if band_method == 'cost':
         z1 = zone == 1
-        high = min(high, metrics.cost_band_high(score[z1], truth[z1], beta1, delta))
+        high = min(high, metrics.cost_band_high(score[z1], truth[z1], beta1, weight[1]))
     elif band_method != 'percentile':
         raise ValueError(f"band_method {band_method!r} is neither 'percentile' nor 'cost'")
     overlay.update(refine_low_mm=low, refine_high_mm=high)
@@ -627,6 +697,12 @@ def add_parser(subparsers) -> None:
                    help='percentile: the band covers the zone-1 false positives up to '
                    '--band-percentile; cost: its end also minimises FP above it + delta * '
                    'obstacles inside it (default percentile)')
+    p.add_argument('--balanced', action='store_true',
+                   help='weigh error rates instead of counts: FP / N_floor + delta * FN / '
+                   'N_obstacle per zone (default: eq. 18, FP + delta * FN)')
+    p.add_argument('--zone-split', action='store_true',
+                   help='also train zone1_top_frac, the boundary between zones 2 and 1, '
+                   f'over rows every {SPLIT_STEP:g} of the height (default: keep it)')
     p.add_argument('--out', metavar='YAML', required=True, help='parameter overlay to write')
     p.set_defaults(func=run_train)
 
@@ -723,15 +799,19 @@ def run_train(args) -> int:
         for bag in args.bags:
             pairs += score_bag(bag, cfg, topics, args.labels_topic, args.max_frames,
                                args.margin_px)[0]
-        d, zone, truth, _ = pooled(pairs)
+        d, zone, truth, row_frac = pooled(pairs, ('score_mm', 'zone', 'truth', 'row_frac'))
         if not len(d):
             raise EvalError('no feature could be scored in the training bags')
+        fracs = split_candidates(row_frac, zone, cfg) if args.zone_split else ()
         trained = train(d, zone, truth, cfg, args.delta, zones, args.band_percentile,
-                        band_method=args.band_method)
+                        band_method=args.band_method, balanced=args.balanced,
+                        row_frac=row_frac, split_fracs=fracs)
         new_cfg = cfg.replace(**trained.overlay)
         comment = (f'ipt_nav train --delta {args.delta:g} --zones {args.zones} '
                    f'--band-percentile {args.band_percentile:g} '
-                   f'--band-method {args.band_method}\n'
+                   f'--band-method {args.band_method}'
+                   f"{' --balanced' if args.balanced else ''}"
+                   f"{' --zone-split' if args.zone_split else ''} --margin-px {args.margin_px}\n"
                    f"bags: {' '.join(str(b) for b in args.bags)}\n"
                    f'{len(pairs)} pairs, {len(d)} features ({int(truth.sum())} obstacle)')
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
@@ -745,10 +825,16 @@ def run_train(args) -> int:
         if opt is not None:
             print(f'zone {z}: beta {opt.beta_mm:.2f} mm (optimal for [{opt.low_mm:.2f}, '
                   f'{opt.high_mm:.2f}) mm), FP {opt.fp}, FN {opt.fn}, cost {opt.cost:g}')
+    if trained.split_costs:
+        frac = trained.overlay['zone1_top_frac']
+        print(f'zone 1 starts at {frac:.2f} of the height (configured {cfg.zone1_top_frac:.2f}): '
+              f'refined cost {trained.split_costs[frac]:g} (' + ', '.join(
+                  f'{f:.2f}: {c:g}' for f, c in trained.split_costs.items()) + ')')
     print(f"refinement band {trained.overlay['refine_low_mm']:.2f}-"
           f"{trained.overlay['refine_high_mm']:.2f} mm")
     rows = {'before': summarize(d, zone, truth, None, cfg, single)[1],
-            'after': summarize(d, zone, truth, None, new_cfg, single)[1]}
+            'after': summarize(d, classifier.zones(row_frac, zone == 3, 1, new_cfg), truth,
+                               None, new_cfg, single)[1]}
     print('on the training bags (score other bags with ipt_nav eval --params):')
     print(metrics.format_table(rows))
     print(f'wrote {args.out}')

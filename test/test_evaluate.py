@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ipt_nav import cli, evaluate, occupancy, synth
+from ipt_nav import classifier, cli, evaluate, occupancy, synth
 from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config, load_params_file
 
@@ -171,6 +171,13 @@ def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
     result = json.loads((tmp_path / 'e' / 'eval.json').read_text())
     assert result['classifier']['beta_zone1_mm'] == pytest.approx(cfg.beta_zone1_mm, abs=1e-3)
     assert str(out) in result['params_files']
+    # The zone split is trained and written with the betas.
+    split = tmp_path / 'split.yaml'
+    assert run(['train', bags['a'], '--balanced', '--zone-split', '--out', str(split)]) == 0
+    assert 'zone 1 starts at' in capsys.readouterr().out
+    text = split.read_text()
+    assert 'zone1_top_frac' in text and '--balanced --zone-split' in text
+    assert 0.0 <= load_params_file(str(split)).zone1_top_frac < Config().zone0_top_frac
 
 
 def test_train_optimum_on_pooled_features():
@@ -197,6 +204,45 @@ def test_train_optimum_on_pooled_features():
     assert c.overlay['refine_low_mm'] == 25.0 and c.overlay['refine_high_mm'] < 60.0
     with pytest.raises(ValueError):
         evaluate.train(d, zone, truth, Config(), band_method='median')
+
+
+def test_zone_split_training_finds_the_noise_boundary():
+    # Rows at 0.35 of the height: noisy floor (D up to 60 mm), obstacles from
+    # 70 mm. Rows at 0.42 and 0.6: clean floor (below 10 mm), low obstacles at
+    # 20-40 mm. The configured split (0.47) puts rows 0.42 with the noisy ones;
+    # every split between 0.35 and 0.42 separates all, the first tried is 0.36.
+    rng = np.random.default_rng(4)
+    d = np.r_[rng.uniform(0, 60, 40), rng.uniform(70, 100, 40),
+              rng.uniform(0, 10, 80), rng.uniform(20, 40, 80)]
+    row = np.r_[np.full(80, 0.35), np.tile([0.42, 0.6], 80)]
+    truth = np.r_[np.zeros(40, bool), np.ones(40, bool), np.zeros(80, bool), np.ones(80, bool)]
+    cfg = Config()
+    zone = classifier.zones(row, np.zeros(len(d), bool), 1, cfg)
+    fracs = evaluate.split_candidates(row, zone, cfg)
+    assert fracs[0] == 0.34 and fracs[-1] < cfg.zone0_top_frac
+    t = evaluate.train(d, zone, truth, cfg, row_frac=row, split_fracs=fracs)
+    assert t.overlay['zone1_top_frac'] == 0.36
+    assert t.split_costs[0.36] == 0 < t.split_costs[0.34]
+    assert t.split_costs[0.46] > 0
+    new = cfg.replace(**t.overlay)
+    labels = classifier.classify(d, classifier.zones(row, zone == 3, 1, new), new)
+    assert np.array_equal(labels == classifier.OBSTACLE, truth)
+    with pytest.raises(ValueError):
+        evaluate.train(d, zone, truth, cfg, split_fracs=fracs)
+
+
+def test_balanced_training_weighs_rates():
+    # Zone 1: 80 floor features at 5 mm and 10 at 30 mm, obstacles 10 at 20 mm
+    # and 10 at 50 mm. Counts (delta 0.5): beta in [30, 50) costs 0 + 0.5 * 10,
+    # the least, so 40 mm. Rates: delta becomes 0.5 * 90 / 20 = 2.25 and beta
+    # in [5, 20) costs 10 FP against 22.5 for [30, 50): 12.5 mm.
+    d = np.r_[np.full(80, 5.0), np.full(10, 30.0), np.full(10, 20.0), np.full(10, 50.0)]
+    zone = np.ones(len(d), int)
+    truth = np.r_[np.zeros(90, bool), np.ones(20, bool)]
+    assert evaluate.train(d, zone, truth, Config(), zones=(1,)).overlay['beta_zone1_mm'] == 40.0
+    t = evaluate.train(d, zone, truth, Config(), zones=(1,), balanced=True)
+    assert t.overlay['beta_zone1_mm'] == 12.5
+    assert (t.optima[1].fp, t.optima[1].fn) == (10, 0)
 
 
 def test_eval_on_the_sample_bag(tmp_path):

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Leave-one-recording-out scoring of trained betas (evaluation issue, "Quality"):
+# for each scenario bag, `ipt_nav train` on the three other bundled bags, then
+# `ipt_nav eval` on the held-out one with that overlay. Extra arguments go to
+# both commands (e.g. --margin-px 3) or to train only when they are train's
+# (--balanced, --zone-split, --delta D). Prints one Table 1 row per held-out bag.
+# Usage: scripts/crossval.sh [--balanced] [--zone-split] [--delta D] [--margin-px N]
+# (after scripts/bootstrap.sh; outputs in $CROSSVAL_OUT, default out/crossval)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+train_args=() common_args=()
+while (($#)); do
+    case "$1" in
+        --balanced|--zone-split) train_args+=("$1"); shift ;;
+        --delta) train_args+=("$1" "$2"); shift 2 ;;
+        *) common_args+=("$1"); shift ;;
+    esac
+done
+out="${CROSSVAL_OUT:-out/crossval}"
+mkdir -p "$out"
+all=(bags/scenario1 bags/scenario2 bags/scenario3 bags/sample)
+for held in bags/scenario1 bags/scenario2 bags/scenario3; do
+    name="$(basename "$held")"
+    rest=()
+    for b in "${all[@]}"; do [[ "$b" == "$held" ]] || rest+=("$b"); done
+    python -m ipt_nav train "${rest[@]}" "${train_args[@]}" "${common_args[@]}" \
+        --out "$out/$name.yaml" > "$out/$name.train.txt"
+    python -m ipt_nav eval "$held" --params "$out/$name.yaml" "${common_args[@]}" \
+        --out "$out/$name" > "$out/$name.eval.txt"
+done
+python - "$out" <<'PY'
+import json, sys
+from pathlib import Path
+from ipt_nav.metrics import format_table
+out = Path(sys.argv[1])
+rows = {}
+for name in ('scenario1', 'scenario2', 'scenario3'):
+    result = json.loads((out / name / 'eval.json').read_text())
+    rows[name] = result['overall_table']
+print(format_table(rows))
+PY
