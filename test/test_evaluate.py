@@ -2,6 +2,9 @@
 
 import argparse
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -254,3 +257,24 @@ def test_eval_on_the_sample_bag(tmp_path):
     assert result['overall']['all']['auc'] > 0.9
     saved = json.loads((tmp_path / 'eval.json').read_text())
     assert saved['overall_table'] == result['overall_table']
+
+
+def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_path):
+    # The README's leave-one-bag-out result: trained on the three other
+    # bundled bags, each scenario bag reaches AUC >= 0.97 and refined recall
+    # >= 0.95 at fall-out <= 0.03 when features within 3 px of a floor/obstacle
+    # label boundary are not scored.
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, CROSSVAL_OUT=str(tmp_path),
+               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    done = subprocess.run(['bash', str(root / 'scripts' / 'crossval.sh'), '--balanced',
+                           '--zone-split', '--delta', '1', '--margin-px', '3'],
+                          cwd=root, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert [line.split()[0] for line in lines[1:]] == ['scenario1', 'scenario2', 'scenario3']
+    for name in ('scenario1', 'scenario2', 'scenario3'):
+        assert 'zone1_top_frac' in (tmp_path / f'{name}.yaml').read_text()
+        table = json.loads((tmp_path / name / 'eval.json').read_text())['overall_table']
+        assert table['AUC'] >= 0.97 and table['Recall_ref'] >= 0.95
+        assert table['FallOut_ref'] <= 0.03
