@@ -9,7 +9,7 @@ obstacle-to-ground contact points.
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Tuple
+from typing import Optional, Tuple
 
 import cv2
 import numpy as np
@@ -82,18 +82,24 @@ def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
 
 
 def _hysteresis_components(strength: np.ndarray, low: float, high: float):
-    """Return the (H, W) bool edge map and (H, W) int32 component labels (valid on edges)."""
+    """Return the (H, W) bool edge map, the (E,) int64 ascending flat indices of its
+    pixels and the (H, W) int32 component labels (valid on edges)."""
+    f = strength.ravel()
     peak = np.zeros(strength.shape, bool)
-    peak[:, 1:-1] = (strength[:, 1:-1] >= strength[:, :-2]) & (strength[:, 1:-1] > strength[:, 2:])
+    # Along the flattened image; the first and last column are set apart.
+    peak.ravel()[1:-1] = (f[1:-1] >= f[:-2]) & (f[1:-1] > f[2:])
     peak[:, 0] = strength[:, 0] > strength[:, 1]
     peak[:, -1] = strength[:, -1] >= strength[:, -2]
     weak = peak & (strength >= low)
     n, labels = cv2.connectedComponents(weak.view(np.uint8), connectivity=8)
-    keep = np.zeros(n, bool)
-    keep[labels[weak & (strength >= high)]] = True
     on = np.flatnonzero(weak)
-    weak.ravel()[on] = keep[labels.ravel()[on]]
-    return weak, labels
+    on_labels = labels.ravel()[on]
+    keep = np.zeros(n, bool)
+    keep[on_labels[f[on] >= high]] = True
+    flat = on[keep[on_labels]]
+    edges = np.zeros(strength.shape, bool)
+    edges.ravel()[flat] = True
+    return edges, flat, labels
 
 
 def edge_map(gray: np.ndarray, cfg: Config) -> np.ndarray:
@@ -102,61 +108,43 @@ def edge_map(gray: np.ndarray, cfg: Config) -> np.ndarray:
                       cfg.edge_high)
 
 
-def _disc_mask(shape, uv: np.ndarray, radius_px: int) -> np.ndarray:
+def _feature_mask(shape: Tuple[int, int], uv: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """(H, W) uint8 mask: 1 at the rounded (N, 2) pixels ``uv`` inside the image, dilated."""
     mask = np.zeros(shape, np.uint8)
-    pix = np.rint(uv).astype(np.int64)
+    pix = np.rint(np.asarray(uv, np.float64).reshape(-1, 2)).astype(np.int64)
     inside = (pix[:, 0] >= 0) & (pix[:, 0] < shape[1]) & (pix[:, 1] >= 0) & (pix[:, 1] < shape[0])
     mask[pix[inside, 1], pix[inside, 0]] = 1
-    if radius_px > 0:
-        size = 2 * radius_px + 1
-        mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
-    return mask.astype(bool)
+    return cv2.dilate(mask, kernel)
 
 
-def window_seeds(edges: np.ndarray, uv: np.ndarray, width_px: int, height_px: int):
-    """Edge pixels inside a width x height window centred on each feature.
-
-    Args:
-        edges: (H, W) bool edge map.
-        uv: (N, 2) feature pixels [px].
-    Returns:
-        (K,) int64 rows and (K,) int64 columns of the distinct seed pixels.
-    """
-    centres = _disc_mask(edges.shape, np.asarray(uv, np.float64).reshape(-1, 2), 0)
-    window = cv2.dilate(centres.astype(np.uint8), np.ones((height_px, width_px), np.uint8))
-    rows, cols = np.nonzero(edges & window.astype(bool))
-    return rows.astype(np.int64), cols.astype(np.int64)
-
-
-def _successors(edges: np.ndarray, stop: np.ndarray, max_gap_px: int):
-    """Where each edge pixel's trace steps to, over the E edge pixels in row-major order.
+def _successors(edges: np.ndarray, flat: np.ndarray, stop: np.ndarray,
+                max_gap_px: int) -> np.ndarray:
+    """Where each of the E edge pixels (``flat``, ascending flat indices) steps to.
 
     The step goes to the first edge pixel, in order of distance, among the
     next ``max_gap_px + 1`` rows below, drifting at most one column per row.
     Pixels in ``stop`` end their trace.
 
     Returns:
-        (E,) int64 index of the next edge pixel (itself at an end) and the (E,)
-        int64 flat pixel index of each edge pixel, ascending.
+        (E,) int64 index of the next edge pixel (itself at an end).
     """
     h, w = edges.shape
     pad = max_gap_px + 1
     wide = w + 2 * pad
-    padded = np.zeros((h + pad, wide), bool)      # no bounds checks: off-image is no edge
-    padded[:h, pad:pad + w] = edges
+    # Edge index of each pixel of the image padded left, right and below, -1
+    # off the edges: no bounds checks, off-image is no edge.
+    index = np.full((h + pad) * wide, -1, np.int32)
+    ey, ex = np.divmod(flat, w)
+    at = ey * wide + ex + pad
+    index[at] = np.arange(len(flat))
     offsets = np.array([k * wide + dc for k in range(1, pad + 1)
                         for dc in sorted(range(-k, k + 1), key=abs)])
-    flat = np.flatnonzero(edges)
-    nxt = np.arange(len(flat))
-    go = np.flatnonzero(~stop.ravel()[flat])
-    ey, ex = np.divmod(flat[go], w)
-    targets = (ey * wide + ex + pad)[:, None] + offsets
-    hit = padded.ravel()[targets]
-    first = hit.argmax(axis=1)
-    rows = np.flatnonzero(hit[np.arange(len(go)), first])
-    ty, tx = np.divmod(targets[rows, first[rows]], wide)
-    nxt[go[rows]] = np.searchsorted(flat, ty * w + tx - pad)
-    return nxt, flat
+    go = np.flatnonzero(stop.ravel()[flat] == 0)
+    below = index[at[go, None] + offsets]
+    nxt = below[np.arange(len(go)), (below >= 0).argmax(axis=1)]
+    step = np.arange(len(flat))
+    step[go[nxt >= 0]] = nxt[nxt >= 0]
+    return step
 
 
 @dataclass(frozen=True)
@@ -181,22 +169,20 @@ class Trace:
     seeds: np.ndarray
 
     @classmethod
-    def build(cls, edges: np.ndarray, stop: np.ndarray, rows: np.ndarray, cols: np.ndarray,
-              max_gap_px: int = 0) -> 'Trace':
+    def build(cls, edges: np.ndarray, stop: np.ndarray, seed_mask: np.ndarray,
+              max_gap_px: int = 0, flat: Optional[np.ndarray] = None) -> 'Trace':
         """Successor map (:func:`_successors`) and the seeds among the edge pixels.
 
         Args:
-            edges, stop: (H, W) bool edge map and ground-feature mask.
-            rows, cols: (K,) seed pixels; those off the edge map are ignored.
+            edges: (H, W) bool edge map.
+            stop, seed_mask: (H, W) bool or 0/1 masks of the ground features and
+                of the pixels to start from (those off the edge map are ignored).
             max_gap_px: rows without edge that a trace may jump (broken borders).
+            flat: ``np.flatnonzero(edges)`` when known.
         """
-        w = edges.shape[1]
-        step, flat = _successors(edges, stop, max_gap_px)
-        pixels = np.unique(rows.astype(np.int64) * w + cols.astype(np.int64))
-        seeds = np.searchsorted(flat, pixels)
-        seeds = seeds[flat[np.minimum(seeds, len(flat) - 1)] == pixels] if len(flat) \
-            else seeds[:0]
-        return cls(edges.shape, step, flat, seeds)
+        flat = np.flatnonzero(edges) if flat is None else flat
+        seeds = np.flatnonzero(seed_mask.ravel()[flat])
+        return cls(edges.shape, _successors(edges, flat, stop, max_gap_px), flat, seeds)
 
     def ends(self) -> np.ndarray:
         """(M, 2) int32 distinct end pixels (u, v) of the seeds' traces, by pointer doubling."""
@@ -227,9 +213,12 @@ def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.n
     Args:
         obstacle_uv, ground_uv: (N, 2) / (G, 2) pixels of obstacle and ground features.
     """
-    edges, labels = _hysteresis_components(
+    edges, flat, labels = _hysteresis_components(
         vertical_edge_strength(gray, cfg.edge_sigma_px), cfg.edge_low, cfg.edge_high)
-    rows, cols = window_seeds(edges, obstacle_uv, cfg.window_width_px, cfg.window_height_px)
-    stop = _disc_mask(edges.shape, np.asarray(ground_uv).reshape(-1, 2), cfg.ground_stop_radius_px)
-    trace = Trace.build(edges, stop, rows, cols, cfg.trace_gap_px)
-    return Contours(edges, trace.ends(), trace, labels, labels[rows, cols])
+    window = _feature_mask(edges.shape, obstacle_uv,
+                           np.ones((cfg.window_height_px, cfg.window_width_px), np.uint8))
+    size = 2 * cfg.ground_stop_radius_px + 1
+    stop = _feature_mask(edges.shape, ground_uv,
+                         cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+    trace = Trace.build(edges, stop, window, cfg.trace_gap_px, flat)
+    return Contours(edges, trace.ends(), trace, labels, labels.ravel()[flat[trace.seeds]])

@@ -35,14 +35,15 @@ def test_trace_follows_a_broken_slanted_edge_to_its_bottom_and_stops_at_ground()
     edges[rows, 5 + rows // 6] = True
     edges[12:14] = False                   # a 2-row break
     stop = np.zeros_like(edges)
-    seed = np.array([2]), np.array([5])
-    trace = Trace.build(edges, stop, *seed, max_gap_px=3)
+    seed = np.zeros_like(edges)
+    seed[2, 5] = True
+    trace = Trace.build(edges, stop, seed, max_gap_px=3)
     assert trace.ends().tolist() == [[5 + 24 // 6, 24]]
     visited = trace.visited()
     assert visited[24, 9] and visited.sum() == edges.sum()
-    assert Trace.build(edges, stop, *seed, max_gap_px=0).ends().tolist() == [[5 + 11 // 6, 11]]
+    assert Trace.build(edges, stop, seed, max_gap_px=0).ends().tolist() == [[5 + 11 // 6, 11]]
     stop[18, 5 + 18 // 6] = True
-    assert Trace.build(edges, stop, *seed, max_gap_px=3).ends().tolist() == [[8, 18]]
+    assert Trace.build(edges, stop, seed, max_gap_px=3).ends().tolist() == [[8, 18]]
 
 
 def test_dark_box_contour_ends_where_the_box_meets_the_floor():
