@@ -8,6 +8,7 @@ the top-left pixel centre, u to the right, v down.
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Optional
 
 import cv2
@@ -62,7 +63,7 @@ class Intrinsics:
         K = np.array([[f_px, 0.0, cx], [0.0, f_px, cy], [0.0, 0.0, 1.0]])
         return cls(K, np.asarray(cfg.distortion_coeffs, float), int(width), int(height))
 
-    @property
+    @cached_property
     def has_distortion(self) -> bool:
         """True when any distortion coefficient is non-zero."""
         return bool(np.any(self.dist != 0.0))
@@ -111,29 +112,32 @@ class CameraModel:
         """Image height [px]."""
         return self.intrinsics.height
 
-    def normalized(self, uv: np.ndarray) -> np.ndarray:
-        """Undistort pixels to normalized image coordinates.
+    def rays_optical(self, uv: np.ndarray) -> np.ndarray:
+        """Undistort pixels to viewing directions in the optical frame.
 
         Args:
             uv: (N, 2) pixel coordinates [px].
         Returns:
-            (N, 2) float64 ``(x/z, y/z)`` in the optical frame.
+            (N, 3) float64 ``(x/z, y/z, 1)``.
         """
         uv = np.asarray(uv, np.float64).reshape(-1, 2)
-        if len(uv) == 0:
-            return np.zeros((0, 2))
+        rays = np.ones((len(uv), 3))
         K = self.intrinsics.K
         if not self.intrinsics.has_distortion:
-            return np.column_stack(((uv[:, 0] - K[0, 2]) / K[0, 0],
-                                    (uv[:, 1] - K[1, 2]) / K[1, 1]))
-        pts = cv2.undistortPoints(uv.reshape(-1, 1, 2), K, self.intrinsics.dist)
-        return pts.reshape(-1, 2).astype(np.float64)
+            rays[:, 0] = (uv[:, 0] - K[0, 2]) / K[0, 0]
+            rays[:, 1] = (uv[:, 1] - K[1, 2]) / K[1, 1]
+        elif len(uv):
+            rays[:, :2] = cv2.undistortPoints(uv.reshape(-1, 1, 2), K,
+                                              self.intrinsics.dist).reshape(-1, 2)
+        return rays
+
+    def normalized(self, uv: np.ndarray) -> np.ndarray:
+        """(N, 2) float64 normalized image coordinates ``(x/z, y/z)`` of (N, 2) pixels [px]."""
+        return self.rays_optical(uv)[:, :2]
 
     def rays_base(self, uv: np.ndarray) -> np.ndarray:
         """Return (N, 3) viewing directions of pixels in base_link (not unit length)."""
-        xy = self.normalized(uv)
-        rays_cam = np.column_stack((xy, np.ones(len(xy))))
-        return rays_cam @ self.R_base_cam.T
+        return self.rays_optical(uv) @ self.R_base_cam.T
 
     def project_base(self, points: np.ndarray):
         """Project base_link points into the image.
@@ -164,6 +168,10 @@ class CameraModel:
         Returns -inf when the whole image looks below the horizon, +inf when
         it all looks above.
         """
+        return self._horizon_row
+
+    @cached_property
+    def _horizon_row(self) -> float:
         # Optical-frame direction whose base_link z vanishes at x = 0:
         # z = r20 * 0 + r21 * y + r22 = 0.
         r = self.R_base_cam[2]

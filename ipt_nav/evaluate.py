@@ -175,7 +175,7 @@ def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray)
     px = np.rint(uv).astype(np.int64)
     z = depth_m[np.clip(px[:, 1], 0, h - 1), np.clip(px[:, 0], 0, w - 1)].astype(np.float64)
     ok = np.isfinite(z) & (z > 0) & np.isfinite(contacts.range_m)
-    cam = np.column_stack((camera.normalized(uv[ok]), np.ones(int(ok.sum())))) * z[ok, None]
+    cam = camera.rays_optical(uv[ok]) * z[ok, None]
     true_rng, true_bearing = range_bearing((cam @ camera.R_base_cam.T + camera.t_base_cam)[:, :2])
     bearing_err = wrap_angle(contacts.bearing_rad[ok] - true_bearing)
     return (contacts.range_m[ok] - true_rng, bearing_err, true_rng, contacts.in_roi[ok],

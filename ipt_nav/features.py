@@ -151,7 +151,7 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
         dist, nearest = cv2.batchDistance(a, b, cv2.CV_32S, normType=norm, K=2)
         return dist.astype(np.float64), nearest[:, 0]
     # OpenCV's product, not numpy's: OpenBLAS threads left spinning would slow SIFT.
-    part = cv2.gemm(a, np.ascontiguousarray(b.T), -2.0, None, 0.0)
+    part = cv2.gemm(a, b, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
     part += np.einsum('ij,ij->i', b, b)[None, :]
     rows = np.arange(len(a))
     nearest = part.argmin(axis=1)

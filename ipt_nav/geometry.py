@@ -44,11 +44,9 @@ def floor_points(rays_world: np.ndarray, centre_world: np.ndarray):
     rays_world = np.asarray(rays_world, np.float64).reshape(-1, 3)
     dz = rays_world[:, 2]
     with np.errstate(divide='ignore', invalid='ignore'):
-        lam = -centre_world[2] / dz
-    lam = np.where(dz < 0.0, lam, -np.inf)
-    ok = lam > 0.0
-    xy = np.full((len(rays_world), 2), np.nan)
-    xy[ok] = centre_world[:2] + lam[ok, None] * rays_world[ok, :2]
+        lam = np.where(dz < 0.0, -centre_world[2] / dz, -np.inf)
+        xy = centre_world[:2] + lam[:, None] * rays_world[:, :2]
+    xy[~(lam > 0.0)] = np.nan
     return xy, lam
 
 
@@ -64,9 +62,7 @@ def backproject_to_floor(camera: CameraModel, uv: np.ndarray, pose: Pose2D):
         lam: (N,) lambda (> 0 below the horizon).
     """
     R_wc, C_w = camera_pose(camera, pose)
-    xy_n = camera.normalized(uv)
-    rays = np.column_stack((xy_n, np.ones(len(xy_n)))) @ R_wc.T
-    return floor_points(rays, C_w)
+    return floor_points(camera.rays_optical(uv) @ R_wc.T, C_w)
 
 
 def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
@@ -79,9 +75,8 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
         parallax_rad: (N,) angle between the two rays [rad].
     """
     (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
-    n1, n2 = camera.normalized(uv1), camera.normalized(uv2)
-    d1 = np.column_stack((n1, np.ones(len(n1)))) @ R1.T
-    d2 = np.column_stack((n2, np.ones(len(n2)))) @ R2.T
+    d1 = camera.rays_optical(uv1) @ R1.T
+    d2 = camera.rays_optical(uv2) @ R2.T
     d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
     d2 /= np.linalg.norm(d2, axis=1, keepdims=True)
     w0 = C1 - C2
@@ -212,8 +207,3 @@ def range_bearing(xy_base: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Eq. 16 in base_link: range [m] and bearing [rad, positive left] of (N, 2) points."""
     xy_base = np.asarray(xy_base, np.float64).reshape(-1, 2)
     return np.hypot(xy_base[:, 0], xy_base[:, 1]), np.arctan2(xy_base[:, 1], xy_base[:, 0])
-
-
-def baseline_m(pose1: Pose2D, pose2: Pose2D, camera: CameraModel) -> float:
-    """Distance travelled by the optical centre between two robot poses [m]."""
-    return float(np.linalg.norm(camera_pose(camera, pose2)[1] - camera_pose(camera, pose1)[1]))

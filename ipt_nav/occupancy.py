@@ -6,7 +6,9 @@ left, the histogram spans [-pi/2, +pi/2] over the semicircular ROI.
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
+import cv2
 import numpy as np
 
 from ipt_nav.camera import CameraModel
@@ -78,9 +80,22 @@ class Occupancy:
 
 
 def sector_edges(cfg: Config) -> np.ndarray:
-    """(S+1,) sector boundaries [rad]: S = ceil(180 deg / sector_deg), equal widths."""
-    n = int(math.ceil(180.0 / cfg.sector_deg - 1e-9))
-    return np.linspace(-math.pi / 2, math.pi / 2, n + 1)
+    """(S+1,) sector boundaries [rad]: S = ceil(180 deg / sector_deg), equal widths (read-only)."""
+    return _sector_edges(cfg.sector_deg)
+
+
+@lru_cache(maxsize=8)
+def _sector_edges(sector_deg: float) -> np.ndarray:
+    n = int(math.ceil(180.0 / sector_deg - 1e-9))
+    edges = np.linspace(-math.pi / 2, math.pi / 2, n + 1)
+    edges.flags.writeable = False
+    return edges
+
+
+def sector_index(edges: np.ndarray, bearing_rad: np.ndarray) -> np.ndarray:
+    """(N,) int64 sector of each bearing [rad] among the (S+1,) ``edges``, clipped to 0..S-1."""
+    idx = np.searchsorted(edges, bearing_rad, side='right') - 1
+    return np.minimum(np.maximum(idx, 0), len(edges) - 2)
 
 
 def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
@@ -183,20 +198,16 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
     (K,) and r below the horizon row, plain when its grey-level standard
     deviation is below ``floor_end_max_std`` (variances from exact integer sums).
     """
-    h = gray.shape[0]
-    columns = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)])
-    strip = gray[:, columns].astype(np.int64)
-    first = np.concatenate(([0], np.cumsum(stops - starts)[:-1]))
     patch = cfg.floor_end_patch_px
-    r = np.arange(patch, h + 1)
+    r = np.arange(patch, gray.shape[0] + 1)
+    sums, squares = cv2.integral2(gray)     # exact: int32 and float64 of integers
 
-    def windows(values):
-        rows = np.cumsum(np.add.reduceat(values, first, axis=1), axis=0)
-        rows = np.vstack((np.zeros((1, len(starts)), np.int64), rows))
-        return (rows[r] - rows[r - patch]).T
+    def windows(table):
+        rows = table[:, stops] - table[:, starts]       # (H + 1, K) band sums above each row
+        return (rows[patch:] - rows[:-patch]).T         # (K, H + 1 - patch) windows ending at r
 
     area = patch * (stops - starts)[:, None]
-    var = windows(strip * strip) / area - (windows(strip) / area) ** 2
+    var = windows(squares) / area - (windows(sums) / area) ** 2
     plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom[:, None]) & \
         (r[None, :] > horizon)
     return plain.any(axis=1)
@@ -229,8 +240,7 @@ def _per_sector(xy_base: np.ndarray, edges: np.ndarray, cfg: Config, k: int):
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         sel = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
-    rng, bearing = rng[sel], bearing[sel]
-    idx = np.clip(np.searchsorted(edges, bearing, side='right') - 1, 0, n - 1)
+    rng, idx = rng[sel], sector_index(edges, bearing[sel])
     counts = np.bincount(idx, minlength=n)
     order = np.lexsort((rng, idx))
     kth = np.searchsorted(idx[order], np.arange(n)) + k - 1

@@ -19,10 +19,10 @@ from ipt_nav import classifier, edges, occupancy, steering
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
-from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, baseline_m,
-                              camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
-                              range_bearing, rotate_about, signed_discrepancy_mm,
-                              triangulate, world_to_base, wrap_angle, yaw_correction)
+from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
+                              discrepancy_mm, floor_gradient_mm_per_px, range_bearing,
+                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
+                              wrap_angle, yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -118,6 +118,7 @@ class FrameResult:
 class _Keyframe:
     stamp_ns: int
     pose: Pose2D
+    centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
     features: FrameFeatures
 
 
@@ -221,7 +222,8 @@ class Pipeline:
             self.reset()
         self._last_stamp_ns = stamp_ns
         cam, observed = self._camera_and_observed(gray.shape[1], gray.shape[0])
-        ctx = _Context(gray, stamp_ns, tuple(float(p) for p in frame.pose), cam, observed,
+        pose = tuple(float(p) for p in frame.pose)
+        ctx = _Context(gray, stamp_ns, pose, camera_pose(cam, pose)[1], cam, observed,
                        {'conversion': _ms(t0)})
         if self._turn is not None:
             self._advance_turn(ctx.pose[2])
@@ -242,7 +244,8 @@ class Pipeline:
         ctx.timings['features'] = _ms(t)
         limit_ns = self._cfg.max_pair_interval_s * 1e9
         kept = [k for k in self._keys if ctx.stamp_ns - k.stamp_ns <= limit_ns] if keep else []
-        self._keys = kept[-MAX_KEYFRAMES + 1:] + [_Keyframe(ctx.stamp_ns, ctx.pose, feats)]
+        self._keys = kept[-MAX_KEYFRAMES + 1:] + [_Keyframe(ctx.stamp_ns, ctx.pose, ctx.centre,
+                                                            feats)]
         return feats
 
     def _partner(self, ctx: '_Context') -> Tuple[_Keyframe, float]:
@@ -253,11 +256,11 @@ class Pipeline:
         cfg = self._cfg
         limit_ns = cfg.max_pair_interval_s * 1e9
         for key in self._keys:
-            base = baseline_m(key.pose, ctx.pose, ctx.camera)
+            base = ctx.baseline_m(key)
             if ctx.stamp_ns - key.stamp_ns <= limit_ns and \
                     cfg.min_baseline_m <= base <= cfg.max_baseline_m:
                 return key, base
-        return self._keys[-1], baseline_m(self._keys[-1].pose, ctx.pose, ctx.camera)
+        return self._keys[-1], ctx.baseline_m(self._keys[-1])
 
     def _advance_turn(self, yaw_rad: float) -> None:
         """Add the yaw turned since the last frame; once complete, pair afresh and creep."""
@@ -298,7 +301,7 @@ class Pipeline:
             feats = self._keyframe(ctx, keep=False)
             return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
                                  n_keypoints=len(feats.uv))
-        base = baseline_m(ref.pose, ctx.pose, ctx.camera)
+        base = ctx.baseline_m(ref)
         if base < cfg.min_baseline_m:
             if (ctx.stamp_ns - ref.stamp_ns) * 1e-9 <= cfg.max_pair_interval_s:
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
@@ -335,8 +338,7 @@ class Pipeline:
         cfg, cam = self._cfg, ctx.camera
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
         xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, ctx.pose)
-        yaw_fix = yaw_correction(xy_prev, xy_cur, camera_pose(cam, ref.pose)[1][:2], ctx.pose,
-                                 cfg.yaw_refine_rad)
+        yaw_fix = yaw_correction(xy_prev, xy_cur, ref.centre[:2], ctx.pose, cfg.yaw_refine_rad)
         pose = (ctx.pose[0], ctx.pose[1], ctx.pose[2] + yaw_fix)
         xy_cur = rotate_about(xy_cur, pose, yaw_fix)
         d = discrepancy_mm(xy_prev, xy_cur)
@@ -344,7 +346,7 @@ class Pipeline:
         if cfg.classifier_mode == 'paper':
             return Features(matches.uv_cur, matches.uv_prev, zone, d, d,
                             classifier.classify(d, zone, cfg)), pose
-        motion = camera_pose(cam, pose)[1][:2] - camera_pose(cam, ref.pose)[1][:2]
+        motion = camera_pose(cam, pose)[1][:2] - ref.centre[:2]
         score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
         if cfg.classifier_mode == 'signed':
             label = classifier.classify(score, zone, cfg)
@@ -392,9 +394,7 @@ class Pipeline:
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
         _, bearing = range_bearing(old)
-        edges = occupancy.sector_edges(cfg)
-        idx = np.clip(np.searchsorted(edges, bearing, side='right') - 1, 0, len(edges) - 2)
-        return old[~ctx.observed[idx]]
+        return old[~ctx.observed[occupancy.sector_index(occupancy.sector_edges(cfg), bearing)]]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
@@ -465,9 +465,14 @@ class _Context:
     gray: np.ndarray
     stamp_ns: int
     pose: Pose2D
+    centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
     camera: CameraModel
     observed: np.ndarray
     timings: Dict[str, float]
+
+    def baseline_m(self, key: _Keyframe) -> float:
+        """Distance the optical centre moved since ``key`` [m]."""
+        return float(np.linalg.norm(self.centre - key.centre))
 
 
 def _ms(t0: float) -> float:
