@@ -8,7 +8,7 @@ obstacle-to-ground contact points.
 """
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Optional, Tuple
 
 import cv2
@@ -65,12 +65,17 @@ def gaussian_derivative_kernel(sigma_px: float) -> np.ndarray:
     return k.astype(np.float32).reshape(1, -1)
 
 
+@lru_cache(maxsize=8)
+def _correlation_kernel(sigma_px: float) -> np.ndarray:
+    """The derivative kernel reversed, for cv2.filter2D (a correlation)."""
+    return np.ascontiguousarray(gaussian_derivative_kernel(sigma_px)[:, ::-1])
+
+
 def vertical_edge_strength(gray: np.ndarray, sigma_px: float) -> np.ndarray:
     """|dI/du| of an (H, W) uint8 image after Gaussian smoothing [grey levels]."""
-    kernel = gaussian_derivative_kernel(sigma_px)
-    response = cv2.filter2D(gray.astype(np.float32), cv2.CV_32F, kernel[:, ::-1],
+    response = cv2.filter2D(gray.astype(np.float32), cv2.CV_32F, _correlation_kernel(sigma_px),
                             borderType=cv2.BORDER_REPLICATE)
-    return np.abs(response)
+    return np.abs(response, out=response)
 
 
 def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
@@ -189,7 +194,9 @@ class Trace:
         end = self.step
         for _ in range(int(np.ceil(np.log2(self.shape[0] + 1))) + 1):
             end = end[end]
-        v, u = np.divmod(self.flat[np.unique(end[self.seeds])], self.shape[1])
+        reached = np.zeros(len(self.flat), bool)
+        reached[end[self.seeds]] = True
+        v, u = np.divmod(self.flat[reached], self.shape[1])
         return np.column_stack((u, v)).astype(np.int32)
 
     def visited(self) -> np.ndarray:

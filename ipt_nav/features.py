@@ -142,7 +142,7 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
 
     Args:
         a, b: (N, D) and (M, D) descriptors, M >= 2; float32 with ``cv2.NORM_L2``
-            (one matrix product, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b), uint8 with
+            (one (N, D+1) x (D+1, M) product, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b), uint8 with
             ``cv2.NORM_HAMMING``.
     Returns:
         (N, 2) float distances (nearest, second) and (N,) int index of the nearest in ``b``.
@@ -150,9 +150,14 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
     if norm != cv2.NORM_L2:
         dist, nearest = cv2.batchDistance(a, b, cv2.CV_32S, normType=norm, K=2)
         return dist.astype(np.float64), nearest[:, 0]
+    # |b|^2 - 2 a.b in one product: |b|^2 rides along as a last component (-1/2 in a).
     # OpenCV's product, not numpy's: OpenBLAS threads left spinning would slow SIFT.
-    part = cv2.gemm(a, b, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
-    part += np.einsum('ij,ij->i', b, b)[None, :]
+    a_ext = np.full((len(a), a.shape[1] + 1), -0.5, np.float32)
+    a_ext[:, :-1] = a
+    b_ext = np.empty((len(b), b.shape[1] + 1), np.float32)
+    b_ext[:, :-1] = b
+    b_ext[:, -1] = np.einsum('ij,ij->i', b, b)
+    part = cv2.gemm(a_ext, b_ext, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
     rows = np.arange(len(a))
     nearest = part.argmin(axis=1)
     first = part[rows, nearest]
@@ -168,8 +173,18 @@ def _position_keys(uv: np.ndarray) -> np.ndarray:
 
 def sampson_distance(F: np.ndarray, uv1: np.ndarray, uv2: np.ndarray) -> np.ndarray:
     """First-order epipolar distance of (N, 2) pixel pairs under F [px]."""
-    x1 = np.column_stack((uv1, np.ones(len(uv1))))
-    x2 = np.column_stack((uv2, np.ones(len(uv2))))
+    return _sampson(F, _homogeneous(uv1), _homogeneous(uv2))
+
+
+def _homogeneous(uv: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 (u, v, 1) of (N, 2) pixels."""
+    x = np.ones((len(uv), 3))
+    x[:, :2] = uv
+    return x
+
+
+def _sampson(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """:func:`sampson_distance` of (N, 3) homogeneous pixels [px]."""
     Fx1 = x1 @ F.T
     Ftx2 = x2 @ F
     num = np.einsum('ij,ij->i', x2, Fx1)
@@ -194,13 +209,14 @@ def epipolar_filter(uv_prev: np.ndarray, uv_cur: np.ndarray, cfg: Config) -> Mat
     if F is None or F.shape != (3, 3) or mask is None:
         return none
     inliers = mask.ravel().astype(bool)
+    x_prev, x_cur = _homogeneous(uv_prev), _homogeneous(uv_cur)
     refinements = 0
-    while refinements < cfg.ransac_max_refinements and inliers.sum() >= 8:
+    while refinements < cfg.ransac_max_refinements and np.count_nonzero(inliers) >= 8:
         F_new, _ = cv2.findFundamentalMat(uv_prev[inliers], uv_cur[inliers], cv2.FM_8POINT)
         if F_new is None or F_new.shape != (3, 3):
             break
         refinements += 1
-        updated = sampson_distance(F_new, uv_prev, uv_cur) < cfg.ransac_threshold_px
+        updated = _sampson(F_new, x_prev, x_cur) < cfg.ransac_threshold_px
         F = F_new
         if np.array_equal(updated, inliers):
             break
