@@ -4,6 +4,7 @@ World frame: the odometry frame (REP-103, z up, floor at z = 0). A robot pose
 is ``(x [m], y [m], yaw [rad])`` of base_link in that frame.
 """
 
+from functools import lru_cache
 from typing import Tuple
 
 import numpy as np
@@ -120,15 +121,25 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
     if near.sum() < 8:
         return 0.0
     p = np.array(pose2[:2])
-    offsets = np.linspace(-half_range_rad, half_range_rad, steps)
+    offsets, cos_t, sin_t = _yaw_grid(half_range_rad, steps)
     # Rotating r = xy2 - p by t about p: |p + R(t) r - xy1|^2 = a - 2 (b cos t + c sin t).
     r, q = xy2[near] - p, xy1[near] - p
     a = np.einsum('ij,ij->i', r, r) + np.einsum('ij,ij->i', q, q)
     b = np.einsum('ij,ij->i', r, q)
     c = r[:, 0] * q[:, 1] - r[:, 1] * q[:, 0]
-    sq = a - 2.0 * (np.cos(offsets)[:, None] * b + np.sin(offsets)[:, None] * c)
+    sq = a - 2.0 * (cos_t[:, None] * b + sin_t[:, None] * c)
     cost = np.minimum(1000.0 * np.sqrt(np.maximum(sq, 0.0)), cap_mm).sum(axis=1)
     return float(offsets[int(np.argmin(cost))])
+
+
+@lru_cache(maxsize=8)
+def _yaw_grid(half_range_rad: float, steps: int):
+    """(steps,) yaw offsets over [-h, h] [rad], their cosines and sines (read-only)."""
+    offsets = np.linspace(-half_range_rad, half_range_rad, steps)
+    grid = offsets, np.cos(offsets), np.sin(offsets)
+    for values in grid:
+        values.flags.writeable = False
+    return grid
 
 
 def rotate_about(xy: np.ndarray, pivot_xy, angle_rad: float) -> np.ndarray:

@@ -173,21 +173,30 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
         (keypoint_uv[:, 1] > horizon)
     hidden = textured | (textured.sum() >= n / 4)
     hidden[k[above]] = False
-    cand = np.flatnonzero(hidden)
+    # Only runs of floor_end_min_run adjacent bands: obstacles are wider than texture gaps
+    # (the plain-patch test only removes bands, so shorter runs are dropped before it too).
+    cand = np.flatnonzero(_long_runs(hidden, cfg.floor_end_min_run))
     if len(cand) == 0:
         return np.zeros((0, 2))
     starts = np.minimum((cand * width).astype(np.int64), w - 1)
     stops = np.maximum(np.minimum(((cand + 1) * width).astype(np.int64), w), starts + 1)
-    hidden[cand] = _plain_patch_above(gray, starts, stops, ends[cand, 1] - cfg.floor_end_margin_px,
-                                      horizon, cfg)
-    # Only runs of floor_end_min_run adjacent bands: obstacles are wider than texture gaps.
-    keep = np.zeros(n, bool)
-    for a, b in zip(*true_runs(hidden)):
-        keep[a:b] = b - a >= cfg.floor_end_min_run
-    found = ends[keep]
+    plain = np.zeros(n, bool)
+    plain[cand] = _plain_patch_above(gray, starts, stops, ends[cand, 1] - cfg.floor_end_margin_px,
+                                     horizon, cfg)
+    found = ends[_long_runs(plain, cfg.floor_end_min_run)]
+    if len(found) == 0:
+        return found
     xy, _ = backproject_to_floor(camera, found, (0.0, 0.0, 0.0))
     with np.errstate(invalid='ignore'):
         return found[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
+
+
+def _long_runs(mask: np.ndarray, min_run: int) -> np.ndarray:
+    """(S,) bool: the True entries of an (S,) bool ``mask`` in runs of at least ``min_run``."""
+    keep = np.zeros(len(mask), bool)
+    for a, b in zip(*true_runs(mask)):
+        keep[a:b] = b - a >= min_run
+    return keep
 
 
 def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
