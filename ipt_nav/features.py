@@ -107,8 +107,7 @@ class FeatureExtractor:
         # orientations at one position): the closest one.
         idx = idx[np.argsort(dist[good, 0], kind='stable')]
         for frame, column in ((cur, 1), (prev, 0)):
-            _, first = np.unique(_position_keys(frame.uv)[idx[:, column]], return_index=True)
-            idx = idx[np.sort(first)]
+            idx = idx[_first_occurrences(_position_keys(frame.uv)[idx[:, column]])]
         return prev.uv[idx[:, 0]].astype(np.float64), cur.uv[idx[:, 1]].astype(np.float64)
 
     def _track(self, prev: FrameFeatures, cur: FrameFeatures):
@@ -142,7 +141,7 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
 
     Args:
         a, b: (N, D) and (M, D) descriptors, M >= 2; float32 with ``cv2.NORM_L2``
-            (one (N, D+1) x (D+1, M) product, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b), uint8 with
+            (one matrix product, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b), uint8 with
             ``cv2.NORM_HAMMING``.
     Returns:
         (N, 2) float distances (nearest, second) and (N,) int index of the nearest in ``b``.
@@ -150,20 +149,22 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
     if norm != cv2.NORM_L2:
         dist, nearest = cv2.batchDistance(a, b, cv2.CV_32S, normType=norm, K=2)
         return dist.astype(np.float64), nearest[:, 0]
-    # |b|^2 - 2 a.b in one product: |b|^2 rides along as a last component (-1/2 in a).
     # OpenCV's product, not numpy's: OpenBLAS threads left spinning would slow SIFT.
-    a_ext = np.full((len(a), a.shape[1] + 1), -0.5, np.float32)
-    a_ext[:, :-1] = a
-    b_ext = np.empty((len(b), b.shape[1] + 1), np.float32)
-    b_ext[:, :-1] = b
-    b_ext[:, -1] = np.einsum('ij,ij->i', b, b)
-    part = cv2.gemm(a_ext, b_ext, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
+    part = cv2.gemm(a, b, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
+    part += np.einsum('ij,ij->i', b, b)[None, :]
     rows = np.arange(len(a))
     nearest = part.argmin(axis=1)
     first = part[rows, nearest]
     part[rows, nearest] = np.inf
     sq = np.einsum('ij,ij->i', a, a)[:, None] + np.column_stack((first, part.min(axis=1)))
     return np.sqrt(np.maximum(sq, 0.0)), nearest
+
+
+def _first_occurrences(keys: np.ndarray) -> np.ndarray:
+    """Ascending indices of the first occurrence of each distinct value in (N,) ``keys``."""
+    order = keys.argsort(kind='stable')
+    ordered = keys[order]
+    return np.sort(order[np.concatenate(([True], ordered[1:] != ordered[:-1]))])
 
 
 def _position_keys(uv: np.ndarray) -> np.ndarray:

@@ -78,8 +78,8 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
     (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
     d1 = camera.rays_optical(uv1) @ R1.T
     d2 = camera.rays_optical(uv2) @ R2.T
-    d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
-    d2 /= np.linalg.norm(d2, axis=1, keepdims=True)
+    d1 /= np.sqrt((d1 * d1).sum(axis=1, keepdims=True))
+    d2 /= np.sqrt((d2 * d2).sum(axis=1, keepdims=True))
     w0 = C1 - C2
     b = np.einsum('ij,ij->i', d1, d2)
     d, e = d1 @ w0, d2 @ w0

@@ -8,6 +8,7 @@ The pipeline does no I/O and no logging; replay, evaluation and the node all
 drive it the same way.
 """
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
@@ -472,7 +473,8 @@ class _Context:
 
     def baseline_m(self, key: _Keyframe) -> float:
         """Distance the optical centre moved since ``key`` [m]."""
-        return float(np.linalg.norm(self.centre - key.centre))
+        d = self.centre - key.centre
+        return math.sqrt(d.dot(d))
 
 
 def _ms(t0: float) -> float:
