@@ -110,16 +110,16 @@ def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
             features and the floor points under them in base_link [m].
         floor_end_uv: (F, 2) floor-end pixels [px], back-projected onto the floor.
     """
-    pixels = np.vstack((np.asarray(uv, np.float64).reshape(-1, 2),
-                        np.asarray(floor_end_uv, np.float64).reshape(-1, 2)))
+    pixels = np.concatenate((np.asarray(uv, np.float64).reshape(-1, 2),
+                             np.asarray(floor_end_uv, np.float64).reshape(-1, 2)))
     xy, _ = backproject_to_floor(camera, pixels, (0.0, 0.0, 0.0))
-    xy = np.vstack((xy, np.asarray(feature_xy_base, np.float64).reshape(-1, 2)))
+    xy = np.concatenate((xy, np.asarray(feature_xy_base, np.float64).reshape(-1, 2)))
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         in_roi = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
     index = np.arange(len(xy))
-    return Contacts(np.vstack((pixels, np.asarray(feature_uv, np.float64).reshape(-1, 2))), xy,
-                    rng, bearing, in_roi, index >= len(pixels),
+    return Contacts(np.concatenate((pixels, np.asarray(feature_uv, np.float64).reshape(-1, 2))),
+                    xy, rng, bearing, in_roi, index >= len(pixels),
                     (index >= len(pixels) - len(floor_end_uv)) & (index < len(pixels)))
 
 

@@ -390,7 +390,7 @@ class Pipeline:
         if not self._memory:
             old = np.zeros((0, 2))
         else:
-            old = world_to_base(np.vstack([xy for _, xy in self._memory]), ctx.pose)
+            old = world_to_base(np.concatenate([xy for _, xy in self._memory]), ctx.pose)
         if keep_ns > 0 and contacts.in_roi.any():
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
@@ -418,7 +418,8 @@ class Pipeline:
         remembered = self._remembered(ctx, contacts)
         occ = occupancy.polar_histogram(
             contacts.xy_base[contacts.in_roi & ~contacts.triangulated], ctx.observed, cfg,
-            np.vstack((contacts.xy_base[contacts.in_roi & contacts.triangulated], remembered)))
+            np.concatenate((contacts.xy_base[contacts.in_roi & contacts.triangulated],
+                            remembered)))
         decision = steering.steer(occ, cfg)
         ctx.timings['occupancy'] = _ms(t)
         kw = dict(processed=True, yaw_correction_rad=yaw_fix, features=features,
