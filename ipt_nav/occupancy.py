@@ -154,22 +154,21 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     width = w / n
 
     def band(uv):
-        return np.clip((uv[:, 0] / width).astype(np.int64), 0, n - 1)
+        return np.minimum(np.maximum((uv[:, 0] / width).astype(np.int64), 0), n - 1)
 
     g = band(ground_uv)
     count = np.bincount(g, minlength=n)
     textured = count >= cfg.floor_end_min_features
     if cfg.floor_end_range_m <= 0 or not textured.any():
         return np.zeros((0, 2))
-    order = np.lexsort((ground_uv[:, 1], g))
-    top = order[np.minimum(np.searchsorted(g[order], np.arange(n)), len(order) - 1)]
-    centre = (np.arange(n) + 0.5) * width
-    ends = np.where((count > 0)[:, None], ground_uv[top], np.column_stack(
-        (centre, np.full(n, h - 0.5))))
+    # Row of the topmost ground feature of each band (the bottom row for none).
+    top_v = np.full(n, np.inf)
+    np.minimum.at(top_v, g, ground_uv[:, 1])
+    top_v[count == 0] = h - 0.5
     keypoint_uv = np.asarray(keypoint_uv, np.float64).reshape(-1, 2)
     k = band(keypoint_uv)
     horizon = camera.horizon_row()
-    above = (keypoint_uv[:, 1] < ends[k, 1] - cfg.floor_end_margin_px) & \
+    above = (keypoint_uv[:, 1] < top_v[k] - cfg.floor_end_margin_px) & \
         (keypoint_uv[:, 1] > horizon)
     hidden = textured | (textured.sum() >= n / 4)
     hidden[k[above]] = False
@@ -181,11 +180,16 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     starts = np.minimum((cand * width).astype(np.int64), w - 1)
     stops = np.maximum(np.minimum(((cand + 1) * width).astype(np.int64), w), starts + 1)
     plain = np.zeros(n, bool)
-    plain[cand] = _plain_patch_above(gray, starts, stops, ends[cand, 1] - cfg.floor_end_margin_px,
+    plain[cand] = _plain_patch_above(gray, starts, stops, top_v[cand] - cfg.floor_end_margin_px,
                                      horizon, cfg)
-    found = ends[_long_runs(plain, cfg.floor_end_min_run)]
-    if len(found) == 0:
-        return found
+    keep = _long_runs(plain, cfg.floor_end_min_run)
+    if not keep.any():
+        return np.zeros((0, 2))
+    order = np.lexsort((ground_uv[:, 1], g))
+    top = order[np.minimum(np.searchsorted(g[order], np.arange(n)), len(order) - 1)]
+    centre = (np.arange(n) + 0.5) * width
+    found = np.where((count > 0)[:, None], ground_uv[top], np.column_stack(
+        (centre, np.full(n, h - 0.5))))[keep]
     xy, _ = backproject_to_floor(camera, found, (0.0, 0.0, 0.0))
     with np.errstate(invalid='ignore'):
         return found[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
@@ -242,21 +246,32 @@ def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.
     return in_image.reshape(n, -1).any(axis=1)
 
 
-def _per_sector(xy_base: np.ndarray, edges: np.ndarray, cfg: Config, k: int):
-    """Count ROI points per sector and return each sector's k-th nearest range (+inf)."""
+def _per_sector(point_sets, edges: np.ndarray, cfg: Config):
+    """ROI points per sector and each sector's k-th nearest range (+inf) of each point set.
+
+    Args:
+        point_sets: ((M_i, 2) base_link points [m], k_i) pairs.
+    Returns:
+        (P, S) int counts and (P, S) ranges [m].
+    """
     n = len(edges) - 1
-    xy = np.asarray(xy_base, np.float64).reshape(-1, 2)
+    sets = [np.asarray(xy, np.float64).reshape(-1, 2) for xy, _ in point_sets]
+    xy = np.concatenate(sets)
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         sel = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
-    rng, idx = rng[sel], sector_index(edges, bearing[sel])
-    counts = np.bincount(idx, minlength=n)
-    order = np.lexsort((rng, idx))
-    kth = np.searchsorted(idx[order], np.arange(n)) + k - 1
-    reach = np.full(n, np.inf)
+    # One key per (set, sector).
+    key = n * np.repeat(np.arange(len(sets)), [len(p) for p in sets])[sel] + \
+        sector_index(edges, bearing[sel])
+    rng = rng[sel]
+    counts = np.bincount(key, minlength=n * len(sets))
+    order = np.lexsort((rng, key))
+    k = np.repeat([k for _, k in point_sets], n)
+    kth = np.searchsorted(key[order], np.arange(len(k))) + k - 1
+    reach = np.full(len(k), np.inf)
     enough = counts >= k
     reach[enough] = rng[order][kth[enough]]
-    return counts, reach
+    return counts.reshape(-1, n), reach.reshape(-1, n)
 
 
 def polar_histogram(traced_xy: np.ndarray, observed: np.ndarray, cfg: Config,
@@ -278,13 +293,13 @@ def polar_histogram(traced_xy: np.ndarray, observed: np.ndarray, cfg: Config,
             features (and remembered points) in base_link [m].
     """
     edges = sector_edges(cfg)
-    c_t, r_t = _per_sector(traced_xy, edges, cfg, cfg.min_contacts_per_sector)
-    c_k, r_k = _per_sector(triangulated_xy, edges, cfg, cfg.min_triangulated_per_sector)
-    nearest = np.minimum(r_t, r_k)
+    counts, reach = _per_sector(((traced_xy, cfg.min_contacts_per_sector),
+                                 (triangulated_xy, cfg.min_triangulated_per_sector)), edges, cfg)
+    nearest = reach.min(axis=0)
     occupied = np.isfinite(nearest)
     half = np.arcsin(np.minimum(1.0, cfg.obstacle_inflation_m / np.maximum(nearest, 1e-6)))
     lo, hi = (edges[:-1] - half)[occupied], (edges[1:] + half)[occupied]
     overlap = (lo[:, None] < edges[None, 1:] - 1e-9) & (hi[:, None] > edges[None, :-1] + 1e-9)
     blocked = overlap.any(axis=0) | occupied
-    return Occupancy(edges, c_t + c_k, nearest, np.asarray(observed, bool), occupied, blocked,
-                     cfg.roi_radius_m)
+    return Occupancy(edges, counts.sum(axis=0), nearest, np.asarray(observed, bool), occupied,
+                     blocked, cfg.roi_radius_m)

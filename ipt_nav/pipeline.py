@@ -21,9 +21,9 @@ from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
-                              discrepancy_mm, floor_gradient_mm_per_px, range_bearing,
-                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
-                              wrap_angle, yaw_correction)
+                              discrepancy_mm, floor_gradient_mm_per_px, rotate_about,
+                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
+                              yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -394,7 +394,7 @@ class Pipeline:
         if keep_ns > 0 and contacts.in_roi.any():
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
-        _, bearing = range_bearing(old)
+        bearing = np.arctan2(old[:, 1], old[:, 0])
         return old[~ctx.observed[occupancy.sector_index(occupancy.sector_edges(cfg), bearing)]]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
