@@ -107,8 +107,7 @@ class FeatureExtractor:
         # orientations at one position): the closest one.
         idx = idx[np.argsort(dist[good, 0], kind='stable')]
         for frame, column in ((cur, 1), (prev, 0)):
-            _, first = np.unique(_position_keys(frame.uv)[idx[:, column]], return_index=True)
-            idx = idx[np.sort(first)]
+            idx = idx[_first_occurrences(_position_keys(frame.uv)[idx[:, column]])]
         return prev.uv[idx[:, 0]].astype(np.float64), cur.uv[idx[:, 1]].astype(np.float64)
 
     def _track(self, prev: FrameFeatures, cur: FrameFeatures):
@@ -151,7 +150,7 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
         dist, nearest = cv2.batchDistance(a, b, cv2.CV_32S, normType=norm, K=2)
         return dist.astype(np.float64), nearest[:, 0]
     # OpenCV's product, not numpy's: OpenBLAS threads left spinning would slow SIFT.
-    part = cv2.gemm(a, np.ascontiguousarray(b.T), -2.0, None, 0.0)
+    part = cv2.gemm(a, b, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
     part += np.einsum('ij,ij->i', b, b)[None, :]
     rows = np.arange(len(a))
     nearest = part.argmin(axis=1)
@@ -161,6 +160,13 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
     return np.sqrt(np.maximum(sq, 0.0)), nearest
 
 
+def _first_occurrences(keys: np.ndarray) -> np.ndarray:
+    """Ascending indices of the first occurrence of each distinct value in (N,) ``keys``."""
+    order = keys.argsort(kind='stable')
+    ordered = keys[order]
+    return np.sort(order[np.concatenate(([True], ordered[1:] != ordered[:-1]))])
+
+
 def _position_keys(uv: np.ndarray) -> np.ndarray:
     """(N,) int64 key equal for equal (N, 2) float32 pixel positions."""
     return np.ascontiguousarray(uv, np.float32).view(np.int64).ravel()
@@ -168,8 +174,18 @@ def _position_keys(uv: np.ndarray) -> np.ndarray:
 
 def sampson_distance(F: np.ndarray, uv1: np.ndarray, uv2: np.ndarray) -> np.ndarray:
     """First-order epipolar distance of (N, 2) pixel pairs under F [px]."""
-    x1 = np.column_stack((uv1, np.ones(len(uv1))))
-    x2 = np.column_stack((uv2, np.ones(len(uv2))))
+    return _sampson(F, _homogeneous(uv1), _homogeneous(uv2))
+
+
+def _homogeneous(uv: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 (u, v, 1) of (N, 2) pixels."""
+    x = np.ones((len(uv), 3))
+    x[:, :2] = uv
+    return x
+
+
+def _sampson(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """:func:`sampson_distance` of (N, 3) homogeneous pixels [px]."""
     Fx1 = x1 @ F.T
     Ftx2 = x2 @ F
     num = np.einsum('ij,ij->i', x2, Fx1)
@@ -194,13 +210,14 @@ def epipolar_filter(uv_prev: np.ndarray, uv_cur: np.ndarray, cfg: Config) -> Mat
     if F is None or F.shape != (3, 3) or mask is None:
         return none
     inliers = mask.ravel().astype(bool)
+    x_prev, x_cur = _homogeneous(uv_prev), _homogeneous(uv_cur)
     refinements = 0
-    while refinements < cfg.ransac_max_refinements and inliers.sum() >= 8:
+    while refinements < cfg.ransac_max_refinements and np.count_nonzero(inliers) >= 8:
         F_new, _ = cv2.findFundamentalMat(uv_prev[inliers], uv_cur[inliers], cv2.FM_8POINT)
         if F_new is None or F_new.shape != (3, 3):
             break
         refinements += 1
-        updated = sampson_distance(F_new, uv_prev, uv_cur) < cfg.ransac_threshold_px
+        updated = _sampson(F_new, x_prev, x_cur) < cfg.ransac_threshold_px
         F = F_new
         if np.array_equal(updated, inliers):
             break

@@ -4,6 +4,7 @@ World frame: the odometry frame (REP-103, z up, floor at z = 0). A robot pose
 is ``(x [m], y [m], yaw [rad])`` of base_link in that frame.
 """
 
+from functools import lru_cache
 from typing import Tuple
 
 import numpy as np
@@ -44,11 +45,9 @@ def floor_points(rays_world: np.ndarray, centre_world: np.ndarray):
     rays_world = np.asarray(rays_world, np.float64).reshape(-1, 3)
     dz = rays_world[:, 2]
     with np.errstate(divide='ignore', invalid='ignore'):
-        lam = -centre_world[2] / dz
-    lam = np.where(dz < 0.0, lam, -np.inf)
-    ok = lam > 0.0
-    xy = np.full((len(rays_world), 2), np.nan)
-    xy[ok] = centre_world[:2] + lam[ok, None] * rays_world[ok, :2]
+        lam = np.where(dz < 0.0, -centre_world[2] / dz, -np.inf)
+        xy = centre_world[:2] + lam[:, None] * rays_world[:, :2]
+    xy[~(lam > 0.0)] = np.nan
     return xy, lam
 
 
@@ -64,9 +63,7 @@ def backproject_to_floor(camera: CameraModel, uv: np.ndarray, pose: Pose2D):
         lam: (N,) lambda (> 0 below the horizon).
     """
     R_wc, C_w = camera_pose(camera, pose)
-    xy_n = camera.normalized(uv)
-    rays = np.column_stack((xy_n, np.ones(len(xy_n)))) @ R_wc.T
-    return floor_points(rays, C_w)
+    return floor_points(camera.rays_optical(uv) @ R_wc.T, C_w)
 
 
 def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
@@ -79,11 +76,10 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
         parallax_rad: (N,) angle between the two rays [rad].
     """
     (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
-    n1, n2 = camera.normalized(uv1), camera.normalized(uv2)
-    d1 = np.column_stack((n1, np.ones(len(n1)))) @ R1.T
-    d2 = np.column_stack((n2, np.ones(len(n2)))) @ R2.T
-    d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
-    d2 /= np.linalg.norm(d2, axis=1, keepdims=True)
+    d1 = camera.rays_optical(uv1) @ R1.T
+    d2 = camera.rays_optical(uv2) @ R2.T
+    d1 /= np.sqrt((d1 * d1).sum(axis=1, keepdims=True))
+    d2 /= np.sqrt((d2 * d2).sum(axis=1, keepdims=True))
     w0 = C1 - C2
     b = np.einsum('ij,ij->i', d1, d2)
     d, e = d1 @ w0, d2 @ w0
@@ -125,15 +121,25 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
     if near.sum() < 8:
         return 0.0
     p = np.array(pose2[:2])
-    offsets = np.linspace(-half_range_rad, half_range_rad, steps)
+    offsets, cos_t, sin_t = _yaw_grid(half_range_rad, steps)
     # Rotating r = xy2 - p by t about p: |p + R(t) r - xy1|^2 = a - 2 (b cos t + c sin t).
     r, q = xy2[near] - p, xy1[near] - p
     a = np.einsum('ij,ij->i', r, r) + np.einsum('ij,ij->i', q, q)
     b = np.einsum('ij,ij->i', r, q)
     c = r[:, 0] * q[:, 1] - r[:, 1] * q[:, 0]
-    sq = a - 2.0 * (np.cos(offsets)[:, None] * b + np.sin(offsets)[:, None] * c)
+    sq = a - 2.0 * (cos_t[:, None] * b + sin_t[:, None] * c)
     cost = np.minimum(1000.0 * np.sqrt(np.maximum(sq, 0.0)), cap_mm).sum(axis=1)
     return float(offsets[int(np.argmin(cost))])
+
+
+@lru_cache(maxsize=8)
+def _yaw_grid(half_range_rad: float, steps: int):
+    """(steps,) yaw offsets over [-h, h] [rad], their cosines and sines (read-only)."""
+    offsets = np.linspace(-half_range_rad, half_range_rad, steps)
+    grid = offsets, np.cos(offsets), np.sin(offsets)
+    for values in grid:
+        values.flags.writeable = False
+    return grid
 
 
 def rotate_about(xy: np.ndarray, pivot_xy, angle_rad: float) -> np.ndarray:
@@ -212,8 +218,3 @@ def range_bearing(xy_base: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Eq. 16 in base_link: range [m] and bearing [rad, positive left] of (N, 2) points."""
     xy_base = np.asarray(xy_base, np.float64).reshape(-1, 2)
     return np.hypot(xy_base[:, 0], xy_base[:, 1]), np.arctan2(xy_base[:, 1], xy_base[:, 0])
-
-
-def baseline_m(pose1: Pose2D, pose2: Pose2D, camera: CameraModel) -> float:
-    """Distance travelled by the optical centre between two robot poses [m]."""
-    return float(np.linalg.norm(camera_pose(camera, pose2)[1] - camera_pose(camera, pose1)[1]))

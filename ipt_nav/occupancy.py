@@ -6,7 +6,9 @@ left, the histogram spans [-pi/2, +pi/2] over the semicircular ROI.
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
+import cv2
 import numpy as np
 
 from ipt_nav.camera import CameraModel
@@ -78,9 +80,22 @@ class Occupancy:
 
 
 def sector_edges(cfg: Config) -> np.ndarray:
-    """(S+1,) sector boundaries [rad]: S = ceil(180 deg / sector_deg), equal widths."""
-    n = int(math.ceil(180.0 / cfg.sector_deg - 1e-9))
-    return np.linspace(-math.pi / 2, math.pi / 2, n + 1)
+    """(S+1,) sector boundaries [rad]: S = ceil(180 deg / sector_deg), equal widths (read-only)."""
+    return _sector_edges(cfg.sector_deg)
+
+
+@lru_cache(maxsize=8)
+def _sector_edges(sector_deg: float) -> np.ndarray:
+    n = int(math.ceil(180.0 / sector_deg - 1e-9))
+    edges = np.linspace(-math.pi / 2, math.pi / 2, n + 1)
+    edges.flags.writeable = False
+    return edges
+
+
+def sector_index(edges: np.ndarray, bearing_rad: np.ndarray) -> np.ndarray:
+    """(N,) int64 sector of each bearing [rad] among the (S+1,) ``edges``, clipped to 0..S-1."""
+    idx = np.searchsorted(edges, bearing_rad, side='right') - 1
+    return np.minimum(np.maximum(idx, 0), len(edges) - 2)
 
 
 def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
@@ -95,16 +110,16 @@ def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
             features and the floor points under them in base_link [m].
         floor_end_uv: (F, 2) floor-end pixels [px], back-projected onto the floor.
     """
-    pixels = np.vstack((np.asarray(uv, np.float64).reshape(-1, 2),
-                        np.asarray(floor_end_uv, np.float64).reshape(-1, 2)))
+    pixels = np.concatenate((np.asarray(uv, np.float64).reshape(-1, 2),
+                             np.asarray(floor_end_uv, np.float64).reshape(-1, 2)))
     xy, _ = backproject_to_floor(camera, pixels, (0.0, 0.0, 0.0))
-    xy = np.vstack((xy, np.asarray(feature_xy_base, np.float64).reshape(-1, 2)))
+    xy = np.concatenate((xy, np.asarray(feature_xy_base, np.float64).reshape(-1, 2)))
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         in_roi = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
     index = np.arange(len(xy))
-    return Contacts(np.vstack((pixels, np.asarray(feature_uv, np.float64).reshape(-1, 2))), xy,
-                    rng, bearing, in_roi, index >= len(pixels),
+    return Contacts(np.concatenate((pixels, np.asarray(feature_uv, np.float64).reshape(-1, 2))),
+                    xy, rng, bearing, in_roi, index >= len(pixels),
                     (index >= len(pixels) - len(floor_end_uv)) & (index < len(pixels)))
 
 
@@ -139,40 +154,53 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     width = w / n
 
     def band(uv):
-        return np.clip((uv[:, 0] / width).astype(np.int64), 0, n - 1)
+        return np.minimum(np.maximum((uv[:, 0] / width).astype(np.int64), 0), n - 1)
 
     g = band(ground_uv)
     count = np.bincount(g, minlength=n)
     textured = count >= cfg.floor_end_min_features
     if cfg.floor_end_range_m <= 0 or not textured.any():
         return np.zeros((0, 2))
-    order = np.lexsort((ground_uv[:, 1], g))
-    top = order[np.minimum(np.searchsorted(g[order], np.arange(n)), len(order) - 1)]
-    centre = (np.arange(n) + 0.5) * width
-    ends = np.where((count > 0)[:, None], ground_uv[top], np.column_stack(
-        (centre, np.full(n, h - 0.5))))
+    # Row of the topmost ground feature of each band (the bottom row for none).
+    top_v = np.full(n, np.inf)
+    np.minimum.at(top_v, g, ground_uv[:, 1])
+    top_v[count == 0] = h - 0.5
     keypoint_uv = np.asarray(keypoint_uv, np.float64).reshape(-1, 2)
     k = band(keypoint_uv)
     horizon = camera.horizon_row()
-    above = (keypoint_uv[:, 1] < ends[k, 1] - cfg.floor_end_margin_px) & \
+    above = (keypoint_uv[:, 1] < top_v[k] - cfg.floor_end_margin_px) & \
         (keypoint_uv[:, 1] > horizon)
     hidden = textured | (textured.sum() >= n / 4)
     hidden[k[above]] = False
-    cand = np.flatnonzero(hidden)
+    # Only runs of floor_end_min_run adjacent bands: obstacles are wider than texture gaps
+    # (the plain-patch test only removes bands, so shorter runs are dropped before it too).
+    cand = np.flatnonzero(_long_runs(hidden, cfg.floor_end_min_run))
     if len(cand) == 0:
         return np.zeros((0, 2))
     starts = np.minimum((cand * width).astype(np.int64), w - 1)
     stops = np.maximum(np.minimum(((cand + 1) * width).astype(np.int64), w), starts + 1)
-    hidden[cand] = _plain_patch_above(gray, starts, stops, ends[cand, 1] - cfg.floor_end_margin_px,
-                                      horizon, cfg)
-    # Only runs of floor_end_min_run adjacent bands: obstacles are wider than texture gaps.
-    keep = np.zeros(n, bool)
-    for a, b in zip(*true_runs(hidden)):
-        keep[a:b] = b - a >= cfg.floor_end_min_run
-    found = ends[keep]
+    plain = np.zeros(n, bool)
+    plain[cand] = _plain_patch_above(gray, starts, stops, top_v[cand] - cfg.floor_end_margin_px,
+                                     horizon, cfg)
+    keep = _long_runs(plain, cfg.floor_end_min_run)
+    if not keep.any():
+        return np.zeros((0, 2))
+    order = np.lexsort((ground_uv[:, 1], g))
+    top = order[np.minimum(np.searchsorted(g[order], np.arange(n)), len(order) - 1)]
+    centre = (np.arange(n) + 0.5) * width
+    found = np.where((count > 0)[:, None], ground_uv[top], np.column_stack(
+        (centre, np.full(n, h - 0.5))))[keep]
     xy, _ = backproject_to_floor(camera, found, (0.0, 0.0, 0.0))
     with np.errstate(invalid='ignore'):
         return found[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.floor_end_range_m]
+
+
+def _long_runs(mask: np.ndarray, min_run: int) -> np.ndarray:
+    """(S,) bool: the True entries of an (S,) bool ``mask`` in runs of at least ``min_run``."""
+    keep = np.zeros(len(mask), bool)
+    for a, b in zip(*true_runs(mask)):
+        keep[a:b] = b - a >= min_run
+    return keep
 
 
 def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
@@ -183,20 +211,16 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
     (K,) and r below the horizon row, plain when its grey-level standard
     deviation is below ``floor_end_max_std`` (variances from exact integer sums).
     """
-    h = gray.shape[0]
-    columns = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)])
-    strip = gray[:, columns].astype(np.int64)
-    first = np.concatenate(([0], np.cumsum(stops - starts)[:-1]))
     patch = cfg.floor_end_patch_px
-    r = np.arange(patch, h + 1)
+    r = np.arange(patch, gray.shape[0] + 1)
+    sums, squares = cv2.integral2(gray)     # exact: int32 and float64 of integers
 
-    def windows(values):
-        rows = np.cumsum(np.add.reduceat(values, first, axis=1), axis=0)
-        rows = np.vstack((np.zeros((1, len(starts)), np.int64), rows))
-        return (rows[r] - rows[r - patch]).T
+    def windows(table):
+        rows = table[:, stops] - table[:, starts]       # (H + 1, K) band sums above each row
+        return (rows[patch:] - rows[:-patch]).T         # (K, H + 1 - patch) windows ending at r
 
     area = patch * (stops - starts)[:, None]
-    var = windows(strip * strip) / area - (windows(strip) / area) ** 2
+    var = windows(squares) / area - (windows(sums) / area) ** 2
     plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom[:, None]) & \
         (r[None, :] > horizon)
     return plain.any(axis=1)
@@ -222,22 +246,32 @@ def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.
     return in_image.reshape(n, -1).any(axis=1)
 
 
-def _per_sector(xy_base: np.ndarray, edges: np.ndarray, cfg: Config, k: int):
-    """Count ROI points per sector and return each sector's k-th nearest range (+inf)."""
+def _per_sector(point_sets, edges: np.ndarray, cfg: Config):
+    """ROI points per sector and each sector's k-th nearest range (+inf) of each point set.
+
+    Args:
+        point_sets: ((M_i, 2) base_link points [m], k_i) pairs.
+    Returns:
+        (P, S) int counts and (P, S) ranges [m].
+    """
     n = len(edges) - 1
-    xy = np.asarray(xy_base, np.float64).reshape(-1, 2)
+    sets = [np.asarray(xy, np.float64).reshape(-1, 2) for xy, _ in point_sets]
+    xy = np.concatenate(sets)
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         sel = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
-    rng, bearing = rng[sel], bearing[sel]
-    idx = np.clip(np.searchsorted(edges, bearing, side='right') - 1, 0, n - 1)
-    counts = np.bincount(idx, minlength=n)
-    order = np.lexsort((rng, idx))
-    kth = np.searchsorted(idx[order], np.arange(n)) + k - 1
-    reach = np.full(n, np.inf)
+    # One key per (set, sector).
+    key = n * np.repeat(np.arange(len(sets)), [len(p) for p in sets])[sel] + \
+        sector_index(edges, bearing[sel])
+    rng = rng[sel]
+    counts = np.bincount(key, minlength=n * len(sets))
+    order = np.lexsort((rng, key))
+    k = np.repeat([k for _, k in point_sets], n)
+    kth = np.searchsorted(key[order], np.arange(len(k))) + k - 1
+    reach = np.full(len(k), np.inf)
     enough = counts >= k
     reach[enough] = rng[order][kth[enough]]
-    return counts, reach
+    return counts.reshape(-1, n), reach.reshape(-1, n)
 
 
 def polar_histogram(traced_xy: np.ndarray, observed: np.ndarray, cfg: Config,
@@ -259,13 +293,13 @@ def polar_histogram(traced_xy: np.ndarray, observed: np.ndarray, cfg: Config,
             features (and remembered points) in base_link [m].
     """
     edges = sector_edges(cfg)
-    c_t, r_t = _per_sector(traced_xy, edges, cfg, cfg.min_contacts_per_sector)
-    c_k, r_k = _per_sector(triangulated_xy, edges, cfg, cfg.min_triangulated_per_sector)
-    nearest = np.minimum(r_t, r_k)
+    counts, reach = _per_sector(((traced_xy, cfg.min_contacts_per_sector),
+                                 (triangulated_xy, cfg.min_triangulated_per_sector)), edges, cfg)
+    nearest = reach.min(axis=0)
     occupied = np.isfinite(nearest)
     half = np.arcsin(np.minimum(1.0, cfg.obstacle_inflation_m / np.maximum(nearest, 1e-6)))
     lo, hi = (edges[:-1] - half)[occupied], (edges[1:] + half)[occupied]
     overlap = (lo[:, None] < edges[None, 1:] - 1e-9) & (hi[:, None] > edges[None, :-1] + 1e-9)
     blocked = overlap.any(axis=0) | occupied
-    return Occupancy(edges, c_t + c_k, nearest, np.asarray(observed, bool), occupied, blocked,
-                     cfg.roi_radius_m)
+    return Occupancy(edges, counts.sum(axis=0), nearest, np.asarray(observed, bool), occupied,
+                     blocked, cfg.roi_radius_m)
