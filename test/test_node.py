@@ -138,11 +138,16 @@ def test_accepted_parameters_reach_the_running_pipeline(node, context, monkeypat
         assert probe.spin_until(lambda: images.get_subscription_count() > 0, 5.0)
         probe.publishers_by_topic['/odom'].publish(_odometry(NS, 0.0))
         assert probe.spin_until(lambda: node._odometry.latest_stamp_ns == NS, 5.0)
+        sent = time.monotonic()
         images.publish(_image(NS))
         assert probe.spin_until(lambda: node._counts['images'] == 1
                                 and node._inbox._item is None, 5.0)
         assert node._pipe.cfg.detector == 'orb'
-        assert probe.spin_until(lambda: diagnostics(probe).get('status') == 'first_frame', 3.0)
+        # Report now: the 1 Hz timer may only fire after the 1 s watchdog has stopped the robot.
+        node._on_diagnostics_timer()
+        assert probe.spin_until(lambda: any(
+            diagnostic_values(m).get('status') == 'first_frame'
+            for m in probe.since('diagnostics', sent)), 3.0)
         assert renders == [], 'no debug image without a subscriber'
     finally:
         probe._executor.remove_node(node)
