@@ -70,8 +70,11 @@ Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall),
 the bags, picks per zone the beta minimising FP + delta * FN (eq. 18,
 :func:`ipt_nav.metrics.optimum_beta`) and the zone-1 refinement band from the
 false positives' D at that beta (:func:`ipt_nav.metrics.refinement_band`), and
-writes a ROS 2 parameter overlay. It prints the before/after table on the
-training bags; score the result with ``ipt_nav eval`` on other bags.
+writes a ROS 2 parameter overlay. ``--balanced`` weighs error rates instead of
+counts and ``--zone-split`` also trains the zone 2 / zone 1 boundary
+(:func:`train`). It prints the before/after table on the training bags; score
+the result with ``ipt_nav eval`` on other bags (``scripts/crossval.sh`` does
+that leaving each scenario bag out in turn).
 """
 
 import argparse
