@@ -89,7 +89,7 @@ class FeatureExtractor:
             uv = np.zeros((0, 2), np.float32) if corners is None else corners.reshape(-1, 2)
             return FrameFeatures(uv.astype(np.float32), None, gray)
         keypoints, descriptors = self._detector.detectAndCompute(gray, None)
-        uv = np.array([k.pt for k in keypoints], np.float32).reshape(-1, 2)
+        uv = np.asarray(cv2.KeyPoint_convert(keypoints), np.float32).reshape(-1, 2)
         return FrameFeatures(uv, descriptors, gray)
 
     def correspond(self, prev: FrameFeatures, cur: FrameFeatures):
