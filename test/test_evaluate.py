@@ -278,3 +278,17 @@ def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_pat
         table = json.loads((tmp_path / name / 'eval.json').read_text())['overall_table']
         assert table['AUC'] >= 0.97 and table['Recall_ref'] >= 0.95
         assert table['FallOut_ref'] <= 0.03
+
+
+def test_shipped_sim_overlay_is_what_train_writes(tmp_path, monkeypatch):
+    root = Path(__file__).resolve().parent.parent
+    shipped = root / 'config' / 'sim_trained.yaml'
+    first = shipped.read_text().splitlines()[0]
+    out = tmp_path / 'sim_trained.yaml'
+    monkeypatch.chdir(root)     # the overlay's comment names the bags relative to the package
+    assert run(first.removeprefix('# ipt_nav ').split() + [
+        'bags/scenario1', 'bags/scenario2', 'bags/scenario3', 'bags/sample',
+        '--out', str(out)]) == 0
+    assert out.read_text() == shipped.read_text(), \
+        f'regenerate: {first[2:]} bags/scenario1-3 bags/sample --out config/sim_trained.yaml'
+    assert load_params_file(str(shipped)).zone1_top_frac == pytest.approx(0.36)
