@@ -42,7 +42,7 @@ class Contours:
         """(H, W) bool edge components that touch an obstacle-feature window."""
         touched = np.zeros(self.labels.max() + 1, bool)
         touched[self.seed_labels] = True
-        on = np.flatnonzero(self.edges)
+        on = self.trace.flat
         obstacle = np.zeros(self.edges.shape, bool)
         obstacle.ravel()[on] = touched[self.labels.ravel()[on]]
         return obstacle
