@@ -361,14 +361,13 @@ def _median_p90(x: np.ndarray) -> Dict[str, Optional[float]]:
 
 def contact_summary(pairs: Sequence[ScoredPair]) -> Optional[Dict]:
     """Pooled contact-point errors (eval.json ``contacts``); None without depth."""
-    rng = np.concatenate([p.contact_range_err_m for p in pairs]) if pairs else np.zeros(0)
+    if not pairs:
+        return None
+    rng, bearing, true_rng, roi, tri, end = pooled(pairs, (
+        'contact_range_err_m', 'contact_bearing_err_rad', 'contact_true_range_m',
+        'contact_in_roi', 'contact_triangulated', 'contact_floor_end'))
     if not len(rng):
         return None
-    bearing = np.concatenate([p.contact_bearing_err_rad for p in pairs])
-    true_rng = np.concatenate([p.contact_true_range_m for p in pairs])
-    roi = np.concatenate([p.contact_in_roi for p in pairs])
-    tri = np.concatenate([p.contact_triangulated for p in pairs])
-    end = np.concatenate([p.contact_floor_end for p in pairs])
     out = {}
     for name, sel in (('all', np.ones(len(rng), bool)), ('roi', roi),
                       ('roi_traced', roi & ~tri & ~end), ('roi_triangulated', roi & tri),
