@@ -372,11 +372,10 @@ class Pipeline:
             good = (parallax >= cfg.min_parallax_rad) & (points[:, 2] >= cfg.min_obstacle_height_m)
         return features.uv[sel][good], world_to_base(points[good, :2], pose)
 
-    def _corridor_floor(self, ctx: '_Context', features: Features) -> np.ndarray:
-        """(K, 2) base_link floor points of ground features in the corridor ahead, in the ROI."""
+    def _corridor_floor(self, ctx: '_Context', ground_uv: np.ndarray) -> np.ndarray:
+        """(K, 2) base_link floor points of (G, 2) ground pixels in the ROI's corridor ahead."""
         cfg = self._cfg
-        xy, _ = backproject_to_floor(ctx.camera, features.uv[features.label == classifier.GROUND],
-                                     (0.0, 0.0, 0.0))
+        xy, _ = backproject_to_floor(ctx.camera, ground_uv, (0.0, 0.0, 0.0))
         with np.errstate(invalid='ignore'):
             inside = (xy[:, 0] > 0) & (np.hypot(xy[:, 0], xy[:, 1]) <= cfg.roi_radius_m) & \
                 (np.abs(xy[:, 1]) <= 0.5 * cfg.robot_width_m)
@@ -432,12 +431,11 @@ class Pipeline:
             return self._result(ctx, BLOCKED, reason,
                                 self._stop(ctx, reason, clear[left].sum(), clear[~left].sum()),
                                 **kw)
-        n_floor = len(self._corridor_floor(ctx, features)) if cfg.min_floor_features else 0
+        n_floor = len(self._corridor_floor(ctx, ground_uv)) if cfg.min_floor_features else 0
         if n_floor < cfg.min_floor_features:
             reason = (f'{n_floor} ground features in the corridor ahead, fewer than '
                       f'{cfg.min_floor_features}: the floor there is not seen')
-            ground = features.label == classifier.GROUND
-            side = features.uv[ground, 0] < ctx.camera.intrinsics.K[0, 2]   # left half
+            side = ground_uv[:, 0] < ctx.camera.intrinsics.K[0, 2]   # left half
             return self._result(ctx, BLOCKED, reason,
                                 self._stop(ctx, reason, side.sum(), (~side).sum()), **kw)
         heading = f'heading {np.degrees(decision.angle_rad):+.0f} deg'
