@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import backproject_to_floor
-from ipt_nav.occupancy import polar_histogram, sector_edges
+from ipt_nav.occupancy import floor_end_pixels, polar_histogram, sector_edges
 from ipt_nav.steering import command, free_gaps, min_gap_rad, steer
 
 # The paper's rules: no inflation of contact points, the centre of the widest gap.
@@ -168,8 +169,6 @@ def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
 
 
 def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
-    from ipt_nav.camera import camera_model
-    from ipt_nav.occupancy import floor_end_pixels
     cfg = Config(floor_end_columns=4, floor_end_min_run=1)     # bands of 64 px at 256x192
     cam = camera_model(cfg, 256, 192)
     horizon = cam.horizon_row()
