@@ -142,14 +142,30 @@ def _successors(edges: np.ndarray, flat: np.ndarray, stop: np.ndarray,
     ey, ex = np.divmod(flat, w)
     at = ey * wide + ex + pad
     index[at] = np.arange(len(flat))
-    offsets = np.array([k * wide + dc for k in range(1, pad + 1)
-                        for dc in sorted(range(-k, k + 1), key=abs)])
     go = np.flatnonzero(stop.ravel()[flat] == 0)
-    below = index[at[go, None] + offsets]
-    nxt = below[np.arange(len(go)), (below >= 0).argmax(axis=1)]
     step = np.arange(len(flat))
+    # Straight down first (most pixels of a vertical edge), then the others in order.
+    nxt = index[at[go] + wide]
+    down = nxt >= 0
+    step[go[down]] = nxt[down]
+    go = go[~down]
+    below = index[at[go, None] + _search_offsets(wide, pad)]
+    nxt = below[np.arange(len(go)), (below >= 0).argmax(axis=1)]
     step[go[nxt >= 0]] = nxt[nxt >= 0]
     return step
+
+
+@lru_cache(maxsize=8)
+def _search_offsets(wide: int, pad: int) -> np.ndarray:
+    """(K,) flat offsets a trace may step to, nearest first, straight down left out (read-only).
+
+    The rows 1..``pad`` below, in an image ``wide`` columns wide, at most one
+    column of drift per row.
+    """
+    offsets = np.array([k * wide + dc for k in range(1, pad + 1)
+                        for dc in sorted(range(-k, k + 1), key=abs)][1:])
+    offsets.flags.writeable = False
+    return offsets
 
 
 @dataclass(frozen=True)

@@ -156,7 +156,8 @@ def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
     nearest = part.argmin(axis=1)
     first = part[rows, nearest]
     part[rows, nearest] = np.inf
-    sq = np.einsum('ij,ij->i', a, a)[:, None] + np.column_stack((first, part.min(axis=1)))
+    second = part[rows, part.argmin(axis=1)]
+    sq = np.einsum('ij,ij->i', a, a)[:, None] + np.column_stack((first, second))
     return np.sqrt(np.maximum(sq, 0.0)), nearest
 
 

@@ -61,7 +61,7 @@ from ipt_nav.steering import STOP, Command
 NS_PER_S = 1_000_000_000
 THROTTLE_S = 5.0            # period of repeated warnings [s]
 SCAN_RANGE_MIN_M = 0.01     # LaserScan range_min: contacts are never this close [m]
-ACK_TIMEOUT_S = 0.5         # how long the final zero command waits for acknowledgement [s]
+ACK_TIMEOUT_S = 2.0         # how long the final zero command waits for acknowledgement [s]
 DIAGNOSTIC_NAME = NODE_NAME + ': visual navigation'
 
 WATCHDOG = 'watchdog'
