@@ -17,8 +17,9 @@ Figures (all times [ms] per frame that closed a pair, unless stated):
 - ``fps``: 1000 / median total;
 - ``detection_alone_ms``: median of :meth:`FeatureExtractor.detect` run by
   itself on the same frames; ``ratio_to_detection``: median total / that;
-  ``overhead_fraction``: (median total - median features) / median features,
-  i.e. everything but detection relative to detection;
+  ``but_detection``: median and 90th percentile of total - features per
+  frame [ms]; ``overhead_fraction``: its median / median features, i.e.
+  everything but detection relative to detection;
 - ``peak_memory``: ``tracemalloc_mib`` (Python and numpy allocations during a
   separate untimed pass) and ``max_rss_mib`` (process high-water mark);
 - ``scaling``: the same per ``max_features`` value (``--features``): mean
@@ -175,13 +176,15 @@ def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = ()) ->
     stages = {s: _stats(times[s]) for s in STAGES}
     total = stages['total']['median']
     feat = stages['features']['median']
+    rest = _stats([t - f for t, f in zip(times['total'], times['features'])])
     alone = detection_alone_ms(cfg, frames)
     return dict(
         detector=cfg.detector, frames=len(frames), pairs=len(times['total']),
         mean_matches=statistics.fmean(matches) if matches else 0.0, stages=stages,
         fps=1000.0 / total if total else None, detection_alone_ms=alone,
         ratio_to_detection=total / alone if total and alone else None,
-        overhead_fraction=(total - feat) / feat if total and feat else None,
+        but_detection=rest,
+        overhead_fraction=rest['median'] / feat if total and feat else None,
         peak_memory=peak_memory(cfg, frames),
         scaling=scaling(cfg, frames, feature_counts) if feature_counts else None)
 
@@ -199,6 +202,7 @@ def format_report(result: Dict) -> str:
     lines += [f"fps {fmt(result['fps'], '.1f')}, detection alone "
               f"{fmt(result['detection_alone_ms'], '.2f')} ms, pipeline / detection "
               f"{fmt(result['ratio_to_detection'], '.2f')}, everything but detection "
+              f"{fmt(result['but_detection']['median'], '.2f')} ms = "
               f"{fmt(result['overhead_fraction'], '.1%')} of detection",
               f"peak memory: traced {mem['tracemalloc_mib']:.1f} MiB, "
               f"max RSS {mem['max_rss_mib']:.0f} MiB"]

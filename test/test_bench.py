@@ -42,13 +42,26 @@ def test_bench_figures(frames):
     assert r['detection_alone_ms'] > 0
     assert r['ratio_to_detection'] == pytest.approx(
         st['total']['median'] / r['detection_alone_ms'])
-    assert r['overhead_fraction'] == pytest.approx(
-        (st['total']['median'] - st['features']['median']) / st['features']['median'])
+    rest = r['but_detection']
+    assert 0 < rest['median'] <= rest['p90'] < st['total']['p90']
+    assert r['overhead_fraction'] == pytest.approx(rest['median'] / st['features']['median'])
     assert r['peak_memory']['tracemalloc_mib'] > 0 and r['peak_memory']['max_rss_mib'] > 10
     rows = r['scaling']['rows']
     assert [row['max_features'] for row in rows] == [50, 100]
     assert rows[0]['mean_matches'] <= 50 < rows[1]['mean_matches']
     assert 'classification' in r['scaling']['fit']
+
+
+def test_overhead_is_the_median_of_each_frames_difference(frames, monkeypatch):
+    # Per frame total - features is 1, 9 and 5 ms: median 5, while the difference of the
+    # medians (20 - 11) would be 9.
+    times = {s: [0.0, 0.0, 0.0] for s in bench.STAGES}
+    times.update(total=[10.0, 20.0, 30.0], features=[9.0, 11.0, 25.0])
+    monkeypatch.setattr(bench, '_run', lambda cfg, frames: (times, [1, 1, 1]))
+    r = bench.bench(CFG, frames)
+    assert r['but_detection']['median'] == pytest.approx(5.0)
+    assert r['overhead_fraction'] == pytest.approx(5.0 / 11.0)
+    assert '5.00 ms = 45.5% of detection' in bench.format_report(dict(r, source='x', size='s'))
 
 
 @pytest.mark.parametrize('detector', ['orb', 'klt'])
