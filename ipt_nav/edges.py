@@ -122,18 +122,18 @@ def _feature_mask(shape: Tuple[int, int], uv: np.ndarray, kernel: np.ndarray) ->
     return cv2.dilate(mask, kernel)
 
 
-def _successors(edges: np.ndarray, flat: np.ndarray, stop: np.ndarray,
+def _successors(shape: Tuple[int, int], flat: np.ndarray, stop: np.ndarray,
                 max_gap_px: int) -> np.ndarray:
     """Where each of the E edge pixels (``flat``, ascending flat indices) steps to.
 
-    The step goes to the first edge pixel, in order of distance, among the
-    next ``max_gap_px + 1`` rows below, drifting at most one column per row.
-    Pixels in ``stop`` end their trace.
+    In an edge map of ``shape`` (H, W), the step goes to the first edge pixel,
+    in order of distance, among the next ``max_gap_px + 1`` rows below,
+    drifting at most one column per row. Pixels in ``stop`` end their trace.
 
     Returns:
         (E,) int64 index of the next edge pixel (itself at an end).
     """
-    h, w = edges.shape
+    h, w = shape
     pad = max_gap_px + 1
     wide = w + 2 * pad
     # Edge index of each pixel of the image padded left, right and below, -1
@@ -203,7 +203,7 @@ class Trace:
         """
         flat = np.flatnonzero(edges) if flat is None else flat
         seeds = np.flatnonzero(seed_mask.ravel()[flat])
-        return cls(edges.shape, _successors(edges, flat, stop, max_gap_px), flat, seeds)
+        return cls(edges.shape, _successors(edges.shape, flat, stop, max_gap_px), flat, seeds)
 
     def ends(self) -> np.ndarray:
         """(M, 2) int32 distinct end pixels (u, v) of the seeds' traces, by pointer doubling."""

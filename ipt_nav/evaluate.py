@@ -83,7 +83,7 @@ import json
 import os
 import statistics
 import sys
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -94,7 +94,7 @@ from ipt_nav import classifier, metrics
 from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
-from ipt_nav.config import CLASSIFIER_MODES, Config, ConfigError
+from ipt_nav.config import CLASSIFIER_MODES, Config, ConfigError, fields
 from ipt_nav.geometry import range_bearing, wrap_angle
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
@@ -635,7 +635,7 @@ def _train_zones(d, zone, truth, cfg: Config, delta: float, zones: Sequence[int]
             continue
         optima[z] = metrics.optimum_beta(score[sel], truth[sel], weight[z])
         # The middle of an optimal interval open to a huge floor D can exceed the range.
-        high = next(f.metadata['high'] for f in fields(Config) if f.name == key)
+        high = next(f.metadata['high'] for f in fields() if f.name == key)
         overlay[key] = min(optima[z].beta_mm, high)
     beta1 = overlay.get('beta_zone1_mm', cfg.beta_zone1_mm)
     fp1 = (zone == 1) & ~truth & (score > beta1)

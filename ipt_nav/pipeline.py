@@ -366,11 +366,11 @@ class Pipeline:
         if not cfg.triangulate_obstacles:
             return np.zeros((0, 2)), np.zeros((0, 2))
         sel = features.label == classifier.OBSTACLE
-        points, parallax = triangulate(ctx.camera, features.uv_prev[sel], ref.pose,
-                                       features.uv[sel], pose)
+        uv = features.uv[sel]
+        points, parallax = triangulate(ctx.camera, features.uv_prev[sel], ref.pose, uv, pose)
         with np.errstate(invalid='ignore'):
             good = (parallax >= cfg.min_parallax_rad) & (points[:, 2] >= cfg.min_obstacle_height_m)
-        return features.uv[sel][good], world_to_base(points[good, :2], pose)
+        return uv[good], world_to_base(points[good, :2], pose)
 
     def _corridor_floor(self, ctx: '_Context', ground_uv: np.ndarray) -> np.ndarray:
         """(K, 2) base_link floor points of (G, 2) ground pixels in the ROI's corridor ahead."""

@@ -7,7 +7,7 @@ import pytest
 
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
-from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm,
+from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm, rotate_about,
                               signed_discrepancy_mm, triangulate, yaw_correction)
 
 PAPER = Config()
@@ -171,7 +171,6 @@ def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():
 
 
 def test_a_yaw_change_rotates_the_floor_projections_about_the_robot():
-    from ipt_nav.geometry import rotate_about
     cam = paper_camera()
     uv = np.array([[30.0, 150.0], [128.0, 100.0], [220.0, 180.0]])
     pose = (0.7, -0.2, 0.3)
