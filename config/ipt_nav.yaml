@@ -70,7 +70,7 @@
     feature_noise_px: 0.5
     # adaptive: signed D above this many standard deviations is obstacle [-] range [0.5, 20.0]
     noise_sigmas: 3.0
-    # adaptive: lowest point height taken as obstacle [m] range [0.0, 5.0]
+    # Lowest point height taken as obstacle by the adaptive rule, and for triangulated obstacle features in every mode [m] range [0.0, 5.0]
     min_obstacle_height_m: 0.03
     # Discrepancy threshold in image zone 0 [mm] range [0.0, 10000.0]
     beta_zone0_mm: 21.0

@@ -16,6 +16,9 @@ import numpy as np
 
 from ipt_nav.config import Config
 
+# Iterations of cv2.undistortPoints: its default 5 leave 0.2 px at wide-angle corners.
+UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-9)
+
 # Columns are the optical axes (x right, y down, z forward) expressed in a
 # forward-left-up frame with no pitch or yaw.
 _R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0],
@@ -127,8 +130,8 @@ class CameraModel:
             rays[:, 0] = (uv[:, 0] - K[0, 2]) / K[0, 0]
             rays[:, 1] = (uv[:, 1] - K[1, 2]) / K[1, 1]
         elif len(uv):
-            rays[:, :2] = cv2.undistortPoints(uv.reshape(-1, 1, 2), K,
-                                              self.intrinsics.dist).reshape(-1, 2)
+            rays[:, :2] = cv2.undistortPoints(uv.reshape(-1, 1, 2), K, self.intrinsics.dist,
+                                              criteria=UNDISTORT_CRITERIA).reshape(-1, 2)
         return rays
 
     def normalized(self, uv: np.ndarray) -> np.ndarray:
@@ -145,12 +148,16 @@ class CameraModel:
         Args:
             points: (N, 3) points in base_link [m].
         Returns:
-            uv: (N, 2) float64 pixels (NaN behind the camera);
+            uv: (N, 2) float64 pixels (NaN behind the camera, and with distortion
+                beyond the field the image border spans);
             in_image: (N,) bool, in front of the camera and inside the image.
         """
         points = np.asarray(points, np.float64).reshape(-1, 3)
         cam = (points - self.t_base_cam) @ self.R_base_cam
         front = cam[:, 2] > 1e-9
+        if self.intrinsics.has_distortion:
+            # The distortion polynomial folds rays far outside the view back into it.
+            front &= np.sum(cam[:, :2] ** 2, axis=1) <= self._largest_radius_sq * cam[:, 2] ** 2
         uv = np.full((len(points), 2), np.nan)
         if np.any(front):
             img, _ = cv2.projectPoints(cam[front].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
@@ -171,6 +178,20 @@ class CameraModel:
         return self._horizon_row
 
     @cached_property
+    def half_fov_rad(self) -> float:
+        """Half the horizontal field of view, across the principal row [rad]."""
+        cy = self.intrinsics.K[1, 2]
+        x = self.normalized(np.array([[-0.5, cy], [self.width - 0.5, cy]]))[:, 0]
+        return 0.5 * float(np.arctan(x[1]) - np.arctan(x[0]))
+
+    @cached_property
+    def _largest_radius_sq(self) -> float:
+        """Squared normalized radius of the farthest image border point from the axis."""
+        w, h = self.width - 0.5, self.height - 0.5
+        border = [(u, v) for u in (-0.5, w / 2, w) for v in (-0.5, h / 2, h)]
+        return float(np.max(np.sum(self.normalized(np.array(border)) ** 2, axis=1))) * 1.0001
+
+    @cached_property
     def _horizon_row(self) -> float:
         # Optical-frame direction whose base_link z vanishes at x = 0:
         # z = r20 * 0 + r21 * y + r22 = 0.
@@ -182,6 +203,8 @@ class CameraModel:
         if not self.intrinsics.has_distortion:
             return float(K[1, 1] * y_n + K[1, 2])
         uv, _ = self.project_base(self.t_base_cam + self.R_base_cam @ np.array([0.0, y_n, 1.0]))
+        if np.isnan(uv[0, 1]):              # beyond the lens' field: above or below the image
+            return -math.inf if y_n < 0 else math.inf
         return float(uv[0, 1])
 
 

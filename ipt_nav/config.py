@@ -133,7 +133,8 @@ class Config:
         3.0, 'adaptive: signed D above this many standard deviations is obstacle [-]',
         0.5, 20.0)
     min_obstacle_height_m: float = param(
-        0.03, 'adaptive: lowest point height taken as obstacle [m]', 0.0, 5.0)
+        0.03, 'Lowest point height taken as obstacle by the adaptive rule, and for '
+        'triangulated obstacle features in every mode [m]', 0.0, 5.0)
     beta_zone0_mm: float = param(21.0, 'Discrepancy threshold in image zone 0 [mm]',
                                  0.0, 10000.0)
     beta_zone1_mm: float = param(25.0, 'Discrepancy threshold in image zone 1 [mm]',

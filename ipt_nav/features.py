@@ -8,7 +8,7 @@ older frame of the next pair.
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Tuple
 
 import cv2
 import numpy as np
@@ -23,7 +23,8 @@ class FrameFeatures:
     Attributes:
         uv: (N, 2) float32 keypoint pixels [px].
         descriptors: (N, D) descriptors (float32 SIFT, uint8 ORB) or None (KLT).
-        gray: (H, W) uint8 image they were detected in, kept for KLT tracking.
+        gray: (H, W) uint8 frame as delivered (also when the features come from its
+            CLAHE image), kept for KLT tracking.
     """
 
     uv: np.ndarray
@@ -77,20 +78,22 @@ class FeatureExtractor:
         A frame with fewer than ``min_keypoints`` features (dim or flat) is
         detected again after CLAHE contrast equalisation, when enabled.
         """
-        feats = self._detect(gray)
-        if len(feats.uv) < self.cfg.min_keypoints and self._clahe is not None:
-            feats = max(feats, self._detect(self._clahe.apply(gray)), key=lambda f: len(f.uv))
-        return feats
+        uv, descriptors = self._detect(gray)
+        if len(uv) < self.cfg.min_keypoints and self._clahe is not None:
+            uv, descriptors = max((uv, descriptors), self._detect(self._clahe.apply(gray)),
+                                  key=lambda found: len(found[0]))
+        # KLT tracks between the delivered frames, so that both frames of a pair look alike.
+        return FrameFeatures(uv, descriptors, gray)
 
-    def _detect(self, gray: np.ndarray) -> FrameFeatures:
+    def _detect(self, gray: np.ndarray) -> Tuple[np.ndarray, Optional[np.ndarray]]:
+        """(N, 2) float32 keypoint pixels and their descriptors (None for KLT)."""
         if self._detector is None:
             corners = cv2.goodFeaturesToTrack(
                 gray, self.cfg.max_features, self.cfg.klt_quality, self.cfg.klt_min_distance_px)
             uv = np.zeros((0, 2), np.float32) if corners is None else corners.reshape(-1, 2)
-            return FrameFeatures(uv.astype(np.float32), None, gray)
+            return uv.astype(np.float32), None
         keypoints, descriptors = self._detector.detectAndCompute(gray, None)
-        uv = np.asarray(cv2.KeyPoint_convert(keypoints), np.float32).reshape(-1, 2)
-        return FrameFeatures(uv, descriptors, gray)
+        return np.asarray(cv2.KeyPoint_convert(keypoints), np.float32).reshape(-1, 2), descriptors
 
     def correspond(self, prev: FrameFeatures, cur: FrameFeatures):
         """Return candidate correspondences ((M, 2), (M, 2)) float64 before the epipolar filter."""

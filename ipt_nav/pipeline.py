@@ -39,6 +39,7 @@ NO_PARALLAX = 'no_parallax'
 TOO_FEW_FEATURES = 'too_few_features'
 BAD_IMAGE = 'bad_image'
 TURNING = 'turning'
+DUPLICATE = 'duplicate_frame'
 
 
 @dataclass(frozen=True)
@@ -206,7 +207,8 @@ class Pipeline:
     def _held_command(self) -> Command:
         """The turn in progress, the last decision, or the start-up creep before any."""
         if self._turn is not None:
-            return Command(0.0, self._turn.direction * self._cfg.blocked_turn_rad_s, False)
+            rate = min(self._cfg.blocked_turn_rad_s, self._cfg.max_angular_rad_s)
+            return Command(0.0, self._turn.direction * rate, False)
         if self._last_command is not None:
             return self._last_command
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
@@ -219,7 +221,10 @@ class Pipeline:
         except ValueError as exc:
             return FrameResult(frame.stamp_ns, BAD_IMAGE, str(exc), STOP)
         stamp_ns = int(frame.stamp_ns)
-        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+        if stamp_ns == self._last_stamp_ns:
+            return FrameResult(stamp_ns, DUPLICATE, 'the stamp of the last frame: ignored',
+                               self._held_command())
+        if self._last_stamp_ns is not None and stamp_ns < self._last_stamp_ns:
             self.reset()
         self._last_stamp_ns = stamp_ns
         cam, observed = self._camera_and_observed(gray.shape[1], gray.shape[0])
@@ -252,14 +257,16 @@ class Pipeline:
     def _partner(self, ctx: '_Context') -> Tuple[_Keyframe, float]:
         """Return the keyframe to pair with and its baseline [m].
 
-        That is the oldest recent keyframe within ``max_baseline_m``, else the newest.
+        That is the oldest recent keyframe within ``max_baseline_m`` that looked
+        less than half the horizontal field of view away, else the newest.
         """
         cfg = self._cfg
         limit_ns = cfg.max_pair_interval_s * 1e9
         for key in self._keys:
             base = ctx.baseline_m(key)
             if ctx.stamp_ns - key.stamp_ns <= limit_ns and \
-                    cfg.min_baseline_m <= base <= cfg.max_baseline_m:
+                    cfg.min_baseline_m <= base <= cfg.max_baseline_m and \
+                    abs(wrap_angle(ctx.pose[2] - key.pose[2])) < ctx.camera.half_fov_rad:
                 return key, base
         return self._keys[-1], ctx.baseline_m(self._keys[-1])
 
@@ -303,8 +310,9 @@ class Pipeline:
             return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
                                  n_keypoints=len(feats.uv))
         base = ctx.baseline_m(ref)
+        age_s = (ctx.stamp_ns - ref.stamp_ns) * 1e-9
         if base < cfg.min_baseline_m:
-            if (ctx.stamp_ns - ref.stamp_ns) * 1e-9 <= cfg.max_pair_interval_s:
+            if age_s <= cfg.max_pair_interval_s:
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
                                      baseline_m=base)
             feats = self._keyframe(ctx, keep=False)
@@ -317,6 +325,11 @@ class Pipeline:
                 self._last_command = None     # commanded motion did not happen: creep again
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
                                 n_keypoints=len(feats.uv))
+        if age_s > cfg.max_pair_interval_s:     # a gap in the images: that view is stale
+            feats = self._keyframe(ctx, keep=False)
+            return self._waiting(ctx, FIRST_FRAME, f'the last frame is {age_s:.1f} s old, more '
+                                 f'than max_pair_interval_s: pairing afresh',
+                                 n_keypoints=len(feats.uv))
         ref, base = self._partner(ctx)
         feats = self._keyframe(ctx)
         t = time.perf_counter()
@@ -443,6 +456,8 @@ class Pipeline:
             reason = f'obstacle {decision.clearance_m:.2f} m ahead'
             cmd = self._stop(ctx, reason, decision.angle_rad, 0.0,
                              max(abs(decision.angle_rad), cfg.min_turn_rad))
+            if self._turn is None:              # blocked_turn_rad_s 0: the paper's plain stop
+                return self._result(ctx, BLOCKED, f'{reason}: stopped', cmd, **kw)
             return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
         self._turn = None
         self._last_command = steering.command(decision, cfg)

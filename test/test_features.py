@@ -47,9 +47,22 @@ def test_dim_frames_are_detected_again_after_contrast_equalisation():
     plain = FeatureExtractor(CFG.replace(contrast_clip_limit=0.0)).detect(dim)
     equalised = FeatureExtractor(CFG).detect(dim)
     assert len(plain.uv) < CFG.min_keypoints <= len(equalised.uv)
-    # A normal frame is left as it is.
+    # The frame itself is kept for tracking, also when its features come from CLAHE.
+    assert equalised.gray is dim
     normal = FeatureExtractor(CFG).detect(a)
     assert normal.gray is a
+
+
+def test_klt_tracks_from_a_plain_frame_into_an_equalised_one():
+    a, b = pair_images()
+    cfg = CFG.replace(detector='klt', klt_quality=0.35)
+    dim_a, dim_b = (a * 0.1).astype(np.uint8), (b * 0.1).astype(np.uint8)
+    plain, klt = FeatureExtractor(cfg.replace(contrast_clip_limit=0.0)), FeatureExtractor(cfg)
+    fa, fb = klt.detect(dim_a), klt.detect(dim_b)
+    # Only the second frame has too few corners and is detected again after CLAHE.
+    assert len(plain.detect(dim_a).uv) == len(fa.uv) >= cfg.min_keypoints
+    assert len(plain.detect(dim_b).uv) < cfg.min_keypoints <= len(fb.uv)
+    assert len(klt.match(fa, fb).uv_cur) >= 0.8 * len(fa.uv)
 
 
 def test_klt_forward_backward_check_only_drops_tracks():

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from ipt_nav import occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm, rotate_about,
@@ -177,3 +178,31 @@ def test_a_yaw_change_rotates_the_floor_projections_about_the_robot():
     xy, _ = backproject_to_floor(cam, uv, pose)
     turned, _ = backproject_to_floor(cam, uv, (0.7, -0.2, 0.3 + 0.05))
     np.testing.assert_allclose(rotate_about(xy, pose, 0.05), turned, atol=1e-12)
+
+
+WIDE_ANGLE = (-0.28, 0.07, 0.0, 0.0, -0.008)     # barrel distortion with a k3 term
+
+
+def test_undistortion_round_trips_to_the_pixel_at_wide_angle_corners():
+    cam = camera_model(Config(distortion_coeffs=WIDE_ANGLE), 256, 192)
+    uv = np.array([[0.0, 0.0], [255.0, 191.0], [10.0, 180.0], [128.0, 96.0]])
+    back, inside = cam.project_base(cam.t_base_cam + cam.rays_base(uv))
+    assert inside.all()
+    np.testing.assert_allclose(back, uv, atol=1e-6)
+
+
+def test_rays_outside_the_lens_field_do_not_fold_back_into_the_image():
+    cfg = Config(distortion_coeffs=WIDE_ANGLE)
+    cam = camera_model(cfg, 256, 192)
+    # The bottom corners look about 43 deg to either side.
+    corners = cam.rays_base(np.array([[-0.5, 191.5], [255.5, 191.5]]))
+    sides = np.degrees(np.arctan2(corners[:, 1], corners[:, 0]))
+    assert np.all((np.abs(sides) > 40) & (np.abs(sides) < 46))
+    bearing = np.radians(-62.5)
+    floor = np.array([[r * np.cos(bearing), r * np.sin(bearing), 0.0] for r in (0.3, 0.6, 1.0)])
+    uv, inside = cam.project_base(floor)
+    assert not inside.any() and np.isnan(uv).all()
+    edges = occupancy.sector_edges(cfg)
+    centres = np.degrees(0.5 * (edges[:-1] + edges[1:]))
+    observed = occupancy.observed_sectors(cam, cfg)
+    assert not observed[np.abs(centres) > 50].any() and observed[np.abs(centres) < 30].all()

@@ -132,6 +132,17 @@ def test_standing_still_gives_no_parallax_and_stop():
     assert res.command.linear_m_s == 0.0 and 'baseline' in res.reason
 
 
+def test_a_reference_older_than_the_pair_interval_is_not_paired():
+    pipe = Pipeline(CFG)
+    sc = scene()
+    late = CFG.max_pair_interval_s + 1.0
+    results = [pipe.process(frame(pipe, sc, x, t)[0])
+               for x, t in [(0.0, 0.0), (0.04, late), (0.08, late + 0.5)]]
+    assert results[1].status == pipeline.FIRST_FRAME and not results[1].processed
+    assert 'pairing afresh' in results[1].reason
+    assert results[2].processed and results[2].prev_stamp_ns == int(late * 1e9)
+
+
 def test_time_going_backwards_restarts_the_pairing():
     pipe = Pipeline(CFG)
     sc = scene()
@@ -231,6 +242,20 @@ def test_blocked_view_stops_then_turns_in_place_then_drives_on():
     assert all(r.command.linear_m_s == CFG.startup_speed_m_s for r in turns[2:])
 
 
+def test_a_repeated_frame_is_ignored_and_the_turn_goes_on():
+    pipe = Pipeline(WIDE)
+    blocked = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    again = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 1.0)])[0]
+    assert again.status == pipeline.DUPLICATE and again.command == blocked.command
+    assert drive(pipe, wall_scene(), [(0.04, 0.0, -0.4, 2.0)])[0].status == pipeline.TURNING
+
+
+def test_the_turn_in_place_keeps_to_the_yaw_rate_limit():
+    blocked = drive(Pipeline(WIDE.replace(max_angular_rad_s=0.2)), wall_scene(),
+                    [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert blocked.status == pipeline.BLOCKED and abs(blocked.command.angular_rad_s) == 0.2
+
+
 def test_replayed_straight_drive_is_classified_after_a_stop():
     # The recorded robot did not turn: pairs are still processed and a free view
     # ends the turn.
@@ -276,7 +301,8 @@ def test_obstacle_close_ahead_turns_in_place_towards_the_heading():
     assert np.sign(res.command.angular_rad_s) == np.sign(res.steering.angle_rad) != 0
     paper = drive(Pipeline(CFG.replace(blocked_turn_rad_s=0.0)), sc,
                   [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
-    assert paper.command.stop
+    assert paper.command.stop and paper.status == pipeline.BLOCKED
+    assert paper.reason.endswith('ahead: stopped')
 
 
 def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
@@ -287,6 +313,15 @@ def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
     # Keyframes every 40 mm; the paper pairs consecutive ones, max_baseline_m = 0.1 two back.
     assert [round(r.baseline_m, 3) for r in paper] == [0.04] * len(paper)
     assert [round(r.baseline_m, 3) for r in wide] == [0.04, 0.08, 0.08, 0.08, 0.08]
+
+
+def test_pairs_skip_keyframes_that_looked_too_far_away():
+    # Driving a right curve: the first keyframe is within max_baseline_m but looked
+    # more than half the field of view (33 deg) to the left of the third frame.
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, -0.3, 0.5), (0.08, -0.015, -0.75, 1.0)]
+    third = drive(Pipeline(CFG), scene(), poses)[2]
+    assert third.processed and third.prev_stamp_ns == int(0.5e9)
+    assert third.baseline_m == pytest.approx(np.hypot(0.04, 0.015))
 
 
 def plain_wall(centre_x):
