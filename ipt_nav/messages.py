@@ -103,8 +103,8 @@ def image_to_array(msg) -> np.ndarray:
         YUV 4:2:2 converted). It never shares memory with ``msg.data``.
     Raises:
         ImageEncodingError: the encoding is not in :data:`SUPPORTED_ENCODINGS`.
-        ImageFormatError: empty image, or step/data length inconsistent with
-            the size and encoding.
+        ImageFormatError: empty image, step/data length inconsistent with
+            the size and encoding, or a size the colour conversion cannot take.
     """
     encoding = str(msg.encoding)
     layout = _LAYOUTS.get(encoding)
@@ -144,7 +144,10 @@ def image_to_array(msg) -> np.ndarray:
     if convert in ('rgb', 'rgba'):
         return pixels[:, :, 2::-1].copy()
     channels = pixels[:, :, 0] if layout.channels == 1 else pixels
-    return cv2.cvtColor(np.ascontiguousarray(channels), convert)
+    try:
+        return cv2.cvtColor(np.ascontiguousarray(channels), convert)
+    except cv2.error as exc:            # e.g. YUV 4:2:2 of odd width
+        raise ImageFormatError(f'{size}: cannot be converted: {exc.err}') from None
 
 
 def compressed_image_to_array(msg) -> np.ndarray:
@@ -249,8 +252,8 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
 
     Raises:
         ValueError: zero image size, zero or non-finite focal length (an
-            uncalibrated camera), an unsupported distortion model, or a
-            distortion vector of the wrong length.
+            uncalibrated camera), non-finite distortion coefficients, an
+            unsupported distortion model, or a distortion vector of the wrong length.
     """
     K = np.asarray(msg.k, dtype=np.float64).reshape(3, 3).copy()
     width, height = int(msg.width), int(msg.height)
@@ -262,6 +265,8 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
             'is the camera calibrated?')
     dist = np.asarray(msg.d, dtype=np.float64).ravel()
     model = str(msg.distortion_model)
+    if not np.all(np.isfinite(dist)):
+        raise ValueError(f'CameraInfo D has non-finite coefficients {dist.tolist()}')
     if len(dist) == 0 or not np.any(dist):
         dist = np.zeros(5)
     elif model not in _DISTORTION_LENGTHS:

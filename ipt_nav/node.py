@@ -120,6 +120,13 @@ def _from_ros(value):
     return list(value) if isinstance(value, (array.array, np.ndarray, tuple)) else value
 
 
+def status_level(status: str, command: Command) -> bytes:
+    """DiagnosticStatus level of a pipeline result: at least WARN when the base stands or
+    turns on the spot (``command.linear_m_s == 0``), as while a held stop or turn lasts."""
+    level = _STATUS_LEVELS.get(status, LEVEL_WARN)
+    return LEVEL_WARN if level == LEVEL_OK and command.linear_m_s == 0.0 else level
+
+
 def watchdog_reason(image_age_s: Optional[float], odom_age_s: Optional[float],
                     timeout_s: float, image_topic: str, odom_topic: str) -> Optional[str]:
     """Return why the inputs are stale, or None when both are fresh.
@@ -169,8 +176,8 @@ def scan_fields(occupancy, range_max_m: float) -> Dict[str, object]:
     """Return the LaserScan fields of a polar histogram, REP-117 style.
 
     One range per sector (nearest contact, +inf observed free, NaN unobserved),
-    from ``angle_min`` = the first sector edge (-pi/2) to ``angle_max`` = the
-    last (+pi/2), so beam i is at ``angle_min + i * angle_increment``.
+    beam i at the centre of sector i: ``angle_min`` is the first sector's centre,
+    ``angle_increment`` the sector width and ``angle_max`` the last centre.
     ``intensities`` hold the contact-point counts per sector.
 
     Args:
@@ -178,11 +185,9 @@ def scan_fields(occupancy, range_max_m: float) -> Dict[str, object]:
         range_max_m: the ROI radius [m].
     """
     ranges = occupancy.laser_ranges()
-    edges = occupancy.sector_edges_rad
-    angle_min, angle_max = float(edges[0]), float(edges[-1])
-    n = len(ranges)
-    return dict(angle_min=angle_min, angle_max=angle_max,
-                angle_increment=(angle_max - angle_min) / (n - 1) if n > 1 else 0.0,
+    edges, centres = occupancy.sector_edges_rad, occupancy.sector_centres_rad
+    return dict(angle_min=float(centres[0]), angle_max=float(centres[-1]),
+                angle_increment=float(edges[-1] - edges[0]) / len(ranges),
                 time_increment=0.0, scan_time=0.0, range_min=SCAN_RANGE_MIN_M,
                 range_max=float(range_max_m), ranges=array.array('f', ranges.tobytes()),
                 intensities=array.array('f', occupancy.counts.astype(np.float32).tobytes()))
@@ -255,6 +260,11 @@ class IptNavNode(Node):
         self._schema = {f.name: f for f in config.fields()}
         self.declare_parameters('', [(f.name, _to_ros(getattr(DEFAULTS, f.name)),
                                       parameter_descriptor(f)) for f in config.fields()])
+        # rclpy keeps the overrides of undeclared names aside and ignores them: a typo
+        # in a parameter file would silently leave the default in place.
+        unknown = sorted(n for n in self._parameter_overrides if not self.has_parameter(n))
+        if unknown:
+            raise ConfigError(f'unknown parameter(s) for {NODE_NAME}: {", ".join(unknown)}')
         self._cfg = config.from_dict(
             {name: _from_ros(self.get_parameter(name).value) for name in self._schema})
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -263,12 +273,14 @@ class IptNavNode(Node):
 
         self._lock = threading.Lock()          # guards the fields below
         self._decision = Decision(STOP, STARTING, 'waiting for the first image', LEVEL_WARN)
+        self._decided = _Arrival()              # when the worker last decided
         self._image_rx = _Arrival()
         self._odom_rx = _Arrival()
         self._last_tick_ns: Optional[int] = None
         self._requests: Dict[str, object] = {}
         self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
-                            images_without_odometry=0, errors=0, time_resets=0)
+                            duplicate_images=0, images_without_odometry=0, errors=0,
+                            time_resets=0)
         self._last_stop = 'none yet'
         self._process_ms: List[float] = []
         self._halted = False
@@ -396,7 +408,8 @@ class IptNavNode(Node):
             return
         with self._odom_lock:
             latest = self._odometry.latest_stamp_ns
-            jumped = latest is not None and stamp_ns < latest
+            # Late samples within odom_tolerance_s are reordering; older ones a clock reset.
+            jumped = self._odometry.time_jumped_back(stamp_ns, self._cfg.odom_tolerance_s)
             if jumped:
                 self._odometry.clear()
             self._odometry.add(stamp_ns, x, y, yaw)
@@ -415,12 +428,17 @@ class IptNavNode(Node):
     # ---- command and watchdog ---------------------------------------------------------
 
     def _current(self, now_ns: int) -> Decision:
-        """The worker's decision unless the inputs are stale (call with the lock held)."""
+        """The worker's decision unless it or the inputs are stale (call with the lock held)."""
         if self._halted:
             return Decision(STOP, 'shutdown', 'node shutting down', LEVEL_OK)
+        timeout_s = self._cfg.watchdog_timeout_s
         reason = watchdog_reason(self._image_rx.age_s(now_ns), self._odom_rx.age_s(now_ns),
-                                 self._cfg.watchdog_timeout_s, self._image_sub.topic_name,
+                                 timeout_s, self._image_sub.topic_name,
                                  self._odom_sub.topic_name)
+        decided_s = self._decided.age_s(now_ns)
+        if reason is None and decided_s is not None and decided_s > timeout_s:
+            reason = (f'the last decision is {decided_s:.2f} s old (watchdog_timeout_s '
+                      f'{timeout_s:g} s): processing stalled or every image was dropped')
         if reason is not None:
             return Decision(STOP, WATCHDOG, reason, LEVEL_ERROR)
         return self._decision
@@ -445,7 +463,8 @@ class IptNavNode(Node):
         now = self._now_ns()
         with self._lock:
             decision = self._current(now)
-            if decision.command.stop or decision.command.linear_m_s == 0.0:
+            if (decision.command.stop or decision.command.linear_m_s == 0.0) and \
+                    decision.status != ACCUMULATING:     # that one holds the last stop
                 self._last_stop = f'{decision.status}: {decision.reason}'
         self._publish_command(decision.command, now)
         return decision
@@ -470,6 +489,8 @@ class IptNavNode(Node):
                 return
             self._halted = True
         self._inbox.close()
+        if self.context.ok():               # stop at once, not after the frame in progress
+            self._publish_command(STOP, self._now_ns())
         self._worker.join(timeout=5.0)
         if self.context.ok():
             self._publish_command(STOP, self._now_ns())
@@ -502,6 +523,7 @@ class IptNavNode(Node):
     def _decide(self, decision: Decision) -> None:
         with self._lock:
             self._decision = decision
+            self._decided.mark(self._now_ns())
         self._publish_current()
 
     def _apply_requests(self) -> None:
@@ -536,6 +558,13 @@ class IptNavNode(Node):
             self._decide(Decision(STOP, BAD_IMAGE, str(exc), LEVEL_ERROR))
             return
         stamp_ns = messages.stamp_to_ns(msg.header.stamp)
+        if stamp_ns == self._last_image_stamp_ns:
+            # Republished frame: no new view (the pipeline would restart its pairing).
+            with self._lock:
+                self._counts['duplicate_images'] += 1
+            self.get_logger().warning(f'{topic}: ignoring an image with the stamp of the last '
+                                      'one', throttle_duration_sec=THROTTLE_S)
+            return
         if self._last_image_stamp_ns is not None and stamp_ns < self._last_image_stamp_ns:
             self._pipe.reset()
             with self._lock:
@@ -565,9 +594,10 @@ class IptNavNode(Node):
         res = self._pipe.process(Frame(image, stamp_ns, pose))
         with self._lock:
             self._counts['pairs'] += int(res.processed)
+            self._counts['bad_images'] += int(res.status == BAD_IMAGE)
             self._process_ms.append(res.process_ms)
         self._decide(Decision(res.command, res.status, res.reason,
-                              _STATUS_LEVELS.get(res.status, LEVEL_WARN)))
+                              status_level(res.status, res.command)))
         if res.occupancy is not None:
             scan = LaserScan(**scan_fields(res.occupancy, cfg.roi_radius_m))
             scan.header.stamp = msg.header.stamp

@@ -68,15 +68,15 @@ class OdometryBuffer:
                 del self._stamps[:drop]
                 del self._poses[:drop]
 
-    def time_jumped_back(self, stamp_ns: int) -> bool:
-        """Return True when ``stamp_ns`` is older than the newest sample by more than history.
+    def time_jumped_back(self, stamp_ns: int, limit_s: float) -> bool:
+        """Return True when ``stamp_ns`` is older than the newest sample by more than ``limit_s``.
 
         Such a stamp means the clock was reset (a bag restarted, a simulator
-        reset); the caller should :meth:`clear` the buffer and reset its
-        frame-pair state.
+        reset), not that a sample came late; the caller should :meth:`clear`
+        the buffer and reset its frame-pair state.
         """
         latest = self.latest_stamp_ns
-        return latest is not None and latest - int(stamp_ns) > self.history_s * NS_PER_S
+        return latest is not None and latest - int(stamp_ns) > limit_s * NS_PER_S
 
     def pose_at(self, stamp_ns: int, tolerance_s: float) -> Optional[Pose2D]:
         """Return the pose at ``stamp_ns``, or None when no odometry is close enough.

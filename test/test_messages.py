@@ -254,6 +254,8 @@ def test_camera_info_errors():
         camera_info_to_intrinsics(camera_info(distortion_model='equidistant', d=[0.1] * 4))
     with pytest.raises(ValueError, match='plumb_bob needs 4 or 5 .* got 3'):
         camera_info_to_intrinsics(camera_info(d=[0.1, 0.2, 0.3]))
+    with pytest.raises(ValueError, match='D has non-finite coefficients'):
+        camera_info_to_intrinsics(camera_info(d=[float('nan'), 0.0, 0.0, 0.0, 0.0]))
 
 
 def test_rclpy_camera_info():
@@ -297,3 +299,10 @@ def test_stamp_conversion_round_trip():
         sec, nanosec = ns_to_stamp_fields(ns)
         assert 0 <= nanosec < 1_000_000_000
         assert stamp_to_ns(SimpleNamespace(sec=sec, nanosec=nanosec)) == ns
+
+
+def test_yuv422_of_odd_width_is_a_format_error():
+    odd = SimpleNamespace(height=2, width=3, encoding='yuv422', is_bigendian=0, step=6,
+                          data=bytes(12))
+    with pytest.raises(ImageFormatError, match='3x2 yuv422 image: cannot be converted'):
+        image_to_array(odd)

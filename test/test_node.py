@@ -25,8 +25,9 @@ from nav_msgs.msg import Odometry
 from ipt_nav import config, draw
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
-from ipt_nav.node import (DEFAULTS, IptNavNode, LatestOnly, main, scan_fields,
-                          watchdog_reason)
+from ipt_nav.node import (DEFAULTS, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Decision, IptNavNode,
+                          LatestOnly, main, scan_fields, status_level, watchdog_reason)
+from ipt_nav.steering import STOP, Command
 from ros_helpers import NS, Probe, diagnostic_values, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -210,6 +211,11 @@ def test_a_params_file_error_names_the_key(context, tmp_path):
     bad.write_text('/**:\n  ros__parameters:\n    refine_low_mm: 90.0\n')
     with pytest.raises(ConfigError, match='refine_low_mm must not exceed refine_high_mm'):
         IptNavNode(context=context, cli_args=['--ros-args', '--params-file', str(bad)])
+    bad.write_text('ipt_nav_node:\n  ros__parameters:\n    camera_height: 0.6\n')
+    with pytest.raises(ConfigError, match='unknown parameter.*camera_height'):
+        IptNavNode(context=context, cli_args=['--ros-args', '--params-file', str(bad)])
+    sim_time = IptNavNode(context=context, cli_args=['--ros-args', '-p', 'use_sim_time:=true'])
+    sim_time.destroy_node()                 # rclpy's own parameters are no typo
 
 
 def test_main_returns_2_on_bad_parameters(tmp_path):
@@ -249,13 +255,125 @@ def test_watchdog_reason_names_the_stale_input():
 def test_scan_fields_follow_rep117():
     edges = np.linspace(-math.pi / 2, math.pi / 2, 5)
     occ = SimpleNamespace(  # the Occupancy fields scan_fields reads
-        sector_edges_rad=edges, counts=np.array([0, 3, 0, 0]),
+        sector_edges_rad=edges, sector_centres_rad=0.5 * (edges[:-1] + edges[1:]),
+        counts=np.array([0, 3, 0, 0]),
         laser_ranges=lambda: np.array([np.nan, 0.8, np.inf, np.nan], np.float32))
     f = scan_fields(occ, 1.5)
-    assert f['angle_min'] == -math.pi / 2 and f['angle_max'] == math.pi / 2
-    assert f['angle_increment'] == pytest.approx(math.pi / 3)
+    # Beam i at the centre of sector i.
+    assert f['angle_min'] == pytest.approx(-3 * math.pi / 8)
+    assert f['angle_max'] == pytest.approx(3 * math.pi / 8)
+    assert f['angle_increment'] == pytest.approx(math.pi / 4)
     ranges = np.array(f['ranges'])
     assert np.isnan(ranges[0]) and ranges[1] == pytest.approx(0.8) and np.isposinf(ranges[2])
     assert np.isnan(ranges[3])
     assert list(f['intensities']) == [0.0, 3.0, 0.0, 0.0]
     assert f['range_max'] == 1.5 and 0.0 < f['range_min'] < 0.8
+
+
+def test_a_stop_or_a_turn_on_the_spot_is_never_ok():
+    drive, turn = Command(0.04, 0.1, False), Command(0.0, 0.3, False)
+    assert status_level('ok', drive) == LEVEL_OK
+    assert status_level('ok', turn) == status_level('accumulating', STOP) == LEVEL_WARN
+    assert status_level('first_frame', drive) == LEVEL_OK
+    assert status_level('blocked', STOP) == LEVEL_WARN
+    assert status_level('bad_image', STOP) == LEVEL_ERROR
+
+
+def test_held_stops_keep_the_reason_of_the_stop(node):
+    node._on_odometry(_odometry(NS, 0.0))
+    node._on_image(_image(NS))
+    node._decide(Decision(STOP, 'blocked', 'no free gap', LEVEL_WARN))
+    node._decide(Decision(STOP, 'accumulating', 'baseline 0.0 mm so far', LEVEL_WARN))
+    assert node._last_stop == 'blocked: no free gap'
+
+
+def test_repeated_image_stamps_are_ignored_and_late_odometry_is_reordered(node):
+    for k in (0, 2, 1):                       # the sample at 1 ms comes late
+        node._on_odometry(_odometry(NS + k * 1_000_000, 0.0))
+    assert len(node._odometry) == 3 and node._counts['time_resets'] == 0
+    node._handle_image(_image(NS + 1_000_000))
+    first = node._decision
+    node._handle_image(_image(NS + 1_000_000))
+    assert node._counts['duplicate_images'] == 1 and node._decision is first
+    assert first.status == 'first_frame'
+    # Odometry more than odom_tolerance_s older than the newest: the clock went back.
+    node._on_odometry(_odometry(NS - int(0.5 * NS), 0.0))
+    assert len(node._odometry) == 1 and node._counts['time_resets'] == 1
+
+
+def test_images_the_pipeline_rejects_count_as_bad(node):
+    node._on_odometry(_odometry(NS, 0.0))
+    tiny = _image(NS)
+    tiny.height, tiny.width, tiny.step, tiny.data = 4, 4, 4, bytes(16)
+    node._handle_image(tiny)
+    assert node._counts['bad_images'] == 1 and node._decision.status == 'bad_image'
+
+
+def _stalling(node, stall_s):
+    """Let the node's first process() call through, then stall the later ones."""
+    real_process, calls, stalled = node._pipe.process, [], threading.Event()
+
+    def process(frame):
+        calls.append(frame)
+        if len(calls) > 1:
+            stalled.set()
+            time.sleep(stall_s)
+        return real_process(frame)
+    node._pipe.process = process
+    return stalled
+
+
+def _feed(probe, seconds, until=lambda: False):
+    """Publish odometry and an image at 20 Hz for ``seconds`` (or until ``until()``)."""
+    images, odom = (probe.publishers_by_topic[t] for t in ('/camera/image_raw', '/odom'))
+    assert probe.spin_until(lambda: images.get_subscription_count() > 0, 5.0)
+    for k in range(int(20 * seconds)):
+        stamp = NS + k * NS // 20
+        odom.publish(_odometry(stamp, 0.001 * k))
+        images.publish(_image(stamp, k))
+        probe.spin_for(0.05)
+        if until():
+            return
+
+
+def test_a_stalled_worker_stops_the_robot(context):
+    node = IptNavNode(context=context, cli_args=PARAMS_FILE + ['-p', 'watchdog_timeout_s:=0.5'])
+    stalled = _stalling(node, 2.5)
+    probe = Probe(context=context, debug=False)
+    probe._executor.add_node(node)
+    try:
+        _feed(probe, 1.5)
+        assert stalled.is_set()
+        creep = [t for t, m in probe.received['cmd_vel'] if m.linear.x > 0.0]
+        assert creep, 'the first frame gave the start-up creep'
+        # Inputs stay fresh, but the decision ages: zero after watchdog_timeout_s.
+        later = [m for t, m in probe.received['cmd_vel'] if t > creep[-1] + 0.01]
+        assert later and all(m.linear.x == 0.0 for m in later)
+        decision = node._current(node._now_ns())
+        assert decision.status == 'watchdog' and 'processing stalled' in decision.reason
+    finally:
+        probe._executor.remove_node(node)
+        probe.destroy_node()
+        node.destroy_node()
+
+
+def test_halt_sends_the_zero_before_waiting_for_the_worker(context):
+    node = IptNavNode(context=context, cli_args=PARAMS_FILE)
+    stalled = _stalling(node, 2.0)
+    probe = Probe(context=context, debug=False)
+    probe._executor.add_node(node)
+    try:
+        _feed(probe, 1.0, until=stalled.is_set)
+        assert stalled.is_set() and probe.last('cmd_vel').linear.x > 0.0
+        # As in main(): the spin loop has ended, no timer re-publishes the command.
+        probe._executor.remove_node(node)
+        asked = time.monotonic()
+        halting = threading.Thread(target=node.halt)
+        halting.start()
+        assert probe.spin_until(lambda: any(
+            t > asked and m.linear.x == 0.0 for t, m in probe.received['cmd_vel']), 1.0)
+        assert time.monotonic() - asked < 1.0 and halting.is_alive()   # worker still busy
+        halting.join(5.0)
+    finally:
+        probe.destroy_node()
+        node.destroy_node()

@@ -212,8 +212,9 @@ def test_obstacle_ahead_left_turns_right_with_scan_and_debug_image(node, probe, 
     for scan in scans:
         assert scan.header.frame_id == 'base_link'
         assert _stamp_ns(scan.header) in stamps
-        assert scan.angle_min == pytest.approx(-math.pi / 2, abs=1e-6)
-        assert scan.angle_max == pytest.approx(math.pi / 2, abs=1e-6)
+        # One beam per sector, at its centre.
+        assert scan.angle_increment == pytest.approx(math.pi / n_sectors, abs=1e-6)
+        assert scan.angle_min == pytest.approx(-math.pi / 2 + scan.angle_increment / 2, abs=1e-6)
         assert scan.angle_min + (len(scan.ranges) - 1) * scan.angle_increment == \
             pytest.approx(scan.angle_max, abs=1e-5)
         assert len(scan.ranges) == n_sectors == len(scan.intensities)

@@ -59,11 +59,11 @@ def test_history_drops_old_samples_and_detects_time_jumps():
     odo = buffer([(k * S, float(k), 0.0, 0.0) for k in range(10)], history_s=2.0)
     assert odo.oldest_stamp_ns == 7 * S and len(odo) == 3
     assert odo.pose_at(5 * S, 0.2) is None
-    assert not odo.time_jumped_back(8 * S)
-    assert odo.time_jumped_back(6 * S)
+    assert not odo.time_jumped_back(8 * S, 1.0) and not odo.time_jumped_back(9 * S, 0.0)
+    assert odo.time_jumped_back(8 * S - 1, 1.0) and odo.time_jumped_back(9 * S - 1, 0.0)
     odo.clear()
     assert len(odo) == 0 and odo.latest_stamp_ns is None and odo.pose_at(0, 10.0) is None
-    assert not odo.time_jumped_back(0)
+    assert not odo.time_jumped_back(0, 0.0)
 
 
 def test_unlimited_history_keeps_everything():
