@@ -264,5 +264,5 @@ def run(args) -> int:
         return 2
     h, w = frames[0][0].image.shape[:2]
     result.update(source=source, size=f'{w}x{h}')
-    print(json.dumps(result, indent=1) if args.json else format_report(result))
+    print(json.dumps(result, indent=1, allow_nan=False) if args.json else format_report(result))
     return 0

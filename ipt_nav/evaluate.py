@@ -50,7 +50,8 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
 - ``pairs``: one entry per scored pair: ``bag``, ``stamp_ns``, ``prev_stamp_ns``,
   ``baseline_m``, ``n_matches``, ``summary``, ``table``.
 - ``roc``: pooled ROC curves ``{'all'|'zone0'|'zone1'|'zone2': Roc.to_dict()}``
-  (``beta_mm``, ``fpr``, ``tpr``, ``auc``, ``n_pos``, ``n_neg``).
+  (``beta_mm``, ``fpr``, ``tpr``, ``auc``, ``n_pos``, ``n_neg``; empty lists and
+  ``auc`` None where a zone has no obstacle or no floor feature).
 - ``histograms``: per zone 1 and 2, ``bin_edges_mm`` and counts ``tp`` / ``fp`` of
   the ``zoned`` labelling over D (last bin includes everything above), Fig. 9.
 - ``contacts``: None without ``/ground_truth/depth``; else for ``all`` contact
@@ -448,7 +449,7 @@ def write_outputs(result: Dict, rocs: Dict, pairs: Sequence[ScoredPair], cfg: Co
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'eval.json', 'w', encoding='utf-8') as f:
-        json.dump(result, f, indent=1)
+        json.dump(result, f, indent=1, allow_nan=False)
         f.write('\n')
     (out / 'table.txt').write_text(bag_tables(result) + '\n', encoding='utf-8')
     pair_table = {f"{Path(r['bag']).name}@{r['stamp_ns']}": r['table'] for r in result['pairs']}
@@ -480,7 +481,8 @@ def plot_roc(rocs: Dict[str, metrics.Roc], overall: Dict, path) -> None:
     ax.plot([0, 1], [0, 1], 'k:', lw=0.5)
     ax.set(xlabel='fall-out', ylabel='recall', xlim=(0, 1), ylim=(0, 1.01),
            title='ROC over beta (pooled)')
-    ax.legend(fontsize=7, loc='lower right')
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc='lower right')
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -48,7 +48,8 @@ class Roc:
     Attributes:
         beta_mm: (K,) float64; point k gives the rates of the rule D > beta_mm[k].
             It starts at +inf (the origin: nothing exceeds +inf) and ends at
-            -inf (every feature positive, the point (1, 1)).
+            -inf (every feature positive, the point (1, 1)). K = 0 (no curve)
+            without positives or negatives.
         fpr: (K,) fall-out FP / (FP + TN), non-decreasing.
         tpr: (K,) recall TP / (TP + FN), non-decreasing.
         auc: trapezoid area under (fpr, tpr); NaN without positives or negatives.
@@ -91,6 +92,8 @@ def roc(score: np.ndarray, truth: np.ndarray) -> Roc:
 
     Equal scores form one step (one diagonal segment), so ties are counted
     one half in the AUC. NaN scores are ignored (use :func:`roc_scores`).
+    Without obstacle or without floor features the curve is undefined: no
+    point (empty arrays) and a NaN AUC.
 
     Args:
         score: (N,) float scores [mm], +inf for features that are always obstacle.
@@ -102,8 +105,8 @@ def roc(score: np.ndarray, truth: np.ndarray) -> Roc:
     score, truth = score[keep], truth[keep]
     n_pos, n_neg = int(truth.sum()), int((~truth).sum())
     if not n_pos or not n_neg:
-        nan = np.full(2, np.nan)
-        return Roc(np.array([np.inf, -np.inf]), nan, nan, float('nan'), n_pos, n_neg)
+        empty = np.zeros(0)
+        return Roc(empty, empty, empty, float('nan'), n_pos, n_neg)
     order = np.argsort(-score, kind='stable')
     s, t = score[order], truth[order]
     last = np.r_[s[1:] != s[:-1], True]

@@ -445,7 +445,7 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
     if stats.frames_yielded == 0:
         summary['error'] = _no_frame_reason(stats, topics, cfg)
     with open(out / 'summary.json', 'w', encoding='utf-8') as stream:
-        json.dump(summary, stream, indent=2)
+        json.dump(summary, stream, indent=2, allow_nan=False)
         stream.write('\n')
     if 'error' in summary:
         raise ReplayError(summary['error'])

@@ -54,6 +54,13 @@ def bags(tmp_path_factory):
     return paths
 
 
+def strict_json(path):
+    """Parse a JSON file, failing on NaN and Infinity (not JSON)."""
+    def reject(token):
+        raise ValueError(f'{path} holds {token}')
+    return json.loads(Path(path).read_text(), parse_constant=reject)
+
+
 def run(argv):
     parser = argparse.ArgumentParser()
     evaluate.add_parser(parser.add_subparsers())
@@ -146,6 +153,18 @@ def test_eval_skips_unlabelled_pairs_and_reports_missing_topic(bags, tmp_path, c
     assert run(['eval', str(tmp_path / 'c'), '--labels-topic', '/nope', '--out',
                 str(tmp_path / 'x')]) == 2
     assert '/nope' in capsys.readouterr().err
+
+
+def test_eval_json_stays_valid_without_obstacles(tmp_path):
+    # A floor-only bag: no zone has an obstacle, so no ROC curve is defined.
+    write_bag(tmp_path / 'floor', synth.Scene(), n_frames=3)
+    evaluate.evaluate([str(tmp_path / 'floor')], Config(), str(tmp_path / 'out'))
+    result = strict_json(tmp_path / 'out' / 'eval.json')
+    for part in ('all', 'zone0', 'zone1', 'zone2'):
+        roc = result['roc'][part]
+        assert roc['n_pos'] == 0 and roc['n_neg'] > 0, part
+        assert roc['fpr'] == roc['tpr'] == roc['beta_mm'] == [] and roc['auc'] is None
+    assert (tmp_path / 'out' / 'roc.png').read_bytes()[:4] == b'\x89PNG'
 
 
 def test_eval_modes_side_by_side(bags, tmp_path, capsys):

@@ -1,5 +1,6 @@
 """Metrics against hand-computed cases."""
 
+import json
 import math
 
 import numpy as np
@@ -64,6 +65,13 @@ def test_roc_degenerate_and_nan():
     assert r.n_pos == 1 and r.auc == 1.0
     d = r.to_dict()
     assert d['beta_mm'][0] == 'inf' and d['beta_mm'][-1] == '-inf'
+
+
+def test_undefined_roc_has_no_point_and_writes_strict_json():
+    r = metrics.roc([1.0, 2.0, np.inf], [False, False, False])
+    assert len(r.beta_mm) == len(r.fpr) == len(r.tpr) == 0 and r.n_neg == 3
+    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
+    assert d == dict(beta_mm=[], fpr=[], tpr=[], auc=None, n_pos=0, n_neg=3)
 
 
 def test_roc_scores_inf_for_zone3_and_undefined():
