@@ -2,8 +2,9 @@
 
 The bags carry, besides the camera, odometry (and optional CameraInfo) read
 by :func:`ipt_nav.replay.bag_frames`, a ground-truth topic
-``/ground_truth/labels`` (sensor_msgs/Image mono8 with the stamp and size of
-the camera image: 0 unknown, 1 floor, 2 obstacle). Every processed pair of
+``/ground_truth/labels`` (sensor_msgs/Image mono8 or 8UC1 with the stamp and
+size of the camera image: 0 unknown, 1 floor, 2 obstacle; another encoding,
+value or size is an error, :func:`labels_to_array`). Every processed pair of
 the :class:`~ipt_nav.pipeline.Pipeline` is scored: each matched feature takes
 the label at its (rounded) pixel in the newer frame of the pair; features on
 unknown pixels (and, with ``--margin-px``, near a floor/obstacle boundary), and
@@ -105,6 +106,7 @@ from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
+LABEL_ENCODINGS = ('mono8', '8UC1')
 VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
 HIST_TOP_MM = 300.0
@@ -226,19 +228,39 @@ def depth_to_array(msg) -> np.ndarray:
     return np.ndarray((h, w), dtype, data, strides=(step, 4)).astype(np.float32)
 
 
-def read_images(reader: BagReader, topic: str, decode=image_to_array) -> Dict[int, np.ndarray]:
+def labels_to_array(msg) -> np.ndarray:
+    """Decode a mono8/8UC1 label image into (H, W) uint8 (0 unknown, 1 floor, 2 obstacle).
+
+    Raises:
+        BagError: another encoding, or another value.
+        ValueError: data too short for the size (:func:`image_to_array`).
+    """
+    if str(msg.encoding) not in LABEL_ENCODINGS:
+        raise BagError(f'label image encoding {msg.encoding!r} is not '
+                       f"{' or '.join(LABEL_ENCODINGS)}")
+    labels = image_to_array(msg)
+    bad = labels > TRUTH_OBSTACLE
+    if bad.any():
+        found = ', '.join(str(v) for v in np.unique(labels[bad]))
+        raise BagError(f'{np.count_nonzero(bad)} label pixels hold {found}, expected only '
+                       '0 (unknown), 1 (floor) or 2 (obstacle)')
+    return labels
+
+
+def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
     """Return ``{stamp_ns: (H, W) array}`` of every image of ``topic``, decoded by ``decode``.
 
     Raises:
-        BagError: the topic is missing, is not sensor_msgs/Image, or has colour.
+        BagError: the topic is missing or is not sensor_msgs/Image, or an image
+            cannot be decoded (message naming the topic and stamp).
     """
     reader.require_topic(topic, IMAGE_TYPE)
     out = {}
     for item in reader.messages([topic]):
-        image = decode(item.msg)
-        if image.ndim != 2:
-            raise BagError(f'{topic} must be single-channel, got an image of shape {image.shape}')
-        out[item.stamp_ns] = image
+        try:
+            out[item.stamp_ns] = decode(item.msg)
+        except (BagError, ValueError) as exc:
+            raise BagError(f'{topic} at stamp {item.stamp_ns} ns: {exc}') from None
     return out
 
 
@@ -256,7 +278,9 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
         ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
         per-bag counts of ``eval.json['frames']`` and ``{stage: [ms, ...]}``.
     Raises:
-        BagError: unreadable bag, missing or mistyped topic.
+        BagError: unreadable bag, missing or mistyped topic, a label or depth
+            image that cannot be decoded, a label image of another size than
+            its camera image.
     """
     stats = FrameStats()
     statuses = collections.Counter()
@@ -265,7 +289,7 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     processed = without_labels = unknown = 0
     pipe = Pipeline(cfg.replace(blocked_turn_rad_s=0.0))
     with BagReader(bag) as reader:
-        labels = read_images(reader, labels_topic)
+        labels = read_images(reader, labels_topic, labels_to_array)
         depths = read_images(reader, depth_topic, depth_to_array) \
             if depth_topic in reader.topics else {}
         for frame, intrinsics in bag_frames(reader, topics, cfg, stats, max_frames):
@@ -278,9 +302,13 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
                 continue
             processed += 1
             truth_image = labels.get(res.stamp_ns)
-            if truth_image is None or truth_image.shape != frame.image.shape[:2]:
+            if truth_image is None:
                 without_labels += 1
                 continue
+            if truth_image.shape != frame.image.shape[:2]:
+                (h, w), (img_h, img_w) = truth_image.shape, frame.image.shape[:2]
+                raise BagError(f'{labels_topic} at stamp {res.stamp_ns} ns: {w}x{h} label '
+                               f'image, expected the camera image size {img_w}x{img_h}')
             feats = res.features
             truth = feature_truth(truth_image, feats.uv, margin_px)
             known = truth != TRUTH_UNKNOWN

@@ -26,7 +26,12 @@ SCENES = {
 }
 
 
-def write_bag(path, scene, n_frames=5, label_frames=None, depth=False):
+def write_mono8_labels(writer, stamp, labels):
+    writer.write_image(evaluate.LABELS_TOPIC, stamp, labels, 'mono8')
+
+
+def write_bag(path, scene, n_frames=5, label_frames=None, depth=False,
+              write_labels=write_mono8_labels):
     camera = synth.paper_camera()
     label_frames = range(n_frames) if label_frames is None else label_frames
     with BagWriter(path) as writer:
@@ -38,7 +43,7 @@ def write_bag(path, scene, n_frames=5, label_frames=None, depth=False):
             writer.write_odometry('/odom', stamp, pose)
             writer.write_image('/camera/image_raw', stamp, r.gray, 'mono8')
             if i in label_frames:
-                writer.write_image(evaluate.LABELS_TOPIC, stamp, r.labels, 'mono8')
+                write_labels(writer, stamp, r.labels)
             if depth:
                 writer.write_image(evaluate.DEPTH_TOPIC, stamp, r.depth, '32FC1')
 
@@ -153,6 +158,54 @@ def test_eval_skips_unlabelled_pairs_and_reports_missing_topic(bags, tmp_path, c
     assert run(['eval', str(tmp_path / 'c'), '--labels-topic', '/nope', '--out',
                 str(tmp_path / 'x')]) == 2
     assert '/nope' in capsys.readouterr().err
+
+
+def raw_labels(encoding, n_bytes=None):
+    """A ``write_labels`` of the label bytes as ``encoding`` (the first ``n_bytes`` only)."""
+    def write(writer, stamp, labels):
+        h, w = labels.shape
+        msg = writer.typestore.types['sensor_msgs/msg/Image'](
+            header=writer.header(stamp, 'cam'), height=h, width=w, encoding=encoding,
+            is_bigendian=0, step=w, data=labels.ravel()[:n_bytes])
+        writer.write_message(evaluate.LABELS_TOPIC, stamp, msg)
+    return write
+
+
+BAD_LABELS = {
+    'float': (lambda writer, stamp, labels: writer.write_image(
+        evaluate.LABELS_TOPIC, stamp, labels.astype(np.float32), '32FC1'),
+        "label image encoding '32FC1' is not mono8 or 8UC1"),
+    'mono16': (lambda writer, stamp, labels: writer.write_image(
+        evaluate.LABELS_TOPIC, stamp, labels.astype(np.uint16), 'mono16'),
+        "label image encoding 'mono16' is not mono8 or 8UC1"),
+    'truncated': (raw_labels('mono8', 1000), 'data has 1000 bytes, expected step * height'),
+    'values': (lambda writer, stamp, labels: write_mono8_labels(
+        writer, stamp, np.where(labels == 2, 255, labels).astype(np.uint8)),
+        'label pixels hold 255, expected only 0 (unknown), 1 (floor) or 2 (obstacle)'),
+    'size': (lambda writer, stamp, labels: write_mono8_labels(writer, stamp, labels[::2, ::2]),
+             '128x96 label image, expected the camera image size 256x192'),
+}
+
+
+@pytest.mark.parametrize('kind', sorted(BAD_LABELS))
+def test_bad_label_images_are_one_line_errors(kind, tmp_path, capsys):
+    write_labels, message = BAD_LABELS[kind]
+    bag = str(tmp_path / 'bag')
+    write_bag(bag, SCENES['a'], n_frames=3, write_labels=write_labels)
+    for tool, out in (('eval', 'out'), ('train', 'out.yaml')):
+        assert run([tool, bag, '--out', str(tmp_path / out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(
+            f'ipt_nav {tool}: error: {evaluate.LABELS_TOPIC} at stamp '), err
+        assert message in err[0]
+
+
+def test_8uc1_labels_score_like_mono8(bags, tmp_path):
+    write_bag(tmp_path / 'bag', SCENES['a'], write_labels=raw_labels('8UC1'))
+    frames = evaluate.score_bag(str(tmp_path / 'bag'), Config())[1]
+    assert frames['features_scored'] > 0
+    assert frames['features_scored'] == evaluate.score_bag(bags['a'], Config())[1][
+        'features_scored']
 
 
 def test_eval_json_stays_valid_without_obstacles(tmp_path):
