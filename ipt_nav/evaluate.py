@@ -101,7 +101,7 @@ from ipt_nav.geometry import range_bearing, wrap_angle
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
-from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
+from ipt_nav.replay import FrameStats, Topics, add_params_argument, bag_frames, load_config
 
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
@@ -690,8 +690,7 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
 def _common_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='bag directories with /ground_truth/labels')
-    parser.add_argument('--params', metavar='YAML',
-                        help='ROS 2 parameter file over the package defaults')
+    add_params_argument(parser)
     parser.add_argument('--single-beta', type=float, metavar='MM',
                         help='beta of the single-beta columns (default: beta_zone0_mm)')
     parser.add_argument('--image-topic', default=Topics.image)
@@ -740,9 +739,8 @@ def add_parser(subparsers) -> None:
 
 
 def _setup(args) -> Tuple[Config, Topics, List[str]]:
-    cfg, defaults = load_config(args.params)
-    topics = Topics(args.image_topic, args.camera_info_topic, args.odom_topic)
-    return cfg, topics, [str(p) for p in (defaults, args.params) if p]
+    cfg, files = load_config(args.params)
+    return cfg, Topics(args.image_topic, args.camera_info_topic, args.odom_topic), files
 
 
 def run_eval(args) -> int:
@@ -839,7 +837,8 @@ def run_train(args) -> int:
                         band_method=args.band_method, balanced=args.balanced,
                         row_frac=row_frac, split_fracs=fracs)
         new_cfg = cfg.replace(**trained.overlay)
-        comment = (f'ipt_nav train --delta {args.delta:g} --zones {args.zones} '
+        comment = ('ipt_nav train ' + ''.join(f'--params {p} ' for p in args.params) +
+                   f'--delta {args.delta:g} --zones {args.zones} '
                    f'--band-percentile {args.band_percentile:g} '
                    f'--band-method {args.band_method}'
                    f"{' --balanced' if args.balanced else ''}"

@@ -27,7 +27,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Counter, Dict, Iterator, List, Optional, TextIO, Tuple
+from typing import Counter, Dict, Iterator, List, Optional, Sequence, TextIO, Tuple
 
 import cv2
 import numpy as np
@@ -78,17 +78,30 @@ def default_params_path() -> Optional[Path]:
     return next((p for p in candidates if p.is_file()), None)
 
 
-def load_config(params_path: Optional[str] = None) -> Tuple[Config, Optional[Path]]:
-    """Return the package defaults overlaid with ``params_path``, and the defaults file used.
+def load_config(params_paths: Sequence[str] = ()) -> Tuple[Config, List[str]]:
+    """Return the package defaults overlaid with each of ``params_paths`` in turn, and the files.
 
+    A later file overrides what an earlier one set, as the node's repeated
+    ``--params-file``.
+
+    Returns:
+        ``(cfg, files)``: the configuration and every file read, defaults first.
     Raises:
         ConfigError: a bad file or key (named).
     """
     defaults = default_params_path()
-    cfg = load_params_file(str(defaults)) if defaults is not None else Config()
-    if params_path is not None:
-        cfg = load_params_file(params_path, base=cfg)
-    return cfg, defaults
+    files = ([str(defaults)] if defaults is not None else []) + [str(p) for p in params_paths]
+    cfg = Config()
+    for path in files:
+        cfg = load_params_file(path, base=cfg)
+    return cfg, files
+
+
+def add_params_argument(parser: argparse.ArgumentParser) -> None:
+    """Add the repeatable ``--params YAML`` that :func:`load_config` reads."""
+    parser.add_argument('--params', metavar='YAML', action='append', default=[],
+                        help='ROS 2 parameter file over the defaults of config/ipt_nav.yaml; '
+                        'repeat to stack files, a later one overriding an earlier one')
 
 
 @dataclass(frozen=True)
@@ -487,8 +500,7 @@ def add_parser(subparsers) -> None:
                     'image with the odometry pose interpolated at its stamp. Writes '
                     'features.csv, steering.csv, debug/frame_<stamp_ns>.png and summary.json.')
     parser.add_argument('bag', help='bag directory (or its .mcap/.db3 file)')
-    parser.add_argument('--params', metavar='YAML',
-                        help='ROS 2 parameter file over the defaults of config/ipt_nav.yaml')
+    add_params_argument(parser)
     parser.add_argument('--out', metavar='DIR', default=DEFAULT_OUT,
                         help='output directory (default: %(default)s)')
     parser.add_argument('--image-topic', default=Topics.image,
@@ -511,10 +523,10 @@ def run(args: argparse.Namespace) -> int:
     """Run ``ipt_nav replay``; return the exit code (2 on a bad bag or parameter file)."""
     stderr = None if args.quiet else sys.stderr
     try:
-        cfg, defaults = load_config(args.params)
+        cfg, files = load_config(args.params)
         topics = Topics(args.image_topic, args.camera_info_topic, args.odom_topic)
         summary = replay(args.bag, cfg, args.out, topics, args.max_frames, args.debug_every,
-                         stderr, tuple(str(p) for p in (defaults, args.params) if p))
+                         stderr, tuple(files))
     except (BagError, ConfigError, ReplayError, OSError) as exc:
         print(f'{PROG}: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2

@@ -74,6 +74,15 @@ def test_bench_command_json(detector, capsys):
     assert r['pairs'] == 2 and r['stages']['total']['median'] > 0
 
 
+def test_bench_stacks_params_files(tmp_path, capsys):
+    first, second = tmp_path / 'robot.yaml', tmp_path / 'more.yaml'
+    first.write_text('/**:\n  ros__parameters:\n    detector: orb\n')
+    second.write_text('/**:\n  ros__parameters:\n    max_features: 150\n')
+    assert run(['--params', str(first), '--params', str(second), '--size', '160x120',
+                '--frames', '3', '--features', '', '--json']) == 0
+    assert json.loads(capsys.readouterr().out)['detector'] == 'orb'
+
+
 def test_bench_text_and_errors(capsys):
     assert run(['--size', '128x96', '--frames', '3', '--features', '50,100']) == 0
     text = capsys.readouterr().out

@@ -255,6 +255,24 @@ def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
     assert 0.0 <= load_params_file(str(split)).zone1_top_frac < Config().zone0_top_frac
 
 
+def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
+    robot = tmp_path / 'robot.yaml'
+    robot.write_text('/**:\n  ros__parameters:\n    beta_zone0_mm: 30.0\n')
+    trained = tmp_path / 'trained.yaml'
+    assert run(['train', bags['a'], '--params', str(robot), '--max-frames', '3',
+                '--out', str(trained)]) == 0
+    header = trained.read_text().splitlines()[0]
+    assert header.startswith(f'# ipt_nav train --params {robot} --delta 0.5 ')
+    assert run(['eval', bags['b'], '--params', str(robot), '--params', str(trained),
+                '--max-frames', '3', '--out', str(tmp_path / 'e')]) == 0
+    capsys.readouterr()
+    result = strict_json(tmp_path / 'e' / 'eval.json')
+    assert result['params_files'][-2:] == [str(robot), str(trained)]
+    assert result['classifier']['beta_zone0_mm'] == 30.0
+    beta1 = load_params_file(str(trained)).beta_zone1_mm
+    assert result['classifier']['beta_zone1_mm'] == pytest.approx(beta1) != Config().beta_zone1_mm
+
+
 def test_train_optimum_on_pooled_features():
     # Zone 1: floor below 20 mm, obstacles above 40: cost 0 at 30 mm; zone 2
     # lacks floor features and keeps its beta.

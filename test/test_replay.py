@@ -137,6 +137,19 @@ def test_params_overlay_and_no_camera_info(scene_bag, tmp_path):
     assert summary['debug_images'] == 1
 
 
+def test_params_files_stack_in_order(scene_bag, tmp_path):
+    robot, overlay = tmp_path / 'robot.yaml', tmp_path / 'overlay.yaml'
+    robot.write_text('/**:\n  ros__parameters:\n    min_baseline_m: 0.015\n'
+                     '    camera_height_m: 0.6\n')
+    overlay.write_text('/**:\n  ros__parameters:\n    min_baseline_m: 0.02\n')
+    assert replay(scene_bag, tmp_path / 'out', '--params', str(robot), '--params', str(overlay),
+                  '--max-frames', '2', '--debug-every', '0') == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['config']['min_baseline_m'] == 0.02
+    assert summary['config']['camera_height_m'] == 0.6
+    assert summary['params_files'] == [str(default_params_path()), str(robot), str(overlay)]
+
+
 def test_bad_params_file_names_the_key(scene_bag, tmp_path, capsys):
     params = tmp_path / 'p.yaml'
     params.write_text('ipt_nav_node:\n  ros__parameters:\n    camera_hieght_m: 0.5\n')
