@@ -65,8 +65,9 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   the estimate (ROI) favours under-estimated ranges: mind the bias there.
 - ``timings_ms``: median per pipeline stage over every frame.
 
-Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall),
-``pairs.txt`` (per pair), ``roc.png``, ``roc_pairs.png``, ``histograms.png``.
+Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall; a bag's
+row is the shortest end of its path that tells it from the others, :func:`bag_labels`),
+``pairs.txt`` (per pair, ``bag@stamp_ns``), ``roc.png``, ``roc_pairs.png``, ``histograms.png``.
 
 ``ipt_nav train BAG... [--delta 0.5] --out YAML`` pools the scored features of
 the bags, picks per zone the beta minimising FP + delta * FN (eq. 18,
@@ -464,9 +465,25 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
     return result
 
 
+def bag_labels(bags: Sequence[str]) -> Dict[str, str]:
+    """Return ``{bag: row label}``: the shortest end of each path that no other path shares.
+
+    A path no end tells apart (``a`` next to ``a/``) is its own label.
+    """
+    parts = {str(b): Path(b).parts for b in bags}
+    labels = {}
+    for b, p in parts.items():
+        others = [q for c, q in parts.items() if c != b]
+        k = next((k for k in range(1, len(p) + 1) if all(q[-k:] != p[-k:] for q in others)),
+                 None)
+        labels[b] = b if k is None else str(Path(*p[-k:]))
+    return labels
+
+
 def bag_tables(result: Dict) -> str:
     """Table 1 per bag and overall, as text."""
-    rows = {Path(b).name: v['table'] for b, v in result['per_bag'].items()}
+    labels = bag_labels(result['bags'])
+    rows = {labels[b]: v['table'] for b, v in result['per_bag'].items()}
     rows['all'] = result['overall_table']
     return metrics.format_table(rows)
 
@@ -480,7 +497,8 @@ def write_outputs(result: Dict, rocs: Dict, pairs: Sequence[ScoredPair], cfg: Co
         json.dump(result, f, indent=1, allow_nan=False)
         f.write('\n')
     (out / 'table.txt').write_text(bag_tables(result) + '\n', encoding='utf-8')
-    pair_table = {f"{Path(r['bag']).name}@{r['stamp_ns']}": r['table'] for r in result['pairs']}
+    labels = bag_labels(result['bags'])
+    pair_table = {f"{labels[r['bag']]}@{r['stamp_ns']}": r['table'] for r in result['pairs']}
     (out / 'pairs.txt').write_text(metrics.format_table(pair_table) + '\n', encoding='utf-8')
     plot_roc(rocs, result['overall'], out / 'roc.png')
     plot_pair_rocs(pairs, out / 'roc_pairs.png')
@@ -739,6 +757,10 @@ def add_parser(subparsers) -> None:
 
 
 def _setup(args) -> Tuple[Config, Topics, List[str]]:
+    seen = collections.Counter(Path(b).resolve() for b in args.bags)
+    twice = next((b for b in args.bags if seen[Path(b).resolve()] > 1), None)
+    if twice is not None:
+        raise EvalError(f'bag {twice} is given twice')
     cfg, files = load_config(args.params)
     return cfg, Topics(args.image_topic, args.camera_info_topic, args.odom_topic), files
 
@@ -770,8 +792,9 @@ def run_eval(args) -> int:
 
 def _print_result(result: Dict) -> None:
     print(bag_tables(result))
-    print(f"mean AUC over {len(result['pairs'])} pairs: {result['mean_pair_auc']:.4f}"
-          if result['mean_pair_auc'] is not None else 'no pair AUC defined')
+    n_auc = sum(p['table']['AUC'] is not None for p in result['pairs'])
+    print(f"mean AUC over {n_auc} of {len(result['pairs'])} pairs (those with obstacle and "
+          f"floor features): {result['mean_pair_auc']:.4f}" if n_auc else 'no pair AUC defined')
     print(_zone_lines(result['overall']))
     c = result['contacts']
     for part in ('roi_traced', 'roi_triangulated', 'roi_floor_end'):

@@ -220,6 +220,27 @@ def test_eval_json_stays_valid_without_obstacles(tmp_path):
     assert (tmp_path / 'out' / 'roc.png').read_bytes()[:4] == b'\x89PNG'
 
 
+def test_bag_labels_are_the_shortest_distinguishing_path_ends():
+    assert evaluate.bag_labels(['x/a/bag', 'y/a/bag', 'bags/s1', '/abs/bags/s1', 'c', 'c/']) == {
+        'x/a/bag': 'x/a/bag', 'y/a/bag': 'y/a/bag', 'bags/s1': 'bags/s1',
+        '/abs/bags/s1': 'abs/bags/s1', 'c': 'c', 'c/': 'c/'}
+    assert evaluate.bag_labels(['bags/s1', 'bags/s2']) == {'bags/s1': 's1', 'bags/s2': 's2'}
+
+
+def test_bags_sharing_a_name_keep_their_rows(tmp_path, capsys):
+    write_bag(tmp_path / 'd1' / 'bag', SCENES['a'], n_frames=3)
+    write_bag(tmp_path / 'd2' / 'bag', synth.Scene(), n_frames=3)     # floor only: no AUC
+    bags = [str(tmp_path / 'd1' / 'bag'), str(tmp_path / 'd2' / 'bag')]
+    assert run(['eval', *bags, '--out', str(tmp_path / 'out')]) == 0
+    assert 'mean AUC over 2 of 4 pairs' in capsys.readouterr().out
+    rows = [line.split()[0] for line in (tmp_path / 'out' / 'table.txt').read_text().splitlines()]
+    assert rows == ['scene', 'd1/bag', 'd2/bag', 'all']
+    pairs = (tmp_path / 'out' / 'pairs.txt').read_text().splitlines()[1:]
+    assert [line.split('@')[0] for line in pairs] == ['d1/bag', 'd1/bag', 'd2/bag', 'd2/bag']
+    assert run(['eval', bags[0], bags[0] + '/', '--out', str(tmp_path / 'x')]) == 2
+    assert f'error: bag {bags[0]} is given twice' in capsys.readouterr().err
+
+
 def test_eval_modes_side_by_side(bags, tmp_path, capsys):
     out = tmp_path / 'modes'
     assert run(['eval', bags['b'], '--modes', 'paper,signed', '--max-frames', '3',
