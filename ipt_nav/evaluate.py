@@ -102,7 +102,8 @@ from ipt_nav.geometry import range_bearing, wrap_angle
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
-from ipt_nav.replay import FrameStats, Topics, add_params_argument, bag_frames, load_config
+from ipt_nav.replay import (FrameStats, Topics, add_params_argument, bag_frames, load_config,
+                            natural_int, positive_int)
 
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
@@ -715,8 +716,8 @@ def _common_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--camera-info-topic', default=Topics.camera_info)
     parser.add_argument('--odom-topic', default=Topics.odom)
     parser.add_argument('--labels-topic', default=LABELS_TOPIC)
-    parser.add_argument('--max-frames', type=int, metavar='N', help='images per bag')
-    parser.add_argument('--margin-px', type=int, default=0, metavar='PX',
+    parser.add_argument('--max-frames', type=positive_int, metavar='N', help='images per bag')
+    parser.add_argument('--margin-px', type=natural_int, default=0, metavar='PX',
                         help='features within PX of both floor and obstacle pixels are not '
                         'scored (default 0: the label at the pixel)')
 
@@ -844,8 +845,11 @@ def run_train(args) -> int:
         zones = tuple(int(z) for z in args.zones.split(','))
         if not set(zones) <= {0, 1, 2}:
             raise ValueError(f'--zones {args.zones}: only zones 0, 1 and 2 have a beta')
-        if args.delta < 0:
-            raise ValueError('--delta must not be negative')
+        if not np.isfinite(args.delta) or args.delta < 0:
+            raise ValueError(f'--delta must be a finite number >= 0, got {args.delta:g}')
+        if not 0 <= args.band_percentile <= 100:
+            raise ValueError(f'--band-percentile must be in [0, 100], got '
+                             f'{args.band_percentile:g}')
         cfg, topics, files = _setup(args)
         single = cfg.beta_zone0_mm if args.single_beta is None else args.single_beta
         pairs = []

@@ -478,14 +478,16 @@ def _warnings(summary: dict, cfg: Config) -> List[str]:
     return notes
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
+    """argparse type: an integer > 0."""
     value = int(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f'expected a positive integer, got {text}')
     return value
 
 
-def _natural_int(text: str) -> int:
+def natural_int(text: str) -> int:
+    """argparse type: an integer >= 0."""
     value = int(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f'expected an integer >= 0, got {text}')
@@ -509,9 +511,9 @@ def add_parser(subparsers) -> None:
                         help='optional sensor_msgs/CameraInfo topic (default: %(default)s)')
     parser.add_argument('--odom-topic', default=Topics.odom,
                         help='nav_msgs/Odometry topic (default: %(default)s)')
-    parser.add_argument('--max-frames', type=_positive_int, metavar='N',
+    parser.add_argument('--max-frames', type=positive_int, metavar='N',
                         help='stop after N images')
-    parser.add_argument('--debug-every', type=_natural_int, default=1, metavar='K',
+    parser.add_argument('--debug-every', type=natural_int, default=1, metavar='K',
                         help='write the debug image of every K-th processed pair; 0 for none '
                              '(default: %(default)s)')
     parser.add_argument('--quiet', action='store_true',

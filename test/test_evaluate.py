@@ -294,6 +294,27 @@ def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
     assert result['classifier']['beta_zone1_mm'] == pytest.approx(beta1) != Config().beta_zone1_mm
 
 
+@pytest.mark.parametrize('argv, message', [
+    (['train', '--delta', 'nan'], '--delta must be a finite number >= 0, got nan'),
+    (['train', '--delta', 'inf'], '--delta must be a finite number >= 0, got inf'),
+    (['train', '--delta', '-1'], '--delta must be a finite number >= 0, got -1'),
+    (['train', '--band-percentile', '100.5'], '--band-percentile must be in [0, 100], got 100.5'),
+    (['train', '--band-percentile', '-5'], '--band-percentile must be in [0, 100], got -5'),
+    (['eval', '--max-frames', '0'], 'argument --max-frames: expected a positive integer, got 0'),
+    (['train', '--max-frames', '-2'], 'argument --max-frames: expected a positive integer'),
+    (['eval', '--margin-px', '-1'], 'argument --margin-px: expected an integer >= 0, got -1'),
+])
+def test_bad_numbers_are_one_line_errors(argv, message, bags, tmp_path, capsys):
+    try:
+        code = cli.main(argv + [bags['a'], '--out', str(tmp_path / 'out.yaml')])
+    except SystemExit as exc:       # argparse's own usage error
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith(f'ipt_nav {argv[0]}: error: {message}'), err
+    assert not (tmp_path / 'out.yaml').exists()
+
+
 def test_train_optimum_on_pooled_features():
     # Zone 1: floor below 20 mm, obstacles above 40: cost 0 at 30 mm; zone 2
     # lacks floor features and keeps its beta.
