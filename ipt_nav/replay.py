@@ -400,6 +400,7 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
         out.mkdir(parents=True, exist_ok=True)
         if debug_every > 0:
             debug_dir.mkdir(exist_ok=True)
+        if debug_dir.is_dir():
             _clear_debug_frames(debug_dir)
         with open(out / 'features.csv', 'w', encoding='utf-8', newline='') as feat_file, \
                 open(out / 'steering.csv', 'w', encoding='utf-8', newline='') as steer_file:

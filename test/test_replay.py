@@ -137,6 +137,15 @@ def test_params_overlay_and_no_camera_info(scene_bag, tmp_path):
     assert summary['debug_images'] == 1
 
 
+def test_debug_every_0_clears_the_earlier_debug_frames(scene_bag, tmp_path):
+    out = tmp_path / 'out'
+    assert replay(scene_bag, out, '--max-frames', '3') == 0
+    assert len(list((out / 'debug').glob('frame_*.png'))) == 1
+    assert replay(scene_bag, out, '--max-frames', '3', '--debug-every', '0') == 0
+    assert list((out / 'debug').glob('frame_*.png')) == []
+    assert read_summary(out)['debug_images'] == 0
+
+
 def test_params_files_stack_in_order(scene_bag, tmp_path):
     robot, overlay = tmp_path / 'robot.yaml', tmp_path / 'overlay.yaml'
     robot.write_text('/**:\n  ros__parameters:\n    min_baseline_m: 0.015\n'
