@@ -28,6 +28,7 @@ row profile) and ``dmap_surface_<dst>.png`` (surface like Figs. 5 and 6), plus
 
 import math
 import os
+import sys
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
@@ -256,11 +257,11 @@ def run(args) -> int:
         width, height = parse_size(args.size)
         if min(args.dst) <= 0 or args.baseline <= 0:
             raise ValueError('--dst and --baseline must be positive')
-    except (ConfigError, ValueError) as exc:
-        print(f'ipt_nav dmap: {exc}')
+        os.makedirs(args.out, exist_ok=True)
+    except (ConfigError, OSError, ValueError) as exc:
+        print(f'ipt_nav dmap: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
     camera = camera_model(cfg, width, height)
-    os.makedirs(args.out, exist_ok=True)
     print(f'camera {width}x{height}, f={camera.intrinsics.K[1, 1]:.1f} px, '
           f'horizon row {camera.horizon_row():.2f} (eq. 10)')
     print(f"{'DST [m]':>8} {'zone3|2':>8} {'zone2|1':>8} {'zone1|0':>8} "

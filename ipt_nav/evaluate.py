@@ -772,11 +772,12 @@ def run_eval(args) -> int:
     try:
         cfg, topics, files = _setup(args)
         modes = args.modes.split(',') if args.modes else [cfg.classifier_mode]
-        for mode in modes:
+        # Every mode is checked (ConfigError) before the first evaluation.
+        configs = {mode: cfg.replace(classifier_mode=mode) for mode in modes}
+        for mode, mode_cfg in configs.items():
             out = os.path.join(args.out, mode) if args.modes else args.out
-            results[mode] = evaluate(args.bags, cfg.replace(classifier_mode=mode), out,
-                                     args.single_beta, topics, args.labels_topic,
-                                     args.max_frames, files, args.margin_px)
+            results[mode] = evaluate(args.bags, mode_cfg, out, args.single_beta, topics,
+                                     args.labels_topic, args.max_frames, files, args.margin_px)
     except (BagError, ConfigError, EvalError, OSError) as exc:
         print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2

@@ -95,3 +95,18 @@ def test_dmap_command_writes_csv_png_and_overlay(tmp_path, capsys):
     overlay = load_params_file(str(out / 'dmap_zones.yaml'))
     assert 0.3 < overlay.zone1_top_frac < overlay.zone0_top_frac < 1.0
     assert run_dmap(['--size', 'big', '--out', str(out)]) == 2
+
+
+def test_dmap_errors_are_one_line_on_stderr(tmp_path, capsys):
+    afile = tmp_path / 'afile'
+    afile.write_text('')
+    for argv, message in ((['--out', str(afile)], 'File exists'),
+                          (['--dst', '0', '--out', str(tmp_path / 'x')],
+                           '--dst and --baseline must be positive')):
+        assert run_dmap(argv) == 2
+        captured = capsys.readouterr()
+        assert captured.out == ''
+        lines = captured.err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith('ipt_nav dmap: error: ') and \
+            message in lines[0], lines
+    assert not (tmp_path / 'x').exists()

@@ -252,6 +252,9 @@ def test_eval_modes_side_by_side(bags, tmp_path, capsys):
     assert signed['classifier']['classifier_mode'] == 'signed'
     assert paper['overall']['all']['n'] == signed['overall']['all']['n']
     assert run(['eval', bags['b'], '--modes', 'best', '--out', str(out)]) == 2
+    # A bad mode after a good one fails before anything is evaluated or written.
+    assert run(['eval', bags['b'], '--modes', 'paper,bogus', '--out', str(tmp_path / 'b')]) == 2
+    assert 'bogus' in capsys.readouterr().err and not (tmp_path / 'b').exists()
 
 
 def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
