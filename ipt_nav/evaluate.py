@@ -2,8 +2,9 @@
 
 The bags carry, besides the camera, odometry (and optional CameraInfo) read
 by :func:`ipt_nav.replay.bag_frames`, a ground-truth topic
-``/ground_truth/labels`` (sensor_msgs/Image mono8 with the stamp and size of
-the camera image: 0 unknown, 1 floor, 2 obstacle). Every processed pair of
+``/ground_truth/labels`` (sensor_msgs/Image mono8 or 8UC1 with the stamp and
+size of the camera image: 0 unknown, 1 floor, 2 obstacle; another encoding,
+value or size is an error, :func:`labels_to_array`). Every processed pair of
 the :class:`~ipt_nav.pipeline.Pipeline` is scored: each matched feature takes
 the label at its (rounded) pixel in the newer frame of the pair; features on
 unknown pixels (and, with ``--margin-px``, near a floor/obstacle boundary), and
@@ -50,7 +51,8 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
 - ``pairs``: one entry per scored pair: ``bag``, ``stamp_ns``, ``prev_stamp_ns``,
   ``baseline_m``, ``n_matches``, ``summary``, ``table``.
 - ``roc``: pooled ROC curves ``{'all'|'zone0'|'zone1'|'zone2': Roc.to_dict()}``
-  (``beta_mm``, ``fpr``, ``tpr``, ``auc``, ``n_pos``, ``n_neg``).
+  (``beta_mm``, ``fpr``, ``tpr``, ``auc``, ``n_pos``, ``n_neg``; empty lists and
+  ``auc`` None where a zone has no obstacle or no floor feature).
 - ``histograms``: per zone 1 and 2, ``bin_edges_mm`` and counts ``tp`` / ``fp`` of
   the ``zoned`` labelling over D (last bin includes everything above), Fig. 9.
 - ``contacts``: None without ``/ground_truth/depth``; else for ``all`` contact
@@ -63,8 +65,9 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   the estimate (ROI) favours under-estimated ranges: mind the bias there.
 - ``timings_ms``: median per pipeline stage over every frame.
 
-Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall),
-``pairs.txt`` (per pair), ``roc.png``, ``roc_pairs.png``, ``histograms.png``.
+Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall; a bag's
+row is the shortest end of its path that tells it from the others, :func:`bag_labels`),
+``pairs.txt`` (per pair, ``bag@stamp_ns``), ``roc.png``, ``roc_pairs.png``, ``histograms.png``.
 
 ``ipt_nav train BAG... [--delta 0.5] --out YAML`` pools the scored features of
 the bags, picks per zone the beta minimising FP + delta * FN (eq. 18,
@@ -99,11 +102,13 @@ from ipt_nav.geometry import range_bearing, wrap_angle
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
-from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
+from ipt_nav.replay import (FrameStats, Topics, add_params_argument, bag_frames, load_config,
+                            natural_int, positive_int)
 
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
+LABEL_ENCODINGS = ('mono8', '8UC1')
 VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
 HIST_TOP_MM = 300.0
@@ -225,19 +230,39 @@ def depth_to_array(msg) -> np.ndarray:
     return np.ndarray((h, w), dtype, data, strides=(step, 4)).astype(np.float32)
 
 
-def read_images(reader: BagReader, topic: str, decode=image_to_array) -> Dict[int, np.ndarray]:
+def labels_to_array(msg) -> np.ndarray:
+    """Decode a mono8/8UC1 label image into (H, W) uint8 (0 unknown, 1 floor, 2 obstacle).
+
+    Raises:
+        BagError: another encoding, or another value.
+        ValueError: data too short for the size (:func:`image_to_array`).
+    """
+    if str(msg.encoding) not in LABEL_ENCODINGS:
+        raise BagError(f'label image encoding {msg.encoding!r} is not '
+                       f"{' or '.join(LABEL_ENCODINGS)}")
+    labels = image_to_array(msg)
+    bad = labels > TRUTH_OBSTACLE
+    if bad.any():
+        found = ', '.join(str(v) for v in np.unique(labels[bad]))
+        raise BagError(f'{np.count_nonzero(bad)} label pixels hold {found}, expected only '
+                       '0 (unknown), 1 (floor) or 2 (obstacle)')
+    return labels
+
+
+def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
     """Return ``{stamp_ns: (H, W) array}`` of every image of ``topic``, decoded by ``decode``.
 
     Raises:
-        BagError: the topic is missing, is not sensor_msgs/Image, or has colour.
+        BagError: the topic is missing or is not sensor_msgs/Image, or an image
+            cannot be decoded (message naming the topic and stamp).
     """
     reader.require_topic(topic, IMAGE_TYPE)
     out = {}
     for item in reader.messages([topic]):
-        image = decode(item.msg)
-        if image.ndim != 2:
-            raise BagError(f'{topic} must be single-channel, got an image of shape {image.shape}')
-        out[item.stamp_ns] = image
+        try:
+            out[item.stamp_ns] = decode(item.msg)
+        except (BagError, ValueError) as exc:
+            raise BagError(f'{topic} at stamp {item.stamp_ns} ns: {exc}') from None
     return out
 
 
@@ -255,7 +280,9 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
         ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
         per-bag counts of ``eval.json['frames']`` and ``{stage: [ms, ...]}``.
     Raises:
-        BagError: unreadable bag, missing or mistyped topic.
+        BagError: unreadable bag, missing or mistyped topic, a label or depth
+            image that cannot be decoded, a label image of another size than
+            its camera image.
     """
     stats = FrameStats()
     statuses = collections.Counter()
@@ -264,7 +291,7 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     processed = without_labels = unknown = 0
     pipe = Pipeline(cfg.replace(blocked_turn_rad_s=0.0))
     with BagReader(bag) as reader:
-        labels = read_images(reader, labels_topic)
+        labels = read_images(reader, labels_topic, labels_to_array)
         depths = read_images(reader, depth_topic, depth_to_array) \
             if depth_topic in reader.topics else {}
         for frame, intrinsics in bag_frames(reader, topics, cfg, stats, max_frames):
@@ -277,9 +304,13 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
                 continue
             processed += 1
             truth_image = labels.get(res.stamp_ns)
-            if truth_image is None or truth_image.shape != frame.image.shape[:2]:
+            if truth_image is None:
                 without_labels += 1
                 continue
+            if truth_image.shape != frame.image.shape[:2]:
+                (h, w), (img_h, img_w) = truth_image.shape, frame.image.shape[:2]
+                raise BagError(f'{labels_topic} at stamp {res.stamp_ns} ns: {w}x{h} label '
+                               f'image, expected the camera image size {img_w}x{img_h}')
             feats = res.features
             truth = feature_truth(truth_image, feats.uv, margin_px)
             known = truth != TRUTH_UNKNOWN
@@ -435,9 +466,25 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
     return result
 
 
+def bag_labels(bags: Sequence[str]) -> Dict[str, str]:
+    """Return ``{bag: row label}``: the shortest end of each path that no other path shares.
+
+    A path no end tells apart (``a`` next to ``a/``) is its own label.
+    """
+    parts = {str(b): Path(b).parts for b in bags}
+    labels = {}
+    for b, p in parts.items():
+        others = [q for c, q in parts.items() if c != b]
+        k = next((k for k in range(1, len(p) + 1) if all(q[-k:] != p[-k:] for q in others)),
+                 None)
+        labels[b] = b if k is None else str(Path(*p[-k:]))
+    return labels
+
+
 def bag_tables(result: Dict) -> str:
     """Table 1 per bag and overall, as text."""
-    rows = {Path(b).name: v['table'] for b, v in result['per_bag'].items()}
+    labels = bag_labels(result['bags'])
+    rows = {labels[b]: v['table'] for b, v in result['per_bag'].items()}
     rows['all'] = result['overall_table']
     return metrics.format_table(rows)
 
@@ -448,10 +495,11 @@ def write_outputs(result: Dict, rocs: Dict, pairs: Sequence[ScoredPair], cfg: Co
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'eval.json', 'w', encoding='utf-8') as f:
-        json.dump(result, f, indent=1)
+        json.dump(result, f, indent=1, allow_nan=False)
         f.write('\n')
     (out / 'table.txt').write_text(bag_tables(result) + '\n', encoding='utf-8')
-    pair_table = {f"{Path(r['bag']).name}@{r['stamp_ns']}": r['table'] for r in result['pairs']}
+    labels = bag_labels(result['bags'])
+    pair_table = {f"{labels[r['bag']]}@{r['stamp_ns']}": r['table'] for r in result['pairs']}
     (out / 'pairs.txt').write_text(metrics.format_table(pair_table) + '\n', encoding='utf-8')
     plot_roc(rocs, result['overall'], out / 'roc.png')
     plot_pair_rocs(pairs, out / 'roc_pairs.png')
@@ -480,7 +528,8 @@ def plot_roc(rocs: Dict[str, metrics.Roc], overall: Dict, path) -> None:
     ax.plot([0, 1], [0, 1], 'k:', lw=0.5)
     ax.set(xlabel='fall-out', ylabel='recall', xlim=(0, 1), ylim=(0, 1.01),
            title='ROC over beta (pooled)')
-    ax.legend(fontsize=7, loc='lower right')
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc='lower right')
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -660,16 +709,15 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
 def _common_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='bag directories with /ground_truth/labels')
-    parser.add_argument('--params', metavar='YAML',
-                        help='ROS 2 parameter file over the package defaults')
+    add_params_argument(parser)
     parser.add_argument('--single-beta', type=float, metavar='MM',
                         help='beta of the single-beta columns (default: beta_zone0_mm)')
     parser.add_argument('--image-topic', default=Topics.image)
     parser.add_argument('--camera-info-topic', default=Topics.camera_info)
     parser.add_argument('--odom-topic', default=Topics.odom)
     parser.add_argument('--labels-topic', default=LABELS_TOPIC)
-    parser.add_argument('--max-frames', type=int, metavar='N', help='images per bag')
-    parser.add_argument('--margin-px', type=int, default=0, metavar='PX',
+    parser.add_argument('--max-frames', type=positive_int, metavar='N', help='images per bag')
+    parser.add_argument('--margin-px', type=natural_int, default=0, metavar='PX',
                         help='features within PX of both floor and obstacle pixels are not '
                         'scored (default 0: the label at the pixel)')
 
@@ -710,9 +758,12 @@ def add_parser(subparsers) -> None:
 
 
 def _setup(args) -> Tuple[Config, Topics, List[str]]:
-    cfg, defaults = load_config(args.params)
-    topics = Topics(args.image_topic, args.camera_info_topic, args.odom_topic)
-    return cfg, topics, [str(p) for p in (defaults, args.params) if p]
+    seen = collections.Counter(Path(b).resolve() for b in args.bags)
+    twice = next((b for b in args.bags if seen[Path(b).resolve()] > 1), None)
+    if twice is not None:
+        raise EvalError(f'bag {twice} is given twice')
+    cfg, files = load_config(args.params)
+    return cfg, Topics(args.image_topic, args.camera_info_topic, args.odom_topic), files
 
 
 def run_eval(args) -> int:
@@ -721,11 +772,12 @@ def run_eval(args) -> int:
     try:
         cfg, topics, files = _setup(args)
         modes = args.modes.split(',') if args.modes else [cfg.classifier_mode]
-        for mode in modes:
+        # Every mode is checked (ConfigError) before the first evaluation.
+        configs = {mode: cfg.replace(classifier_mode=mode) for mode in modes}
+        for mode, mode_cfg in configs.items():
             out = os.path.join(args.out, mode) if args.modes else args.out
-            results[mode] = evaluate(args.bags, cfg.replace(classifier_mode=mode), out,
-                                     args.single_beta, topics, args.labels_topic,
-                                     args.max_frames, files, args.margin_px)
+            results[mode] = evaluate(args.bags, mode_cfg, out, args.single_beta, topics,
+                                     args.labels_topic, args.max_frames, files, args.margin_px)
     except (BagError, ConfigError, EvalError, OSError) as exc:
         print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
@@ -742,8 +794,9 @@ def run_eval(args) -> int:
 
 def _print_result(result: Dict) -> None:
     print(bag_tables(result))
-    print(f"mean AUC over {len(result['pairs'])} pairs: {result['mean_pair_auc']:.4f}"
-          if result['mean_pair_auc'] is not None else 'no pair AUC defined')
+    n_auc = sum(p['table']['AUC'] is not None for p in result['pairs'])
+    print(f"mean AUC over {n_auc} of {len(result['pairs'])} pairs (those with obstacle and "
+          f"floor features): {result['mean_pair_auc']:.4f}" if n_auc else 'no pair AUC defined')
     print(_zone_lines(result['overall']))
     c = result['contacts']
     for part in ('roi_traced', 'roi_triangulated', 'roi_floor_end'):
@@ -793,8 +846,11 @@ def run_train(args) -> int:
         zones = tuple(int(z) for z in args.zones.split(','))
         if not set(zones) <= {0, 1, 2}:
             raise ValueError(f'--zones {args.zones}: only zones 0, 1 and 2 have a beta')
-        if args.delta < 0:
-            raise ValueError('--delta must not be negative')
+        if not np.isfinite(args.delta) or args.delta < 0:
+            raise ValueError(f'--delta must be a finite number >= 0, got {args.delta:g}')
+        if not 0 <= args.band_percentile <= 100:
+            raise ValueError(f'--band-percentile must be in [0, 100], got '
+                             f'{args.band_percentile:g}')
         cfg, topics, files = _setup(args)
         single = cfg.beta_zone0_mm if args.single_beta is None else args.single_beta
         pairs = []
@@ -809,7 +865,8 @@ def run_train(args) -> int:
                         band_method=args.band_method, balanced=args.balanced,
                         row_frac=row_frac, split_fracs=fracs)
         new_cfg = cfg.replace(**trained.overlay)
-        comment = (f'ipt_nav train --delta {args.delta:g} --zones {args.zones} '
+        comment = ('ipt_nav train ' + ''.join(f'--params {p} ' for p in args.params) +
+                   f'--delta {args.delta:g} --zones {args.zones} '
                    f'--band-percentile {args.band_percentile:g} '
                    f'--band-method {args.band_method}'
                    f"{' --balanced' if args.balanced else ''}"

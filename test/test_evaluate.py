@@ -26,7 +26,12 @@ SCENES = {
 }
 
 
-def write_bag(path, scene, n_frames=5, label_frames=None, depth=False):
+def write_mono8_labels(writer, stamp, labels):
+    writer.write_image(evaluate.LABELS_TOPIC, stamp, labels, 'mono8')
+
+
+def write_bag(path, scene, n_frames=5, label_frames=None, depth=False,
+              write_labels=write_mono8_labels):
     camera = synth.paper_camera()
     label_frames = range(n_frames) if label_frames is None else label_frames
     with BagWriter(path) as writer:
@@ -38,7 +43,7 @@ def write_bag(path, scene, n_frames=5, label_frames=None, depth=False):
             writer.write_odometry('/odom', stamp, pose)
             writer.write_image('/camera/image_raw', stamp, r.gray, 'mono8')
             if i in label_frames:
-                writer.write_image(evaluate.LABELS_TOPIC, stamp, r.labels, 'mono8')
+                write_labels(writer, stamp, r.labels)
             if depth:
                 writer.write_image(evaluate.DEPTH_TOPIC, stamp, r.depth, '32FC1')
 
@@ -52,6 +57,13 @@ def bags(tmp_path_factory):
         write_bag(paths[name], scene, label_frames=range(1, 5) if name == 'a' else None,
                   depth=name == 'b')
     return paths
+
+
+def strict_json(path):
+    """Parse a JSON file, failing on NaN and Infinity (not JSON)."""
+    def reject(token):
+        raise ValueError(f'{path} holds {token}')
+    return json.loads(Path(path).read_text(), parse_constant=reject)
 
 
 def run(argv):
@@ -148,6 +160,87 @@ def test_eval_skips_unlabelled_pairs_and_reports_missing_topic(bags, tmp_path, c
     assert '/nope' in capsys.readouterr().err
 
 
+def raw_labels(encoding, n_bytes=None):
+    """A ``write_labels`` of the label bytes as ``encoding`` (the first ``n_bytes`` only)."""
+    def write(writer, stamp, labels):
+        h, w = labels.shape
+        msg = writer.typestore.types['sensor_msgs/msg/Image'](
+            header=writer.header(stamp, 'cam'), height=h, width=w, encoding=encoding,
+            is_bigendian=0, step=w, data=labels.ravel()[:n_bytes])
+        writer.write_message(evaluate.LABELS_TOPIC, stamp, msg)
+    return write
+
+
+BAD_LABELS = {
+    'float': (lambda writer, stamp, labels: writer.write_image(
+        evaluate.LABELS_TOPIC, stamp, labels.astype(np.float32), '32FC1'),
+        "label image encoding '32FC1' is not mono8 or 8UC1"),
+    'mono16': (lambda writer, stamp, labels: writer.write_image(
+        evaluate.LABELS_TOPIC, stamp, labels.astype(np.uint16), 'mono16'),
+        "label image encoding 'mono16' is not mono8 or 8UC1"),
+    'truncated': (raw_labels('mono8', 1000), 'data has 1000 bytes, expected step * height'),
+    'values': (lambda writer, stamp, labels: write_mono8_labels(
+        writer, stamp, np.where(labels == 2, 255, labels).astype(np.uint8)),
+        'label pixels hold 255, expected only 0 (unknown), 1 (floor) or 2 (obstacle)'),
+    'size': (lambda writer, stamp, labels: write_mono8_labels(writer, stamp, labels[::2, ::2]),
+             '128x96 label image, expected the camera image size 256x192'),
+}
+
+
+@pytest.mark.parametrize('kind', sorted(BAD_LABELS))
+def test_bad_label_images_are_one_line_errors(kind, tmp_path, capsys):
+    write_labels, message = BAD_LABELS[kind]
+    bag = str(tmp_path / 'bag')
+    write_bag(bag, SCENES['a'], n_frames=3, write_labels=write_labels)
+    for tool, out in (('eval', 'out'), ('train', 'out.yaml')):
+        assert run([tool, bag, '--out', str(tmp_path / out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(
+            f'ipt_nav {tool}: error: {evaluate.LABELS_TOPIC} at stamp '), err
+        assert message in err[0]
+
+
+def test_8uc1_labels_score_like_mono8(bags, tmp_path):
+    write_bag(tmp_path / 'bag', SCENES['a'], write_labels=raw_labels('8UC1'))
+    frames = evaluate.score_bag(str(tmp_path / 'bag'), Config())[1]
+    assert frames['features_scored'] > 0
+    assert frames['features_scored'] == evaluate.score_bag(bags['a'], Config())[1][
+        'features_scored']
+
+
+def test_eval_json_stays_valid_without_obstacles(tmp_path):
+    # A floor-only bag: no zone has an obstacle, so no ROC curve is defined.
+    write_bag(tmp_path / 'floor', synth.Scene(), n_frames=3)
+    evaluate.evaluate([str(tmp_path / 'floor')], Config(), str(tmp_path / 'out'))
+    result = strict_json(tmp_path / 'out' / 'eval.json')
+    for part in ('all', 'zone0', 'zone1', 'zone2'):
+        roc = result['roc'][part]
+        assert roc['n_pos'] == 0 and roc['n_neg'] > 0, part
+        assert roc['fpr'] == roc['tpr'] == roc['beta_mm'] == [] and roc['auc'] is None
+    assert (tmp_path / 'out' / 'roc.png').read_bytes()[:4] == b'\x89PNG'
+
+
+def test_bag_labels_are_the_shortest_distinguishing_path_ends():
+    assert evaluate.bag_labels(['x/a/bag', 'y/a/bag', 'bags/s1', '/abs/bags/s1', 'c', 'c/']) == {
+        'x/a/bag': 'x/a/bag', 'y/a/bag': 'y/a/bag', 'bags/s1': 'bags/s1',
+        '/abs/bags/s1': 'abs/bags/s1', 'c': 'c', 'c/': 'c/'}
+    assert evaluate.bag_labels(['bags/s1', 'bags/s2']) == {'bags/s1': 's1', 'bags/s2': 's2'}
+
+
+def test_bags_sharing_a_name_keep_their_rows(tmp_path, capsys):
+    write_bag(tmp_path / 'd1' / 'bag', SCENES['a'], n_frames=3)
+    write_bag(tmp_path / 'd2' / 'bag', synth.Scene(), n_frames=3)     # floor only: no AUC
+    bags = [str(tmp_path / 'd1' / 'bag'), str(tmp_path / 'd2' / 'bag')]
+    assert run(['eval', *bags, '--out', str(tmp_path / 'out')]) == 0
+    assert 'mean AUC over 2 of 4 pairs' in capsys.readouterr().out
+    rows = [line.split()[0] for line in (tmp_path / 'out' / 'table.txt').read_text().splitlines()]
+    assert rows == ['scene', 'd1/bag', 'd2/bag', 'all']
+    pairs = (tmp_path / 'out' / 'pairs.txt').read_text().splitlines()[1:]
+    assert [line.split('@')[0] for line in pairs] == ['d1/bag', 'd1/bag', 'd2/bag', 'd2/bag']
+    assert run(['eval', bags[0], bags[0] + '/', '--out', str(tmp_path / 'x')]) == 2
+    assert f'error: bag {bags[0]} is given twice' in capsys.readouterr().err
+
+
 def test_eval_modes_side_by_side(bags, tmp_path, capsys):
     out = tmp_path / 'modes'
     assert run(['eval', bags['b'], '--modes', 'paper,signed', '--max-frames', '3',
@@ -159,6 +252,9 @@ def test_eval_modes_side_by_side(bags, tmp_path, capsys):
     assert signed['classifier']['classifier_mode'] == 'signed'
     assert paper['overall']['all']['n'] == signed['overall']['all']['n']
     assert run(['eval', bags['b'], '--modes', 'best', '--out', str(out)]) == 2
+    # A bad mode after a good one fails before anything is evaluated or written.
+    assert run(['eval', bags['b'], '--modes', 'paper,bogus', '--out', str(tmp_path / 'b')]) == 2
+    assert 'bogus' in capsys.readouterr().err and not (tmp_path / 'b').exists()
 
 
 def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
@@ -181,6 +277,45 @@ def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
     text = split.read_text()
     assert 'zone1_top_frac' in text and '--balanced --zone-split' in text
     assert 0.0 <= load_params_file(str(split)).zone1_top_frac < Config().zone0_top_frac
+
+
+def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
+    robot = tmp_path / 'robot.yaml'
+    robot.write_text('/**:\n  ros__parameters:\n    beta_zone0_mm: 30.0\n')
+    trained = tmp_path / 'trained.yaml'
+    assert run(['train', bags['a'], '--params', str(robot), '--max-frames', '3',
+                '--out', str(trained)]) == 0
+    header = trained.read_text().splitlines()[0]
+    assert header.startswith(f'# ipt_nav train --params {robot} --delta 0.5 ')
+    assert run(['eval', bags['b'], '--params', str(robot), '--params', str(trained),
+                '--max-frames', '3', '--out', str(tmp_path / 'e')]) == 0
+    capsys.readouterr()
+    result = strict_json(tmp_path / 'e' / 'eval.json')
+    assert result['params_files'][-2:] == [str(robot), str(trained)]
+    assert result['classifier']['beta_zone0_mm'] == 30.0
+    beta1 = load_params_file(str(trained)).beta_zone1_mm
+    assert result['classifier']['beta_zone1_mm'] == pytest.approx(beta1) != Config().beta_zone1_mm
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['train', '--delta', 'nan'], '--delta must be a finite number >= 0, got nan'),
+    (['train', '--delta', 'inf'], '--delta must be a finite number >= 0, got inf'),
+    (['train', '--delta', '-1'], '--delta must be a finite number >= 0, got -1'),
+    (['train', '--band-percentile', '100.5'], '--band-percentile must be in [0, 100], got 100.5'),
+    (['train', '--band-percentile', '-5'], '--band-percentile must be in [0, 100], got -5'),
+    (['eval', '--max-frames', '0'], 'argument --max-frames: expected a positive integer, got 0'),
+    (['train', '--max-frames', '-2'], 'argument --max-frames: expected a positive integer'),
+    (['eval', '--margin-px', '-1'], 'argument --margin-px: expected an integer >= 0, got -1'),
+])
+def test_bad_numbers_are_one_line_errors(argv, message, bags, tmp_path, capsys):
+    try:
+        code = cli.main(argv + [bags['a'], '--out', str(tmp_path / 'out.yaml')])
+    except SystemExit as exc:       # argparse's own usage error
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith(f'ipt_nav {argv[0]}: error: {message}'), err
+    assert not (tmp_path / 'out.yaml').exists()
 
 
 def test_train_optimum_on_pooled_features():
