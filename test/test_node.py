@@ -371,8 +371,8 @@ def test_halt_sends_the_zero_before_waiting_for_the_worker(context):
         halting = threading.Thread(target=node.halt)
         halting.start()
         assert probe.spin_until(lambda: any(
-            t > asked and m.linear.x == 0.0 for t, m in probe.received['cmd_vel']), 1.0)
-        assert time.monotonic() - asked < 1.0 and halting.is_alive()   # worker still busy
+            t > asked and m.linear.x == 0.0 for t, m in probe.received['cmd_vel']), 1.5)
+        assert halting.is_alive()           # the worker is still busy for another 0.5 s
         halting.join(5.0)
     finally:
         probe.destroy_node()

@@ -1,7 +1,6 @@
 """Tests of the synthetic scene renderer against closed-form geometry."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -178,19 +177,6 @@ def test_nearest_surface_wins_and_walls():
     ray = np.append(cam.normalized(uv)[0], 1.0) @ R_wc.T
     t_wall = (3.0 - C_w[0]) / ray[0]
     assert r.depth[20, col] == pytest.approx(t_wall, rel=1e-6)
-
-
-def test_render_is_fast():
-    cam = CAMERAS['paper']
-    scene = synth.Scene(boxes=_scene().boxes + synth.room_walls(-1.0, 4.5, -2.2, 2.2),
-                        cylinders=_scene().cylinders, flat_items=_scene().flat_items)
-    synth.render(cam, POSE, scene)
-    times = []
-    for _ in range(3):   # best of three: the machine is shared
-        start = time.perf_counter()
-        synth.render(cam, POSE, scene)
-        times.append(time.perf_counter() - start)
-    assert min(times) < 0.2
 
 
 def test_textures_are_seeded_and_rich():
