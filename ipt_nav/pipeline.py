@@ -328,7 +328,7 @@ class Pipeline:
         if age_s > cfg.max_pair_interval_s:     # a gap in the images: that view is stale
             feats = self._keyframe(ctx, keep=False)
             return self._waiting(ctx, FIRST_FRAME, f'the last frame is {age_s:.1f} s old, more '
-                                 f'than max_pair_interval_s: pairing afresh',
+                                 f'than {cfg.max_pair_interval_s:g} s: pairing afresh',
                                  n_keypoints=len(feats.uv))
         ref, base = self._partner(ctx)
         feats = self._keyframe(ctx)
