@@ -7,7 +7,7 @@ from simworlds import BOX_AHEAD
 
 from ipt_nav.config import Config
 from ipt_nav.sim import world
-from ipt_nav.sim.drive import drive_inprocess
+from ipt_nav.sim.drive import drive_inprocess, keeps_debug
 from ipt_nav.sim.model import SimOptions, Simulator
 
 FAST = SimOptions(render_factor=1, shadows=False, reflections=False, camera_rate_hz=4.0)
@@ -46,3 +46,21 @@ def test_closed_loop_is_deterministic():
     for report in runs:
         report.pop('mean_process_ms')               # wall-clock timing
     assert runs[0] == runs[1]
+
+
+def test_duration_between_physics_steps_ends_and_debug_every_0_keeps_no_frames(tmp_path):
+    frame_times = []
+
+    def guard(t_s, report):
+        frame_times.append(t_s)
+        assert len(frame_times) < 20, 'the loop did not end'
+
+    tiny = SimOptions(width_px=64, height_px=48, render_factor=1, shadows=False,
+                      reflections=False, camera_rate_hz=4.0)
+    report = drive_inprocess(world.from_dict(BOX_AHEAD), 2.001, Config(downsample_factor=16.0),
+                             tiny, out_dir=str(tmp_path), debug_every=0, progress=guard)
+    assert report['duration_s'] == 2.0 and report['frames'] == 8     # 2.001 s: 1000 steps
+    assert report['pairs'] > 0 and not (tmp_path / 'frames.png').exists()
+    assert frame_times == sorted(set(frame_times))                     # every pass advanced
+    assert [keeps_debug(n, 3) for n in range(1, 8)] == [1, 0, 0, 1, 0, 0, 1]
+    assert not any(keeps_debug(n, 0) for n in range(1, 8))

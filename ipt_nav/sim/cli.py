@@ -16,6 +16,7 @@ import json
 import sys
 
 from ipt_nav.config import Config, ConfigError, load_params_file
+from ipt_nav.replay import natural_int
 from ipt_nav.sim import RenderError, world as worlds
 
 
@@ -224,8 +225,9 @@ def add_parser(subparsers) -> None:
                    help='DDS mode: simulated seconds per wall-clock second (default 1)')
     p.add_argument('--out', metavar='DIR', default='out/sim_drive',
                    help='report.json, trajectory.png, frames.png (default out/sim_drive)')
-    p.add_argument('--debug-every', type=int, default=10, metavar='K',
-                   help='keep the debug image of every K-th processed pair (default 10)')
+    p.add_argument('--debug-every', type=natural_int, default=10, metavar='K',
+                   help='keep the debug image of every K-th processed pair (default 10, '
+                   '0: none)')
     p.add_argument('--quiet', action='store_true', help='no progress output')
     p.set_defaults(func=lambda a: _run(_cmd_drive, a))
 

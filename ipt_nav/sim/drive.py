@@ -29,6 +29,11 @@ from ipt_nav.sim.world import World
 STRIP_FRAMES = 8
 
 
+def keeps_debug(n: int, debug_every: int) -> bool:
+    """Whether to keep the ``n``-th debug image (from 1): every ``debug_every``-th; 0: none."""
+    return debug_every > 0 and (n - 1) % debug_every == 0
+
+
 class RunLog:
     """Trajectory, commands, statuses and debug frames collected during a run."""
 
@@ -45,12 +50,12 @@ class RunLog:
         self._last = sim.true_pose()
 
     def add_result(self, res, image: np.ndarray, debug_every: int) -> None:
-        """Count a pipeline result; keep every ``debug_every``-th pair's debug image."""
+        """Count a pipeline result; keep debug images as :func:`keeps_debug` says."""
         self.statuses[res.status] += 1
         if res.processed:
             self.pairs += 1
             self.process_ms.append(res.process_ms)
-            if (self.pairs - 1) % debug_every == 0:
+            if keeps_debug(self.pairs, debug_every):
                 self.debug.append(debug_image(res, image))
 
     def add_motion(self, sim: Simulator, linear_m_s: float, dt_s: float,
@@ -94,22 +99,23 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
 
     Args:
         world: the world to drive in.
-        duration_s: simulated time [s].
+        duration_s: simulated time [s], rounded to whole physics steps (at least one).
         cfg: pipeline configuration (also the camera mount of the simulator).
         options: simulator settings (camera rate, render resolution, noise seed).
         out_dir: where report.json, trajectory.png and frames.png go (None: nowhere).
-        debug_every: keep the debug image of every n-th processed pair.
+        debug_every: keep the debug image of every n-th processed pair (0: none).
         progress: called with (simulated time [s], partial report) after each frame.
     Returns:
         the report dictionary.
     """
     sim = Simulator(world, cfg, options)
     pipe = Pipeline(cfg, sim_intrinsics(cfg, options))
-    period = 1.0 / options.camera_rate_hz
+    steps_per_frame = 1.0 / (options.camera_rate_hz * options.timestep_s)
+    end_step = max(1, int(round(duration_s / options.timestep_s)))
     log = RunLog(sim)
-    n_frames = 0
+    n_frames = step = 0
     with CameraRenderer(sim) as camera:
-        while sim.time_s < duration_s - 1e-9:
+        while step < end_step:
             frame = camera.render(ground_truth=False)
             res = pipe.process(Frame(frame.bgr, frame.stamp_ns, sim.odom))
             log.add_result(res, frame.bgr, debug_every)
@@ -118,7 +124,10 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
             sim.set_command(v, w)
             collisions, t_before = sim.collisions, sim.time_s
             n_frames += 1
-            sim.step_to(min(n_frames * period, duration_s))
+            # The next frame's step: at least one step on, never past the end.
+            next_step = min(end_step, max(step + 1, int(round(n_frames * steps_per_frame))))
+            sim.step((next_step - step) * options.timestep_s)
+            step = next_step
             log.add_motion(sim, v, sim.time_s - t_before, sim.collisions > collisions)
             if progress:
                 progress(sim.time_s, log.report(world, sim, cfg))

@@ -32,7 +32,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from ipt_nav.camera import Intrinsics
 from ipt_nav.config import Config
 from ipt_nav.messages import array_to_image_fields, image_to_array, ns_to_stamp_fields
-from ipt_nav.sim.drive import RunLog, write_outputs
+from ipt_nav.sim.drive import RunLog, keeps_debug, write_outputs
 from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
 from ipt_nav.sim.record import ODOM_RATE_HZ, Topics
 from ipt_nav.sim.render import CameraRenderer
@@ -86,7 +86,7 @@ class SimNode(Node):
 
     def __init__(self, debug_topic: str, debug_every: int, twist_stamped: bool):
         super().__init__('ipt_nav_sim')
-        self.debug_every, self.n_debug = max(1, debug_every), 0
+        self.debug_every, self.n_debug = debug_every, 0
         qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
         topics = Topics()
         self.image = self.create_publisher(Image, topics.image, qos)
@@ -95,7 +95,8 @@ class SimNode(Node):
         self.clock = self.create_publisher(Clock, '/clock', qos)
         self.create_subscription(TwistStamped if twist_stamped else Twist, '/cmd_vel',
                                  self._on_cmd, 10)
-        self.create_subscription(Image, debug_topic, self._on_debug, 2)
+        if debug_every > 0:             # the node draws debug images only for subscribers
+            self.create_subscription(Image, debug_topic, self._on_debug, 2)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.diagnostics: Dict[str, str] = {}
         self.lock = threading.Lock()
@@ -111,7 +112,7 @@ class SimNode(Node):
 
     def _on_debug(self, msg: Image) -> None:
         self.n_debug += 1
-        if (self.n_debug - 1) % self.debug_every == 0:
+        if keeps_debug(self.n_debug, self.debug_every):
             image = image_to_array(msg)
             with self.lock:
                 self.debug.append(image)
