@@ -52,6 +52,10 @@ def test_bundled_scenarios_load():
     (('robot', 'start'), [1.0, 0.0, 0.0], 'robot overlaps obstacles[0]'),
     (('robot', 'start'), [2.4, 0.0, 0.0], 'robot.start'),
     (('lights',), [dict(pos=[0, 0])], 'lights[0].pos'),
+    (('obstacles', 0, 'seed'), -3, 'obstacles[0].seed: expected an integer >= 0'),
+    (('obstacles', 1), dict(type='irregular', pos=[0.0, 1.2], radius=0.2, height=0.6, seed=-1),
+     'obstacles[1].seed: expected an integer >= 0'),
+    (('floor',), dict(seed=-1), 'floor.seed'),
 ])
 def test_bad_world_names_the_problem(path, value, message):
     with pytest.raises(world.WorldError) as err:
@@ -97,6 +101,21 @@ def test_footprints():
     assert world.polygon_distance(box, (2.0, 0.0)) == pytest.approx(0.8)
     assert len(w.wall_items()) == 4
     assert not world.from_dict(dict(GOOD, walls=False)).wall_items()
+
+
+def test_irregular_footprint_is_the_convex_hull_of_all_vertices():
+    it = world.Item('irregular', pos=(0.0, 0.0), radius=0.3, height=0.5, seed=45)
+    fp = it.footprint()
+    assert all(world.polygon_distance(fp, v) == 0.0 for v in world.irregular_vertices(it)[:, :2])
+    edges = np.roll(fp, -1, axis=0) - fp
+    turns = edges[:, 0] * np.roll(edges[:, 1], -1) - edges[:, 1] * np.roll(edges[:, 0], -1)
+    assert np.all(turns > 0) or np.all(turns < 0)                   # convex
+    # 0.37 m from the floor ring, but the hull (MuJoCo's collision shape) reaches closer.
+    data = dict(name='t', size_m=[5.0, 4.0], walls=False,
+                obstacles=[dict(type='irregular', pos=[0.0, 0.0], radius=0.3, height=0.5,
+                                seed=45)], robot=dict(start=[0.2, 0.2, 0.0]))
+    with pytest.raises(world.WorldError, match=r'robot overlaps obstacles\[0\] \(irregular\)'):
+        world.from_dict(data)
 
 
 def test_textures_seeded():

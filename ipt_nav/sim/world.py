@@ -32,7 +32,9 @@ Keys: ``name``, ``description``, ``size_m`` [x, y] (required), ``floor`` and
 ``size`` [x, y], ``yaw_deg``) and ``robot.start`` [x, y, yaw_deg]. Every
 obstacle and flat item also takes the surface keys ``texture`` (one of
 TEXTURES), ``color`` [r, g, b], ``scale_m`` (texture tile side), ``reflectance``,
-``specular``, ``shininess`` and ``seed``. Unknown keys are errors.
+``specular``, ``shininess`` and ``seed``. Seeds are integers >= 0. Unknown keys
+are errors. Footprints (on-floor and start checks, plots) are convex: an irregular
+obstacle's is the hull of all its vertices, as MuJoCo collides with it.
 """
 
 import math
@@ -40,6 +42,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
+import cv2
 import numpy as np
 import yaml
 
@@ -106,13 +109,18 @@ class Item:
     surface: Surface = field(default_factory=Surface)
 
     def footprint(self) -> np.ndarray:
-        """Return the (K, 2) convex footprint polygon in the world [m]."""
+        """Return the (K, 2) convex footprint polygon in the world [m].
+
+        Irregular shapes: the 2-D convex hull of all their vertices, the outline
+        of the convex hull MuJoCo collides with.
+        """
         if self.kind == 'cylinder':
             a = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
             return np.column_stack((self.pos[0] + self.radius * np.cos(a),
                                     self.pos[1] + self.radius * np.sin(a)))
         if self.kind == 'irregular':
-            return irregular_vertices(self)[:_IRREGULAR_VERTICES, :2]
+            xy = irregular_vertices(self)[:, :2]
+            return xy[cv2.convexHull(xy.astype(np.float32), returnPoints=False).ravel()]
         if self.kind == 'wall':
             centre, length, yaw = wall_box(self)
             return _rectangle(centre, (length, self.thickness), yaw)
@@ -248,10 +256,10 @@ class _Reader:
             raise WorldError(f'{self._path(key)}: {value!r} is out of range [{low}, {high}]')
         return float(value)
 
-    def integer(self, key: str, default: int = 0) -> int:
-        value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise WorldError(f'{self._path(key)}: expected an integer, got {value!r}')
+    def seed(self, key: str = 'seed') -> int:
+        value = self.get(key, 0)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise WorldError(f'{self._path(key)}: expected an integer >= 0, got {value!r}')
         return value
 
     def flag(self, key: str, default: bool) -> bool:
@@ -305,7 +313,7 @@ def _surface(r: _Reader, default_texture: str = 'plain',
                    reflectance=r.number('reflectance', 0.0, 0.0, 1.0),
                    specular=r.number('specular', 0.2, 0.0, 1.0),
                    shininess=r.number('shininess', 0.3, 0.0, 1.0),
-                   seed=r.integer('seed', 0))
+                   seed=r.seed())
 
 
 def _item(data: Any, where: str, kinds: Sequence[str], flat: bool) -> Item:
@@ -323,7 +331,7 @@ def _item(data: Any, where: str, kinds: Sequence[str], flat: bool) -> Item:
     elif kind in ('cylinder', 'irregular'):
         it = Item(kind, pos=r.vector('pos', 2), radius=r.number('radius', None, 0.01, 5.0),
                   height=r.number('height', None, 0.02, 10.0),
-                  yaw_rad=math.radians(r.number('yaw_deg', 0.0)), seed=r.integer('seed', 0),
+                  yaw_rad=math.radians(r.number('yaw_deg', 0.0)), seed=r.seed(),
                   surface=_surface(r, texture, color))
     else:
         default_size = {'sheet': (0.21, 0.297, 0.001), 'mat': (1.0, 0.6, 0.005)}.get(kind)
@@ -401,8 +409,7 @@ def _check_layout(world: World) -> None:
     groups = (('obstacles', world.obstacles), ('flat_items', world.flat_items))
     for name, items in groups:
         for i, it in enumerate(items):
-            fp = it.footprint()
-            if np.any(np.abs(fp[:, 0]) > hx + 1e-9) or np.any(np.abs(fp[:, 1]) > hy + 1e-9):
+            if not _on_floor(it, hx, hy):
                 raise WorldError(f'{name}[{i}]: lies (partly) outside the floor '
                                  f'[{-hx}, {hx}] x [{-hy}, {hy}] m')
     x, y, _ = world.start
@@ -412,6 +419,12 @@ def _check_layout(world: World) -> None:
     for i, it in enumerate(world.obstacles):
         if polygon_distance(it.footprint(), (x, y)) < ROBOT_RADIUS_M:
             raise WorldError(f'robot.start: the robot overlaps obstacles[{i}] ({it.kind})')
+
+
+def _on_floor(item: Item, hx: float, hy: float) -> bool:
+    """Whether ``item``'s footprint lies on the floor [-hx, hx] x [-hy, hy] [m]."""
+    fp = item.footprint()
+    return bool(np.all(np.abs(fp[:, 0]) <= hx + 1e-9) and np.all(np.abs(fp[:, 1]) <= hy + 1e-9))
 
 
 def polygon_distance(poly: np.ndarray, point: Sequence[float]) -> float:
