@@ -93,6 +93,12 @@ def test_random_worlds_valid_deterministic_and_round_trip(tmp_path):
     assert world.load(str(tmp_path / 'c.yaml')) == world.random_world(7)
 
 
+def test_random_worlds_of_a_thousand_seeds_validate():
+    # Seeds 130 and 662 had an obstacle just beyond the room size as saved (rounded).
+    sizes = {tuple(world.random_world(seed).size_m) for seed in range(1000)}
+    assert all(round(v, 2) == v for size in sizes for v in size)
+
+
 def test_footprints():
     w = world.from_dict(GOOD)
     box = w.obstacles[0].footprint()

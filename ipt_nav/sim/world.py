@@ -485,10 +485,12 @@ def random_world(seed: int) -> World:
 
     The robot starts near the west wall facing east; obstacles keep at least
     0.5 m between each other and stay 1 m clear of the start so that there is
-    room to manoeuvre; a paper sheet and sometimes a mat lie on the floor.
+    room to manoeuvre; a paper sheet and sometimes a mat lie on the floor. Room
+    sizes are whole centimetres, placed obstacles whose footprint (with the
+    saved, rounded values) leaves the floor are drawn again.
     """
     rng = np.random.default_rng(seed)
-    sx, sy = float(rng.uniform(5.0, 9.0)), float(rng.uniform(4.0, 7.0))
+    sx, sy = round(float(rng.uniform(5.0, 9.0)), 2), round(float(rng.uniform(4.0, 7.0)), 2)
     hx, hy = sx / 2.0, sy / 2.0
     start = [-hx + 0.7, float(rng.uniform(-0.5, 0.5)) * hy, float(rng.uniform(-20, 20))]
 
@@ -510,7 +512,6 @@ def random_world(seed: int) -> World:
         if np.hypot(*(c - start[:2])) < 1.0 + reach or any(
                 np.hypot(*(c - pc)) < pr + reach + 0.5 for pc, pr in placed):
             continue
-        placed.append((c, reach))
         pos = [round(float(v), 3) for v in c]
         surface = dict(texture=str(rng.choice(('print', 'wood', 'plain', 'tiles'))),
                        color=colour(), seed=int(rng.integers(1 << 16)))
@@ -528,7 +529,11 @@ def random_world(seed: int) -> World:
             obj = dict(type=kind, pos=pos, radius=round(r, 3),
                        height=round(float(rng.uniform(0.25, 1.0)), 3),
                        seed=int(rng.integers(1 << 16)))
-        obstacles.append(dict(obj, **surface))
+        obj.update(surface)
+        if not _on_floor(_item(obj, 'obstacle', OBSTACLE_TYPES, False), hx, hy):
+            continue
+        placed.append((c, reach))
+        obstacles.append(obj)
     flats = [dict(type='sheet', pos=[round(start[0] + 1.0, 3), round(start[1], 3)],
                   yaw_deg=round(float(rng.uniform(0, 90)), 1))]
     if rng.random() < 0.5:
@@ -542,7 +547,7 @@ def random_world(seed: int) -> World:
                    diffuse=round(float(rng.uniform(0.4, 0.8)), 2), shadows=i == 0)
               for i in range(int(rng.integers(1, 4)))]
     data = dict(name=f'random{seed}', description=f'Random world from seed {seed}.',
-                size_m=[round(sx, 2), round(sy, 2)],
+                size_m=[sx, sy],
                 floor=dict(texture=floor_tex, color=floor_colour, seed=int(rng.integers(1 << 16)),
                            scale_m=round(float(rng.uniform(0.6, 1.5)), 2),
                            reflectance=round(float(rng.uniform(0.0, 0.15)), 3)),
