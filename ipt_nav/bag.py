@@ -15,7 +15,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from ipt_nav.camera import Intrinsics
 from ipt_nav.geometry import Pose2D
-from ipt_nav.messages import array_to_image_fields, header_stamp_ns, ns_to_stamp_fields
+from ipt_nav.messages import (array_to_image_fields, header_stamp_ns,
+                              intrinsics_to_camera_info_fields, ns_to_stamp_fields)
 
 IMAGE_TYPE = 'sensor_msgs/msg/Image'
 COMPRESSED_IMAGE_TYPE = 'sensor_msgs/msg/CompressedImage'
@@ -110,16 +111,11 @@ class BagWriter:
 
     def write_camera_info(self, topic: str, stamp_ns: int, intrinsics: Intrinsics,
                           frame_id: str = 'camera_optical_frame') -> None:
-        """Write a sensor_msgs/CameraInfo of ``intrinsics`` (R = I, P = [K | 0])."""
+        """Write a sensor_msgs/CameraInfo (see :func:`intrinsics_to_camera_info_fields`)."""
         types = self.typestore.types
-        K = np.asarray(intrinsics.K, dtype=np.float64).reshape(3, 3)
-        dist = np.asarray(intrinsics.dist, dtype=np.float64).ravel()
         msg = types[CAMERA_INFO_TYPE](
             header=self.header(stamp_ns, frame_id),
-            height=int(intrinsics.height), width=int(intrinsics.width),
-            distortion_model='plumb_bob' if len(dist) <= 5 else 'rational_polynomial',
-            d=dist, k=K.ravel(), r=np.eye(3).ravel(),
-            p=np.hstack((K, np.zeros((3, 1)))).ravel(), binning_x=0, binning_y=0,
+            **intrinsics_to_camera_info_fields(intrinsics)._asdict(), binning_x=0, binning_y=0,
             roi=types['sensor_msgs/msg/RegionOfInterest'](
                 x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
         self.write_message(topic, stamp_ns, msg)

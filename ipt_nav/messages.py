@@ -242,6 +242,32 @@ _DISTORTION_LENGTHS = {
 }
 
 
+class CameraInfoFields(NamedTuple):
+    """Fields of a sensor_msgs/CameraInfo: float64 ``d`` (N,), ``k``, ``r`` (9,), ``p`` (12,)."""
+
+    height: int
+    width: int
+    distortion_model: str
+    d: np.ndarray
+    k: np.ndarray
+    r: np.ndarray
+    p: np.ndarray
+
+
+def intrinsics_to_camera_info_fields(intrinsics: Intrinsics) -> CameraInfoFields:
+    """Return the CameraInfo fields of ``intrinsics``: R = I, P = [K | 0].
+
+    The distortion model is plumb_bob for up to 5 coefficients and
+    rational_polynomial for more (the inverse of :func:`camera_info_to_intrinsics`).
+    """
+    K = np.asarray(intrinsics.K, dtype=np.float64).reshape(3, 3)
+    dist = np.asarray(intrinsics.dist, dtype=np.float64).ravel()
+    return CameraInfoFields(
+        int(intrinsics.height), int(intrinsics.width),
+        'plumb_bob' if len(dist) <= 5 else 'rational_polynomial', dist, K.ravel(),
+        np.eye(3).ravel(), np.hstack((K, np.zeros((3, 1)))).ravel())
+
+
 def camera_info_to_intrinsics(msg) -> Intrinsics:
     """Convert a sensor_msgs/CameraInfo-like message into :class:`Intrinsics`.
 

@@ -10,6 +10,7 @@ import pytest
 from ipt_nav.bag import typestore
 from ipt_nav.messages import (SUPPORTED_ENCODINGS, ImageEncodingError, ImageFormatError,
                               array_to_image_fields, camera_info_to_intrinsics,
+                              intrinsics_to_camera_info_fields,
                               compressed_image_to_array, image_to_array, ns_to_stamp_fields,
                               odometry_to_pose, stamp_to_ns, yaw_from_quaternion)
 
@@ -256,6 +257,20 @@ def test_camera_info_errors():
         camera_info_to_intrinsics(camera_info(d=[0.1, 0.2, 0.3]))
     with pytest.raises(ValueError, match='D has non-finite coefficients'):
         camera_info_to_intrinsics(camera_info(d=[float('nan'), 0.0, 0.0, 0.0, 0.0]))
+
+
+@pytest.mark.parametrize('d, model', [([0.1, -0.2, 0.0, 0.0], 'plumb_bob'),
+                                      ([0.1, -0.2, 0.0, 0.0, 0.05], 'plumb_bob'),
+                                      ([0.1, -0.2, 0.0, 0.0, 0.05, 0.01, 0.0, 0.0],
+                                       'rational_polynomial')])
+def test_camera_info_fields_name_the_model_by_length_and_convert_back(d, model):
+    intr = camera_info_to_intrinsics(camera_info(d=d, distortion_model=model))
+    fields = intrinsics_to_camera_info_fields(intr)
+    assert fields.distortion_model == model
+    back = camera_info_to_intrinsics(SimpleNamespace(**fields._asdict()))
+    np.testing.assert_array_equal(back.K, intr.K)
+    np.testing.assert_array_equal(back.dist, d)
+    np.testing.assert_array_equal(fields.p.reshape(3, 4)[:, :3], intr.K)
 
 
 def test_rclpy_camera_info():

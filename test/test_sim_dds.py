@@ -32,3 +32,15 @@ def test_node_drives_the_simulated_robot(ros_env, tmp_path):
     assert report['debug_images'] > 0 and (tmp_path / 'frames.png').exists()
     assert 'CameraInfo' in (tmp_path / 'node.log').read_text()
     assert report['node_diagnostics'].get('intrinsics_source')
+
+
+def test_camera_info_msg_of_an_8_coefficient_lens_is_rational_polynomial():
+    from ipt_nav.messages import camera_info_to_intrinsics
+    from ipt_nav.sim.model import sim_intrinsics
+    from ipt_nav.sim.ros_loop import camera_info_msg
+    d8 = (-0.2, 0.05, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0)
+    intr = sim_intrinsics(Config(distortion_coeffs=d8), SimOptions())
+    msg = camera_info_msg(intr, 5, 'camera_optical_frame')
+    assert msg.distortion_model == 'rational_polynomial'
+    assert tuple(camera_info_to_intrinsics(msg).dist) == d8         # the node accepts it
+    assert (msg.header.stamp.nanosec, msg.header.frame_id) == (5, 'camera_optical_frame')

@@ -83,7 +83,8 @@ def sim_intrinsics(cfg: Config, options: SimOptions) -> Intrinsics:
 
     MuJoCo's symmetric frustum puts the principal point at ((W-1)/2, (H-1)/2)
     in pixel-centre coordinates. The distortion is ``cfg.distortion_coeffs``
-    (plumb bob); the renderer applies it by resampling a wider pinhole render.
+    (OpenCV order: plumb bob or rational polynomial); the renderer applies it by
+    resampling a wider pinhole render.
     """
     w, h = options.width_px, options.height_px
     f_px = cfg.focal_length_mm / (cfg.pixel_size_um * 1e-3 * cfg.downsample_factor)

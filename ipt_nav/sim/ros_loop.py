@@ -31,7 +31,8 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from ipt_nav.camera import Intrinsics
 from ipt_nav.config import Config
-from ipt_nav.messages import array_to_image_fields, image_to_array, ns_to_stamp_fields
+from ipt_nav.messages import (array_to_image_fields, image_to_array,
+                              intrinsics_to_camera_info_fields, ns_to_stamp_fields)
 from ipt_nav.sim.drive import RunLog, keeps_debug, write_outputs
 from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
 from ipt_nav.sim.record import ODOM_RATE_HZ, Topics
@@ -57,12 +58,9 @@ def image_msg(array: np.ndarray, encoding: str, stamp_ns: int, frame_id: str) ->
 
 
 def camera_info_msg(intr: Intrinsics, stamp_ns: int, frame_id: str) -> CameraInfo:
-    """Build a sensor_msgs/CameraInfo (plumb_bob, R = I, P = [K | 0])."""
-    K = np.asarray(intr.K, float)
-    msg = CameraInfo(height=intr.height, width=intr.width, distortion_model='plumb_bob',
-                     d=[float(v) for v in intr.dist], k=[float(v) for v in K.ravel()],
-                     r=[float(v) for v in np.eye(3).ravel()],
-                     p=[float(v) for v in np.hstack((K, np.zeros((3, 1)))).ravel()])
+    """Build a sensor_msgs/CameraInfo (see ``intrinsics_to_camera_info_fields``)."""
+    fields = intrinsics_to_camera_info_fields(intr)
+    msg = CameraInfo(**dict(fields._asdict(), d=fields.d.tolist()))
     _stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = frame_id
     return msg
