@@ -26,6 +26,8 @@ def test_node_drives_the_simulated_robot(ros_env, tmp_path):
     assert report['collisions'] == 0
     assert 0.08 < report['distance_m'] < 0.4         # at most 0.04 m/s for 8 s
     assert report['statuses']['published'] == 33
+    assert report['pairs'] > 0 and report['mean_process_ms'] > 0     # from /diagnostics
+    assert report['pairs'] == int(report['node_diagnostics']['pairs'])
     saved = json.loads((tmp_path / 'report.json').read_text())
     assert {'collisions', 'distance_m', 'stopped_s', 'duration_s'} <= set(saved)
     assert (tmp_path / 'trajectory.png').exists()

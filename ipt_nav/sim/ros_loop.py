@@ -97,6 +97,7 @@ class SimNode(Node):
             self.create_subscription(Image, debug_topic, self._on_debug, 2)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.diagnostics: Dict[str, str] = {}
+        self.process_ms_means: List[float] = []     # the node's per-period means [ms]
         self.lock = threading.Lock()
         self.command = (0.0, 0.0)
         self.n_commands = 0
@@ -118,8 +119,11 @@ class SimNode(Node):
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             if NODE_NAME in status.name:
+                values = {kv.key: kv.value for kv in status.values}
                 with self.lock:
-                    self.diagnostics = {kv.key: kv.value for kv in status.values}
+                    self.diagnostics = values
+                    if values.get('process_ms_mean', 'n/a') != 'n/a':
+                        self.process_ms_means.append(float(values['process_ms_mean']))
 
     def publish_clock(self, stamp_ns: int) -> None:
         """Publish /clock."""
@@ -147,7 +151,11 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
 
     ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the
     environment (the child inherits them). Writes the same outputs as the
-    in-process loop plus ``node.log``.
+    in-process loop plus ``node.log``. In the report, ``frames`` and
+    ``statuses`` ({'published': N}) count the images sent; ``pairs`` is the
+    node's count and ``mean_process_ms`` the mean of its per-period
+    ``process_ms_mean``, both from its /diagnostics (the last one at most
+    ``diagnostics_period_s`` before the end).
 
     Raises:
         RuntimeError: the node did not subscribe to the camera within
@@ -173,6 +181,8 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
             log.debug = list(node.debug)
             n_commands = node.n_commands
             diagnostics = dict(node.diagnostics)
+            log.process_ms = list(node.process_ms_means)
+        log.pairs = int(diagnostics.get('pairs', 0))
     finally:
         node_proc.terminate()
         try:
