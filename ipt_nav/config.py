@@ -9,6 +9,7 @@ Names carry their unit (``_m``, ``_rad``, ``_mm``, ``_px``, ``_s`` ...).
 
 import dataclasses
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
@@ -16,6 +17,8 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 import yaml
 
 NODE_NAME = 'ipt_nav_node'
+# Parameters rclpy declares on every node (booleans): accepted in files, ignored by the tools.
+ROS_BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 DETECTORS = ('sift', 'orb', 'klt')
 CLASSIFIER_MODES = ('paper', 'signed', 'adaptive')
@@ -371,39 +374,109 @@ def from_dict(values: Mapping[str, Any], base: Optional[Config] = None) -> Confi
 
 
 def params_from_yaml(data: Any, node_name: str = NODE_NAME) -> Dict[str, Any]:
-    """Extract ``ros__parameters`` for ``node_name`` from a parsed ROS 2 params file.
+    """Extract ``ros__parameters`` for ``/node_name`` from a parsed ROS 2 params file.
 
-    Entries under ``/**`` apply first, then those under the node name (with or
-    without a leading slash). Dotted nesting is not used by ipt_nav.
+    As rclpy does for a node in the root namespace, every section whose name
+    matches (``/**``, ``/*``, ``node_name`` with or without the leading slash,
+    ``/**/node_name``) applies in file order, a later one overriding an earlier
+    one; sections of other nodes or namespaces (``/ns/node_name``) do not apply.
+    Namespaces may be nested mappings. ROS_BUILTIN_PARAMETERS must be booleans
+    and are left out. Dotted nesting is not used by ipt_nav.
     """
     if not isinstance(data, dict):
         raise ConfigError('parameter file must be a mapping of node names')
     merged: Dict[str, Any] = {}
     matched = False
-    for key in ('/**', node_name, '/' + node_name):
-        section = data.get(key)
-        if section is None:
-            continue
-        if not isinstance(section, dict) or not isinstance(
-                section.get('ros__parameters'), dict):
-            raise ConfigError(f'{key!r} has no ros__parameters mapping')
-        merged.update(section['ros__parameters'])
-        matched = True
+    for name, params in _node_sections(data, ''):
+        if _section_applies(name, '/' + node_name):
+            merged.update(params)
+            matched = True
     if not matched:
         raise ConfigError(f"no '/**' or {node_name!r} section with ros__parameters")
+    for name in ROS_BUILTIN_PARAMETERS:
+        value = merged.pop(name, False)
+        if not isinstance(value, bool):
+            raise ConfigError(f'{name}: expected true or false, got {value!r}')
     return merged
+
+
+def _node_sections(data: Mapping, namespace: str):
+    """Yield (node name, ros__parameters mapping) of a params file in file order."""
+    for key, value in data.items():
+        name = f'{namespace}/{key}' if namespace else str(key)
+        if not isinstance(value, dict) or not value:
+            raise ConfigError(f'{name!r} has no ros__parameters mapping')
+        if 'ros__parameters' not in value:
+            yield from _node_sections(value, name)
+        elif isinstance(value['ros__parameters'], dict):
+            yield name, value['ros__parameters']
+        else:
+            raise ConfigError(f'{name!r} has no ros__parameters mapping')
+
+
+def _section_applies(name: str, node_fqn: str) -> bool:
+    """Whether params-file node ``name`` (``/*`` one level, ``/**`` any) matches, as rclpy."""
+    pattern = ('' if name.startswith('/') else '/') + name
+    try:
+        return re.fullmatch(pattern.replace('/*', r'(/\w+)'), node_fqn) is not None
+    except re.error:
+        return False
+
+
+class _RclLoader(yaml.SafeLoader):
+    """Types unquoted scalars as the rcl parameter-file parser does (quoted ones are strings).
+
+    Booleans: y, yes, true, on, n, no, false, off (lower, Capitalised or UPPER);
+    integers: decimal, 0x hexadecimal, 0 octal (C strtol); floats: decimal with an
+    optional exponent (1e-1 too), inf, nan, .inf, .nan (C strtod); anything else
+    is a string (no null, timestamps or 1_000).
+    """
+
+    yaml_implicit_resolvers: Dict = {}
+
+
+_RCL_WORDS = [w for base in ('y', 'yes', 'true', 'on', 'n', 'no', 'false', 'off')
+              for w in (base, base.capitalize(), base.upper())]
+_RclLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:bool', re.compile('^(?:' + '|'.join(_RCL_WORDS) + ')$'), None)
+_RclLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:int', re.compile(r'^[-+]?(?:0[xX][0-9a-fA-F]+|0[0-7]*|[1-9][0-9]*)$'),
+    None)
+_RclLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:float', re.compile(
+        r'^(?:[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?'
+        r'|(?i:[-+]?(?:inf|infinity|nan))|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$'), None)
+
+
+def _rcl_bool(loader, node) -> bool:
+    return loader.construct_scalar(node).lower() in ('y', 'yes', 'true', 'on')
+
+
+def _rcl_int(loader, node) -> int:
+    text = loader.construct_scalar(node)
+    digits = text.lstrip('+-')
+    return int(text, 16 if digits[:2] in ('0x', '0X') else 8 if digits[:1] == '0' else 10)
+
+
+def _rcl_float(loader, node) -> float:
+    return float(re.sub(r'^([-+]?)\.(?=[a-zA-Z])', r'\1', loader.construct_scalar(node)))
+
+
+_RclLoader.add_constructor('tag:yaml.org,2002:bool', _rcl_bool)
+_RclLoader.add_constructor('tag:yaml.org,2002:int', _rcl_int)
+_RclLoader.add_constructor('tag:yaml.org,2002:float', _rcl_float)
 
 
 def load_params_file(path: str, base: Optional[Config] = None,
                      node_name: str = NODE_NAME) -> Config:
-    """Load a ROS 2 parameter YAML file over ``base`` (or the defaults).
+    """Load a ROS 2 parameter YAML file over ``base`` (or the defaults), read as rclpy does.
 
     Raises:
         ConfigError: unreadable file, wrong layout, or a bad key (named).
     """
     try:
         with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
+            data = yaml.load(stream, Loader=_RclLoader)
     except OSError as exc:
         raise ConfigError(f'cannot read parameter file {path}: {exc.strerror}') from None
     except yaml.YAMLError as exc:

@@ -85,3 +85,49 @@ def test_params_file_sections_and_errors(tmp_path):
         load_params_file(str(path))
     with pytest.raises(ConfigError, match='cannot read'):
         load_params_file(str(tmp_path / 'missing.yaml'))
+
+
+ORDERED = ('ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n'
+           '/**:\n  ros__parameters:\n    camera_height_m: 0.3\n    roi_radius_m: 2\n'
+           '/ns/ipt_nav_node:\n  ros__parameters:\n    roi_radius_m: 3.0\n'
+           'ns:\n  ipt_nav_node:\n    ros__parameters:\n      roi_radius_m: 3.0\n'
+           '/**/ipt_nav_node:\n  ros__parameters:\n    sector_deg: 1e1\n'
+           '/*:\n  ros__parameters:\n    use_sim_time: true\n    odom_tolerance_s: 1e-1\n'
+           '    min_baseline_m: 3.1e-2\n    refine_enabled: off\n    max_features: 0x40\n')
+
+
+def test_params_file_sections_apply_in_file_order_with_rcl_scalar_types(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text(ORDERED)
+    cfg = load_params_file(str(path))
+    assert (cfg.camera_height_m, cfg.roi_radius_m, cfg.sector_deg) == (0.3, 2.0, 10.0)
+    assert (cfg.odom_tolerance_s, cfg.min_baseline_m) == (0.1, 0.031)
+    assert (cfg.refine_enabled, cfg.max_features) == (False, 64)
+    path.write_text('/**:\n  ros__parameters:\n    use_sim_time: 1\n')
+    with pytest.raises(ConfigError, match='use_sim_time: expected true or false, got 1'):
+        load_params_file(str(path))
+    path.write_text("/**:\n  ros__parameters:\n    camera_height_m: '0.5'\n")
+    with pytest.raises(ConfigError, match="camera_height_m: expected a number, got '0.5'"):
+        load_params_file(str(path))
+    path.write_text('/ns/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n')
+    with pytest.raises(ConfigError, match='no .* section'):
+        load_params_file(str(path))
+
+
+def test_params_file_values_are_those_rclpy_gives_the_node(tmp_path):
+    import rclpy
+    from rclpy.node import Node
+
+    path = tmp_path / 'p.yaml'
+    path.write_text(ORDERED)
+    context = rclpy.Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(path)], context=context)
+    try:
+        node = Node(config.NODE_NAME, context=context, start_parameter_services=False)
+        overrides = {k: p.value for k, p in node._parameter_overrides.items()}
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    assert overrides.pop('use_sim_time') is True
+    cfg = load_params_file(str(path))
+    assert overrides == {k: getattr(cfg, k) for k in overrides}
