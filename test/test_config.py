@@ -74,17 +74,28 @@ def test_params_file_sections_and_errors(tmp_path):
     assert (cfg.roi_radius_m, cfg.camera_height_m) == (2.0, 0.8)
     over = load_params_file(str(path), base=Config(sector_deg=10.0))
     assert over.sector_deg == 10.0
-    path.write_text('other_node:\n  ros__parameters:\n    x: 1\n')
-    with pytest.raises(ConfigError, match="no '/\\*\\*' or 'ipt_nav_node' section"):
-        load_params_file(str(path))
-    path.write_text('/**:\n  ros__parameters:\n    bogus_m: 1\n')
-    with pytest.raises(ConfigError, match="p.yaml: unknown parameter 'bogus_m'"):
-        load_params_file(str(path))
-    path.write_text('/**: [unclosed\n')
-    with pytest.raises(ConfigError, match='not valid YAML'):
-        load_params_file(str(path))
     with pytest.raises(ConfigError, match='cannot read'):
         load_params_file(str(tmp_path / 'missing.yaml'))
+
+
+NO_SECTION = "no '/\\*\\*' or 'ipt_nav_node' section"
+
+
+@pytest.mark.parametrize('text, message', [
+    ('other_node:\n  ros__parameters:\n    x: 1\n', NO_SECTION),
+    ('/ns/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n', NO_SECTION),
+    ('/**:\n  ros__parameters:\n    bogus_m: 1\n', "p.yaml: unknown parameter 'bogus_m'"),
+    ('/**: [unclosed\n', 'not valid YAML'),
+    ('/**:\n  ros__parameters:\n    use_sim_time: 1\n', 'use_sim_time: expected true or false'),
+    # Quoted, it is a string (as for rcl).
+    ("/**:\n  ros__parameters:\n    camera_height_m: '0.5'\n",
+     "camera_height_m: expected a number, got '0.5'"),
+])
+def test_bad_params_files_name_the_problem(tmp_path, text, message):
+    path = tmp_path / 'p.yaml'
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_params_file(str(path))
 
 
 ORDERED = ('ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n'
@@ -103,15 +114,6 @@ def test_params_file_sections_apply_in_file_order_with_rcl_scalar_types(tmp_path
     assert (cfg.camera_height_m, cfg.roi_radius_m, cfg.sector_deg) == (0.3, 2.0, 10.0)
     assert (cfg.odom_tolerance_s, cfg.min_baseline_m) == (0.1, 0.031)
     assert (cfg.refine_enabled, cfg.max_features) == (False, 64)
-    path.write_text('/**:\n  ros__parameters:\n    use_sim_time: 1\n')
-    with pytest.raises(ConfigError, match='use_sim_time: expected true or false, got 1'):
-        load_params_file(str(path))
-    path.write_text("/**:\n  ros__parameters:\n    camera_height_m: '0.5'\n")
-    with pytest.raises(ConfigError, match="camera_height_m: expected a number, got '0.5'"):
-        load_params_file(str(path))
-    path.write_text('/ns/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n')
-    with pytest.raises(ConfigError, match='no .* section'):
-        load_params_file(str(path))
 
 
 def test_params_file_values_are_those_rclpy_gives_the_node(tmp_path):
