@@ -94,8 +94,9 @@ def test_random_worlds_valid_deterministic_and_round_trip(tmp_path):
 
 
 def test_random_worlds_of_a_thousand_seeds_validate():
-    # Seeds 130 and 662 had an obstacle just beyond the room size as saved (rounded).
-    sizes = {tuple(world.random_world(seed).size_m) for seed in range(1000)}
+    # Seeds 130 and 662 had an obstacle just beyond the room size as saved (rounded);
+    # in 31236 an irregular obstacle's hull reaches beyond the floor (it is drawn again).
+    sizes = {tuple(world.random_world(seed).size_m) for seed in [*range(1000), 31236]}
     assert all(round(v, 2) == v for size in sizes for v in size)
 
 
