@@ -256,10 +256,10 @@ class _Reader:
             raise WorldError(f'{self._path(key)}: {value!r} is out of range [{low}, {high}]')
         return float(value)
 
-    def seed(self, key: str = 'seed') -> int:
-        value = self.get(key, 0)
+    def seed(self) -> int:
+        value = self.get('seed', 0)
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise WorldError(f'{self._path(key)}: expected an integer >= 0, got {value!r}')
+            raise WorldError(f"{self._path('seed')}: expected an integer >= 0, got {value!r}")
         return value
 
     def flag(self, key: str, default: bool) -> bool:
