@@ -31,8 +31,9 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from ipt_nav.camera import Intrinsics
 from ipt_nav.config import Config
-from ipt_nav.messages import array_to_image_fields, image_to_array, ns_to_stamp_fields
-from ipt_nav.sim.drive import RunLog, write_outputs
+from ipt_nav.messages import (array_to_image_fields, image_to_array,
+                              intrinsics_to_camera_info_fields, ns_to_stamp_fields)
+from ipt_nav.sim.drive import RunLog, keeps_debug, write_outputs
 from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
 from ipt_nav.sim.record import ODOM_RATE_HZ, Topics
 from ipt_nav.sim.render import CameraRenderer
@@ -57,12 +58,9 @@ def image_msg(array: np.ndarray, encoding: str, stamp_ns: int, frame_id: str) ->
 
 
 def camera_info_msg(intr: Intrinsics, stamp_ns: int, frame_id: str) -> CameraInfo:
-    """Build a sensor_msgs/CameraInfo (plumb_bob, R = I, P = [K | 0])."""
-    K = np.asarray(intr.K, float)
-    msg = CameraInfo(height=intr.height, width=intr.width, distortion_model='plumb_bob',
-                     d=[float(v) for v in intr.dist], k=[float(v) for v in K.ravel()],
-                     r=[float(v) for v in np.eye(3).ravel()],
-                     p=[float(v) for v in np.hstack((K, np.zeros((3, 1)))).ravel()])
+    """Build a sensor_msgs/CameraInfo (see ``intrinsics_to_camera_info_fields``)."""
+    fields = intrinsics_to_camera_info_fields(intr)
+    msg = CameraInfo(**dict(fields._asdict(), d=fields.d.tolist()))
     _stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = frame_id
     return msg
@@ -86,7 +84,7 @@ class SimNode(Node):
 
     def __init__(self, debug_topic: str, debug_every: int, twist_stamped: bool):
         super().__init__('ipt_nav_sim')
-        self.debug_every, self.n_debug = max(1, debug_every), 0
+        self.debug_every, self.n_debug = debug_every, 0
         qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
         topics = Topics()
         self.image = self.create_publisher(Image, topics.image, qos)
@@ -95,9 +93,11 @@ class SimNode(Node):
         self.clock = self.create_publisher(Clock, '/clock', qos)
         self.create_subscription(TwistStamped if twist_stamped else Twist, '/cmd_vel',
                                  self._on_cmd, 10)
-        self.create_subscription(Image, debug_topic, self._on_debug, 2)
+        if debug_every > 0:             # the node draws debug images only for subscribers
+            self.create_subscription(Image, debug_topic, self._on_debug, 2)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.diagnostics: Dict[str, str] = {}
+        self.process_ms_means: List[float] = []     # the node's per-period means [ms]
         self.lock = threading.Lock()
         self.command = (0.0, 0.0)
         self.n_commands = 0
@@ -111,7 +111,7 @@ class SimNode(Node):
 
     def _on_debug(self, msg: Image) -> None:
         self.n_debug += 1
-        if (self.n_debug - 1) % self.debug_every == 0:
+        if keeps_debug(self.n_debug, self.debug_every):
             image = image_to_array(msg)
             with self.lock:
                 self.debug.append(image)
@@ -119,8 +119,11 @@ class SimNode(Node):
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             if NODE_NAME in status.name:
+                values = {kv.key: kv.value for kv in status.values}
                 with self.lock:
-                    self.diagnostics = {kv.key: kv.value for kv in status.values}
+                    self.diagnostics = values
+                    if values.get('process_ms_mean', 'n/a') != 'n/a':
+                        self.process_ms_means.append(float(values['process_ms_mean']))
 
     def publish_clock(self, stamp_ns: int) -> None:
         """Publish /clock."""
@@ -148,7 +151,11 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
 
     ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the
     environment (the child inherits them). Writes the same outputs as the
-    in-process loop plus ``node.log``.
+    in-process loop plus ``node.log``. In the report, ``frames`` and
+    ``statuses`` ({'published': N}) count the images sent; ``pairs`` is the
+    node's count and ``mean_process_ms`` the mean of its per-period
+    ``process_ms_mean``, both from its /diagnostics (the last one at most
+    ``diagnostics_period_s`` before the end).
 
     Raises:
         RuntimeError: the node did not subscribe to the camera within
@@ -174,6 +181,8 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
             log.debug = list(node.debug)
             n_commands = node.n_commands
             diagnostics = dict(node.diagnostics)
+            log.process_ms = list(node.process_ms_means)
+        log.pairs = int(diagnostics.get('pairs', 0))
     finally:
         node_proc.terminate()
         try:
