@@ -1,6 +1,7 @@
 """World YAML schema: bundled and random worlds, validation errors, round trip."""
 
 import copy
+import hashlib
 
 import numpy as np
 import pytest
@@ -98,6 +99,9 @@ def test_random_worlds_of_a_thousand_seeds_validate():
     # in 31236 an irregular obstacle's hull reaches beyond the floor (it is drawn again).
     sizes = {tuple(world.random_world(seed).size_m) for seed in [*range(1000), 31236]}
     assert all(round(v, 2) == v for size in sizes for v in size)
+    # Worlds that were valid before stay as they were: those of the README's batch table.
+    digest = hashlib.sha1(repr([world.random_world(seed) for seed in range(20)]).encode())
+    assert digest.hexdigest() == 'e29bc9ac7ad90c6ac8c25a5ba65067bbea781780'
 
 
 def test_footprints():

@@ -485,13 +485,15 @@ def random_world(seed: int) -> World:
 
     The robot starts near the west wall facing east; obstacles keep at least
     0.5 m between each other and stay 1 m clear of the start so that there is
-    room to manoeuvre; a paper sheet and sometimes a mat lie on the floor. Room
-    sizes are whole centimetres, placed obstacles whose footprint (with the
-    saved, rounded values) leaves the floor are drawn again.
+    room to manoeuvre; a paper sheet and sometimes a mat lie on the floor. The room
+    is saved in whole centimetres; an obstacle whose footprint (with the saved,
+    rounded values) leaves that floor is drawn again, so every seed gives a valid
+    world and the worlds that were valid before that rule stay as they were.
     """
     rng = np.random.default_rng(seed)
-    sx, sy = round(float(rng.uniform(5.0, 9.0)), 2), round(float(rng.uniform(4.0, 7.0)), 2)
+    sx, sy = float(rng.uniform(5.0, 9.0)), float(rng.uniform(4.0, 7.0))
     hx, hy = sx / 2.0, sy / 2.0
+    size = [round(sx, 2), round(sy, 2)]
     start = [-hx + 0.7, float(rng.uniform(-0.5, 0.5)) * hy, float(rng.uniform(-20, 20))]
 
     def colour():
@@ -530,7 +532,7 @@ def random_world(seed: int) -> World:
                        height=round(float(rng.uniform(0.25, 1.0)), 3),
                        seed=int(rng.integers(1 << 16)))
         obj.update(surface)
-        if not _on_floor(_item(obj, 'obstacle', OBSTACLE_TYPES, False), hx, hy):
+        if not _on_floor(_item(obj, 'obstacle', OBSTACLE_TYPES, False), *np.divide(size, 2)):
             continue
         placed.append((c, reach))
         obstacles.append(obj)
@@ -547,7 +549,7 @@ def random_world(seed: int) -> World:
                    diffuse=round(float(rng.uniform(0.4, 0.8)), 2), shadows=i == 0)
               for i in range(int(rng.integers(1, 4)))]
     data = dict(name=f'random{seed}', description=f'Random world from seed {seed}.',
-                size_m=[sx, sy],
+                size_m=size,
                 floor=dict(texture=floor_tex, color=floor_colour, seed=int(rng.integers(1 << 16)),
                            scale_m=round(float(rng.uniform(0.6, 1.5)), 2),
                            reflectance=round(float(rng.uniform(0.0, 0.15)), 3)),
