@@ -248,7 +248,7 @@ class Config:
 
     # ---- ROS node only (ipt_nav_node, group='node'; replay and tools ignore these) ----
     watchdog_timeout_s: float = param(
-        1.0, 'Zero velocity when the last image or odometry is older than this [s]',
+        1.0, 'Zero velocity when the last image, odometry or decision is older than this [s]',
         0.05, 60.0, group='node')
     cmd_rate_hz: float = param(
         10.0, 'Rate at which the current command is re-published on cmd_vel [Hz]',
@@ -474,6 +474,32 @@ def load_params_file(path: str, base: Optional[Config] = None,
     Raises:
         ConfigError: unreadable file, wrong layout, or a bad key (named).
     """
+    return load_params_files([path], base, node_name)
+
+
+def load_params_files(paths: Sequence[str], base: Optional[Config] = None,
+                      node_name: str = NODE_NAME) -> Config:
+    """Load ROS 2 parameter files over ``base`` (or the defaults) as the node takes them.
+
+    As with repeated ``--params-file``, a later file overrides an earlier one,
+    each value must have the type rcl gives it (a double is written with a
+    decimal point, an array of doubles has nothing else), and the cross-field
+    rules apply to the merged result only.
+
+    Raises:
+        ConfigError: unreadable file, wrong layout, or a bad key (named with its file).
+    """
+    merged: Dict[str, Any] = {}
+    for path in paths:
+        merged.update(_read_params_file(str(path), node_name))
+    try:
+        return from_dict(merged, base)
+    except ConfigError as exc:                  # only a cross-field rule is left
+        raise ConfigError(f'{", ".join(map(str, paths))}: {exc}') from None
+
+
+def _read_params_file(path: str, node_name: str) -> Dict[str, Any]:
+    """This node's parameters in one file, each checked on its own (named with the file)."""
     try:
         with open(path, encoding='utf-8') as stream:
             data = yaml.load(stream, Loader=_RclLoader)
@@ -481,10 +507,29 @@ def load_params_file(path: str, base: Optional[Config] = None,
         raise ConfigError(f'cannot read parameter file {path}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
         raise ConfigError(f'parameter file {path} is not valid YAML: {exc}') from None
+    known = {f.name: f for f in fields()}
     try:
-        return from_dict(params_from_yaml(data, node_name), base)
+        values = params_from_yaml(data, node_name)
+        for name, value in values.items():
+            if name not in known:
+                raise ConfigError(f'unknown parameter {name!r}')
+            _check_ros_type(known[name], value)
+            _check_value(known[name], _coerce(known[name], value))
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
+    return values
+
+
+def _check_ros_type(f: dataclasses.Field, value) -> None:
+    """Refuse what rcl would give another type: an integer for a double, mixed arrays."""
+    kind = _field_type(f)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        raise ConfigError(f'{f.name}: {value!r} is an integer; write {value}.0 (ROS 2 does not '
+                          'turn an integer into a double)')
+    if kind is tuple and isinstance(value, list) and \
+            not all(isinstance(v, float) for v in value):
+        raise ConfigError(f'{f.name}: write every value of {value!r} with a decimal point '
+                          '(ROS 2 arrays hold one type)')
 
 
 def to_params_yaml(cfg: Optional[Config] = None, node_name: str = '/**') -> str:

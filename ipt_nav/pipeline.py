@@ -204,11 +204,14 @@ class Pipeline:
             self._camera_cache = ((width, height), cam, observed)
         return cam, observed
 
+    def _turn_rate(self) -> float:
+        """Yaw rate of the turn in place [rad/s]: ``blocked_turn_rad_s`` within the limit."""
+        return min(self._cfg.blocked_turn_rad_s, self._cfg.max_angular_rad_s)
+
     def _held_command(self) -> Command:
         """The turn in progress, the last decision, or the start-up creep before any."""
         if self._turn is not None:
-            rate = min(self._cfg.blocked_turn_rad_s, self._cfg.max_angular_rad_s)
-            return Command(0.0, self._turn.direction * rate, False)
+            return Command(0.0, self._turn.direction * self._turn_rate(), False)
         if self._last_command is not None:
             return self._last_command
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
@@ -226,10 +229,11 @@ class Pipeline:
                                self._held_command())
         if self._last_stamp_ns is not None and stamp_ns < self._last_stamp_ns:
             self.reset()
+        gap_s = 0.0 if self._last_stamp_ns is None else (stamp_ns - self._last_stamp_ns) * 1e-9
         self._last_stamp_ns = stamp_ns
         cam, observed = self._camera_and_observed(gray.shape[1], gray.shape[0])
         pose = tuple(float(p) for p in frame.pose)
-        ctx = _Context(gray, stamp_ns, pose, camera_pose(cam, pose)[1], cam, observed,
+        ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(cam, pose)[1], cam, observed,
                        {'conversion': _ms(t0)})
         if self._turn is not None:
             self._advance_turn(ctx.pose[2])
@@ -298,7 +302,7 @@ class Pipeline:
         """
         self._last_command = STOP
         target = self._cfg.blocked_turn_rad if target_rad is None else target_rad
-        if self._turn is None and self._cfg.blocked_turn_rad_s > 0 and target > 0:
+        if self._turn is None and self._turn_rate() > 0 and target > 0:
             self._turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason, target)
         return self._held_command()
 
@@ -309,10 +313,14 @@ class Pipeline:
             feats = self._keyframe(ctx, keep=False)
             return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
                                  n_keypoints=len(feats.uv))
+        if ctx.gap_s > cfg.max_pair_interval_s:     # a gap in the images: the views are stale
+            feats = self._keyframe(ctx, keep=False)
+            return self._waiting(ctx, FIRST_FRAME, f'no frame for {ctx.gap_s:.1f} s, more than '
+                                 f'{cfg.max_pair_interval_s:g} s: pairing afresh',
+                                 n_keypoints=len(feats.uv))
         base = ctx.baseline_m(ref)
-        age_s = (ctx.stamp_ns - ref.stamp_ns) * 1e-9
         if base < cfg.min_baseline_m:
-            if age_s <= cfg.max_pair_interval_s:
+            if (ctx.stamp_ns - ref.stamp_ns) * 1e-9 <= cfg.max_pair_interval_s:
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
                                      baseline_m=base)
             feats = self._keyframe(ctx, keep=False)
@@ -325,11 +333,6 @@ class Pipeline:
                 self._last_command = None     # commanded motion did not happen: creep again
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
                                 n_keypoints=len(feats.uv))
-        if age_s > cfg.max_pair_interval_s:     # a gap in the images: that view is stale
-            feats = self._keyframe(ctx, keep=False)
-            return self._waiting(ctx, FIRST_FRAME, f'the last frame is {age_s:.1f} s old, more '
-                                 f'than {cfg.max_pair_interval_s:g} s: pairing afresh',
-                                 n_keypoints=len(feats.uv))
         ref, base = self._partner(ctx)
         feats = self._keyframe(ctx)
         t = time.perf_counter()
@@ -456,7 +459,7 @@ class Pipeline:
             reason = f'obstacle {decision.clearance_m:.2f} m ahead'
             cmd = self._stop(ctx, reason, decision.angle_rad, 0.0,
                              max(abs(decision.angle_rad), cfg.min_turn_rad))
-            if self._turn is None:              # blocked_turn_rad_s 0: the paper's plain stop
+            if self._turn is None:              # no turn rate: the paper's plain stop
                 return self._result(ctx, BLOCKED, f'{reason}: stopped', cmd, **kw)
             return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
         self._turn = None
@@ -479,6 +482,7 @@ class _Context:
 
     gray: np.ndarray
     stamp_ns: int
+    gap_s: float                # since the previous frame [s]
     pose: Pose2D
     centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
     camera: CameraModel

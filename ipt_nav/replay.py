@@ -36,7 +36,7 @@ from ipt_nav import draw
 from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, ODOMETRY_TYPE,
                          BagError, BagReader)
 from ipt_nav.camera import Intrinsics
-from ipt_nav.config import Config, ConfigError, load_params_file
+from ipt_nav.config import Config, ConfigError, load_params_files
 from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsics,
                               image_to_array, odometry_to_pose)
 from ipt_nav.odometry import OdometryBuffer
@@ -91,10 +91,7 @@ def load_config(params_paths: Sequence[str] = ()) -> Tuple[Config, List[str]]:
     """
     defaults = default_params_path()
     files = ([str(defaults)] if defaults is not None else []) + [str(p) for p in params_paths]
-    cfg = Config()
-    for path in files:
-        cfg = load_params_file(path, base=cfg)
-    return cfg, files
+    return load_params_files(files), files
 
 
 def add_params_argument(parser: argparse.ArgumentParser) -> None:

@@ -99,7 +99,7 @@ def test_bad_params_files_name_the_problem(tmp_path, text, message):
 
 
 ORDERED = ('ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n'
-           '/**:\n  ros__parameters:\n    camera_height_m: 0.3\n    roi_radius_m: 2\n'
+           '/**:\n  ros__parameters:\n    camera_height_m: 0.3\n    roi_radius_m: 2.0\n'
            '/ns/ipt_nav_node:\n  ros__parameters:\n    roi_radius_m: 3.0\n'
            'ns:\n  ipt_nav_node:\n    ros__parameters:\n      roi_radius_m: 3.0\n'
            '/**/ipt_nav_node:\n  ros__parameters:\n    sector_deg: 1e1\n'
@@ -133,3 +133,26 @@ def test_params_file_values_are_those_rclpy_gives_the_node(tmp_path):
     assert overrides.pop('use_sim_time') is True
     cfg = load_params_file(str(path))
     assert overrides == {k: getattr(cfg, k) for k in overrides}
+    assert all(type(v) is type(getattr(cfg, k)) for k, v in overrides.items())
+
+
+@pytest.mark.parametrize('line, message', [
+    ('roi_radius_m: 2', r'roi_radius_m: 2 is an integer; write 2\.0'),
+    ('distortion_coeffs: [-0.28, 0.07, 0, 0, 0]', 'distortion_coeffs: write every value'),
+    ('distortion_coeffs: [0, 0, 0, 0, 0]', 'distortion_coeffs: write every value')])
+def test_params_files_refuse_what_the_node_refuses(tmp_path, line, message):
+    # rcl makes these an integer or an integer (or mixed) array: the node will not start.
+    path = tmp_path / 'p.yaml'
+    path.write_text(f'/**:\n  ros__parameters:\n    {line}\n')
+    with pytest.raises(ConfigError, match=f'{path}: {message}'):
+        load_params_file(str(path))
+
+
+def test_stacked_params_files_meet_the_cross_field_rules_together(tmp_path):
+    low, high = tmp_path / 'low.yaml', tmp_path / 'high.yaml'
+    low.write_text('/**:\n  ros__parameters:\n    refine_low_mm: 90.0\n')
+    high.write_text('/**:\n  ros__parameters:\n    refine_high_mm: 120.0\n')
+    cfg = config.load_params_files([str(low), str(high)])
+    assert (cfg.refine_low_mm, cfg.refine_high_mm) == (90.0, 120.0)
+    with pytest.raises(ConfigError, match='low.yaml: refine_low_mm must not exceed'):
+        config.load_params_files([str(low)])

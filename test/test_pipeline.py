@@ -126,21 +126,32 @@ def test_standing_still_gives_no_parallax_and_stop():
     pipe = Pipeline(CFG)
     sc = scene()
     f0 = frame(pipe, sc, 0.0, 0.0)[0]
-    pipe.process(f0)
+    # Watched at 2 Hz, until max_pair_interval_s is over.
+    for k in range(int(2 * CFG.max_pair_interval_s) + 1):
+        res = pipe.process(Frame(f0.image, int(0.5e9 * k), f0.pose))
     res = pipe.process(Frame(f0.image, int((CFG.max_pair_interval_s + 0.1) * 1e9), f0.pose))
     assert res.status == pipeline.NO_PARALLAX and res.command.stop
     assert res.command.linear_m_s == 0.0 and 'baseline' in res.reason
 
 
-def test_a_reference_older_than_the_pair_interval_is_not_paired():
+def test_after_a_gap_in_the_images_pairing_starts_afresh():
     pipe = Pipeline(CFG)
     sc = scene()
     late = CFG.max_pair_interval_s + 1.0
     results = [pipe.process(frame(pipe, sc, x, t)[0])
                for x, t in [(0.0, 0.0), (0.04, late), (0.08, late + 0.5)]]
     assert results[1].status == pipeline.FIRST_FRAME and not results[1].processed
-    assert 'pairing afresh' in results[1].reason
+    assert 'no frame for 4.0 s' in results[1].reason
     assert results[2].processed and results[2].prev_stamp_ns == int(late * 1e9)
+
+
+def test_a_slow_drive_watched_throughout_is_paired_late():
+    # 2.5 mm per frame at 4 Hz: the baseline is reached after max_pair_interval_s.
+    pipe = Pipeline(CFG)
+    sc = scene()
+    results = [pipe.process(frame(pipe, sc, 0.0025 * k, 0.25 * k)[0]) for k in range(14)]
+    assert [r.status for r in results[1:13]] == [pipeline.ACCUMULATING] * 12
+    assert results[13].processed and results[13].prev_stamp_ns == 0
 
 
 def test_time_going_backwards_restarts_the_pairing():
@@ -254,6 +265,11 @@ def test_the_turn_in_place_keeps_to_the_yaw_rate_limit():
     blocked = drive(Pipeline(WIDE.replace(max_angular_rad_s=0.2)), wall_scene(),
                     [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert blocked.status == pipeline.BLOCKED and abs(blocked.command.angular_rad_s) == 0.2
+    # No yaw rate at all: the paper's plain stop, not a turn that never advances.
+    pipe = Pipeline(WIDE.replace(max_angular_rad_s=0.0))
+    drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+    later = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 2.0)])[0]
+    assert later.status == pipeline.ACCUMULATING and later.command.stop
 
 
 def test_replayed_straight_drive_is_classified_after_a_stop():
