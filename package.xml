@@ -25,8 +25,7 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- Not in rosdep's base keys: installed with pip (see requirements.txt). -->
-  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- rosbags (replay and evaluation tools only) has no rosdep key: pip, see the README. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>ament_flake8</test_depend>

@@ -5,9 +5,11 @@
 # both commands (e.g. --margin-px 3) or to train only when they are train's
 # (--balanced, --zone-split, --delta D). Prints one Table 1 row per held-out bag.
 # Usage: scripts/crossval.sh [--balanced] [--zone-split] [--delta D] [--margin-px N]
-# (after scripts/bootstrap.sh; outputs in $CROSSVAL_OUT, default out/crossval)
+# (sets itself up through scripts/bootstrap.sh; outputs in $CROSSVAL_OUT, default out/crossval)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# shellcheck disable=SC1091
+. "$root/scripts/bootstrap.sh"
 cd "$root"
 train_args=() common_args=()
 while (($#)); do

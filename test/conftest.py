@@ -3,8 +3,9 @@
 import os
 
 # Every process touching DDS in these tests stays on localhost and on a domain
-# of its own (two per pid: N and N + 1), so concurrent test runs never hear
-# each other. Set before any rclpy.init.
+# of its own (two per pid: N and N + 1, within 2-59: ROS's safe range, below the
+# simulator's 60-99 and clear of the default 0), so concurrent test runs never
+# hear each other. Set before any rclpy.init.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ['ROS_DOMAIN_ID'] = str(120 + (2 * os.getpid()) % 100)
+os.environ['ROS_DOMAIN_ID'] = str(2 + 2 * (os.getpid() % 29))
 os.environ.pop('ROS_LOCALHOST_ONLY', None)

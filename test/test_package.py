@@ -48,3 +48,16 @@ def test_required_layout():
     for name in ('package.xml', 'setup.py', 'setup.cfg', 'ipt_nav', 'config', 'test', 'bags',
                  'resource/ipt_nav', 'README.md', '.ci/run', 'config/ipt_nav.yaml'):
         assert os.path.exists(os.path.join(ROOT, name)), name
+
+
+def test_sourcing_bootstrap_keeps_the_callers_shell_options():
+    # The README has users source it in their own shell: its strict mode must not stay on.
+    script = (f'. {ROOT}/scripts/bootstrap.sh && false; echo "flags=$-"; '
+              'shopt -qo pipefail && echo pipefail; echo "range=$ROS_AUTOMATIC_DISCOVERY_RANGE"')
+    out = subprocess.run(['bash', '-c', script], capture_output=True, text=True, timeout=600,
+                         env={k: v for k, v in os.environ.items() if k != 'VIRTUAL_ENV'})
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.split()
+    flags = next(line for line in lines if line.startswith('flags='))
+    assert not {'e', 'u'} & set(flags[6:]) and 'pipefail' not in lines
+    assert 'range=LOCALHOST' in lines
