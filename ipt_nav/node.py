@@ -62,6 +62,10 @@ NS_PER_S = 1_000_000_000
 THROTTLE_S = 5.0            # period of repeated warnings [s]
 SCAN_RANGE_MIN_M = 0.01     # LaserScan range_min: contacts are never this close [m]
 ACK_TIMEOUT_S = 2.0         # how long the final zero command waits for acknowledgement [s]
+# Odometry stepping faster than this (with at least ODOM_JUMP_M) jumped: a driver restart or
+# an EKF's pose set, not motion [m/s], [m].
+ODOM_JUMP_M_S = 5.0
+ODOM_JUMP_M = 0.1
 DIAGNOSTIC_NAME = NODE_NAME + ': visual navigation'
 
 WATCHDOG = 'watchdog'
@@ -280,7 +284,7 @@ class IptNavNode(Node):
         self._requests: Dict[str, object] = {}
         self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
                             duplicate_images=0, images_without_odometry=0, errors=0,
-                            time_resets=0)
+                            time_resets=0, odometry_jumps=0)
         self._last_stop = 'none yet'
         self._process_ms: List[float] = []
         self._halted = False
@@ -407,19 +411,27 @@ class IptNavNode(Node):
                 throttle_duration_sec=THROTTLE_S)
             return
         with self._odom_lock:
-            latest = self._odometry.latest_stamp_ns
+            latest, last = self._odometry.latest_stamp_ns, self._odometry.latest_pose
             # Late samples within odom_tolerance_s are reordering; older ones a clock reset.
             jumped = self._odometry.time_jumped_back(stamp_ns, self._cfg.odom_tolerance_s)
-            if jumped:
+            leapt, step_m = False, 0.0
+            if last is not None and stamp_ns > latest:
+                step_m = math.hypot(x - last[0], y - last[1])
+                leapt = step_m > max(ODOM_JUMP_M, ODOM_JUMP_M_S * (stamp_ns - latest) / NS_PER_S)
+            if jumped or leapt:
                 self._odometry.clear()
             self._odometry.add(stamp_ns, x, y, yaw)
         now = self._now_ns()
         with self._lock:
             self._odom_rx.mark(now)
             self._counts['odometry'] += 1
-            if jumped:
-                self._counts['time_resets'] += 1
+            if jumped or leapt:
+                self._counts['time_resets' if jumped else 'odometry_jumps'] += 1
                 self._requests['reset'] = True
+        if leapt:
+            self.get_logger().warning(
+                f'odometry jumped {step_m:.2f} m (driver restart or pose reset): history '
+                'cleared, pipeline reset')
         if jumped:
             self.get_logger().warning(
                 f'odometry stamp went back by {(latest - stamp_ns) / NS_PER_S:.3f} s '

@@ -42,6 +42,11 @@ class OdometryBuffer:
         return self._stamps[-1] if self._stamps else None
 
     @property
+    def latest_pose(self) -> Optional[Pose2D]:
+        """Pose of the newest sample, or None when empty."""
+        return self._poses[-1] if self._poses else None
+
+    @property
     def oldest_stamp_ns(self) -> Optional[int]:
         """Stamp of the oldest sample [ns], or None when empty."""
         return self._stamps[0] if self._stamps else None

@@ -377,3 +377,12 @@ def test_halt_sends_the_zero_before_waiting_for_the_worker(context):
     finally:
         probe.destroy_node()
         node.destroy_node()
+
+
+def test_an_odometry_jump_resets_like_a_clock_reset(node):
+    node._on_odometry(_odometry(NS, 0.0))
+    node._on_odometry(_odometry(NS + NS // 20, 0.05))         # 1 m/s: motion
+    assert len(node._odometry) == 2 and node._counts['odometry_jumps'] == 0
+    node._on_odometry(_odometry(NS + NS // 10, 2.05))         # 2 m in 50 ms: a pose reset
+    assert len(node._odometry) == 1 and node._counts['odometry_jumps'] == 1
+    assert node._requests.get('reset') and node._counts['time_resets'] == 0
