@@ -104,6 +104,8 @@
     triangulate_obstacles: true
     # Smallest angle between the two rays of a triangulated feature [rad] range [0.0, 0.5]
     min_parallax_rad: 0.005
+    # Triangulated points nearer the camera are mismatches whose rays meet just in front of the lens, not obstacles [m] range [0.0, 10.0]
+    min_triangulated_range_m: 0.2
     # A contour trace stops this close to a ground feature [px] range [0, 50]
     ground_stop_radius_px: 2
     # Radius of the semicircular region of interest [m] range [0.1, 20.0]

@@ -173,6 +173,9 @@ class Config:
     min_parallax_rad: float = param(
         0.005, 'Smallest angle between the two rays of a triangulated feature [rad]',
         0.0, 0.5)
+    min_triangulated_range_m: float = param(
+        0.2, 'Triangulated points nearer the camera are mismatches whose rays meet just in '
+        'front of the lens, not obstacles [m]', 0.0, 10.0)
     ground_stop_radius_px: int = param(
         2, 'A contour trace stops this close to a ground feature [px]', 0, 50)
 

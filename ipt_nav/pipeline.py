@@ -384,8 +384,11 @@ class Pipeline:
         sel = features.label == classifier.OBSTACLE
         uv = features.uv[sel]
         points, parallax = triangulate(ctx.camera, features.uv_prev[sel], ref.pose, uv, pose)
+        reach = points - camera_pose(ctx.camera, pose)[1]
         with np.errstate(invalid='ignore'):
-            good = (parallax >= cfg.min_parallax_rad) & (points[:, 2] >= cfg.min_obstacle_height_m)
+            good = (parallax >= cfg.min_parallax_rad) & \
+                (points[:, 2] >= cfg.min_obstacle_height_m) & \
+                (np.einsum('ij,ij->i', reach, reach) >= cfg.min_triangulated_range_m ** 2)
         return uv[good], world_to_base(points[good, :2], pose)
 
     def _corridor_floor(self, ctx: '_Context', ground_uv: np.ndarray) -> np.ndarray:

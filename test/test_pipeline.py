@@ -381,3 +381,24 @@ def test_open_floor_boxes_and_a_paper_sheet_end_no_floor():
     poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
     for sc in (Scene(floor_seed=2), scene()):
         assert not drive(Pipeline(CFG), sc, poses)[1].contacts.floor_end.any()
+
+
+def test_no_triangulated_contact_lies_under_the_robot():
+    # Rays of a mismatch can meet just in front of the lens: their floor point is under
+    # the robot, where no obstacle can be (scenario 2 had three, 2-16 cm from the lens).
+    from pathlib import Path
+
+    from ipt_nav.bag import BagReader
+    from ipt_nav.replay import FrameStats, Topics, bag_frames
+    bag = Path(__file__).resolve().parents[1] / 'bags' / 'scenario2'
+    pipe, pairs, nearest = Pipeline(CFG.replace(blocked_turn_rad_s=0.0)), 0, []
+    with BagReader(str(bag)) as reader:
+        for f, intrinsics in bag_frames(reader, Topics(), CFG, FrameStats(), None):
+            pipe.set_intrinsics(intrinsics)
+            res = pipe.process(f)
+            if res.processed:
+                pairs += 1
+                tri = res.contacts.xy_base[res.contacts.triangulated]
+                nearest.extend(np.hypot(tri[:, 0], tri[:, 1]))
+    assert pairs >= 20 and len(nearest) >= 100
+    assert min(nearest) > 0.5 * CFG.robot_width_m
