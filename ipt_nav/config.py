@@ -195,8 +195,9 @@ class Config:
         "diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is "
         "the paper's rule [m]", 0.0, 5.0)
     contact_memory_s: float = param(
-        10.0, 'Contacts seen during this time are remembered (in odometry) for sectors the '
-        'camera does not see now; 0 forgets at once [s]', 0.0, 600.0)
+        10.0, 'Contacts seen during this time are remembered (in odometry) where the camera '
+        'does not see the floor now: outside the view or nearer than its bottom row; 0 forgets '
+        'at once [s]', 0.0, 600.0)
     floor_end_range_m: float = param(
         1.0, 'Where a textured floor ends nearer than this below a plain image band without '
         "any keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 "

@@ -150,8 +150,9 @@ class Pipeline:
     starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
     keeps the paper's plain stop. Pairs are processed whenever the baseline
     is reached, so replayed recordings are classified whatever was commanded. Contacts are
-    remembered in the odometry frame for ``contact_memory_s`` and fill the
-    sectors the camera does not see at the moment.
+    remembered in the odometry frame for ``contact_memory_s`` and count where
+    the camera does not see the floor at the moment (beside the view, or
+    nearer than its bottom row).
 
     Args:
         cfg: validated configuration.
@@ -401,7 +402,8 @@ class Pipeline:
         return xy[inside]
 
     def _remembered(self, ctx: '_Context', contacts: Contacts) -> np.ndarray:
-        """Store this pair's ROI contacts; return remembered ones in unobserved sectors (base)."""
+        """Store this pair's ROI contacts; return the remembered ones the camera cannot see
+        now, outside the view or below its bottom row ((K, 2) base_link [m])."""
         cfg = self._cfg
         keep_ns = cfg.contact_memory_s * 1e9
         self._memory = [(t, xy) for t, xy in self._memory if ctx.stamp_ns - t <= keep_ns]
@@ -412,8 +414,8 @@ class Pipeline:
         if keep_ns > 0 and contacts.in_roi.any():
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
-        bearing = np.arctan2(old[:, 1], old[:, 0])
-        return old[~ctx.observed[occupancy.sector_index(occupancy.sector_edges(cfg), bearing)]]
+        _, seen = ctx.camera.project_base(np.column_stack((old, np.zeros(len(old)))))
+        return old[~seen]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg

@@ -402,3 +402,29 @@ def test_no_triangulated_contact_lies_under_the_robot():
                 nearest.extend(np.hypot(tri[:, 0], tri[:, 1]))
     assert pairs >= 20 and len(nearest) >= 100
     assert min(nearest) > 0.5 * CFG.robot_width_m
+
+
+def test_contacts_in_the_blind_zone_below_the_view_are_remembered():
+    # A box 0.85 m ahead, then the robot 0.4 m nearer: its base lies below the
+    # bottom row (the floor there is not seen), in a sector the camera does see.
+    # The frames there show no box, as when a low obstacle has left the view.
+    sc = Scene(boxes=(Box(0.95, 0.0, 0.0, 0.2, 0.3, 0.6, texture_seed=3, texture='crate'),),
+               floor_seed=1)
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
+    later_poses = [(0.4, 0.0, 0.0, 2.0), (0.44, 0.0, 0.0, 3.0)]
+    cam = Pipeline(CFG).camera(256, 192)
+    for keep_s in (CFG.contact_memory_s, 0.0):
+        pipe = Pipeline(CFG.replace(contact_memory_s=keep_s, blocked_turn_rad_s=0.0))
+        first = drive(pipe, sc, poses)[1]
+        ahead = first.contacts.in_roi & (np.abs(first.contacts.bearing_rad) < 0.2)
+        assert first.status == pipeline.OK and ahead.any()
+        later = drive(pipe, Scene(floor_seed=1), later_poses)[1]
+        assert later.processed
+        if keep_s == 0.0:        # forgotten: the robot drives on into the box
+            assert later.status == pipeline.OK and later.command.linear_m_s > 0
+            continue
+        near, occ = later.remembered_xy_base, later.occupancy
+        assert len(near) and np.all((near[:, 0] > 0.2) & (near[:, 0] < 0.6))
+        assert not cam.project_base(np.column_stack((near, np.zeros(len(near)))))[1].any()
+        assert occ.observed[np.argmin(np.abs(occ.sector_centres_rad))]
+        assert later.status == pipeline.BLOCKED and later.command.stop

@@ -23,8 +23,10 @@ def test_straight_ahead_hits_the_box():
 
 def test_pipeline_avoids_the_box(tmp_path):
     w = world.from_dict(BOX_AHEAD)
+    lateral = []
     report = drive_inprocess(w, DURATION_S, Config(), FAST, out_dir=str(tmp_path),
-                             debug_every=5)
+                             debug_every=5,
+                             progress=lambda t, r: lateral.append(abs(r['final_pose'][1])))
     assert report['collisions'] == 0
     assert report['duration_s'] == DURATION_S
     # It keeps exploring instead of stopping in front of the box.
@@ -34,8 +36,9 @@ def test_pipeline_avoids_the_box(tmp_path):
     assert {'collisions', 'distance_m', 'stopped_s', 'duration_s'} <= set(saved)
     assert (tmp_path / 'trajectory.png').stat().st_size > 10000
     assert (tmp_path / 'frames.png').stat().st_size > 10000
-    # It steered: the final position is off the straight line through the box.
-    assert abs(report['final_pose'][1]) > 0.3 or report['final_pose'][0] > -0.6
+    # It steered: it left the straight line through the box (where it ends up
+    # after 40 s of exploring varies with any change of the pipeline).
+    assert max(lateral) > 0.3
     box = w.obstacles[0].footprint()
     assert np.all(np.abs(box[:, 1]) < 0.3)
 
