@@ -10,7 +10,7 @@ drive it the same way.
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Tuple
 
 import cv2
@@ -162,6 +162,8 @@ class Pipeline:
 
     def __init__(self, cfg: Config, intrinsics: Optional[Intrinsics] = None):
         self._intrinsics = intrinsics
+        self._last_command: Optional[Command] = None
+        self._turn: Optional[_Turn] = None
         self.configure(cfg)
 
     @property
@@ -170,12 +172,17 @@ class Pipeline:
         return self._cfg
 
     def configure(self, cfg: Config) -> None:
-        """Use a new configuration; the pairing state is dropped."""
+        """Use a new configuration; the pairing state is dropped as by :meth:`reset`.
+
+        A turn in place in progress becomes a plain stop when ``cfg`` has no turn rate.
+        """
         self._cfg = cfg
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[CameraModel],
                                   Optional[np.ndarray]] = (None, None, None)
         self.reset()
+        if self._turn_rate() <= 0:
+            self._turn = None
 
     def set_intrinsics(self, intrinsics: Optional[Intrinsics]) -> None:
         """Use these intrinsics from now on (None: the lens parameters)."""
@@ -186,10 +193,17 @@ class Pipeline:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the reference frame, the last decision and the remembered contacts."""
+        """Forget the keyframes, the remembered contacts and a decision to drive.
+
+        A stop, or a turn in place in progress, is kept: what the robot stopped
+        for is still there, and the start-up creep would drive towards it. The
+        turn counts its yaw afresh from the next frame (odometry may have jumped).
+        """
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
-        self._last_command: Optional[Command] = None
-        self._turn: Optional[_Turn] = None
+        if self._last_command is not None and not self._last_command.stop:
+            self._last_command = None
+        if self._turn is not None:
+            self._turn = replace(self._turn, last_yaw_rad=None)
         self._memory: List[Tuple[int, np.ndarray]] = []
         self._last_stamp_ns: Optional[int] = None
 
@@ -278,9 +292,10 @@ class Pipeline:
     def _advance_turn(self, yaw_rad: float) -> None:
         """Add the yaw turned since the last frame; once complete, pair afresh and creep."""
         turn = self._turn
-        turned = turn.turned_rad + abs(wrap_angle(yaw_rad - turn.last_yaw_rad))
+        turned = turn.turned_rad if turn.last_yaw_rad is None else \
+            turn.turned_rad + abs(wrap_angle(yaw_rad - turn.last_yaw_rad))
         if turned < turn.target_rad:
-            self._turn = _Turn(turn.direction, turned, yaw_rad, turn.reason, turn.target_rad)
+            self._turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
             return
         self._turn = None
         self._keys = []
@@ -476,7 +491,7 @@ class Pipeline:
 class _Turn:
     direction: float        # +1 left, -1 right
     turned_rad: float
-    last_yaw_rad: float
+    last_yaw_rad: Optional[float]     # None: not yet seen since a reset
     reason: str
     target_rad: float
 

@@ -428,3 +428,28 @@ def test_contacts_in_the_blind_zone_below_the_view_are_remembered():
         assert not cam.project_base(np.column_stack((near, np.zeros(len(near)))))[1].any()
         assert occ.observed[np.argmin(np.abs(occ.sector_centres_rad))]
         assert later.status == pipeline.BLOCKED and later.command.stop
+
+
+def test_a_reset_or_new_parameters_keep_a_stop_instead_of_creeping_ahead():
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
+    pipe = Pipeline(WIDE)
+    blocked = drive(pipe, wall_scene(), poses)[1]
+    assert blocked.status == pipeline.BLOCKED and blocked.command.angular_rad_s != 0
+    pipe.configure(WIDE.replace(edge_high=40.0))
+    # Odometry jumped by 3 rad meanwhile: the turn counts afresh, it does not end.
+    after = drive(pipe, wall_scene(), [(0.04, 0.0, 3.0, 2.0), (0.04, 0.0, 3.1, 2.5)])
+    assert [r.status for r in after] == [pipeline.TURNING] * 2
+    assert all(r.command == blocked.command for r in after)
+    # A configuration without a turn rate holds the stop (the paper's).
+    pipe.configure(WIDE.replace(blocked_turn_rad_s=0.0))
+    held = drive(pipe, wall_scene(), [(0.04, 0.0, 3.1, 3.0)])[0]
+    assert held.command.stop and held.command.linear_m_s == held.command.angular_rad_s == 0
+    # A decision to drive is dropped: the start-up creep until the next pair.
+    slow = WIDE.replace(startup_speed_m_s=0.02)
+    pipe = Pipeline(slow)
+    free = drive(pipe, Scene(floor_seed=2), poses)[1]
+    assert free.status == pipeline.OK and free.command.linear_m_s > slow.startup_speed_m_s
+    pipe.reset()
+    first = drive(pipe, Scene(floor_seed=2), [(0.05, 0.0, 0.0, 2.0)])[0]
+    assert first.status == pipeline.FIRST_FRAME
+    assert first.command.linear_m_s == slow.startup_speed_m_s
