@@ -24,7 +24,7 @@ setup(
     maintainer_email='ipt_nav@example.com',
     description='Monocular IPT obstacle avoidance for differential-drive robots.',
     license='Apache-2.0',
-    tests_require=['pytest'],
+    extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
             'ipt_nav = ipt_nav.cli:main',

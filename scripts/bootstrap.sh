@@ -20,8 +20,9 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
+# The install is redone when the pins or the package definition (entry points) change.
 stamp="$root/.venv/.requirements.sha"
-want="$(cat "$root/requirements.txt" "$root/constraints.txt" | sha256sum | cut -d' ' -f1)"
+want="$(cat "$root"/{requirements.txt,constraints.txt,setup.py,setup.cfg} | sha256sum | cut -d' ' -f1)"
 if [ ! -x "$root/.venv/bin/pip" ]; then      # also a venv left half-made
   echo "bootstrap: creating .venv" >&2
   python3 -m venv --clear "$root/.venv"

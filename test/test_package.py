@@ -3,6 +3,7 @@
 import ast
 import glob
 import os
+import shutil
 import subprocess
 import sys
 
@@ -61,3 +62,31 @@ def test_sourcing_bootstrap_keeps_the_callers_shell_options():
     flags = next(line for line in lines if line.startswith('flags='))
     assert not {'e', 'u'} & set(flags[6:]) and 'pipefail' not in lines
     assert 'range=LOCALHOST' in lines
+
+
+def test_bootstrap_reinstalls_when_the_package_definition_changes(tmp_path):
+    # A copy of the project's set-up files over a stand-in venv whose python logs its calls.
+    for name in ('scripts/bootstrap.sh', 'requirements.txt', 'constraints.txt', 'setup.py',
+                 'setup.cfg'):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        shutil.copy(os.path.join(ROOT, name), tmp_path / name)
+    bin_dir = tmp_path / '.venv' / 'bin'
+    bin_dir.mkdir(parents=True)
+    (bin_dir / 'python').write_text(f'#!/bin/sh\necho "$*" >> {tmp_path}/calls\n')
+    (bin_dir / 'pip').write_text('#!/bin/sh\n')
+    (bin_dir / 'activate').write_text('')
+    for stub in ('python', 'pip'):
+        (bin_dir / stub).chmod(0o755)
+
+    def installs():
+        subprocess.run(['bash', '-c', f'. {tmp_path}/scripts/bootstrap.sh'], check=True,
+                       capture_output=True, timeout=600)
+        calls = tmp_path / 'calls'
+        text = calls.read_text() if calls.exists() else ''
+        calls.unlink(missing_ok=True)
+        return text.count('install -q --no-deps -e')
+
+    assert installs() == 1 and installs() == 0
+    with open(tmp_path / 'setup.py', 'a') as f:
+        f.write('# a new entry point\n')
+    assert installs() == 1
