@@ -44,12 +44,12 @@ import numpy as np
 from ipt_nav import synth
 from ipt_nav.bag import BagError, BagReader
 from ipt_nav.camera import Intrinsics, camera_model
-from ipt_nav.config import DETECTORS, Config, ConfigError
+from ipt_nav.config import DETECTORS, Config, ConfigError, add_params_argument
 from ipt_nav.dmap import SIZES, parse_size
 from ipt_nav.features import FeatureExtractor
 from ipt_nav.messages import array_to_image_fields, image_to_array
 from ipt_nav.pipeline import Frame, Pipeline, to_gray
-from ipt_nav.replay import FrameStats, Topics, add_params_argument, bag_frames, load_config
+from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
 
 STAGES = ('message_decode', 'conversion', 'features', 'matching', 'classification', 'edges',
           'occupancy', 'total')
@@ -234,7 +234,7 @@ def add_parser(subparsers) -> None:
     p.add_argument('--features', default='100,200,400,800',
                    help="max_features values of the scaling run, comma-separated; '' skips it "
                    '(default 100,200,400,800)')
-    add_params_argument(p)
+    add_params_argument(p, ' of config/ipt_nav.yaml')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=run)
 

@@ -7,6 +7,7 @@ evaluation tools load parameter files through :func:`load_params_file`.
 Names carry their unit (``_m``, ``_rad``, ``_mm``, ``_px``, ``_s`` ...).
 """
 
+import argparse
 import dataclasses
 import math
 import re
@@ -554,16 +555,23 @@ def to_params_yaml(cfg: Optional[Config] = None, node_name: str = '/**') -> str:
     return '\n'.join(lines) + '\n'
 
 
+def add_params_argument(parser: argparse.ArgumentParser, what: str = '') -> None:
+    """Add the repeatable ``--params YAML`` (a list, read by :func:`load_params_files`)."""
+    parser.add_argument('--params', metavar='YAML', action='append', default=[],
+                        help=f'ROS 2 parameter file over the defaults{what}; repeat to stack '
+                        'files, a later one overriding an earlier one')
+
+
 def add_parser(subparsers) -> None:
     """Register ``ipt_nav params``: print the effective parameters as a params file."""
     parser = subparsers.add_parser('params', help='print the parameters as a ROS 2 params file')
-    parser.add_argument('--params', help='parameter file to apply over the defaults')
+    add_params_argument(parser)
     parser.set_defaults(func=_params_command)
 
 
 def _params_command(args) -> int:
     try:
-        cfg = load_params_file(args.params) if args.params else Config()
+        cfg = load_params_files(args.params)
     except ConfigError as exc:
         print(f'ipt_nav params: error: {exc}', file=sys.stderr)
         return 2

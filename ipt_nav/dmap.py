@@ -35,7 +35,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from ipt_nav.camera import CameraModel, camera_model
-from ipt_nav.config import Config, ConfigError, load_params_file
+from ipt_nav.config import ConfigError, add_params_argument, load_params_files
 from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm, floor_points
 
 SIZES = ('256x192', '640x480', '1024x768')
@@ -235,7 +235,7 @@ def add_parser(subparsers) -> None:
                    help='sphere radius(es) DST [m] (default 1.5)')
     p.add_argument('--baseline', type=float, default=0.031,
                    help='forward motion between the images [m] (default 0.031)')
-    p.add_argument('--params', help='ROS 2 parameter YAML over the defaults (camera mount)')
+    add_params_argument(p, ' (camera mount)')
     p.add_argument('--size', default='256x192', help='image size WxH (default 256x192)')
     p.add_argument('--downsample', type=float,
                    help='override downsample_factor (focal length in px = focal_length_mm / '
@@ -251,7 +251,7 @@ def add_parser(subparsers) -> None:
 def run(args) -> int:
     """Compute, save and print the maps of ``ipt_nav dmap``; return the exit code."""
     try:
-        cfg = load_params_file(args.params) if args.params else Config()
+        cfg = load_params_files(args.params)
         if args.downsample is not None:
             cfg = cfg.replace(downsample_factor=args.downsample)
         width, height = parse_size(args.size)

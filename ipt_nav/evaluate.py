@@ -97,13 +97,13 @@ from ipt_nav import classifier, metrics
 from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
-from ipt_nav.config import CLASSIFIER_MODES, Config, ConfigError, fields
+from ipt_nav.config import CLASSIFIER_MODES, Config, ConfigError, add_params_argument, fields
 from ipt_nav.geometry import range_bearing, wrap_angle
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
-from ipt_nav.replay import (FrameStats, Topics, add_params_argument, bag_frames, load_config,
-                            natural_int, positive_int)
+from ipt_nav.replay import (FrameStats, Topics, bag_frames, load_config, natural_int,
+                            positive_int)
 
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
@@ -709,7 +709,7 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
 def _common_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='bag directories with /ground_truth/labels')
-    add_params_argument(parser)
+    add_params_argument(parser, ' of config/ipt_nav.yaml')
     parser.add_argument('--single-beta', type=float, metavar='MM',
                         help='beta of the single-beta columns (default: beta_zone0_mm)')
     parser.add_argument('--image-topic', default=Topics.image)

@@ -36,7 +36,7 @@ from ipt_nav import draw
 from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, ODOMETRY_TYPE,
                          BagError, BagReader)
 from ipt_nav.camera import Intrinsics
-from ipt_nav.config import Config, ConfigError, load_params_files
+from ipt_nav.config import Config, ConfigError, add_params_argument, load_params_files
 from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsics,
                               image_to_array, odometry_to_pose)
 from ipt_nav.odometry import OdometryBuffer
@@ -92,13 +92,6 @@ def load_config(params_paths: Sequence[str] = ()) -> Tuple[Config, List[str]]:
     defaults = default_params_path()
     files = ([str(defaults)] if defaults is not None else []) + [str(p) for p in params_paths]
     return load_params_files(files), files
-
-
-def add_params_argument(parser: argparse.ArgumentParser) -> None:
-    """Add the repeatable ``--params YAML`` that :func:`load_config` reads."""
-    parser.add_argument('--params', metavar='YAML', action='append', default=[],
-                        help='ROS 2 parameter file over the defaults of config/ipt_nav.yaml; '
-                        'repeat to stack files, a later one overriding an earlier one')
 
 
 @dataclass(frozen=True)
@@ -500,7 +493,7 @@ def add_parser(subparsers) -> None:
                     'image with the odometry pose interpolated at its stamp. Writes '
                     'features.csv, steering.csv, debug/frame_<stamp_ns>.png and summary.json.')
     parser.add_argument('bag', help='bag directory (or its .mcap/.db3 file)')
-    add_params_argument(parser)
+    add_params_argument(parser, ' of config/ipt_nav.yaml')
     parser.add_argument('--out', metavar='DIR', default=DEFAULT_OUT,
                         help='output directory (default: %(default)s)')
     parser.add_argument('--image-topic', default=Topics.image,

@@ -6,7 +6,7 @@ import os
 import pytest
 import yaml
 
-from ipt_nav import config
+from ipt_nav import cli, config
 from ipt_nav.config import Config, ConfigError, from_dict, load_params_file
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -156,3 +156,21 @@ def test_stacked_params_files_meet_the_cross_field_rules_together(tmp_path):
     assert (cfg.refine_low_mm, cfg.refine_high_mm) == (90.0, 120.0)
     with pytest.raises(ConfigError, match='low.yaml: refine_low_mm must not exceed'):
         config.load_params_files([str(low)])
+
+
+def stacked_params(tmp_path):
+    """Two files whose values only meet the cross-field rules together, and the arguments."""
+    low, high = tmp_path / 'low.yaml', tmp_path / 'high.yaml'
+    low.write_text('/**:\n  ros__parameters:\n    refine_low_mm: 90.0\n')
+    high.write_text('/**:\n  ros__parameters:\n    refine_high_mm: 120.0\n')
+    return ['--params', str(low), '--params', str(high)], ['--params', str(low)]
+
+
+def test_params_and_dmap_stack_params_files(tmp_path, capsys):
+    stacked, alone = stacked_params(tmp_path)
+    assert cli.main(['params'] + stacked) == 0
+    out = capsys.readouterr().out
+    assert 'refine_low_mm: 90.0' in out and 'refine_high_mm: 120.0' in out
+    assert cli.main(['params'] + alone) == 2
+    dm = ['dmap', '--size', '64x48', '--out', str(tmp_path / 'dm')]
+    assert cli.main(dm + stacked) == 0 and cli.main(dm + alone) == 2

@@ -8,6 +8,8 @@ import pytest
 import yaml
 
 from ipt_nav import cli
+from ipt_nav.config import ConfigError
+from ipt_nav.sim import cli as sim_cli
 from ipt_nav.sim import world
 from ipt_nav.sim.textures import make_texture
 
@@ -137,3 +139,23 @@ def test_textures_seeded():
         if kind != 'plain':
             assert a.std() > 5
             assert not np.array_equal(a, make_texture(kind, (0.5, 0.5, 0.5), 4, 64))
+
+
+def test_sim_commands_stack_params_files(tmp_path):
+    from test_config import stacked_params
+    stacked, alone = stacked_params(tmp_path)
+
+    def setup(argv):
+        args = cli.build_parser().parse_args(argv)
+        vars(args).setdefault('world', None)        # batch has none
+        return sim_cli._setup(args)[1]
+
+    for command in (['drive'], ['record', '--out', 'b'], ['batch']):
+        cfg = setup(['sim'] + command + stacked)
+        assert (cfg.refine_low_mm, cfg.refine_high_mm) == (90.0, 120.0)
+        with pytest.raises(ConfigError, match='refine_low_mm must not exceed'):
+            setup(['sim'] + command + alone)
+    # The DDS loop hands every file to the node, in order.
+    from ipt_nav.sim.ros_loop import node_command
+    node_args = node_command(stacked[1::2])
+    assert node_args[-4:] == ['--params-file', stacked[1], '--params-file', stacked[3]]

@@ -15,7 +15,7 @@ import argparse
 import json
 import sys
 
-from ipt_nav.config import Config, ConfigError, load_params_file
+from ipt_nav.config import Config, ConfigError, add_params_argument, load_params_files
 from ipt_nav.replay import natural_int
 from ipt_nav.sim import RenderError, world as worlds
 
@@ -36,8 +36,7 @@ def _add_world_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
-    parser.add_argument('--params', metavar='YAML',
-                        help='ROS 2 parameter file for the camera mount/lens and pipeline')
+    add_params_argument(parser, ' (camera mount and lens, pipeline)')
     parser.add_argument('--rate', type=_positive_float, default=rate_hz, metavar='HZ',
                         help=f'camera rate (default {rate_hz:g} Hz)')
     parser.add_argument('--render-factor', type=int, default=4, metavar='K',
@@ -58,7 +57,7 @@ def _world(args) -> worlds.World:
 
 def _setup(args):
     from ipt_nav.sim.model import SimOptions
-    cfg = load_params_file(args.params) if args.params else Config()
+    cfg = load_params_files(args.params)
     options = SimOptions(width_px=args.size[0], height_px=args.size[1],
                          render_factor=args.render_factor, camera_rate_hz=args.rate,
                          shadows=not args.no_shadows, odom_noise_frac=args.odom_noise,
@@ -141,7 +140,7 @@ def _cmd_drive(args) -> int:
             return 2
         try:
             report = drive_dds(world, args.duration, cfg, options, out_dir=args.out,
-                               params_file=args.params, real_time_factor=args.rtf,
+                               params_files=args.params, real_time_factor=args.rtf,
                                debug_every=args.debug_every, progress=show)
         except RuntimeError as exc:
             print(f'\nipt_nav sim: {exc} (see {args.out}/node.log)', file=sys.stderr)

@@ -16,7 +16,7 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -132,19 +132,25 @@ class SimNode(Node):
         self.clock.publish(msg)
 
 
-def start_node(params_file: Optional[str], log_path: str) -> subprocess.Popen:
-    """Start ipt_nav_node on sim time in a child process (output into ``log_path``)."""
+def node_command(params_files: Sequence[str] = ()) -> List[str]:
+    """Command line of ipt_nav_node on sim time, with each of ``params_files`` in turn."""
     args = [sys.executable, '-c', 'import sys; from ipt_nav.node import main; sys.exit(main())',
             '--ros-args', '-p', 'use_sim_time:=true']
-    if params_file:
-        args += ['--params-file', params_file]
+    for path in params_files:
+        args += ['--params-file', str(path)]
+    return args
+
+
+def start_node(params_files: Sequence[str], log_path: str) -> subprocess.Popen:
+    """Start :func:`node_command` in a child process (output into ``log_path``)."""
+    args = node_command(params_files)
     log = open(log_path, 'w', encoding='utf-8')
     return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
 
 
 def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
               options: SimOptions = SimOptions(), out_dir: str = 'out/sim_drive',
-              params_file: Optional[str] = None, real_time_factor: float = 1.0,
+              params_files: Sequence[str] = (), real_time_factor: float = 1.0,
               debug_every: int = 10, startup_timeout_s: float = 30.0,
               progress: Optional[Callable[[float, Dict], None]] = None) -> Dict:
     """Run ``ipt_nav_node`` in the loop over DDS for ``duration_s`` of simulated time.
@@ -165,7 +171,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     sim = Simulator(world, cfg, options)
     intr = sim_intrinsics(cfg, options)
     log = RunLog(sim)
-    node_proc = start_node(params_file, os.path.join(out_dir, 'node.log'))
+    node_proc = start_node(params_files, os.path.join(out_dir, 'node.log'))
     rclpy.init()
     node = SimNode(f'/{NODE_NAME}/debug_image', debug_every, cfg.use_twist_stamped)
     executor = SingleThreadedExecutor()
