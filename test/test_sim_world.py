@@ -59,12 +59,19 @@ def test_bundled_scenarios_load():
     (('obstacles', 1), dict(type='irregular', pos=[0.0, 1.2], radius=0.2, height=0.6, seed=-1),
      'obstacles[1].seed: expected an integer >= 0'),
     (('floor',), dict(seed=-1), 'floor.seed'),
+    (('name',), 'a"b', "name: expected letters, digits"),       # broke the MuJoCo XML
+    (('name',), '../up', 'name: expected letters'),              # a run's output directory
+    (('name',), '', 'name: expected letters'),
 ])
 def test_bad_world_names_the_problem(path, value, message):
     with pytest.raises(world.WorldError) as err:
         world.from_dict(with_change(path, value), 'bad.yaml')
     assert message in str(err.value)
     assert str(err.value).startswith('bad.yaml: ')
+
+
+def test_world_names_may_have_dots_and_dashes():
+    assert world.from_dict(with_change(('name',), 'room_2.b-c')).name == 'room_2.b-c'
 
 
 def test_bad_files(tmp_path, capsys):

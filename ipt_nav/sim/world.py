@@ -22,7 +22,7 @@ Example (every key except ``size_m`` has a default)::
       - {type: sheet, pos: [1.0, -0.4], size: [0.21, 0.297], yaw_deg: 10}
     robot: {start: [-2.0, 0.0, 0.0]}
 
-Keys: ``name``, ``description``, ``size_m`` [x, y] (required), ``floor`` and
+Keys: ``name`` (letters, digits, ``_.-``), ``description``, ``size_m`` [x, y] (required), ``floor`` and
 ``walls`` (a surface; ``walls: false`` for none, ``height_m``), ``ambient``
 [0, 1], ``lights`` (``pos``, ``dir``, ``diffuse``, ``specular``, ``shadows``,
 ``directional``), ``obstacles`` (``type`` box: ``pos``, ``size`` [x, y, z],
@@ -39,6 +39,7 @@ obstacle's is the hull of all its vertices, as MuJoCo collides with it.
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -291,6 +292,14 @@ class _Reader:
             raise WorldError(f'{self._path(key)}: expected a string, got {value!r}')
         return value
 
+    def identifier(self, key: str, default: str) -> str:
+        """A name that is safe as a directory name and in the MuJoCo XML."""
+        value = self.text(key, default)
+        if not re.fullmatch(r'[A-Za-z0-9_][A-Za-z0-9_.-]*', value):
+            raise WorldError(f"{self._path(key)}: expected letters, digits, '_', '.' and '-' "
+                             f'(it names the output directory of a run), got {value!r}')
+        return value
+
     def items(self, key: str) -> List[Any]:
         value = self.get(key, [])
         if value is None:
@@ -395,7 +404,7 @@ def _from_dict(data: Any) -> World:
     rr = _Reader(r.get('robot', {}), 'robot')
     sx, sy, syaw = rr.vector('start', 3, (0.0, 0.0, 0.0))
     rr.done()
-    world = World(name=r.text('name', 'world'), description=r.text('description'),
+    world = World(name=r.identifier('name', 'world'), description=r.text('description'),
                   size_m=size, floor=floor, walls=walls, wall_height_m=wall_h,
                   lights=tuple(lights), ambient=r.number('ambient', 0.2, 0.0, 1.0),
                   obstacles=obstacles, flat_items=flats, start=(sx, sy, math.radians(syaw)))
