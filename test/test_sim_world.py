@@ -166,3 +166,24 @@ def test_sim_commands_stack_params_files(tmp_path):
     from ipt_nav.sim.ros_loop import node_command
     node_args = node_command(stacked[1::2])
     assert node_args[-4:] == ['--params-file', stacked[1], '--params-file', stacked[3]]
+
+
+def test_jittered_worlds_move_obstacles_a_little_and_repeatably():
+    base = world.random_world(3)
+    copies = [world.jittered(base, 0.002, seed) for seed in (5, 5, 6)]
+    assert copies[0] == copies[1] != copies[2] and copies[0].name == 'random3_j5'
+    moved = False
+    for a, b in zip(base.obstacles, copies[0].obstacles):
+        shift = np.subtract(b.pos, a.pos) if a.kind != 'wall' else np.zeros(2)
+        assert np.all(np.abs(shift) <= 0.002 + 1e-12)
+        moved |= bool(np.any(shift != 0))
+        assert (a.kind, a.surface) == (b.kind, b.surface)
+    assert moved and copies[0].flat_items == base.flat_items
+
+
+def test_batch_runs_jittered_copies_of_each_world(tmp_path):
+    out = tmp_path / 'batch'
+    assert cli.main(['sim', 'batch', '--seeds', '0', '--jitter-seeds', '1-2', '--duration',
+                     '0.5', '--render-factor', '1', '--quiet', '--out', str(out)]) == 0
+    rows = (out / 'runs.csv').read_text().splitlines()[1:]
+    assert [r.split(',')[0] for r in rows] == ['random0_j1', 'random0_j2']

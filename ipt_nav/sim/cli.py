@@ -168,6 +168,9 @@ def _cmd_batch(args) -> int:
     _, cfg, options = _setup(args)
     runs = [worlds.load(name) for name in (worlds.SCENARIOS if args.scenarios else ())]
     runs += [worlds.random_world(seed) for seed in (args.seeds or ())]
+    if args.jitter_seeds:
+        runs = [worlds.jittered(w, args.jitter_mm / 1000.0, seed)
+                for w in runs for seed in args.jitter_seeds]
     if not runs:
         print('ipt_nav sim: nothing to run; give --scenarios and/or --seeds', file=sys.stderr)
         return 2
@@ -235,6 +238,11 @@ def add_parser(subparsers) -> None:
     p.add_argument('--seeds', type=_seed_range, metavar='A-B',
                    help='random worlds from these seeds, e.g. 0-19')
     p.add_argument('--seed', type=int, default=0, metavar='N', help='odometry noise seed')
+    p.add_argument('--jitter-seeds', type=_seed_range, metavar='A-B',
+                   help='instead of each world, copies with the obstacles moved by up to '
+                   '--jitter-mm, one per seed (outcomes diverge on small changes)')
+    p.add_argument('--jitter-mm', type=_positive_float, default=2.0, metavar='MM',
+                   help='largest shift of --jitter-seeds in x and y (default 2 mm)')
     _add_sim_args(p, 4.0)
     p.add_argument('--duration', type=_positive_float, default=180.0, metavar='S',
                    help='simulated time per run (default 180 s)')

@@ -22,19 +22,20 @@ Example (every key except ``size_m`` has a default)::
       - {type: sheet, pos: [1.0, -0.4], size: [0.21, 0.297], yaw_deg: 10}
     robot: {start: [-2.0, 0.0, 0.0]}
 
-Keys: ``name`` (letters, digits, ``_.-``), ``description``, ``size_m`` [x, y] (required), ``floor`` and
-``walls`` (a surface; ``walls: false`` for none, ``height_m``), ``ambient``
-[0, 1], ``lights`` (``pos``, ``dir``, ``diffuse``, ``specular``, ``shadows``,
-``directional``), ``obstacles`` (``type`` box: ``pos``, ``size`` [x, y, z],
-``yaw_deg``; cylinder: ``pos``, ``radius``, ``height``; wall: ``from``, ``to``,
-``thickness``, ``height``; irregular: ``pos``, ``radius``, ``height``,
-``seed`` of the shape), ``flat_items`` (``type`` sheet or mat: ``pos``,
-``size`` [x, y], ``yaw_deg``) and ``robot.start`` [x, y, yaw_deg]. Every
-obstacle and flat item also takes the surface keys ``texture`` (one of
-TEXTURES), ``color`` [r, g, b], ``scale_m`` (texture tile side), ``reflectance``,
-``specular``, ``shininess`` and ``seed``. Seeds are integers >= 0. Unknown keys
-are errors. Footprints (on-floor and start checks, plots) are convex: an irregular
-obstacle's is the hull of all its vertices, as MuJoCo collides with it.
+Keys: ``name`` (letters, digits, ``_.-``), ``description``, ``size_m`` [x, y]
+(required), ``floor`` and ``walls`` (a surface; ``walls: false`` for none,
+``height_m``), ``ambient`` [0, 1], ``lights`` (``pos``, ``dir``, ``diffuse``,
+``specular``, ``shadows``, ``directional``), ``obstacles`` (``type`` box:
+``pos``, ``size`` [x, y, z], ``yaw_deg``; cylinder: ``pos``, ``radius``,
+``height``; wall: ``from``, ``to``, ``thickness``, ``height``; irregular:
+``pos``, ``radius``, ``height``, ``seed`` of the shape), ``flat_items``
+(``type`` sheet or mat: ``pos``, ``size`` [x, y], ``yaw_deg``) and
+``robot.start`` [x, y, yaw_deg]. Every obstacle and flat item also takes the
+surface keys ``texture`` (one of TEXTURES), ``color`` [r, g, b], ``scale_m``
+(texture tile side), ``reflectance``, ``specular``, ``shininess`` and ``seed``.
+Seeds are integers >= 0. Unknown keys are errors. Footprints (on-floor and
+start checks, plots) are convex: an irregular obstacle's is the hull of all its
+vertices, as MuJoCo collides with it.
 """
 
 import math
@@ -568,3 +569,23 @@ def random_world(seed: int) -> World:
                 obstacles=obstacles, flat_items=flats,
                 robot=dict(start=[round(v, 3) for v in start]))
     return from_dict(data, f'random world {seed}')
+
+
+def jittered(world: World, shift_m: float, seed: int) -> World:
+    """``world`` with each obstacle that has a ``pos`` moved by up to ``shift_m`` in x and y.
+
+    The shifts are uniform in [-shift_m, shift_m], drawn in obstacle order from
+    ``seed``; walls and floor items stay. Closed-loop runs diverge on such small
+    changes, so runs over a few jittered copies tell a robust outcome from a
+    lucky one. The copy is named ``<name>_j<seed>``.
+
+    Raises:
+        WorldError: a shifted obstacle breaks the layout rules.
+    """
+    data = world.to_dict()
+    rng = np.random.default_rng(seed)
+    for obstacle in data['obstacles']:
+        if 'pos' in obstacle:
+            obstacle['pos'] = [p + float(rng.uniform(-shift_m, shift_m)) for p in obstacle['pos']]
+    data['name'] = f'{world.name}_j{seed}'
+    return from_dict(data, f'{world.name} jittered with seed {seed}')
