@@ -168,7 +168,9 @@ def _first_occurrences(keys: np.ndarray) -> np.ndarray:
     """Ascending indices of the first occurrence of each distinct value in (N,) ``keys``."""
     order = keys.argsort(kind='stable')
     ordered = keys[order]
-    return np.sort(order[np.concatenate(([True], ordered[1:] != ordered[:-1]))])
+    first = np.ones(len(keys), bool)          # also for no keys at all
+    first[1:] = ordered[1:] != ordered[:-1]
+    return np.sort(order[first])
 
 
 def _position_keys(uv: np.ndarray) -> np.ndarray:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ipt_nav.config import Config
-from ipt_nav.features import FeatureExtractor, epipolar_filter, sampson_distance
+from ipt_nav.features import FeatureExtractor, FrameFeatures, epipolar_filter, sampson_distance
 from ipt_nav.synth import Box, Scene, paper_camera, render
 
 CFG = Config()
@@ -74,3 +74,18 @@ def test_klt_forward_backward_check_only_drops_tracks():
     u_checked, _ = checked.correspond(fa, fb)
     kept = {tuple(p) for p in u_plain}
     assert 0 < len(u_checked) <= len(u_plain) and all(tuple(p) in kept for p in u_checked)
+
+
+@pytest.mark.parametrize('detector', ['sift', 'orb'])
+def test_no_match_passing_the_ratio_test_gives_no_correspondence(detector):
+    # Every descriptor has an exact twin in the other frame: nearest = second nearest.
+    rng = np.random.default_rng(4)
+    dtype = np.float32 if detector == 'sift' else np.uint8
+    desc = rng.integers(0, 200, (1, 32)).repeat(3, axis=0).astype(dtype)
+    uv = rng.uniform(0, 100, (3, 2)).astype(np.float32)
+    gray = np.zeros((120, 160), np.uint8)
+    ex = FeatureExtractor(Config(detector=detector))
+    prev, cur = FrameFeatures(uv, desc, gray), FrameFeatures(uv + 1, desc.copy(), gray)
+    uv_prev, uv_cur = ex.correspond(prev, cur)
+    assert uv_prev.shape == uv_cur.shape == (0, 2)
+    assert len(ex.match(prev, cur).uv_cur) == 0
