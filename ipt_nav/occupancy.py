@@ -232,18 +232,35 @@ def true_runs(mask: np.ndarray):
     return bounds[::2], bounds[1::2]
 
 
-def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.ndarray:
-    """(S,) bool: some floor point of the sector inside the ROI projects into the image."""
+def _seen_floor(camera: CameraModel, cfg: Config, samples: int, range_samples: int):
+    """Floor samples of each sector inside the ROI: (S, samples * range_samples) ranges [m]
+    and whether they project into the image (bool); bearings and ranges at sample centres."""
     edges = sector_edges(cfg)
-    n = len(edges) - 1
     frac = (np.arange(samples) + 0.5) / samples
     bearing = edges[:-1, None, None] + np.diff(edges)[:, None, None] * frac[None, :, None]
-    rng = cfg.roi_radius_m * frac[None, None, :]
+    rng = cfg.roi_radius_m * (np.arange(range_samples) + 0.5)[None, None, :] / range_samples
     bearing, rng = np.broadcast_arrays(bearing, rng)
     pts = np.column_stack((rng.ravel() * np.cos(bearing.ravel()),
                            rng.ravel() * np.sin(bearing.ravel()), np.zeros(rng.size)))
     _, in_image = camera.project_base(pts)
-    return in_image.reshape(n, -1).any(axis=1)
+    return rng.reshape(len(edges) - 1, -1), in_image.reshape(len(edges) - 1, -1)
+
+
+def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.ndarray:
+    """(S,) bool: some floor point of the sector inside the ROI projects into the image."""
+    return _seen_floor(camera, cfg, samples, samples)[1].any(axis=1)
+
+
+def nearest_seen_m(camera: CameraModel, cfg: Config, samples: int = 16,
+                   range_samples: int = 96) -> np.ndarray:
+    """(S,) range of each sector's nearest floor point that projects into the image [m].
+
+    Floor nearer than that lies below the bottom row (or beside the view); +inf
+    for a sector the camera does not see inside the ROI. Ranges are sampled
+    every ``roi_radius_m / range_samples``.
+    """
+    rng, seen = _seen_floor(camera, cfg, samples, range_samples)
+    return np.where(seen, rng, np.inf).min(axis=1)
 
 
 def _per_sector(point_sets, edges: np.ndarray, cfg: Config):

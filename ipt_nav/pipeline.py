@@ -21,9 +21,9 @@ from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
-                              discrepancy_mm, floor_gradient_mm_per_px, rotate_about,
-                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
-                              yaw_correction)
+                              discrepancy_mm, floor_gradient_mm_per_px, range_bearing,
+                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
+                              wrap_angle, yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -178,8 +178,7 @@ class Pipeline:
         """
         self._cfg = cfg
         self._extractor = FeatureExtractor(cfg)
-        self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[CameraModel],
-                                  Optional[np.ndarray]] = (None, None, None)
+        self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
         self.reset()
         if self._turn_rate() <= 0:
             self._turn = None
@@ -189,7 +188,7 @@ class Pipeline:
         if intrinsics is self._intrinsics:
             return
         self._intrinsics = intrinsics
-        self._camera_cache = (None, None, None)
+        self._camera_cache = (None, None)
         self.reset()
 
     def reset(self) -> None:
@@ -209,15 +208,16 @@ class Pipeline:
 
     def camera(self, width: int, height: int) -> CameraModel:
         """Camera model for a ``width`` x ``height`` image (cached)."""
-        return self._camera_and_observed(width, height)[0]
+        return self._view(width, height).camera
 
-    def _camera_and_observed(self, width: int, height: int):
-        size, cam, observed = self._camera_cache
+    def _view(self, width: int, height: int) -> '_View':
+        size, view = self._camera_cache
         if size != (width, height):
             cam = camera_model(self._cfg, width, height, self._intrinsics)
-            observed = occupancy.observed_sectors(cam, self._cfg)
-            self._camera_cache = ((width, height), cam, observed)
-        return cam, observed
+            view = _View(cam, occupancy.observed_sectors(cam, self._cfg),
+                         occupancy.nearest_seen_m(cam, self._cfg))
+            self._camera_cache = ((width, height), view)
+        return view
 
     def _turn_rate(self) -> float:
         """Yaw rate of the turn in place [rad/s]: ``blocked_turn_rad_s`` within the limit."""
@@ -246,10 +246,10 @@ class Pipeline:
             self.reset()
         gap_s = 0.0 if self._last_stamp_ns is None else (stamp_ns - self._last_stamp_ns) * 1e-9
         self._last_stamp_ns = stamp_ns
-        cam, observed = self._camera_and_observed(gray.shape[1], gray.shape[0])
+        view = self._view(gray.shape[1], gray.shape[0])
         pose = tuple(float(p) for p in frame.pose)
-        ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(cam, pose)[1], cam, observed,
-                       {'conversion': _ms(t0)})
+        ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1],
+                       view.camera, view.observed, view.nearest_seen_m, {'conversion': _ms(t0)})
         if self._turn is not None:
             self._advance_turn(ctx.pose[2])
         return self._pairing(ctx)
@@ -429,8 +429,9 @@ class Pipeline:
         if keep_ns > 0 and contacts.in_roi.any():
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
-        _, seen = ctx.camera.project_base(np.column_stack((old, np.zeros(len(old)))))
-        return old[~seen]
+        rng, bearing = range_bearing(old)
+        sector = occupancy.sector_index(occupancy.sector_edges(cfg), bearing)
+        return old[rng < ctx.nearest_seen_m[sector]]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
@@ -496,6 +497,15 @@ class _Turn:
     target_rad: float
 
 
+@dataclass(frozen=True)
+class _View:
+    """The camera model of one image size and the floor it sees."""
+
+    camera: CameraModel
+    observed: np.ndarray        # (S,) bool, sectors the camera sees
+    nearest_seen_m: np.ndarray  # (S,) [m], see :func:`occupancy.nearest_seen_m`
+
+
 @dataclass
 class _Context:
     """What every stage of one frame needs."""
@@ -506,7 +516,8 @@ class _Context:
     pose: Pose2D
     centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
     camera: CameraModel
-    observed: np.ndarray
+    observed: np.ndarray        # (S,) bool, sectors the camera sees
+    nearest_seen_m: np.ndarray  # (S,) nearest floor range it sees per sector [m]
     timings: Dict[str, float]
 
     def baseline_m(self, key: _Keyframe) -> float:

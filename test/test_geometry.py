@@ -206,3 +206,20 @@ def test_rays_outside_the_lens_field_do_not_fold_back_into_the_image():
     centres = np.degrees(0.5 * (edges[:-1] + edges[1:]))
     observed = occupancy.observed_sectors(cam, cfg)
     assert not observed[np.abs(centres) > 50].any() and observed[np.abs(centres) < 30].all()
+
+
+def test_nearest_seen_floor_is_the_bottom_row_ahead_and_none_outside_the_view():
+    cfg = Config()
+    cam = camera_model(cfg, 256, 192)
+    nearest = occupancy.nearest_seen_m(cam, cfg)
+    edges = occupancy.sector_edges(cfg)
+    centres = np.degrees(0.5 * (edges[:-1] + edges[1:]))
+    ahead = np.argmin(np.abs(centres))
+    # The floor under the bottom row's centre, within the sampling step.
+    xy, _ = backproject_to_floor(cam, np.array([[127.5, 191.5]]), (0.0, 0.0, 0.0))
+    assert 0.5 < xy[0, 0] < 0.8
+    assert abs(nearest[ahead] - np.hypot(*xy[0])) < cfg.roi_radius_m / 96
+    observed = occupancy.observed_sectors(cam, cfg)
+    assert np.all(np.isinf(nearest[~observed])) and np.all(np.isfinite(nearest[observed]))
+    # Further round the view its bottom corners are farther away.
+    assert np.all(np.diff(nearest[ahead:][observed[ahead:]]) >= 0)
