@@ -232,10 +232,11 @@ def true_runs(mask: np.ndarray):
     return bounds[::2], bounds[1::2]
 
 
-def _seen_floor(camera: CameraModel, cfg: Config, samples: int, range_samples: int):
-    """Floor samples of each sector inside the ROI: (S, samples * range_samples) ranges [m]
-    and whether they project into the image (bool); bearings and ranges at sample centres."""
-    edges = sector_edges(cfg)
+def _seen_floor(camera: CameraModel, cfg: Config, edges: np.ndarray, samples: int,
+                range_samples: int):
+    """Floor samples inside the ROI of each of the bearing bins between (B+1,) ``edges``
+    [rad]: (B, samples * range_samples) ranges [m] and whether they project into the image
+    (bool); bearings and ranges at sample centres."""
     frac = (np.arange(samples) + 0.5) / samples
     bearing = edges[:-1, None, None] + np.diff(edges)[:, None, None] * frac[None, :, None]
     rng = cfg.roi_radius_m * (np.arange(range_samples) + 0.5)[None, None, :] / range_samples
@@ -248,19 +249,30 @@ def _seen_floor(camera: CameraModel, cfg: Config, samples: int, range_samples: i
 
 def observed_sectors(camera: CameraModel, cfg: Config, samples: int = 16) -> np.ndarray:
     """(S,) bool: some floor point of the sector inside the ROI projects into the image."""
-    return _seen_floor(camera, cfg, samples, samples)[1].any(axis=1)
+    return _seen_floor(camera, cfg, sector_edges(cfg), samples, samples)[1].any(axis=1)
 
 
-def nearest_seen_m(camera: CameraModel, cfg: Config, samples: int = 16,
-                   range_samples: int = 96) -> np.ndarray:
-    """(S,) range of each sector's nearest floor point that projects into the image [m].
+def seen_floor_table(camera: CameraModel, cfg: Config, bins: int = 180,
+                     range_bins: int = 96) -> np.ndarray:
+    """(B, R) bool: the floor cell's centre projects into the image.
 
-    Floor nearer than that lies below the bottom row (or beside the view); +inf
-    for a sector the camera does not see inside the ROI. Ranges are sampled
-    every ``roi_radius_m / range_samples``.
+    Cells of pi / B in bearing over [-pi/2, pi/2] and ``roi_radius_m / R`` in
+    range (base_link) cover the ROI; floor nearer than the bottom row, or beside
+    the view, is not seen. Look points up with :func:`floor_seen`.
     """
-    rng, seen = _seen_floor(camera, cfg, samples, range_samples)
-    return np.where(seen, rng, np.inf).min(axis=1)
+    edges = np.linspace(-math.pi / 2, math.pi / 2, bins + 1)
+    return _seen_floor(camera, cfg, edges, 1, range_bins)[1]
+
+
+def floor_seen(table: np.ndarray, xy_base: np.ndarray, roi_radius_m: float) -> np.ndarray:
+    """(N,) bool: the camera sees the floor at (N, 2) base_link points [m], per the
+    :func:`seen_floor_table` ``table`` (beyond the ROI as its outer ring; behind the
+    robot as its unseen end bins)."""
+    rng, bearing = range_bearing(xy_base)
+    bins, rings = table.shape
+    b = np.clip(((bearing + math.pi / 2) * (bins / math.pi)).astype(np.int64), 0, bins - 1)
+    r = np.minimum((rng * (rings / roi_radius_m)).astype(np.int64), rings - 1)
+    return table[b, r]
 
 
 def _per_sector(point_sets, edges: np.ndarray, cfg: Config):

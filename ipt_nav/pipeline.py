@@ -21,9 +21,9 @@ from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
-                              discrepancy_mm, floor_gradient_mm_per_px, range_bearing,
-                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
-                              wrap_angle, yaw_correction)
+                              discrepancy_mm, floor_gradient_mm_per_px, rotate_about,
+                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
+                              yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -215,7 +215,7 @@ class Pipeline:
         if size != (width, height):
             cam = camera_model(self._cfg, width, height, self._intrinsics)
             view = _View(cam, occupancy.observed_sectors(cam, self._cfg),
-                         occupancy.nearest_seen_m(cam, self._cfg))
+                         occupancy.seen_floor_table(cam, self._cfg))
             self._camera_cache = ((width, height), view)
         return view
 
@@ -249,7 +249,7 @@ class Pipeline:
         view = self._view(gray.shape[1], gray.shape[0])
         pose = tuple(float(p) for p in frame.pose)
         ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1],
-                       view.camera, view.observed, view.nearest_seen_m, {'conversion': _ms(t0)})
+                       view.camera, view.observed, view.seen_floor, {'conversion': _ms(t0)})
         if self._turn is not None:
             self._advance_turn(ctx.pose[2])
         return self._pairing(ctx)
@@ -429,9 +429,7 @@ class Pipeline:
         if keep_ns > 0 and contacts.in_roi.any():
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
-        rng, bearing = range_bearing(old)
-        sector = occupancy.sector_index(occupancy.sector_edges(cfg), bearing)
-        return old[rng < ctx.nearest_seen_m[sector]]
+        return old[~occupancy.floor_seen(ctx.seen_floor, old, cfg.roi_radius_m)]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
@@ -503,7 +501,7 @@ class _View:
 
     camera: CameraModel
     observed: np.ndarray        # (S,) bool, sectors the camera sees
-    nearest_seen_m: np.ndarray  # (S,) [m], see :func:`occupancy.nearest_seen_m`
+    seen_floor: np.ndarray      # (B, R) bool, see :func:`occupancy.seen_floor_table`
 
 
 @dataclass
@@ -517,7 +515,7 @@ class _Context:
     centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
     camera: CameraModel
     observed: np.ndarray        # (S,) bool, sectors the camera sees
-    nearest_seen_m: np.ndarray  # (S,) nearest floor range it sees per sector [m]
+    seen_floor: np.ndarray      # (B, R) bool, see :func:`occupancy.seen_floor_table`
     timings: Dict[str, float]
 
     def baseline_m(self, key: _Keyframe) -> float:

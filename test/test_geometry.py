@@ -208,18 +208,33 @@ def test_rays_outside_the_lens_field_do_not_fold_back_into_the_image():
     assert not observed[np.abs(centres) > 50].any() and observed[np.abs(centres) < 30].all()
 
 
-def test_nearest_seen_floor_is_the_bottom_row_ahead_and_none_outside_the_view():
+def test_floor_seen_is_what_projects_into_the_image_up_to_a_table_cell():
     cfg = Config()
     cam = camera_model(cfg, 256, 192)
-    nearest = occupancy.nearest_seen_m(cam, cfg)
-    edges = occupancy.sector_edges(cfg)
-    centres = np.degrees(0.5 * (edges[:-1] + edges[1:]))
-    ahead = np.argmin(np.abs(centres))
-    # The floor under the bottom row's centre, within the sampling step.
+    table = occupancy.seen_floor_table(cam, cfg)
+    bins, rings = table.shape
+    # Straight ahead the nearest floor seen is under the bottom row (0.5-0.8 m).
     xy, _ = backproject_to_floor(cam, np.array([[127.5, 191.5]]), (0.0, 0.0, 0.0))
-    assert 0.5 < xy[0, 0] < 0.8
-    assert abs(nearest[ahead] - np.hypot(*xy[0])) < cfg.roi_radius_m / 96
-    observed = occupancy.observed_sectors(cam, cfg)
-    assert np.all(np.isinf(nearest[~observed])) and np.all(np.isfinite(nearest[observed]))
-    # Further round the view its bottom corners are farther away.
-    assert np.all(np.diff(nearest[ahead:][observed[ahead:]]) >= 0)
+    nearest = (np.argmax(table[bins // 2]) + 0.5) * cfg.roi_radius_m / rings
+    assert 0.5 < xy[0, 0] < 0.8 and abs(nearest - np.hypot(*xy[0])) < cfg.roi_radius_m / rings
+    # Random floor points around the robot: seen = projects into the image, except within
+    # a table cell (a degree, 1.6 cm) of the view's edge; nothing behind the robot.
+    rng = np.random.default_rng(1)
+    r = cfg.roi_radius_m * np.sqrt(rng.uniform(0, 1, 20000))
+    t = rng.uniform(-np.pi, np.pi, 20000)
+
+    def in_image_at(r_m, t_rad):
+        xyz = np.column_stack((r_m * np.cos(t_rad), r_m * np.sin(t_rad), np.zeros(len(r_m))))
+        return cam.project_base(xyz)[1]
+
+    seen = occupancy.floor_seen(table, np.column_stack((r * np.cos(t), r * np.sin(t))),
+                                cfg.roi_radius_m)
+    in_image = in_image_at(r, t)
+    assert not seen[np.abs(t) > np.pi / 2].any()
+    wrong = seen != in_image
+    assert wrong.mean() < 0.01
+    rw, tw, dr, dt = r[wrong], t[wrong], cfg.roi_radius_m / rings, np.pi / bins
+    edge = np.zeros(len(rw), bool)
+    for sr, st in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        edge |= in_image_at(rw + sr * dr, tw + st * dt) != in_image[wrong]
+    assert edge.all()
