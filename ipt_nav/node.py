@@ -427,7 +427,8 @@ class IptNavNode(Node):
             self._counts['odometry'] += 1
             if jumped or leapt:
                 self._counts['time_resets' if jumped else 'odometry_jumps'] += 1
-                self._requests['reset'] = True
+                self._requests['reset'] = 'time' if jumped else \
+                    self._requests.get('reset') or 'pose'
         if leapt:
             self.get_logger().warning(
                 f'odometry jumped {step_m:.2f} m (driver restart or pose reset): history '
@@ -463,7 +464,7 @@ class IptNavNode(Node):
                 # The node clock went back (a simulation or bag restarted).
                 self._image_rx.forget()
                 self._odom_rx.forget()
-                self._requests['reset'] = True
+                self._requests['reset'] = 'time'
                 self._counts['time_resets'] += 1
             self._last_tick_ns = now
         decision = self._publish_current()
@@ -525,7 +526,7 @@ class IptNavNode(Node):
             try:
                 self._handle_image(msg)
             except Exception as exc:  # the safety net: any failure means stop, never die
-                self._pipe.reset()
+                self._pipe.restart()
                 with self._lock:
                     self._counts['errors'] += 1
                 reason = f'processing raised {type(exc).__name__}: {exc}'
@@ -545,8 +546,11 @@ class IptNavNode(Node):
             self._pipe.configure(requests['cfg'])
         if 'intrinsics' in requests:
             self._pipe.set_intrinsics(requests['intrinsics'])
-        if requests.get('reset'):
+        if requests.get('reset') == 'time':          # a clock reset: start from scratch
             self._pipe.reset()
+            self._last_image_stamp_ns = None
+        elif requests.get('reset') == 'pose':        # the odometry frame jumped
+            self._pipe.restart(keep_memory=False)
             self._last_image_stamp_ns = None
 
     def _log_image_error(self, text: str) -> None:

@@ -162,8 +162,7 @@ class Pipeline:
 
     def __init__(self, cfg: Config, intrinsics: Optional[Intrinsics] = None):
         self._intrinsics = intrinsics
-        self._last_command: Optional[Command] = None
-        self._turn: Optional[_Turn] = None
+        self.reset()
         self.configure(cfg)
 
     @property
@@ -172,16 +171,19 @@ class Pipeline:
         return self._cfg
 
     def configure(self, cfg: Config) -> None:
-        """Use a new configuration; the pairing state is dropped as by :meth:`reset`.
+        """Use a new configuration, after a :meth:`restart`.
 
-        A turn in place in progress becomes a plain stop when ``cfg`` has no turn rate.
+        A turn in place in progress becomes a plain stop when ``cfg`` has no
+        turn rate, and a plain stop turns once it has one.
         """
         self._cfg = cfg
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
-        self.reset()
+        self.restart()
         if self._turn_rate() <= 0:
             self._turn = None
+        elif self._turn is None and self._stop_turn is not None:
+            self._turn = replace(self._stop_turn, last_yaw_rad=None)
 
     def set_intrinsics(self, intrinsics: Optional[Intrinsics]) -> None:
         """Use these intrinsics from now on (None: the lens parameters)."""
@@ -189,22 +191,36 @@ class Pipeline:
             return
         self._intrinsics = intrinsics
         self._camera_cache = (None, None)
-        self.reset()
+        self.restart()
 
-    def reset(self) -> None:
-        """Forget the keyframes, the remembered contacts and a decision to drive.
+    def restart(self, keep_memory: bool = True) -> None:
+        """Pair afresh: forget the keyframes and a decision to drive (so the start-up creep
+        follows), but keep a stop and a turn in place in progress.
 
-        A stop, or a turn in place in progress, is kept: what the robot stopped
-        for is still there, and the start-up creep would drive towards it. The
-        turn counts its yaw afresh from the next frame (odometry may have jumped).
+        What the robot stopped for is still there, and creeping would drive
+        towards it. The turn counts its yaw afresh from the next frame (odometry
+        may have jumped). The remembered contacts stay unless ``keep_memory`` is
+        false (the odometry frame they are stored in jumped).
         """
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
         if self._last_command is not None and not self._last_command.stop:
             self._last_command = None
         if self._turn is not None:
             self._turn = replace(self._turn, last_yaw_rad=None)
-        self._memory: List[Tuple[int, np.ndarray]] = []
+        if not keep_memory:
+            self._memory = []
         self._last_stamp_ns: Optional[int] = None
+
+    def reset(self) -> None:
+        """Forget everything: keyframes, decisions, turns and remembered contacts.
+
+        For time going back (a bag looped, a simulation restarted).
+        """
+        self._last_command: Optional[Command] = None
+        self._turn: Optional[_Turn] = None
+        self._stop_turn: Optional[_Turn] = None     # the turn a held stop asks for
+        self._memory: List[Tuple[int, np.ndarray]] = []
+        self.restart()
 
     def camera(self, width: int, height: int) -> CameraModel:
         """Camera model for a ``width`` x ``height`` image (cached)."""
@@ -297,7 +313,7 @@ class Pipeline:
         if turned < turn.target_rad:
             self._turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
             return
-        self._turn = None
+        self._turn = self._stop_turn = None
         self._keys = []
         self._last_command = None
 
@@ -318,8 +334,11 @@ class Pipeline:
         """
         self._last_command = STOP
         target = self._cfg.blocked_turn_rad if target_rad is None else target_rad
-        if self._turn is None and self._turn_rate() > 0 and target > 0:
-            self._turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason, target)
+        if self._turn is None:
+            self._stop_turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason,
+                                    target) if target > 0 else None
+            if self._turn_rate() > 0:
+                self._turn = self._stop_turn
         return self._held_command()
 
     def _pairing(self, ctx: '_Context') -> FrameResult:
@@ -481,7 +500,7 @@ class Pipeline:
             if self._turn is None:              # no turn rate: the paper's plain stop
                 return self._result(ctx, BLOCKED, f'{reason}: stopped', cmd, **kw)
             return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
-        self._turn = None
+        self._turn = self._stop_turn = None
         self._last_command = steering.command(decision, cfg)
         return self._result(ctx, OK, heading, self._last_command, **kw)
 

@@ -385,4 +385,18 @@ def test_an_odometry_jump_resets_like_a_clock_reset(node):
     assert len(node._odometry) == 2 and node._counts['odometry_jumps'] == 0
     node._on_odometry(_odometry(NS + NS // 10, 2.05))         # 2 m in 50 ms: a pose reset
     assert len(node._odometry) == 1 and node._counts['odometry_jumps'] == 1
-    assert node._requests.get('reset') and node._counts['time_resets'] == 0
+    assert node._requests.get('reset') == 'pose' and node._counts['time_resets'] == 0
+
+
+def test_pose_jumps_restart_the_pipeline_and_clock_resets_reset_it(node, monkeypatch):
+    calls = []
+    monkeypatch.setattr(node._pipe, 'reset', lambda: calls.append('reset'))
+    monkeypatch.setattr(node._pipe, 'restart',
+                        lambda keep_memory=True: calls.append(('restart', keep_memory)))
+    node._on_odometry(_odometry(NS, 0.0))
+    node._on_odometry(_odometry(NS + NS // 10, 2.0))          # a pose reset: same place
+    node._apply_requests()
+    node._on_odometry(_odometry(NS - NS // 2, 0.0))           # the clock went back
+    node._apply_requests()
+    # The pose jump keeps a stop but not the contacts stored in the old odometry frame.
+    assert calls == [('restart', False), 'reset']

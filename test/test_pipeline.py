@@ -430,7 +430,7 @@ def test_contacts_in_the_blind_zone_below_the_view_are_remembered():
         assert later.status == pipeline.BLOCKED and later.command.stop
 
 
-def test_a_reset_or_new_parameters_keep_a_stop_instead_of_creeping_ahead():
+def test_a_restart_or_new_parameters_keep_a_stop_instead_of_creeping_ahead():
     poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
     pipe = Pipeline(WIDE)
     blocked = drive(pipe, wall_scene(), poses)[1]
@@ -440,16 +440,39 @@ def test_a_reset_or_new_parameters_keep_a_stop_instead_of_creeping_ahead():
     after = drive(pipe, wall_scene(), [(0.04, 0.0, 3.0, 2.0), (0.04, 0.0, 3.1, 2.5)])
     assert [r.status for r in after] == [pipeline.TURNING] * 2
     assert all(r.command == blocked.command for r in after)
-    # A configuration without a turn rate holds the stop (the paper's).
+    # A configuration without a turn rate holds the stop (the paper's) ...
     pipe.configure(WIDE.replace(blocked_turn_rad_s=0.0))
     held = drive(pipe, wall_scene(), [(0.04, 0.0, 3.1, 3.0)])[0]
     assert held.command.stop and held.command.linear_m_s == held.command.angular_rad_s == 0
-    # A decision to drive is dropped: the start-up creep until the next pair.
+    # ... and turns again, the same way, once it has one.
+    pipe.configure(WIDE)
+    again = drive(pipe, wall_scene(), [(0.04, 0.0, 3.1, 3.5)])[0]
+    assert again.status == pipeline.TURNING and again.command == blocked.command
+    # Time going back forgets everything: the start-up creep.
+    pipe.reset()
+    fresh = drive(pipe, wall_scene(), [(0.04, 0.0, 3.1, 0.5)])[0]
+    assert fresh.status == pipeline.FIRST_FRAME
+    assert fresh.command.linear_m_s == WIDE.startup_speed_m_s > 0
+    # A decision to drive is dropped by a restart: the start-up creep until the next pair.
     slow = WIDE.replace(startup_speed_m_s=0.02)
     pipe = Pipeline(slow)
     free = drive(pipe, Scene(floor_seed=2), poses)[1]
     assert free.status == pipeline.OK and free.command.linear_m_s > slow.startup_speed_m_s
-    pipe.reset()
+    pipe.restart()
     first = drive(pipe, Scene(floor_seed=2), [(0.05, 0.0, 0.0, 2.0)])[0]
     assert first.status == pipeline.FIRST_FRAME
     assert first.command.linear_m_s == slow.startup_speed_m_s
+
+
+def test_new_parameters_keep_the_remembered_contacts():
+    sc = Scene(boxes=(Box(0.95, 0.0, 0.0, 0.2, 0.3, 0.6, texture_seed=3, texture='crate'),),
+               floor_seed=1)
+    cfg = CFG.replace(blocked_turn_rad_s=0.0)
+    pipe = Pipeline(cfg)
+    drive(pipe, sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+    pipe.configure(cfg.replace(watchdog_timeout_s=2.0))
+    later = drive(pipe, Scene(floor_seed=1), [(0.4, 0.0, 0.0, 2.0), (0.44, 0.0, 0.0, 3.0)])
+    assert later[1].status == pipeline.BLOCKED and len(later[1].remembered_xy_base)
+    pipe.restart(keep_memory=False)
+    later = drive(pipe, Scene(floor_seed=1), [(0.44, 0.0, 0.0, 4.0), (0.48, 0.0, 0.0, 5.0)])
+    assert later[1].status == pipeline.OK and len(later[1].remembered_xy_base) == 0
