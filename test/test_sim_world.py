@@ -187,3 +187,11 @@ def test_batch_runs_jittered_copies_of_each_world(tmp_path):
                      '0.5', '--render-factor', '1', '--quiet', '--out', str(out)]) == 0
     rows = (out / 'runs.csv').read_text().splitlines()[1:]
     assert [r.split(',')[0] for r in rows] == ['random0_j1', 'random0_j2']
+
+
+@pytest.mark.parametrize('value', ['inf', 'nan', '0', '-1'])
+def test_sim_numbers_must_be_finite_and_positive(value, capsys):
+    with pytest.raises(SystemExit):
+        cli.build_parser().parse_args(['sim', 'batch', '--seeds', '0', '--jitter-seeds', '1',
+                                       '--jitter-mm', value])
+    assert 'not a finite number > 0' in capsys.readouterr().err

@@ -13,6 +13,7 @@ file; ``--seed`` alone generates a random world from that seed.
 
 import argparse
 import json
+import math
 import sys
 
 from ipt_nav.config import Config, ConfigError, add_params_argument, load_params_files
@@ -22,8 +23,8 @@ from ipt_nav.sim import RenderError, world as worlds
 
 def _positive_float(text: str) -> float:
     value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f'{text} is not > 0')
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f'{text} is not a finite number > 0')
     return value
 
 
