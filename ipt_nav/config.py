@@ -13,7 +13,7 @@ import math
 import re
 import sys
 from dataclasses import dataclass, field
-from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
@@ -388,20 +388,37 @@ def params_from_yaml(data: Any, node_name: str = NODE_NAME) -> Dict[str, Any]:
     Namespaces may be nested mappings. ROS_BUILTIN_PARAMETERS must be booleans
     and are left out. Dotted nesting is not used by ipt_nav.
     """
+    return _merge_sections(_applying_sections(data, node_name))
+
+
+def _applying_sections(data: Any, node_name: str) -> List[Tuple[str, Dict[str, Any]]]:
+    """(name, parameters) of the sections of a parsed file that apply to ``/node_name``,
+    in file order, ROS_BUILTIN_PARAMETERS checked and left out."""
     if not isinstance(data, dict):
         raise ConfigError('parameter file must be a mapping of node names')
-    merged: Dict[str, Any] = {}
-    matched = False
+    sections = []
     for name, params in _node_sections(data, ''):
         if _section_applies(name, '/' + node_name):
-            merged.update(params)
-            matched = True
-    if not matched:
+            params = dict(params)
+            for builtin in ROS_BUILTIN_PARAMETERS:
+                value = params.pop(builtin, False)
+                if not isinstance(value, bool):
+                    raise ConfigError(f'{builtin}: expected true or false, got {value!r}')
+            sections.append((name, params))
+    if not sections:
         raise ConfigError(f"no '/**' or {node_name!r} section with ros__parameters")
-    for name in ROS_BUILTIN_PARAMETERS:
-        value = merged.pop(name, False)
-        if not isinstance(value, bool):
-            raise ConfigError(f'{name}: expected true or false, got {value!r}')
+    return sections
+
+
+def _merge_sections(sections: Sequence[Tuple[str, Mapping[str, Any]]]) -> Dict[str, Any]:
+    """Merge sections as rcl and rclpy do: one entry per section name, in the order the
+    name first appears, with the values of its later occurrences; entries apply in order."""
+    entries: Dict[str, Dict[str, Any]] = {}
+    for name, params in sections:
+        entries.setdefault(name, {}).update(params)
+    merged: Dict[str, Any] = {}
+    for params in entries.values():
+        merged.update(params)
     return merged
 
 
@@ -486,25 +503,29 @@ def load_params_files(paths: Sequence[str], base: Optional[Config] = None,
                       node_name: str = NODE_NAME) -> Config:
     """Load ROS 2 parameter files over ``base`` (or the defaults) as the node takes them.
 
-    As with repeated ``--params-file``, a later file overrides an earlier one,
-    each value must have the type rcl gives it (a double is written with a
-    decimal point, an array of doubles has nothing else), and the cross-field
-    rules apply to the merged result only.
+    As with repeated ``--params-file``, a later file overrides an earlier one
+    section name by section name: rcl keeps one entry per name, in the order the
+    name first appears in any file, so after a ``/**`` section in an earlier file
+    a ``/ipt_nav_node`` section beats the ``/**`` sections of later ones. Each
+    value must have the type rcl gives it (a double is written with a decimal
+    point, an array of doubles has nothing else), and the cross-field rules
+    apply to the merged result only.
 
     Raises:
         ConfigError: unreadable file, wrong layout, or a bad key (named with its file).
     """
-    merged: Dict[str, Any] = {}
+    sections: List[Tuple[str, Dict[str, Any]]] = []
     for path in paths:
-        merged.update(_read_params_file(str(path), node_name))
+        sections += _read_params_file(str(path), node_name)
     try:
-        return from_dict(merged, base)
+        return from_dict(_merge_sections(sections), base)
     except ConfigError as exc:                  # only a cross-field rule is left
         raise ConfigError(f'{", ".join(map(str, paths))}: {exc}') from None
 
 
-def _read_params_file(path: str, node_name: str) -> Dict[str, Any]:
-    """This node's parameters in one file, each checked on its own (named with the file)."""
+def _read_params_file(path: str, node_name: str) -> List[Tuple[str, Dict[str, Any]]]:
+    """The sections of one file that apply to this node, each value checked on its own
+    (errors name the file)."""
     try:
         with open(path, encoding='utf-8') as stream:
             data = yaml.load(stream, Loader=_RclLoader)
@@ -514,15 +535,16 @@ def _read_params_file(path: str, node_name: str) -> Dict[str, Any]:
         raise ConfigError(f'parameter file {path} is not valid YAML: {exc}') from None
     known = {f.name: f for f in fields()}
     try:
-        values = params_from_yaml(data, node_name)
-        for name, value in values.items():
-            if name not in known:
-                raise ConfigError(f'unknown parameter {name!r}')
-            _check_ros_type(known[name], value)
-            _check_value(known[name], _coerce(known[name], value))
+        sections = _applying_sections(data, node_name)
+        for _, values in sections:
+            for name, value in values.items():
+                if name not in known:
+                    raise ConfigError(f'unknown parameter {name!r}')
+                _check_ros_type(known[name], value)
+                _check_value(known[name], _coerce(known[name], value))
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
-    return values
+    return sections
 
 
 def _check_ros_type(f: dataclasses.Field, value) -> None:

@@ -3,6 +3,7 @@
 import math
 import os
 
+import numpy as np
 import pytest
 import yaml
 
@@ -174,3 +175,38 @@ def test_params_and_dmap_stack_params_files(tmp_path, capsys):
     assert cli.main(['params'] + alone) == 2
     dm = ['dmap', '--size', '64x48', '--out', str(tmp_path / 'dm')]
     assert cli.main(dm + stacked) == 0 and cli.main(dm + alone) == 2
+
+
+def test_stacked_params_files_give_the_values_rclpy_gives_the_node(tmp_path):
+    # rcl keeps one entry per section name, ordered by its first appearance in any file.
+    import rclpy
+    from rclpy.node import Node
+
+    names = ['/**', '/ipt_nav_node', 'ipt_nav_node', '/*', '/**/ipt_nav_node', '/other']
+    rng = np.random.default_rng(3)
+    for case in range(40):
+        paths = []
+        for i in range(int(rng.integers(1, 4))):
+            text = ''
+            for name in rng.choice(names, int(rng.integers(1, 4)), replace=False):
+                text += f'{name}:\n  ros__parameters:\n'
+                text += f'    roi_radius_m: {float(rng.integers(10, 30)) / 10}\n'
+                if rng.uniform() < 0.5:
+                    text += f'    sector_deg: {float(rng.integers(2, 10))}\n'
+            paths.append(tmp_path / f'{case}_{i}.yaml')
+            paths[-1].write_text(text)
+        try:
+            cfg = config.load_params_files([str(p) for p in paths])
+        except ConfigError:         # a file with only '/other' (the tools refuse it)
+            continue
+        context = rclpy.Context()
+        args = ['--ros-args'] + [a for p in paths for a in ('--params-file', str(p))]
+        rclpy.init(args=args, context=context)
+        try:
+            node = Node(config.NODE_NAME, context=context, start_parameter_services=False)
+            overrides = {k: p.value for k, p in node._parameter_overrides.items()}
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=context)
+        assert overrides['roi_radius_m'] == cfg.roi_radius_m, [p.read_text() for p in paths]
+        assert overrides.get('sector_deg', Config().sector_deg) == cfg.sector_deg

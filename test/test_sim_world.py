@@ -165,7 +165,8 @@ def test_sim_commands_stack_params_files(tmp_path):
     # The DDS loop hands every file to the node, in order.
     from ipt_nav.sim.ros_loop import node_command
     node_args = node_command(stacked[1::2])
-    assert node_args[-4:] == ['--params-file', stacked[1], '--params-file', stacked[3]]
+    assert node_args[-6:] == ['--params-file', stacked[1], '--params-file', stacked[3], '-p',
+                              'use_sim_time:=true']
 
 
 def test_jittered_worlds_move_obstacles_a_little_and_repeatably():

@@ -133,12 +133,16 @@ class SimNode(Node):
 
 
 def node_command(params_files: Sequence[str] = ()) -> List[str]:
-    """Command line of ipt_nav_node on sim time, with each of ``params_files`` in turn."""
+    """Command line of ipt_nav_node on sim time, with each of ``params_files`` in turn.
+
+    ``use_sim_time`` comes after the files: given first, its ``/**`` entry would
+    apply before every file's sections (see :func:`config.load_params_files`).
+    """
     args = [sys.executable, '-c', 'import sys; from ipt_nav.node import main; sys.exit(main())',
-            '--ros-args', '-p', 'use_sim_time:=true']
+            '--ros-args']
     for path in params_files:
         args += ['--params-file', str(path)]
-    return args
+    return args + ['-p', 'use_sim_time:=true']
 
 
 def start_node(params_files: Sequence[str], log_path: str) -> subprocess.Popen:
