@@ -117,20 +117,27 @@ def test_params_file_sections_apply_in_file_order_with_rcl_scalar_types(tmp_path
     assert (cfg.refine_enabled, cfg.max_features) == (False, 64)
 
 
-def test_params_file_values_are_those_rclpy_gives_the_node(tmp_path):
+def rclpy_overrides(paths):
+    """The parameter values rclpy gives ipt_nav_node for these --params-file files."""
     import rclpy
     from rclpy.node import Node
 
-    path = tmp_path / 'p.yaml'
-    path.write_text(ORDERED)
     context = rclpy.Context()
-    rclpy.init(args=['--ros-args', '--params-file', str(path)], context=context)
+    args = ['--ros-args'] + [a for p in paths for a in ('--params-file', str(p))]
+    rclpy.init(args=args, context=context)
     try:
         node = Node(config.NODE_NAME, context=context, start_parameter_services=False)
         overrides = {k: p.value for k, p in node._parameter_overrides.items()}
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+    return overrides
+
+
+def test_params_file_values_are_those_rclpy_gives_the_node(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text(ORDERED)
+    overrides = rclpy_overrides([path])
     assert overrides.pop('use_sim_time') is True
     cfg = load_params_file(str(path))
     assert overrides == {k: getattr(cfg, k) for k in overrides}
@@ -179,9 +186,6 @@ def test_params_and_dmap_stack_params_files(tmp_path, capsys):
 
 def test_stacked_params_files_give_the_values_rclpy_gives_the_node(tmp_path):
     # rcl keeps one entry per section name, ordered by its first appearance in any file.
-    import rclpy
-    from rclpy.node import Node
-
     names = ['/**', '/ipt_nav_node', 'ipt_nav_node', '/*', '/**/ipt_nav_node', '/other']
     rng = np.random.default_rng(3)
     for case in range(40):
@@ -199,14 +203,6 @@ def test_stacked_params_files_give_the_values_rclpy_gives_the_node(tmp_path):
             cfg = config.load_params_files([str(p) for p in paths])
         except ConfigError:         # a file with only '/other' (the tools refuse it)
             continue
-        context = rclpy.Context()
-        args = ['--ros-args'] + [a for p in paths for a in ('--params-file', str(p))]
-        rclpy.init(args=args, context=context)
-        try:
-            node = Node(config.NODE_NAME, context=context, start_parameter_services=False)
-            overrides = {k: p.value for k, p in node._parameter_overrides.items()}
-            node.destroy_node()
-        finally:
-            rclpy.shutdown(context=context)
+        overrides = rclpy_overrides(paths)
         assert overrides['roi_radius_m'] == cfg.roi_radius_m, [p.read_text() for p in paths]
         assert overrides.get('sector_deg', Config().sector_deg) == cfg.sector_deg
