@@ -266,13 +266,17 @@ def seen_floor_table(camera: CameraModel, cfg: Config, bins: int = 180,
 
 def floor_seen(table: np.ndarray, xy_base: np.ndarray, roi_radius_m: float) -> np.ndarray:
     """(N,) bool: the camera sees the floor at (N, 2) base_link points [m], per the
-    :func:`seen_floor_table` ``table`` (beyond the ROI as its outer ring; behind the
-    robot as its unseen end bins)."""
+    :func:`seen_floor_table` ``table`` (beyond the ROI as its outer ring). Points
+    behind the robot (x < 0) and non-finite ones are not seen."""
     rng, bearing = range_bearing(xy_base)
     bins, rings = table.shape
-    b = np.clip(((bearing + math.pi / 2) * (bins / math.pi)).astype(np.int64), 0, bins - 1)
-    r = np.minimum((rng * (rings / roi_radius_m)).astype(np.int64), rings - 1)
-    return table[b, r]
+    with np.errstate(invalid='ignore'):
+        ok = np.isfinite(rng) & (np.asarray(xy_base, np.float64).reshape(-1, 2)[:, 0] >= 0)
+    b = np.clip(((np.where(ok, bearing, 0.0) + math.pi / 2) * (bins / math.pi)).astype(np.int64),
+                0, bins - 1)
+    r = np.minimum((np.where(ok, rng, 0.0) * (rings / roi_radius_m)).astype(np.int64),
+                   rings - 1)
+    return ok & table[b, r]
 
 
 def _per_sector(point_sets, edges: np.ndarray, cfg: Config):

@@ -173,17 +173,17 @@ class Pipeline:
     def configure(self, cfg: Config) -> None:
         """Use a new configuration, after a :meth:`restart`.
 
-        A turn in place in progress becomes a plain stop when ``cfg`` has no
-        turn rate, and a plain stop turns once it has one.
+        A held stop turns by the angle ``cfg`` asks for, less what it turned
+        already; with no turn rate in ``cfg`` it is a plain stop, and its turn
+        resumes once a configuration has one.
         """
         self._cfg = cfg
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
         self.restart()
-        if self._turn_rate() <= 0:
-            self._turn = None
-        elif self._turn is None and self._stop_turn is not None:
-            self._turn = replace(self._stop_turn, last_yaw_rad=None)
+        if self._turn is not None:
+            self._stop_turn, self._turn = self._turn, None
+        self._start_turn()
 
     def set_intrinsics(self, intrinsics: Optional[Intrinsics]) -> None:
         """Use these intrinsics from now on (None: the lens parameters)."""
@@ -207,6 +207,8 @@ class Pipeline:
             self._last_command = None
         if self._turn is not None:
             self._turn = replace(self._turn, last_yaw_rad=None)
+        if self._stop_turn is not None:
+            self._stop_turn = replace(self._stop_turn, last_yaw_rad=None)
         if not keep_memory:
             self._memory = []
         self._last_stamp_ns: Optional[int] = None
@@ -327,19 +329,28 @@ class Pipeline:
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _stop(self, ctx: '_Context', reason: str, left: float = 1.0, right: float = 0.0,
-              target_rad: Optional[float] = None) -> Command:
+              heading_rad: Optional[float] = None) -> Command:
         """Stop; turn in place when enabled (one turn at a time), left if ``left >= right``.
 
-        The turn covers ``target_rad`` (default ``blocked_turn_rad``).
+        The turn covers ``blocked_turn_rad``, or max(|``heading_rad``|,
+        ``min_turn_rad``) towards a heading past an obstacle ahead.
         """
         self._last_command = STOP
-        target = self._cfg.blocked_turn_rad if target_rad is None else target_rad
         if self._turn is None:
             self._stop_turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason,
-                                    target) if target > 0 else None
-            if self._turn_rate() > 0:
-                self._turn = self._stop_turn
+                                    0.0, heading_rad)
+            self._start_turn()
         return self._held_command()
+
+    def _start_turn(self) -> None:
+        """Turn as the held stop asks (what is left of it), when the configuration turns."""
+        turn, cfg = self._stop_turn, self._cfg
+        if turn is None or self._turn_rate() <= 0:
+            return
+        target = cfg.blocked_turn_rad if turn.heading_rad is None else \
+            max(abs(turn.heading_rad), cfg.min_turn_rad)
+        if turn.turned_rad < target:
+            self._turn = replace(turn, target_rad=target)
 
     def _pairing(self, ctx: '_Context') -> FrameResult:
         cfg = self._cfg
@@ -495,8 +506,7 @@ class Pipeline:
         heading = f'heading {np.degrees(decision.angle_rad):+.0f} deg'
         if decision.clearance_m < cfg.stop_distance_m:
             reason = f'obstacle {decision.clearance_m:.2f} m ahead'
-            cmd = self._stop(ctx, reason, decision.angle_rad, 0.0,
-                             max(abs(decision.angle_rad), cfg.min_turn_rad))
+            cmd = self._stop(ctx, reason, decision.angle_rad, 0.0, decision.angle_rad)
             if self._turn is None:              # no turn rate: the paper's plain stop
                 return self._result(ctx, BLOCKED, f'{reason}: stopped', cmd, **kw)
             return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
@@ -512,6 +522,7 @@ class _Turn:
     last_yaw_rad: Optional[float]     # None: not yet seen since a reset
     reason: str
     target_rad: float
+    heading_rad: Optional[float] = None     # past an obstacle ahead (else blocked_turn_rad)
 
 
 @dataclass(frozen=True)

@@ -238,3 +238,10 @@ def test_floor_seen_is_what_projects_into_the_image_up_to_a_table_cell():
     for sr, st in ((0, 1), (0, -1), (1, 0), (-1, 0)):
         edge |= in_image_at(rw + sr * dr, tw + st * dt) != in_image[wrong]
     assert edge.all()
+
+
+def test_floor_seen_refuses_non_finite_points_and_points_behind():
+    cfg = Config(camera_yaw_rad=np.radians(80.0))        # looking left, nearly sideways
+    table = occupancy.seen_floor_table(camera_model(cfg, 256, 192), cfg)
+    pts = np.array([[np.nan, 0.0], [np.inf, 0.0], [0.3, np.nan], [-0.05, 1.0], [-0.5, 0.5]])
+    assert not occupancy.floor_seen(table, pts, cfg.roi_radius_m).any()

@@ -476,3 +476,27 @@ def test_new_parameters_keep_the_remembered_contacts():
     pipe.restart(keep_memory=False)
     later = drive(pipe, Scene(floor_seed=1), [(0.44, 0.0, 0.0, 4.0), (0.48, 0.0, 0.0, 5.0)])
     assert later[1].status == pipeline.OK and len(later[1].remembered_xy_base) == 0
+
+
+def test_a_turn_follows_the_configured_angle_and_resumes_where_it_was():
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
+    # A plain stop, then a configuration that turns by 0: no turn.
+    pipe = Pipeline(WIDE.replace(blocked_turn_rad_s=0.0))
+    drive(pipe, wall_scene(), poses)
+    pipe.configure(WIDE.replace(blocked_turn_rad=0.0))
+    still = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 1.5)])[0]
+    assert still.status != pipeline.TURNING and still.command.stop
+    # A turn paused by a configuration without turn rate goes on with what is left.
+    pipe = Pipeline(WIDE)
+    blocked = drive(pipe, wall_scene(), poses)[1]
+    direction = np.sign(blocked.command.angular_rad_s)
+    yaw, t = 0.0, 1.0
+    for _ in range(4):                          # 0.8 of the 1.2 rad
+        yaw, t = yaw + direction * 0.2, t + 0.25
+        r = drive(pipe, wall_scene(), [(0.04, 0.0, yaw, t)])[0]
+    assert r.status == pipeline.TURNING and 'turning 23 deg more' in r.reason
+    pipe.configure(WIDE.replace(blocked_turn_rad_s=0.0))
+    assert drive(pipe, wall_scene(), [(0.04, 0.0, yaw, 2.25)])[0].command.stop
+    pipe.configure(WIDE)
+    r = drive(pipe, wall_scene(), [(0.04, 0.0, yaw, 2.5)])[0]
+    assert r.status == pipeline.TURNING and 'turning 23 deg more' in r.reason

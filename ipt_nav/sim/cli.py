@@ -28,6 +28,13 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _non_negative_float(text: str) -> float:
+    value = float(text)
+    if not 0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f'{text} is not a finite number >= 0')
+    return value
+
+
 def _add_world_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--world', metavar='W',
                         help='bundled world name (' + ', '.join(worlds.SCENARIOS)
@@ -46,7 +53,7 @@ def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
     parser.add_argument('--size', type=int, nargs=2, default=(256, 192), metavar=('W', 'H'),
                         help='delivered image size (default 256 192)')
     parser.add_argument('--no-shadows', action='store_true', help='do not render shadows')
-    parser.add_argument('--odom-noise', type=float, default=0.02, metavar='FRAC',
+    parser.add_argument('--odom-noise', type=_non_negative_float, default=0.02, metavar='FRAC',
                         help='std of the relative error of each wheel increment (default 0.02)')
 
 
