@@ -425,7 +425,7 @@ def _merge_sections(sections: Sequence[Tuple[str, Mapping[str, Any]]]) -> Dict[s
 def _node_sections(data: Mapping, namespace: str):
     """Yield (node name, ros__parameters mapping) of a params file in file order."""
     for key, value in data.items():
-        name = f'{namespace}/{key}' if namespace else str(key)
+        name = f"{namespace.rstrip('/')}/{str(key).lstrip('/')}" if namespace else str(key)
         if not isinstance(value, dict) or not value:
             raise ConfigError(f'{name!r} has no ros__parameters mapping')
         if 'ros__parameters' not in value:

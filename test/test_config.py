@@ -206,3 +206,14 @@ def test_stacked_params_files_give_the_values_rclpy_gives_the_node(tmp_path):
         overrides = rclpy_overrides(paths)
         assert overrides['roi_radius_m'] == cfg.roi_radius_m, [p.read_text() for p in paths]
         assert overrides.get('sector_deg', Config().sector_deg) == cfg.sector_deg
+
+
+@pytest.mark.parametrize('text', [
+    '/:\n  ipt_nav_node:\n    ros__parameters:\n      roi_radius_m: 2.0\n',
+    '/**:\n  ipt_nav_node:\n    ros__parameters:\n      roi_radius_m: 2.5\n',
+    '/:\n  other:\n    ros__parameters:\n      roi_radius_m: 2.0\n'
+    '/**:\n  ros__parameters:\n    roi_radius_m: 1.8\n'])
+def test_nested_params_sections_are_read_as_rclpy_reads_them(tmp_path, text):
+    path = tmp_path / 'p.yaml'
+    path.write_text(text)
+    assert load_params_file(str(path)).roi_radius_m == rclpy_overrides([path])['roi_radius_m']
