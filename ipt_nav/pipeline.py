@@ -181,9 +181,6 @@ class Pipeline:
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
         self.restart()
-        if self._turn is not None:
-            self._stop_turn, self._turn = self._turn, None
-        self._start_turn()
 
     def set_intrinsics(self, intrinsics: Optional[Intrinsics]) -> None:
         """Use these intrinsics from now on (None: the lens parameters)."""
@@ -205,10 +202,8 @@ class Pipeline:
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
         if self._last_command is not None and not self._last_command.stop:
             self._last_command = None
-        if self._turn is not None:
-            self._turn = replace(self._turn, last_yaw_rad=None)
-        if self._stop_turn is not None:
-            self._stop_turn = replace(self._stop_turn, last_yaw_rad=None)
+        if self._held_turn is not None:
+            self._held_turn = replace(self._held_turn, last_yaw_rad=None)
         if not keep_memory:
             self._memory = []
         self._last_stamp_ns: Optional[int] = None
@@ -219,8 +214,7 @@ class Pipeline:
         For time going back (a bag looped, a simulation restarted).
         """
         self._last_command: Optional[Command] = None
-        self._turn: Optional[_Turn] = None
-        self._stop_turn: Optional[_Turn] = None     # the turn a held stop asks for
+        self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._memory: List[Tuple[int, np.ndarray]] = []
         self.restart()
 
@@ -240,6 +234,21 @@ class Pipeline:
     def _turn_rate(self) -> float:
         """Yaw rate of the turn in place [rad/s]: ``blocked_turn_rad_s`` within the limit."""
         return min(self._cfg.blocked_turn_rad_s, self._cfg.max_angular_rad_s)
+
+    def _target_rad(self, turn: '_Turn') -> float:
+        """Angle ``turn`` covers [rad]: ``blocked_turn_rad``, or max(|heading|,
+        ``min_turn_rad``) towards a heading past an obstacle ahead."""
+        return self._cfg.blocked_turn_rad if turn.heading_rad is None else \
+            max(abs(turn.heading_rad), self._cfg.min_turn_rad)
+
+    @property
+    def _turn(self) -> Optional['_Turn']:
+        """The turn in place in progress: the held stop's, while the configuration turns
+        and what it asks for is not yet turned (else the stop is a plain one)."""
+        turn = self._held_turn
+        if turn is None or self._turn_rate() <= 0 or turn.turned_rad >= self._target_rad(turn):
+            return None
+        return turn
 
     def _held_command(self) -> Command:
         """The turn in progress, the last decision, or the start-up creep before any."""
@@ -266,8 +275,8 @@ class Pipeline:
         self._last_stamp_ns = stamp_ns
         view = self._view(gray.shape[1], gray.shape[0])
         pose = tuple(float(p) for p in frame.pose)
-        ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1],
-                       view.camera, view.observed, view.seen_floor, {'conversion': _ms(t0)})
+        ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1], view,
+                       {'conversion': _ms(t0)})
         if self._turn is not None:
             self._advance_turn(ctx.pose[2])
         return self._pairing(ctx)
@@ -312,10 +321,10 @@ class Pipeline:
         turn = self._turn
         turned = turn.turned_rad if turn.last_yaw_rad is None else \
             turn.turned_rad + abs(wrap_angle(yaw_rad - turn.last_yaw_rad))
-        if turned < turn.target_rad:
-            self._turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
+        if turned < self._target_rad(turn):
+            self._held_turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
             return
-        self._turn = self._stop_turn = None
+        self._held_turn = None
         self._keys = []
         self._last_command = None
 
@@ -324,33 +333,20 @@ class Pipeline:
         turn = self._turn
         if turn is not None:
             status = TURNING
-            reason = (f'{turn.reason}; turning {np.degrees(turn.target_rad - turn.turned_rad):.0f}'
-                      f' deg more to the {"left" if turn.direction > 0 else "right"}')
+            left_rad = self._target_rad(turn) - turn.turned_rad
+            reason = (f'{turn.reason}; turning {np.degrees(left_rad):.0f} deg more to the '
+                      f'{"left" if turn.direction > 0 else "right"}')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _stop(self, ctx: '_Context', reason: str, left: float = 1.0, right: float = 0.0,
               heading_rad: Optional[float] = None) -> Command:
-        """Stop; turn in place when enabled (one turn at a time), left if ``left >= right``.
-
-        The turn covers ``blocked_turn_rad``, or max(|``heading_rad``|,
-        ``min_turn_rad``) towards a heading past an obstacle ahead.
-        """
+        """Stop; turn in place when enabled (one turn at a time, :meth:`_target_rad`),
+        left if ``left >= right``; ``heading_rad`` is the heading past an obstacle ahead."""
         self._last_command = STOP
         if self._turn is None:
-            self._stop_turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason,
-                                    0.0, heading_rad)
-            self._start_turn()
+            self._held_turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason,
+                                    heading_rad)
         return self._held_command()
-
-    def _start_turn(self) -> None:
-        """Turn as the held stop asks (what is left of it), when the configuration turns."""
-        turn, cfg = self._stop_turn, self._cfg
-        if turn is None or self._turn_rate() <= 0:
-            return
-        target = cfg.blocked_turn_rad if turn.heading_rad is None else \
-            max(abs(turn.heading_rad), cfg.min_turn_rad)
-        if turn.turned_rad < target:
-            self._turn = replace(turn, target_rad=target)
 
     def _pairing(self, ctx: '_Context') -> FrameResult:
         cfg = self._cfg
@@ -459,7 +455,7 @@ class Pipeline:
         if keep_ns > 0 and contacts.in_roi.any():
             self._memory.append((ctx.stamp_ns,
                                  base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
-        return old[~occupancy.floor_seen(ctx.seen_floor, old, cfg.roi_radius_m)]
+        return old[~occupancy.floor_seen(ctx.view.seen_floor, old, cfg.roi_radius_m)]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
@@ -481,7 +477,7 @@ class Pipeline:
                                             *self._triangulated(ctx, ref, features, pose), ends)
         remembered = self._remembered(ctx, contacts)
         occ = occupancy.polar_histogram(
-            contacts.xy_base[contacts.in_roi & ~contacts.triangulated], ctx.observed, cfg,
+            contacts.xy_base[contacts.in_roi & ~contacts.triangulated], ctx.view.observed, cfg,
             np.concatenate((contacts.xy_base[contacts.in_roi & contacts.triangulated],
                             remembered)))
         decision = steering.steer(occ, cfg)
@@ -510,7 +506,7 @@ class Pipeline:
             if self._turn is None:              # no turn rate: the paper's plain stop
                 return self._result(ctx, BLOCKED, f'{reason}: stopped', cmd, **kw)
             return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
-        self._turn = self._stop_turn = None
+        self._held_turn = None
         self._last_command = steering.command(decision, cfg)
         return self._result(ctx, OK, heading, self._last_command, **kw)
 
@@ -521,8 +517,7 @@ class _Turn:
     turned_rad: float
     last_yaw_rad: Optional[float]     # None: not yet seen since a reset
     reason: str
-    target_rad: float
-    heading_rad: Optional[float] = None     # past an obstacle ahead (else blocked_turn_rad)
+    heading_rad: Optional[float]      # past an obstacle ahead (None: blocked_turn_rad)
 
 
 @dataclass(frozen=True)
@@ -543,10 +538,13 @@ class _Context:
     gap_s: float                # since the previous frame [s]
     pose: Pose2D
     centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
-    camera: CameraModel
-    observed: np.ndarray        # (S,) bool, sectors the camera sees
-    seen_floor: np.ndarray      # (B, R) bool, see :func:`occupancy.seen_floor_table`
+    view: _View
     timings: Dict[str, float]
+
+    @property
+    def camera(self) -> CameraModel:
+        """The camera model of this frame's size."""
+        return self.view.camera
 
     def baseline_m(self, key: _Keyframe) -> float:
         """Distance the optical centre moved since ``key`` [m]."""
