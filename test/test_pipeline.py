@@ -404,12 +404,17 @@ def test_no_triangulated_contact_lies_under_the_robot():
     assert min(nearest) > 0.5 * CFG.robot_width_m
 
 
+def box_ahead_scene():
+    """A dark box 0.85 m straight ahead of the origin."""
+    return Scene(boxes=(Box(0.95, 0.0, 0.0, 0.2, 0.3, 0.6, texture_seed=3, texture='crate'),),
+                 floor_seed=1)
+
+
 def test_contacts_in_the_blind_zone_below_the_view_are_remembered():
     # A box 0.85 m ahead, then the robot 0.4 m nearer: its base lies below the
     # bottom row (the floor there is not seen), in a sector the camera does see.
     # The frames there show no box, as when a low obstacle has left the view.
-    sc = Scene(boxes=(Box(0.95, 0.0, 0.0, 0.2, 0.3, 0.6, texture_seed=3, texture='crate'),),
-               floor_seed=1)
+    sc = box_ahead_scene()
     poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
     later_poses = [(0.4, 0.0, 0.0, 2.0), (0.44, 0.0, 0.0, 3.0)]
     cam = Pipeline(CFG).camera(256, 192)
@@ -465,8 +470,7 @@ def test_a_restart_or_new_parameters_keep_a_stop_instead_of_creeping_ahead():
 
 
 def test_new_parameters_keep_the_remembered_contacts():
-    sc = Scene(boxes=(Box(0.95, 0.0, 0.0, 0.2, 0.3, 0.6, texture_seed=3, texture='crate'),),
-               floor_seed=1)
+    sc = box_ahead_scene()
     cfg = CFG.replace(blocked_turn_rad_s=0.0)
     pipe = Pipeline(cfg)
     drive(pipe, sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
