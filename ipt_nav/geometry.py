@@ -127,8 +127,13 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
     a = np.einsum('ij,ij->i', r, r) + np.einsum('ij,ij->i', q, q)
     b = np.einsum('ij,ij->i', r, q)
     c = r[:, 0] * q[:, 1] - r[:, 1] * q[:, 0]
-    sq = a - 2.0 * (cos_t[:, None] * b + sin_t[:, None] * c)
-    cost = np.minimum(1000.0 * np.sqrt(np.maximum(sq, 0.0)), cap_mm).sum(axis=1)
+    sq = np.multiply.outer(cos_t, b)        # (steps, N), in place from here on
+    sq += np.multiply.outer(sin_t, c)
+    sq *= -2.0
+    sq += a
+    np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
+    sq *= 1000.0
+    cost = np.minimum(sq, cap_mm, out=sq).sum(axis=1)
     return float(offsets[int(np.argmin(cost))])
 
 
