@@ -83,7 +83,7 @@ class Config:
 
     # Frame-pair selection.
     min_baseline_m: float = param(
-        0.031, 'Minimum camera translation between the two frames of a pair [m]', 0.0, 2.0)
+        0.031, 'Minimum camera translation between the two frames of a pair [m]', 0.005, 2.0)
     max_baseline_m: float = param(
         0.1, 'A pair reaches back to the oldest recent keyframe within this baseline; '
         "min_baseline_m pairs consecutive keyframes as the paper does [m]", 0.0, 5.0)
@@ -91,8 +91,9 @@ class Config:
         3.0, 'Older reference frames are dropped; no pair within it means no parallax [s]',
         0.05, 120.0)
     odom_tolerance_s: float = param(
-        0.2, 'Largest gap between an image stamp and the odometry used for it [s]',
-        0.0, 10.0)
+        0.2, 'Largest gap between an image stamp and the odometry used for it; a frame or '
+        'odometry sample at most this much older than the last is late (ignored), an older '
+        'one a clock reset [s]', 0.0, 10.0)
 
     yaw_refine_rad: float = param(
         0.02, 'Search range of the correction of the odometry yaw between the two frames, '

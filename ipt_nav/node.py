@@ -54,18 +54,15 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 
 from ipt_nav import config, draw, messages
 from ipt_nav.config import NODE_NAME, Config, ConfigError
-from ipt_nav.odometry import OdometryBuffer
-from ipt_nav.pipeline import ACCUMULATING, BAD_IMAGE, BLOCKED, FIRST_FRAME, OK, Frame, Pipeline
+from ipt_nav.odometry import TIME_RESET, OdometryBuffer, odometry_break
+from ipt_nav.pipeline import (ACCUMULATING, BAD_IMAGE, BAD_POSE, BLOCKED, FIRST_FRAME, NO_VIEW, OK,
+                              Frame, Pipeline)
 from ipt_nav.steering import STOP, Command
 
 NS_PER_S = 1_000_000_000
 THROTTLE_S = 5.0            # period of repeated warnings [s]
 SCAN_RANGE_MIN_M = 0.01     # LaserScan range_min: contacts are never this close [m]
 ACK_TIMEOUT_S = 2.0         # how long the final zero command waits for acknowledgement [s]
-# Odometry stepping faster than this (with at least ODOM_JUMP_M) jumped: a driver restart or
-# an EKF's pose set, not motion [m/s], [m].
-ODOM_JUMP_M_S = 5.0
-ODOM_JUMP_M = 0.1
 DIAGNOSTIC_NAME = NODE_NAME + ': visual navigation'
 
 WATCHDOG = 'watchdog'
@@ -79,7 +76,8 @@ LEVEL_ERROR = DiagnosticStatus.ERROR
 # Pipeline statuses that mean "working as intended"; other stops are warnings,
 # and node-side failures (watchdog, errors, bad input) are errors.
 _STATUS_LEVELS = {OK: LEVEL_OK, FIRST_FRAME: LEVEL_OK, ACCUMULATING: LEVEL_OK,
-                  BLOCKED: LEVEL_WARN, BAD_IMAGE: LEVEL_ERROR}
+                  BLOCKED: LEVEL_WARN, BAD_IMAGE: LEVEL_ERROR, BAD_POSE: LEVEL_ERROR,
+                  NO_VIEW: LEVEL_ERROR}
 
 _PARAMETER_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
                     float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
@@ -284,13 +282,14 @@ class IptNavNode(Node):
         self._requests: Dict[str, object] = {}
         self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
                             duplicate_images=0, images_without_odometry=0, errors=0,
-                            time_resets=0, odometry_jumps=0)
+                            late_images=0, time_resets=0, odometry_jumps=0)
         self._last_stop = 'none yet'
         self._process_ms: List[float] = []
         self._halted = False
 
         self._odom_lock = threading.Lock()
         self._odometry = OdometryBuffer(cfg.odom_history_s)
+        self._odom_epoch = 0                   # counts the breaks of the odometry history
         self._info_key = None
         self._intrinsics_source = 'parameters'
         self._intrinsics_logged = False
@@ -411,34 +410,23 @@ class IptNavNode(Node):
                 throttle_duration_sec=THROTTLE_S)
             return
         with self._odom_lock:
-            latest, last = self._odometry.latest_stamp_ns, self._odometry.latest_pose
-            # Late samples within odom_tolerance_s are reordering; older ones a clock reset.
-            jumped = self._odometry.time_jumped_back(stamp_ns, self._cfg.odom_tolerance_s)
-            leapt, step_m = False, 0.0
-            if last is not None and stamp_ns > latest:
-                step_m = math.hypot(x - last[0], y - last[1])
-                leapt = step_m > max(ODOM_JUMP_M, ODOM_JUMP_M_S * (stamp_ns - latest) / NS_PER_S)
-            if jumped or leapt:
+            broke = odometry_break(self._odometry, stamp_ns, (x, y, yaw),
+                                   self._cfg.odom_tolerance_s)
+            if broke is not None:
                 self._odometry.clear()
+                self._odom_epoch += 1           # the pipeline pairs afresh from this epoch on
             self._odometry.add(stamp_ns, x, y, yaw)
         now = self._now_ns()
         with self._lock:
             self._odom_rx.mark(now)
             self._counts['odometry'] += 1
-            if jumped or leapt:
-                self._counts['time_resets' if jumped else 'odometry_jumps'] += 1
-                self._requests['reset'] = 'time' if jumped else \
-                    self._requests.get('reset') or 'pose'
-        if leapt:
-            self.get_logger().warning(
-                f'odometry jumped {step_m:.2f} m (driver restart or pose reset): history '
-                'cleared, pipeline reset')
-        if jumped:
-            self.get_logger().warning(
-                f'odometry stamp went back by {(latest - stamp_ns) / NS_PER_S:.3f} s '
-                '(bag looped or clock reset): history cleared, pipeline reset')
-
-    # ---- command and watchdog ---------------------------------------------------------
+            if broke is not None:
+                kind = broke[0]
+                self._counts['time_resets' if kind == TIME_RESET else 'odometry_jumps'] += 1
+                if kind == TIME_RESET:           # a clock reset: start from scratch
+                    self._requests['reset'] = TIME_RESET
+        if broke is not None:
+            self.get_logger().warning(f'{broke[1]}: history cleared, pipeline reset')
 
     def _current(self, now_ns: int) -> Decision:
         """The worker's decision unless it or the inputs are stale (call with the lock held)."""
@@ -546,11 +534,8 @@ class IptNavNode(Node):
             self._pipe.configure(requests['cfg'])
         if 'intrinsics' in requests:
             self._pipe.set_intrinsics(requests['intrinsics'])
-        if requests.get('reset') == 'time':          # a clock reset: start from scratch
+        if requests.get('reset') == TIME_RESET:      # a clock reset: start from scratch
             self._pipe.reset()
-            self._last_image_stamp_ns = None
-        elif requests.get('reset') == 'pose':        # the odometry frame jumped
-            self._pipe.restart(keep_memory=False)
             self._last_image_stamp_ns = None
 
     def _log_image_error(self, text: str) -> None:
@@ -581,16 +566,24 @@ class IptNavNode(Node):
             self.get_logger().warning(f'{topic}: ignoring an image with the stamp of the last '
                                       'one', throttle_duration_sec=THROTTLE_S)
             return
-        if self._last_image_stamp_ns is not None and stamp_ns < self._last_image_stamp_ns:
+        back_s = 0.0 if self._last_image_stamp_ns is None else \
+            (self._last_image_stamp_ns - stamp_ns) / NS_PER_S
+        if 0.0 < back_s <= cfg.odom_tolerance_s:
+            with self._lock:
+                self._counts['late_images'] += 1
+            self.get_logger().warning(f'{topic}: ignoring an image {back_s:.3f} s older than '
+                                      'the last one', throttle_duration_sec=THROTTLE_S)
+            return
+        if back_s > 0.0:
             self._pipe.reset()
             with self._lock:
                 self._counts['time_resets'] += 1
-            self.get_logger().warning(
-                f'{topic} stamp went back by '
-                f'{(self._last_image_stamp_ns - stamp_ns) / NS_PER_S:.3f} s: pipeline reset')
+            self.get_logger().warning(f'{topic} stamp went back by {back_s:.3f} s: pipeline '
+                                      'reset')
         self._last_image_stamp_ns = stamp_ns
-        with self._odom_lock:
+        with self._odom_lock:     # the pose and its epoch together: a break may come any time
             pose = self._odometry.pose_at(stamp_ns, cfg.odom_tolerance_s)
+            epoch = self._odom_epoch
         if pose is None:
             with self._lock:
                 self._counts['images_without_odometry'] += 1
@@ -607,7 +600,7 @@ class IptNavNode(Node):
                 f'using the intrinsics parameters (focal_length_mm {cfg.focal_length_mm:g}, '
                 f'pixel_size_um {cfg.pixel_size_um:g}, downsample_factor '
                 f'{cfg.downsample_factor:g})')
-        res = self._pipe.process(Frame(image, stamp_ns, pose))
+        res = self._pipe.process(Frame(image, stamp_ns, pose, epoch))
         with self._lock:
             self._counts['pairs'] += int(res.processed)
             self._counts['bad_images'] += int(res.status == BAD_IMAGE)

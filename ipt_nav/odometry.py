@@ -6,11 +6,48 @@ Poses are base_link in the odometry frame, ``(x_m, y_m, yaw_rad)``, the
 
 import bisect
 import math
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 from ipt_nav.geometry import Pose2D, wrap_angle
 
 NS_PER_S = 1e9
+# Odometry stepping faster than these (and by at least the first) jumped: a driver restart
+# or an EKF's pose set, not motion.
+ODOM_JUMP_M, ODOM_JUMP_M_S = 0.1, 5.0
+ODOM_JUMP_RAD, ODOM_JUMP_RAD_S = 0.5, 2.0 * math.pi
+
+TIME_RESET = 'time'
+POSE_JUMP = 'pose'
+
+
+def odometry_break(odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
+                   tolerance_s: float) -> Optional[Tuple[str, str]]:
+    """Whether the sample ``pose`` at ``stamp_ns`` breaks the history held in ``odometry``.
+
+    Returns:
+        None, or the kind and a description: :data:`TIME_RESET` when the stamp is
+        more than ``tolerance_s`` older than the newest sample (a bag looped, a
+        clock reset; less is a late sample), :data:`POSE_JUMP` when the step from
+        the newest sample is longer than ``ODOM_JUMP_M`` and faster than
+        ``ODOM_JUMP_M_S``, or turns more than ``ODOM_JUMP_RAD`` faster than
+        ``ODOM_JUMP_RAD_S``. Either way poses before and after do not compare.
+    """
+    latest, last = odometry.latest_stamp_ns, odometry.latest_pose
+    if latest is None:
+        return None
+    if odometry.time_jumped_back(stamp_ns, tolerance_s):
+        return TIME_RESET, (f'odometry stamp went back by {(latest - stamp_ns) / NS_PER_S:.3f} s '
+                            '(bag looped or clock reset)')
+    if stamp_ns <= latest:
+        return None
+    dt_s = (stamp_ns - latest) / NS_PER_S
+    step_m = math.hypot(pose[0] - last[0], pose[1] - last[1])
+    turn_rad = abs(wrap_angle(pose[2] - last[2]))
+    if step_m > max(ODOM_JUMP_M, ODOM_JUMP_M_S * dt_s) or \
+            turn_rad > max(ODOM_JUMP_RAD, ODOM_JUMP_RAD_S * dt_s):
+        return POSE_JUMP, (f'odometry jumped {step_m:.2f} m and {turn_rad:.2f} rad in '
+                           f'{dt_s:.3f} s (driver restart or pose reset)')
+    return None
 
 
 class OdometryBuffer:

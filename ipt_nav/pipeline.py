@@ -38,6 +38,9 @@ ACCUMULATING = 'accumulating'
 NO_PARALLAX = 'no_parallax'
 TOO_FEW_FEATURES = 'too_few_features'
 BAD_IMAGE = 'bad_image'
+BAD_POSE = 'bad_pose'
+NO_VIEW = 'no_view'
+LATE_FRAME = 'late_frame'
 TURNING = 'turning'
 DUPLICATE = 'duplicate_frame'
 
@@ -50,11 +53,16 @@ class Frame:
         image: (H, W) uint8 mono or (H, W, 3) uint8 BGR.
         stamp_ns: capture time [ns].
         pose: base_link pose (x [m], y [m], yaw [rad]) in the odometry frame.
+        odometry_epoch: changes where the odometry history broke (a clock reset
+            or a pose jump, :func:`ipt_nav.odometry.odometry_break`): poses of
+            other epochs do not compare, so pairing starts afresh and the
+            remembered contacts are forgotten.
     """
 
     image: np.ndarray
     stamp_ns: int
     pose: Pose2D
+    odometry_epoch: int = 0
 
 
 @dataclass(frozen=True)
@@ -200,13 +208,17 @@ class Pipeline:
         false (the odometry frame they are stored in jumped).
         """
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
-        if self._last_command is not None and not self._last_command.stop:
-            self._last_command = None
+        self._forget_drive()
         if self._held_turn is not None:
             self._held_turn = replace(self._held_turn, last_yaw_rad=None)
         if not keep_memory:
-            self._memory = []
+            self._memory = _NO_MEMORY
         self._last_stamp_ns: Optional[int] = None
+
+    def _forget_drive(self) -> None:
+        """Drop a decision to drive (a stop stays): the start-up creep follows."""
+        if self._last_command is not None and not self._last_command.stop:
+            self._last_command = None
 
     def reset(self) -> None:
         """Forget everything: keyframes, decisions, turns and remembered contacts.
@@ -215,7 +227,8 @@ class Pipeline:
         """
         self._last_command: Optional[Command] = None
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
-        self._memory: List[Tuple[int, np.ndarray]] = []
+        self._memory = _NO_MEMORY
+        self._epoch: Optional[int] = None       # odometry epoch of the last frame
         self.restart()
 
     def camera(self, width: int, height: int) -> CameraModel:
@@ -266,19 +279,32 @@ class Pipeline:
         except ValueError as exc:
             return FrameResult(frame.stamp_ns, BAD_IMAGE, str(exc), STOP)
         stamp_ns = int(frame.stamp_ns)
+        pose = tuple(float(p) for p in frame.pose)
+        if not all(math.isfinite(p) for p in pose):
+            return FrameResult(stamp_ns, BAD_POSE, f'non-finite odometry pose {pose}', STOP)
         if stamp_ns == self._last_stamp_ns:
             return FrameResult(stamp_ns, DUPLICATE, 'the stamp of the last frame: ignored',
                                self._held_command())
         if self._last_stamp_ns is not None and stamp_ns < self._last_stamp_ns:
+            back_s = (self._last_stamp_ns - stamp_ns) * 1e-9
+            if back_s <= self._cfg.odom_tolerance_s:
+                return FrameResult(stamp_ns, LATE_FRAME, f'{back_s:.3f} s older than the last '
+                                   'frame (reordered): ignored', self._held_command())
             self.reset()
+        if frame.odometry_epoch != self._epoch:
+            if self._epoch is not None:
+                self.restart(keep_memory=False)
+            self._epoch = frame.odometry_epoch
         gap_s = 0.0 if self._last_stamp_ns is None else (stamp_ns - self._last_stamp_ns) * 1e-9
-        self._last_stamp_ns = stamp_ns
         view = self._view(gray.shape[1], gray.shape[0])
-        pose = tuple(float(p) for p in frame.pose)
+        if not view.observed.any():
+            return FrameResult(stamp_ns, NO_VIEW, 'the camera sees no floor inside the ROI: '
+                               'check the camera_* mount parameters', STOP)
+        self._last_stamp_ns = stamp_ns
         ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1], view,
                        {'conversion': _ms(t0)})
         if self._turn is not None:
-            self._advance_turn(ctx.pose[2])
+            self._advance_turn(ctx.pose[2], ctx.gap_s)
         return self._pairing(ctx)
 
     def _result(self, ctx: '_Context', status: str, reason: str, command: Command, **kw):
@@ -316,11 +342,18 @@ class Pipeline:
                 return key, base
         return self._keys[-1], ctx.baseline_m(self._keys[-1])
 
-    def _advance_turn(self, yaw_rad: float) -> None:
-        """Add the yaw turned since the last frame; once complete, pair afresh and creep."""
+    def _advance_turn(self, yaw_rad: float, gap_s: float) -> None:
+        """Add the yaw turned since the last frame, ``gap_s`` ago; once complete, pair afresh
+        and creep.
+
+        Yaw in the turn's direction counts, yaw against it counts back (odometry
+        jitter cancels out), and a step counts at most twice what
+        ``max_angular_rad_s`` gives in ``gap_s`` (a yaw jump is no turn).
+        """
         turn = self._turn
-        turned = turn.turned_rad if turn.last_yaw_rad is None else \
-            turn.turned_rad + abs(wrap_angle(yaw_rad - turn.last_yaw_rad))
+        turned = turn.turned_rad if turn.last_yaw_rad is None else turn.turned_rad + min(
+            turn.direction * wrap_angle(yaw_rad - turn.last_yaw_rad),
+            2.0 * self._cfg.max_angular_rad_s * gap_s)
         if turned < self._target_rad(turn):
             self._held_turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
             return
@@ -357,6 +390,7 @@ class Pipeline:
                                  n_keypoints=len(feats.uv))
         if ctx.gap_s > cfg.max_pair_interval_s:     # a gap in the images: the views are stale
             feats = self._keyframe(ctx, keep=False)
+            self._forget_drive()                    # and so is the decision made from them
             return self._waiting(ctx, FIRST_FRAME, f'no frame for {ctx.gap_s:.1f} s, more than '
                                  f'{cfg.max_pair_interval_s:g} s: pairing afresh',
                                  n_keypoints=len(feats.uv))
@@ -371,8 +405,7 @@ class Pipeline:
             if self._turn is not None:          # turning in place gives no parallax
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
-            if self._last_command is None or not self._last_command.stop:
-                self._last_command = None     # commanded motion did not happen: creep again
+            self._forget_drive()             # commanded motion did not happen: creep again
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
                                 n_keypoints=len(feats.uv))
         ref, base = self._partner(ctx)
@@ -442,20 +475,23 @@ class Pipeline:
                 (np.abs(xy[:, 1]) <= 0.5 * cfg.robot_width_m)
         return xy[inside]
 
-    def _remembered(self, ctx: '_Context', contacts: Contacts) -> np.ndarray:
+    def _remembered(self, ctx: '_Context', contacts: Contacts) -> Tuple[np.ndarray, np.ndarray]:
         """Store this pair's ROI contacts; return the remembered ones the camera cannot see
-        now, outside the view or below its bottom row ((K, 2) base_link [m])."""
+        now, outside the view or below its bottom row: (K, 2) base_link points [m] and
+        (K,) bool, triangulated (else a traced contact or floor end, as in
+        :class:`Contacts`)."""
         cfg = self._cfg
         keep_ns = cfg.contact_memory_s * 1e9
-        self._memory = [(t, xy) for t, xy in self._memory if ctx.stamp_ns - t <= keep_ns]
-        if not self._memory:
-            old = np.zeros((0, 2))
-        else:
-            old = world_to_base(np.concatenate([xy for _, xy in self._memory]), ctx.pose)
-        if keep_ns > 0 and contacts.in_roi.any():
-            self._memory.append((ctx.stamp_ns,
-                                 base_to_world(contacts.xy_base[contacts.in_roi], ctx.pose)))
-        return old[~occupancy.floor_seen(ctx.view.seen_floor, old, cfg.roi_radius_m)]
+        m = self._memory
+        kept = ctx.stamp_ns - m.stamps_ns <= keep_ns
+        old, old_triangulated = world_to_base(m.xy[kept], ctx.pose), m.triangulated[kept]
+        new = contacts.in_roi & (keep_ns > 0)
+        self._memory = _Memory(
+            np.concatenate((m.stamps_ns[kept], np.full(np.count_nonzero(new), ctx.stamp_ns))),
+            np.concatenate((m.xy[kept], base_to_world(contacts.xy_base[new], ctx.pose))),
+            np.concatenate((old_triangulated, contacts.triangulated[new])))
+        unseen = ~occupancy.floor_seen(ctx.view.seen_floor, old, cfg.roi_radius_m)
+        return old[unseen], old_triangulated[unseen]
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
@@ -475,11 +511,13 @@ class Pipeline:
                                           self._keys[-1].features.uv, cfg)
         contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
                                             *self._triangulated(ctx, ref, features, pose), ends)
-        remembered = self._remembered(ctx, contacts)
+        remembered, triangulated = self._remembered(ctx, contacts)
+        # Remembered contacts count as they counted when seen.
         occ = occupancy.polar_histogram(
-            contacts.xy_base[contacts.in_roi & ~contacts.triangulated], ctx.view.observed, cfg,
+            np.concatenate((contacts.xy_base[contacts.in_roi & ~contacts.triangulated],
+                            remembered[~triangulated])), ctx.view.observed, cfg,
             np.concatenate((contacts.xy_base[contacts.in_roi & contacts.triangulated],
-                            remembered)))
+                            remembered[triangulated])))
         decision = steering.steer(occ, cfg)
         ctx.timings['occupancy'] = _ms(t)
         kw = dict(processed=True, yaw_correction_rad=yaw_fix, features=features,
@@ -518,6 +556,18 @@ class _Turn:
     last_yaw_rad: Optional[float]     # None: not yet seen since a reset
     reason: str
     heading_rad: Optional[float]      # past an obstacle ahead (None: blocked_turn_rad)
+
+
+@dataclass(frozen=True)
+class _Memory:
+    """Remembered ROI contacts in the odometry frame."""
+
+    stamps_ns: np.ndarray       # (N,) int64 stamp of the pair that found each [ns]
+    xy: np.ndarray              # (N, 2) floor points [m]
+    triangulated: np.ndarray    # (N,) bool, see :class:`Contacts`
+
+
+_NO_MEMORY = _Memory(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0, bool))
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,8 @@
 The bag holds camera images (sensor_msgs/Image or CompressedImage), optional
 CameraInfo and nav_msgs/Odometry. Each image gets the odometry pose
 interpolated at its stamp and goes through the same :class:`Pipeline` the
-node uses. Outputs in the output directory:
+node uses; odometry breaks where the node's would (:class:`OdometryEpochs`).
+Outputs in the output directory:
 
 - ``features.csv``: one row per matched feature of the newer frame of every
   processed pair (``stamp_ns,u,v,zone,discrepancy_mm,label,prev_stamp_ns,
@@ -39,7 +40,8 @@ from ipt_nav.camera import Intrinsics
 from ipt_nav.config import Config, ConfigError, add_params_argument, load_params_files
 from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsics,
                               image_to_array, odometry_to_pose)
-from ipt_nav.odometry import OdometryBuffer
+from ipt_nav.geometry import Pose2D
+from ipt_nav.odometry import OdometryBuffer, odometry_break
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
 
 PROG = 'ipt_nav replay'
@@ -112,6 +114,8 @@ class FrameStats:
     skipped_no_odometry: int = 0
     bad_images: Counter[str] = field(default_factory=collections.Counter)
     odometry_messages: int = 0
+    odometry_non_finite: int = 0
+    odometry_breaks: Counter[str] = field(default_factory=collections.Counter)  # by kind
     odometry_span_ns: Optional[Tuple[int, int]] = None
     image_span_ns: Optional[Tuple[int, int]] = None
     camera_info_messages: int = 0
@@ -153,30 +157,78 @@ def _same_intrinsics(a: Intrinsics, b: Intrinsics) -> bool:
         and np.array_equal(a.dist, b.dist)
 
 
+class OdometryEpochs:
+    """The bag's odometry split where its history breaks, as the node splits it.
+
+    A sample that :func:`odometry_break` flags (a clock reset or a pose jump)
+    starts a new epoch; non-finite samples are dropped. Each image takes its
+    pose from the epoch current at its log time, as the node would have.
+    """
+
+    def __init__(self):
+        self._starts_ns: List[int] = []         # log time of each epoch's first sample
+        self._buffers: List[OdometryBuffer] = []
+
+    def __len__(self) -> int:
+        """Return the number of samples held."""
+        return sum(len(b) for b in self._buffers)
+
+    def add(self, log_ns: int, stamp_ns: int, pose: Pose2D, tolerance_s: float) -> Optional[str]:
+        """Add a sample logged at ``log_ns``; return the kind of break it starts, if any."""
+        broke = odometry_break(self._buffers[-1], stamp_ns, pose, tolerance_s) \
+            if self._buffers else None
+        if broke is not None or not self._buffers:
+            self._starts_ns.append(int(log_ns))
+            self._buffers.append(OdometryBuffer(history_s=math.inf))
+        self._buffers[-1].add(stamp_ns, *pose)
+        return None if broke is None else broke[0]
+
+    def pose_at(self, log_ns: int, stamp_ns: int,
+                tolerance_s: float) -> Tuple[int, Optional[Pose2D]]:
+        """The epoch of an image logged at ``log_ns`` and its pose at ``stamp_ns`` in that
+        epoch (None without odometry within ``tolerance_s``)."""
+        epoch = max(bisect.bisect_right(self._starts_ns, int(log_ns)) - 1, 0)
+        return epoch, self._buffers[epoch].pose_at(stamp_ns, tolerance_s)
+
+    def span_ns(self) -> Tuple[int, int]:
+        """Oldest and newest odometry stamp [ns] over all epochs."""
+        return (min(b.oldest_stamp_ns for b in self._buffers),
+                max(b.latest_stamp_ns for b in self._buffers))
+
+
 def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
-                  stats: FrameStats) -> Tuple[OdometryBuffer, Calibration]:
+                  stats: FrameStats) -> Tuple[OdometryEpochs, Calibration]:
     """Read every odometry message and (if used) every CameraInfo of the bag.
 
-    CameraInfo is read when ``cfg.use_camera_info`` and the topic exists;
-    invalid ones (e.g. an uncalibrated camera's zero K) are counted in
-    ``stats.camera_info_errors`` and ignored.
+    Odometry is split into :class:`OdometryEpochs` (breaks are counted in
+    ``stats.odometry_breaks``, non-finite samples in
+    ``stats.odometry_non_finite``). CameraInfo is read when
+    ``cfg.use_camera_info`` and the topic exists; invalid ones (e.g. an
+    uncalibrated camera's zero K) are counted in ``stats.camera_info_errors``
+    and ignored.
 
     Raises:
         BagError: the odometry topic is missing, has another type or holds no
-            message; the CameraInfo topic has another type.
+            usable message; the CameraInfo topic has another type.
     """
     reader.require_topic(topics.odom, ODOMETRY_TYPE)
     wanted = [topics.odom]
     if cfg.use_camera_info and topics.camera_info in reader.topics:
         reader.require_topic(topics.camera_info, CAMERA_INFO_TYPE)
         wanted.append(topics.camera_info)
-    odometry = OdometryBuffer(history_s=math.inf)
+    odometry = OdometryEpochs()
     calibration = Calibration()
     for item in reader.messages(wanted):
         if item.topic == topics.odom:
             _, x, y, yaw = odometry_to_pose(item.msg)
-            odometry.add(item.stamp_ns, x, y, yaw)
             stats.odometry_messages += 1
+            if not all(math.isfinite(v) for v in (x, y, yaw)):
+                stats.odometry_non_finite += 1
+                continue
+            broke = odometry.add(item.log_time_ns, item.stamp_ns, (x, y, yaw),
+                                 cfg.odom_tolerance_s)
+            if broke is not None:
+                stats.odometry_breaks[broke] += 1
             continue
         stats.camera_info_messages += 1
         try:
@@ -184,8 +236,8 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
         except ValueError as exc:
             stats.camera_info_errors[str(exc)] += 1
     if not len(odometry):
-        raise BagError(f'topic {topics.odom} holds no odometry message')
-    stats.odometry_span_ns = (odometry.oldest_stamp_ns, odometry.latest_stamp_ns)
+        raise BagError(f'topic {topics.odom} holds no odometry message with a finite pose')
+    stats.odometry_span_ns = odometry.span_ns()
     return odometry, calibration
 
 
@@ -227,7 +279,7 @@ def _frames(reader, topic, decode, odometry, calibration, cfg, stats, max_images
             return
         stats.images_read += 1
         stats.image_span_ns = _extend(stats.image_span_ns, item.stamp_ns)
-        pose = odometry.pose_at(item.stamp_ns, cfg.odom_tolerance_s)
+        epoch, pose = odometry.pose_at(item.log_time_ns, item.stamp_ns, cfg.odom_tolerance_s)
         if pose is None:
             stats.skipped_no_odometry += 1
             continue
@@ -238,7 +290,7 @@ def _frames(reader, topic, decode, odometry, calibration, cfg, stats, max_images
             continue
         stats.frames_yielded += 1
         stats.intrinsics = calibration.at(item.stamp_ns)
-        yield Frame(image, item.stamp_ns, pose), stats.intrinsics
+        yield Frame(image, item.stamp_ns, pose, epoch), stats.intrinsics
 
 
 def _text_column(values: np.ndarray, fmt: str) -> np.ndarray:
@@ -435,6 +487,8 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
         'bad_images': sum(stats.bad_images.values()),
         'bad_image_reasons': dict(stats.bad_images),
         'odometry_messages': stats.odometry_messages,
+        'odometry_non_finite': stats.odometry_non_finite,
+        'odometry_breaks': dict(stats.odometry_breaks),
         'camera_info_messages': stats.camera_info_messages,
         'camera_info_errors': dict(stats.camera_info_errors),
         'intrinsics_from_camera_info': _intrinsics_dict(stats.intrinsics),
@@ -466,6 +520,11 @@ def _warnings(summary: dict, cfg: Config) -> List[str]:
         notes.append(f'{count} of {n} images skipped: {reason}')
     for reason, count in summary['camera_info_errors'].items():
         notes.append(f'{count} CameraInfo messages ignored: {reason}')
+    if summary['odometry_non_finite']:
+        notes.append(f"{summary['odometry_non_finite']} odometry messages ignored: non-finite "
+                     'pose')
+    for kind, count in summary['odometry_breaks'].items():
+        notes.append(f'odometry history broken {count} times ({kind}): pairing started afresh')
     return notes
 
 

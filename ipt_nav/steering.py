@@ -66,15 +66,16 @@ def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
     """Forward distance to the nearest occupied sector in the robot's corridor [m].
 
     The corridor is the band within ``obstacle_inflation_m`` of the straight-ahead
-    line; +inf when nothing occupies it.
+    line, and at least the robot's width; +inf when nothing occupies it.
     """
+    half_width_m = max(cfg.obstacle_inflation_m, 0.5 * cfg.robot_width_m)
     edges = occupancy.sector_edges_rad
     lo, hi = edges[:-1], edges[1:]
     # The sector's bearing nearest straight ahead.
     b = np.where((lo <= 0) & (hi >= 0), 0.0, np.where(hi < 0, hi, lo))
     r = occupancy.nearest_m
     with np.errstate(invalid='ignore'):
-        inside = occupancy.occupied & (np.abs(r * np.sin(b)) < cfg.obstacle_inflation_m)
+        inside = occupancy.occupied & (np.abs(r * np.sin(b)) < half_width_m)
     return float(np.min(r[inside] * np.cos(b[inside]), initial=np.inf))
 
 

@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 from nav_msgs.msg import Odometry
 
-from ipt_nav import config, draw
+from ipt_nav import config, draw, messages
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
 from ipt_nav.node import (DEFAULTS, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Decision, IptNavNode,
@@ -120,11 +120,12 @@ def _image(stamp_ns: int, value: int = 0) -> Image:
     return msg
 
 
-def _odometry(stamp_ns: int, x_m: float) -> Odometry:
+def _odometry(stamp_ns: int, x_m: float, yaw_rad: float = 0.0) -> Odometry:
     msg = Odometry()
     msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp_fields(stamp_ns)
     msg.pose.pose.position.x = x_m
-    msg.pose.pose.orientation.w = 1.0
+    msg.pose.pose.orientation.z = math.sin(0.5 * yaw_rad)
+    msg.pose.pose.orientation.w = math.cos(0.5 * yaw_rad)
     return msg
 
 
@@ -296,6 +297,10 @@ def test_repeated_image_stamps_are_ignored_and_late_odometry_is_reordered(node):
     node._handle_image(_image(NS + 1_000_000))
     assert node._counts['duplicate_images'] == 1 and node._decision is first
     assert first.status == 'first_frame'
+    # An image 1 ms older than the last: late, ignored (not a clock reset).
+    node._handle_image(_image(NS))
+    assert node._counts['late_images'] == 1 and node._decision is first
+    assert node._counts['time_resets'] == 0
     # Odometry more than odom_tolerance_s older than the newest: the clock went back.
     node._on_odometry(_odometry(NS - int(0.5 * NS), 0.0))
     assert len(node._odometry) == 1 and node._counts['time_resets'] == 1
@@ -385,7 +390,12 @@ def test_an_odometry_jump_resets_like_a_clock_reset(node):
     assert len(node._odometry) == 2 and node._counts['odometry_jumps'] == 0
     node._on_odometry(_odometry(NS + NS // 10, 2.05))         # 2 m in 50 ms: a pose reset
     assert len(node._odometry) == 1 and node._counts['odometry_jumps'] == 1
-    assert node._requests.get('reset') == 'pose' and node._counts['time_resets'] == 0
+    assert node._odom_epoch == 1 and node._counts['time_resets'] == 0
+    assert 'reset' not in node._requests          # the next image's epoch restarts the pipeline
+    node._on_odometry(_odometry(NS + 3 * NS // 20, 2.05, 0.2))     # 4 rad/s: turning
+    assert node._odom_epoch == 1
+    node._on_odometry(_odometry(NS + 4 * NS // 20, 2.05, 3.0))     # the heading reset alone
+    assert node._odom_epoch == 2 and node._counts['odometry_jumps'] == 2
 
 
 def test_pose_jumps_restart_the_pipeline_and_clock_resets_reset_it(node, monkeypatch):
@@ -394,9 +404,26 @@ def test_pose_jumps_restart_the_pipeline_and_clock_resets_reset_it(node, monkeyp
     monkeypatch.setattr(node._pipe, 'restart',
                         lambda keep_memory=True: calls.append(('restart', keep_memory)))
     node._on_odometry(_odometry(NS, 0.0))
-    node._on_odometry(_odometry(NS + NS // 10, 2.0))          # a pose reset: same place
-    node._apply_requests()
+    node._handle_image(_image(NS))
+    node._on_odometry(_odometry(NS + NS // 10, 2.0))          # a pose reset
+    node._handle_image(_image(NS + NS // 10))                 # of the new odometry epoch
     node._on_odometry(_odometry(NS - NS // 2, 0.0))           # the clock went back
     node._apply_requests()
     # The pose jump keeps a stop but not the contacts stored in the old odometry frame.
     assert calls == [('restart', False), 'reset']
+
+
+def test_an_odometry_jump_while_an_image_is_decoded_is_not_paired_across(node, monkeypatch):
+    node._on_odometry(_odometry(NS, 0.0))
+    node._handle_image(_image(NS))
+    node._on_odometry(_odometry(NS + NS // 2, 0.04))
+    decode = messages.image_to_array
+
+    def jump_meanwhile(msg):                # as the executor thread may, during decoding
+        node._on_odometry(_odometry(NS + NS // 2 + 1_000_000, 3.0))
+        return decode(msg)
+
+    monkeypatch.setattr(messages, 'image_to_array', jump_meanwhile)
+    node._handle_image(_image(NS + NS // 2 + 1_000_000, 1))
+    assert node._counts['odometry_jumps'] == 1
+    assert node._decision.status == 'first_frame' and node._counts['pairs'] == 0

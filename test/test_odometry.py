@@ -4,7 +4,8 @@ import math
 
 import pytest
 
-from ipt_nav.odometry import OdometryBuffer, wrap_angle
+from ipt_nav.odometry import (POSE_JUMP, TIME_RESET, OdometryBuffer, odometry_break,
+                              wrap_angle)
 
 S = 1_000_000_000
 
@@ -80,3 +81,22 @@ def test_wrap_angle():
     assert wrap_angle(math.pi) == pytest.approx(-math.pi)
     assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
     assert wrap_angle(-0.5) == pytest.approx(-0.5)
+
+
+def test_odometry_breaks_at_clock_resets_and_pose_jumps_not_at_motion():
+    buf = OdometryBuffer()
+    assert odometry_break(buf, 0, (5.0, 5.0, 3.0), 0.2) is None      # nothing to break yet
+    buf.add(1_000_000_000, 1.0, 0.0, 3.1)
+    ms = 1_000_000
+    for stamp, pose, kind in [
+            (1_000 * ms - 150 * ms, (1.0, 0.0, 3.1), None),        # late, within 0.2 s
+            (1_000 * ms - 250 * ms, (1.0, 0.0, 3.1), TIME_RESET),  # older: the clock went back
+            (1_050 * ms, (1.2, 0.0, 3.1), None),                   # 4 m/s
+            (1_050 * ms, (1.3, 0.0, 3.1), POSE_JUMP),              # 6 m/s
+            (1_050 * ms, (1.0, 0.09, 3.1), None),                  # 1.8 m/s, but under 0.1 m
+            (1_050 * ms, (1.0, 0.0, -3.0), None),                  # 0.18 rad across +-pi
+            (1_050 * ms, (1.0, 0.0, 2.5), POSE_JUMP),              # 0.6 rad in 50 ms
+            (3_000 * ms, (1.0, 0.0, 0.0), None)]:                  # 3.1 rad in 2 s: turning
+        broke = odometry_break(buf, stamp, pose, 0.2)
+        assert (broke and broke[0]) == kind, (stamp, pose)
+    assert 'went back by 0.250 s' in odometry_break(buf, 750 * ms, (1.0, 0.0, 3.1), 0.2)[1]

@@ -5,7 +5,7 @@ import pytest
 
 from ipt_nav import pipeline
 from ipt_nav.classifier import GROUND, OBSTACLE
-from ipt_nav.config import Config
+from ipt_nav.config import Config, ConfigError
 from ipt_nav.pipeline import Frame, Pipeline
 from ipt_nav.synth import Box, FlatItem, Scene, render
 
@@ -504,3 +504,103 @@ def test_a_turn_follows_the_configured_angle_and_resumes_where_it_was():
     pipe.configure(WIDE)
     r = drive(pipe, wall_scene(), [(0.04, 0.0, yaw, 2.5)])[0]
     assert r.status == pipeline.TURNING and 'turning 23 deg more' in r.reason
+
+
+def blocked_by_the_wall(cfg=WIDE):
+    """A pipeline stopped in front of the wall (turning, if ``cfg`` turns), and its result."""
+    pipe = Pipeline(cfg)
+    blocked = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert blocked.status == pipeline.BLOCKED and blocked.command.linear_m_s == 0
+    return pipe, blocked
+
+
+def test_only_yaw_towards_the_turn_counts_and_a_yaw_jump_is_no_turn():
+    pipe, blocked = blocked_by_the_wall()
+    direction = np.sign(blocked.command.angular_rad_s)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+
+    def at(yaw, t):
+        return pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, yaw)))
+    # Odometry jitter of +-0.01 rad at 4 Hz for 20 s, standing still: no progress.
+    results = [at(0.01 * (-1) ** k, 1.0 + 0.25 * k) for k in range(1, 81)]
+    assert all(r.status == pipeline.TURNING for r in results)
+    assert 'turning 69 deg more' in results[-1].reason
+    # Turned 0.3 rad the wrong way: that is 0.3 rad more to go.
+    r = at(-direction * 0.3, 21.25)
+    assert r.status == pipeline.TURNING and 'turning 86 deg more' in r.reason
+    # A yaw jump of 1.5 rad in 0.25 s counts as 2 * max_angular_rad_s * 0.25 s, 0.25 rad.
+    r = at(direction * 1.2, 21.5)
+    assert r.status == pipeline.TURNING and 'turning 72 deg more' in r.reason
+
+
+def test_a_slightly_late_frame_is_ignored_and_a_stop_kept():
+    pipe, blocked = blocked_by_the_wall(WIDE.replace(blocked_turn_rad_s=0.0))
+    late = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 0.999)])[0]
+    assert late.status == pipeline.LATE_FRAME and late.command.stop
+    assert drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 1.5)])[0].command.stop
+    # Further back than odom_tolerance_s: a clock reset, from scratch.
+    reset = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 1.5 - WIDE.odom_tolerance_s - 0.01)])[0]
+    assert reset.status == pipeline.FIRST_FRAME
+
+
+def test_a_non_finite_pose_stops_and_changes_nothing():
+    pipe, blocked = blocked_by_the_wall()
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    for pose in [(np.nan, 0.0, 0.0), (0.04, np.inf, 0.0), (0.04, 0.0, np.nan)]:
+        res = pipe.process(Frame(wall, int(1.25e9), pose))
+        assert res.status == pipeline.BAD_POSE and res.command == pipeline.STOP
+        assert 'non-finite' in res.reason
+    r = pipe.process(Frame(wall, int(1.25e9), (0.04, 0.0, -0.1)))
+    assert r.status == pipeline.TURNING and r.command == blocked.command
+
+
+def test_a_camera_that_sees_no_floor_in_the_roi_stops():
+    pipe = Pipeline(CFG.replace(camera_yaw_rad=np.pi))       # looking backwards
+    res = [pipe.process(frame(pipe, scene(), 0.01 * k, k)[0]) for k in range(3)]
+    assert all(r.status == pipeline.NO_VIEW and r.command == pipeline.STOP for r in res)
+    assert 'camera_*' in res[0].reason
+
+
+def test_a_pair_needs_a_baseline_above_zero():
+    with pytest.raises(ConfigError):
+        Config(min_baseline_m=0.0)
+
+
+def test_after_a_gap_in_the_images_a_decision_to_drive_is_not_held():
+    pipe = Pipeline(CFG)
+    sc = scene()
+    decided = drive(pipe, sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert decided.status == pipeline.OK and decided.command.angular_rad_s != 0
+    late = drive(pipe, sc, [(0.05, 0.0, 0.0, 1.0 + CFG.max_pair_interval_s + 1.0)])[0]
+    assert late.status == pipeline.FIRST_FRAME
+    assert late.command == pipeline.Command(CFG.startup_speed_m_s, 0.0, False)
+
+
+def test_a_remembered_contour_contact_counts_as_one_seen():
+    # A low box: its one contour contact, 1.29 m ahead, blocks its sector. Once in the blind
+    # zone it is remembered and still blocks (as a triangulated point it would need two).
+    sc = Scene(boxes=(Box(0.95, 0.0, 0.0, 0.2, 0.2, 0.15, texture_seed=5, texture='crate'),),
+               floor_seed=1)
+    pipe = Pipeline(CFG.replace(blocked_turn_rad_s=0.0))
+    seen = drive(pipe, sc, [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    c = seen.contacts
+    assert seen.status == pipeline.OK and c.in_roi.sum() == 1 and not c.triangulated[c.in_roi]
+    later = drive(pipe, Scene(floor_seed=1), [(0.86, 0.0, 0.0, 5.0), (0.90, 0.0, 0.0, 6.0)])[1]
+    assert len(later.remembered_xy_base) == 1
+    assert later.status == pipeline.BLOCKED and later.command.stop
+
+
+def test_a_new_odometry_epoch_pairs_afresh_and_forgets_the_remembered_contacts():
+    cfg = CFG.replace(blocked_turn_rad_s=0.0)
+    runs = []
+    for epoch in (0, 1):
+        pipe = Pipeline(cfg)
+        drive(pipe, box_ahead_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
+        cam = pipe.camera(256, 192)
+        runs.append([pipe.process(Frame(render(cam, (x, 0.0, 0.0), Scene(floor_seed=1)).gray,
+                                        int(t * 1e9), (x, 0.0, 0.0), epoch))
+                     for x, t in [(0.4, 2.0), (0.44, 3.0)]])
+    same, broken = runs
+    assert same[1].status == pipeline.BLOCKED and len(same[1].remembered_xy_base)
+    assert broken[0].status == pipeline.FIRST_FRAME
+    assert broken[1].status == pipeline.OK and len(broken[1].remembered_xy_base) == 0

@@ -300,3 +300,27 @@ def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
     assert replay(scene_bag, out, '--image-topic', '/camera/image_rect') == 2
     assert 'topic /camera/image_rect is not in bag' in one_error_line(capsys)
     assert not out.exists()
+
+
+def test_odometry_breaks_as_in_the_node_and_non_finite_odometry_is_dropped(tmp_path, capsys):
+    # From frame 3 on the odometry is 3 m further along x (a driver restart), and a
+    # non-finite sample comes just before it: frame 3 must not pair with frame 2.
+    with BagWriter(tmp_path / 'bag', storage='mcap') as writer:
+        writer.write_camera_info(INFO, bagutil.stamp(0), bagutil.camera().intrinsics)
+        for i in range(6):
+            x, y, yaw = bagutil.pose(i)
+            if i == 3:
+                writer.write_odometry(ODOM, bagutil.stamp(i) - 1000, (float('nan'), y, yaw))
+            writer.write_odometry(ODOM, bagutil.stamp(i), (x + 3.0 * (i >= 3), y, yaw))
+            writer.write_image(IMAGE, bagutil.stamp(i), bagutil.scene_image(i), 'mono8')
+    assert main(['replay', str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
+                 '--debug-every', '0']) == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['odometry_breaks'] == {'pose': 1} and summary['odometry_non_finite'] == 1
+    rows = read_csv(tmp_path / 'out' / 'steering.csv')
+    assert [r['status'] for r in rows][:4] == ['first_frame', 'accumulating', 'ok',
+                                               'first_frame']
+    assert max(float(r['baseline_m']) for r in rows) < 0.1
+    err = capsys.readouterr().err
+    assert '1 odometry messages ignored: non-finite pose' in err
+    assert 'odometry history broken 1 times (pose)' in err

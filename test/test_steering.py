@@ -166,6 +166,10 @@ def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
     # 1 m away at 40 deg is 0.64 m to the side: outside the 0.25 m corridor.
     _, decision, _ = decide([1.0], [40.0], cfg)
     assert decision.clearance_m == np.inf
+    # Without inflation (the paper's rule) the corridor is still the robot's width: 0.35 m
+    # ahead and 0.16 m aside is in its path.
+    _, decision, _ = decide([0.385], [24.6], CFG)
+    assert decision.clearance_m == pytest.approx(0.35, abs=0.02)     # the sector edge's
 
 
 def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
