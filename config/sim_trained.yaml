@@ -3,7 +3,7 @@
 # 106 pairs, 11493 features (3389 obstacle)
 /**:
   ros__parameters:
-    beta_zone1_mm: 11.649
-    refine_low_mm: 11.649
-    refine_high_mm: 82.690
-    zone1_top_frac: 0.360
+    beta_zone1_mm: 11.648750586518796
+    refine_low_mm: 11.648750586518796
+    refine_high_mm: 82.68950307174052
+    zone1_top_frac: 0.36

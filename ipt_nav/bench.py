@@ -85,8 +85,9 @@ def read_bag_frames(bags: Sequence[str], cfg: Config, max_frames: int) -> FrameL
     return frames
 
 
-def _image_message(gray: np.ndarray) -> SimpleNamespace:
-    fields = array_to_image_fields(gray, 'mono8')
+def _image_message(image: np.ndarray) -> SimpleNamespace:
+    """An Image-like message of an (H, W) mono or (H, W, 3) BGR uint8 frame."""
+    fields = array_to_image_fields(image, 'bgr8' if image.ndim == 3 else 'mono8')
     return SimpleNamespace(height=fields.height, width=fields.width, encoding=fields.encoding,
                            is_bigendian=0, step=fields.step, data=fields.data)
 

@@ -255,8 +255,8 @@ def run(args) -> int:
         if args.downsample is not None:
             cfg = cfg.replace(downsample_factor=args.downsample)
         width, height = parse_size(args.size)
-        if min(args.dst) <= 0 or args.baseline <= 0:
-            raise ValueError('--dst and --baseline must be positive')
+        if not all(0 < v < math.inf for v in (*args.dst, args.baseline)):
+            raise ValueError('--dst and --baseline must be positive and finite')
         os.makedirs(args.out, exist_ok=True)
     except (ConfigError, OSError, ValueError) as exc:
         print(f'ipt_nav dmap: error: {" ".join(str(exc).split())}', file=sys.stderr)

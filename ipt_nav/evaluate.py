@@ -342,6 +342,12 @@ def pooled(pairs: Sequence[ScoredPair],
     return tuple(np.concatenate([getattr(p, k) for p in pairs]) for k in keys)
 
 
+def single_beta_config(cfg: Config, single_beta_mm: float) -> Config:
+    """``cfg`` with ``single_beta_mm`` as the beta of every zone (ConfigError if out of range)."""
+    return cfg.replace(beta_zone0_mm=single_beta_mm, beta_zone1_mm=single_beta_mm,
+                       beta_zone2_mm=single_beta_mm)
+
+
 def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
                    single_beta_mm: float) -> Dict[str, np.ndarray]:
     """Labels of the ``single``, ``zoned`` and ``refined`` variants (module docstring).
@@ -350,9 +356,7 @@ def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
         d: (N,) scores [mm]; zone: (N,) zones; cfg: betas and refinement band.
         single_beta_mm: beta of the ``single`` variant [mm].
     """
-    single = cfg.replace(beta_zone0_mm=single_beta_mm, beta_zone1_mm=single_beta_mm,
-                         beta_zone2_mm=single_beta_mm)
-    return {'single': classify(d, zone, single, refine=False),
+    return {'single': classify(d, zone, single_beta_config(cfg, single_beta_mm), refine=False),
             'zoned': classify(d, zone, cfg, refine=False),
             'refined': classify(d, zone, cfg, refine=True)}
 
@@ -702,7 +706,10 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
     """Return a ROS 2 parameter file (``/**: ros__parameters:``) of ``overlay``."""
     lines = [f'# {line}' for line in comment.splitlines()]
     lines += ['/**:', '  ros__parameters:']
-    lines += [f'    {k}: {float(v):.3f}' for k, v in overlay.items()]
+    # Exact values (shortest round trip, never an exponent YAML 1.1 reads as text): a beta
+    # may sit exactly on a feature's score.
+    lines += [f'    {k}: {np.format_float_positional(float(v), unique=True, trim="0")}'
+              for k, v in overlay.items()]
     return '\n'.join(lines) + '\n'
 
 
@@ -853,6 +860,7 @@ def run_train(args) -> int:
                              f'{args.band_percentile:g}')
         cfg, topics, files = _setup(args)
         single = cfg.beta_zone0_mm if args.single_beta is None else args.single_beta
+        single_beta_config(cfg, single)         # --single-beta out of range: ConfigError now
         pairs = []
         for bag in args.bags:
             pairs += score_bag(bag, cfg, topics, args.labels_topic, args.max_frames,

@@ -277,7 +277,8 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
     An empty ``d`` means no distortion.
 
     Raises:
-        ValueError: zero image size, zero or non-finite focal length (an
+        ValueError: zero image size (also after ROI and binning), an ROI past the
+            image, zero or non-finite focal length (an
             uncalibrated camera), non-finite distortion coefficients, an
             unsupported distortion model, or a distortion vector of the wrong length.
     """
@@ -305,6 +306,11 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
             f'distortion coefficients, got {len(dist)}')
     roi = getattr(msg, 'roi', None)
     if roi is not None and int(roi.width) > 0 and int(roi.height) > 0:
+        if int(roi.x_offset) + int(roi.width) > width or \
+                int(roi.y_offset) + int(roi.height) > height:
+            raise ValueError(f'CameraInfo ROI {int(roi.width)}x{int(roi.height)} at '
+                             f'({int(roi.x_offset)}, {int(roi.y_offset)}) extends past the '
+                             f'{width}x{height} image')
         K[0, 2] -= int(roi.x_offset)
         K[1, 2] -= int(roi.y_offset)
         width, height = int(roi.width), int(roi.height)
@@ -313,6 +319,9 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
     if bin_x > 1 or bin_y > 1:
         K[0] /= bin_x
         K[1] /= bin_y
+        if width < bin_x or height < bin_y:
+            raise ValueError(f'CameraInfo binning {bin_x}x{bin_y} leaves no image of the '
+                             f'{width}x{height} px')
         width, height = width // bin_x, height // bin_y
     return Intrinsics(K, dist, width, height)
 

@@ -4,9 +4,12 @@ import argparse
 import json
 from pathlib import Path
 
+import cv2
 import pytest
 
+import bagutil
 from ipt_nav import bench, cli
+from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config
 
 
@@ -98,3 +101,14 @@ def test_bench_on_the_sample_bag(capsys):
     r = json.loads(capsys.readouterr().out)
     assert r['frames'] == 12 and r['pairs'] >= 2 and r['source'] == str(sample)
     assert r['size'] == '256x192'
+
+
+def test_bench_on_a_colour_bag(tmp_path, capsys):
+    with BagWriter(tmp_path / 'bag', storage='mcap') as writer:
+        for i in range(6):
+            writer.write_odometry(bagutil.ODOM, bagutil.stamp(i), bagutil.pose(i))
+            writer.write_image(bagutil.IMAGE, bagutil.stamp(i),
+                               cv2.cvtColor(bagutil.scene_image(i), cv2.COLOR_GRAY2BGR), 'bgr8')
+    assert run([str(tmp_path / 'bag'), '--features', '', '--json']) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r['frames'] == 6 and r['pairs'] >= 1

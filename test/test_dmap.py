@@ -102,7 +102,9 @@ def test_dmap_errors_are_one_line_on_stderr(tmp_path, capsys):
     afile.write_text('')
     for argv, message in ((['--out', str(afile)], 'File exists'),
                           (['--dst', '0', '--out', str(tmp_path / 'x')],
-                           '--dst and --baseline must be positive')):
+                           '--dst and --baseline must be positive'),
+                          (['--dst', 'nan', '--out', str(tmp_path / 'x')], 'and finite'),
+                          (['--baseline', 'inf', '--out', str(tmp_path / 'x')], 'and finite')):
         assert run_dmap(argv) == 2
         captured = capsys.readouterr()
         assert captured.out == ''

@@ -306,6 +306,8 @@ def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
     (['eval', '--max-frames', '0'], 'argument --max-frames: expected a positive integer, got 0'),
     (['train', '--max-frames', '-2'], 'argument --max-frames: expected a positive integer'),
     (['eval', '--margin-px', '-1'], 'argument --margin-px: expected an integer >= 0, got -1'),
+    (['train', '--single-beta', '-1'], 'beta_zone0_mm: -1'),
+    (['train', '--single-beta', 'nan'], 'beta_zone0_mm: nan'),
 ])
 def test_bad_numbers_are_one_line_errors(argv, message, bags, tmp_path, capsys):
     try:
@@ -427,3 +429,11 @@ def test_shipped_sim_overlay_is_what_train_writes(tmp_path, monkeypatch):
     assert out.read_text() == shipped.read_text(), \
         f'regenerate: {first[2:]} bags/scenario1-3 bags/sample --out config/sim_trained.yaml'
     assert load_params_file(str(shipped)).zone1_top_frac == pytest.approx(0.36)
+
+
+def test_the_overlay_holds_the_trained_values_exactly(tmp_path):
+    overlay = {'beta_zone1_mm': 30.123456789012, 'refine_low_mm': 1e-5, 'beta_zone2_mm': 60.0}
+    path = tmp_path / 'o.yaml'
+    path.write_text(evaluate.overlay_yaml(overlay, 'test'))
+    cfg = load_params_file(str(path))
+    assert {k: getattr(cfg, k) for k in overlay} == overlay

@@ -244,6 +244,12 @@ def test_camera_info_binning_and_roi_describe_the_delivered_image():
     roi = SimpleNamespace(x_offset=100, y_offset=40, width=400, height=300)
     intr = camera_info_to_intrinsics(camera_info(roi=roi))
     assert (intr.K[0, 2], intr.K[1, 2], intr.width, intr.height) == (220, 200, 400, 300)
+    # Binning or an ROI that leaves no image is an invalid CameraInfo, not a 0x0 camera.
+    with pytest.raises(ValueError, match='binning 1024x1 leaves no image of the 640x480'):
+        camera_info_to_intrinsics(camera_info(binning_x=1024))
+    with pytest.raises(ValueError, match='ROI 400x300 at .600, 40. extends past the 640x480'):
+        camera_info_to_intrinsics(camera_info(roi=SimpleNamespace(x_offset=600, y_offset=40,
+                                                                  width=400, height=300)))
 
 
 def test_camera_info_errors():
