@@ -304,7 +304,7 @@ class Pipeline:
         ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1], view,
                        {'conversion': _ms(t0)})
         if self._turn is not None:
-            self._advance_turn(ctx.pose[2], ctx.gap_s)
+            self._advance_turn(ctx)
         return self._pairing(ctx)
 
     def _result(self, ctx: '_Context', status: str, reason: str, command: Command, **kw):
@@ -342,24 +342,45 @@ class Pipeline:
                 return key, base
         return self._keys[-1], ctx.baseline_m(self._keys[-1])
 
-    def _advance_turn(self, yaw_rad: float, gap_s: float) -> None:
-        """Add the yaw turned since the last frame, ``gap_s`` ago; once complete, pair afresh
-        and creep.
+    def _advance_turn(self, ctx: '_Context') -> None:
+        """Add the yaw turned since the last frame; once complete, pair afresh and creep,
+        unless a remembered obstacle lies ahead: then turn on by ``min_turn_rad`` (or
+        ``blocked_turn_rad`` if that is 0).
 
         Yaw in the turn's direction counts, yaw against it counts back (odometry
         jitter cancels out), and a step counts at most twice what
-        ``max_angular_rad_s`` gives in ``gap_s`` (a yaw jump is no turn).
+        ``max_angular_rad_s`` gives since the last frame (a yaw jump is no turn).
         """
-        turn = self._turn
+        turn, yaw_rad = self._turn, ctx.pose[2]
         turned = turn.turned_rad if turn.last_yaw_rad is None else turn.turned_rad + min(
             turn.direction * wrap_angle(yaw_rad - turn.last_yaw_rad),
-            2.0 * self._cfg.max_angular_rad_s * gap_s)
+            2.0 * self._cfg.max_angular_rad_s * ctx.gap_s)
         if turned < self._target_rad(turn):
             self._held_turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
+            return
+        ahead_m = self._remembered_ahead_m(ctx)
+        if ahead_m is not None:
+            self._held_turn = _Turn(turn.direction, 0.0, yaw_rad,
+                                    f'remembered obstacle {ahead_m:.2f} m ahead',
+                                    0.0 if self._cfg.min_turn_rad > 0 else None)
             return
         self._held_turn = None
         self._keys = []
         self._last_command = None
+
+    def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
+        """Distance [m] to the nearest remembered contact within ``stop_distance_m`` in the
+        corridor ahead (:func:`steering.corridor_half_width_m`), counted as
+        :func:`occupancy.polar_histogram` counts contacts; None if there is none."""
+        cfg, m = self._cfg, self._memory
+        kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
+        xy, triangulated = world_to_base(m.xy[kept], ctx.pose), m.triangulated[kept]
+        ahead = (xy[:, 0] > 0.0) & (xy[:, 0] <= cfg.stop_distance_m) & \
+            (np.abs(xy[:, 1]) < steering.corridor_half_width_m(cfg))
+        if np.count_nonzero(ahead & ~triangulated) < cfg.min_contacts_per_sector and \
+                np.count_nonzero(ahead & triangulated) < cfg.min_triangulated_per_sector:
+            return None
+        return float(xy[ahead, 0].min())
 
     def _waiting(self, ctx: '_Context', status: str, reason: str, **kw) -> FrameResult:
         """A frame that closes no pair: hold the command, or go on turning."""

@@ -244,13 +244,15 @@ def test_blocked_view_stops_then_turns_in_place_then_drives_on():
     first, blocked = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
     assert blocked.status == pipeline.BLOCKED
     assert blocked.command.linear_m_s == 0.0 and abs(blocked.command.angular_rad_s) == 0.3
-    turns = drive(pipe, wall_scene(), [(0.04, 0.0, -0.4 * k, 1.0 + k) for k in range(1, 5)])
-    assert [r.status for r in turns[:2]] == [pipeline.TURNING] * 2
+    turns = drive(pipe, wall_scene(), [(0.04, 0.0, -0.4 * k, 1.0 + k) for k in range(1, 7)])
+    assert [r.status for r in turns[:4]] == [pipeline.TURNING] * 4
     assert all(r.command.linear_m_s == 0.0 and abs(r.command.angular_rad_s) == 0.3
-               for r in turns[:2])
-    # 1.2 rad turned: pairing starts again, creeping forward.
-    assert [r.status for r in turns[2:]] == [pipeline.FIRST_FRAME, pipeline.ACCUMULATING]
-    assert all(r.command.linear_m_s == CFG.startup_speed_m_s for r in turns[2:])
+               for r in turns[:4])
+    # 1.2 rad turned, but the 2 m wide robot still has the wall's remembered contacts in its
+    # corridor: 0.3 rad more, twice; then pairing starts again, creeping forward.
+    assert 'remembered obstacle' in turns[2].reason
+    assert [r.status for r in turns[4:]] == [pipeline.FIRST_FRAME, pipeline.ACCUMULATING]
+    assert all(r.command.linear_m_s == CFG.startup_speed_m_s for r in turns[4:])
 
 
 def test_a_repeated_frame_is_ignored_and_the_turn_goes_on():
@@ -604,3 +606,25 @@ def test_a_new_odometry_epoch_pairs_afresh_and_forgets_the_remembered_contacts()
     assert same[1].status == pipeline.BLOCKED and len(same[1].remembered_xy_base)
     assert broken[0].status == pipeline.FIRST_FRAME
     assert broken[1].status == pipeline.OK and len(broken[1].remembered_xy_base) == 0
+
+
+def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
+    pipe, blocked = blocked_by_the_wall()
+    direction = np.sign(blocked.command.angular_rad_s)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    # A contour contact remembered 0.3 m ahead of where the 1.2 rad turn ends.
+    end = direction * WIDE.blocked_turn_rad
+    pipe._memory = pipeline._Memory(np.array([10 ** 9]), np.array(
+        [[0.04 + 0.3 * np.cos(end), 0.3 * np.sin(end)]]), np.array([False]))
+    yaws = direction * np.array([0.4, 0.8, 1.25, 1.6, 1.95, 2.3, 2.65, 3.0])
+    res = [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
+           for k, yaw in enumerate(yaws)]
+    assert [r.status for r in res[:2]] == [pipeline.TURNING] * 2
+    # At 1.2 rad the turn would be done, but the contact is ahead: 0.3 rad more, and again
+    # until it has left the corridor (past 90 deg: it is nearer than the corridor is wide).
+    assert res[2].status == pipeline.TURNING
+    assert 'remembered obstacle 0.30 m ahead; turning 17 deg more' in res[2].reason
+    done = next(k for k, r in enumerate(res) if r.status != pipeline.TURNING)
+    assert abs(yaws[done] - end) > np.pi / 2 > abs(yaws[done - 1] - end) - 0.35
+    assert res[done].status == pipeline.FIRST_FRAME and res[done].command.linear_m_s > 0
+    assert all(r.command.linear_m_s == 0 for r in res[:done])
