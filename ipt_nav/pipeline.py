@@ -369,14 +369,15 @@ class Pipeline:
         self._last_command = None
 
     def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
-        """Distance [m] to the nearest remembered contact within ``stop_distance_m`` in the
-        corridor ahead (:func:`steering.corridor_half_width_m`), counted as
-        :func:`occupancy.polar_histogram` counts contacts; None if there is none."""
+        """Distance [m] to the nearest remembered contact within ``stop_distance_m`` that
+        creeping straight ahead would run into (within half the robot's width of the line
+        ahead), counted as :func:`occupancy.polar_histogram` counts contacts; None if
+        there is none."""
         cfg, m = self._cfg, self._memory
         kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
         xy, triangulated = world_to_base(m.xy[kept], ctx.pose), m.triangulated[kept]
         ahead = (xy[:, 0] > 0.0) & (xy[:, 0] <= cfg.stop_distance_m) & \
-            (np.abs(xy[:, 1]) < steering.corridor_half_width_m(cfg))
+            (np.abs(xy[:, 1]) < 0.5 * cfg.robot_width_m)
         if np.count_nonzero(ahead & ~triangulated) < cfg.min_contacts_per_sector and \
                 np.count_nonzero(ahead & triangulated) < cfg.min_triangulated_per_sector:
             return None
