@@ -452,7 +452,7 @@ class IptNavNode(Node):
                 # The node clock went back (a simulation or bag restarted).
                 self._image_rx.forget()
                 self._odom_rx.forget()
-                self._requests['reset'] = 'time'
+                self._requests['reset'] = TIME_RESET
                 self._counts['time_resets'] += 1
             self._last_tick_ns = now
         decision = self._publish_current()
