@@ -421,12 +421,11 @@ class IptNavNode(Node):
             self._odom_rx.mark(now)
             self._counts['odometry'] += 1
             if broke is not None:
-                kind = broke[0]
-                self._counts['time_resets' if kind == TIME_RESET else 'odometry_jumps'] += 1
-                if kind == TIME_RESET:           # a clock reset: start from scratch
-                    self._requests['reset'] = TIME_RESET
+                self._counts['time_resets' if broke[0] == TIME_RESET else 'odometry_jumps'] += 1
         if broke is not None:
-            self.get_logger().warning(f'{broke[1]}: history cleared, pipeline reset')
+            # One late sample looks like a clock reset too: the epoch only restarts the
+            # pairing, a held stop stays; a real clock reset sends images back in time as well.
+            self.get_logger().warning(f'{broke[1]}: history cleared, pairing afresh')
 
     def _current(self, now_ns: int) -> Decision:
         """The worker's decision unless it or the inputs are stale (call with the lock held)."""

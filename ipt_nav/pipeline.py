@@ -345,43 +345,46 @@ class Pipeline:
     def _advance_turn(self, ctx: '_Context') -> None:
         """Add the yaw turned since the last frame; once complete, pair afresh and creep,
         unless a remembered obstacle lies ahead: then turn on by ``min_turn_rad`` (or
-        ``blocked_turn_rad`` if that is 0).
+        ``blocked_turn_rad`` if that is 0; with both 0 there is no turn to make).
 
         Yaw in the turn's direction counts, yaw against it counts back (odometry
         jitter cancels out), and a step counts at most twice what
-        ``max_angular_rad_s`` gives since the last frame (a yaw jump is no turn).
+        ``max_angular_rad_s`` gives since the last frame, either way (a yaw jump is
+        no turn).
         """
+        cfg = self._cfg
         turn, yaw_rad = self._turn, ctx.pose[2]
+        cap = 2.0 * cfg.max_angular_rad_s * ctx.gap_s
         turned = turn.turned_rad if turn.last_yaw_rad is None else turn.turned_rad + min(
-            turn.direction * wrap_angle(yaw_rad - turn.last_yaw_rad),
-            2.0 * self._cfg.max_angular_rad_s * ctx.gap_s)
+            max(turn.direction * wrap_angle(yaw_rad - turn.last_yaw_rad), -cap), cap)
         if turned < self._target_rad(turn):
             self._held_turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
             return
-        ahead_m = self._remembered_ahead_m(ctx)
+        ahead_m = self._remembered_ahead_m(ctx) \
+            if cfg.min_turn_rad > 0 or cfg.blocked_turn_rad > 0 else None
         if ahead_m is not None:
             self._held_turn = _Turn(turn.direction, 0.0, yaw_rad,
                                     f'remembered obstacle {ahead_m:.2f} m ahead',
-                                    0.0 if self._cfg.min_turn_rad > 0 else None)
+                                    0.0 if cfg.min_turn_rad > 0 else None)
             return
         self._held_turn = None
         self._keys = []
         self._last_command = None
 
     def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
-        """Distance [m] to the nearest remembered contact within ``stop_distance_m`` that
-        creeping straight ahead would run into (within half the robot's width of the line
-        ahead), counted as :func:`occupancy.polar_histogram` counts contacts; None if
-        there is none."""
+        """Distance [m] to the nearest sector occupied by remembered contacts (as
+        :meth:`_remembered` keeps them and :func:`occupancy.polar_histogram` counts them)
+        within ``stop_distance_m`` straight ahead, where creeping would run into them
+        (within half the robot's width of the line ahead); None if there is none."""
         cfg, m = self._cfg, self._memory
         kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
         xy, triangulated = world_to_base(m.xy[kept], ctx.pose), m.triangulated[kept]
         ahead = (xy[:, 0] > 0.0) & (xy[:, 0] <= cfg.stop_distance_m) & \
-            (np.abs(xy[:, 1]) < 0.5 * cfg.robot_width_m)
-        if np.count_nonzero(ahead & ~triangulated) < cfg.min_contacts_per_sector and \
-                np.count_nonzero(ahead & triangulated) < cfg.min_triangulated_per_sector:
-            return None
-        return float(xy[ahead, 0].min())
+            (np.abs(xy[:, 1]) < 0.5 * cfg.robot_width_m) & \
+            ~occupancy.floor_seen(ctx.view.seen_floor, xy, cfg.roi_radius_m)
+        occ = occupancy.polar_histogram(xy[ahead & ~triangulated], ctx.view.observed, cfg,
+                                        xy[ahead & triangulated])
+        return float(occ.nearest_m[occ.occupied].min()) if occ.occupied.any() else None
 
     def _waiting(self, ctx: '_Context', status: str, reason: str, **kw) -> FrameResult:
         """A frame that closes no pair: hold the command, or go on turning."""

@@ -407,10 +407,16 @@ def test_pose_jumps_restart_the_pipeline_and_clock_resets_reset_it(node, monkeyp
     node._handle_image(_image(NS))
     node._on_odometry(_odometry(NS + NS // 10, 2.0))          # a pose reset
     node._handle_image(_image(NS + NS // 10))                 # of the new odometry epoch
-    node._on_odometry(_odometry(NS - NS // 2, 0.0))           # the clock went back
-    node._apply_requests()
     # The pose jump keeps a stop but not the contacts stored in the old odometry frame.
-    assert calls == [('restart', False), 'reset']
+    assert calls == [('restart', False)]
+    # Odometry going back alone (one sample late by more than odom_tolerance_s looks the
+    # same) is a new epoch too: a held stop must stay.
+    node._on_odometry(_odometry(NS - NS // 2, 0.0))
+    node._apply_requests()
+    assert calls == [('restart', False)] and node._odom_epoch == 2
+    # The images going back too: a clock reset, from scratch.
+    node._handle_image(_image(NS - NS // 2))
+    assert calls[1] == 'reset'
 
 
 def test_an_odometry_jump_while_an_image_is_decoded_is_not_paired_across(node, monkeypatch):

@@ -527,12 +527,15 @@ def test_only_yaw_towards_the_turn_counts_and_a_yaw_jump_is_no_turn():
     results = [at(0.01 * (-1) ** k, 1.0 + 0.25 * k) for k in range(1, 81)]
     assert all(r.status == pipeline.TURNING for r in results)
     assert 'turning 69 deg more' in results[-1].reason
-    # Turned 0.3 rad the wrong way: that is 0.3 rad more to go.
-    r = at(-direction * 0.3, 21.25)
+    # Turned 0.3 rad the wrong way in 0.75 s: that is 0.3 rad more to go.
+    r = at(-direction * 0.3, 22.0)
     assert r.status == pipeline.TURNING and 'turning 86 deg more' in r.reason
-    # A yaw jump of 1.5 rad in 0.25 s counts as 2 * max_angular_rad_s * 0.25 s, 0.25 rad.
-    r = at(direction * 1.2, 21.5)
+    # A yaw jump of 1.5 rad in 0.25 s counts as 2 * max_angular_rad_s * 0.25 s, 0.25 rad, and
+    # so does the jump back: a glitch out and back costs nothing.
+    r = at(direction * 1.2, 22.25)
     assert r.status == pipeline.TURNING and 'turning 72 deg more' in r.reason
+    r = at(-direction * 0.3, 22.5)
+    assert r.status == pipeline.TURNING and 'turning 86 deg more' in r.reason
 
 
 def test_a_slightly_late_frame_is_ignored_and_a_stop_kept():
@@ -628,3 +631,41 @@ def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
     assert abs(yaws[done] - end) > np.pi / 2 > abs(yaws[done - 1] - end) - 0.35
     assert res[done].status == pipeline.FIRST_FRAME and res[done].command.linear_m_s > 0
     assert all(r.command.linear_m_s == 0 for r in res[:done])
+
+
+def remembered_at_the_turn_end(pipe, direction, points_base, triangulated, t_s=1.0):
+    """Put remembered contacts at ``points_base`` (base_link where a 1.2 rad turn ends)."""
+    end = direction * WIDE.blocked_turn_rad
+    c, s = np.cos(end), np.sin(end)
+    xy = np.array([[0.04 + c * x - s * y, s * x + c * y] for x, y in points_base])
+    pipe._memory = pipeline._Memory(np.full(len(xy), int(t_s * 1e9)), xy,
+                                    np.array(triangulated))
+    return end
+
+
+def test_the_check_after_a_turn_counts_remembered_contacts_per_sector():
+    # Two triangulated points in two sectors occupy none (a stray triangulates anywhere).
+    pipe, blocked = blocked_by_the_wall()
+    direction = np.sign(blocked.command.angular_rad_s)
+    end = remembered_at_the_turn_end(pipe, direction, [(0.3, 0.15), (0.3, -0.15)], [True, True])
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    res = [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
+           for k, yaw in enumerate(np.linspace(0.0, end * 1.05, 4)[1:])]
+    assert res[-1].status == pipeline.FIRST_FRAME
+
+
+def test_without_any_turn_angle_a_remembered_contact_does_not_hold_the_robot():
+    # min_turn_rad and blocked_turn_rad 0: a turn towards a heading ends, and the robot creeps
+    # (there is no angle to turn on by; before, it stood for good).
+    cfg = WIDE.replace(min_turn_rad=0.0, blocked_turn_rad=0.0)
+    pipe = Pipeline(cfg)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    pipe.process(Frame(wall, int(1e9), (0.04, 0.0, 0.0)))
+    pipe._last_command = pipeline.STOP
+    pipe._held_turn = pipeline._Turn(1.0, 0.0, 0.0, 'obstacle 0.30 m ahead', 0.3)
+    remembered_at_the_turn_end(pipe, 0.0, [(0.3, 0.0)], [False])
+    res = [pipe.process(Frame(wall, int((1 + 0.5 * k) * 1e9), (0.04, 0.0, 0.2 * k)))
+           for k in range(1, 4)]
+    assert [r.status for r in res] == [pipeline.TURNING, pipeline.FIRST_FRAME,
+                                       pipeline.ACCUMULATING]
+    assert res[-1].command.linear_m_s > 0
