@@ -284,6 +284,7 @@ class IptNavNode(Node):
                             duplicate_images=0, images_without_odometry=0, errors=0,
                             late_images=0, time_resets=0, odometry_jumps=0)
         self._last_stop = 'none yet'
+        self._blind_zone_m = math.nan          # of the last image's size
         self._process_ms: List[float] = []
         self._halted = False
 
@@ -600,7 +601,9 @@ class IptNavNode(Node):
                 f'pixel_size_um {cfg.pixel_size_um:g}, downsample_factor '
                 f'{cfg.downsample_factor:g})')
         res = self._pipe.process(Frame(image, stamp_ns, pose, epoch))
+        blind_m = self._pipe.blind_zone_m(image.shape[1], image.shape[0])
         with self._lock:
+            self._blind_zone_m = blind_m
             self._counts['pairs'] += int(res.processed)
             self._counts['bad_images'] += int(res.status == BAD_IMAGE)
             self._process_ms.append(res.process_ms)
@@ -629,6 +632,7 @@ class IptNavNode(Node):
             times, self._process_ms = self._process_ms, []
             ages = [self._image_rx.age_s(now), self._odom_rx.age_s(now)]
             last_stop = self._last_stop
+            blind_m = self._blind_zone_m
         elapsed = max(wall - self._diag_time_s, 1e-9)
         rates = {k: (counts[k] - self._diag_counts[k]) / elapsed
                  for k in ('images', 'odometry', 'camera_info')}
@@ -647,6 +651,7 @@ class IptNavNode(Node):
             'linear_m_s': f'{decision.command.linear_m_s:.3f}',
             'angular_rad_s': f'{decision.command.angular_rad_s:.3f}',
             'intrinsics_source': self._intrinsics_source,
+            'blind_zone_m': 'n/a' if math.isnan(blind_m) else f'{blind_m:.2f}',
             'frames_dropped': str(self._inbox.dropped),
         }
         values.update((k, str(v)) for k, v in counts.items())

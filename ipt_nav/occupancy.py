@@ -264,6 +264,16 @@ def seen_floor_table(camera: CameraModel, cfg: Config, bins: int = 180,
     return _seen_floor(camera, cfg, edges, 1, range_bins)[1]
 
 
+def blind_zone_m(table: np.ndarray, roi_radius_m: float) -> float:
+    """How far ahead of base_link the camera may not see the floor [m]: over the bearings of
+    a :func:`seen_floor_table` where it sees any, the largest far edge of the nearest cell it
+    sees (NaN when it sees none). Nearer floor is unseen on some bearing of the view."""
+    seen = table.any(axis=1)
+    if not seen.any():
+        return math.nan
+    return float((table[seen].argmax(axis=1).max() + 1) * roi_radius_m / table.shape[1])
+
+
 def floor_seen(table: np.ndarray, xy_base: np.ndarray, roi_radius_m: float) -> np.ndarray:
     """(N,) bool: the camera sees the floor at (N, 2) base_link points [m], per the
     :func:`seen_floor_table` ``table`` (beyond the ROI as its outer ring). Points

@@ -235,6 +235,11 @@ class Pipeline:
         """Camera model for a ``width`` x ``height`` image (cached)."""
         return self._view(width, height).camera
 
+    def blind_zone_m(self, width: int, height: int) -> float:
+        """:func:`occupancy.blind_zone_m` of the camera at ``width`` x ``height`` [m]."""
+        return occupancy.blind_zone_m(self._view(width, height).seen_floor,
+                                      self._cfg.roi_radius_m)
+
     def _view(self, width: int, height: int) -> '_View':
         size, view = self._camera_cache
         if size != (width, height):

@@ -245,3 +245,20 @@ def test_floor_seen_refuses_non_finite_points_and_points_behind():
     table = occupancy.seen_floor_table(camera_model(cfg, 256, 192), cfg)
     pts = np.array([[np.nan, 0.0], [np.inf, 0.0], [0.3, np.nan], [-0.05, 1.0], [-0.5, 0.5]])
     assert not occupancy.floor_seen(table, pts, cfg.roi_radius_m).any()
+
+
+def test_the_blind_zone_is_the_farthest_nearest_floor_seen_over_the_view():
+    cfg = Config()
+    cam = camera_model(cfg, 256, 192)
+    blind = occupancy.blind_zone_m(occupancy.seen_floor_table(cam, cfg), cfg.roi_radius_m)
+    # The bottom row's floor: 0.62 m straight ahead, farther at the corners (as range).
+    xy, _ = backproject_to_floor(cam, np.array([[127.5, 191.5], [0.0, 191.5], [255.0, 191.5]]),
+                                 (0.0, 0.0, 0.0))
+    ranges = np.hypot(xy[:, 0], xy[:, 1])
+    assert ranges[0] < ranges[1:].min() and ranges[1:].max() <= blind <= ranges.max() + 0.05
+    # Every floor point of the view farther than that is seen on its bearing.
+    r = np.linspace(blind + 0.02, cfg.roi_radius_m - 0.02, 30)
+    for t in np.radians([-25.0, 0.0, 25.0]):
+        pts = np.column_stack((r * np.cos(t), r * np.sin(t), np.zeros(len(r))))
+        assert cam.project_base(pts)[1].all()
+    assert np.isnan(occupancy.blind_zone_m(np.zeros((180, 96), bool), cfg.roi_radius_m))

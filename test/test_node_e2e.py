@@ -242,6 +242,7 @@ def test_obstacle_ahead_left_turns_right_with_scan_and_debug_image(node, probe, 
     assert T0_NS <= _stamp_ns(diag[-1].header) <= node.timeline_ns
     values = diagnostic_values(diag[-1])
     assert values['intrinsics_source'] == 'camera_info'
+    assert 0.6 < float(values['blind_zone_m']) < 1.0     # for a Nav2 raytrace_min_range
     assert float(values['image_rate_hz']) > 0.0 and int(values['pairs']) >= 1
     assert values['process_ms_mean'] != 'n/a' or float(values['image_rate_hz']) == 0.0
     # An overlay only for processed pairs: the frames that also gave a scan (the two
