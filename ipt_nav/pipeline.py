@@ -555,7 +555,10 @@ class Pipeline:
                   remembered_xy_base=remembered, occupancy=occ, steering=decision, **pair)
         if decision.stop:
             reason = 'no free gap as wide as the robot inside the ROI'
-            clear = np.where(occ.observed, np.minimum(occ.nearest_m, occ.roi_radius_m), 0.0)
+            # Turn towards the side with more room seen; a remembered obstacle beside the
+            # view counts against its side, the more the nearer.
+            clear = np.where(occ.observed, np.minimum(occ.nearest_m, occ.roi_radius_m),
+                             np.where(occ.occupied, occ.nearest_m - occ.roi_radius_m, 0.0))
             left = occ.sector_centres_rad > 0
             return self._result(ctx, BLOCKED, reason,
                                 self._stop(ctx, reason, clear[left].sum(), clear[~left].sum()),

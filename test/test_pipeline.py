@@ -669,3 +669,17 @@ def test_without_any_turn_angle_a_remembered_contact_does_not_hold_the_robot():
     assert [r.status for r in res] == [pipeline.TURNING, pipeline.FIRST_FRAME,
                                        pipeline.ACCUMULATING]
     assert res[-1].command.linear_m_s > 0
+
+
+def test_a_blocked_robot_turns_away_from_a_remembered_obstacle_beside_the_view():
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
+    direction = np.sign(blocked_by_the_wall()[1].command.angular_rad_s)
+    pipe = Pipeline(WIDE)
+    drive(pipe, wall_scene(), poses[:1])
+    # A contact remembered 0.4 m away, 80 deg to the side the robot would turn to.
+    side = direction * np.radians(80.0)
+    pipe._memory = pipeline._Memory(np.array([0]), np.array(
+        [[0.4 * np.cos(side), 0.4 * np.sin(side)]]), np.array([False]))
+    blocked = drive(pipe, wall_scene(), poses[1:])[0]
+    assert blocked.status == pipeline.BLOCKED and len(blocked.remembered_xy_base) == 1
+    assert np.sign(blocked.command.angular_rad_s) == -direction
