@@ -237,15 +237,15 @@ class Pipeline:
 
     def blind_zone_m(self, width: int, height: int) -> float:
         """:func:`occupancy.blind_zone_m` of the camera at ``width`` x ``height`` [m]."""
-        return occupancy.blind_zone_m(self._view(width, height).seen_floor,
-                                      self._cfg.roi_radius_m)
+        return self._view(width, height).blind_zone_m
 
     def _view(self, width: int, height: int) -> '_View':
         size, view = self._camera_cache
         if size != (width, height):
             cam = camera_model(self._cfg, width, height, self._intrinsics)
-            view = _View(cam, occupancy.observed_sectors(cam, self._cfg),
-                         occupancy.seen_floor_table(cam, self._cfg))
+            seen_floor = occupancy.seen_floor_table(cam, self._cfg)
+            view = _View(cam, occupancy.observed_sectors(cam, self._cfg), seen_floor,
+                         occupancy.blind_zone_m(seen_floor, self._cfg.roi_radius_m))
             self._camera_cache = ((width, height), view)
         return view
 
@@ -378,15 +378,13 @@ class Pipeline:
 
     def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
         """Distance [m] to the nearest sector occupied by remembered contacts (as
-        :meth:`_remembered` keeps them and :func:`occupancy.polar_histogram` counts them)
+        :meth:`_recall` gives them and :func:`occupancy.polar_histogram` counts them)
         within ``stop_distance_m`` straight ahead, where creeping would run into them
         (within half the robot's width of the line ahead); None if there is none."""
-        cfg, m = self._cfg, self._memory
-        kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
-        xy, triangulated = world_to_base(m.xy[kept], ctx.pose), m.triangulated[kept]
+        cfg = self._cfg
+        xy, triangulated = self._recall(ctx)
         ahead = (xy[:, 0] > 0.0) & (xy[:, 0] <= cfg.stop_distance_m) & \
-            (np.abs(xy[:, 1]) < 0.5 * cfg.robot_width_m) & \
-            ~occupancy.floor_seen(ctx.view.seen_floor, xy, cfg.roi_radius_m)
+            (np.abs(xy[:, 1]) < 0.5 * cfg.robot_width_m)
         occ = occupancy.polar_histogram(xy[ahead & ~triangulated], ctx.view.observed, cfg,
                                         xy[ahead & triangulated])
         return float(occ.nearest_m[occ.occupied].min()) if occ.occupied.any() else None
@@ -505,23 +503,28 @@ class Pipeline:
                 (np.abs(xy[:, 1]) <= 0.5 * cfg.robot_width_m)
         return xy[inside]
 
-    def _remembered(self, ctx: '_Context', contacts: Contacts) -> Tuple[np.ndarray, np.ndarray]:
-        """Store this pair's ROI contacts; return the remembered ones the camera cannot see
-        now, outside the view or below its bottom row: (K, 2) base_link points [m] and
-        (K,) bool, triangulated (else a traced contact or floor end, as in
+    def _recall(self, ctx: '_Context') -> Tuple[np.ndarray, np.ndarray]:
+        """Forget contacts older than ``contact_memory_s``; return the remembered ones the
+        camera cannot see now, outside the view or below its bottom row: (K, 2) base_link
+        points [m] and (K,) bool, triangulated (else a traced contact or floor end, as in
         :class:`Contacts`)."""
-        cfg = self._cfg
-        keep_ns = cfg.contact_memory_s * 1e9
+        cfg, m = self._cfg, self._memory
+        kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
+        self._memory = m = _Memory(m.stamps_ns[kept], m.xy[kept], m.triangulated[kept])
+        xy = world_to_base(m.xy, ctx.pose)
+        unseen = ~occupancy.floor_seen(ctx.view.seen_floor, xy, cfg.roi_radius_m)
+        return xy[unseen], m.triangulated[unseen]
+
+    def _remembered(self, ctx: '_Context', contacts: Contacts) -> Tuple[np.ndarray, np.ndarray]:
+        """:meth:`_recall`, then store this pair's ROI contacts."""
+        recalled = self._recall(ctx)
+        new = contacts.in_roi & (self._cfg.contact_memory_s > 0)
         m = self._memory
-        kept = ctx.stamp_ns - m.stamps_ns <= keep_ns
-        old, old_triangulated = world_to_base(m.xy[kept], ctx.pose), m.triangulated[kept]
-        new = contacts.in_roi & (keep_ns > 0)
         self._memory = _Memory(
-            np.concatenate((m.stamps_ns[kept], np.full(np.count_nonzero(new), ctx.stamp_ns))),
-            np.concatenate((m.xy[kept], base_to_world(contacts.xy_base[new], ctx.pose))),
-            np.concatenate((old_triangulated, contacts.triangulated[new])))
-        unseen = ~occupancy.floor_seen(ctx.view.seen_floor, old, cfg.roi_radius_m)
-        return old[unseen], old_triangulated[unseen]
+            np.concatenate((m.stamps_ns, np.full(np.count_nonzero(new), ctx.stamp_ns))),
+            np.concatenate((m.xy, base_to_world(contacts.xy_base[new], ctx.pose))),
+            np.concatenate((m.triangulated, contacts.triangulated[new])))
+        return recalled
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
@@ -610,6 +613,7 @@ class _View:
     camera: CameraModel
     observed: np.ndarray        # (S,) bool, sectors the camera sees
     seen_floor: np.ndarray      # (B, R) bool, see :func:`occupancy.seen_floor_table`
+    blind_zone_m: float         # see :func:`occupancy.blind_zone_m`
 
 
 @dataclass
