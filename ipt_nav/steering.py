@@ -62,19 +62,13 @@ def free_gaps(free: np.ndarray, edges: np.ndarray) -> List[Tuple[float, float]]:
     return [(float(edges[a]), float(edges[b])) for a, b in zip(*true_runs(free))]
 
 
-def corridor_half_width_m(cfg: Config) -> float:
-    """Half width of the corridor the robot sweeps driving straight on [m]:
-    ``obstacle_inflation_m``, at least half the robot's width."""
-    return max(cfg.obstacle_inflation_m, 0.5 * cfg.robot_width_m)
-
-
 def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
     """Forward distance to the nearest occupied sector in the robot's corridor [m].
 
-    The corridor is the band within :func:`corridor_half_width_m` of the
-    straight-ahead line; +inf when nothing occupies it.
+    The corridor is the band within ``obstacle_inflation_m`` of the straight-ahead
+    line, and at least the robot's width; +inf when nothing occupies it.
     """
-    half_width_m = corridor_half_width_m(cfg)
+    half_width_m = max(cfg.obstacle_inflation_m, 0.5 * cfg.robot_width_m)
     edges = occupancy.sector_edges_rad
     lo, hi = edges[:-1], edges[1:]
     # The sector's bearing nearest straight ahead.
