@@ -55,8 +55,8 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from ipt_nav import config, draw, messages
 from ipt_nav.config import NODE_NAME, Config, ConfigError
 from ipt_nav.odometry import TIME_RESET, OdometryBuffer, odometry_break
-from ipt_nav.pipeline import (ACCUMULATING, BAD_IMAGE, BAD_POSE, BLOCKED, FIRST_FRAME, NO_VIEW, OK,
-                              Frame, Pipeline)
+from ipt_nav.pipeline import (ACCUMULATING, BAD_IMAGE, BAD_POSE, BLOCKED, DUPLICATE, FIRST_FRAME,
+                              LATE_FRAME, NO_VIEW, OK, TIME_BACK, Frame, Pipeline)
 from ipt_nav.steering import STOP, Command
 
 NS_PER_S = 1_000_000_000
@@ -295,7 +295,6 @@ class IptNavNode(Node):
         self._intrinsics_source = 'parameters'
         self._intrinsics_logged = False
         self._pipe = Pipeline(cfg)
-        self._last_image_stamp_ns: Optional[int] = None  # worker thread only
         self._last_image_error = ''                       # worker thread only
 
         reliable = QoSProfile(depth=10)
@@ -536,7 +535,6 @@ class IptNavNode(Node):
             self._pipe.set_intrinsics(requests['intrinsics'])
         if requests.get('reset') == TIME_RESET:      # a clock reset: start from scratch
             self._pipe.reset()
-            self._last_image_stamp_ns = None
 
     def _log_image_error(self, text: str) -> None:
         """Log a new kind of image error at once, repetitions of the last one throttled."""
@@ -559,28 +557,25 @@ class IptNavNode(Node):
             self._decide(Decision(STOP, BAD_IMAGE, str(exc), LEVEL_ERROR))
             return
         stamp_ns = messages.stamp_to_ns(msg.header.stamp)
-        if stamp_ns == self._last_image_stamp_ns:
-            # Republished frame: no new view (the pipeline would restart its pairing).
+        # The pipeline would ignore these too; here they also skip the odometry lookup.
+        order, back_s = self._pipe.frame_order(stamp_ns)
+        if order == DUPLICATE:         # republished: no new view
             with self._lock:
                 self._counts['duplicate_images'] += 1
             self.get_logger().warning(f'{topic}: ignoring an image with the stamp of the last '
                                       'one', throttle_duration_sec=THROTTLE_S)
             return
-        back_s = 0.0 if self._last_image_stamp_ns is None else \
-            (self._last_image_stamp_ns - stamp_ns) / NS_PER_S
-        if 0.0 < back_s <= cfg.odom_tolerance_s:
+        if order == LATE_FRAME:
             with self._lock:
                 self._counts['late_images'] += 1
             self.get_logger().warning(f'{topic}: ignoring an image {back_s:.3f} s older than '
                                       'the last one', throttle_duration_sec=THROTTLE_S)
             return
-        if back_s > 0.0:
-            self._pipe.reset()
+        if order == TIME_BACK:
             with self._lock:
                 self._counts['time_resets'] += 1
             self.get_logger().warning(f'{topic} stamp went back by {back_s:.3f} s: pipeline '
                                       'reset')
-        self._last_image_stamp_ns = stamp_ns
         with self._odom_lock:     # the pose and its epoch together: a break may come any time
             pose = self._odometry.pose_at(stamp_ns, cfg.odom_tolerance_s)
             epoch = self._odom_epoch

@@ -43,6 +43,7 @@ NO_VIEW = 'no_view'
 LATE_FRAME = 'late_frame'
 TURNING = 'turning'
 DUPLICATE = 'duplicate_frame'
+TIME_BACK = 'time_back'      # :meth:`Pipeline.frame_order` only: never a frame's status
 
 
 @dataclass(frozen=True)
@@ -276,6 +277,20 @@ class Pipeline:
             return self._last_command
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
+    def frame_order(self, stamp_ns: int) -> Tuple[Optional[str], float]:
+        """How a frame stamped ``stamp_ns`` [ns] follows the last frame :meth:`process`
+        took, and how much older it is [s]: None (newer, or the first), ``DUPLICATE``
+        (the same stamp), ``LATE_FRAME`` (older by at most ``odom_tolerance_s``:
+        reordered, ignored) or ``TIME_BACK`` (older still: time went back, so
+        :meth:`process` resets)."""
+        last = self._last_stamp_ns
+        back_s = 0.0 if last is None else (last - stamp_ns) * 1e-9
+        if stamp_ns == last:
+            return DUPLICATE, 0.0
+        if back_s <= 0.0:
+            return None, back_s
+        return (LATE_FRAME if back_s <= self._cfg.odom_tolerance_s else TIME_BACK), back_s
+
     def process(self, frame: Frame) -> FrameResult:
         """Process one frame; a pair is classified once the baseline is reached."""
         t0 = time.perf_counter()
@@ -287,14 +302,14 @@ class Pipeline:
         pose = tuple(float(p) for p in frame.pose)
         if not all(math.isfinite(p) for p in pose):
             return FrameResult(stamp_ns, BAD_POSE, f'non-finite odometry pose {pose}', STOP)
-        if stamp_ns == self._last_stamp_ns:
+        order, back_s = self.frame_order(stamp_ns)
+        if order == DUPLICATE:
             return FrameResult(stamp_ns, DUPLICATE, 'the stamp of the last frame: ignored',
                                self._held_command())
-        if self._last_stamp_ns is not None and stamp_ns < self._last_stamp_ns:
-            back_s = (self._last_stamp_ns - stamp_ns) * 1e-9
-            if back_s <= self._cfg.odom_tolerance_s:
-                return FrameResult(stamp_ns, LATE_FRAME, f'{back_s:.3f} s older than the last '
-                                   'frame (reordered): ignored', self._held_command())
+        if order == LATE_FRAME:
+            return FrameResult(stamp_ns, LATE_FRAME, f'{back_s:.3f} s older than the last '
+                               'frame (reordered): ignored', self._held_command())
+        if order == TIME_BACK:
             self.reset()
         if frame.odometry_epoch != self._epoch:
             if self._epoch is not None:

@@ -304,6 +304,10 @@ def test_repeated_image_stamps_are_ignored_and_late_odometry_is_reordered(node):
     # Odometry more than odom_tolerance_s older than the newest: the clock went back.
     node._on_odometry(_odometry(NS - int(0.5 * NS), 0.0))
     assert len(node._odometry) == 1 and node._counts['time_resets'] == 1
+    # So does an image: the pipeline starts over.
+    node._handle_image(_image(NS - int(0.5 * NS)))
+    assert node._counts['time_resets'] == 2 and node._decision is not first
+    assert node._decision.status == 'first_frame'
 
 
 def test_images_the_pipeline_rejects_count_as_bad(node):

@@ -548,6 +548,19 @@ def test_a_slightly_late_frame_is_ignored_and_a_stop_kept():
     assert reset.status == pipeline.FIRST_FRAME
 
 
+def test_frame_order_tells_duplicates_late_frames_and_time_going_back():
+    pipe = Pipeline(WIDE)
+    assert pipe.frame_order(int(1e9)) == (None, 0.0)          # nothing taken yet
+    pipe.process(frame(pipe, wall_scene(), 0.0, 1.0)[0])
+    tol = WIDE.odom_tolerance_s
+    assert pipe.frame_order(int(1e9)) == (pipeline.DUPLICATE, 0.0)
+    assert pipe.frame_order(int(1.5e9)) == (None, -0.5)
+    order, back_s = pipe.frame_order(int((1.0 - tol) * 1e9))
+    assert order == pipeline.LATE_FRAME and back_s == pytest.approx(tol)
+    order, back_s = pipe.frame_order(int((1.0 - tol - 0.01) * 1e9))
+    assert order == pipeline.TIME_BACK and back_s == pytest.approx(tol + 0.01)
+
+
 def test_a_non_finite_pose_stops_and_changes_nothing():
     pipe, blocked = blocked_by_the_wall()
     wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
