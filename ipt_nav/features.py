@@ -8,6 +8,7 @@ older frame of the next pair.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Optional, Tuple
 
 import cv2
@@ -30,6 +31,11 @@ class FrameFeatures:
     uv: np.ndarray
     descriptors: Optional[np.ndarray]
     gray: np.ndarray
+
+    @cached_property
+    def squared_norms(self) -> np.ndarray:
+        """(N,) float32 squared L2 norms of float32 descriptors, once per frame."""
+        return np.einsum('ij,ij->i', self.descriptors, self.descriptors)
 
 
 @dataclass(frozen=True)
@@ -103,15 +109,19 @@ class FeatureExtractor:
         if prev.descriptors is None or cur.descriptors is None or \
                 len(prev.uv) < 2 or len(cur.uv) < 2:
             return empty, empty
-        dist, nearest = two_nearest(prev.descriptors, cur.descriptors, self._norm)
-        good = np.flatnonzero(dist[:, 0] < self.cfg.ratio_test * dist[:, 1])
-        idx = np.column_stack((good, nearest[good]))
+        dist, nearest = two_nearest(prev, cur, self._norm)
+        closest = dist[:, 0]
+        good = np.flatnonzero(closest < self.cfg.ratio_test * dist[:, 1])
         # One match per keypoint position in either frame (SIFT gives several
-        # orientations at one position): the closest one.
-        idx = idx[np.argsort(dist[good, 0], kind='stable')]
-        for frame, column in ((cur, 1), (prev, 0)):
-            idx = idx[_first_occurrences(_position_keys(frame.uv)[idx[:, column]])]
-        return prev.uv[idx[:, 0]].astype(np.float64), cur.uv[idx[:, 1]].astype(np.float64)
+        # orientations at one position): the closest one. The indices are kept
+        # as two 1-D arrays (prev, cur): cheaper to select from than an (M, 2) array.
+        order = good[np.argsort(closest[good], kind='stable')]
+        idx = order, nearest[order]
+        for frame, k in ((cur, 1), (prev, 0)):
+            keep = _first_occurrences(_position_keys(frame.uv)[idx[k]])
+            idx = idx[0][keep], idx[1][keep]
+        return (prev.uv.take(idx[0], axis=0).astype(np.float64),
+                cur.uv.take(idx[1], axis=0).astype(np.float64))
 
     def _track(self, prev: FrameFeatures, cur: FrameFeatures):
         empty = np.zeros((0, 2))
@@ -139,29 +149,33 @@ class FeatureExtractor:
         return epipolar_filter(uv_prev, uv_cur, self.cfg)
 
 
-def two_nearest(a: np.ndarray, b: np.ndarray, norm: int):
-    """Nearest and second-nearest row of ``b`` for each row of ``a``.
+def two_nearest(prev: FrameFeatures, cur: FrameFeatures, norm: int):
+    """Nearest and second-nearest descriptor of ``cur`` for each descriptor of ``prev``.
 
     Args:
-        a, b: (N, D) and (M, D) descriptors, M >= 2; float32 with ``cv2.NORM_L2``
-            (one matrix product, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b), uint8 with
-            ``cv2.NORM_HAMMING``.
+        prev, cur: features with (N, D) and (M, D) descriptors, M >= 2; float32 with
+            ``cv2.NORM_L2`` (one matrix product, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b),
+            uint8 with ``cv2.NORM_HAMMING``.
     Returns:
-        (N, 2) float distances (nearest, second) and (N,) int index of the nearest in ``b``.
+        (N, 2) float distances (nearest, second) and (N,) int index of the nearest in ``cur``.
     """
+    a, b = prev.descriptors, cur.descriptors
     if norm != cv2.NORM_L2:
         dist, nearest = cv2.batchDistance(a, b, cv2.CV_32S, normType=norm, K=2)
         return dist.astype(np.float64), nearest[:, 0]
     # OpenCV's product, not numpy's: OpenBLAS threads left spinning would slow SIFT.
     part = cv2.gemm(a, b, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
-    part += np.einsum('ij,ij->i', b, b)[None, :]
-    rows = np.arange(len(a))
+    part += cur.squared_norms
     nearest = part.argmin(axis=1)
-    first = part[rows, nearest]
-    part[rows, nearest] = np.inf
-    second = part[rows, part.argmin(axis=1)]
-    sq = np.einsum('ij,ij->i', a, a)[:, None] + np.column_stack((first, second))
-    return np.sqrt(np.maximum(sq, 0.0)), nearest
+    # Flat indices: take and put are cheaper than 2-D fancy indexing.
+    row_start = np.arange(0, part.size, part.shape[1])
+    at = row_start + nearest
+    sq = np.empty((len(a), 2), np.float32)
+    sq[:, 0] = part.take(at)
+    part.put(at, np.inf)
+    sq[:, 1] = part.take(row_start + part.argmin(axis=1))
+    sq += prev.squared_norms[:, None]
+    return np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq), nearest
 
 
 def _first_occurrences(keys: np.ndarray) -> np.ndarray:
@@ -219,7 +233,9 @@ def epipolar_filter(uv_prev: np.ndarray, uv_cur: np.ndarray, cfg: Config) -> Mat
     x_prev, x_cur = _homogeneous(uv_prev), _homogeneous(uv_cur)
     refinements = 0
     while refinements < cfg.ransac_max_refinements and np.count_nonzero(inliers) >= 8:
-        F_new, _ = cv2.findFundamentalMat(uv_prev[inliers], uv_cur[inliers], cv2.FM_8POINT)
+        # compress: a cheaper row selection than boolean indexing.
+        F_new, _ = cv2.findFundamentalMat(uv_prev.compress(inliers, axis=0),
+                                          uv_cur.compress(inliers, axis=0), cv2.FM_8POINT)
         if F_new is None or F_new.shape != (3, 3):
             break
         refinements += 1
@@ -228,4 +244,5 @@ def epipolar_filter(uv_prev: np.ndarray, uv_cur: np.ndarray, cfg: Config) -> Mat
         if np.array_equal(updated, inliers):
             break
         inliers = updated
-    return Matches(uv_prev[inliers], uv_cur[inliers], n, F, refinements)
+    return Matches(uv_prev.compress(inliers, axis=0), uv_cur.compress(inliers, axis=0), n, F,
+                   refinements)

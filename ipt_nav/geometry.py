@@ -44,10 +44,13 @@ def floor_points(rays_world: np.ndarray, centre_world: np.ndarray):
     """
     rays_world = np.asarray(rays_world, np.float64).reshape(-1, 3)
     dz = rays_world[:, 2]
+    xy = np.empty((len(dz), 2))
     with np.errstate(divide='ignore', invalid='ignore'):
         lam = np.where(dz < 0.0, -centre_world[2] / dz, -np.inf)
-        xy = centre_world[:2] + lam[:, None] * rays_world[:, :2]
-    xy[~(lam > 0.0)] = np.nan
+        scale = np.where(lam > 0.0, lam, np.nan)       # NaN rows: no floor point
+        np.multiply(rays_world[:, 0], scale, out=xy[:, 0])
+        np.multiply(rays_world[:, 1], scale, out=xy[:, 1])
+    xy += centre_world[:2]
     return xy, lam
 
 
@@ -76,20 +79,22 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
         parallax_rad: (N,) angle between the two rays [rad].
     """
     (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
-    d1 = camera.rays_optical(uv1) @ R1.T
-    d2 = camera.rays_optical(uv2) @ R2.T
-    d1 /= np.sqrt((d1 * d1).sum(axis=1, keepdims=True))
-    d2 /= np.sqrt((d2 * d2).sum(axis=1, keepdims=True))
-    w0 = C1 - C2
+    rays = camera.rays_optical(np.concatenate((uv1, uv2)))
+    n = len(rays) // 2
+    dirs = np.empty((2, n, 3))              # unit directions of both views' rays
+    np.matmul(rays[:n], R1.T, out=dirs[0])
+    np.matmul(rays[n:], R2.T, out=dirs[1])
+    dirs /= np.sqrt((dirs * dirs).sum(axis=2, keepdims=True))
+    d1, d2 = dirs
     b = np.einsum('ij,ij->i', d1, d2)
-    d, e = d1 @ w0, d2 @ w0
+    d, e = dirs @ (C1 - C2)
     denom = 1.0 - b ** 2
     with np.errstate(divide='ignore', invalid='ignore'):
         t1 = (b * e - d) / denom
         t2 = (e - b * d) / denom
     points = 0.5 * (C1 + t1[:, None] * d1 + C2 + t2[:, None] * d2)
     points[~((denom > 1e-12) & (t1 > 0) & (t2 > 0))] = np.nan
-    return points, np.arccos(np.clip(b, -1.0, 1.0))
+    return points, np.arccos(np.minimum(np.maximum(b, -1.0), 1.0))
 
 
 def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pose2: Pose2D,
@@ -116,20 +121,20 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
     if half_range_rad <= 0:
         return 0.0
     with np.errstate(invalid='ignore'):
-        near = np.isfinite(xy1[:, 0]) & np.isfinite(xy2[:, 0]) & \
-            (np.hypot(*(xy1 - centre1_xy).T) < max_range_m)
-    if near.sum() < 8:
+        dist = np.hypot(xy1[:, 0] - centre1_xy[0], xy1[:, 1] - centre1_xy[1])
+        near = np.isfinite(xy2[:, 0]) & (dist < max_range_m)    # dist is NaN/inf where xy1 is
+    if np.count_nonzero(near) < 8:
         return 0.0
     p = np.array(pose2[:2])
-    offsets, cos_t, sin_t = _yaw_grid(half_range_rad, steps)
+    offsets, cos2_t, sin2_t = _yaw_grid(half_range_rad, steps)
     # Rotating r = xy2 - p by t about p: |p + R(t) r - xy1|^2 = a - 2 (b cos t + c sin t).
-    r, q = xy2[near] - p, xy1[near] - p
+    r, q = xy2.compress(near, axis=0) - p, xy1.compress(near, axis=0) - p   # faster than [near]
     a = np.einsum('ij,ij->i', r, r) + np.einsum('ij,ij->i', q, q)
     b = np.einsum('ij,ij->i', r, q)
     c = r[:, 0] * q[:, 1] - r[:, 1] * q[:, 0]
-    sq = np.multiply.outer(cos_t, b)        # (steps, N), in place from here on
-    sq += np.multiply.outer(sin_t, c)
-    sq *= -2.0
+    # (steps, N), in place from here on (einsum builds outer products faster than multiply).
+    sq = np.einsum('i,j->ij', cos2_t, b)
+    sq += np.einsum('i,j->ij', sin2_t, c)
     sq += a
     np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
     sq *= 1000.0
@@ -139,9 +144,9 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
 
 @lru_cache(maxsize=8)
 def _yaw_grid(half_range_rad: float, steps: int):
-    """(steps,) yaw offsets over [-h, h] [rad], their cosines and sines (read-only)."""
+    """(steps,) yaw offsets over [-h, h] [rad], -2 times their cosines and sines (read-only)."""
     offsets = np.linspace(-half_range_rad, half_range_rad, steps)
-    grid = offsets, np.cos(offsets), np.sin(offsets)
+    grid = offsets, -2.0 * np.cos(offsets), -2.0 * np.sin(offsets)
     for values in grid:
         values.flags.writeable = False
     return grid
@@ -207,8 +212,12 @@ def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:
     """Express (N, 2) world floor points in base_link at ``pose`` [m]."""
     x, y, yaw = pose
     c, s = np.cos(yaw), np.sin(yaw)
-    d = np.asarray(xy, np.float64).reshape(-1, 2) - (x, y)
-    return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+    xy = np.asarray(xy, np.float64).reshape(-1, 2)
+    dx, dy = xy[:, 0] - x, xy[:, 1] - y
+    out = np.empty_like(xy)
+    out[:, 0] = c * dx + s * dy
+    out[:, 1] = -s * dx + c * dy
+    return out
 
 
 def base_to_world(xy_base: np.ndarray, pose: Pose2D) -> np.ndarray:
@@ -216,7 +225,11 @@ def base_to_world(xy_base: np.ndarray, pose: Pose2D) -> np.ndarray:
     x, y, yaw = pose
     c, s = np.cos(yaw), np.sin(yaw)
     p = np.asarray(xy_base, np.float64).reshape(-1, 2)
-    return np.column_stack((x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]))
+    px, py = p[:, 0], p[:, 1]
+    out = np.empty_like(p)
+    out[:, 0] = x + c * px - s * py
+    out[:, 1] = y + s * px + c * py
+    return out
 
 
 def range_bearing(xy_base: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:

@@ -117,10 +117,11 @@ def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
     rng, bearing = range_bearing(xy)
     with np.errstate(invalid='ignore'):
         in_roi = (rng <= cfg.roi_radius_m) & (xy[:, 0] >= 0.0)
-    index = np.arange(len(xy))
+    triangulated, floor_end = np.zeros(len(xy), bool), np.zeros(len(xy), bool)
+    triangulated[len(pixels):] = True
+    floor_end[len(pixels) - len(floor_end_uv):len(pixels)] = True
     return Contacts(np.concatenate((pixels, np.asarray(feature_uv, np.float64).reshape(-1, 2))),
-                    xy, rng, bearing, in_roi, index >= len(pixels),
-                    (index >= len(pixels) - len(floor_end_uv)) & (index < len(pixels)))
+                    xy, rng, bearing, in_roi, triangulated, floor_end)
 
 
 def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarray,
@@ -197,9 +198,9 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
 
 def _long_runs(mask: np.ndarray, min_run: int) -> np.ndarray:
     """(S,) bool: the True entries of an (S,) bool ``mask`` in runs of at least ``min_run``."""
+    starts, stops = true_runs(mask)
     keep = np.zeros(len(mask), bool)
-    for a, b in zip(*true_runs(mask)):
-        keep[a:b] = b - a >= min_run
+    keep[mask] = np.repeat(stops - starts >= min_run, stops - starts)
     return keep
 
 
@@ -211,24 +212,34 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
     (K,) and r below the horizon row, plain when its grey-level standard
     deviation is below ``floor_end_max_std`` (variances from exact integer sums).
     """
-    patch = cfg.floor_end_patch_px
-    r = np.arange(patch, gray.shape[0] + 1)
-    sums, squares = cv2.integral2(gray)     # exact: int32 and float64 of integers
+    patch, h = cfg.floor_end_patch_px, gray.shape[0]
+    if not horizon < h:
+        return np.zeros(len(starts), bool)
+    # Patch ends r = lo..hi: below the horizon, above the lowest bottom, inside the image.
+    lo = patch if horizon < patch else math.floor(horizon) + 1
+    lowest = bottom.max()
+    hi = math.floor(lowest) if lowest < h else h
+    if hi < lo:
+        return np.zeros(len(starts), bool)
+    c0 = starts.min()
+    # Exact: int32 and float64 of integers, so the window sums do not depend on the origin.
+    sums, squares = cv2.integral2(gray[lo - patch:hi, c0:stops.max()])
 
     def windows(table):
-        rows = table[:, stops] - table[:, starts]       # (H + 1, K) band sums above each row
-        return (rows[patch:] - rows[:-patch]).T         # (K, H + 1 - patch) windows ending at r
+        rows = table[:, stops - c0] - table[:, starts - c0]     # (hi - lo + patch + 1, K)
+        return (rows[patch:] - rows[:-patch]).T                 # (K, hi - lo + 1) windows
 
     area = patch * (stops - starts)[:, None]
     var = windows(squares) / area - (windows(sums) / area) ** 2
-    plain = (var < cfg.floor_end_max_std ** 2) & (r[None, :] <= bottom[:, None]) & \
-        (r[None, :] > horizon)
+    plain = (var < cfg.floor_end_max_std ** 2) & (np.arange(lo, hi + 1) <= bottom[:, None])
     return plain.any(axis=1)
 
 
 def true_runs(mask: np.ndarray):
     """Runs of True in an (S,) bool array: (R,) start and (R,) stop (exclusive) indices."""
-    bounds = np.flatnonzero(np.diff(np.concatenate(([0], np.asarray(mask, np.int8), [0]))))
+    padded = np.zeros(len(mask) + 2, bool)
+    padded[1:-1] = mask
+    bounds = np.flatnonzero(padded[1:] != padded[:-1])
     return bounds[::2], bounds[1::2]
 
 
@@ -282,11 +293,11 @@ def floor_seen(table: np.ndarray, xy_base: np.ndarray, roi_radius_m: float) -> n
     bins, rings = table.shape
     with np.errstate(invalid='ignore'):
         ok = np.isfinite(rng) & (np.asarray(xy_base, np.float64).reshape(-1, 2)[:, 0] >= 0)
-    b = np.clip(((np.where(ok, bearing, 0.0) + math.pi / 2) * (bins / math.pi)).astype(np.int64),
-                0, bins - 1)
-    r = np.minimum((np.where(ok, rng, 0.0) * (rings / roi_radius_m)).astype(np.int64),
-                   rings - 1)
-    return ok & table[b, r]
+    b = ((np.where(ok, bearing, 0.0) + math.pi / 2) * (bins / math.pi)).astype(np.int64)
+    r = (np.where(ok, rng, 0.0) * (rings / roi_radius_m)).astype(np.int64)
+    # A flat cell index: indexing with two index arrays is several times slower.
+    cell = np.minimum(np.maximum(b, 0), bins - 1) * rings + np.minimum(r, rings - 1)
+    return ok & table.ravel()[cell]
 
 
 def _per_sector(point_sets, edges: np.ndarray, cfg: Config):
@@ -308,12 +319,14 @@ def _per_sector(point_sets, edges: np.ndarray, cfg: Config):
         sector_index(edges, bearing[sel])
     rng = rng[sel]
     counts = np.bincount(key, minlength=n * len(sets))
-    order = np.lexsort((rng, key))
+    # By key, then range: a range sort, then a stable (radix) sort of the small keys, is
+    # several times faster than np.lexsort on a thousand points.
+    order = np.argsort(rng)
+    order = order[np.argsort(key[order].astype(np.min_scalar_type(len(counts))), kind='stable')]
     k = np.repeat([k for _, k in point_sets], n)
-    kth = np.searchsorted(key[order], np.arange(len(k))) + k - 1
     reach = np.full(len(k), np.inf)
     enough = counts >= k
-    reach[enough] = rng[order][kth[enough]]
+    reach[enough] = rng[order[(np.cumsum(counts) - counts + k - 1)[enough]]]
     return counts.reshape(-1, n), reach.reshape(-1, n)
 
 

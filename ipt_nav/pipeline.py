@@ -500,14 +500,15 @@ class Pipeline:
         if not cfg.triangulate_obstacles:
             return np.zeros((0, 2)), np.zeros((0, 2))
         sel = features.label == classifier.OBSTACLE
-        uv = features.uv[sel]
-        points, parallax = triangulate(ctx.camera, features.uv_prev[sel], ref.pose, uv, pose)
+        uv = features.uv.compress(sel, axis=0)              # compress: faster than [sel]
+        points, parallax = triangulate(ctx.camera, features.uv_prev.compress(sel, axis=0),
+                                       ref.pose, uv, pose)
         reach = points - camera_pose(ctx.camera, pose)[1]
         with np.errstate(invalid='ignore'):
             good = (parallax >= cfg.min_parallax_rad) & \
                 (points[:, 2] >= cfg.min_obstacle_height_m) & \
                 (np.einsum('ij,ij->i', reach, reach) >= cfg.min_triangulated_range_m ** 2)
-        return uv[good], world_to_base(points[good, :2], pose)
+        return uv.compress(good, axis=0), world_to_base(points.compress(good, axis=0)[:, :2], pose)
 
     def _corridor_floor(self, ctx: '_Context', ground_uv: np.ndarray) -> np.ndarray:
         """(K, 2) base_link floor points of (G, 2) ground pixels in the ROI's corridor ahead."""
@@ -516,7 +517,7 @@ class Pipeline:
         with np.errstate(invalid='ignore'):
             inside = (xy[:, 0] > 0) & (np.hypot(xy[:, 0], xy[:, 1]) <= cfg.roi_radius_m) & \
                 (np.abs(xy[:, 1]) <= 0.5 * cfg.robot_width_m)
-        return xy[inside]
+        return xy.compress(inside, axis=0)
 
     def _recall(self, ctx: '_Context') -> Tuple[np.ndarray, np.ndarray]:
         """Forget contacts older than ``contact_memory_s``; return the remembered ones the
@@ -525,10 +526,12 @@ class Pipeline:
         :class:`Contacts`)."""
         cfg, m = self._cfg, self._memory
         kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
-        self._memory = m = _Memory(m.stamps_ns[kept], m.xy[kept], m.triangulated[kept])
+        # compress(): boolean indexing of (N, 2) arrays is several times slower.
+        self._memory = m = _Memory(m.stamps_ns[kept], m.xy.compress(kept, axis=0),
+                                   m.triangulated[kept])
         xy = world_to_base(m.xy, ctx.pose)
         unseen = ~occupancy.floor_seen(ctx.view.seen_floor, xy, cfg.roi_radius_m)
-        return xy[unseen], m.triangulated[unseen]
+        return xy.compress(unseen, axis=0), m.triangulated[unseen]
 
     def _remembered(self, ctx: '_Context', contacts: Contacts) -> Tuple[np.ndarray, np.ndarray]:
         """:meth:`_recall`, then store this pair's ROI contacts."""
@@ -537,7 +540,8 @@ class Pipeline:
         m = self._memory
         self._memory = _Memory(
             np.concatenate((m.stamps_ns, np.full(np.count_nonzero(new), ctx.stamp_ns))),
-            np.concatenate((m.xy, base_to_world(contacts.xy_base[new], ctx.pose))),
+            np.concatenate((m.xy, base_to_world(contacts.xy_base.compress(new, axis=0),
+                                                ctx.pose))),
             np.concatenate((m.triangulated, contacts.triangulated[new])))
         return recalled
 
@@ -561,11 +565,12 @@ class Pipeline:
                                             *self._triangulated(ctx, ref, features, pose), ends)
         remembered, triangulated = self._remembered(ctx, contacts)
         # Remembered contacts count as they counted when seen.
+        xy = contacts.xy_base
         occ = occupancy.polar_histogram(
-            np.concatenate((contacts.xy_base[contacts.in_roi & ~contacts.triangulated],
-                            remembered[~triangulated])), ctx.view.observed, cfg,
-            np.concatenate((contacts.xy_base[contacts.in_roi & contacts.triangulated],
-                            remembered[triangulated])))
+            np.concatenate((xy.compress(contacts.in_roi & ~contacts.triangulated, axis=0),
+                            remembered.compress(~triangulated, axis=0))), ctx.view.observed,
+            cfg, np.concatenate((xy.compress(contacts.in_roi & contacts.triangulated, axis=0),
+                                 remembered.compress(triangulated, axis=0))))
         decision = steering.steer(occ, cfg)
         ctx.timings['occupancy'] = _ms(t)
         kw = dict(processed=True, yaw_correction_rad=yaw_fix, features=features,

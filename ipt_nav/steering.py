@@ -70,12 +70,12 @@ def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
     """
     half_width_m = max(cfg.obstacle_inflation_m, 0.5 * cfg.robot_width_m)
     edges = occupancy.sector_edges_rad
-    lo, hi = edges[:-1], edges[1:]
-    # The sector's bearing nearest straight ahead.
-    b = np.where((lo <= 0) & (hi >= 0), 0.0, np.where(hi < 0, hi, lo))
-    r = occupancy.nearest_m
+    occupied = np.flatnonzero(occupancy.occupied)
+    # The occupied sectors' bearings nearest straight ahead.
+    b = np.minimum(np.maximum(edges[occupied], 0.0), edges[occupied + 1])
+    r = occupancy.nearest_m[occupied]
     with np.errstate(invalid='ignore'):
-        inside = occupancy.occupied & (np.abs(r * np.sin(b)) < half_width_m)
+        inside = np.abs(r * np.sin(b)) < half_width_m
     return float(np.min(r[inside] * np.cos(b[inside]), initial=np.inf))
 
 
