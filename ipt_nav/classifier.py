@@ -27,10 +27,9 @@ def zones(v: np.ndarray, above_horizon: np.ndarray, height: int, cfg: Config) ->
         (N,) int8 zone in 0..3.
     """
     v = np.asarray(v, np.float64)
-    # Config keeps zone1_top_frac <= zone0_top_frac: rows above zone 1's top count twice.
-    zone = np.add(v < cfg.zone0_top_frac * height, v < cfg.zone1_top_frac * height,
-                  dtype=np.int8)
-    return np.where(above_horizon, np.int8(3), zone)
+    zone = np.where(v < cfg.zone0_top_frac * height, 1, 0)
+    zone = np.where(v < cfg.zone1_top_frac * height, 2, zone)
+    return np.where(above_horizon, 3, zone).astype(np.int8)
 
 
 MIN_NOISE_SAMPLES = 20
@@ -104,9 +103,9 @@ def classify(discrepancy_mm: np.ndarray, zone: np.ndarray, cfg: Config,
     """
     d = np.asarray(discrepancy_mm, np.float64)
     zone = np.asarray(zone)
-    # Ground is D <= beta: never for a NaN D, nor in zone 3 (beta NaN).
-    beta = np.array([cfg.beta_zone0_mm, cfg.beta_zone1_mm, cfg.beta_zone2_mm, np.nan])[zone]
-    label = np.where(d <= beta, np.int8(GROUND), np.int8(OBSTACLE))
+    beta = np.array([cfg.beta_zone0_mm, cfg.beta_zone1_mm, cfg.beta_zone2_mm, 0.0])[zone]
+    obstacle = (zone == 3) | np.isnan(d) | (d > beta)
+    label = np.where(obstacle, OBSTACLE, GROUND).astype(np.int8)
     if cfg.refine_enabled if refine is None else refine:
         band = (zone == 1) & (d >= cfg.refine_low_mm) & (d <= cfg.refine_high_mm)
         label[band] = UNCLASSIFIED

@@ -233,7 +233,6 @@ def epipolar_filter(uv_prev: np.ndarray, uv_cur: np.ndarray, cfg: Config) -> Mat
     x_prev, x_cur = _homogeneous(uv_prev), _homogeneous(uv_cur)
     refinements = 0
     while refinements < cfg.ransac_max_refinements and np.count_nonzero(inliers) >= 8:
-        # compress: a cheaper row selection than boolean indexing.
         F_new, _ = cv2.findFundamentalMat(uv_prev.compress(inliers, axis=0),
                                           uv_cur.compress(inliers, axis=0), cv2.FM_8POINT)
         if F_new is None or F_new.shape != (3, 3):

@@ -80,7 +80,7 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
     """
     (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
     rays = camera.rays_optical(np.concatenate((uv1, uv2)))
-    n = len(rays) // 2
+    n = len(uv1)                            # unequal lengths raise below
     dirs = np.empty((2, n, 3))              # unit directions of both views' rays
     np.matmul(rays[:n], R1.T, out=dirs[0])
     np.matmul(rays[n:], R2.T, out=dirs[1])
@@ -126,15 +126,16 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
     if np.count_nonzero(near) < 8:
         return 0.0
     p = np.array(pose2[:2])
-    offsets, cos2_t, sin2_t = _yaw_grid(half_range_rad, steps)
+    offsets, cos_t, sin_t = _yaw_grid(half_range_rad, steps)
     # Rotating r = xy2 - p by t about p: |p + R(t) r - xy1|^2 = a - 2 (b cos t + c sin t).
-    r, q = xy2.compress(near, axis=0) - p, xy1.compress(near, axis=0) - p   # faster than [near]
+    r, q = xy2.compress(near, axis=0) - p, xy1.compress(near, axis=0) - p
     a = np.einsum('ij,ij->i', r, r) + np.einsum('ij,ij->i', q, q)
     b = np.einsum('ij,ij->i', r, q)
     c = r[:, 0] * q[:, 1] - r[:, 1] * q[:, 0]
     # (steps, N), in place from here on (einsum builds outer products faster than multiply).
-    sq = np.einsum('i,j->ij', cos2_t, b)
-    sq += np.einsum('i,j->ij', sin2_t, c)
+    sq = np.einsum('i,j->ij', cos_t, b)
+    sq += np.einsum('i,j->ij', sin_t, c)
+    sq *= -2.0
     sq += a
     np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
     sq *= 1000.0
@@ -144,9 +145,9 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
 
 @lru_cache(maxsize=8)
 def _yaw_grid(half_range_rad: float, steps: int):
-    """(steps,) yaw offsets over [-h, h] [rad], -2 times their cosines and sines (read-only)."""
+    """(steps,) yaw offsets over [-h, h] [rad], their cosines and sines (read-only)."""
     offsets = np.linspace(-half_range_rad, half_range_rad, steps)
-    grid = offsets, -2.0 * np.cos(offsets), -2.0 * np.sin(offsets)
+    grid = offsets, np.cos(offsets), np.sin(offsets)
     for values in grid:
         values.flags.writeable = False
     return grid

@@ -571,7 +571,8 @@ class IptNavNode(Node):
             self.get_logger().warning(f'{topic}: ignoring an image {back_s:.3f} s older than '
                                       'the last one', throttle_duration_sec=THROTTLE_S)
             return
-        if order == TIME_BACK:
+        if order == TIME_BACK:          # reset now, so later images compare with this one
+            self._pipe.reset()
             with self._lock:
                 self._counts['time_resets'] += 1
             self.get_logger().warning(f'{topic} stamp went back by {back_s:.3f} s: pipeline '

@@ -213,14 +213,17 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
     deviation is below ``floor_end_max_std`` (variances from exact integer sums).
     """
     patch, h = cfg.floor_end_patch_px, gray.shape[0]
-    if not horizon < h:
-        return np.zeros(len(starts), bool)
+    none = np.zeros(len(starts), bool)
+    if len(starts) == 0 or not horizon < h:
+        return none
     # Patch ends r = lo..hi: below the horizon, above the lowest bottom, inside the image.
     lo = patch if horizon < patch else math.floor(horizon) + 1
     lowest = bottom.max()
-    hi = math.floor(lowest) if lowest < h else h
+    if lowest < lo:
+        return none
+    hi = math.floor(lowest) if lowest < h else h        # NaN: every row, masked below
     if hi < lo:
-        return np.zeros(len(starts), bool)
+        return none
     c0 = starts.min()
     # Exact: int32 and float64 of integers, so the window sums do not depend on the origin.
     sums, squares = cv2.integral2(gray[lo - patch:hi, c0:stops.max()])
@@ -319,8 +322,8 @@ def _per_sector(point_sets, edges: np.ndarray, cfg: Config):
         sector_index(edges, bearing[sel])
     rng = rng[sel]
     counts = np.bincount(key, minlength=n * len(sets))
-    # By key, then range: a range sort, then a stable (radix) sort of the small keys, is
-    # several times faster than np.lexsort on a thousand points.
+    # By key, then range: a range sort (ties in any order: only the ranges are read), then
+    # a stable (radix) sort of the small keys, several times faster than np.lexsort.
     order = np.argsort(rng)
     order = order[np.argsort(key[order].astype(np.min_scalar_type(len(counts))), kind='stable')]
     k = np.repeat([k for _, k in point_sets], n)

@@ -214,7 +214,6 @@ class Pipeline:
             self._held_turn = replace(self._held_turn, last_yaw_rad=None)
         if not keep_memory:
             self._memory = _NO_MEMORY
-        self._last_stamp_ns: Optional[int] = None
 
     def _forget_drive(self) -> None:
         """Drop a decision to drive (a stop stays): the start-up creep follows."""
@@ -222,7 +221,8 @@ class Pipeline:
             self._last_command = None
 
     def reset(self) -> None:
-        """Forget everything: keyframes, decisions, turns and remembered contacts.
+        """Forget everything: keyframes, decisions, turns, remembered contacts and the last
+        frame's stamp.
 
         For time going back (a bag looped, a simulation restarted).
         """
@@ -230,6 +230,7 @@ class Pipeline:
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
+        self._last_stamp_ns: Optional[int] = None
         self.restart()
 
     def camera(self, width: int, height: int) -> CameraModel:
@@ -500,7 +501,7 @@ class Pipeline:
         if not cfg.triangulate_obstacles:
             return np.zeros((0, 2)), np.zeros((0, 2))
         sel = features.label == classifier.OBSTACLE
-        uv = features.uv.compress(sel, axis=0)              # compress: faster than [sel]
+        uv = features.uv.compress(sel, axis=0)
         points, parallax = triangulate(ctx.camera, features.uv_prev.compress(sel, axis=0),
                                        ref.pose, uv, pose)
         reach = points - camera_pose(ctx.camera, pose)[1]

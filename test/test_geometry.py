@@ -147,6 +147,8 @@ def test_triangulation_recovers_points_and_flags_parallel_rays():
     assert np.all(parallax > 0)
     same, parallax = triangulate(cam, uv1, pose1, uv1, pose1)
     assert np.all(np.isnan(same)) and np.allclose(parallax, 0.0)
+    with pytest.raises(ValueError):
+        triangulate(cam, uv1, pose1, np.vstack((uv2, uv2[:2])), pose2)   # 3 and 5 points
 
 
 def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():

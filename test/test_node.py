@@ -310,6 +310,15 @@ def test_repeated_image_stamps_are_ignored_and_late_odometry_is_reordered(node):
     assert node._decision.status == 'first_frame'
 
 
+def test_images_going_back_ahead_of_their_odometry_reset_once(node):
+    node._on_odometry(_odometry(10 * NS, 0.0))
+    node._handle_image(_image(10 * NS))
+    for k in range(3):          # 5 s back, no odometry for them yet: one reset, three stops
+        node._handle_image(_image(5 * NS + k * NS // 10))
+        assert node._decision.status == 'no_odometry' and node._decision.command.stop
+    assert node._counts['time_resets'] == 1 and node._counts['images_without_odometry'] == 3
+
+
 def test_images_the_pipeline_rejects_count_as_bad(node):
     node._on_odometry(_odometry(NS, 0.0))
     tiny = _image(NS)

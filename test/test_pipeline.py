@@ -559,6 +559,12 @@ def test_frame_order_tells_duplicates_late_frames_and_time_going_back():
     assert order == pipeline.LATE_FRAME and back_s == pytest.approx(tol)
     order, back_s = pipe.frame_order(int((1.0 - tol - 0.01) * 1e9))
     assert order == pipeline.TIME_BACK and back_s == pytest.approx(tol + 0.01)
+    # New parameters or intrinsics pair afresh, but time goes on: only reset() forgets it.
+    pipe.configure(WIDE.replace(linear_speed_m_s=0.05))
+    pipe.set_intrinsics(pipe.camera(256, 192).intrinsics)
+    assert pipe.frame_order(int(1e9)) == (pipeline.DUPLICATE, 0.0)
+    pipe.reset()
+    assert pipe.frame_order(int(1e9)) == (None, 0.0)
 
 
 def test_a_non_finite_pose_stops_and_changes_nothing():

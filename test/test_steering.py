@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from ipt_nav import occupancy
 from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import backproject_to_floor
@@ -198,6 +199,17 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     # Floor texture up to the horizon, without keypoints in it, ends nothing.
     floor = np.random.default_rng(2).integers(40, 200, (192, 256)).astype(np.uint8)
     assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
+    # The plain-patch test reads only the bands and the rows between the horizon and the
+    # lowest bottom; band 1 is textured all the way up.
+    cols = np.array([128, 64]), np.array([192, 128])
+    image[:, 64:128] = np.random.default_rng(3).integers(40, 200, (192, 64))
+    assert occupancy._plain_patch_above(image, *cols, np.array([191.0, 191.0]), horizon,
+                                        cfg).tolist() == [True, False]
+    for bottom in ([-np.inf, -np.inf], [horizon, horizon]):
+        assert not occupancy._plain_patch_above(image, *cols, np.array(bottom), horizon,
+                                                cfg).any()
+    none = np.zeros(0, np.int64)
+    assert len(occupancy._plain_patch_above(image, none, none, np.zeros(0), horizon, cfg)) == 0
     # Bands 2 and 3 are a run of two, not three; without a band of 3 ground features no end.
     for other in (cfg.replace(floor_end_range_m=0.5), cfg.replace(floor_end_range_m=0.0),
                   cfg.replace(floor_end_min_features=4), cfg.replace(floor_end_min_run=3)):
