@@ -39,9 +39,9 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   ``pairs_processed``, ``pairs_scored``, ``pairs_without_labels``,
   ``features_scored``, ``features_unknown`` and ``statuses`` (count per status).
 - ``overall``: :func:`ipt_nav.metrics.summary` of all scored features pooled:
-  ``{'all'|'zone0'..'zone3': {n, n_obstacle, n_floor, auc, single|zoned|refined:
-  {tp, fp, tn, fn, unclassified, unclassified_obstacle, n, recall, recall_all,
-  fallout, fp_per_n}}}`` with ``single|zoned|refined|pipeline`` the variants
+  ``{'all'|'below_horizon'|'zone0'..'zone3': {n, n_obstacle, n_floor, auc,
+  single|zoned|refined: {tp, fp, tn, fn, unclassified, unclassified_obstacle, n, recall,
+  recall_all, fallout, fp_per_n}}}`` with ``single|zoned|refined|pipeline`` the variants
   (rates None where undefined).
 - ``overall_table``: Table 1's columns of ``overall['all']`` (``N``, ``FP/N``,
   ``AUC``, ``FallOut``, ``Recall``, ``FPAF/N``, ``FallOut_ref``, ``Recall_ref``)
@@ -486,11 +486,17 @@ def bag_labels(bags: Sequence[str]) -> Dict[str, str]:
 
 
 def bag_tables(result: Dict) -> str:
-    """Table 1 per bag and overall, as text."""
+    """Table 1 per bag and overall, as text: of all features, then of those below the horizon
+    (zones 0-2: above it every feature is an obstacle by the horizon rule, so those always
+    count as found)."""
     labels = bag_labels(result['bags'])
-    rows = {labels[b]: v['table'] for b, v in result['per_bag'].items()}
-    rows['all'] = result['overall_table']
-    return metrics.format_table(rows)
+    text = []
+    for part, title in (('all', ''), ('below_horizon', 'below the horizon (zones 0-2):\n')):
+        rows = {labels[b]: metrics.table1_row(v['summary'][part])
+                for b, v in result['per_bag'].items()}
+        rows['all'] = metrics.table1_row(result['overall'][part])
+        text.append(title + metrics.format_table(rows))
+    return '\n'.join(text)
 
 
 def write_outputs(result: Dict, rocs: Dict, pairs: Sequence[ScoredPair], cfg: Config,

@@ -298,13 +298,15 @@ def summary(score: np.ndarray, zone: np.ndarray, truth: np.ndarray,
         truth: (N,) bool, True for obstacle.
         labels: name -> (N,) labels of one classifier variant.
     Returns:
-        ``{'all': part, 'zone0': part, ... 'zone3': part}`` where ``part`` has
-        ``n``, ``n_obstacle``, ``n_floor``, ``auc`` and ``{name: Counts.to_dict()}``
-        for each variant. ``auc`` is None where undefined.
+        ``{'all': part, 'below_horizon': part, 'zone0': part, ... 'zone3': part}``
+        where ``part`` has ``n``, ``n_obstacle``, ``n_floor``, ``auc`` and
+        ``{name: Counts.to_dict()}`` for each variant; ``below_horizon`` is zones
+        0-2, without the features above the horizon that every variant calls
+        obstacle. ``auc`` is None where undefined.
     """
     zone = np.asarray(zone)
     truth = np.asarray(truth, bool)
-    parts = {'all': np.ones(len(zone), bool)}
+    parts = {'all': np.ones(len(zone), bool), 'below_horizon': zone < 3}
     parts.update({f'zone{z}': zone == z for z in ZONES})
     out = {}
     for name, sel in parts.items():

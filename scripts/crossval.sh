@@ -3,7 +3,8 @@
 # for each scenario bag, `ipt_nav train` on the three other bundled bags, then
 # `ipt_nav eval` on the held-out one with that overlay. Extra arguments go to
 # both commands (e.g. --margin-px 3) or to train only when they are train's
-# (--balanced, --zone-split, --delta D). Prints one Table 1 row per held-out bag.
+# (--balanced, --zone-split, --delta D). Prints one Table 1 row per held-out bag, of all
+# features and of those below the horizon.
 # Usage: scripts/crossval.sh [--balanced] [--zone-split] [--delta D] [--margin-px N]
 # (sets itself up through scripts/bootstrap.sh; outputs in $CROSSVAL_OUT, default out/crossval)
 set -euo pipefail
@@ -34,11 +35,12 @@ done
 python - "$out" <<'PY'
 import json, sys
 from pathlib import Path
-from ipt_nav.metrics import format_table
+from ipt_nav.metrics import format_table, table1_row
 out = Path(sys.argv[1])
-rows = {}
-for name in ('scenario1', 'scenario2', 'scenario3'):
-    result = json.loads((out / name / 'eval.json').read_text())
-    rows[name] = result['overall_table']
-print(format_table(rows))
+results = {name: json.loads((out / name / 'eval.json').read_text())
+           for name in ('scenario1', 'scenario2', 'scenario3')}
+print(format_table({name: r['overall_table'] for name, r in results.items()}))
+print('below the horizon (zones 0-2):')
+print(format_table({name: table1_row(r['overall']['below_horizon'])
+                    for name, r in results.items()}))
 PY

@@ -117,10 +117,14 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     assert result['frames'][bags['b']]['pairs_scored'] == 4
     assert len(result['pairs']) == 8
     overall = result['overall']
-    assert set(overall) == {'all', 'zone0', 'zone1', 'zone2', 'zone3'}
+    assert set(overall) == {'all', 'below_horizon', 'zone0', 'zone1', 'zone2', 'zone3'}
     n = overall['all']['n']
     assert n == sum(f['features_scored'] for f in result['frames'].values()) > 200
     assert n == sum(overall[f'zone{z}']['n'] for z in range(4))
+    below = overall['below_horizon']
+    assert below['n'] == n - overall['zone3']['n'] > 0
+    assert below['refined']['tp'] == sum(overall[f'zone{z}']['refined']['tp'] for z in range(3))
+    assert 'below the horizon (zones 0-2)' in text
     for v in evaluate.VARIANTS:
         c = overall['all'][v]
         assert c['tp'] + c['fp'] + c['tn'] + c['fn'] + c['unclassified'] == n
@@ -234,7 +238,8 @@ def test_bags_sharing_a_name_keep_their_rows(tmp_path, capsys):
     assert run(['eval', *bags, '--out', str(tmp_path / 'out')]) == 0
     assert 'mean AUC over 2 of 4 pairs' in capsys.readouterr().out
     rows = [line.split()[0] for line in (tmp_path / 'out' / 'table.txt').read_text().splitlines()]
-    assert rows == ['scene', 'd1/bag', 'd2/bag', 'all']
+    assert rows == ['scene', 'd1/bag', 'd2/bag', 'all', 'below', 'scene', 'd1/bag', 'd2/bag',
+                    'all']
     pairs = (tmp_path / 'out' / 'pairs.txt').read_text().splitlines()[1:]
     assert [line.split('@')[0] for line in pairs] == ['d1/bag', 'd1/bag', 'd2/bag', 'd2/bag']
     assert run(['eval', bags[0], bags[0] + '/', '--out', str(tmp_path / 'x')]) == 2
@@ -409,7 +414,10 @@ def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_pat
                           cwd=root, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert [line.split()[0] for line in lines[1:]] == ['scenario1', 'scenario2', 'scenario3']
+    names = ['scenario1', 'scenario2', 'scenario3']
+    assert [line.split()[0] for line in lines[1:4]] == names
+    assert lines[4] == 'below the horizon (zones 0-2):'
+    assert [line.split()[0] for line in lines[6:]] == names
     for name in ('scenario1', 'scenario2', 'scenario3'):
         assert 'zone1_top_frac' in (tmp_path / f'{name}.yaml').read_text()
         table = json.loads((tmp_path / name / 'eval.json').read_text())['overall_table']

@@ -175,6 +175,8 @@ def test_summary_and_table():
     assert s['all']['n'] == 6 and s['all']['auc'] == pytest.approx(8.5 / 9)
     assert s['zone1']['n_floor'] == 1 and s['zone1']['single']['fp'] == 1
     assert s['zone3']['auc'] is None
+    # Without the obstacle above the horizon (score inf): 2 obstacles, 3 floor, one tie.
+    assert s['below_horizon']['n'] == 5 and s['below_horizon']['auc'] == pytest.approx(5.5 / 6)
     row = metrics.table1_row(s['all'])
     assert row['FP/N'] == pytest.approx(1 / 6) and row['FPAF/N'] == 0.0
     assert row['Uncl/N'] == pytest.approx(1 / 6)
