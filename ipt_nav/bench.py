@@ -228,8 +228,8 @@ def add_parser(subparsers) -> None:
     p.add_argument('bags', nargs='*', metavar='BAG',
                    help='bags to take frames from (default: synthetic frames)')
     p.add_argument('--detector', choices=DETECTORS, help='override the configured detector')
-    p.add_argument('--size', default='256x192',
-                   help=f"synthetic frame size, {'|'.join(SIZES)} or any WxH (default 256x192)")
+    p.add_argument('--size', help=f"synthetic frame size, {'|'.join(SIZES)} or any WxH "
+                   '(default 256x192; bag frames keep their own)')
     p.add_argument('--frames', type=int, default=12, help='frames per bag or synthetic run '
                    '(default 12)')
     p.add_argument('--features', default='100,200,400,800',
@@ -249,11 +249,13 @@ def run(args) -> int:
         counts = [int(c) for c in args.features.split(',') if c.strip()]
         if args.frames < 2:
             raise ValueError('--frames must be at least 2')
+        if args.bags and args.size:
+            raise ValueError('--size is for synthetic frames: bag frames keep their size')
         if args.bags:
             frames = read_bag_frames(args.bags, cfg, args.frames)
             source = ' '.join(args.bags)
         else:
-            width, height = parse_size(args.size)
+            width, height = parse_size(args.size or '256x192')
             cfg = cfg.replace(downsample_factor=4.0 * 256.0 / width)
             frames = synthetic_frames(cfg, width, height, args.frames)
             source = 'synthetic'

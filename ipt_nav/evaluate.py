@@ -896,8 +896,9 @@ def run_train(args) -> int:
         print(f'ipt_nav train: warning: {note}', file=sys.stderr)
     for z, opt in trained.optima.items():
         if opt is not None:
-            print(f'zone {z}: beta {opt.beta_mm:.2f} mm (optimal for [{opt.low_mm:.2f}, '
-                  f'{opt.high_mm:.2f}) mm), FP {opt.fp}, FN {opt.fn}, cost {opt.cost:g}')
+            # Enough digits that a narrow optimal interval does not print as an empty one.
+            print(f'zone {z}: beta {opt.beta_mm:.2f} mm (optimal for [{opt.low_mm:.6g}, '
+                  f'{opt.high_mm:.6g}) mm), FP {opt.fp}, FN {opt.fn}, cost {opt.cost:g}')
     if trained.split_costs:
         frac = trained.overlay['zone1_top_frac']
         print(f'zone 1 starts at {frac:.2f} of the height (configured {cfg.zone1_top_frac:.2f}): '

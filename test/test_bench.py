@@ -101,6 +101,8 @@ def test_bench_on_the_sample_bag(capsys):
     r = json.loads(capsys.readouterr().out)
     assert r['frames'] == 12 and r['pairs'] >= 2 and r['source'] == str(sample)
     assert r['size'] == '256x192'
+    assert run([str(sample), '--size', '640x480']) == 2     # bag frames keep their size
+    assert '--size is for synthetic frames' in capsys.readouterr().err
 
 
 def test_bench_on_a_colour_bag(tmp_path, capsys):

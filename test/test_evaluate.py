@@ -3,6 +3,7 @@
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -267,6 +268,8 @@ def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
     assert run(['train', bags['a'], '--delta', '0.5', '--out', str(out)]) == 0
     text = capsys.readouterr().out
     assert 'before' in text and 'after' in text and 'refinement band' in text
+    intervals = re.findall(r'optimal for \[([^,]+), ([^)]+)\) mm', text)
+    assert intervals and all(float(lo) < float(hi) for lo, hi in intervals)
     cfg = load_params_file(str(out))
     assert cfg.refine_low_mm == pytest.approx(cfg.beta_zone1_mm, abs=1e-3)
     assert cfg.refine_high_mm >= cfg.refine_low_mm
