@@ -408,7 +408,8 @@ def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_pat
     # The README's leave-one-bag-out result: trained on the three other
     # bundled bags, each scenario bag reaches AUC >= 0.97 and refined recall
     # >= 0.95 at fall-out <= 0.03 when features within 3 px of a floor/obstacle
-    # label boundary are not scored.
+    # label boundary are not scored, counting the features above the horizon
+    # (below it, the README's second table, it does not).
     root = Path(__file__).resolve().parent.parent
     env = dict(os.environ, CROSSVAL_OUT=str(tmp_path),
                PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
