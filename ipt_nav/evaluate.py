@@ -49,20 +49,22 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
 - ``mean_pair_auc``: mean AUC over the pairs where it is defined.
 - ``per_bag``: ``{bag: {'summary': ..., 'table': ...}}`` like ``overall``.
 - ``pairs``: one entry per scored pair: ``bag``, ``stamp_ns``, ``prev_stamp_ns``,
-  ``baseline_m``, ``n_matches``, ``summary``, ``table``.
+  ``baseline_m``, ``n_matches``, ``summary``, ``table`` and ``roc`` (as below).
 - ``roc``: pooled ROC curves ``{'all'|'zone0'|'zone1'|'zone2': Roc.to_dict()}``
   (``beta_mm``, ``fpr``, ``tpr``, ``auc``, ``n_pos``, ``n_neg``; empty lists and
   ``auc`` None where a zone has no obstacle or no floor feature).
-- ``histograms``: per zone 1 and 2, ``bin_edges_mm`` and counts ``tp`` / ``fp`` of
+- ``histograms``: per zone 0-2, ``bin_edges_mm`` and counts ``tp`` / ``fp`` of
   the ``zoned`` labelling over D (last bin includes everything above), Fig. 9.
 - ``contacts``: None without ``/ground_truth/depth``; else for ``all`` contact
   points, those in the ``roi`` and these split into ``roi_traced`` (end of a
   traced contour, the paper's), ``roi_triangulated`` and ``roi_floor_end``: ``n``,
-  ``range_abs_err_m``, ``range_rel_err`` (over the true range) and
-  ``bearing_abs_err_deg`` as ``{median, p90}``, and
-  ``range_bias_m`` (median signed error); the truth is the depth image's scene
-  point at the contact pixel, on the floor plane of base_link. Selecting by
-  the estimate (ROI) favours under-estimated ranges: mind the bias there.
+  ``n_unmatched`` (farther than ``CONTACT_MATCH_M`` from the true contact line),
+  and over the matched ones ``range_abs_err_m``, ``range_rel_err`` (over the
+  true range) and ``bearing_abs_err_deg`` as ``{median, p90}``, and
+  ``range_bias_m`` (median signed error); the truth is the nearest point of the
+  true contact line (:func:`true_contacts`: floor below obstacle in the labels,
+  placed by the depth image) on the floor plane of base_link. Selecting by the
+  estimate (ROI) favours under-estimated ranges: mind the bias there.
 - ``timings_ms``: median per pipeline stage over every frame.
 
 Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall; a bag's
@@ -112,6 +114,8 @@ LABEL_ENCODINGS = ('mono8', '8UC1')
 VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
 HIST_TOP_MM = 300.0
+CONTACT_MATCH_M = 0.2     # a contact this near the true contact line is on it [m]
+FOOT_HEIGHT_M = 0.05      # an obstacle pixel at most this high stands on the floor below [m]
 CLASSIFIER_KEYS = ('classifier_mode', 'beta_zone0_mm', 'beta_zone1_mm', 'beta_zone2_mm',
                    'zone1_top_frac', 'zone0_top_frac', 'refine_enabled', 'refine_low_mm',
                    'refine_high_mm')
@@ -159,37 +163,65 @@ class ScoredPair:
     contact_range_err_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_bearing_err_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_true_range_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_matched: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     contact_in_roi: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     contact_triangulated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     contact_floor_end: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
 
-def contact_errors(camera: CameraModel, contacts: Contacts, depth_m: np.ndarray):
-    """Error of the contact points' range and bearing against a depth image (eq. 16).
+def true_contacts(camera: CameraModel, labels: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
+    """(K, 2) base_link floor points [m] of the true obstacle-to-ground contact line.
 
-    The true point of a contact pixel is the scene point the depth image
-    gives (depth along the optical axis); its range and bearing are taken on
-    the floor plane in base_link.
+    That is every floor pixel (label 1) right below an obstacle pixel (label 2)
+    at most ``FOOT_HEIGHT_M`` above the floor: the floor at an obstacle's visible
+    foot, placed by the depth image (not floor seen past an obstacle's side).
 
     Args:
-        camera: camera model of the image.
-        contacts: the pipeline's contact points.
+        labels: (H, W) uint8 label image (0 unknown, 1 floor, 2 obstacle).
         depth_m: (H, W) float depth along the optical axis [m]; NaN/inf: no hit.
-    Returns:
-        (range_err_m, bearing_err_rad, true_range_m, in_roi, triangulated, floor_end), each
-        (M,) over the contacts with a finite depth; bearing errors wrapped to
-        [-pi, pi).
     """
-    h, w = depth_m.shape
-    uv = np.asarray(contacts.uv, np.float64).reshape(-1, 2)
-    px = np.rint(uv).astype(np.int64)
-    z = depth_m[np.clip(px[:, 1], 0, h - 1), np.clip(px[:, 0], 0, w - 1)].astype(np.float64)
-    ok = np.isfinite(z) & (z > 0) & np.isfinite(contacts.range_m)
-    cam = camera.rays_optical(uv[ok]) * z[ok, None]
-    true_rng, true_bearing = range_bearing((cam @ camera.R_base_cam.T + camera.t_base_cam)[:, :2])
-    bearing_err = wrap_angle(contacts.bearing_rad[ok] - true_bearing)
-    return (contacts.range_m[ok] - true_rng, bearing_err, true_rng, contacts.in_roi[ok],
-            contacts.triangulated[ok], contacts.floor_end[ok])
+    v, u = np.nonzero((labels[:-1] == TRUTH_OBSTACLE) & (labels[1:] == TRUTH_FLOOR))
+    obstacle, floor = (_scene_points(camera, u, rows, depth_m) for rows in (v, v + 1))
+    with np.errstate(invalid='ignore'):
+        foot = (obstacle[:, 2] <= FOOT_HEIGHT_M) & np.isfinite(floor[:, 0])
+    return floor[foot, :2]
+
+
+def _scene_points(camera: CameraModel, u: np.ndarray, v: np.ndarray,
+                  depth_m: np.ndarray) -> np.ndarray:
+    """(N, 3) base_link points [m] the depth image shows at pixels (u, v) (NaN: no hit)."""
+    z = depth_m[v, u].astype(np.float64)
+    z[~(np.isfinite(z) & (z > 0))] = np.nan
+    cam = camera.rays_optical(np.column_stack((u, v)).astype(np.float64)) * z[:, None]
+    return cam @ camera.R_base_cam.T + camera.t_base_cam
+
+
+def contact_errors(contacts: Contacts, truth_xy: np.ndarray):
+    """Error of the contact points' range and bearing (eq. 16) against the true contact line.
+
+    Each contact is compared with the nearest point of ``truth_xy`` on the floor
+    plane; it is matched when that is within ``CONTACT_MATCH_M`` (else it marks
+    no obstacle foot the camera sees: a phantom, or a foot hidden in the image).
+
+    Args:
+        contacts: the pipeline's contact points.
+        truth_xy: (K, 2) true contact points in base_link [m] (:func:`true_contacts`).
+    Returns:
+        (range_err_m, bearing_err_rad, true_range_m, matched, in_roi, triangulated,
+        floor_end), each (M,) over the contacts with a finite range when ``truth_xy``
+        has a point (else empty); bearing errors wrapped to [-pi, pi).
+    """
+    ok = np.isfinite(contacts.range_m)
+    if not len(truth_xy):
+        ok[:] = False
+    xy = contacts.xy_base[ok]
+    gap2 = ((xy[:, None, :] - truth_xy[None, :, :]) ** 2).sum(axis=2)     # (M, K) [m^2]
+    nearest = gap2.argmin(axis=1) if len(xy) else np.zeros(0, np.int64)
+    true_rng, true_bearing = range_bearing(truth_xy[nearest])
+    matched = gap2[np.arange(len(xy)), nearest] <= CONTACT_MATCH_M ** 2
+    return (contacts.range_m[ok] - true_rng, wrap_angle(contacts.bearing_rad[ok] - true_bearing),
+            true_rng, matched, contacts.in_roi[ok], contacts.triangulated[ok],
+            contacts.floor_end[ok])
 
 
 def feature_truth(labels: np.ndarray, uv: np.ndarray, margin_px: int = 0) -> np.ndarray:
@@ -317,8 +349,8 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
             unknown += int(np.count_nonzero(~known))
             depth = depths.get(res.stamp_ns)
             errors = () if depth is None or res.contacts is None or \
-                depth.shape != truth_image.shape else contact_errors(
-                    pipe.camera(depth.shape[1], depth.shape[0]), res.contacts, depth)
+                depth.shape != truth_image.shape else contact_errors(res.contacts, true_contacts(
+                    pipe.camera(depth.shape[1], depth.shape[0]), truth_image, depth))
             pairs.append(ScoredPair(str(bag), res.stamp_ns, res.prev_stamp_ns, res.baseline_m,
                                     res.n_matches, feats.score_mm[known],
                                     feats.zone[known], truth[known] == TRUTH_OBSTACLE,
@@ -375,10 +407,10 @@ def summarize(d, zone, truth, label, cfg: Config, single_beta_mm: float) -> Tupl
 
 
 def histograms(d, zone, truth, label) -> Dict:
-    """Fig. 9: per zone 1 and 2, counts of TP and FP over D (``label`` of one variant)."""
+    """Fig. 9: per zone 0-2, counts of TP and FP over D (``label`` of one variant)."""
     edges = np.arange(0.0, HIST_TOP_MM + HIST_BIN_MM, HIST_BIN_MM)
     out = {}
-    for z in (1, 2):
+    for z in (0, 1, 2):
         sel = (zone == z) & (label == metrics.OBSTACLE) & np.isfinite(d)
         clipped = np.minimum(d, edges[-1] - 1e-9)
         out[f'zone{z}'] = dict(
@@ -398,17 +430,19 @@ def contact_summary(pairs: Sequence[ScoredPair]) -> Optional[Dict]:
     """Pooled contact-point errors (eval.json ``contacts``); None without depth."""
     if not pairs:
         return None
-    rng, bearing, true_rng, roi, tri, end = pooled(pairs, (
+    rng, bearing, true_rng, matched, roi, tri, end = pooled(pairs, (
         'contact_range_err_m', 'contact_bearing_err_rad', 'contact_true_range_m',
-        'contact_in_roi', 'contact_triangulated', 'contact_floor_end'))
+        'contact_matched', 'contact_in_roi', 'contact_triangulated', 'contact_floor_end'))
     if not len(rng):
         return None
     out = {}
-    for name, sel in (('all', np.ones(len(rng), bool)), ('roi', roi),
-                      ('roi_traced', roi & ~tri & ~end), ('roi_triangulated', roi & tri),
-                      ('roi_floor_end', roi & end)):
+    for name, part in (('all', np.ones(len(rng), bool)), ('roi', roi),
+                       ('roi_traced', roi & ~tri & ~end), ('roi_triangulated', roi & tri),
+                       ('roi_floor_end', roi & end)):
+        sel = part & matched
         e = rng[sel]
-        out[name] = dict(n=int(sel.sum()), range_abs_err_m=_median_p90(np.abs(e)),
+        out[name] = dict(n=int(part.sum()), n_unmatched=int((part & ~matched).sum()),
+                         range_abs_err_m=_median_p90(np.abs(e)),
                          range_bias_m=float(np.median(e)) if len(e) else None,
                          range_rel_err=_median_p90(np.abs(e) / np.maximum(true_rng[sel], 1e-6)),
                          bearing_abs_err_deg=_median_p90(np.degrees(np.abs(bearing[sel]))))
@@ -448,9 +482,10 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
     pair_rows = []
     for p in all_pairs:
         s, row = summarize(p.score_mm, p.zone, p.truth, p.label, cfg, single)
+        curve = metrics.roc(metrics.roc_scores(p.score_mm, p.zone), p.truth)
         pair_rows.append(dict(bag=p.bag, stamp_ns=p.stamp_ns, prev_stamp_ns=p.prev_stamp_ns,
                               baseline_m=p.baseline_m, n_matches=p.n_matches, summary=s,
-                              table=row))
+                              table=row, roc=curve.to_dict()))
     aucs = [r['table']['AUC'] for r in pair_rows if r['table']['AUC'] is not None]
     score = metrics.roc_scores(d, zone)
     rocs = {'all': metrics.roc(score, truth)}
@@ -466,7 +501,7 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
         histograms=histograms(d, zone, truth, zoned), contacts=contact_summary(all_pairs),
         timings_ms={k: statistics.median(v) for k, v in stage_ms.items()})
     if out_dir is not None:
-        write_outputs(result, rocs, all_pairs, cfg, single, out_dir)
+        write_outputs(result, rocs, cfg, out_dir)
     return result
 
 
@@ -499,8 +534,7 @@ def bag_tables(result: Dict) -> str:
     return '\n'.join(text)
 
 
-def write_outputs(result: Dict, rocs: Dict, pairs: Sequence[ScoredPair], cfg: Config,
-                  single_beta_mm: float, out_dir: str) -> None:
+def write_outputs(result: Dict, rocs: Dict, cfg: Config, out_dir: str) -> None:
     """Write eval.json, table.txt, pairs.txt and the PNG plots into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -512,7 +546,7 @@ def write_outputs(result: Dict, rocs: Dict, pairs: Sequence[ScoredPair], cfg: Co
     pair_table = {f"{labels[r['bag']]}@{r['stamp_ns']}": r['table'] for r in result['pairs']}
     (out / 'pairs.txt').write_text(metrics.format_table(pair_table) + '\n', encoding='utf-8')
     plot_roc(rocs, result['overall'], out / 'roc.png')
-    plot_pair_rocs(pairs, out / 'roc_pairs.png')
+    plot_pair_rocs(result['pairs'], out / 'roc_pairs.png')
     plot_histograms(result['histograms'], cfg, out / 'histograms.png')
 
 
@@ -545,14 +579,13 @@ def plot_roc(rocs: Dict[str, metrics.Roc], overall: Dict, path) -> None:
     plt.close(fig)
 
 
-def plot_pair_rocs(pairs: Sequence[ScoredPair], path) -> None:
-    """One ROC curve per scored pair, like Fig. 8 (3), (6), (9), (12)."""
+def plot_pair_rocs(pairs: Sequence[Dict], path) -> None:
+    """One ROC curve per scored pair (eval.json ``pairs``), like Fig. 8 (3), (6), (9), (12)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5))
     for p in pairs:
-        r = metrics.roc(metrics.roc_scores(p.score_mm, p.zone), p.truth)
-        if np.isfinite(r.auc):
-            ax.plot(r.fpr, r.tpr, lw=0.6, alpha=0.6)
+        if p['roc']['auc'] is not None:
+            ax.plot(p['roc']['fpr'], p['roc']['tpr'], lw=0.6, alpha=0.6)
     ax.set(xlabel='fall-out', ylabel='recall', xlim=(0, 1), ylim=(0, 1.01),
            title=f'ROC per pair ({len(pairs)} pairs)')
     fig.tight_layout()
@@ -561,16 +594,16 @@ def plot_pair_rocs(pairs: Sequence[ScoredPair], path) -> None:
 
 
 def plot_histograms(hist: Dict, cfg: Config, path) -> None:
-    """Fig. 9: D of true and false positives in zones 1 and 2, with the band."""
+    """Fig. 9: D of true and false positives in zones 0-2, with the band in zone 1."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    colours = {'zone1': ('tab:blue', 'tab:red'), 'zone2': ('tab:green', 'm')}
-    for ax, (zone, h) in zip(axes, hist.items()):
+    fig, axes = plt.subplots(1, len(hist), figsize=(5.5 * len(hist), 4))
+    for ax, (zone, h) in zip(np.atleast_1d(axes), hist.items()):
         edges = np.asarray(h['bin_edges_mm'])
         width = np.diff(edges)
-        tp_c, fp_c = colours[zone]
-        ax.bar(edges[:-1], h['tp'], width, align='edge', color=tp_c, alpha=0.6, label='TP')
-        ax.bar(edges[:-1], h['fp'], width, align='edge', color=fp_c, alpha=0.6, label='FP')
+        ax.bar(edges[:-1], h['tp'], width, align='edge', color='tab:blue', alpha=0.6,
+               label='TP')
+        ax.bar(edges[:-1], h['fp'], width, align='edge', color='tab:red', alpha=0.6,
+               label='FP')
         if zone == 'zone1':
             ax.axvspan(cfg.refine_low_mm, cfg.refine_high_mm, color='0.85', zorder=0,
                        label='refinement band')
@@ -814,14 +847,20 @@ def _print_result(result: Dict) -> None:
     c = result['contacts']
     for part in ('roi_traced', 'roi_triangulated', 'roi_floor_end'):
         r = None if c is None else c[part]
-        if r is not None and r['n']:
-            print(f"contact points in the ROI, {part[4:].replace('_', ' ')}: {r['n']}, range "
-                  f"error median "
-                  f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
-                  f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
-                  f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
-                  f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
-                  f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
+        if r is None or not r['n']:
+            continue
+        head = (f"contact points in the ROI, {part[4:].replace('_', ' ')}: {r['n']}, "
+                f"{r['n_unmatched']} farther than {100 * CONTACT_MATCH_M:.0f} cm from the true "
+                'contact line')
+        if r['range_bias_m'] is None:
+            print(head)
+            continue
+        print(f"{head}; the others: range error median "
+              f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
+              f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
+              f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
+              f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
+              f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
 
 
 def _mode_lines(results: Dict[str, Dict]) -> str:

@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import math
 import os
 import re
 import subprocess
@@ -84,21 +85,26 @@ def test_feature_truth_rounds_and_clips():
     assert list(evaluate.feature_truth(labels, uv, margin_px=1)) == [1, 1, 0, 0, 2]
 
 
-def test_contact_errors_against_depth():
-    # Floor pixels: the estimate is exact; an obstacle face 1 m ahead seen
-    # above its foot projects beyond it (positive range error).
+def test_contact_errors_against_the_true_contact_line():
+    # A box whose front face is 1.1 m ahead, from y -0.3 to 0.3 m: the true contact line.
     camera = synth.paper_camera()
     scene = synth.Scene(boxes=(synth.Box(1.2, 0.0, 0.0, 0.2, 0.6, 0.3),))
     r = synth.render(camera, (0.0, 0.0, 0.0), scene, supersample=1)
-    foot = np.flatnonzero(r.labels[:, 128] == 2)[-1]
-    uv = np.array([[128.0, 180.0], [60.0, 150.0], [128.0, foot - 3.0]])
-    contacts = occupancy.contact_points(camera, uv[:2], Config(), floor_end_uv=uv[2:])
-    err, bearing, true_rng, roi, tri, end = evaluate.contact_errors(camera, contacts, r.depth)
-    assert end.tolist() == [False, False, True] and not tri.any()
-    assert np.all(np.abs(err[:2]) < 0.01) and np.all(np.abs(bearing) < 1e-6)
-    assert true_rng[2] == pytest.approx(1.1, abs=0.02) and err[2] > 0.05
-    sky = np.full_like(r.depth, np.inf)
-    assert len(evaluate.contact_errors(camera, contacts, sky)[0]) == 0
+    line = evaluate.true_contacts(camera, r.labels, r.depth)
+    assert np.allclose(line[:, 0], 1.1, atol=0.02) and np.all(np.abs(line[:, 1]) <= 0.31)
+    assert line[:, 1].min() < -0.25 and line[:, 1].max() > 0.25
+    # On the line; 5 cm beside its end (bearing and range off); a phantom 0.6 m away.
+    points = np.array([[1.1, 0.0], [1.1, 0.35], [0.5, -0.6]])
+    contacts = occupancy.contact_points(camera, np.zeros((0, 2)), Config(),
+                                        np.zeros((3, 2)), points)
+    err, bearing, true_rng, matched, roi, tri, end = evaluate.contact_errors(contacts, line)
+    assert matched.tolist() == [True, True, False] and tri.all() and not end.any()
+    assert abs(err[0]) < 0.02 and abs(bearing[0]) < 0.01
+    true_end = np.array([1.1, line[:, 1].max()])
+    assert bearing[1] == pytest.approx(math.atan2(0.35, 1.1) - math.atan2(*true_end[::-1]),
+                                       abs=0.005) and bearing[1] > 0.03
+    assert true_rng[1] == pytest.approx(np.hypot(*true_end), abs=0.01)
+    assert len(evaluate.contact_errors(contacts, np.zeros((0, 2)))[0]) == 0
 
 
 def test_eval_writes_documented_json(bags, tmp_path, capsys):
@@ -135,8 +141,12 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     assert 0.5 < overall['all']['auc'] <= 1.0
     assert set(result['overall_table']) == {'N', 'FP/N', 'AUC', 'FallOut', 'Recall',
                                             'FPAF/N', 'FallOut_ref', 'Recall_ref', 'Uncl/N'}
+    pair_roc = result['pairs'][0]['roc']
+    assert len(pair_roc['fpr']) == len(pair_roc['tpr']) == len(pair_roc['beta_mm'])
+    assert pair_roc['auc'] == result['pairs'][0]['table']['AUC']
     roc = result['roc']['all']
     assert roc['fpr'][0] == 0 and roc['tpr'][-1] == 1 and roc['beta_mm'][0] == 'inf'
+    assert set(result['histograms']) == {'zone0', 'zone1', 'zone2'}
     h = result['histograms']['zone1']
     assert len(h['bin_edges_mm']) == len(h['tp']) + 1
     assert {'features', 'matching', 'classification'} <= set(result['timings_ms'])
@@ -144,8 +154,9 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     c = result['contacts']
     assert c['all']['n'] >= c['roi']['n'] == \
         c['roi_traced']['n'] + c['roi_triangulated']['n'] + c['roi_floor_end']['n']
-    assert set(c['all']) == {
-        'n', 'range_abs_err_m', 'range_rel_err', 'range_bias_m', 'bearing_abs_err_deg'}
+    assert set(c['all']) == {'n', 'n_unmatched', 'range_abs_err_m', 'range_rel_err',
+                             'range_bias_m', 'bearing_abs_err_deg'}
+    assert 0 <= c['all']['n_unmatched'] < c['all']['n']
     for name in ('roc.png', 'roc_pairs.png', 'histograms.png'):
         assert (out / name).read_bytes()[:4] == b'\x89PNG'
     assert 'all' in (out / 'table.txt').read_text()
