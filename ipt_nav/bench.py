@@ -15,8 +15,10 @@ Figures (all times [ms] per frame that closed a pair, unless stated):
   Image fields -> numpy, done by the node before the pipeline) and ``total``
   (wall time of ``Pipeline.process``);
 - ``fps``: 1000 / median total;
-- ``detection_alone_ms``: median of :meth:`FeatureExtractor.detect` run by
-  itself on the same frames; ``ratio_to_detection``: median total / that;
+- ``detection_alone_ms``: median of :meth:`FeatureExtractor.detect` alone, as
+  the pipeline runs it (the features stage); ``ratio_to_detection``: median
+  total / that (one denominator with ``overhead_fraction``: a separate pass of
+  the detector drifted from the pipeline's by up to a half);
   ``but_detection``: median and 90th percentile of total - features per
   frame [ms]; ``overhead_fraction``: its median / median features, i.e.
   everything but detection relative to detection;
@@ -46,9 +48,8 @@ from ipt_nav.bag import BagError, BagReader
 from ipt_nav.camera import Intrinsics, camera_model
 from ipt_nav.config import DETECTORS, Config, ConfigError, add_params_argument
 from ipt_nav.dmap import SIZES, parse_size
-from ipt_nav.features import FeatureExtractor
 from ipt_nav.messages import array_to_image_fields, image_to_array
-from ipt_nav.pipeline import Frame, Pipeline, to_gray
+from ipt_nav.pipeline import Frame, Pipeline
 from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
 
 STAGES = ('message_decode', 'conversion', 'features', 'matching', 'classification', 'edges',
@@ -126,18 +127,6 @@ def _stats(values: List[float]) -> Dict[str, Optional[float]]:
     return {'median': statistics.median(values), 'p90': float(np.percentile(values, 90))}
 
 
-def detection_alone_ms(cfg: Config, frames: FrameList) -> Optional[float]:
-    """Median time of the detector alone on each frame [ms]."""
-    extractor = FeatureExtractor(cfg)
-    times = []
-    for frame, _ in frames:
-        gray = to_gray(frame.image)
-        t0 = time.perf_counter()
-        extractor.detect(gray)
-        times.append(1000.0 * (time.perf_counter() - t0))
-    return statistics.median(times) if times else None
-
-
 def peak_memory(cfg: Config, frames: FrameList) -> Dict[str, float]:
     """Peak traced allocation of one untimed pass and the process max RSS [MiB]."""
     tracemalloc.start()
@@ -178,12 +167,11 @@ def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = ()) ->
     total = stages['total']['median']
     feat = stages['features']['median']
     rest = _stats([t - f for t, f in zip(times['total'], times['features'])])
-    alone = detection_alone_ms(cfg, frames)
     return dict(
         detector=cfg.detector, frames=len(frames), pairs=len(times['total']),
         mean_matches=statistics.fmean(matches) if matches else 0.0, stages=stages,
-        fps=1000.0 / total if total else None, detection_alone_ms=alone,
-        ratio_to_detection=total / alone if total and alone else None,
+        fps=1000.0 / total if total else None, detection_alone_ms=feat,
+        ratio_to_detection=total / feat if total and feat else None,
         but_detection=rest,
         overhead_fraction=rest['median'] / feat if total and feat else None,
         peak_memory=peak_memory(cfg, frames),

@@ -42,7 +42,7 @@ def test_bench_figures(frames):
     assert st['total']['p90'] >= st['total']['median']
     assert r['fps'] == pytest.approx(1000.0 / st['total']['median'])
     # Timings on a shared machine: check the definitions, not the speed.
-    assert r['detection_alone_ms'] > 0
+    assert r['detection_alone_ms'] == st['features']['median'] > 0
     assert r['ratio_to_detection'] == pytest.approx(
         st['total']['median'] / r['detection_alone_ms'])
     rest = r['but_detection']
