@@ -172,28 +172,20 @@ class ScoredPair:
 def true_contacts(camera: CameraModel, labels: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
     """(K, 2) base_link floor points [m] of the true obstacle-to-ground contact line.
 
-    That is every floor pixel (label 1) right below an obstacle pixel (label 2)
-    at most ``FOOT_HEIGHT_M`` above the floor: the floor at an obstacle's visible
-    foot, placed by the depth image (not floor seen past an obstacle's side).
+    That is every obstacle pixel (label 2) the depth image places at most
+    ``FOOT_HEIGHT_M`` above the floor: the visible feet of obstacles, their sides'
+    included (a foot the camera does not see is not on it).
 
     Args:
         labels: (H, W) uint8 label image (0 unknown, 1 floor, 2 obstacle).
         depth_m: (H, W) float depth along the optical axis [m]; NaN/inf: no hit.
     """
-    v, u = np.nonzero((labels[:-1] == TRUTH_OBSTACLE) & (labels[1:] == TRUTH_FLOOR))
-    obstacle, floor = (_scene_points(camera, u, rows, depth_m) for rows in (v, v + 1))
-    with np.errstate(invalid='ignore'):
-        foot = (obstacle[:, 2] <= FOOT_HEIGHT_M) & np.isfinite(floor[:, 0])
-    return floor[foot, :2]
-
-
-def _scene_points(camera: CameraModel, u: np.ndarray, v: np.ndarray,
-                  depth_m: np.ndarray) -> np.ndarray:
-    """(N, 3) base_link points [m] the depth image shows at pixels (u, v) (NaN: no hit)."""
+    v, u = np.nonzero(labels == TRUTH_OBSTACLE)
     z = depth_m[v, u].astype(np.float64)
-    z[~(np.isfinite(z) & (z > 0))] = np.nan
-    cam = camera.rays_optical(np.column_stack((u, v)).astype(np.float64)) * z[:, None]
-    return cam @ camera.R_base_cam.T + camera.t_base_cam
+    ok = np.isfinite(z) & (z > 0)
+    cam = camera.rays_optical(np.column_stack((u[ok], v[ok])).astype(np.float64)) * z[ok, None]
+    points = cam @ camera.R_base_cam.T + camera.t_base_cam
+    return points[points[:, 2] <= FOOT_HEIGHT_M, :2]
 
 
 def contact_errors(contacts: Contacts, truth_xy: np.ndarray):
@@ -208,17 +200,20 @@ def contact_errors(contacts: Contacts, truth_xy: np.ndarray):
         truth_xy: (K, 2) true contact points in base_link [m] (:func:`true_contacts`).
     Returns:
         (range_err_m, bearing_err_rad, true_range_m, matched, in_roi, triangulated,
-        floor_end), each (M,) over the contacts with a finite range when ``truth_xy``
-        has a point (else empty); bearing errors wrapped to [-pi, pi).
+        floor_end), each (M,) over the contacts with a finite range; bearing errors
+        wrapped to [-pi, pi); errors NaN and ``matched`` False where ``truth_xy`` is
+        empty.
     """
     ok = np.isfinite(contacts.range_m)
-    if not len(truth_xy):
-        ok[:] = False
     xy = contacts.xy_base[ok]
+    truth_xy = np.asarray(truth_xy, np.float64).reshape(-1, 2)
+    if not len(truth_xy):
+        truth_xy = np.full((1, 2), np.nan)          # nothing to match: all unmatched
     gap2 = ((xy[:, None, :] - truth_xy[None, :, :]) ** 2).sum(axis=2)     # (M, K) [m^2]
     nearest = gap2.argmin(axis=1) if len(xy) else np.zeros(0, np.int64)
     true_rng, true_bearing = range_bearing(truth_xy[nearest])
-    matched = gap2[np.arange(len(xy)), nearest] <= CONTACT_MATCH_M ** 2
+    with np.errstate(invalid='ignore'):
+        matched = gap2[np.arange(len(xy)), nearest] <= CONTACT_MATCH_M ** 2
     return (contacts.range_m[ok] - true_rng, wrap_angle(contacts.bearing_rad[ok] - true_bearing),
             true_rng, matched, contacts.in_roi[ok], contacts.triangulated[ok],
             contacts.floor_end[ok])

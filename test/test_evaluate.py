@@ -91,7 +91,7 @@ def test_contact_errors_against_the_true_contact_line():
     scene = synth.Scene(boxes=(synth.Box(1.2, 0.0, 0.0, 0.2, 0.6, 0.3),))
     r = synth.render(camera, (0.0, 0.0, 0.0), scene, supersample=1)
     line = evaluate.true_contacts(camera, r.labels, r.depth)
-    assert np.allclose(line[:, 0], 1.1, atol=0.02) and np.all(np.abs(line[:, 1]) <= 0.31)
+    assert np.allclose(line[:, 0], 1.1, atol=0.01) and np.all(np.abs(line[:, 1]) <= 0.31)
     assert line[:, 1].min() < -0.25 and line[:, 1].max() > 0.25
     # On the line; 5 cm beside its end (bearing and range off); a phantom 0.6 m away.
     points = np.array([[1.1, 0.0], [1.1, 0.35], [0.5, -0.6]])
@@ -104,7 +104,9 @@ def test_contact_errors_against_the_true_contact_line():
     assert bearing[1] == pytest.approx(math.atan2(0.35, 1.1) - math.atan2(*true_end[::-1]),
                                        abs=0.005) and bearing[1] > 0.03
     assert true_rng[1] == pytest.approx(np.hypot(*true_end), abs=0.01)
-    assert len(evaluate.contact_errors(contacts, np.zeros((0, 2)))[0]) == 0
+    # No visible foot: every contact is unmatched, none is dropped.
+    err, _, _, matched, *_ = evaluate.contact_errors(contacts, np.zeros((0, 2)))
+    assert len(err) == 3 and np.all(np.isnan(err)) and not matched.any()
 
 
 def test_eval_writes_documented_json(bags, tmp_path, capsys):
