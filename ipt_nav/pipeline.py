@@ -401,9 +401,14 @@ class Pipeline:
         xy, triangulated = self._recall(ctx)
         ahead = (xy[:, 0] > 0.0) & (xy[:, 0] <= cfg.stop_distance_m) & \
             (np.abs(xy[:, 1]) < 0.5 * cfg.robot_width_m)
-        occ = occupancy.polar_histogram(xy[ahead & ~triangulated], ctx.view.observed, cfg,
-                                        xy[ahead & triangulated])
+        occ = self._histogram(ctx, xy.compress(ahead, axis=0), triangulated[ahead])
         return float(occ.nearest_m[occ.occupied].min()) if occ.occupied.any() else None
+
+    def _histogram(self, ctx: '_Context', xy: np.ndarray, triangulated: np.ndarray) -> Occupancy:
+        """:func:`occupancy.polar_histogram` of (N, 2) base_link contacts [m], the (N,)
+        ``triangulated`` ones counted apart from traced contacts and floor ends."""
+        return occupancy.polar_histogram(xy.compress(~triangulated, axis=0), ctx.view.observed,
+                                         self._cfg, xy.compress(triangulated, axis=0))
 
     def _waiting(self, ctx: '_Context', status: str, reason: str, **kw) -> FrameResult:
         """A frame that closes no pair: hold the command, or go on turning."""
@@ -566,12 +571,10 @@ class Pipeline:
                                             *self._triangulated(ctx, ref, features, pose), ends)
         remembered, triangulated = self._remembered(ctx, contacts)
         # Remembered contacts count as they counted when seen.
-        xy = contacts.xy_base
-        occ = occupancy.polar_histogram(
-            np.concatenate((xy.compress(contacts.in_roi & ~contacts.triangulated, axis=0),
-                            remembered.compress(~triangulated, axis=0))), ctx.view.observed,
-            cfg, np.concatenate((xy.compress(contacts.in_roi & contacts.triangulated, axis=0),
-                                 remembered.compress(triangulated, axis=0))))
+        roi = contacts.in_roi
+        occ = self._histogram(
+            ctx, np.concatenate((contacts.xy_base.compress(roi, axis=0), remembered)),
+            np.concatenate((contacts.triangulated[roi], triangulated)))
         decision = steering.steer(occ, cfg)
         ctx.timings['occupancy'] = _ms(t)
         kw = dict(processed=True, yaw_correction_rad=yaw_fix, features=features,
