@@ -62,9 +62,10 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   and over the matched ones ``range_abs_err_m``, ``range_rel_err`` (over the
   true range) and ``bearing_abs_err_deg`` as ``{median, p90}``, and
   ``range_bias_m`` (median signed error); the truth is the nearest point of the
-  true contact line (:func:`true_contacts`: floor below obstacle in the labels,
-  placed by the depth image) on the floor plane of base_link. Selecting by the
-  estimate (ROI) favours under-estimated ranges: mind the bias there.
+  true contact line (:func:`true_contacts`: obstacle pixels of the labels that the
+  depth image places at most ``FOOT_HEIGHT_M`` high) on the floor plane of
+  base_link. Selecting by the estimate (ROI) favours under-estimated ranges: mind
+  the bias there.
 - ``timings_ms``: median per pipeline stage over every frame.
 
 Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall; a bag's
@@ -115,7 +116,7 @@ VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
 HIST_TOP_MM = 300.0
 CONTACT_MATCH_M = 0.2     # a contact this near the true contact line is on it [m]
-FOOT_HEIGHT_M = 0.05      # an obstacle pixel at most this high stands on the floor below [m]
+FOOT_HEIGHT_M = 0.05      # an obstacle pixel at most this high is its foot [m]
 CLASSIFIER_KEYS = ('classifier_mode', 'beta_zone0_mm', 'beta_zone1_mm', 'beta_zone2_mm',
                    'zone1_top_frac', 'zone0_top_frac', 'refine_enabled', 'refine_low_mm',
                    'refine_high_mm')
@@ -183,8 +184,8 @@ def true_contacts(camera: CameraModel, labels: np.ndarray, depth_m: np.ndarray) 
     v, u = np.nonzero(labels == TRUTH_OBSTACLE)
     z = depth_m[v, u].astype(np.float64)
     ok = np.isfinite(z) & (z > 0)
-    cam = camera.rays_optical(np.column_stack((u[ok], v[ok])).astype(np.float64)) * z[ok, None]
-    points = cam @ camera.R_base_cam.T + camera.t_base_cam
+    # Rays with z = 1 in the optical frame: times the depth, the scene point.
+    points = camera.rays_base(np.column_stack((u[ok], v[ok]))) * z[ok, None] + camera.t_base_cam
     return points[points[:, 2] <= FOOT_HEIGHT_M, :2]
 
 
