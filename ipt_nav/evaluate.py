@@ -389,8 +389,10 @@ def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
             'refined': classify(d, zone, cfg, refine=True)}
 
 
-def summarize(d, zone, truth, label, cfg: Config, single_beta_mm: float) -> Tuple[Dict, Dict]:
-    """Return (:func:`metrics.summary`, Table 1 row) of one feature set.
+def summarize(d, zone, truth, label, cfg: Config,
+              single_beta_mm: float) -> Tuple[Dict, Dict, Dict[str, metrics.Roc]]:
+    """Return :func:`metrics.summary`'s summary, its Table 1 row and its ROC curves
+    of one feature set.
 
     ``label`` (the pipeline's labels, or None to leave the ``pipeline``
     variant out) is scored next to the three variants of :func:`variant_labels`.
@@ -398,8 +400,8 @@ def summarize(d, zone, truth, label, cfg: Config, single_beta_mm: float) -> Tupl
     labels = variant_labels(d, zone, cfg, single_beta_mm)
     if label is not None:
         labels['pipeline'] = label
-    s = metrics.summary(metrics.roc_scores(d, zone), zone, truth, labels)
-    return s, metrics.table1_row(s['all'])
+    s, curves = metrics.summary(metrics.roc_scores(d, zone), zone, truth, labels)
+    return s, metrics.table1_row(s['all']), curves
 
 
 def histograms(d, zone, truth, label) -> Dict:
@@ -466,7 +468,7 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
         for k, v in ms.items():
             stage_ms[k] += v
         if pairs:
-            s, row = summarize(*pooled(pairs), cfg, single)
+            s, row, _ = summarize(*pooled(pairs), cfg, single)
             per_bag[str(bag)] = dict(summary=s, table=row)
         all_pairs += pairs
     d, zone, truth, label = pooled(all_pairs)
@@ -474,18 +476,15 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
         raise EvalError('no feature could be scored: ' + '; '.join(
             f"{b}: {f['pairs_processed']} pairs, {f['pairs_without_labels']} without labels"
             for b, f in frames.items()))
-    overall, table = summarize(d, zone, truth, label, cfg, single)
+    overall, table, curves = summarize(d, zone, truth, label, cfg, single)
     pair_rows = []
     for p in all_pairs:
-        s, row = summarize(p.score_mm, p.zone, p.truth, p.label, cfg, single)
-        curve = metrics.roc(metrics.roc_scores(p.score_mm, p.zone), p.truth)
+        s, row, pair_curves = summarize(p.score_mm, p.zone, p.truth, p.label, cfg, single)
         pair_rows.append(dict(bag=p.bag, stamp_ns=p.stamp_ns, prev_stamp_ns=p.prev_stamp_ns,
                               baseline_m=p.baseline_m, n_matches=p.n_matches, summary=s,
-                              table=row, roc=curve.to_dict()))
+                              table=row, roc=pair_curves['all'].to_dict()))
     aucs = [r['table']['AUC'] for r in pair_rows if r['table']['AUC'] is not None]
-    score = metrics.roc_scores(d, zone)
-    rocs = {'all': metrics.roc(score, truth)}
-    rocs.update({f'zone{z}': metrics.roc(score[zone == z], truth[zone == z]) for z in (0, 1, 2)})
+    rocs = {k: curves[k] for k in ('all', 'zone0', 'zone1', 'zone2')}
     zoned = variant_labels(d, zone, cfg, single)['zoned']
     result = dict(
         bags=[str(b) for b in bags], params_files=list(params_files),

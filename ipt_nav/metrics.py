@@ -289,7 +289,7 @@ def cost_band_high(score: np.ndarray, truth: np.ndarray, beta_mm: float,
 
 
 def summary(score: np.ndarray, zone: np.ndarray, truth: np.ndarray,
-            labels: Mapping[str, np.ndarray]) -> Dict:
+            labels: Mapping[str, np.ndarray]) -> Tuple[Dict, Dict[str, Roc]]:
     """Metrics of one feature set, overall and per zone.
 
     Args:
@@ -302,20 +302,21 @@ def summary(score: np.ndarray, zone: np.ndarray, truth: np.ndarray,
         where ``part`` has ``n``, ``n_obstacle``, ``n_floor``, ``auc`` and
         ``{name: Counts.to_dict()}`` for each variant; ``below_horizon`` is zones
         0-2, without the features above the horizon that every variant calls
-        obstacle. ``auc`` is None where undefined.
+        obstacle. ``auc`` is None where undefined. Second, the :class:`Roc` of
+        each part under the same keys.
     """
     zone = np.asarray(zone)
     truth = np.asarray(truth, bool)
     parts = {'all': np.ones(len(zone), bool), 'below_horizon': zone < 3}
     parts.update({f'zone{z}': zone == z for z in ZONES})
-    out = {}
+    out, curves = {}, {}
     for name, sel in parts.items():
+        curves[name] = curve = roc(score[sel], truth[sel])
         part = dict(n=int(sel.sum()), n_obstacle=int(truth[sel].sum()),
-                    n_floor=int((~truth[sel]).sum()),
-                    auc=_json_float(roc(score[sel], truth[sel]).auc))
+                    n_floor=int((~truth[sel]).sum()), auc=_json_float(curve.auc))
         part.update({k: confusion(lab[sel], truth[sel]).to_dict() for k, lab in labels.items()})
         out[name] = part
-    return out
+    return out, curves
 
 
 def table1_row(part: Mapping, single: str = 'single', refined: str = 'refined') -> Dict:

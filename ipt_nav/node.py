@@ -362,7 +362,8 @@ class IptNavNode(Node):
             f'{name}={value!r}' for name, value in sorted(changes.items())))
 
     def _request(self, **requests) -> None:
-        """Queue pipeline changes (cfg, intrinsics, reset) for the worker thread."""
+        """Queue pipeline changes for the worker thread: ``cfg`` (Config), ``intrinsics``
+        (Intrinsics or None) and ``reset`` (True: forget everything, the clock went back)."""
         with self._lock:
             self._requests.update(requests)
 
@@ -451,7 +452,7 @@ class IptNavNode(Node):
                 # The node clock went back (a simulation or bag restarted).
                 self._image_rx.forget()
                 self._odom_rx.forget()
-                self._requests['reset'] = TIME_RESET
+                self._requests['reset'] = True
                 self._counts['time_resets'] += 1
             self._last_tick_ns = now
         decision = self._publish_current()
@@ -533,7 +534,7 @@ class IptNavNode(Node):
             self._pipe.configure(requests['cfg'])
         if 'intrinsics' in requests:
             self._pipe.set_intrinsics(requests['intrinsics'])
-        if requests.get('reset') == TIME_RESET:      # a clock reset: start from scratch
+        if requests.get('reset'):      # the clock went back: start from scratch
             self._pipe.reset()
 
     def _log_image_error(self, text: str) -> None:

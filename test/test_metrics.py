@@ -171,12 +171,16 @@ def test_summary_and_table():
     zone = np.array([3, 2, 1, 1, 0, 0])
     labels = {'single': np.array([1, 1, 1, 1, 0, 0], np.int8),
               'refined': np.array([1, 1, -1, 1, 0, 0], np.int8)}
-    s = metrics.summary(SCORE, zone, TRUTH, labels)
+    s, curves = metrics.summary(SCORE, zone, TRUTH, labels)
     assert s['all']['n'] == 6 and s['all']['auc'] == pytest.approx(8.5 / 9)
     assert s['zone1']['n_floor'] == 1 and s['zone1']['single']['fp'] == 1
     assert s['zone3']['auc'] is None
     # Without the obstacle above the horizon (score inf): 2 obstacles, 3 floor, one tie.
     assert s['below_horizon']['n'] == 5 and s['below_horizon']['auc'] == pytest.approx(5.5 / 6)
+    # The curves behind each part's AUC come with the summary.
+    assert set(curves) == set(s)
+    assert all(curves[k].auc == s[k]['auc'] for k in s if s[k]['auc'] is not None)
+    assert np.array_equal(curves['all'].tpr, metrics.roc(SCORE, TRUTH).tpr)
     row = metrics.table1_row(s['all'])
     assert row['FP/N'] == pytest.approx(1 / 6) and row['FPAF/N'] == 0.0
     assert row['Uncl/N'] == pytest.approx(1 / 6)
