@@ -55,13 +55,13 @@
     # Fewest matches for a pair to be processed (>= 8 for F) [-] range [8, 10000]
     min_matches: 12
     # KLT search window side [px] range [5, 101]
-    klt_window_px: 15
+    klt_window_px: 9
     # KLT pyramid levels [-] range [0, 8]
     klt_levels: 3
     # KLT forward-backward check: tracks that do not return this close are dropped; 0 skips the check (half the tracking time) [px] range [0.0, 50.0]
-    klt_max_fb_error_px: 0.0
-    # Shi-Tomasi minimum corner quality [-] range [1e-05, 1.0]
-    klt_quality: 0.01
+    klt_max_fb_error_px: 0.5
+    # Shi-Tomasi minimum corner quality, relative to the strongest corner of the frame [-] range [1e-05, 1.0]
+    klt_quality: 0.0003
     # Shi-Tomasi minimum corner spacing [px] range [1.0, 100.0]
     klt_min_distance_px: 5.0
     # paper: |D| against the zone beta (eq. 4); signed: the part of D pointing back along the camera motion, which only points above the floor produce; adaptive: signed D against its own pixel-noise level and a minimum height [-]

@@ -116,12 +116,14 @@ class Config:
         5, 'Most re-estimations of F from its inliers (paper steps 3-4) [-]', 0, 100)
     min_matches: int = param(
         12, 'Fewest matches for a pair to be processed (>= 8 for F) [-]', 8, 10000)
-    klt_window_px: int = param(15, 'KLT search window side [px]', 5, 101)
+    klt_window_px: int = param(9, 'KLT search window side [px]', 5, 101)
     klt_levels: int = param(3, 'KLT pyramid levels [-]', 0, 8)
     klt_max_fb_error_px: float = param(
-        0.0, 'KLT forward-backward check: tracks that do not return this close are dropped; '
+        0.5, 'KLT forward-backward check: tracks that do not return this close are dropped; '
         '0 skips the check (half the tracking time) [px]', 0.0, 50.0)
-    klt_quality: float = param(0.01, 'Shi-Tomasi minimum corner quality [-]', 1e-5, 1.0)
+    klt_quality: float = param(
+        0.0003, 'Shi-Tomasi minimum corner quality, relative to the strongest corner of the '
+        'frame [-]', 1e-5, 1.0)
     klt_min_distance_px: float = param(5.0, 'Shi-Tomasi minimum corner spacing [px]',
                                        1.0, 100.0)
 

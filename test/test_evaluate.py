@@ -417,6 +417,16 @@ def test_eval_on_the_sample_bag(tmp_path):
     assert saved['overall_table'] == result['overall_table']
 
 
+@pytest.mark.parametrize('name', ['scenario1', 'scenario2', 'scenario3'])
+def test_klt_auc_is_at_most_002_below_sifts_on_each_scenario_bag(name):
+    # The evaluation issue's target for the cheap detector, with its default parameters
+    # (chosen on other recordings than these), all features counted.
+    bag = str(Path(__file__).resolve().parent.parent / 'bags' / name)
+    auc = {d: evaluate.evaluate([bag], Config().replace(detector=d))['overall']['all']['auc']
+           for d in ('sift', 'klt')}
+    assert auc['klt'] >= auc['sift'] - 0.02, auc
+
+
 def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_path):
     # The README's leave-one-bag-out result: trained on the three other
     # bundled bags, each scenario bag reaches AUC >= 0.97 and refined recall

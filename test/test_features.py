@@ -67,13 +67,13 @@ def test_klt_tracks_from_a_plain_frame_into_an_equalised_one():
 
 def test_klt_forward_backward_check_only_drops_tracks():
     a, b = pair_images()
-    plain = FeatureExtractor(CFG.replace(detector='klt'))
+    plain = FeatureExtractor(CFG.replace(detector='klt', klt_max_fb_error_px=0.0))
     checked = FeatureExtractor(CFG.replace(detector='klt', klt_max_fb_error_px=0.5))
     fa, fb = plain.detect(a), plain.detect(b)
     u_plain, _ = plain.correspond(fa, fb)
     u_checked, _ = checked.correspond(fa, fb)
     kept = {tuple(p) for p in u_plain}
-    assert 0 < len(u_checked) <= len(u_plain) and all(tuple(p) in kept for p in u_checked)
+    assert 0 < len(u_checked) < len(u_plain) and all(tuple(p) in kept for p in u_checked)
 
 
 @pytest.mark.parametrize('detector', ['sift', 'orb'])
