@@ -587,6 +587,38 @@ def add_params_argument(parser: argparse.ArgumentParser, what: str = '') -> None
                         'files, a later one overriding an earlier one')
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer > 0."""
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f'expected a positive integer, got {text}')
+    return value
+
+
+def natural_int(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'expected an integer >= 0, got {text}')
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    value = float(text)
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f'expected a finite number > 0, got {text}')
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    value = float(text)
+    if not 0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f'expected a finite number >= 0, got {text}')
+    return value
+
+
 def add_parser(subparsers) -> None:
     """Register ``ipt_nav params``: print the effective parameters as a params file."""
     parser = subparsers.add_parser('params', help='print the parameters as a ROS 2 params file')

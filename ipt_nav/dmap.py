@@ -35,7 +35,8 @@ from typing import Optional, Tuple
 import numpy as np
 
 from ipt_nav.camera import CameraModel, camera_model
-from ipt_nav.config import ConfigError, add_params_argument, load_params_files
+from ipt_nav.config import (ConfigError, add_params_argument, load_params_files,
+                            non_negative_float, positive_float)
 from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm, floor_points
 
 SIZES = ('256x192', '640x480', '1024x768')
@@ -231,18 +232,18 @@ def add_parser(subparsers) -> None:
     """Register ``ipt_nav dmap``."""
     p = subparsers.add_parser('dmap', help='discrepancy map D(x_p, y_p) and its zones '
                               '(Section 4.2, Figs. 5-6)')
-    p.add_argument('--dst', type=float, nargs='+', default=[1.5],
+    p.add_argument('--dst', type=positive_float, nargs='+', default=[1.5],
                    help='sphere radius(es) DST [m] (default 1.5)')
-    p.add_argument('--baseline', type=float, default=0.031,
+    p.add_argument('--baseline', type=positive_float, default=0.031,
                    help='forward motion between the images [m] (default 0.031)')
     add_params_argument(p, ' (camera mount)')
     p.add_argument('--size', default='256x192', help='image size WxH (default 256x192)')
     p.add_argument('--downsample', type=float,
                    help='override downsample_factor (focal length in px = focal_length_mm / '
                    '(pixel_size_um * downsample)); the paper\'s 1024x768 images need 1')
-    p.add_argument('--zone2-factor', type=float, default=1.0,
+    p.add_argument('--zone2-factor', type=positive_float, default=1.0,
                    help='zone 2 = rows with D > factor * baseline (default 1)')
-    p.add_argument('--flat-mm', type=float, default=1.0,
+    p.add_argument('--flat-mm', type=non_negative_float, default=1.0,
                    help='zone 0 = bottom rows within this of the bottom D [mm] (default 1)')
     p.add_argument('--out', default='dmap', help='output directory (default ./dmap)')
     p.set_defaults(func=run)
@@ -255,8 +256,6 @@ def run(args) -> int:
         if args.downsample is not None:
             cfg = cfg.replace(downsample_factor=args.downsample)
         width, height = parse_size(args.size)
-        if not all(0 < v < math.inf for v in (*args.dst, args.baseline)):
-            raise ValueError('--dst and --baseline must be positive and finite')
         os.makedirs(args.out, exist_ok=True)
     except (ConfigError, OSError, ValueError) as exc:
         print(f'ipt_nav dmap: error: {" ".join(str(exc).split())}', file=sys.stderr)

@@ -100,13 +100,13 @@ from ipt_nav import classifier, metrics
 from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
-from ipt_nav.config import CLASSIFIER_MODES, Config, ConfigError, add_params_argument, fields
+from ipt_nav.config import (CLASSIFIER_MODES, Config, ConfigError, add_params_argument, fields,
+                            natural_int, non_negative_float, positive_int)
 from ipt_nav.geometry import range_bearing, wrap_angle
 from ipt_nav.messages import image_to_array
 from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
-from ipt_nav.replay import (FrameStats, Topics, bag_frames, load_config, natural_int,
-                            positive_int)
+from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
 
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
@@ -777,7 +777,7 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser('train', help='train per-zone betas and the refinement band '
                               '(Section 6.2) into a parameter overlay')
     _common_args(p)
-    p.add_argument('--delta', type=float, default=0.5,
+    p.add_argument('--delta', type=non_negative_float, default=0.5,
                    help='false-negative weight of FP + delta * FN (default 0.5)')
     p.add_argument('--zones', default='1,2',
                    help='zones whose beta is trained, comma-separated (default 1,2)')
@@ -893,8 +893,6 @@ def run_train(args) -> int:
         zones = tuple(int(z) for z in args.zones.split(','))
         if not set(zones) <= {0, 1, 2}:
             raise ValueError(f'--zones {args.zones}: only zones 0, 1 and 2 have a beta')
-        if not np.isfinite(args.delta) or args.delta < 0:
-            raise ValueError(f'--delta must be a finite number >= 0, got {args.delta:g}')
         if not 0 <= args.band_percentile <= 100:
             raise ValueError(f'--band-percentile must be in [0, 100], got '
                              f'{args.band_percentile:g}')

@@ -37,7 +37,8 @@ from ipt_nav import draw
 from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, ODOMETRY_TYPE,
                          BagError, BagReader)
 from ipt_nav.camera import Intrinsics
-from ipt_nav.config import Config, ConfigError, add_params_argument, load_params_files
+from ipt_nav.config import (Config, ConfigError, add_params_argument, load_params_files,
+                            natural_int, positive_int)
 from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsics,
                               image_to_array, odometry_to_pose)
 from ipt_nav.geometry import Pose2D
@@ -526,22 +527,6 @@ def _warnings(summary: dict, cfg: Config) -> List[str]:
     for kind, count in summary['odometry_breaks'].items():
         notes.append(f'odometry history broken {count} times ({kind}): pairing started afresh')
     return notes
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer > 0."""
-    value = int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f'expected a positive integer, got {text}')
-    return value
-
-
-def natural_int(text: str) -> int:
-    """argparse type: an integer >= 0."""
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f'expected an integer >= 0, got {text}')
-    return value
 
 
 def add_parser(subparsers) -> None:

@@ -100,15 +100,22 @@ def test_dmap_command_writes_csv_png_and_overlay(tmp_path, capsys):
 def test_dmap_errors_are_one_line_on_stderr(tmp_path, capsys):
     afile = tmp_path / 'afile'
     afile.write_text('')
-    for argv, message in ((['--out', str(afile)], 'File exists'),
-                          (['--dst', '0', '--out', str(tmp_path / 'x')],
-                           '--dst and --baseline must be positive'),
-                          (['--dst', 'nan', '--out', str(tmp_path / 'x')], 'and finite'),
-                          (['--baseline', 'inf', '--out', str(tmp_path / 'x')], 'and finite')):
-        assert run_dmap(argv) == 2
-        captured = capsys.readouterr()
-        assert captured.out == ''
-        lines = captured.err.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith('ipt_nav dmap: error: ') and \
-            message in lines[0], lines
+    assert run_dmap(['--out', str(afile)]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert captured.out == '' and len(lines) == 1 and \
+        lines[0].startswith('ipt_nav dmap: error: ') and 'File exists' in lines[0], lines
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['--dst', '0'], 'argument --dst: expected a finite number > 0, got 0'),
+    (['--dst', '1.5', 'nan'], 'argument --dst: expected a finite number > 0, got nan'),
+    (['--baseline', 'inf'], 'argument --baseline: expected a finite number > 0, got inf'),
+    (['--zone2-factor', '-1'], 'argument --zone2-factor: expected a finite number > 0'),
+    (['--flat-mm', '-1'], 'argument --flat-mm: expected a finite number >= 0, got -1'),
+])
+def test_dmap_rejects_bad_numbers_before_writing(argv, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        run_dmap(argv + ['--out', str(tmp_path / 'x')])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
     assert not (tmp_path / 'x').exists()

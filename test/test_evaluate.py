@@ -319,9 +319,9 @@ def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
 
 
 @pytest.mark.parametrize('argv, message', [
-    (['train', '--delta', 'nan'], '--delta must be a finite number >= 0, got nan'),
-    (['train', '--delta', 'inf'], '--delta must be a finite number >= 0, got inf'),
-    (['train', '--delta', '-1'], '--delta must be a finite number >= 0, got -1'),
+    (['train', '--delta', 'nan'], 'argument --delta: expected a finite number >= 0, got nan'),
+    (['train', '--delta', 'inf'], 'argument --delta: expected a finite number >= 0, got inf'),
+    (['train', '--delta', '-1'], 'argument --delta: expected a finite number >= 0, got -1'),
     (['train', '--band-percentile', '100.5'], '--band-percentile must be in [0, 100], got 100.5'),
     (['train', '--band-percentile', '-5'], '--band-percentile must be in [0, 100], got -5'),
     (['eval', '--max-frames', '0'], 'argument --max-frames: expected a positive integer, got 0'),

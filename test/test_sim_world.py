@@ -195,11 +195,11 @@ def test_sim_numbers_must_be_finite_and_positive(value, capsys):
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(['sim', 'batch', '--seeds', '0', '--jitter-seeds', '1',
                                        '--jitter-mm', value])
-    assert 'not a finite number > 0' in capsys.readouterr().err
+    assert 'expected a finite number > 0' in capsys.readouterr().err
 
 
 def test_odometry_noise_must_be_finite(capsys):
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', 'inf'])
-    assert 'not a finite number >= 0' in capsys.readouterr().err
+    assert 'expected a finite number >= 0' in capsys.readouterr().err
     assert cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', '0']).odom_noise == 0

@@ -13,26 +13,11 @@ file; ``--seed`` alone generates a random world from that seed.
 
 import argparse
 import json
-import math
 import sys
 
-from ipt_nav.config import Config, ConfigError, add_params_argument, load_params_files
-from ipt_nav.replay import natural_int
+from ipt_nav.config import (Config, ConfigError, add_params_argument, load_params_files,
+                            natural_int, non_negative_float, positive_float)
 from ipt_nav.sim import RenderError, world as worlds
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if not 0 < value < math.inf:
-        raise argparse.ArgumentTypeError(f'{text} is not a finite number > 0')
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    value = float(text)
-    if not 0 <= value < math.inf:
-        raise argparse.ArgumentTypeError(f'{text} is not a finite number >= 0')
-    return value
 
 
 def _add_world_args(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +30,7 @@ def _add_world_args(parser: argparse.ArgumentParser) -> None:
 
 def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
     add_params_argument(parser, ' (camera mount and lens, pipeline)')
-    parser.add_argument('--rate', type=_positive_float, default=rate_hz, metavar='HZ',
+    parser.add_argument('--rate', type=positive_float, default=rate_hz, metavar='HZ',
                         help=f'camera rate (default {rate_hz:g} Hz)')
     parser.add_argument('--render-factor', type=int, default=4, metavar='K',
                         help='render colour K times larger and area-downsample (default 4: '
@@ -53,7 +38,7 @@ def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
     parser.add_argument('--size', type=int, nargs=2, default=(256, 192), metavar=('W', 'H'),
                         help='delivered image size (default 256 192)')
     parser.add_argument('--no-shadows', action='store_true', help='do not render shadows')
-    parser.add_argument('--odom-noise', type=_non_negative_float, default=0.02, metavar='FRAC',
+    parser.add_argument('--odom-noise', type=non_negative_float, default=0.02, metavar='FRAC',
                         help='std of the relative error of each wheel increment (default 0.02)')
 
 
@@ -213,9 +198,9 @@ def add_parser(subparsers) -> None:
     p.add_argument('--path', choices=('scripted', 'wander'), default='wander',
                    help='scripted: fixed sinusoidal path; wander: ground-truth obstacle '
                    'avoidance (default)')
-    p.add_argument('--duration', type=_positive_float, default=20.0, metavar='S',
+    p.add_argument('--duration', type=positive_float, default=20.0, metavar='S',
                    help='simulated time (default 20 s)')
-    p.add_argument('--speed', type=_positive_float, default=0.15, metavar='M_S',
+    p.add_argument('--speed', type=positive_float, default=0.15, metavar='M_S',
                    help='forward speed (default 0.15 m/s)')
     p.add_argument('--mono', action='store_true', help='record mono8 instead of bgr8 images')
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
@@ -227,11 +212,11 @@ def add_parser(subparsers) -> None:
     p = sub.add_parser('drive', help='closed-loop navigation run with the pipeline')
     _add_world_args(p)
     _add_sim_args(p, 4.0)
-    p.add_argument('--duration', type=_positive_float, default=180.0, metavar='S',
+    p.add_argument('--duration', type=positive_float, default=180.0, metavar='S',
                    help='simulated time (default 180 s)')
     p.add_argument('--inprocess', action='store_true',
                    help='run the pipeline in this process (no DDS, faster than real time)')
-    p.add_argument('--rtf', type=_positive_float, default=1.0, metavar='X',
+    p.add_argument('--rtf', type=positive_float, default=1.0, metavar='X',
                    help='DDS mode: simulated seconds per wall-clock second (default 1)')
     p.add_argument('--out', metavar='DIR', default='out/sim_drive',
                    help='report.json, trajectory.png, frames.png (default out/sim_drive)')
@@ -249,10 +234,10 @@ def add_parser(subparsers) -> None:
     p.add_argument('--jitter-seeds', type=_seed_range, metavar='A-B',
                    help='instead of each world, copies with the obstacles moved by up to '
                    '--jitter-mm, one per seed (outcomes diverge on small changes)')
-    p.add_argument('--jitter-mm', type=_positive_float, default=2.0, metavar='MM',
+    p.add_argument('--jitter-mm', type=positive_float, default=2.0, metavar='MM',
                    help='largest shift of --jitter-seeds in x and y (default 2 mm)')
     _add_sim_args(p, 4.0)
-    p.add_argument('--duration', type=_positive_float, default=180.0, metavar='S',
+    p.add_argument('--duration', type=positive_float, default=180.0, metavar='S',
                    help='simulated time per run (default 180 s)')
     p.add_argument('--out', metavar='DIR', default='out/sim_batch',
                    help='per-run outputs, runs.csv, table.md, summary.json')
