@@ -75,6 +75,10 @@ class BagWriter:
         """Close the bag (abort it if the block raised)."""
         return self._writer.__exit__(exc_type, exc, tb)
 
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Store ``key: value`` in the bag metadata's ``custom_data`` (strings)."""
+        self._writer.set_custom_data(key, value)
+
     def header(self, stamp_ns: int, frame_id: str):
         """Return a std_msgs/Header with ``stamp_ns`` [ns] and ``frame_id``."""
         types = self.typestore.types
@@ -212,6 +216,9 @@ class BagReader:
         except Exception as exc:  # rosbags, sqlite3 and the OS report corruption diversely
             raise BagError(f'cannot open bag {self.path}: {_one_line(exc)}') from None
         self.typestore = typestore()
+        # The metadata's custom_data (rosbag2 metadata version >= 6), {} without
+        # (rosbags keeps it beside ros_distro, with no property of its own).
+        self.custom_data: Dict[str, str] = dict(self._reader.storage.metadata.custom or {})
         self.topics: Dict[str, str] = {}
         self.message_counts: Dict[str, int] = {}
         for connection in self._reader.connections:

@@ -37,7 +37,9 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   ``margin_px``: the label-boundary margin (``--margin-px``, see :func:`feature_truth`).
 - ``frames``: per bag ``images_read``, ``frames_to_pipeline``,
   ``pairs_processed``, ``pairs_scored``, ``pairs_without_labels``,
-  ``features_scored``, ``features_unknown`` and ``statuses`` (count per status).
+  ``features_scored``, ``features_unknown``, ``depth`` (the bag has depth
+  images), ``world`` (it holds its world and true poses) and ``statuses``
+  (count per status).
 - ``overall``: :func:`ipt_nav.metrics.summary` of all scored features pooled:
   ``{'all'|'below_horizon'|'zone0'..'zone3': {n, n_obstacle, n_floor, auc,
   single|zoned|refined: {tp, fp, tn, fn, unclassified, unclassified_obstacle, n, recall,
@@ -66,6 +68,12 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   depth image places at most ``FOOT_HEIGHT_M`` high) on the floor plane of
   base_link. Selecting by the estimate (ROI) favours under-estimated ranges: mind
   the bias there.
+- ``contacts_footprints``: None unless a bag holds the simulator world it was
+  recorded in (metadata ``custom_data`` key :data:`ipt_nav.sim.world.BAG_KEY`,
+  written by ``ipt_nav sim record``) and ``/ground_truth/pose``; else like
+  ``contacts``, with the truth the footprint boundaries of the world's obstacles
+  and walls (:func:`ipt_nav.sim.world.outline`) in base_link at the true pose:
+  feet the camera does not see count too.
 - ``timings_ms``: median per pipeline stage over every frame.
 
 Outputs in ``--out``: ``eval.json``, ``table.txt`` (per bag and overall; a bag's
@@ -86,44 +94,76 @@ that leaving each scenario bag out in turn).
 import argparse
 import collections
 import json
+import math
 import os
 import statistics
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
 
 from ipt_nav import classifier, metrics
-from ipt_nav.bag import IMAGE_TYPE, BagError, BagReader
+from ipt_nav.bag import IMAGE_TYPE, ODOMETRY_TYPE, BagError, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
 from ipt_nav.config import (CLASSIFIER_MODES, Config, ConfigError, add_params_argument, fields,
                             natural_int, non_negative_float, positive_int)
-from ipt_nav.geometry import range_bearing, wrap_angle
-from ipt_nav.messages import image_to_array
+from ipt_nav.geometry import range_bearing, world_to_base, wrap_angle
+from ipt_nav.messages import image_to_array, odometry_to_pose
 from ipt_nav.occupancy import Contacts
 from ipt_nav.pipeline import Pipeline
+from ipt_nav.odometry import OdometryBuffer
 from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config
+from ipt_nav.sim import world as worlds
 
 LABELS_TOPIC = '/ground_truth/labels'
 DEPTH_TOPIC = '/ground_truth/depth'
+POSE_TOPIC = '/ground_truth/pose'
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
 LABEL_ENCODINGS = ('mono8', '8UC1')
 VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
 HIST_TOP_MM = 300.0
-CONTACT_MATCH_M = 0.2     # a contact this near the true contact line is on it [m]
+CONTACT_MATCH_M = 0.2     # a contact this near its truth is on it [m]
 FOOT_HEIGHT_M = 0.05      # an obstacle pixel at most this high is its foot [m]
 CLASSIFIER_KEYS = ('classifier_mode', 'beta_zone0_mm', 'beta_zone1_mm', 'beta_zone2_mm',
                    'zone1_top_frac', 'zone0_top_frac', 'refine_enabled', 'refine_low_mm',
                    'refine_high_mm')
 
 
+# The truths contact points are scored against: eval.json key -> what it is.
+CONTACT_TRUTHS = {'contacts': 'the true contact line',
+                  'contacts_footprints': 'the obstacle footprints'}
+
+
 class EvalError(Exception):
     """Nothing could be scored; the message is one line."""
+
+
+class ContactErrors(NamedTuple):
+    """The contact points of one pair with a finite range, scored against one truth;
+    each field (M,).
+
+    Attributes:
+        range_err_m, bearing_err_rad: estimated minus true range [m] and bearing
+            [rad] (wrapped to [-pi, pi)); NaN where there is no truth.
+        true_range_m: range of the true point [m].
+        matched: the true point is within ``CONTACT_MATCH_M``.
+        in_roi: the estimate lies in the ROI.
+        triangulated: a triangulated feature, not a traced contour.
+        floor_end: a floor end (featureless obstacle).
+    """
+
+    range_err_m: np.ndarray
+    bearing_err_rad: np.ndarray
+    true_range_m: np.ndarray
+    matched: np.ndarray
+    in_roi: np.ndarray
+    triangulated: np.ndarray
+    floor_end: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -142,13 +182,8 @@ class ScoredPair:
         truth: (N,) bool, True for obstacle.
         label: (N,) int8 labels the pipeline gave (its ``classifier_mode``).
         row_frac: (N,) feature row over the image height [-], to re-zone features.
-        contact_range_err_m, contact_bearing_err_rad: (M,) estimated minus true
-            range [m] and bearing [rad] of the contact points whose pixel has a
-            ground-truth depth (empty without depth).
-        contact_true_range_m: (M,) their true range [m].
-        contact_in_roi: (M,) bool, the estimate lies in the ROI.
-        contact_triangulated: (M,) bool, a triangulated feature, not a traced contour.
-        contact_floor_end: (M,) bool, a floor end (featureless obstacle).
+        contacts: the pair's contact points scored against each truth the bag
+            has, keyed like :data:`CONTACT_TRUTHS`.
     """
 
     bag: str
@@ -161,13 +196,7 @@ class ScoredPair:
     truth: np.ndarray
     label: np.ndarray
     row_frac: np.ndarray
-    contact_range_err_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    contact_bearing_err_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    contact_true_range_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    contact_matched: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
-    contact_in_roi: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
-    contact_triangulated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
-    contact_floor_end: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    contacts: Dict[str, ContactErrors] = field(default_factory=dict)
 
 
 def true_contacts(camera: CameraModel, labels: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
@@ -189,21 +218,22 @@ def true_contacts(camera: CameraModel, labels: np.ndarray, depth_m: np.ndarray) 
     return points[points[:, 2] <= FOOT_HEIGHT_M, :2]
 
 
-def contact_errors(contacts: Contacts, truth_xy: np.ndarray):
-    """Error of the contact points' range and bearing (eq. 16) against the true contact line.
+def contact_errors(contacts: Contacts, truth_xy: np.ndarray) -> ContactErrors:
+    """Error of the contact points' range and bearing (eq. 16) against a truth.
 
     Each contact is compared with the nearest point of ``truth_xy`` on the floor
-    plane; it is matched when that is within ``CONTACT_MATCH_M`` (else it marks
-    no obstacle foot the camera sees: a phantom, or a foot hidden in the image).
+    plane; it is matched when that is within ``CONTACT_MATCH_M``. Against the
+    true contact line (:func:`true_contacts`) an unmatched contact marks no
+    obstacle foot the camera sees (a phantom, or a foot hidden in the image);
+    against the footprint boundaries (:func:`ipt_nav.sim.world.outline` in base_link),
+    no obstacle at all.
 
     Args:
         contacts: the pipeline's contact points.
-        truth_xy: (K, 2) true contact points in base_link [m] (:func:`true_contacts`).
+        truth_xy: (K, 2) true contact points in base_link [m].
     Returns:
-        (range_err_m, bearing_err_rad, true_range_m, matched, in_roi, triangulated,
-        floor_end), each (M,) over the contacts with a finite range; bearing errors
-        wrapped to [-pi, pi); errors NaN and ``matched`` False where ``truth_xy`` is
-        empty.
+        The errors over the contacts with a finite range; NaN and ``matched``
+        False where ``truth_xy`` is empty.
     """
     ok = np.isfinite(contacts.range_m)
     xy = contacts.xy_base[ok]
@@ -215,9 +245,10 @@ def contact_errors(contacts: Contacts, truth_xy: np.ndarray):
     true_rng, true_bearing = range_bearing(truth_xy[nearest])
     with np.errstate(invalid='ignore'):
         matched = gap2[np.arange(len(xy)), nearest] <= CONTACT_MATCH_M ** 2
-    return (contacts.range_m[ok] - true_rng, wrap_angle(contacts.bearing_rad[ok] - true_bearing),
-            true_rng, matched, contacts.in_roi[ok], contacts.triangulated[ok],
-            contacts.floor_end[ok])
+    return ContactErrors(contacts.range_m[ok] - true_rng,
+                         wrap_angle(contacts.bearing_rad[ok] - true_bearing), true_rng,
+                         matched, contacts.in_roi[ok], contacts.triangulated[ok],
+                         contacts.floor_end[ok])
 
 
 def feature_truth(labels: np.ndarray, uv: np.ndarray, margin_px: int = 0) -> np.ndarray:
@@ -277,6 +308,34 @@ def labels_to_array(msg) -> np.ndarray:
     return labels
 
 
+def bag_world(reader: BagReader) -> Optional[worlds.World]:
+    """The simulator world a bag was recorded in (metadata ``custom_data``), or None.
+
+    Raises:
+        BagError: the stored world is not a valid world.
+    """
+    text = reader.custom_data.get(worlds.BAG_KEY)
+    if text is None:
+        return None
+    try:
+        return worlds.from_yaml(text, f'bag {reader.path} custom_data {worlds.BAG_KEY}')
+    except worlds.WorldError as exc:
+        raise BagError(str(exc)) from None
+
+
+def read_poses(reader: BagReader, topic: str) -> OdometryBuffer:
+    """Every pose of a nav_msgs/Odometry ``topic``, to interpolate at image stamps.
+
+    Raises:
+        BagError: the topic is missing or is not nav_msgs/Odometry.
+    """
+    reader.require_topic(topic, ODOMETRY_TYPE)
+    poses = OdometryBuffer(history_s=math.inf)
+    for item in reader.messages([topic]):
+        poses.add(*odometry_to_pose(item.msg))
+    return poses
+
+
 def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
     """Return ``{stamp_ns: (H, W) array}`` of every image of ``topic``, decoded by ``decode``.
 
@@ -296,11 +355,14 @@ def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
 
 def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: str = LABELS_TOPIC,
               max_frames: Optional[int] = None, margin_px: int = 0,
-              depth_topic: Optional[str] = DEPTH_TOPIC):
+              depth_topic: Optional[str] = DEPTH_TOPIC, pose_topic: str = POSE_TOPIC):
     """Run the pipeline over one bag and score every processed pair.
 
     ``margin_px`` is passed to :func:`feature_truth`. Contact points are
-    scored (:func:`contact_errors`) when the bag has ``depth_topic``. The turn
+    scored (:func:`contact_errors`) against the true contact line when the bag
+    has ``depth_topic``, and against the obstacle footprints when it holds its
+    world (:func:`bag_world`) and ``pose_topic`` has a true pose within
+    ``cfg.odom_tolerance_s`` of the image. The turn
     in place after a stop is disabled (``blocked_turn_rad_s = 0``): the
     recorded robot does not obey the pipeline, and every pair must be scored.
 
@@ -322,6 +384,10 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
         labels = read_images(reader, labels_topic, labels_to_array)
         depths = read_images(reader, depth_topic, depth_to_array) \
             if depth_topic in reader.topics else {}
+        world = bag_world(reader)
+        outline = None if world is None or pose_topic not in reader.topics \
+            else worlds.outline(world)
+        true_poses = None if outline is None else read_poses(reader, pose_topic)
         for frame, intrinsics in bag_frames(reader, topics, cfg, stats, max_frames):
             pipe.set_intrinsics(intrinsics)
             res = pipe.process(frame)
@@ -343,20 +409,28 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
             truth = feature_truth(truth_image, feats.uv, margin_px)
             known = truth != TRUTH_UNKNOWN
             unknown += int(np.count_nonzero(~known))
+            contacts = {}
             depth = depths.get(res.stamp_ns)
-            errors = () if depth is None or res.contacts is None or \
-                depth.shape != truth_image.shape else contact_errors(res.contacts, true_contacts(
+            if res.contacts is not None and depth is not None and \
+                    depth.shape == truth_image.shape:
+                contacts['contacts'] = contact_errors(res.contacts, true_contacts(
                     pipe.camera(depth.shape[1], depth.shape[0]), truth_image, depth))
+            pose = None if true_poses is None else \
+                true_poses.pose_at(res.stamp_ns, cfg.odom_tolerance_s)
+            if res.contacts is not None and pose is not None:
+                contacts['contacts_footprints'] = contact_errors(
+                    res.contacts, world_to_base(outline, pose))
             pairs.append(ScoredPair(str(bag), res.stamp_ns, res.prev_stamp_ns, res.baseline_m,
                                     res.n_matches, feats.score_mm[known],
                                     feats.zone[known], truth[known] == TRUTH_OBSTACLE,
                                     feats.label[known],
-                                    feats.uv[known, 1] / truth_image.shape[0], *errors))
+                                    feats.uv[known, 1] / truth_image.shape[0], contacts))
     frames = dict(images_read=stats.images_read, frames_to_pipeline=stats.frames_yielded,
                   pairs_processed=processed, pairs_scored=len(pairs),
                   pairs_without_labels=without_labels,
                   features_scored=int(sum(len(p.truth) for p in pairs)),
-                  features_unknown=unknown, depth=bool(depths), statuses=dict(statuses))
+                  features_unknown=unknown, depth=bool(depths), world=true_poses is not None,
+                  statuses=dict(statuses))
     return pairs, frames, stage_ms
 
 
@@ -424,13 +498,13 @@ def _median_p90(x: np.ndarray) -> Dict[str, Optional[float]]:
     return {'median': float(np.median(x)), 'p90': float(np.percentile(x, 90))}
 
 
-def contact_summary(pairs: Sequence[ScoredPair]) -> Optional[Dict]:
-    """Pooled contact-point errors (eval.json ``contacts``); None without depth."""
-    if not pairs:
+def contact_summary(pairs: Sequence[ScoredPair], truth: str = 'contacts') -> Optional[Dict]:
+    """Pooled contact-point errors against ``truth`` (a key of :data:`CONTACT_TRUTHS`,
+    eval.json's key too); None where no pair has that truth or no contact."""
+    scored = [p.contacts[truth] for p in pairs if truth in p.contacts]
+    if not scored:
         return None
-    rng, bearing, true_rng, matched, roi, tri, end = pooled(pairs, (
-        'contact_range_err_m', 'contact_bearing_err_rad', 'contact_true_range_m',
-        'contact_matched', 'contact_in_roi', 'contact_triangulated', 'contact_floor_end'))
+    rng, bearing, true_rng, matched, roi, tri, end = (np.concatenate(f) for f in zip(*scored))
     if not len(rng):
         return None
     out = {}
@@ -493,7 +567,8 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
         frames=frames, overall=overall, overall_table=table,
         mean_pair_auc=statistics.fmean(aucs) if aucs else None, per_bag=per_bag,
         pairs=pair_rows, roc={k: r.to_dict() for k, r in rocs.items()},
-        histograms=histograms(d, zone, truth, zoned), contacts=contact_summary(all_pairs),
+        histograms=histograms(d, zone, truth, zoned),
+        **{key: contact_summary(all_pairs, key) for key in CONTACT_TRUTHS},
         timings_ms={k: statistics.median(v) for k, v in stage_ms.items()})
     if out_dir is not None:
         write_outputs(result, rocs, cfg, out_dir)
@@ -839,23 +914,23 @@ def _print_result(result: Dict) -> None:
     print(f"mean AUC over {n_auc} of {len(result['pairs'])} pairs (those with obstacle and "
           f"floor features): {result['mean_pair_auc']:.4f}" if n_auc else 'no pair AUC defined')
     print(_zone_lines(result['overall']))
-    c = result['contacts']
-    for part in ('roi_traced', 'roi_triangulated', 'roi_floor_end'):
-        r = None if c is None else c[part]
-        if r is None or not r['n']:
-            continue
-        head = (f"contact points in the ROI, {part[4:].replace('_', ' ')}: {r['n']}, "
-                f"{r['n_unmatched']} farther than {100 * CONTACT_MATCH_M:.0f} cm from the true "
-                'contact line')
-        if r['range_bias_m'] is None:
-            print(head)
-            continue
-        print(f"{head}; the others: range error median "
-              f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
-              f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
-              f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
-              f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
-              f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
+    for key, what in CONTACT_TRUTHS.items():
+        c = result[key]
+        for part in ('roi_traced', 'roi_triangulated', 'roi_floor_end'):
+            r = None if c is None else c[part]
+            if r is None or not r['n']:
+                continue
+            head = (f"contact points in the ROI, {part[4:].replace('_', ' ')}: {r['n']}, "
+                    f"{r['n_unmatched']} farther than {100 * CONTACT_MATCH_M:.0f} cm from {what}")
+            if r['range_bias_m'] is None:
+                print(head)
+                continue
+            print(f"{head}; the others: range error median "
+                  f"{100 * r['range_abs_err_m']['median']:.1f} cm (p90 "
+                  f"{100 * r['range_abs_err_m']['p90']:.1f} cm, bias "
+                  f"{100 * r['range_bias_m']:+.1f} cm), bearing error median "
+                  f"{r['bearing_abs_err_deg']['median']:.2f} deg (p90 "
+                  f"{r['bearing_abs_err_deg']['p90']:.2f} deg)")
 
 
 def _mode_lines(results: Dict[str, Dict]) -> str:

@@ -24,6 +24,7 @@ def images():
 
 def write_bag(path, storage):
     with BagWriter(path, storage=storage) as writer:
+        writer.set_custom_data('ipt_nav/note', 'two\nlines: [1, 2]')
         writer.write_camera_info('/camera/camera_info', T0, INTR)
         for i, (encoding, image) in enumerate(zip(ENCODINGS, images())):
             t = T0 + i * S // 10
@@ -42,6 +43,7 @@ def test_round_trip(tmp_path, storage):
     path = tmp_path / 'bag'
     write_bag(path, storage)
     with BagReader(path) as reader:
+        assert reader.custom_data == {'ipt_nav/note': 'two\nlines: [1, 2]'}
         assert reader.topics == {'/camera/camera_info': CAMERA_INFO_TYPE, '/clock': CLOCK_TYPE,
                                  '/odom': ODOMETRY_TYPE, '/camera/image_raw': IMAGE_TYPE}
         assert reader.message_counts == {'/camera/camera_info': 1, '/clock': 3, '/odom': 3,

@@ -13,8 +13,12 @@ import numpy as np
 import pytest
 
 from ipt_nav import classifier, cli, evaluate, occupancy, synth
-from ipt_nav.bag import BagWriter
+from ipt_nav.bag import BagReader, BagWriter
+from ipt_nav.camera import camera_model
 from ipt_nav.config import Config, load_params_file
+from ipt_nav.geometry import world_to_base
+from ipt_nav.messages import camera_info_to_intrinsics
+from ipt_nav.sim import world
 
 NS = 1_000_000_000
 STEP_M = 0.035        # forward motion per frame: every frame closes a pair [m]
@@ -109,6 +113,46 @@ def test_contact_errors_against_the_true_contact_line():
     assert len(err) == 3 and np.all(np.isnan(err)) and not matched.any()
 
 
+def test_contact_errors_against_the_footprints_of_a_known_world():
+    # The robot at (1, 0.5) faces +y; a 0.4 m box centred at (1, 2): its near face is
+    # 1.3 m ahead in base_link, from y -0.2 to 0.2 m.
+    w = world.from_dict({'size_m': [6.0, 6.0], 'walls': False,
+                         'robot': {'start': [1, 0.5, 90]},
+                         'obstacles': [{'type': 'box', 'pos': [1.0, 2.0],
+                                        'size': [0.4, 0.4, 0.5]}]})
+    truth = world_to_base(world.outline(w), (1.0, 0.5, math.pi / 2))
+    points = np.array([[1.35, 0.0], [1.3, 0.3], [0.5, -0.6]])
+    contacts = occupancy.contact_points(synth.paper_camera(), np.zeros((0, 2)), Config(),
+                                        np.zeros((3, 2)), points)
+    err, bearing, true_rng, matched, *_ = evaluate.contact_errors(contacts, truth)
+    assert matched.tolist() == [True, True, False]
+    assert err[0] == pytest.approx(0.05, abs=0.005) and abs(bearing[0]) < 0.005
+    # Beside the face: the nearest footprint point is its corner (1.3, 0.2).
+    assert true_rng[1] == pytest.approx(math.hypot(1.3, 0.2), abs=0.005)
+    assert bearing[1] == pytest.approx(math.atan2(0.3, 1.3) - math.atan2(0.2, 1.3), abs=0.005)
+
+
+@pytest.mark.parametrize('name', ['scenario1', 'scenario2', 'scenario3'])
+def test_bundled_bags_hold_the_world_their_depth_shows(name):
+    # The true contact line seen in the depth images lies on the footprints of the world
+    # kept in the bag's metadata, placed by the true poses: the two truths agree.
+    bag = str(Path(__file__).resolve().parent.parent / 'bags' / name)
+    with BagReader(bag) as reader:
+        kept = evaluate.bag_world(reader)
+        poses = evaluate.read_poses(reader, evaluate.POSE_TOPIC)
+        labels = evaluate.read_images(reader, evaluate.LABELS_TOPIC, evaluate.labels_to_array)
+        depths = evaluate.read_images(reader, evaluate.DEPTH_TOPIC, evaluate.depth_to_array)
+        info = next(reader.messages(['/camera/camera_info'])).msg
+    assert kept == world.load(name)
+    camera = camera_model(Config(), 256, 192, camera_info_to_intrinsics(info))
+    outline = world.outline(kept)
+    for stamp in sorted(labels)[::6]:
+        line = evaluate.true_contacts(camera, labels[stamp], depths[stamp])
+        truth = world_to_base(outline, poses.pose_at(stamp, 0.1))
+        gap = np.sqrt(((line[:, None] - truth[None]) ** 2).sum(axis=2)).min(axis=1)
+        assert len(line) > 100 and np.percentile(gap, 99) < 0.02, (stamp, gap.max())
+
+
 def test_eval_writes_documented_json(bags, tmp_path, capsys):
     assert 'ipt_nav.evaluate' in cli.TOOL_MODULES
     out = tmp_path / 'eval'
@@ -153,6 +197,7 @@ def test_eval_writes_documented_json(bags, tmp_path, capsys):
     assert len(h['bin_edges_mm']) == len(h['tp']) + 1
     assert {'features', 'matching', 'classification'} <= set(result['timings_ms'])
     assert result['frames'][bags['b']]['depth'] and not result['frames'][bags['a']]['depth']
+    assert not result['frames'][bags['b']]['world'] and result['contacts_footprints'] is None
     c = result['contacts']
     assert c['all']['n'] >= c['roi']['n'] == \
         c['roi_traced']['n'] + c['roi_triangulated']['n'] + c['roi_floor_end']['n']

@@ -59,6 +59,11 @@ def test_bag_topics_and_ground_truth(bag):
     assert intr.K[0, 0] == pytest.approx(200.0) and intr.K[0, 2] == 127.5
 
 
+def test_bag_holds_its_world(bag):
+    with BagReader(bag) as reader:
+        assert world.from_yaml(reader.custom_data[world.BAG_KEY]) == world.load('scenario1')
+
+
 def test_bag_replays(bag, tmp_path):
     out = tmp_path / 'replay'
     assert cli.main(['replay', str(bag), '--out', str(out), '--quiet']) == 0

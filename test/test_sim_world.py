@@ -1,8 +1,10 @@
 """World YAML schema: bundled and random worlds, validation errors, round trip."""
 
 import copy
+import dataclasses
 import hashlib
 
+import cv2
 import numpy as np
 import pytest
 import yaml
@@ -121,6 +123,33 @@ def test_footprints():
     assert world.polygon_distance(box, (2.0, 0.0)) == pytest.approx(0.8)
     assert len(w.wall_items()) == 4
     assert not world.from_dict(dict(GOOD, walls=False)).wall_items()
+
+
+def test_outline_samples_every_footprint_boundary_densely():
+    w = world.from_dict(dict(GOOD, walls=False))
+    points = world.outline(w, spacing_m=0.01)
+    polygons = [it.footprint() for it in w.obstacles]
+    # Every point lies on a boundary, and every boundary point has one within 5 mm.
+    on = np.array([min(abs(cv2.pointPolygonTest(p.astype(np.float32), tuple(map(float, q)),
+                                                True)) for p in polygons) for q in points])
+    assert on.max() < 1e-4
+    box = polygons[0]
+    edge = box[0] + np.linspace(0, 1, 101)[:, None] * (box[1] - box[0])
+    gap = np.sqrt(((edge[:, None] - points[None]) ** 2).sum(axis=2)).min(axis=1)
+    assert gap.max() <= 0.005 + 1e-9
+    perimeter = sum(np.hypot(*(np.roll(p, -1, axis=0) - p).T).sum() for p in polygons)
+    assert perimeter / 0.01 <= len(points) <= perimeter / 0.01 + sum(map(len, polygons))
+    assert len(world.outline(dataclasses.replace(w, obstacles=()))) == 0
+    assert len(world.outline(world.from_dict(GOOD))) > len(points)     # the room's walls too
+
+
+def test_world_yaml_text_round_trip_and_errors():
+    w = world.load('scenario2')
+    assert world.from_yaml(world.to_yaml(w)) == w
+    with pytest.raises(world.WorldError, match='^bag x is not valid YAML'):
+        world.from_yaml('size_m: [5, 4\n', 'bag x')
+    with pytest.raises(world.WorldError, match='^bag x: size_m'):
+        world.from_yaml('name: a\n', 'bag x')
 
 
 def test_irregular_footprint_is_the_convex_hull_of_all_vertices():

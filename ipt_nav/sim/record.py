@@ -5,7 +5,9 @@ Topics: ``/camera/image_raw`` (bgr8 or mono8), ``/camera/camera_info``,
 ``/ground_truth/labels`` (mono8: 0 unknown or sky, 1 floor incl. flat items,
 2 obstacle; same stamp and size as the image), ``/ground_truth/depth`` (32FC1,
 metres along the optical axis, NaN where nothing was hit) and
-``/ground_truth/pose`` (nav_msgs/Odometry of the true base_link pose).
+``/ground_truth/pose`` (nav_msgs/Odometry of the true base_link pose). The
+world itself is kept as YAML in the metadata's ``custom_data`` under
+:data:`ipt_nav.sim.world.BAG_KEY`.
 """
 
 import math
@@ -19,6 +21,7 @@ from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config
 from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
 from ipt_nav.sim.render import CameraRenderer
+from ipt_nav.sim import world as worlds
 from ipt_nav.sim.world import World
 
 PATHS = ('scripted', 'wander')
@@ -118,6 +121,7 @@ def record(world: World, out: str, cfg: Config = Config(), options: SimOptions =
     last = sim.true_pose()
     with BagWriter(out, storage=storage, compress=compress) as bag, \
             CameraRenderer(sim) as camera:
+        bag.set_custom_data(worlds.BAG_KEY, worlds.to_yaml(world))
         for t in events:
             sim.step_to(t)
             stamp = sim.stamp_ns

@@ -54,6 +54,8 @@ FLAT_TYPES = ('sheet', 'mat')
 SCENARIOS = ('scenario1', 'scenario2', 'scenario3')
 WORLDS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'worlds')
 
+# rosbag2 metadata ``custom_data`` key of the world a simulator bag was recorded in.
+BAG_KEY = 'ipt_nav/world'
 # Radius of a circle around base_link that holds the whole robot [m].
 ROBOT_RADIUS_M = 0.3
 _IRREGULAR_VERTICES = 9
@@ -473,18 +475,47 @@ def load(name_or_path: str) -> World:
     path = world_path(name_or_path)
     try:
         with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
+            return from_yaml(stream.read(), path)
     except OSError as exc:
         raise WorldError(f'cannot read world file {path}: {exc.strerror}') from None
+
+
+def from_yaml(text: str, source: str = 'world') -> World:
+    """Parse and validate a world from YAML text (``source`` names it in errors).
+
+    Raises:
+        WorldError: invalid YAML, or a schema violation (named).
+    """
+    try:
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise WorldError(f'world file {path} is not valid YAML: {exc}') from None
-    return from_dict(data, path)
+        raise WorldError(f'{source} is not valid YAML: {exc}') from None
+    return from_dict(data, source)
+
+
+def to_yaml(world: World) -> str:
+    """Return ``world`` as YAML text that :func:`from_yaml` reads back."""
+    return yaml.safe_dump(world.to_dict(), sort_keys=False, default_flow_style=None)
 
 
 def save(world: World, path: str) -> None:
     """Write ``world`` as a YAML file that :func:`load` reads back."""
     with open(path, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump(world.to_dict(), stream, sort_keys=False, default_flow_style=None)
+        stream.write(to_yaml(world))
+
+
+def outline(world: World, spacing_m: float = 0.01) -> np.ndarray:
+    """(K, 2) world points [m] along the footprint boundary of every obstacle and
+    perimeter wall, at most ``spacing_m`` apart: where each meets the floor."""
+    polygons = [it.footprint() for it in world.all_obstacles()]
+    if not polygons:
+        return np.zeros((0, 2))
+    start = np.concatenate(polygons)
+    end = np.concatenate([np.roll(p, -1, axis=0) for p in polygons])
+    steps = np.maximum(np.ceil(np.hypot(*(end - start).T) / spacing_m), 1).astype(np.int64)
+    edge = np.repeat(np.arange(len(start)), steps)
+    t = (np.arange(len(edge)) - np.repeat(np.cumsum(steps) - steps, steps)) / steps[edge]
+    return start[edge] + t[:, None] * (end[edge] - start[edge])
 
 
 # ---------------------------------------------------------------- random worlds
