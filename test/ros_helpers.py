@@ -95,8 +95,9 @@ class Probe(Node):
                 ('diagnostics', DiagnosticArray, '/diagnostics')]
         if debug:
             subs.append(('debug_image', Image, f'/{node_name}/debug_image'))
-        for key, kind, topic in subs:
-            self.create_subscription(kind, topic, self._recorder(key), reliable)
+        self.subscriptions_by_key = {
+            key: self.create_subscription(kind, topic, self._recorder(key), reliable)
+            for key, kind, topic in subs}
         best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.publishers_by_topic = {}
         # Images and CameraInfo reliable, odometry best effort: the node takes both.

@@ -137,8 +137,13 @@ def test_accepted_parameters_reach_the_running_pipeline(node, context, monkeypat
     probe._executor.add_node(node)
     try:
         images = probe.publishers_by_topic['/camera/image_raw']
-        assert probe.spin_until(lambda: images.get_subscription_count() > 0, 5.0)
-        probe.publishers_by_topic['/odom'].publish(_odometry(NS, 0.0))
+        diagnostics = probe.subscriptions_by_key['diagnostics']
+        # Matched both ways first: a report published before discovery ends is lost.
+        odom = probe.publishers_by_topic['/odom']
+        assert probe.spin_until(lambda: images.get_subscription_count() > 0
+                                and odom.get_subscription_count() > 0
+                                and diagnostics.get_publisher_count() > 0, 10.0)
+        odom.publish(_odometry(NS, 0.0))
         assert probe.spin_until(lambda: node._odometry.latest_stamp_ns == NS, 5.0)
         sent = time.monotonic()
         images.publish(_image(NS))
