@@ -37,16 +37,20 @@ def write_mono8_labels(writer, stamp, labels):
 
 
 def write_bag(path, scene, n_frames=5, label_frames=None, depth=False,
-              write_labels=write_mono8_labels):
+              write_labels=write_mono8_labels, world_yaml=None, true_poses=False):
     camera = synth.paper_camera()
     label_frames = range(n_frames) if label_frames is None else label_frames
     with BagWriter(path) as writer:
+        if world_yaml is not None:
+            writer.set_custom_data(world.BAG_KEY, world_yaml)
         writer.write_camera_info('/camera/camera_info', NS, camera.intrinsics)
         for i in range(n_frames):
             stamp = NS + i * NS // 2
             pose = (STEP_M * i, 0.0, 0.0)
             r = synth.render(camera, pose, scene, supersample=1)
             writer.write_odometry('/odom', stamp, pose)
+            if true_poses:
+                writer.write_odometry(evaluate.POSE_TOPIC, stamp, pose, frame_id='world')
             writer.write_image('/camera/image_raw', stamp, r.gray, 'mono8')
             if i in label_frames:
                 write_labels(writer, stamp, r.labels)
@@ -151,6 +155,44 @@ def test_bundled_bags_hold_the_world_their_depth_shows(name):
         truth = world_to_base(outline, poses.pose_at(stamp, 0.1))
         gap = np.sqrt(((line[:, None] - truth[None]) ** 2).sum(axis=2)).min(axis=1)
         assert len(line) > 100 and np.percentile(gap, 99) < 0.02, (stamp, gap.max())
+
+
+# Scene 'b' as a simulator world (odometry frame = world frame in these bags).
+WORLD_B = world.to_yaml(world.from_dict({
+    'size_m': [6.0, 4.0], 'walls': False, 'robot': {'start': [0, 0, 0]},
+    'obstacles': [{'type': 'box', 'pos': [1.2, -0.2], 'size': [0.35, 0.3, 0.5],
+                   'yaw_deg': math.degrees(0.5)},
+                  {'type': 'cylinder', 'pos': [1.4, 0.45], 'radius': 0.12, 'height': 0.8}]}))
+
+
+def test_eval_scores_contacts_against_the_world_a_bag_holds(tmp_path, capsys):
+    path = str(tmp_path / 'w')
+    write_bag(path, SCENES['b'], n_frames=6, depth=True, world_yaml=WORLD_B, true_poses=True)
+    result = evaluate.evaluate([path], Config())
+    assert result['frames'][path]['world'] and result['frames'][path]['depth']
+    line, feet = result['contacts'], result['contacts_footprints']
+    assert feet['all']['n'] == line['all']['n'] > 0
+    # Every foot is on the footprints, visible or not: nothing matches the line that
+    # misses them, and the contacts on them are accurate.
+    assert feet['all']['n_unmatched'] <= line['all']['n_unmatched']
+    assert feet['all']['n_unmatched'] < feet['all']['n']
+    assert feet['all']['range_abs_err_m']['median'] < 0.05
+    assert run(['eval', path, '--out', str(tmp_path / 'e')]) == 0
+    assert 'from the obstacle footprints' in capsys.readouterr().out
+    # Without true poses the world cannot be placed: no footprint scores, no error.
+    write_bag(tmp_path / 'np', SCENES['b'], n_frames=3, world_yaml=WORLD_B)
+    result = evaluate.evaluate([str(tmp_path / 'np')], Config())
+    assert result['contacts_footprints'] is None
+    assert not result['frames'][str(tmp_path / 'np')]['world']
+
+
+def test_a_broken_stored_world_is_a_one_line_error(tmp_path, capsys):
+    path = str(tmp_path / 'bad')
+    write_bag(path, SCENES['b'], n_frames=3, world_yaml='size_m: [5, 4\n', true_poses=True)
+    assert run(['eval', path, '--out', str(tmp_path / 'e')]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('ipt_nav eval: error: ') and \
+        f'custom_data {world.BAG_KEY} is not valid YAML' in err[0], err
 
 
 def test_eval_writes_documented_json(bags, tmp_path, capsys):
