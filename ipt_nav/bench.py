@@ -24,9 +24,14 @@ Figures (all times [ms] per frame that closed a pair, unless stated):
   everything but detection relative to detection;
 - ``peak_memory``: ``tracemalloc_mib`` (Python and numpy allocations during a
   separate untimed pass) and ``max_rss_mib`` (process high-water mark);
-- ``scaling``: the same per ``max_features`` value (``--features``): mean
-  matched features and median per stage, and per stage the least-squares
-  slope [ms per 100 features] with the fraction of variance it explains.
+- ``scaling``: the same per ``max_features`` value (``--features``) and, with
+  ``--sizes``, per synthetic frame size too: ``rows`` of size, megapixels, mean
+  matched features and median per stage, and ``fit`` per stage: the
+  least-squares fit of the medians against the matches (and, with several
+  sizes, the megapixels at once): ``ms_per_100_features``, ``ms_per_megapixel``
+  (None with one size), ``intercept_ms`` and ``r2``, the fraction of variance
+  it explains. A stage whose cost follows the features and not the pixels has
+  a ``ms_per_megapixel`` near 0.
 
 ``--json`` prints one JSON object with these keys (plus ``detector``,
 ``size``, ``frames``, ``pairs`` and ``source``).
@@ -139,29 +144,49 @@ def peak_memory(cfg: Config, frames: FrameList) -> Dict[str, float]:
     return {'tracemalloc_mib': peak / 2**20, 'max_rss_mib': rss_kib / 1024.0}
 
 
-def scaling(cfg: Config, frames: FrameList, counts: Sequence[int]) -> Dict:
-    """Per-stage medians per ``max_features`` and the linear fit against matches."""
+def linear_fit(rows: Sequence[Dict], stage: str) -> Optional[Dict]:
+    """Least-squares ``median_ms[stage] = intercept + a * matches / 100 + b * megapixels``
+    over ``rows`` (:func:`scaling`'s); the pixel term only where they differ.
+
+    Returns:
+        ``{ms_per_100_features, ms_per_megapixel (None without it), intercept_ms, r2}``,
+        or None when the rows cannot determine it (fewer rows than terms, or
+        matches or pixels that do not vary independently).
+    """
+    y = np.array([r['median_ms'][stage] or 0.0 for r in rows])
+    matches = np.array([r['mean_matches'] for r in rows]) / 100.0
+    mpx = np.array([r['megapixels'] for r in rows])
+    pixels = np.ptp(mpx) > 0 if len(rows) else False
+    a = np.column_stack([np.ones(len(rows)), matches] + ([mpx] if pixels else []))
+    if len(rows) < a.shape[1] or np.linalg.matrix_rank(a) < a.shape[1]:
+        return None
+    coef = np.linalg.lstsq(a, y, rcond=None)[0]
+    resid = y - a @ coef
+    r2 = 1.0 - float(resid @ resid) / max(float(((y - y.mean()) ** 2).sum()), 1e-12)
+    return {'ms_per_100_features': float(coef[1]),
+            'ms_per_megapixel': float(coef[2]) if pixels else None,
+            'intercept_ms': float(coef[0]), 'r2': r2}
+
+
+def scaling(runs: Sequence[Tuple[Config, FrameList]], counts: Sequence[int]) -> Dict:
+    """Per-stage medians per ``max_features`` for each ``(cfg, frames)`` of ``runs`` (one
+    per frame size), and per stage their :func:`linear_fit`."""
     rows = []
-    for n in counts:
-        times, matches = _run(cfg.replace(max_features=int(n)), frames)
-        rows.append(dict(max_features=int(n),
-                         mean_matches=statistics.fmean(matches) if matches else 0.0,
-                         median_ms={s: _stats(times[s])['median'] for s in SCALED_STAGES}))
-    x = np.array([r['mean_matches'] for r in rows])
-    fits = {}
-    for stage in SCALED_STAGES:
-        y = np.array([r['median_ms'][stage] or 0.0 for r in rows])
-        if len(x) >= 2 and np.ptp(x) > 0:
-            slope, icpt = np.polyfit(x, y, 1)
-            resid = y - (slope * x + icpt)
-            r2 = 1.0 - float(resid @ resid) / max(float(((y - y.mean()) ** 2).sum()), 1e-12)
-            fits[stage] = {'ms_per_100_features': 100.0 * float(slope),
-                           'intercept_ms': float(icpt), 'r2': r2}
-    return {'rows': rows, 'fit': fits}
+    for cfg, frames in runs:
+        h, w = frames[0][0].image.shape[:2]
+        for n in counts:
+            times, matches = _run(cfg.replace(max_features=int(n)), frames)
+            rows.append(dict(size=f'{w}x{h}', megapixels=w * h / 1e6, max_features=int(n),
+                             mean_matches=statistics.fmean(matches) if matches else 0.0,
+                             median_ms={s: _stats(times[s])['median'] for s in SCALED_STAGES}))
+    fits = {stage: linear_fit(rows, stage) for stage in SCALED_STAGES}
+    return {'rows': rows, 'fit': {k: v for k, v in fits.items() if v is not None}}
 
 
-def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = ()) -> Dict:
-    """All figures of the module docstring for ``frames`` under ``cfg``."""
+def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = (),
+          more_sizes: Sequence[Tuple[Config, FrameList]] = ()) -> Dict:
+    """All figures of the module docstring for ``frames`` under ``cfg``; the scaling
+    runs over ``feature_counts`` on these frames and on each of ``more_sizes``."""
     times, matches = _run(cfg, frames)
     stages = {s: _stats(times[s]) for s in STAGES}
     total = stages['total']['median']
@@ -175,7 +200,8 @@ def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = ()) ->
         but_detection=rest,
         overhead_fraction=rest['median'] / feat if total and feat else None,
         peak_memory=peak_memory(cfg, frames),
-        scaling=scaling(cfg, frames, feature_counts) if feature_counts else None)
+        scaling=scaling([(cfg, frames), *more_sizes], feature_counts)
+        if feature_counts else None)
 
 
 def format_report(result: Dict) -> str:
@@ -197,16 +223,17 @@ def format_report(result: Dict) -> str:
               f"max RSS {mem['max_rss_mib']:.0f} MiB"]
     sc = result['scaling']
     if sc:
-        lines.append(f"{'max_features':>12}{'matches':>9}" +
+        lines.append(f"{'size':>10}{'max_features':>13}{'matches':>9}" +
                      ''.join(f'{s:>15}' for s in SCALED_STAGES))
         for r in sc['rows']:
-            lines.append(f"{r['max_features']:>12}{r['mean_matches']:>9.0f}" + ''.join(
-                f"{fmt(r['median_ms'][s], '.2f'):>15}" for s in SCALED_STAGES))
-        lines.append(f"{'ms/100 feat':>21}" + ''.join(
-            f"{fmt(sc['fit'].get(s, {}).get('ms_per_100_features'), '.3f'):>15}"
-            for s in SCALED_STAGES))
-        lines.append(f"{'r2':>21}" + ''.join(
-            f"{fmt(sc['fit'].get(s, {}).get('r2'), '.2f'):>15}" for s in SCALED_STAGES))
+            lines.append(f"{r['size']:>10}{r['max_features']:>13}{r['mean_matches']:>9.0f}"
+                         + ''.join(f"{fmt(r['median_ms'][s], '.2f'):>15}"
+                                   for s in SCALED_STAGES))
+        for key, label, f in (('ms_per_100_features', 'ms/100 feat', '.3f'),
+                              ('ms_per_megapixel', 'ms/megapixel', '.2f'), ('r2', 'r2', '.2f')):
+            values = [sc['fit'].get(s, {}).get(key) for s in SCALED_STAGES]
+            if any(v is not None for v in values):
+                lines.append(f'{label:>32}' + ''.join(f"{fmt(v, f):>15}" for v in values))
     return '\n'.join(lines)
 
 
@@ -223,9 +250,20 @@ def add_parser(subparsers) -> None:
     p.add_argument('--features', default='100,200,400,800',
                    help="max_features values of the scaling run, comma-separated; '' skips it "
                    '(default 100,200,400,800)')
+    p.add_argument('--sizes', default='',
+                   help='more synthetic frame sizes for the scaling run, comma-separated '
+                   '(e.g. 640x480,1024x768): the fit then separates the cost per feature '
+                   'from the cost per pixel')
     add_params_argument(p, ' of config/ipt_nav.yaml')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=run)
+
+
+def _synthetic_run(cfg: Config, size: str, n_frames: int) -> Tuple[Config, FrameList]:
+    """``cfg`` with the paper's field of view at ``size`` (WxH) and its synthetic frames."""
+    width, height = parse_size(size)
+    cfg = cfg.replace(downsample_factor=4.0 * 256.0 / width)
+    return cfg, synthetic_frames(cfg, width, height, n_frames)
 
 
 def run(args) -> int:
@@ -237,19 +275,22 @@ def run(args) -> int:
         counts = [int(c) for c in args.features.split(',') if c.strip()]
         if args.frames < 2:
             raise ValueError('--frames must be at least 2')
-        if args.bags and args.size:
-            raise ValueError('--size is for synthetic frames: bag frames keep their size')
+        if args.bags and (args.size or args.sizes):
+            raise ValueError('--size and --sizes are for synthetic frames: bag frames keep '
+                             'their size')
+        if args.sizes and not counts:
+            raise ValueError('--sizes needs the scaling run (--features)')
+        more = [_synthetic_run(cfg, size, args.frames)
+                for size in args.sizes.split(',') if size.strip()]
         if args.bags:
             frames = read_bag_frames(args.bags, cfg, args.frames)
             source = ' '.join(args.bags)
         else:
-            width, height = parse_size(args.size or '256x192')
-            cfg = cfg.replace(downsample_factor=4.0 * 256.0 / width)
-            frames = synthetic_frames(cfg, width, height, args.frames)
+            cfg, frames = _synthetic_run(cfg, args.size or '256x192', args.frames)
             source = 'synthetic'
         if not frames:
             raise ValueError('no frame to time')
-        result = bench(cfg, frames, counts)
+        result = bench(cfg, frames, counts, more)
     except (BagError, ConfigError, ValueError) as exc:
         print(f'ipt_nav bench: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2

@@ -86,6 +86,37 @@ def test_bench_stacks_params_files(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)['detector'] == 'orb'
 
 
+def test_linear_fit_separates_the_cost_per_feature_from_the_cost_per_pixel():
+    def row(matches, mpx):
+        ms = 0.5 + 0.2 * matches / 100 + 3.0 * mpx
+        return dict(mean_matches=matches, megapixels=mpx, median_ms={'edges': ms})
+    rows = [row(m, p) for m in (40, 90, 180) for p in (0.05, 0.3, 0.8)]
+    fit = bench.linear_fit(rows, 'edges')
+    assert fit['ms_per_100_features'] == pytest.approx(0.2)
+    assert fit['ms_per_megapixel'] == pytest.approx(3.0)
+    assert fit['intercept_ms'] == pytest.approx(0.5) and fit['r2'] == pytest.approx(1.0)
+    one_size = bench.linear_fit(rows[::3], 'edges')        # 0.05 MPx only
+    assert one_size['ms_per_megapixel'] is None
+    assert one_size['ms_per_100_features'] == pytest.approx(0.2)
+    # Matches rising with the pixels alone cannot tell the two apart.
+    assert bench.linear_fit([row(40, 0.05), row(80, 0.1), row(120, 0.15)], 'edges') is None
+    assert bench.linear_fit(rows[:1], 'edges') is None
+
+
+def test_bench_scaling_over_sizes(capsys):
+    assert run(['--size', '128x96', '--sizes', '160x120', '--frames', '3', '--features',
+                '50,100', '--json']) == 0
+    sc = json.loads(capsys.readouterr().out)['scaling']
+    assert [(r['size'], r['max_features']) for r in sc['rows']] == [
+        ('128x96', 50), ('128x96', 100), ('160x120', 50), ('160x120', 100)]
+    assert sc['rows'][2]['megapixels'] == pytest.approx(160 * 120 / 1e6)
+    assert all(f['ms_per_megapixel'] is not None for f in sc['fit'].values())
+    assert run(['--size', '128x96', '--sizes', '160x120', '--frames', '3']) == 0
+    assert 'ms/megapixel' in capsys.readouterr().out
+    assert run(['--sizes', '160x120', '--features', '']) == 2
+    assert '--sizes needs the scaling run' in capsys.readouterr().err
+
+
 def test_bench_text_and_errors(capsys):
     assert run(['--size', '128x96', '--frames', '3', '--features', '50,100']) == 0
     text = capsys.readouterr().out
@@ -102,7 +133,9 @@ def test_bench_on_the_sample_bag(capsys):
     assert r['frames'] == 12 and r['pairs'] >= 2 and r['source'] == str(sample)
     assert r['size'] == '256x192'
     assert run([str(sample), '--size', '640x480']) == 2     # bag frames keep their size
-    assert '--size is for synthetic frames' in capsys.readouterr().err
+    assert '--size and --sizes are for synthetic frames' in capsys.readouterr().err
+    assert run([str(sample), '--sizes', '640x480']) == 2
+    assert '--size and --sizes are for synthetic frames' in capsys.readouterr().err
 
 
 def test_bench_on_a_colour_bag(tmp_path, capsys):
