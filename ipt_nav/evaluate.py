@@ -355,14 +355,15 @@ def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
 
 def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: str = LABELS_TOPIC,
               max_frames: Optional[int] = None, margin_px: int = 0,
-              depth_topic: Optional[str] = DEPTH_TOPIC, pose_topic: str = POSE_TOPIC):
+              depth_topic: Optional[str] = DEPTH_TOPIC, pose_topic: str = POSE_TOPIC,
+              world: Optional[worlds.World] = None):
     """Run the pipeline over one bag and score every processed pair.
 
     ``margin_px`` is passed to :func:`feature_truth`. Contact points are
     scored (:func:`contact_errors`) against the true contact line when the bag
-    has ``depth_topic``, and against the obstacle footprints when it holds its
-    world (:func:`bag_world`) and ``pose_topic`` has a true pose within
-    ``cfg.odom_tolerance_s`` of the image. The turn
+    has ``depth_topic``, and against the obstacle footprints of ``world`` (default:
+    the one the bag holds, :func:`bag_world`) when ``pose_topic`` has a true pose
+    within ``cfg.odom_tolerance_s`` of the image. The turn
     in place after a stop is disabled (``blocked_turn_rad_s = 0``): the
     recorded robot does not obey the pipeline, and every pair must be scored.
 
@@ -384,7 +385,7 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
         labels = read_images(reader, labels_topic, labels_to_array)
         depths = read_images(reader, depth_topic, depth_to_array) \
             if depth_topic in reader.topics else {}
-        world = bag_world(reader)
+        world = world or bag_world(reader)
         outline = None if world is None or pose_topic not in reader.topics \
             else worlds.outline(world)
         true_poses = None if outline is None else read_poses(reader, pose_topic)
@@ -524,8 +525,12 @@ def contact_summary(pairs: Sequence[ScoredPair], truth: str = 'contacts') -> Opt
 def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
              single_beta_mm: Optional[float] = None, topics: Topics = Topics(),
              labels_topic: str = LABELS_TOPIC, max_frames: Optional[int] = None,
-             params_files: Sequence[str] = (), margin_px: int = 0) -> Dict:
+             params_files: Sequence[str] = (), margin_px: int = 0,
+             world: Optional[worlds.World] = None) -> Dict:
     """Score ``bags`` and, with ``out_dir``, write eval.json, tables and plots.
+
+    ``world``, when given, is the simulator world of every bag (else each bag's own,
+    if it holds one): the truth of ``contacts_footprints``.
 
     Returns:
         The eval.json dictionary.
@@ -538,7 +543,7 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
     stage_ms = collections.defaultdict(list)
     for bag in bags:
         pairs, frames[str(bag)], ms = score_bag(bag, cfg, topics, labels_topic, max_frames,
-                                                margin_px)
+                                                margin_px, world=world)
         for k, v in ms.items():
             stage_ms[k] += v
         if pairs:
@@ -845,6 +850,9 @@ def add_parser(subparsers) -> None:
     _common_args(p)
     p.add_argument('--out', metavar='DIR', default=os.path.join('out', 'eval'),
                    help='output directory (default: %(default)s)')
+    p.add_argument('--world', metavar='W',
+                   help='simulator world of the bags (bundled name or world YAML), for bags '
+                   'that do not hold theirs: contacts are scored against its footprints')
     p.add_argument('--modes', metavar='M,M',
                    help=f"classifier modes to compare side by side ({','.join(CLASSIFIER_MODES)}"
                    '), each into OUT/<mode>/ (default: the configured mode only)')
@@ -887,14 +895,16 @@ def run_eval(args) -> int:
     results = {}
     try:
         cfg, topics, files = _setup(args)
+        world = worlds.load(args.world) if args.world else None
         modes = args.modes.split(',') if args.modes else [cfg.classifier_mode]
         # Every mode is checked (ConfigError) before the first evaluation.
         configs = {mode: cfg.replace(classifier_mode=mode) for mode in modes}
         for mode, mode_cfg in configs.items():
             out = os.path.join(args.out, mode) if args.modes else args.out
             results[mode] = evaluate(args.bags, mode_cfg, out, args.single_beta, topics,
-                                     args.labels_topic, args.max_frames, files, args.margin_px)
-    except (BagError, ConfigError, EvalError, OSError) as exc:
+                                     args.labels_topic, args.max_frames, files, args.margin_px,
+                                     world)
+    except (BagError, ConfigError, EvalError, OSError, worlds.WorldError) as exc:
         print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
     for mode, result in results.items():

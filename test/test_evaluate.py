@@ -184,6 +184,16 @@ def test_eval_scores_contacts_against_the_world_a_bag_holds(tmp_path, capsys):
     result = evaluate.evaluate([str(tmp_path / 'np')], Config())
     assert result['contacts_footprints'] is None
     assert not result['frames'][str(tmp_path / 'np')]['world']
+    # A bag without its world takes one from --world.
+    bare = str(tmp_path / 'bare')
+    write_bag(bare, SCENES['b'], n_frames=6, depth=True, true_poses=True)
+    (tmp_path / 'b.yaml').write_text(WORLD_B)
+    assert evaluate.evaluate([bare], Config())['contacts_footprints'] is None
+    assert run(['eval', bare, '--world', str(tmp_path / 'b.yaml'),
+                '--out', str(tmp_path / 'e2')]) == 0
+    assert json.loads((tmp_path / 'e2' / 'eval.json').read_text())['contacts_footprints'] == feet
+    assert run(['eval', bare, '--world', 'nowhere', '--out', str(tmp_path / 'e3')]) == 2
+    assert 'no such world file' in capsys.readouterr().err
 
 
 def test_a_broken_stored_world_is_a_one_line_error(tmp_path, capsys):
