@@ -20,9 +20,8 @@ import numpy as np
 from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config
 from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
-from ipt_nav.sim.render import CameraRenderer
 from ipt_nav.sim import world as worlds
-from ipt_nav.sim.world import World
+from ipt_nav.sim.render import CameraRenderer
 
 PATHS = ('scripted', 'wander')
 ODOM_RATE_HZ = 20.0
@@ -94,9 +93,10 @@ def write_frame(bag: BagWriter, topics: Topics, frame, intrinsics, mono: bool) -
     bag.write_image(topics.depth, stamp, frame.depth_m, '32FC1')
 
 
-def record(world: World, out: str, cfg: Config = Config(), options: SimOptions = SimOptions(),
-           path: str = 'wander', duration_s: float = 20.0, speed_m_s: float = 0.15,
-           seed: int = 0, mono: bool = False, storage: str = 'mcap', compress: bool = True,
+def record(world: worlds.World, out: str, cfg: Config = Config(),
+           options: SimOptions = SimOptions(), path: str = 'wander',
+           duration_s: float = 20.0, speed_m_s: float = 0.15, seed: int = 0,
+           mono: bool = False, storage: str = 'mcap', compress: bool = True,
            progress: Optional[Callable[[int, float], None]] = None) -> Dict[str, object]:
     """Drive through ``world`` for ``duration_s`` and write the bag ``out``.
 
