@@ -355,7 +355,7 @@ def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
 
 def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: str = LABELS_TOPIC,
               max_frames: Optional[int] = None, margin_px: int = 0,
-              depth_topic: Optional[str] = DEPTH_TOPIC, pose_topic: str = POSE_TOPIC,
+              depth_topic: Optional[str] = DEPTH_TOPIC, pose_topic: Optional[str] = POSE_TOPIC,
               world: Optional[worlds.World] = None):
     """Run the pipeline over one bag and score every processed pair.
 
@@ -363,8 +363,8 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     scored (:func:`contact_errors`) against the true contact line when the bag
     has ``depth_topic``, and against the obstacle footprints of ``world`` (default:
     the one the bag holds, :func:`bag_world`) when ``pose_topic`` has a true pose
-    within ``cfg.odom_tolerance_s`` of the image. The turn
-    in place after a stop is disabled (``blocked_turn_rad_s = 0``): the
+    within ``cfg.odom_tolerance_s`` of the image (None for either topic: not
+    scored against that truth). The turn in place after a stop is disabled (``blocked_turn_rad_s = 0``): the
     recorded robot does not obey the pipeline, and every pair must be scored.
 
     Returns:
@@ -986,8 +986,9 @@ def run_train(args) -> int:
         single_beta_config(cfg, single)         # --single-beta out of range: ConfigError now
         pairs = []
         for bag in args.bags:
+            # Training needs no contact scores: no depth, no true poses.
             pairs += score_bag(bag, cfg, topics, args.labels_topic, args.max_frames,
-                               args.margin_px)[0]
+                               args.margin_px, depth_topic=None, pose_topic=None)[0]
         d, zone, truth, row_frac = pooled(pairs, ('score_mm', 'zone', 'truth', 'row_frac'))
         if not len(d):
             raise EvalError('no feature could be scored in the training bags')
