@@ -355,7 +355,8 @@ def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
 
 def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: str = LABELS_TOPIC,
               max_frames: Optional[int] = None, margin_px: int = 0,
-              depth_topic: Optional[str] = DEPTH_TOPIC, pose_topic: Optional[str] = POSE_TOPIC,
+              depth_topic: Optional[str] = DEPTH_TOPIC,
+              pose_topic: Optional[str] = POSE_TOPIC,
               world: Optional[worlds.World] = None):
     """Run the pipeline over one bag and score every processed pair.
 
@@ -364,8 +365,9 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     has ``depth_topic``, and against the obstacle footprints of ``world`` (default:
     the one the bag holds, :func:`bag_world`) when ``pose_topic`` has a true pose
     within ``cfg.odom_tolerance_s`` of the image (None for either topic: not
-    scored against that truth). The turn in place after a stop is disabled (``blocked_turn_rad_s = 0``): the
-    recorded robot does not obey the pipeline, and every pair must be scored.
+    scored against that truth). The turn in place after a stop is disabled
+    (``blocked_turn_rad_s = 0``): the recorded robot does not obey the pipeline,
+    and every pair must be scored.
 
     Returns:
         ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
