@@ -216,9 +216,11 @@ class BagReader:
         except Exception as exc:  # rosbags, sqlite3 and the OS report corruption diversely
             raise BagError(f'cannot open bag {self.path}: {_one_line(exc)}') from None
         self.typestore = typestore()
-        # The metadata's custom_data (rosbag2 metadata version >= 6), {} without
-        # (rosbags keeps it beside ros_distro, with no property of its own).
-        self.custom_data: Dict[str, str] = dict(self._reader.storage.metadata.custom or {})
+        # The metadata's custom_data (rosbag2 metadata version >= 6), {} without or
+        # when it is not a mapping (rosbags keeps it beside ros_distro, with no
+        # property of its own). Values are as the YAML gave them: check the type.
+        custom = self._reader.storage.metadata.custom
+        self.custom_data: Dict[str, object] = dict(custom) if isinstance(custom, dict) else {}
         self.topics: Dict[str, str] = {}
         self.message_counts: Dict[str, int] = {}
         for connection in self._reader.connections:

@@ -38,7 +38,8 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
 - ``frames``: per bag ``images_read``, ``frames_to_pipeline``,
   ``pairs_processed``, ``pairs_scored``, ``pairs_without_labels``,
   ``features_scored``, ``features_unknown``, ``depth`` (the bag has depth
-  images), ``world`` (it holds its world and true poses) and ``statuses``
+  images), ``world`` (its contacts were scored against a world's footprints:
+  it holds its world, or ``--world`` gave one, and true poses) and ``statuses``
   (count per status).
 - ``overall``: :func:`ipt_nav.metrics.summary` of all scored features pooled:
   ``{'all'|'below_horizon'|'zone0'..'zone3': {n, n_obstacle, n_floor, auc,
@@ -70,9 +71,11 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   the bias there.
 - ``contacts_footprints``: None unless a bag holds the simulator world it was
   recorded in (metadata ``custom_data`` key :data:`ipt_nav.sim.world.BAG_KEY`,
-  written by ``ipt_nav sim record``) and ``/ground_truth/pose``; else like
+  written by ``ipt_nav sim record``; ``--world`` for a bag without) and
+  ``/ground_truth/pose``; else like
   ``contacts``, with the truth the footprint boundaries of the world's obstacles
-  and walls (:func:`ipt_nav.sim.world.outline`) in base_link at the true pose:
+  and walls where they meet the floor (:func:`ipt_nav.sim.world.outline`) in
+  base_link at the true pose:
   feet the camera does not see count too.
 - ``timings_ms``: median per pipeline stage over every frame.
 
@@ -317,6 +320,9 @@ def bag_world(reader: BagReader) -> Optional[worlds.World]:
     text = reader.custom_data.get(worlds.BAG_KEY)
     if text is None:
         return None
+    if not isinstance(text, str):
+        raise BagError(f'bag {reader.path} custom_data {worlds.BAG_KEY} is not a YAML text '
+                       f'but a {type(text).__name__}')
     try:
         return worlds.from_yaml(text, f'bag {reader.path} custom_data {worlds.BAG_KEY}')
     except worlds.WorldError as exc:
@@ -362,8 +368,9 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
 
     ``margin_px`` is passed to :func:`feature_truth`. Contact points are
     scored (:func:`contact_errors`) against the true contact line when the bag
-    has ``depth_topic``, and against the obstacle footprints of ``world`` (default:
-    the one the bag holds, :func:`bag_world`) when ``pose_topic`` has a true pose
+    has ``depth_topic``, and against the obstacle footprints of the world the bag
+    holds (:func:`bag_world`; ``world`` for a bag that holds none) when ``pose_topic``
+    has a true pose
     within ``cfg.odom_tolerance_s`` of the image (None for either topic: not
     scored against that truth). The turn in place after a stop is disabled
     (``blocked_turn_rad_s = 0``): the recorded robot does not obey the pipeline,
@@ -387,7 +394,8 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
         labels = read_images(reader, labels_topic, labels_to_array)
         depths = read_images(reader, depth_topic, depth_to_array) \
             if depth_topic in reader.topics else {}
-        world = world or bag_world(reader)
+        if pose_topic in reader.topics:
+            world = bag_world(reader) or world
         outline = None if world is None or pose_topic not in reader.topics \
             else worlds.outline(world)
         true_poses = None if outline is None else read_poses(reader, pose_topic)
@@ -531,8 +539,8 @@ def evaluate(bags: Sequence[str], cfg: Config, out_dir: Optional[str] = None,
              world: Optional[worlds.World] = None) -> Dict:
     """Score ``bags`` and, with ``out_dir``, write eval.json, tables and plots.
 
-    ``world``, when given, is the simulator world of every bag (else each bag's own,
-    if it holds one): the truth of ``contacts_footprints``.
+    ``world``, when given, is the simulator world of the bags that hold none (the
+    others use their own): the truth of ``contacts_footprints``.
 
     Returns:
         The eval.json dictionary.

@@ -95,6 +95,18 @@ def test_directory_without_metadata_but_one_storage_file(tmp_path):
         assert len(list(reader.messages(['/camera/image_raw']))) == 3
 
 
+def test_custom_data_that_is_not_a_mapping_is_ignored(tmp_path):
+    path = tmp_path / 'bag'
+    write_bag(path, 'mcap')
+    metadata = path / 'metadata.yaml'
+    text = metadata.read_text()
+    start = text.index('  custom_data:')
+    end = text.index('\n  ', text.index('ipt_nav/note', start))
+    metadata.write_text(text[:start] + '  custom_data: oops' + text[end:])
+    with BagReader(path) as reader:
+        assert reader.custom_data == {} and '/odom' in reader.topics
+
+
 def test_missing_path(tmp_path):
     with pytest.raises(BagError, match=r'^bag .*nope does not exist$'):
         BagReader(tmp_path / 'nope')

@@ -194,15 +194,28 @@ def test_eval_scores_contacts_against_the_world_a_bag_holds(tmp_path, capsys):
     assert json.loads((tmp_path / 'e2' / 'eval.json').read_text())['contacts_footprints'] == feet
     assert run(['eval', bare, '--world', 'nowhere', '--out', str(tmp_path / 'e3')]) == 2
     assert 'no such world file' in capsys.readouterr().err
+    # A bag that holds its world keeps it: --world only fills in for bags without.
+    (tmp_path / 'other.yaml').write_text(world.to_yaml(world.load('scenario1')))
+    assert evaluate.evaluate([path], Config(), world=world.load('scenario1'))[
+        'contacts_footprints'] == feet
 
 
 def test_a_broken_stored_world_is_a_one_line_error(tmp_path, capsys):
     path = str(tmp_path / 'bad')
     write_bag(path, SCENES['b'], n_frames=3, world_yaml='size_m: [5, 4\n', true_poses=True)
-    assert run(['eval', path, '--out', str(tmp_path / 'e')]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith('ipt_nav eval: error: ') and \
-        f'custom_data {world.BAG_KEY} is not valid YAML' in err[0], err
+    metadata = tmp_path / 'mapping' / 'metadata.yaml'
+    write_bag(metadata.parent, SCENES['b'], n_frames=3, world_yaml='x', true_poses=True)
+    # Hand-edited metadata: the world as a YAML mapping, not as the text of one.
+    text = metadata.read_text()
+    metadata.write_text(text.replace(f'{world.BAG_KEY}: x', f'{world.BAG_KEY}: {{size_m: 1}}'))
+    for bag, message in ((path, f'custom_data {world.BAG_KEY} is not valid YAML'),
+                         (str(metadata.parent), 'is not a YAML text but a dict')):
+        assert run(['eval', bag, '--out', str(tmp_path / 'e')]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith('ipt_nav eval: error: ') and \
+            message in err[0], err
+    # Training needs no world: it does not read it.
+    assert run(['train', path, '--out', str(tmp_path / 't.yaml')]) == 0
 
 
 def test_eval_writes_documented_json(bags, tmp_path, capsys):

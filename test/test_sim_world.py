@@ -143,6 +143,25 @@ def test_outline_samples_every_footprint_boundary_densely():
     assert len(world.outline(world.from_dict(GOOD))) > len(points)     # the room's walls too
 
 
+def test_an_irregular_obstacle_meets_the_floor_at_its_floor_ring():
+    # Its collision hull takes the raised vertices too, which may overhang the ring.
+    overhangs = 0
+    for seed in range(20):
+        for it in world.random_world(seed).obstacles:
+            if it.kind != 'irregular':
+                continue
+            ring = world.irregular_vertices(it)[:9]
+            assert np.all(ring[:, 2] == 0)
+            foot = world.floor_polygon(it)
+            assert len(foot) >= 3 and all(
+                min(np.hypot(*(ring[:, :2] - p).T)) < 1e-12 for p in foot)
+            hull = it.footprint().astype(np.float32)
+            assert all(cv2.pointPolygonTest(hull, tuple(map(float, p)), True) >= -1e-6
+                       for p in foot)
+            overhangs += not np.array_equal(np.sort(foot, axis=0), np.sort(it.footprint(), axis=0))
+    assert overhangs > 0
+
+
 def test_world_yaml_text_round_trip_and_errors():
     w = world.load('scenario2')
     assert world.from_yaml(world.to_yaml(w)) == w

@@ -504,10 +504,20 @@ def save(world: World, path: str) -> None:
         stream.write(to_yaml(world))
 
 
+def floor_polygon(item: Item) -> np.ndarray:
+    """The (K, 2) convex polygon [m] where ``item`` meets the floor: its footprint, but
+    for an irregular shape the hull of its floor ring (its raised vertices may
+    overhang it)."""
+    if item.kind != 'irregular':
+        return item.footprint()
+    ring = irregular_vertices(item)[:_IRREGULAR_VERTICES, :2]
+    return ring[cv2.convexHull(ring.astype(np.float32), returnPoints=False).ravel()]
+
+
 def outline(world: World, spacing_m: float = 0.01) -> np.ndarray:
-    """(K, 2) world points [m] along the footprint boundary of every obstacle and
-    perimeter wall, at most ``spacing_m`` apart: where each meets the floor."""
-    polygons = [it.footprint() for it in world.all_obstacles()]
+    """(K, 2) world points [m] along the :func:`floor_polygon` of every obstacle and
+    perimeter wall, at most ``spacing_m`` apart."""
+    polygons = [floor_polygon(it) for it in world.all_obstacles()]
     if not polygons:
         return np.zeros((0, 2))
     start = np.concatenate(polygons)
