@@ -368,13 +368,12 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
 
     ``margin_px`` is passed to :func:`feature_truth`. Contact points are
     scored (:func:`contact_errors`) against the true contact line when the bag
-    has ``depth_topic``, and against the obstacle footprints of the world the bag
-    holds (:func:`bag_world`; ``world`` for a bag that holds none) when ``pose_topic``
-    has a true pose
-    within ``cfg.odom_tolerance_s`` of the image (None for either topic: not
-    scored against that truth). The turn in place after a stop is disabled
-    (``blocked_turn_rad_s = 0``): the recorded robot does not obey the pipeline,
-    and every pair must be scored.
+    has ``depth_topic``, and against the obstacle footprints of the world the
+    bag holds (:func:`bag_world`; ``world`` for a bag that holds none) when
+    ``pose_topic`` has a true pose within ``cfg.odom_tolerance_s`` of the image
+    (None for either topic: not scored against that truth). The turn in place
+    after a stop is disabled (``blocked_turn_rad_s = 0``): the recorded robot
+    does not obey the pipeline, and every pair must be scored.
 
     Returns:
         ``(pairs, frames, stage_ms)``: the :class:`ScoredPair` list, the
@@ -394,11 +393,11 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
         labels = read_images(reader, labels_topic, labels_to_array)
         depths = read_images(reader, depth_topic, depth_to_array) \
             if depth_topic in reader.topics else {}
+        outline = true_poses = None
         if pose_topic in reader.topics:
             world = bag_world(reader) or world
-        outline = None if world is None or pose_topic not in reader.topics \
-            else worlds.outline(world)
-        true_poses = None if outline is None else read_poses(reader, pose_topic)
+            if world is not None:
+                outline, true_poses = worlds.outline(world), read_poses(reader, pose_topic)
         for frame, intrinsics in bag_frames(reader, topics, cfg, stats, max_frames):
             pipe.set_intrinsics(intrinsics)
             res = pipe.process(frame)

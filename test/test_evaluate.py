@@ -195,7 +195,6 @@ def test_eval_scores_contacts_against_the_world_a_bag_holds(tmp_path, capsys):
     assert run(['eval', bare, '--world', 'nowhere', '--out', str(tmp_path / 'e3')]) == 2
     assert 'no such world file' in capsys.readouterr().err
     # A bag that holds its world keeps it: --world only fills in for bags without.
-    (tmp_path / 'other.yaml').write_text(world.to_yaml(world.load('scenario1')))
     assert evaluate.evaluate([path], Config(), world=world.load('scenario1'))[
         'contacts_footprints'] == feet
 

@@ -123,8 +123,7 @@ class Item:
             return np.column_stack((self.pos[0] + self.radius * np.cos(a),
                                     self.pos[1] + self.radius * np.sin(a)))
         if self.kind == 'irregular':
-            xy = irregular_vertices(self)[:, :2]
-            return xy[cv2.convexHull(xy.astype(np.float32), returnPoints=False).ravel()]
+            return convex_hull(irregular_vertices(self)[:, :2])
         if self.kind == 'wall':
             centre, length, yaw = wall_box(self)
             return _rectangle(centre, (length, self.thickness), yaw)
@@ -209,6 +208,11 @@ def wall_box(wall: Item) -> Tuple[Tuple[float, float], float, float]:
     (x0, y0), (x1, y1) = wall.start, wall.end
     length = math.hypot(x1 - x0, y1 - y0) + wall.thickness
     return ((x0 + x1) / 2.0, (y0 + y1) / 2.0), length, math.atan2(y1 - y0, x1 - x0)
+
+
+def convex_hull(xy: np.ndarray) -> np.ndarray:
+    """The (K, 2) vertices of the convex hull of (N, 2) points, in order."""
+    return xy[cv2.convexHull(xy.astype(np.float32), returnPoints=False).ravel()]
 
 
 def irregular_vertices(item: Item) -> np.ndarray:
@@ -510,8 +514,7 @@ def floor_polygon(item: Item) -> np.ndarray:
     overhang it)."""
     if item.kind != 'irregular':
         return item.footprint()
-    ring = irregular_vertices(item)[:_IRREGULAR_VERTICES, :2]
-    return ring[cv2.convexHull(ring.astype(np.float32), returnPoints=False).ravel()]
+    return convex_hull(irregular_vertices(item)[:_IRREGULAR_VERTICES, :2])
 
 
 def outline(world: World, spacing_m: float = 0.01) -> np.ndarray:
