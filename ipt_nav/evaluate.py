@@ -11,8 +11,9 @@ unknown pixels (and, with ``--margin-px``, near a floor/obstacle boundary), and
 pairs whose newer frame has no label image, are not scored.
 
 The score of a feature is what the pipeline's classifier compares with beta
-(``Features.score_mm``: D of eq. 4 in ``classifier_mode`` 'paper', the signed D
-in 'signed' and 'adaptive'); the ROC runs over beta on it. Four labellings of
+(``Features.score_mm``: D of eq. 4 in ``classifier_mode`` 'paper', summed along
+chains of matches with ``track_max_baseline_m``; the signed D in 'signed' and
+'adaptive'); the ROC runs over beta on it. Four labellings of
 the same features are compared, the first three by
 :func:`ipt_nav.classifier.classify` from the score and zones:
 
@@ -179,7 +180,8 @@ class ScoredPair:
         baseline_m: camera motion between them [m].
         n_matches: features matched in the pair.
         score_mm: (N,) what the classifier compares with beta [mm]
-            (``Features.score_mm``: D in 'paper' mode, the signed D otherwise);
+            (``Features.score_mm``: D, or its chain's, in 'paper' mode, the signed D
+            otherwise);
             NaN where undefined.
         zone: (N,) int8 image zone.
         truth: (N,) bool, True for obstacle.

@@ -118,7 +118,7 @@ class FeatureExtractor:
         order = good[np.argsort(closest[good], kind='stable')]
         idx = order, nearest[order]
         for frame, k in ((cur, 1), (prev, 0)):
-            keep = _first_occurrences(_position_keys(frame.uv)[idx[k]])
+            keep = _first_occurrences(position_keys(frame.uv)[idx[k]])
             idx = idx[0][keep], idx[1][keep]
         return (prev.uv.take(idx[0], axis=0).astype(np.float64),
                 cur.uv.take(idx[1], axis=0).astype(np.float64))
@@ -187,7 +187,7 @@ def _first_occurrences(keys: np.ndarray) -> np.ndarray:
     return np.sort(order[first])
 
 
-def _position_keys(uv: np.ndarray) -> np.ndarray:
+def position_keys(uv: np.ndarray) -> np.ndarray:
     """(N,) int64 key equal for equal (N, 2) float32 pixel positions."""
     return np.ascontiguousarray(uv, np.float32).view(np.int64).ravel()
 

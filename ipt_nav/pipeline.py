@@ -19,7 +19,7 @@ import numpy as np
 from ipt_nav import classifier, edges, occupancy, steering
 from ipt_nav.camera import CameraModel, Intrinsics, camera_model
 from ipt_nav.config import Config
-from ipt_nav.features import FeatureExtractor, FrameFeatures
+from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
                               discrepancy_mm, floor_gradient_mm_per_px, rotate_about,
                               signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
@@ -74,9 +74,13 @@ class Features:
         uv, uv_prev: (N, 2) pixels in the newer and older frame [px].
         zone: (N,) int8 image zone 0..3.
         discrepancy_mm: (N,) D of eq. 4 [mm]; NaN above the horizon.
-        score_mm: (N,) the value compared with beta [mm]: D in 'paper' mode, the
-            signed discrepancy in 'signed' mode.
+        score_mm: (N,) the value compared with beta [mm]: D in 'paper' mode (summed
+            along the feature's chain with ``track_max_baseline_m``), the signed
+            discrepancy in 'signed' mode.
         label: (N,) int8: 1 obstacle, 0 ground, -1 unclassified.
+        travel_m: (N,) camera travel over which ``score_mm`` was summed along the
+            feature's chain of matches (``track_max_baseline_m``) [m]: the pair's
+            baseline where it was not; inf where D is undefined.
     """
 
     uv: np.ndarray
@@ -85,6 +89,7 @@ class Features:
     discrepancy_mm: np.ndarray
     score_mm: np.ndarray
     label: np.ndarray
+    travel_m: np.ndarray
 
     def count(self, label: int) -> int:
         """Number of features with ``label``."""
@@ -126,11 +131,32 @@ class FrameResult:
 
 
 @dataclass(frozen=True)
+class _Tracks:
+    """The chains of matches that end in a keyframe (``track_max_baseline_m``).
+
+    Attributes:
+        keys: (K,) sorted int64 :func:`position_keys` of the features matched there.
+        shift_mm: (K, 2) their floor-projection shifts summed along the chain,
+            odometry frame [mm]; each pair's shift is that of eq. 4.
+        travel_m: (K,) camera travel summed along the chain [m]; inf where a
+            shift was undefined (the chain ends there).
+    """
+
+    keys: np.ndarray
+    shift_mm: np.ndarray
+    travel_m: np.ndarray
+
+
+_NO_TRACKS = _Tracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0))
+
+
+@dataclass(frozen=True)
 class _Keyframe:
     stamp_ns: int
     pose: Pose2D
     centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
     features: FrameFeatures
+    tracks: _Tracks = _NO_TRACKS
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -484,9 +510,12 @@ class Pipeline:
         xy_cur = rotate_about(xy_cur, pose, yaw_fix)
         d = discrepancy_mm(xy_prev, xy_cur)
         zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), ctx.gray.shape[0], cfg)
+        travel = np.where(np.isnan(d), np.inf, base)
         if cfg.classifier_mode == 'paper':
-            return Features(matches.uv_cur, matches.uv_prev, zone, d, d,
-                            classifier.classify(d, zone, cfg)), pose
+            score, travel = (d, travel) if cfg.track_max_baseline_m <= 0 else \
+                self._track(ref, matches, 1000.0 * (xy_cur - xy_prev), travel)
+            return Features(matches.uv_cur, matches.uv_prev, zone, d, score,
+                            classifier.classify(score, zone, cfg), travel), pose
         motion = camera_pose(cam, pose)[1][:2] - ref.centre[:2]
         score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
         if cfg.classifier_mode == 'signed':
@@ -498,7 +527,35 @@ class Pipeline:
             gain = np.sqrt(np.sum(grads ** 2, axis=1))
             noise_px = classifier.estimate_noise_px(score, gain, cfg)
             label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
-        return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label), pose
+        return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label, travel), pose
+
+    def _track(self, ref: _Keyframe, matches, shift_mm: np.ndarray,
+               travel_m: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """D summed along each feature's chain of matches [mm], and the chain's travel [m];
+        both (M,). Stores the chains in the newest keyframe.
+
+        A match continues the chain that ends at its older pixel in ``ref``, unless
+        the chain would then span more than ``track_max_baseline_m`` of camera
+        travel; else its chain starts with this pair. Summed, the floor points'
+        position noise cancels between pairs while an obstacle's shift adds up.
+
+        Args:
+            shift_mm: (M, 2) this pair's floor-projection shifts, odometry frame [mm].
+            travel_m: (M,) this pair's baseline [m], inf where its D is undefined.
+        """
+        old, keys = ref.tracks, position_keys(matches.uv_prev)
+        if len(old.keys):
+            at = np.minimum(np.searchsorted(old.keys, keys), len(old.keys) - 1)
+            chained = old.travel_m.take(at) + travel_m
+            go_on = (old.keys.take(at) == keys) & (chained <= self._cfg.track_max_baseline_m)
+            shift_mm = np.where(go_on[:, None], shift_mm + old.shift_mm.take(at, axis=0),
+                                shift_mm)
+            travel_m = np.where(go_on, chained, travel_m)
+        keys = position_keys(matches.uv_cur)
+        order = keys.argsort()
+        self._keys[-1] = replace(self._keys[-1], tracks=_Tracks(
+            keys.take(order), shift_mm.take(order, axis=0), travel_m.take(order)))
+        return np.hypot(shift_mm[:, 0], shift_mm[:, 1]), travel_m
 
     def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D):
         """Pixels and floor points (base_link) under well-triangulated obstacle features."""

@@ -8,9 +8,11 @@ Outputs in the output directory:
 
 - ``features.csv``: one row per matched feature of the newer frame of every
   processed pair (``stamp_ns,u,v,zone,discrepancy_mm,label,prev_stamp_ns,
-  u_prev,v_prev,score_mm``); pixels in that image, discrepancy empty where
+  u_prev,v_prev,score_mm,travel_m``); pixels in that image, discrepancy empty where
   undefined; ``score_mm`` is what was compared with beta (D itself in the
-  paper's classifier mode, the signed discrepancy in 'signed' mode).
+  paper's classifier mode, or summed along the feature's chain of matches over
+  ``travel_m`` of camera travel with ``track_max_baseline_m``; the signed
+  discrepancy in 'signed' mode).
 - ``steering.csv``: one row per frame that reached the pipeline.
 - ``debug/frame_<stamp_ns>.png``: annotated frames (every K-th processed pair).
 - ``summary.json``: counts, timings and the configuration used.
@@ -50,7 +52,7 @@ PACKAGE = 'ipt_nav'
 DEFAULT_OUT = os.path.join('out', 'replay')
 
 FEATURE_COLUMNS = ('stamp_ns', 'u', 'v', 'zone', 'discrepancy_mm', 'label', 'prev_stamp_ns',
-                   'u_prev', 'v_prev', 'score_mm')
+                   'u_prev', 'v_prev', 'score_mm', 'travel_m')
 STEERING_COLUMNS = ('stamp_ns', 'status', 'steer_angle_rad', 'linear_m_s', 'angular_rad_s',
                     'stop', 'n_features', 'n_obstacle', 'n_ground', 'n_unclassified',
                     'n_contacts', 'n_contacts_roi', 'baseline_m', 'process_ms', 'reason')
@@ -319,6 +321,7 @@ def feature_rows(res: FrameResult) -> str:
         _text_column(feats.uv_prev[:, 0], '%.3f'),
         _text_column(feats.uv_prev[:, 1], '%.3f'),
         _text_column(feats.score_mm, '%.3f'),
+        _text_column(feats.travel_m, '%.4f'),
     ]
     lines = columns[0]
     for column in columns[1:]:

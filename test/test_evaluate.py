@@ -536,6 +536,15 @@ def test_klt_auc_is_at_most_002_below_sifts_on_each_scenario_bag(name):
     assert auc['klt'] >= auc['sift'] - 0.02, auc
 
 
+@pytest.mark.parametrize('name', ['scenario1', 'scenario2', 'scenario3', 'sample'])
+def test_discrepancy_summed_along_chains_separates_better_below_the_horizon(name):
+    # The README's side-by-side: chains of matches over up to 1 m against the pair alone.
+    bag = str(Path(__file__).resolve().parent.parent / 'bags' / name)
+    auc = {limit: evaluate.evaluate([bag], Config().replace(track_max_baseline_m=limit))[
+        'overall']['below_horizon']['auc'] for limit in (0.0, 1.0)}
+    assert auc[1.0] >= auc[0.0] + 0.001, auc
+
+
 def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_path):
     # The README's leave-one-bag-out result: trained on the three other
     # bundled bags, each scenario bag reaches AUC >= 0.97 and refined recall

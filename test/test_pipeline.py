@@ -333,6 +333,38 @@ def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
     assert [round(r.baseline_m, 3) for r in wide] == [0.04, 0.08, 0.08, 0.08, 0.08]
 
 
+def test_tracked_discrepancy_adds_up_along_the_chains_of_matches():
+    poses = [(0.02 * k, 0.0, 0.0, 0.25 * k) for k in range(12)]
+    cam = Pipeline(CFG).camera(256, 192)
+    renders = [render(cam, p[:3], scene()) for p in poses]
+
+    def run(limit_m):
+        results = drive(Pipeline(CFG.replace(track_max_baseline_m=limit_m)), scene(), poses)
+        return [(r, renders[k]) for k, r in enumerate(results) if r.processed]
+
+    res, r = run(1.0)[-1]
+    last = res.features
+    kind = truth_at(r, last.uv)
+    box, floor = (kind == 2) & (last.zone < 3), (kind == 1) & (last.zone == 0)
+    assert box.sum() >= 10 and floor.sum() >= 20
+    # A static point's floor projection moves by travel * h / (Z0 - h) in the direction
+    # of travel, so the sum over its chain is travel / baseline times the pair's own D
+    # (not for points on the box's outline, which slide along it) ...
+    chained = box & (last.travel_m > 0.1)
+    assert chained.sum() >= 5 and np.all(last.travel_m[box] <= 1.0)
+    gain = last.score_mm[chained] / last.discrepancy_mm[chained]
+    assert np.median(gain / (last.travel_m[chained] / res.baseline_m)) == \
+        pytest.approx(1.0, abs=0.1)
+    # ... while the floor's position noise does not add up.
+    assert np.median(last.score_mm[floor]) < 5.0
+    assert np.mean(last.label[kind == 1] == GROUND) >= 0.95
+    # A chain may not span more than the limit: with the pair's own baseline, none goes on.
+    for res, _ in run(0.08):
+        f = res.features
+        np.testing.assert_allclose(f.score_mm, f.discrepancy_mm, rtol=1e-12)
+        np.testing.assert_array_equal(f.travel_m[f.zone < 3], res.baseline_m)
+
+
 def test_pairs_skip_keyframes_that_looked_too_far_away():
     # Driving a right curve: the first keyframe is within max_baseline_m but looked
     # more than half the field of view (33 deg) to the left of the third frame.

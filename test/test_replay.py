@@ -75,6 +75,7 @@ def test_outputs_and_columns(scene_run):
         assert row['stop'] in ('0', '1') and float(row['process_ms']) >= 0
 
     by_stamp = {}
+    baseline = {r['stamp_ns']: float(r['baseline_m']) for r in steering}
     for row in features:
         by_stamp.setdefault(row['stamp_ns'], []).append(row)
         assert row['label'] in ('obstacle', 'ground', 'unclassified')
@@ -82,8 +83,12 @@ def test_outputs_and_columns(scene_run):
         assert row['zone'] in ('0', '1', '2', '3')
         if row['discrepancy_mm']:
             assert np.isfinite(float(row['discrepancy_mm']))
-        # Paper mode compares D itself with beta.
+        # Paper mode compares D itself with beta, over the pair's baseline.
         assert row['score_mm'] == row['discrepancy_mm']
+        if row['discrepancy_mm']:
+            assert float(row['travel_m']) == pytest.approx(baseline[row['stamp_ns']], abs=1e-4)
+        else:
+            assert row['travel_m'] == ''
     assert sorted(by_stamp) == sorted(r['stamp_ns'] for r in processed)
     for row in processed:
         rows = by_stamp[row['stamp_ns']]
