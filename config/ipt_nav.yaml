@@ -66,7 +66,7 @@
     klt_min_distance_px: 5.0
     # paper: |D| against the zone beta (eq. 4); signed: the part of D pointing back along the camera motion, which only points above the floor produce; adaptive: signed D against its own pixel-noise level and a minimum height [-]
     classifier_mode: paper
-    # paper mode: D is the length of the floor-projection shift summed along each feature's chain of SIFT or ORB matches over up to this much camera travel (a longer chain starts afresh; KLT's tracks do not chain); 0: the pair alone, as the paper does [m] range [0.0, 10.0]
+    # paper mode: the score compared with beta is the length of the floor-projection shift summed along each feature's chain of SIFT or ORB matches over up to this much camera travel (a longer chain starts afresh, so below one pair's baseline none goes on; KLT's tracks do not chain); 0: D of the pair alone, as the paper does [m] range [0.0, 10.0]
     track_max_baseline_m: 0.0
     # adaptive: largest feature-position noise; the per-pair estimate from floor features is capped at it and replaced by it when there are too few [px] range [0.02, 20.0]
     feature_noise_px: 0.5

@@ -134,10 +134,11 @@ class Config:
         'signed D against its own pixel-noise level and a minimum height [-]',
         choices=CLASSIFIER_MODES)
     track_max_baseline_m: float = param(
-        0.0, 'paper mode: D is the length of the floor-projection shift summed along each '
-        "feature's chain of SIFT or ORB matches over up to this much camera travel (a longer "
-        "chain starts afresh; KLT's tracks do not chain); 0: the pair alone, as the paper "
-        'does [m]', 0.0, 10.0)
+        0.0, 'paper mode: the score compared with beta is the length of the floor-projection '
+        "shift summed along each feature's chain of SIFT or ORB matches over up to this much "
+        'camera travel (a longer chain starts afresh, so below one pair\'s baseline none goes '
+        "on; KLT's tracks do not chain); 0: D of the pair alone, as the paper does [m]",
+        0.0, 10.0)
     feature_noise_px: float = param(
         0.5, 'adaptive: largest feature-position noise; the per-pair estimate from floor '
         'features is capped at it and replaced by it when there are too few [px]', 0.02, 20.0)

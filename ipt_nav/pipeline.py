@@ -131,8 +131,8 @@ class FrameResult:
 
 
 @dataclass(frozen=True)
-class _Tracks:
-    """The chains of matches that end in a keyframe (``track_max_baseline_m``).
+class Chains:
+    """The chains of matches that end in a frame (``track_max_baseline_m``).
 
     Attributes:
         keys: (K,) sorted int64 :func:`position_keys` of the features matched there.
@@ -147,7 +147,39 @@ class _Tracks:
     travel_m: np.ndarray
 
 
-_NO_TRACKS = _Tracks(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0))
+NO_CHAINS = Chains(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0))
+
+
+def extend_chains(old: Chains, uv_prev: np.ndarray, uv_cur: np.ndarray, shift_mm: np.ndarray,
+                  travel_m: np.ndarray, limit_m: float) -> Tuple[np.ndarray, np.ndarray, Chains]:
+    """Sum a pair's floor-projection shifts along the chains of matches.
+
+    A match continues the chain of ``old`` (those ending in the pair's older
+    frame) that ends at its older pixel, unless the chain would then span more
+    than ``limit_m`` of camera travel; else its chain starts with this pair.
+    Summed as vectors, the floor points' position noise cancels from pair to
+    pair while an obstacle point's shift adds up.
+
+    Args:
+        uv_prev, uv_cur: (M, 2) matched pixels in the older and newer frame [px],
+            float32 values (the frames' keypoints).
+        shift_mm: (M, 2) this pair's floor-projection shifts, odometry frame [mm].
+        travel_m: (M,) this pair's baseline [m], inf where its D is undefined.
+    Returns:
+        (M,) length of the summed shift [mm], (M,) travel it spans [m], and the
+        chains that end in the newer frame.
+    """
+    prev_keys = position_keys(uv_prev)
+    if len(old.keys):
+        at = np.minimum(np.searchsorted(old.keys, prev_keys), len(old.keys) - 1)
+        chained = old.travel_m.take(at) + travel_m
+        go_on = (old.keys.take(at) == prev_keys) & (chained <= limit_m)
+        shift_mm = np.where(go_on[:, None], shift_mm + old.shift_mm.take(at, axis=0), shift_mm)
+        travel_m = np.where(go_on, chained, travel_m)
+    cur_keys = position_keys(uv_cur)
+    order = cur_keys.argsort()
+    return (np.hypot(shift_mm[:, 0], shift_mm[:, 1]), travel_m,
+            Chains(cur_keys.take(order), shift_mm.take(order, axis=0), travel_m.take(order)))
 
 
 @dataclass(frozen=True)
@@ -156,7 +188,7 @@ class _Keyframe:
     pose: Pose2D
     centre: np.ndarray          # (3,) optical centre in the odometry frame [m]
     features: FrameFeatures
-    tracks: _Tracks = _NO_TRACKS
+    chains: Chains = NO_CHAINS
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -497,10 +529,11 @@ class Pipeline:
         return self._five_steps(ctx, ref, matches, pair)
 
     def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> \
-            Tuple[Features, Pose2D]:
+            Tuple[Features, Pose2D, Optional[Chains]]:
         """Step 1: yaw refinement, discrepancy, zones and labels of the matched features.
 
-        Returns the features and the newer frame's pose with the refined yaw.
+        Returns the features, the newer frame's pose with the refined yaw, and the
+        chains of matches that end in it (None: not summed, :func:`extend_chains`).
         """
         cfg, cam = self._cfg, ctx.camera
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
@@ -512,10 +545,13 @@ class Pipeline:
         zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), ctx.gray.shape[0], cfg)
         travel = np.where(np.isnan(d), np.inf, base)
         if cfg.classifier_mode == 'paper':
-            score, travel = (d, travel) if cfg.track_max_baseline_m <= 0 else \
-                self._track(ref, matches, 1000.0 * (xy_cur - xy_prev), travel)
+            score, chains = d, None
+            if cfg.track_max_baseline_m > 0 and cfg.detector != 'klt':
+                score, travel, chains = extend_chains(
+                    ref.chains, matches.uv_prev, matches.uv_cur, 1000.0 * (xy_cur - xy_prev),
+                    travel, cfg.track_max_baseline_m)
             return Features(matches.uv_cur, matches.uv_prev, zone, d, score,
-                            classifier.classify(score, zone, cfg), travel), pose
+                            classifier.classify(score, zone, cfg), travel), pose, chains
         motion = camera_pose(cam, pose)[1][:2] - ref.centre[:2]
         score = signed_discrepancy_mm(xy_prev, xy_cur, motion)
         if cfg.classifier_mode == 'signed':
@@ -527,35 +563,8 @@ class Pipeline:
             gain = np.sqrt(np.sum(grads ** 2, axis=1))
             noise_px = classifier.estimate_noise_px(score, gain, cfg)
             label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
-        return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label, travel), pose
-
-    def _track(self, ref: _Keyframe, matches, shift_mm: np.ndarray,
-               travel_m: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-        """D summed along each feature's chain of matches [mm], and the chain's travel [m];
-        both (M,). Stores the chains in the newest keyframe.
-
-        A match continues the chain that ends at its older pixel in ``ref``, unless
-        the chain would then span more than ``track_max_baseline_m`` of camera
-        travel; else its chain starts with this pair. Summed, the floor points'
-        position noise cancels between pairs while an obstacle's shift adds up.
-
-        Args:
-            shift_mm: (M, 2) this pair's floor-projection shifts, odometry frame [mm].
-            travel_m: (M,) this pair's baseline [m], inf where its D is undefined.
-        """
-        old, keys = ref.tracks, position_keys(matches.uv_prev)
-        if len(old.keys):
-            at = np.minimum(np.searchsorted(old.keys, keys), len(old.keys) - 1)
-            chained = old.travel_m.take(at) + travel_m
-            go_on = (old.keys.take(at) == keys) & (chained <= self._cfg.track_max_baseline_m)
-            shift_mm = np.where(go_on[:, None], shift_mm + old.shift_mm.take(at, axis=0),
-                                shift_mm)
-            travel_m = np.where(go_on, chained, travel_m)
-        keys = position_keys(matches.uv_cur)
-        order = keys.argsort()
-        self._keys[-1] = replace(self._keys[-1], tracks=_Tracks(
-            keys.take(order), shift_mm.take(order, axis=0), travel_m.take(order)))
-        return np.hypot(shift_mm[:, 0], shift_mm[:, 1]), travel_m
+        return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label, travel), pose, \
+            None
 
     def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D):
         """Pixels and floor points (base_link) under well-triangulated obstacle features."""
@@ -611,7 +620,9 @@ class Pipeline:
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
         cfg = self._cfg
         t = time.perf_counter()
-        features, pose = self._classify(ctx, ref, matches, pair['baseline_m'])
+        features, pose, chains = self._classify(ctx, ref, matches, pair['baseline_m'])
+        if chains is not None:      # the newest keyframe is this frame
+            self._keys[-1] = replace(self._keys[-1], chains=chains)
         yaw_fix = pose[2] - ctx.pose[2]
         ctx.timings['classification'] = _ms(t)
 

@@ -8,11 +8,11 @@ Outputs in the output directory:
 
 - ``features.csv``: one row per matched feature of the newer frame of every
   processed pair (``stamp_ns,u,v,zone,discrepancy_mm,label,prev_stamp_ns,
-  u_prev,v_prev,score_mm,travel_m``); pixels in that image, discrepancy empty where
-  undefined; ``score_mm`` is what was compared with beta (D itself in the
-  paper's classifier mode, or summed along the feature's chain of matches over
-  ``travel_m`` of camera travel with ``track_max_baseline_m``; the signed
-  discrepancy in 'signed' mode).
+  u_prev,v_prev,score_mm,travel_m``); pixels in that image, discrepancy and
+  travel empty where undefined; ``score_mm`` is what was compared with beta (D
+  itself in the paper's classifier mode, or summed along the feature's chain of
+  matches over ``travel_m`` of camera travel with ``track_max_baseline_m``; the
+  signed discrepancy in 'signed' mode).
 - ``steering.csv``: one row per frame that reached the pipeline.
 - ``debug/frame_<stamp_ns>.png``: annotated frames (every K-th processed pair).
 - ``summary.json``: counts, timings and the configuration used.

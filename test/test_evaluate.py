@@ -540,8 +540,9 @@ def test_klt_auc_is_at_most_002_below_sifts_on_each_scenario_bag(name):
 def test_discrepancy_summed_along_chains_separates_better_below_the_horizon(name):
     # The README's side-by-side: chains of matches over up to 1 m against the pair alone.
     bag = str(Path(__file__).resolve().parent.parent / 'bags' / name)
-    auc = {limit: evaluate.evaluate([bag], Config().replace(track_max_baseline_m=limit))[
-        'overall']['below_horizon']['auc'] for limit in (0.0, 1.0)}
+    auc = {limit: evaluate.evaluate([bag], Config().replace(track_max_baseline_m=limit),
+                                    margin_px=3)['overall']['below_horizon']['auc']
+           for limit in (0.0, 1.0)}
     assert auc[1.0] >= auc[0.0] + 0.001, auc
 
 

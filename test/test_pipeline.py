@@ -347,15 +347,20 @@ def test_tracked_discrepancy_adds_up_along_the_chains_of_matches():
     kind = truth_at(r, last.uv)
     box, floor = (kind == 2) & (last.zone < 3), (kind == 1) & (last.zone == 0)
     assert box.sum() >= 10 and floor.sum() >= 20
-    # A static point's floor projection moves by travel * h / (Z0 - h) in the direction
-    # of travel, so the sum over its chain is travel / baseline times the pair's own D
-    # (not for points on the box's outline, which slide along it) ...
-    chained = box & (last.travel_m > 0.1)
-    assert chained.sum() >= 5 and np.all(last.travel_m[box] <= 1.0)
+    # Driving straight, a static point's floor projection moves by travel * h / (Z0 - h)
+    # against the motion, so the sum over its chain is travel / baseline times the pair's
+    # own D (not for points on the box's outline, which slide along it) ...
+    chained = box & (last.travel_m > res.baseline_m + 1e-9)
+    assert chained.sum() >= 5 and np.isfinite(last.travel_m[box]).all()
     gain = last.score_mm[chained] / last.discrepancy_mm[chained]
     assert np.median(gain / (last.travel_m[chained] / res.baseline_m)) == \
         pytest.approx(1.0, abs=0.1)
-    # ... while the floor's position noise does not add up.
+    # ... while the floor's position noise does not add up (summed lengths would give
+    # about 1.2 here).
+    chained = floor & (last.travel_m > res.baseline_m + 1e-9)
+    gain = last.score_mm[chained] / last.discrepancy_mm[chained]
+    assert chained.sum() >= 10
+    assert np.median(gain / (last.travel_m[chained] / res.baseline_m)) < 1.0
     assert np.median(last.score_mm[floor]) < 5.0
     assert np.mean(last.label[kind == 1] == GROUND) >= 0.95
     # A chain may not span more than the limit: with the pair's own baseline, none goes on.
@@ -363,6 +368,33 @@ def test_tracked_discrepancy_adds_up_along_the_chains_of_matches():
         f = res.features
         np.testing.assert_allclose(f.score_mm, f.discrepancy_mm, rtol=1e-12)
         np.testing.assert_array_equal(f.travel_m[f.zone < 3], res.baseline_m)
+
+
+def test_chains_add_shifts_as_vectors_within_the_travel_limit():
+    uv_prev = np.array([[10.0, 20.0], [30.0, 40.0], [50.0, 60.0], [70.0, 80.0]], np.float32)
+    uv_cur = uv_prev + np.float32(0.5)
+    shift = np.array([[3.0, 4.0], [1.0, 0.0], [0.0, 2.0], [5.0, 0.0]])
+    travel = np.array([0.1, 0.1, np.inf, 0.1])
+    # Chains end at the first three older pixels: one that cancels this pair's shift, one
+    # that doubles it, one that would span too much travel. The fourth pixel ends none.
+    keys = pipeline.position_keys(uv_prev[:3])
+    order = keys.argsort()
+    old = pipeline.Chains(keys[order], np.array([[-3.0, -4.0], [1.0, 0.0], [9.0, 9.0]])[order],
+                          np.array([0.2, 0.3, 0.95])[order])
+    score, spans, new = pipeline.extend_chains(old, uv_prev, uv_cur, shift, travel, 1.0)
+    np.testing.assert_allclose(score, [0.0, 2.0, 2.0, 5.0])
+    np.testing.assert_allclose(spans, [0.3, 0.4, np.inf, 0.1])
+    # The new chains end at the newer pixels, for the next pair to find; the third one,
+    # whose D was undefined, ends there.
+    score2, spans2, _ = pipeline.extend_chains(new, uv_cur, uv_cur + np.float32(1.0),
+                                               np.zeros((4, 2)), np.full(4, 0.1), 1.0)
+    np.testing.assert_allclose(score2, [0.0, 2.0, 0.0, 5.0])
+    np.testing.assert_allclose(spans2, [0.4, 0.5, 0.1, 0.2])
+    # Nothing to continue: every chain starts with the pair.
+    score, spans, _ = pipeline.extend_chains(pipeline.NO_CHAINS, uv_prev, uv_cur, shift,
+                                             travel, 1.0)
+    np.testing.assert_allclose(score, [5.0, 1.0, 2.0, 5.0])
+    np.testing.assert_array_equal(spans, travel)
 
 
 def test_pairs_skip_keyframes_that_looked_too_far_away():

@@ -119,6 +119,23 @@ def test_outputs_and_columns(scene_run):
     assert summary['config']['min_baseline_m'] == pytest.approx(0.031)
 
 
+def test_features_csv_gives_the_chain_of_each_summed_score(scene_bag, tmp_path):
+    # Pairs of consecutive keyframes (40 mm apart), so the second pair continues chains.
+    params = tmp_path / 'chains.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    track_max_baseline_m: 1.0\n'
+                      '    max_baseline_m: 0.031\n')
+    assert replay(scene_bag, tmp_path / 'out', '--params', str(params)) == 0
+    baseline = {r['stamp_ns']: float(r['baseline_m'])
+                for r in read_csv(tmp_path / 'out' / 'steering.csv') if r['baseline_m']}
+    rows = [r for r in read_csv(tmp_path / 'out' / 'features.csv') if r['discrepancy_mm']]
+    chained = [r for r in rows if float(r['travel_m']) > baseline[r['stamp_ns']] + 1e-4]
+    assert len(chained) >= 10
+    assert all(float(r['travel_m']) == pytest.approx(2 * baseline[r['stamp_ns']], abs=2e-3)
+               for r in chained)
+    assert all(r['score_mm'] != r['discrepancy_mm'] for r in chained)
+    assert all(r['score_mm'] == r['discrepancy_mm'] for r in rows if r not in chained)
+
+
 def test_camera_info_with_every_image_does_not_break_pairs(tmp_path):
     write_scene_bag(tmp_path / 'bag', n_frames=4, camera_info='every', storage='sqlite3')
     assert replay(tmp_path / 'bag', tmp_path / 'out', '--debug-every', '0') == 0
