@@ -140,14 +140,27 @@ class Chains:
             odometry frame [mm]; each pair's shift is that of eq. 4.
         travel_m: (K,) camera travel summed along the chain [m]; inf where a
             shift was undefined (the chain ends there).
+        point_xy: (K, 2) floor point under the feature where it was triangulated
+            there, odometry frame [m]; NaN elsewhere (``triangulated_confirm_m``).
     """
 
     keys: np.ndarray
     shift_mm: np.ndarray
     travel_m: np.ndarray
+    point_xy: np.ndarray
 
 
-NO_CHAINS = Chains(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0))
+NO_CHAINS = Chains(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+
+
+def _find(chains: Chains, uv: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Index into ``chains`` of the chain ending at each of (M, 2) float32 pixels and
+    whether there is one: (M,) int and (M,) bool."""
+    keys = position_keys(uv)
+    if not len(chains.keys):
+        return np.zeros(len(keys), np.int64), np.zeros(len(keys), bool)
+    at = np.minimum(np.searchsorted(chains.keys, keys), len(chains.keys) - 1)
+    return at, chains.keys.take(at) == keys
 
 
 def extend_chains(old: Chains, uv_prev: np.ndarray, uv_cur: np.ndarray, shift_mm: np.ndarray,
@@ -169,17 +182,39 @@ def extend_chains(old: Chains, uv_prev: np.ndarray, uv_cur: np.ndarray, shift_mm
         (M,) length of the summed shift [mm], (M,) travel it spans [m], and the
         chains that end in the newer frame.
     """
-    prev_keys = position_keys(uv_prev)
-    if len(old.keys):
-        at = np.minimum(np.searchsorted(old.keys, prev_keys), len(old.keys) - 1)
+    at, found = _find(old, uv_prev)
+    if found.any():
         chained = old.travel_m.take(at) + travel_m
-        go_on = (old.keys.take(at) == prev_keys) & (chained <= limit_m)
+        go_on = found & (chained <= limit_m)
         shift_mm = np.where(go_on[:, None], shift_mm + old.shift_mm.take(at, axis=0), shift_mm)
         travel_m = np.where(go_on, chained, travel_m)
     cur_keys = position_keys(uv_cur)
     order = cur_keys.argsort()
     return (np.hypot(shift_mm[:, 0], shift_mm[:, 1]), travel_m,
-            Chains(cur_keys.take(order), shift_mm.take(order, axis=0), travel_m.take(order)))
+            Chains(cur_keys.take(order), shift_mm.take(order, axis=0), travel_m.take(order),
+                   np.full((len(order), 2), np.nan)))
+
+
+def confirm_points(old: Chains, new: Chains, uv_prev: np.ndarray, uv_cur: np.ndarray,
+                   xy: np.ndarray, within_m: float) -> Tuple[np.ndarray, Chains]:
+    """Which triangulated points the chain's point one pair earlier confirms.
+
+    Args:
+        old, new: the chains ending in the pair's older and newer frame.
+        uv_prev, uv_cur: (K, 2) float32 pixels of the triangulated features [px].
+        xy: (K, 2) the floor points under them, odometry frame [m].
+        within_m: largest distance to the chain's earlier point [m].
+    Returns:
+        (K,) bool, confirmed; ``new`` holding the points.
+    """
+    at, found = _find(old, uv_prev)
+    near = old.point_xy.take(at, axis=0) - xy if found.any() else np.full_like(xy, np.nan)
+    with np.errstate(invalid='ignore'):
+        confirmed = found & (np.einsum('ij,ij->i', near, near) <= within_m ** 2)
+    at, found = _find(new, uv_cur)
+    point_xy = new.point_xy.copy()
+    point_xy[at[found]] = xy[found]
+    return confirmed, replace(new, point_xy=point_xy)
 
 
 @dataclass(frozen=True)
@@ -544,12 +579,16 @@ class Pipeline:
         d = discrepancy_mm(xy_prev, xy_cur)
         zone = classifier.zones(matches.uv_cur[:, 1], ~(lam > 0), ctx.gray.shape[0], cfg)
         travel = np.where(np.isnan(d), np.inf, base)
+        chains = None
+        if cfg.detector != 'klt' and (cfg.track_max_baseline_m > 0 or
+                                      cfg.triangulated_confirm_m > 0):
+            summed, summed_travel, chains = extend_chains(
+                ref.chains, matches.uv_prev, matches.uv_cur, 1000.0 * (xy_cur - xy_prev),
+                travel, cfg.track_max_baseline_m)
         if cfg.classifier_mode == 'paper':
-            score, chains = d, None
-            if cfg.track_max_baseline_m > 0 and cfg.detector != 'klt':
-                score, travel, chains = extend_chains(
-                    ref.chains, matches.uv_prev, matches.uv_cur, 1000.0 * (xy_cur - xy_prev),
-                    travel, cfg.track_max_baseline_m)
+            score = d
+            if chains is not None and cfg.track_max_baseline_m > 0:
+                score, travel = summed, summed_travel
             return Features(matches.uv_cur, matches.uv_prev, zone, d, score,
                             classifier.classify(score, zone, cfg), travel), pose, chains
         motion = camera_pose(cam, pose)[1][:2] - ref.centre[:2]
@@ -564,23 +603,31 @@ class Pipeline:
             noise_px = classifier.estimate_noise_px(score, gain, cfg)
             label = classifier.adaptive_classify(score, noise_px * gain, zone, base, cfg)
         return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label, travel), pose, \
-            None
+            chains
 
-    def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D):
-        """Pixels and floor points (base_link) under well-triangulated obstacle features."""
+    def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D,
+                      chains: Optional[Chains]) -> Tuple[np.ndarray, np.ndarray, Optional[Chains]]:
+        """Pixels and floor points (base_link) under well-triangulated obstacle features,
+        (K, 2) each, without those ``triangulated_confirm_m`` does not confirm; and
+        ``chains`` (if any) holding the points."""
         cfg = self._cfg
         if not cfg.triangulate_obstacles:
-            return np.zeros((0, 2)), np.zeros((0, 2))
+            return np.zeros((0, 2)), np.zeros((0, 2)), chains
         sel = features.label == classifier.OBSTACLE
-        uv = features.uv.compress(sel, axis=0)
-        points, parallax = triangulate(ctx.camera, features.uv_prev.compress(sel, axis=0),
-                                       ref.pose, uv, pose)
+        uv, uv_prev = features.uv.compress(sel, axis=0), features.uv_prev.compress(sel, axis=0)
+        points, parallax = triangulate(ctx.camera, uv_prev, ref.pose, uv, pose)
         reach = points - camera_pose(ctx.camera, pose)[1]
         with np.errstate(invalid='ignore'):
             good = (parallax >= cfg.min_parallax_rad) & \
                 (points[:, 2] >= cfg.min_obstacle_height_m) & \
                 (np.einsum('ij,ij->i', reach, reach) >= cfg.min_triangulated_range_m ** 2)
-        return uv.compress(good, axis=0), world_to_base(points.compress(good, axis=0)[:, :2], pose)
+        uv, xy = uv.compress(good, axis=0), points.compress(good, axis=0)[:, :2]
+        if chains is not None:
+            confirmed, chains = confirm_points(ref.chains, chains, uv_prev.compress(good, axis=0),
+                                               uv, xy, cfg.triangulated_confirm_m)
+            if cfg.triangulated_confirm_m > 0:
+                uv, xy = uv.compress(confirmed, axis=0), xy.compress(confirmed, axis=0)
+        return uv, world_to_base(xy, pose), chains
 
     def _corridor_floor(self, ctx: '_Context', ground_uv: np.ndarray) -> np.ndarray:
         """(K, 2) base_link floor points of (G, 2) ground pixels in the ROI's corridor ahead."""
@@ -621,8 +668,6 @@ class Pipeline:
         cfg = self._cfg
         t = time.perf_counter()
         features, pose, chains = self._classify(ctx, ref, matches, pair['baseline_m'])
-        if chains is not None:      # the newest keyframe is this frame
-            self._keys[-1] = replace(self._keys[-1], chains=chains)
         yaw_fix = pose[2] - ctx.pose[2]
         ctx.timings['classification'] = _ms(t)
 
@@ -635,8 +680,11 @@ class Pipeline:
         t = time.perf_counter()
         ends = occupancy.floor_end_pixels(ctx.camera, ctx.gray, ground_uv,
                                           self._keys[-1].features.uv, cfg)
-        contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
-                                            *self._triangulated(ctx, ref, features, pose), ends)
+        tri_uv, tri_xy, chains = self._triangulated(ctx, ref, features, pose, chains)
+        if chains is not None:      # the newest keyframe is this frame
+            self._keys[-1] = replace(self._keys[-1], chains=chains)
+        contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg, tri_uv, tri_xy,
+                                            ends)
         remembered, triangulated = self._remembered(ctx, contacts)
         # Remembered contacts count as they counted when seen.
         roi = contacts.in_roi

@@ -546,6 +546,17 @@ def test_discrepancy_summed_along_chains_separates_better_below_the_horizon(name
     assert auc[1.0] >= auc[0.0] + 0.001, auc
 
 
+def test_confirmed_triangulated_contacts_lie_on_the_footprints():
+    # The README's figures: of the triangulated contacts in the ROI of the scenario bags, 71
+    # of 396 lie farther than 20 cm from every obstacle footprint; with the confirmation 2.
+    root = Path(__file__).resolve().parent.parent / 'bags'
+    bags = [str(root / f'scenario{k}') for k in (1, 2, 3)]
+    tri = {m: evaluate.evaluate(bags, Config().replace(triangulated_confirm_m=m))[
+        'contacts_footprints']['roi_triangulated'] for m in (0.0, 0.2)}
+    assert tri[0.0]['n_unmatched'] >= 0.1 * tri[0.0]['n']
+    assert tri[0.2]['n'] >= 100 and tri[0.2]['n_unmatched'] <= 0.03 * tri[0.2]['n']
+
+
 def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_path):
     # The README's leave-one-bag-out result: trained on the three other
     # bundled bags, each scenario bag reaches AUC >= 0.97 and refined recall

@@ -380,7 +380,7 @@ def test_chains_add_shifts_as_vectors_within_the_travel_limit():
     keys = pipeline.position_keys(uv_prev[:3])
     order = keys.argsort()
     old = pipeline.Chains(keys[order], np.array([[-3.0, -4.0], [1.0, 0.0], [9.0, 9.0]])[order],
-                          np.array([0.2, 0.3, 0.95])[order])
+                          np.array([0.2, 0.3, 0.95])[order], np.full((3, 2), np.nan))
     score, spans, new = pipeline.extend_chains(old, uv_prev, uv_cur, shift, travel, 1.0)
     np.testing.assert_allclose(score, [0.0, 2.0, 2.0, 5.0])
     np.testing.assert_allclose(spans, [0.3, 0.4, np.inf, 0.1])
@@ -395,6 +395,44 @@ def test_chains_add_shifts_as_vectors_within_the_travel_limit():
                                              travel, 1.0)
     np.testing.assert_allclose(score, [5.0, 1.0, 2.0, 5.0])
     np.testing.assert_array_equal(spans, travel)
+
+
+def test_a_triangulated_point_is_confirmed_by_its_chain_one_pair_earlier():
+    uv_prev = np.array([[10.0, 20.0], [30.0, 40.0], [50.0, 60.0], [70.0, 80.0]], np.float32)
+    uv_cur = uv_prev + np.float32(0.5)
+    keys = pipeline.position_keys(uv_prev[:3])
+    order = keys.argsort()
+    # Earlier points: 5 cm off, 50 cm off, not triangulated; the fourth feature ends no chain.
+    earlier = np.array([[1.0, 0.05], [2.0, 0.5], [np.nan, np.nan]])
+    old = pipeline.Chains(keys[order], np.zeros((3, 2)), np.full(3, 0.1), earlier[order])
+    _, _, new = pipeline.extend_chains(old, uv_prev, uv_cur, np.zeros((4, 2)), np.full(4, 0.1),
+                                       1.0)
+    xy = np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [4.0, 0.0]])
+    confirmed, new = pipeline.confirm_points(old, new, uv_prev[[0, 1, 2, 3]], uv_cur, xy, 0.1)
+    np.testing.assert_array_equal(confirmed, [True, False, False, False])
+    # The newer frame's chains hold this pair's points, for the next pair to check against.
+    confirmed, _ = pipeline.confirm_points(new, new, uv_cur[[1, 3]], uv_cur[[1, 3]],
+                                           xy[[1, 3]] + 0.02, 0.1)
+    np.testing.assert_array_equal(confirmed, [True, True])
+    confirmed, _ = pipeline.confirm_points(pipeline.NO_CHAINS, new, uv_prev, uv_cur, xy, 0.1)
+    assert not confirmed.any()
+
+
+def test_confirmed_triangulated_contacts_start_with_the_second_pair_of_a_chain():
+    # The wall of test_wall_ahead_is_found_by_triangulated_features_not_contours, seen over
+    # consecutive pairs (40 mm each): its points are confirmed from the second pair on.
+    poses = [(0.02 * k, 0.0, 0.0, 0.25 * k) for k in range(7)]
+    cfg = CFG.replace(triangulated_confirm_m=0.1, max_baseline_m=CFG.min_baseline_m)
+    results = [r for r in drive(Pipeline(cfg), wall_scene(), poses) if r.processed]
+    plain = [r for r in drive(Pipeline(cfg.replace(triangulated_confirm_m=0.0)), wall_scene(),
+                              poses) if r.processed]
+    assert len(results) == 3
+    tri = [r.contacts.triangulated & r.contacts.in_roi for r in results]
+    assert not tri[0].any() and (plain[0].contacts.triangulated & plain[0].contacts.in_roi).any()
+    for r, t in zip(results[1:], tri[1:]):
+        assert t.sum() >= 5
+        face_m = 0.9 - r.stamp_ns * 1e-9 * 0.08          # the wall face ahead of this pose
+        assert np.all(np.abs(r.contacts.xy_base[t, 0] - face_m) < 0.05)
 
 
 def test_pairs_skip_keyframes_that_looked_too_far_away():
