@@ -132,7 +132,8 @@ class FrameResult:
 
 @dataclass(frozen=True)
 class Chains:
-    """The chains of matches that end in a frame (``track_max_baseline_m``).
+    """The chains of matches that end in a frame (``track_max_baseline_m``,
+    ``triangulated_confirm_m``).
 
     Attributes:
         keys: (K,) sorted int64 :func:`position_keys` of the features matched there.
@@ -208,9 +209,8 @@ def confirm_points(old: Chains, new: Chains, uv_prev: np.ndarray, uv_cur: np.nda
         (K,) bool, confirmed; ``new`` holding the points.
     """
     at, found = _find(old, uv_prev)
-    near = old.point_xy.take(at, axis=0) - xy if found.any() else np.full_like(xy, np.nan)
-    with np.errstate(invalid='ignore'):
-        confirmed = found & (np.einsum('ij,ij->i', near, near) <= within_m ** 2)
+    near = old.point_xy.take(at, axis=0) - xy if len(old.keys) else np.full_like(xy, np.nan)
+    confirmed = found & (np.einsum('ij,ij->i', near, near) <= within_m ** 2)
     at, found = _find(new, uv_cur)
     point_xy = new.point_xy.copy()
     point_xy[at[found]] = xy[found]
@@ -568,7 +568,8 @@ class Pipeline:
         """Step 1: yaw refinement, discrepancy, zones and labels of the matched features.
 
         Returns the features, the newer frame's pose with the refined yaw, and the
-        chains of matches that end in it (None: not summed, :func:`extend_chains`).
+        chains of matches that end in it (:func:`extend_chains`; None where neither
+        ``track_max_baseline_m`` nor ``triangulated_confirm_m`` needs them, and for KLT).
         """
         cfg, cam = self._cfg, ctx.camera
         xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
@@ -582,6 +583,7 @@ class Pipeline:
         chains = None
         if cfg.detector != 'klt' and (cfg.track_max_baseline_m > 0 or
                                       cfg.triangulated_confirm_m > 0):
+            # With track_max_baseline_m 0 no chain goes on: the chains only link the pairs.
             summed, summed_travel, chains = extend_chains(
                 ref.chains, matches.uv_prev, matches.uv_cur, 1000.0 * (xy_cur - xy_prev),
                 travel, cfg.track_max_baseline_m)
@@ -622,11 +624,10 @@ class Pipeline:
                 (points[:, 2] >= cfg.min_obstacle_height_m) & \
                 (np.einsum('ij,ij->i', reach, reach) >= cfg.min_triangulated_range_m ** 2)
         uv, xy = uv.compress(good, axis=0), points.compress(good, axis=0)[:, :2]
-        if chains is not None:
+        if chains is not None and cfg.triangulated_confirm_m > 0:
             confirmed, chains = confirm_points(ref.chains, chains, uv_prev.compress(good, axis=0),
                                                uv, xy, cfg.triangulated_confirm_m)
-            if cfg.triangulated_confirm_m > 0:
-                uv, xy = uv.compress(confirmed, axis=0), xy.compress(confirmed, axis=0)
+            uv, xy = uv.compress(confirmed, axis=0), xy.compress(confirmed, axis=0)
         return uv, world_to_base(xy, pose), chains
 
     def _corridor_floor(self, ctx: '_Context', ground_uv: np.ndarray) -> np.ndarray:

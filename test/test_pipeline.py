@@ -418,11 +418,13 @@ def test_a_triangulated_point_is_confirmed_by_its_chain_one_pair_earlier():
     assert not confirmed.any()
 
 
-def test_confirmed_triangulated_contacts_start_with_the_second_pair_of_a_chain():
+@pytest.mark.parametrize('mode', ['paper', 'signed', 'adaptive'])
+def test_confirmed_triangulated_contacts_start_with_the_second_pair_of_a_chain(mode):
     # The wall of test_wall_ahead_is_found_by_triangulated_features_not_contours, seen over
     # consecutive pairs (40 mm each): its points are confirmed from the second pair on.
     poses = [(0.02 * k, 0.0, 0.0, 0.25 * k) for k in range(7)]
-    cfg = CFG.replace(triangulated_confirm_m=0.1, max_baseline_m=CFG.min_baseline_m)
+    cfg = CFG.replace(triangulated_confirm_m=0.1, max_baseline_m=CFG.min_baseline_m,
+                      classifier_mode=mode)
     results = [r for r in drive(Pipeline(cfg), wall_scene(), poses) if r.processed]
     plain = [r for r in drive(Pipeline(cfg.replace(triangulated_confirm_m=0.0)), wall_scene(),
                               poses) if r.processed]
