@@ -187,10 +187,11 @@ class Config:
         0.2, 'Triangulated points nearer the camera are mismatches whose rays meet just in '
         'front of the lens, not obstacles [m]', 0.0, 10.0)
     triangulated_confirm_m: float = param(
-        0.0, 'A triangulated point counts only where the same feature, matched in the pair '
-        'that ended at the older frame, was triangulated there within this distance of it: a '
-        'far point whose rays meet by error jumps from pair to pair (SIFT and ORB; KLT\'s '
-        'tracks do not chain); 0 counts every one [m]', 0.0, 5.0)
+        0.0, 'A triangulated point counts while in view only where the same feature, matched '
+        'in the pair that ended at the older frame, was triangulated there within this '
+        'distance of it (a far point whose rays meet by error jumps from pair to pair); the '
+        'others are remembered and count once out of view (contact_memory_s). SIFT and ORB; '
+        "KLT's tracks do not chain; 0 counts every one [m]", 0.0, 5.0)
     ground_stop_radius_px: int = param(
         2, 'A contour trace stops this close to a ground feature [px]', 0, 50)
 

@@ -608,13 +608,13 @@ class Pipeline:
             chains
 
     def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D,
-                      chains: Optional[Chains]) -> Tuple[np.ndarray, np.ndarray, Optional[Chains]]:
+                      chains: Optional[Chains]):
         """Pixels and floor points (base_link) under well-triangulated obstacle features,
-        (K, 2) each, without those ``triangulated_confirm_m`` does not confirm; and
+        (K, 2) each; (K,) bool, confirmed (all, unless ``triangulated_confirm_m``); and
         ``chains`` (if any) holding the points."""
         cfg = self._cfg
         if not cfg.triangulate_obstacles:
-            return np.zeros((0, 2)), np.zeros((0, 2)), chains
+            return np.zeros((0, 2)), np.zeros((0, 2)), np.ones(0, bool), chains
         sel = features.label == classifier.OBSTACLE
         uv, uv_prev = features.uv.compress(sel, axis=0), features.uv_prev.compress(sel, axis=0)
         points, parallax = triangulate(ctx.camera, uv_prev, ref.pose, uv, pose)
@@ -624,11 +624,11 @@ class Pipeline:
                 (points[:, 2] >= cfg.min_obstacle_height_m) & \
                 (np.einsum('ij,ij->i', reach, reach) >= cfg.min_triangulated_range_m ** 2)
         uv, xy = uv.compress(good, axis=0), points.compress(good, axis=0)[:, :2]
+        confirmed = np.ones(len(uv), bool)
         if chains is not None and cfg.triangulated_confirm_m > 0:
             confirmed, chains = confirm_points(ref.chains, chains, uv_prev.compress(good, axis=0),
                                                uv, xy, cfg.triangulated_confirm_m)
-            uv, xy = uv.compress(confirmed, axis=0), xy.compress(confirmed, axis=0)
-        return uv, world_to_base(xy, pose), chains
+        return uv, world_to_base(xy, pose), confirmed, chains
 
     def _corridor_floor(self, ctx: '_Context', ground_uv: np.ndarray) -> np.ndarray:
         """(K, 2) base_link floor points of (G, 2) ground pixels in the ROI's corridor ahead."""
@@ -653,16 +653,17 @@ class Pipeline:
         unseen = ~occupancy.floor_seen(ctx.view.seen_floor, xy, cfg.roi_radius_m)
         return xy.compress(unseen, axis=0), m.triangulated[unseen]
 
-    def _remembered(self, ctx: '_Context', contacts: Contacts) -> Tuple[np.ndarray, np.ndarray]:
-        """:meth:`_recall`, then store this pair's ROI contacts."""
+    def _remembered(self, ctx: '_Context', *contacts: Contacts) -> Tuple[np.ndarray, np.ndarray]:
+        """:meth:`_recall`, then store the ROI points of this pair's ``contacts``."""
         recalled = self._recall(ctx)
-        new = contacts.in_roi & (self._cfg.contact_memory_s > 0)
         m = self._memory
-        self._memory = _Memory(
-            np.concatenate((m.stamps_ns, np.full(np.count_nonzero(new), ctx.stamp_ns))),
-            np.concatenate((m.xy, base_to_world(contacts.xy_base.compress(new, axis=0),
-                                                ctx.pose))),
-            np.concatenate((m.triangulated, contacts.triangulated[new])))
+        stamps, xy, triangulated = [m.stamps_ns], [m.xy], [m.triangulated]
+        for c in contacts if self._cfg.contact_memory_s > 0 else ():
+            stamps.append(np.full(np.count_nonzero(c.in_roi), ctx.stamp_ns))
+            xy.append(base_to_world(c.xy_base.compress(c.in_roi, axis=0), ctx.pose))
+            triangulated.append(c.triangulated[c.in_roi])
+        self._memory = _Memory(np.concatenate(stamps), np.concatenate(xy),
+                               np.concatenate(triangulated))
         return recalled
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
@@ -681,12 +682,17 @@ class Pipeline:
         t = time.perf_counter()
         ends = occupancy.floor_end_pixels(ctx.camera, ctx.gray, ground_uv,
                                           self._keys[-1].features.uv, cfg)
-        tri_uv, tri_xy, chains = self._triangulated(ctx, ref, features, pose, chains)
+        tri_uv, tri_xy, confirmed, chains = self._triangulated(ctx, ref, features, pose, chains)
         if chains is not None:      # the newest keyframe is this frame
             self._keys[-1] = replace(self._keys[-1], chains=chains)
-        contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg, tri_uv, tri_xy,
-                                            ends)
-        remembered, triangulated = self._remembered(ctx, contacts)
+        contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
+                                            tri_uv.compress(confirmed, axis=0),
+                                            tri_xy.compress(confirmed, axis=0), ends)
+        # Unconfirmed triangulated points only count once out of view (remembered).
+        unconfirmed = () if confirmed.all() else (occupancy.contact_points(
+            ctx.camera, np.zeros((0, 2)), cfg, tri_uv.compress(~confirmed, axis=0),
+            tri_xy.compress(~confirmed, axis=0)),)
+        remembered, triangulated = self._remembered(ctx, contacts, *unconfirmed)
         # Remembered contacts count as they counted when seen.
         roi = contacts.in_roi
         occ = self._histogram(

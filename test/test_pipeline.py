@@ -437,6 +437,19 @@ def test_confirmed_triangulated_contacts_start_with_the_second_pair_of_a_chain(m
         assert np.all(np.abs(r.contacts.xy_base[t, 0] - face_m) < 0.05)
 
 
+def test_unconfirmed_triangulated_points_count_once_out_of_view():
+    # One pair sees the wall: nothing confirms its points, so they do not count in view,
+    # but they are remembered. Turned 0.9 rad right, the wall ahead of the start is beside
+    # the view, and its remembered points count there.
+    pipe = Pipeline(WIDE.replace(triangulated_confirm_m=0.1))
+    first = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+    assert first.processed and not first.contacts.triangulated.any()
+    later = drive(pipe, wall_scene(), [(0.05, 0.0, -0.9, 2.0), (0.09, -0.04, -0.9, 3.0)])[1]
+    assert later.processed
+    x, y = later.remembered_xy_base[:, 0], later.remembered_xy_base[:, 1]
+    assert len(x) >= 5 and np.all(np.arctan2(y, x) > np.radians(33))
+
+
 def test_pairs_skip_keyframes_that_looked_too_far_away():
     # Driving a right curve: the first keyframe is within max_baseline_m but looked
     # more than half the field of view (33 deg) to the left of the third frame.
