@@ -209,8 +209,10 @@ def confirm_points(old: Chains, new: Chains, uv_prev: np.ndarray, uv_cur: np.nda
         (K,) bool, confirmed; ``new`` holding the points.
     """
     at, found = _find(old, uv_prev)
-    near = old.point_xy.take(at, axis=0) - xy if len(old.keys) else np.full_like(xy, np.nan)
-    confirmed = found & (np.einsum('ij,ij->i', near, near) <= within_m ** 2)
+    confirmed = found.copy()
+    if found.any():
+        near = old.point_xy.take(at, axis=0) - xy
+        confirmed &= np.einsum('ij,ij->i', near, near) <= within_m ** 2
     at, found = _find(new, uv_cur)
     point_xy = new.point_xy.copy()
     point_xy[at[found]] = xy[found]
