@@ -61,7 +61,7 @@ from ipt_nav.steering import STOP, Command
 
 NS_PER_S = 1_000_000_000
 THROTTLE_S = 5.0            # period of repeated warnings [s]
-SCAN_RANGE_MIN_M = 0.01     # LaserScan range_min: contacts are never this close [m]
+SCAN_RANGE_MIN_M = 0.0      # LaserScan range_min: a remembered contact may lie under the robot [m]
 ACK_TIMEOUT_S = 2.0         # how long the final zero command waits for acknowledgement [s]
 DIAGNOSTIC_NAME = NODE_NAME + ': visual navigation'
 
@@ -303,7 +303,9 @@ class IptNavNode(Node):
         self._scan_pub = self.create_publisher(LaserScan, '~/occupancy', reliable)
         self._debug_pub = self.create_publisher(Image, '~/debug_image', reliable)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
-        self._publish_lock = threading.Lock()
+        # Held from choosing the current command to publishing it (reentrant: it also
+        # guards each publish), so a tick cannot send an older decision after a newer one.
+        self._publish_lock = threading.RLock()
 
         self._image_sub = self.create_subscription(
             Image, 'camera/image_raw', self._on_image, qos_profile_sensor_data)
@@ -461,13 +463,14 @@ class IptNavNode(Node):
                                       throttle_duration_sec=THROTTLE_S)
 
     def _publish_current(self) -> Decision:
-        now = self._now_ns()
-        with self._lock:
-            decision = self._current(now)
-            if (decision.command.stop or decision.command.linear_m_s == 0.0) and \
-                    decision.status != ACCUMULATING:     # that one holds the last stop
-                self._last_stop = f'{decision.status}: {decision.reason}'
-        self._publish_command(decision.command, now)
+        with self._publish_lock:
+            now = self._now_ns()
+            with self._lock:
+                decision = self._current(now)
+                if (decision.command.stop or decision.command.linear_m_s == 0.0) and \
+                        decision.status != ACCUMULATING:     # that one holds the last stop
+                    self._last_stop = f'{decision.status}: {decision.reason}'
+            self._publish_command(decision.command, now)
         return decision
 
     def _publish_command(self, command: Command, now_ns: int) -> None:

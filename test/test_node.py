@@ -262,8 +262,8 @@ def test_scan_fields_follow_rep117():
     edges = np.linspace(-math.pi / 2, math.pi / 2, 5)
     occ = SimpleNamespace(  # the Occupancy fields scan_fields reads
         sector_edges_rad=edges, sector_centres_rad=0.5 * (edges[:-1] + edges[1:]),
-        counts=np.array([0, 3, 0, 0]),
-        laser_ranges=lambda: np.array([np.nan, 0.8, np.inf, np.nan], np.float32))
+        counts=np.array([0, 3, 0, 1]),
+        laser_ranges=lambda: np.array([np.nan, 0.8, np.inf, 0.005], np.float32))
     f = scan_fields(occ, 1.5)
     # Beam i at the centre of sector i.
     assert f['angle_min'] == pytest.approx(-3 * math.pi / 8)
@@ -271,9 +271,10 @@ def test_scan_fields_follow_rep117():
     assert f['angle_increment'] == pytest.approx(math.pi / 4)
     ranges = np.array(f['ranges'])
     assert np.isnan(ranges[0]) and ranges[1] == pytest.approx(0.8) and np.isposinf(ranges[2])
-    assert np.isnan(ranges[3])
-    assert list(f['intensities']) == [0.0, 3.0, 0.0, 0.0]
-    assert f['range_max'] == 1.5 and 0.0 < f['range_min'] < 0.8
+    # A remembered contact under the robot is a measurement, not below range_min.
+    assert ranges[3] == pytest.approx(0.005) and f['range_min'] <= ranges[3]
+    assert list(f['intensities']) == [0.0, 3.0, 0.0, 1.0]
+    assert f['range_max'] == 1.5
 
 
 def test_a_stop_or_a_turn_on_the_spot_is_never_ok():
@@ -400,6 +401,30 @@ def test_halt_sends_the_zero_before_waiting_for_the_worker(context):
     finally:
         probe.destroy_node()
         node.destroy_node()
+
+
+def test_a_tick_never_sends_an_older_decision_after_a_newer_one(node, monkeypatch):
+    sent, publishing = [], threading.Event()
+    real = node._publish_command
+
+    def descheduled_tick(command, now_ns):
+        if threading.current_thread().name == 'tick':   # between choosing and publishing
+            publishing.set()
+            time.sleep(0.05)
+        sent.append(command)
+        real(command, now_ns)
+    monkeypatch.setattr(node, '_publish_command', descheduled_tick)
+    node._on_odometry(_odometry(NS, 0.0))
+    with node._lock:                    # an image just arrived: the watchdog does not stop
+        node._image_rx.mark(node._now_ns())
+    drive = Command(0.04, 0.0, False)
+    node._decide(Decision(drive, 'ok', 'heading +0 deg', LEVEL_OK))
+    tick = threading.Thread(target=node._on_command_timer, name='tick')
+    tick.start()
+    assert publishing.wait(5.0)
+    node._decide(Decision(STOP, 'blocked', 'no free gap', LEVEL_WARN))
+    tick.join(5.0)
+    assert sent == [drive, drive, STOP]     # the newer decision goes out last
 
 
 def test_an_odometry_jump_resets_like_a_clock_reset(node):

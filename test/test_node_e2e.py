@@ -218,7 +218,7 @@ def test_obstacle_ahead_left_turns_right_with_scan_and_debug_image(node, probe, 
         assert scan.angle_min + (len(scan.ranges) - 1) * scan.angle_increment == \
             pytest.approx(scan.angle_max, abs=1e-5)
         assert len(scan.ranges) == n_sectors == len(scan.intensities)
-        assert scan.range_max == pytest.approx(ROI_M) and 0.0 < scan.range_min < 0.1
+        assert scan.range_max == pytest.approx(ROI_M) and scan.range_min == 0.0
         ranges = np.array(scan.ranges)
         finite = np.isfinite(ranges)
         assert np.all((ranges[finite] >= scan.range_min) & (ranges[finite] <= scan.range_max))
