@@ -415,7 +415,7 @@ class Pipeline:
         view = self._view(gray.shape[1], gray.shape[0])
         if not view.observed.any():
             return FrameResult(stamp_ns, NO_VIEW, 'the camera sees no floor inside the ROI: '
-                               'check the camera_* mount parameters', STOP)
+                               'check the camera_* mount parameters and roi_radius_m', STOP)
         self._last_stamp_ns = stamp_ns
         ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1], view,
                        {'conversion': _ms(t0)})

@@ -695,11 +695,13 @@ def test_a_non_finite_pose_stops_and_changes_nothing():
     assert r.status == pipeline.TURNING and r.command == blocked.command
 
 
-def test_a_camera_that_sees_no_floor_in_the_roi_stops():
-    pipe = Pipeline(CFG.replace(camera_yaw_rad=np.pi))       # looking backwards
+@pytest.mark.parametrize('change', [dict(camera_yaw_rad=np.pi),   # looking backwards
+                                    dict(roi_radius_m=0.5)])       # inside the blind zone
+def test_a_camera_that_sees_no_floor_in_the_roi_stops(change):
+    pipe = Pipeline(CFG.replace(**change))
     res = [pipe.process(frame(pipe, scene(), 0.01 * k, k)[0]) for k in range(3)]
     assert all(r.status == pipeline.NO_VIEW and r.command == pipeline.STOP for r in res)
-    assert 'camera_*' in res[0].reason
+    assert 'camera_*' in res[0].reason and 'roi_radius_m' in res[0].reason
 
 
 def test_a_pair_needs_a_baseline_above_zero():
