@@ -327,15 +327,19 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
 
 
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Return the yaw [rad] (rotation about z, in (-pi, pi]) of a unit quaternion."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    """Return the yaw [rad] (rotation about z, in (-pi, pi]) of a quaternion of any
+    non-zero length; NaN for a zero one (no orientation), as for non-finite parts."""
+    norm2 = x * x + y * y + z * z + w * w
+    if not norm2 > 0.0:
+        return math.nan
+    return math.atan2(2.0 * (w * z + x * y), norm2 - 2.0 * (y * y + z * z))
 
 
 def odometry_to_pose(msg) -> Tuple[int, float, float, float]:
     """Return ``(stamp_ns, x_m, y_m, yaw_rad)`` of a nav_msgs/Odometry-like message.
 
     The pose is base_link (``child_frame_id``) in the odometry frame; only the
-    planar part is kept.
+    planar part is kept. The yaw is NaN for a zero orientation quaternion.
     """
     position = msg.pose.pose.position
     q = msg.pose.pose.orientation

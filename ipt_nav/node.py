@@ -409,7 +409,8 @@ class IptNavNode(Node):
         stamp_ns, x, y, yaw = messages.odometry_to_pose(msg)
         if not all(math.isfinite(v) for v in (x, y, yaw)):
             self.get_logger().warning(
-                f'ignoring {self._odom_sub.topic_name}: non-finite pose ({x}, {y}, {yaw})',
+                f'ignoring {self._odom_sub.topic_name}: non-finite pose ({x}, {y}, {yaw}) '
+                '(a zero orientation quaternion gives no yaw)',
                 throttle_duration_sec=THROTTLE_S)
             return
         with self._odom_lock:

@@ -303,6 +303,14 @@ def test_yaw_from_quaternion_ignores_roll_and_pitch(yaw):
     assert yaw_from_quaternion(*quaternion(0.05, -0.08, yaw)) == pytest.approx(yaw, abs=1e-12)
 
 
+def test_yaw_from_quaternion_of_any_length_and_none_of_a_zero_one():
+    q = np.array(quaternion(0.05, -0.08, 1.2))
+    for scale in (1e-3, 0.9, 2.0, 1e4):     # drivers that do not normalise
+        assert yaw_from_quaternion(*(scale * q)) == pytest.approx(1.2, abs=1e-12)
+    assert math.isnan(yaw_from_quaternion(0.0, 0.0, 0.0, 0.0))
+    assert math.isnan(yaw_from_quaternion(0.0, 0.0, math.nan, 1.0))
+
+
 def test_odometry_to_pose_reads_stamp_position_and_yaw():
     x, y, z, w = quaternion(0, 0, 2.5)
     msg = SimpleNamespace(
