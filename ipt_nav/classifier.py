@@ -84,7 +84,7 @@ def adaptive_classify(signed_mm: np.ndarray, sigma_mm: np.ndarray, zone: np.ndar
     score = np.asarray(signed_mm, np.float64)
     label = classify(score, zone, cfg)
     with np.errstate(invalid='ignore'):
-        decidable = (zone != 3) & (noise < s_mm)
+        decidable = (zone != 3) & (noise < s_mm) & ~np.isnan(score)   # NaN: as classify()
         obstacle = score > np.maximum(noise, s_mm * h / (z0 - h))
     label[decidable] = np.where(obstacle[decidable], OBSTACLE, GROUND)
     return label

@@ -35,6 +35,9 @@ def test_adaptive_rule_uses_noise_where_it_decides_and_the_zone_beta_elsewhere()
     labels = adaptive_classify(score, sigma, zone, 0.04, CFG)
     # 3-sigma noise 60 mm >= 40 mm baseline: zone 2's beta (60 mm) decides.
     assert labels.tolist() == [GROUND, OBSTACLE, GROUND, GROUND, OBSTACLE, GROUND, OBSTACLE]
+    # No score (no floor projection) is an obstacle, as in the paper's rule.
+    assert adaptive_classify(np.array([np.nan]), np.array([0.5]), np.array([1]), 0.04,
+                             CFG).tolist() == [OBSTACLE]
 
 
 def test_noise_estimate_from_the_negative_side_of_floor_residuals():
