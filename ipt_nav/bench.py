@@ -43,6 +43,7 @@ import statistics
 import sys
 import time
 import tracemalloc
+from dataclasses import replace
 from types import SimpleNamespace
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -83,11 +84,18 @@ def synthetic_frames(cfg: Config, width: int, height: int, n_frames: int) -> Fra
 
 
 def read_bag_frames(bags: Sequence[str], cfg: Config, max_frames: int) -> FrameList:
-    """Decoded frames of ``bags`` (at most ``max_frames`` per bag), held in memory."""
+    """Decoded frames of ``bags`` (at most ``max_frames`` per bag), held in memory.
+
+    Each bag's odometry epochs follow the previous bag's: another bag is another
+    odometry history, so the pipeline starts afresh there even where time goes back.
+    """
     frames: FrameList = []
     for bag in bags:
+        first_epoch = frames[-1][0].odometry_epoch + 1 if frames else 0
         with BagReader(bag) as reader:
-            frames += list(bag_frames(reader, Topics(), cfg, FrameStats(), max_frames))
+            frames += [(replace(frame, odometry_epoch=first_epoch + frame.odometry_epoch),
+                        intrinsics) for frame, intrinsics in
+                       bag_frames(reader, Topics(), cfg, FrameStats(), max_frames)]
     return frames
 
 

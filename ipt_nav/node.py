@@ -549,6 +549,13 @@ class IptNavNode(Node):
         else:
             self.get_logger().error(text, throttle_duration_sec=THROTTLE_S)
 
+    def _ignore_late(self, back_s: float, why: str = '') -> None:
+        with self._lock:
+            self._counts['late_images'] += 1
+        self.get_logger().warning(f'{self._image_sub.topic_name}: ignoring an image '
+                                  f'{back_s:.3f} s older than the last one{why}',
+                                  throttle_duration_sec=THROTTLE_S)
+
     def _handle_image(self, msg: Image) -> None:
         self._apply_requests()
         cfg = self._pipe.cfg
@@ -571,17 +578,8 @@ class IptNavNode(Node):
                                       'one', throttle_duration_sec=THROTTLE_S)
             return
         if order == LATE_FRAME:
-            with self._lock:
-                self._counts['late_images'] += 1
-            self.get_logger().warning(f'{topic}: ignoring an image {back_s:.3f} s older than '
-                                      'the last one', throttle_duration_sec=THROTTLE_S)
+            self._ignore_late(back_s)
             return
-        if order == TIME_BACK:          # reset now, so later images compare with this one
-            self._pipe.reset()
-            with self._lock:
-                self._counts['time_resets'] += 1
-            self.get_logger().warning(f'{topic} stamp went back by {back_s:.3f} s: pipeline '
-                                      'reset')
         with self._odom_lock:     # the pose and its epoch together: a break may come any time
             pose = self._odometry.pose_at(stamp_ns, cfg.odom_tolerance_s)
             epoch = self._odom_epoch
@@ -602,6 +600,14 @@ class IptNavNode(Node):
                 f'pixel_size_um {cfg.pixel_size_um:g}, downsample_factor '
                 f'{cfg.downsample_factor:g})')
         res = self._pipe.process(Frame(image, stamp_ns, pose, epoch))
+        if res.status == LATE_FRAME:        # went back, but its odometry did not: stray
+            self._ignore_late(back_s, ', whose odometry did not go back')
+            return
+        if order == TIME_BACK and res.status != BAD_IMAGE:
+            with self._lock:
+                self._counts['time_resets'] += 1
+            self.get_logger().warning(f'{topic} stamp went back by {back_s:.3f} s, and the '
+                                      'odometry with it: pipeline reset')
         blind_m = self._pipe.blind_zone_m(image.shape[1], image.shape[0])
         with self._lock:
             self._blind_zone_m = blind_m

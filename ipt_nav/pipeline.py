@@ -57,7 +57,9 @@ class Frame:
         odometry_epoch: changes where the odometry history broke (a clock reset
             or a pose jump, :func:`ipt_nav.odometry.odometry_break`): poses of
             other epochs do not compare, so pairing starts afresh and the
-            remembered contacts are forgotten.
+            remembered contacts are forgotten. A frame more than
+            ``odom_tolerance_s`` older than the last resets the pipeline only
+            with a new epoch (the clock went back for the odometry too).
     """
 
     image: np.ndarray
@@ -377,8 +379,9 @@ class Pipeline:
         """How a frame stamped ``stamp_ns`` [ns] follows the last frame :meth:`process`
         took, and how much older it is [s]: None (newer, or the first), ``DUPLICATE``
         (the same stamp), ``LATE_FRAME`` (older by at most ``odom_tolerance_s``:
-        reordered, ignored) or ``TIME_BACK`` (older still: time went back, so
-        :meth:`process` resets)."""
+        reordered, ignored) or ``TIME_BACK`` (older still: time went back, and
+        :meth:`process` resets if the frame's ``odometry_epoch`` is new, i.e. the
+        odometry went back too, and else ignores it as a stray frame)."""
         last = self._last_stamp_ns
         back_s = 0.0 if last is None else (last - stamp_ns) * 1e-9
         if stamp_ns == last:
@@ -406,6 +409,12 @@ class Pipeline:
             return FrameResult(stamp_ns, LATE_FRAME, f'{back_s:.3f} s older than the last '
                                'frame (reordered): ignored', self._held_command())
         if order == TIME_BACK:
+            if frame.odometry_epoch == self._epoch:
+                # The odometry did not go back with it: not a clock reset but a stray frame.
+                # Resetting would drop a stop and the contacts remembered beside the view.
+                return FrameResult(stamp_ns, LATE_FRAME, f'{back_s:.3f} s older than the last '
+                                   'frame, but its odometry did not go back (a stray frame): '
+                                   'ignored', self._held_command())
             self.reset()
         if frame.odometry_epoch != self._epoch:
             if self._epoch is not None:

@@ -132,6 +132,10 @@ def test_bench_on_the_sample_bag(capsys):
     r = json.loads(capsys.readouterr().out)
     assert r['frames'] == 12 and r['pairs'] >= 2 and r['source'] == str(sample)
     assert r['size'] == '256x192'
+    # A second bag is another odometry history: its frames pair afresh, although their
+    # stamps go back.
+    assert run([str(sample), str(sample), '--frames', '12', '--features', '', '--json']) == 0
+    assert json.loads(capsys.readouterr().out)['pairs'] == 2 * r['pairs']
     assert run([str(sample), '--size', '640x480']) == 2     # bag frames keep their size
     assert '--size and --sizes are for synthetic frames' in capsys.readouterr().err
     assert run([str(sample), '--sizes', '640x480']) == 2

@@ -316,13 +316,33 @@ def test_repeated_image_stamps_are_ignored_and_late_odometry_is_reordered(node):
     assert node._decision.status == 'first_frame'
 
 
-def test_images_going_back_ahead_of_their_odometry_reset_once(node):
+def test_images_going_back_reset_once_their_odometry_went_back_too(node, monkeypatch):
+    resets = []
+    real_reset = node._pipe.reset
+    monkeypatch.setattr(node._pipe, 'reset', lambda: resets.append(1) or real_reset())
     node._on_odometry(_odometry(10 * NS, 0.0))
     node._handle_image(_image(10 * NS))
-    for k in range(3):          # 5 s back, no odometry for them yet: one reset, three stops
+    for k in range(3):          # 5 s back, no odometry for them yet: three stops, no reset
         node._handle_image(_image(5 * NS + k * NS // 10))
         assert node._decision.status == 'no_odometry' and node._decision.command.stop
-    assert node._counts['time_resets'] == 1 and node._counts['images_without_odometry'] == 3
+    assert not resets and node._counts['images_without_odometry'] == 3
+    node._on_odometry(_odometry(5 * NS + 3 * NS // 10, 0.0))   # the clock went back: a new epoch
+    assert node._counts['time_resets'] == 1
+    node._handle_image(_image(5 * NS + 3 * NS // 10))
+    assert resets == [1] and node._counts['time_resets'] == 2
+    assert node._decision.status == 'first_frame'
+
+
+def test_a_stray_old_image_is_ignored_and_keeps_the_pipeline(node, monkeypatch):
+    resets = []
+    monkeypatch.setattr(node._pipe, 'reset', lambda: resets.append(1))
+    for k in range(3):
+        node._on_odometry(_odometry(NS + k * NS // 2, 0.0))
+    node._handle_image(_image(2 * NS))
+    node._decide(Decision(STOP, 'blocked', 'no free gap', LEVEL_WARN))
+    node._handle_image(_image(NS + NS // 2))      # 0.5 s back, its odometry did not go back
+    assert not resets and node._counts['late_images'] == 1
+    assert node._counts['time_resets'] == 0 and node._decision.status == 'blocked'
 
 
 def test_images_the_pipeline_rejects_count_as_bad(node):

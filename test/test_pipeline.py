@@ -1,5 +1,7 @@
 """The five steps on a synthetic frame pair with known geometry, and the frame-pair logic."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -154,11 +156,13 @@ def test_a_slow_drive_watched_throughout_is_paired_late():
     assert results[13].processed and results[13].prev_stamp_ns == 0
 
 
-def test_time_going_backwards_restarts_the_pairing():
+def test_time_going_backwards_restarts_the_pairing_if_the_odometry_went_back_too():
     pipe = Pipeline(CFG)
     sc = scene()
     pipe.process(frame(pipe, sc, 0.0, 5.0)[0])
-    res = pipe.process(frame(pipe, sc, 0.05, 1.0)[0])
+    back = frame(pipe, sc, 0.05, 1.0)[0]
+    assert pipe.process(back).status == pipeline.LATE_FRAME        # a stray frame
+    res = pipe.process(dataclasses.replace(back, odometry_epoch=1))
     assert res.status == pipeline.FIRST_FRAME
 
 
@@ -660,9 +664,19 @@ def test_a_slightly_late_frame_is_ignored_and_a_stop_kept():
     late = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 0.999)])[0]
     assert late.status == pipeline.LATE_FRAME and late.command.stop
     assert drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 1.5)])[0].command.stop
-    # Further back than odom_tolerance_s: a clock reset, from scratch.
-    reset = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, 1.5 - WIDE.odom_tolerance_s - 0.01)])[0]
-    assert reset.status == pipeline.FIRST_FRAME
+    remembered = len(pipe._memory.xy)
+    assert remembered > 0
+    # Further back than odom_tolerance_s, but the odometry did not go back (the same epoch):
+    # a stray frame, ignored; the stop and the remembered contacts stay.
+    back_s = 1.5 - WIDE.odom_tolerance_s - 0.01
+    stray = drive(pipe, wall_scene(), [(0.04, 0.0, 0.0, back_s)])[0]
+    assert stray.status == pipeline.LATE_FRAME and stray.command.stop
+    assert 'odometry did not go back' in stray.reason and len(pipe._memory.xy) == remembered
+    # The odometry went back too (a new epoch): a clock reset, from scratch.
+    cam = pipe.camera(256, 192)
+    reset = pipe.process(Frame(render(cam, (0.04, 0.0, 0.0), wall_scene()).gray,
+                               int(back_s * 1e9), (0.04, 0.0, 0.0), odometry_epoch=1))
+    assert reset.status == pipeline.FIRST_FRAME and not len(pipe._memory.xy)
 
 
 def test_frame_order_tells_duplicates_late_frames_and_time_going_back():
