@@ -126,12 +126,13 @@ class BagWriter:
 
     def write_odometry(self, topic: str, stamp_ns: int, pose: Pose2D,
                        twist: Tuple[float, float] = (0.0, 0.0), frame_id: str = 'odom',
-                       child_frame_id: str = 'base_link') -> None:
+                       child_frame_id: str = 'base_link', log_ns: Optional[int] = None) -> None:
         """Write a nav_msgs/Odometry.
 
         Args:
             pose: ``(x_m, y_m, yaw_rad)`` of ``child_frame_id`` in ``frame_id``.
             twist: ``(linear_x_m_s, angular_z_rad_s)`` in ``child_frame_id``.
+            log_ns: when the recorder received it [ns] (default ``stamp_ns``).
         """
         types = self.typestore.types
         x, y, yaw = (float(v) for v in pose)
@@ -149,7 +150,7 @@ class BagWriter:
                     linear=vector3(x=float(twist[0]), y=0.0, z=0.0),
                     angular=vector3(x=0.0, y=0.0, z=float(twist[1]))),
                 covariance=np.zeros(36)))
-        self.write_message(topic, stamp_ns, msg)
+        self.write_message(topic, stamp_ns if log_ns is None else log_ns, msg)
 
     def write_clock(self, stamp_ns: int, topic: str = '/clock') -> None:
         """Write a rosgraph_msgs/Clock holding ``stamp_ns``."""

@@ -54,7 +54,7 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 
 from ipt_nav import config, draw, messages
 from ipt_nav.config import NODE_NAME, Config, ConfigError
-from ipt_nav.odometry import TIME_RESET, OdometryBuffer, odometry_break
+from ipt_nav.odometry import TIME_RESET, BreakCheck, OdometryBuffer
 from ipt_nav.pipeline import (ACCUMULATING, BAD_IMAGE, BAD_POSE, BLOCKED, DUPLICATE, FIRST_FRAME,
                               LATE_FRAME, NO_VIEW, OK, TIME_BACK, Frame, Pipeline)
 from ipt_nav.steering import STOP, Command
@@ -282,7 +282,7 @@ class IptNavNode(Node):
         self._requests: Dict[str, object] = {}
         self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
                             duplicate_images=0, images_without_odometry=0, errors=0,
-                            late_images=0, time_resets=0, odometry_jumps=0)
+                            late_images=0, time_resets=0, odometry_jumps=0, odometry_dropped=0)
         self._last_stop = 'none yet'
         self._blind_zone_m = math.nan          # of the last image's size
         self._process_ms: List[float] = []
@@ -291,6 +291,7 @@ class IptNavNode(Node):
         self._odom_lock = threading.Lock()
         self._odometry = OdometryBuffer(cfg.odom_history_s)
         self._odom_epoch = 0                   # counts the breaks of the odometry history
+        self._odom_breaks = BreakCheck()
         self._info_key = None
         self._intrinsics_source = 'parameters'
         self._intrinsics_logged = False
@@ -414,22 +415,29 @@ class IptNavNode(Node):
                 throttle_duration_sec=THROTTLE_S)
             return
         with self._odom_lock:
-            broke = odometry_break(self._odometry, stamp_ns, (x, y, yaw),
-                                   self._cfg.odom_tolerance_s)
+            settled = self._odom_breaks.settle(self._odometry, stamp_ns, (x, y, yaw),
+                                               self._cfg.odom_tolerance_s)
+            broke = settled.broke
             if broke is not None:
                 self._odometry.clear()
                 self._odom_epoch += 1           # the pipeline pairs afresh from this epoch on
-            self._odometry.add(stamp_ns, x, y, yaw)
+            for sample_ns, pose in settled.samples:
+                self._odometry.add(sample_ns, *pose)
         now = self._now_ns()
         with self._lock:
             self._odom_rx.mark(now)
             self._counts['odometry'] += 1
+            self._counts['odometry_dropped'] += settled.dropped is not None
             if broke is not None:
                 self._counts['time_resets' if broke[0] == TIME_RESET else 'odometry_jumps'] += 1
+        if settled.dropped is not None:
+            self.get_logger().warning(f'one odometry sample dropped: {settled.dropped}',
+                                      throttle_duration_sec=THROTTLE_S)
         if broke is not None:
-            # One late sample looks like a clock reset too: the epoch only restarts the
-            # pairing, a held stop stays; a real clock reset sends images back in time as well.
-            self.get_logger().warning(f'{broke[1]}: history cleared, pairing afresh')
+            # The epoch only restarts the pairing (a held stop stays); a real clock reset
+            # sends images back in time as well.
+            self.get_logger().warning(f'{broke[1]}, and the next sample follows it: history '
+                                      'cleared, pairing afresh')
 
     def _current(self, now_ns: int) -> Decision:
         """The worker's decision unless it or the inputs are stale (call with the lock held)."""

@@ -6,6 +6,7 @@ Poses are base_link in the odometry frame, ``(x_m, y_m, yaw_rad)``, the
 
 import bisect
 import math
+from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
 from ipt_nav.geometry import Pose2D, wrap_angle
@@ -48,6 +49,65 @@ def odometry_break(odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
         return POSE_JUMP, (f'odometry jumped {step_m:.2f} m and {turn_rad:.2f} rad in '
                            f'{dt_s:.3f} s (driver restart or pose reset)')
     return None
+
+
+Sample = Tuple[int, Pose2D]
+
+
+@dataclass(frozen=True)
+class Settled:
+    """What :meth:`BreakCheck.settle` makes of an odometry sample.
+
+    Attributes:
+        samples: the samples to add now, oldest first (after a break, to a fresh history).
+        broke: the break they confirm, ``(kind, description)`` as from
+            :func:`odometry_break`, or None.
+        dropped: why a held sample was dropped as a stray, or None.
+    """
+
+    samples: Tuple[Sample, ...]
+    broke: Optional[Tuple[str, str]] = None
+    dropped: Optional[str] = None
+
+
+class BreakCheck:
+    """Confirms a break of the odometry history with the sample after it.
+
+    A sample that :func:`odometry_break` flags is held back, and the next one
+    settles it: after a clock reset, a next sample that went back as well
+    confirms it, a newer one shows the held one was only late; after a pose
+    jump, a next sample that goes on from the held one confirms it, one that
+    goes on from the history shows an outlier. A stray sample is dropped, so
+    it neither starts an odometry epoch nor makes the pipeline forget its
+    remembered contacts; a real break is seen one sample later.
+    """
+
+    def __init__(self):
+        self._held: Optional[Tuple[Sample, Tuple[str, str]]] = None
+
+    def settle(self, odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
+               tolerance_s: float) -> Settled:
+        """Settle the sample ``pose`` at ``stamp_ns`` against the history ``odometry``
+        (which the caller updates as the result says)."""
+        sample = (int(stamp_ns), tuple(float(p) for p in pose))
+        broke = odometry_break(odometry, stamp_ns, pose, tolerance_s)
+        held, self._held = self._held, None
+        dropped = None
+        if held is not None:
+            (held_ns, held_pose), held_broke = held
+            if held_broke[0] == TIME_RESET:
+                confirmed = broke is not None and broke[0] == TIME_RESET
+            else:
+                alone = OdometryBuffer()
+                alone.add(held_ns, *held_pose)
+                confirmed = odometry_break(alone, stamp_ns, pose, tolerance_s) is None
+            if confirmed:
+                return Settled((held[0], sample), held_broke)
+            dropped = f'{held_broke[1]}, but the next sample does not follow it'
+        if broke is None:
+            return Settled((sample,), dropped=dropped)
+        self._held = (sample, broke)
+        return Settled((), dropped=dropped)
 
 
 class OdometryBuffer:

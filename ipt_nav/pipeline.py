@@ -55,7 +55,7 @@ class Frame:
         stamp_ns: capture time [ns].
         pose: base_link pose (x [m], y [m], yaw [rad]) in the odometry frame.
         odometry_epoch: changes where the odometry history broke (a clock reset
-            or a pose jump, :func:`ipt_nav.odometry.odometry_break`): poses of
+            or a pose jump, :class:`ipt_nav.odometry.BreakCheck`): poses of
             other epochs do not compare, so pairing starts afresh and the
             remembered contacts are forgotten. A frame more than
             ``odom_tolerance_s`` older than the last resets the pipeline only

@@ -44,7 +44,7 @@ from ipt_nav.config import (Config, ConfigError, add_params_argument, load_param
 from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsics,
                               image_to_array, odometry_to_pose)
 from ipt_nav.geometry import Pose2D
-from ipt_nav.odometry import OdometryBuffer, odometry_break
+from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
 
 PROG = 'ipt_nav replay'
@@ -119,6 +119,7 @@ class FrameStats:
     odometry_messages: int = 0
     odometry_non_finite: int = 0
     odometry_breaks: Counter[str] = field(default_factory=collections.Counter)  # by kind
+    odometry_dropped: int = 0       # stray samples (:class:`BreakCheck`)
     odometry_span_ns: Optional[Tuple[int, int]] = None
     image_span_ns: Optional[Tuple[int, int]] = None
     camera_info_messages: int = 0
@@ -163,28 +164,33 @@ def _same_intrinsics(a: Intrinsics, b: Intrinsics) -> bool:
 class OdometryEpochs:
     """The bag's odometry split where its history breaks, as the node splits it.
 
-    A sample that :func:`odometry_break` flags (a clock reset or a pose jump)
-    starts a new epoch; non-finite samples are dropped. Each image takes its
-    pose from the epoch current at its log time, as the node would have.
+    A break (a clock reset or a pose jump, :func:`odometry_break`) that the next
+    sample confirms (:class:`BreakCheck`) starts a new epoch; stray samples and
+    non-finite ones are dropped. Each image takes its pose from the epoch current
+    at its log time, as the node would have.
     """
 
     def __init__(self):
-        self._starts_ns: List[int] = []         # log time of each epoch's first sample
+        self._starts_ns: List[int] = []         # log time of each epoch's confirmation
         self._buffers: List[OdometryBuffer] = []
+        self._breaks = BreakCheck()
 
     def __len__(self) -> int:
         """Return the number of samples held."""
         return sum(len(b) for b in self._buffers)
 
-    def add(self, log_ns: int, stamp_ns: int, pose: Pose2D, tolerance_s: float) -> Optional[str]:
-        """Add a sample logged at ``log_ns``; return the kind of break it starts, if any."""
-        broke = odometry_break(self._buffers[-1], stamp_ns, pose, tolerance_s) \
-            if self._buffers else None
-        if broke is not None or not self._buffers:
+    def add(self, log_ns: int, stamp_ns: int, pose: Pose2D, tolerance_s: float) -> Settled:
+        """Add a sample logged at ``log_ns``; return what became of it."""
+        if not self._buffers:
             self._starts_ns.append(int(log_ns))
             self._buffers.append(OdometryBuffer(history_s=math.inf))
-        self._buffers[-1].add(stamp_ns, *pose)
-        return None if broke is None else broke[0]
+        settled = self._breaks.settle(self._buffers[-1], stamp_ns, pose, tolerance_s)
+        if settled.broke is not None:
+            self._starts_ns.append(int(log_ns))
+            self._buffers.append(OdometryBuffer(history_s=math.inf))
+        for sample_ns, sample_pose in settled.samples:
+            self._buffers[-1].add(sample_ns, *sample_pose)
+        return settled
 
     def pose_at(self, log_ns: int, stamp_ns: int,
                 tolerance_s: float) -> Tuple[int, Optional[Pose2D]]:
@@ -204,8 +210,8 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
     """Read every odometry message and (if used) every CameraInfo of the bag.
 
     Odometry is split into :class:`OdometryEpochs` (breaks are counted in
-    ``stats.odometry_breaks``, non-finite samples in
-    ``stats.odometry_non_finite``). CameraInfo is read when
+    ``stats.odometry_breaks``, stray samples in ``stats.odometry_dropped``,
+    non-finite ones in ``stats.odometry_non_finite``). CameraInfo is read when
     ``cfg.use_camera_info`` and the topic exists; invalid ones (e.g. an
     uncalibrated camera's zero K) are counted in ``stats.camera_info_errors``
     and ignored.
@@ -228,10 +234,11 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
             if not all(math.isfinite(v) for v in (x, y, yaw)):
                 stats.odometry_non_finite += 1
                 continue
-            broke = odometry.add(item.log_time_ns, item.stamp_ns, (x, y, yaw),
-                                 cfg.odom_tolerance_s)
-            if broke is not None:
-                stats.odometry_breaks[broke] += 1
+            settled = odometry.add(item.log_time_ns, item.stamp_ns, (x, y, yaw),
+                                   cfg.odom_tolerance_s)
+            if settled.broke is not None:
+                stats.odometry_breaks[settled.broke[0]] += 1
+            stats.odometry_dropped += settled.dropped is not None
             continue
         stats.camera_info_messages += 1
         try:
@@ -493,6 +500,7 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
         'odometry_messages': stats.odometry_messages,
         'odometry_non_finite': stats.odometry_non_finite,
         'odometry_breaks': dict(stats.odometry_breaks),
+        'odometry_dropped': stats.odometry_dropped,
         'camera_info_messages': stats.camera_info_messages,
         'camera_info_errors': dict(stats.camera_info_errors),
         'intrinsics_from_camera_info': _intrinsics_dict(stats.intrinsics),
@@ -529,6 +537,9 @@ def _warnings(summary: dict, cfg: Config) -> List[str]:
                      'pose')
     for kind, count in summary['odometry_breaks'].items():
         notes.append(f'odometry history broken {count} times ({kind}): pairing started afresh')
+    if summary['odometry_dropped']:
+        notes.append(f"{summary['odometry_dropped']} stray odometry messages dropped: late, "
+                     'or a pose jump the next message did not follow')
     return notes
 
 

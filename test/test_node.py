@@ -307,9 +307,12 @@ def test_repeated_image_stamps_are_ignored_and_late_odometry_is_reordered(node):
     node._handle_image(_image(NS))
     assert node._counts['late_images'] == 1 and node._decision is first
     assert node._counts['time_resets'] == 0
-    # Odometry more than odom_tolerance_s older than the newest: the clock went back.
+    # Odometry more than odom_tolerance_s older than the newest, and the next sample too:
+    # the clock went back.
     node._on_odometry(_odometry(NS - int(0.5 * NS), 0.0))
-    assert len(node._odometry) == 1 and node._counts['time_resets'] == 1
+    assert len(node._odometry) == 3 and node._counts['time_resets'] == 0    # held back
+    node._on_odometry(_odometry(NS - int(0.45 * NS), 0.0))
+    assert len(node._odometry) == 2 and node._counts['time_resets'] == 1
     # So does an image: the pipeline starts over.
     node._handle_image(_image(NS - int(0.5 * NS)))
     assert node._counts['time_resets'] == 2 and node._decision is not first
@@ -326,7 +329,8 @@ def test_images_going_back_reset_once_their_odometry_went_back_too(node, monkeyp
         node._handle_image(_image(5 * NS + k * NS // 10))
         assert node._decision.status == 'no_odometry' and node._decision.command.stop
     assert not resets and node._counts['images_without_odometry'] == 3
-    node._on_odometry(_odometry(5 * NS + 3 * NS // 10, 0.0))   # the clock went back: a new epoch
+    for k in (3, 4):                    # the clock went back: a new epoch
+        node._on_odometry(_odometry(5 * NS + k * NS // 10, 0.0))
     assert node._counts['time_resets'] == 1
     node._handle_image(_image(5 * NS + 3 * NS // 10))
     assert resets == [1] and node._counts['time_resets'] == 2
@@ -451,14 +455,22 @@ def test_an_odometry_jump_resets_like_a_clock_reset(node):
     node._on_odometry(_odometry(NS, 0.0))
     node._on_odometry(_odometry(NS + NS // 20, 0.05))         # 1 m/s: motion
     assert len(node._odometry) == 2 and node._counts['odometry_jumps'] == 0
-    node._on_odometry(_odometry(NS + NS // 10, 2.05))         # 2 m in 50 ms: a pose reset
-    assert len(node._odometry) == 1 and node._counts['odometry_jumps'] == 1
+    node._on_odometry(_odometry(NS + NS // 10, 2.05))         # 2 m in 50 ms: a pose reset?
+    assert len(node._odometry) == 2 and node._odom_epoch == 0    # held until the next one
+    node._on_odometry(_odometry(NS + 3 * NS // 20, 2.05, 0.2))     # follows it: 4 rad/s turning
+    assert len(node._odometry) == 2 and node._counts['odometry_jumps'] == 1
     assert node._odom_epoch == 1 and node._counts['time_resets'] == 0
     assert 'reset' not in node._requests          # the next image's epoch restarts the pipeline
-    node._on_odometry(_odometry(NS + 3 * NS // 20, 2.05, 0.2))     # 4 rad/s: turning
-    assert node._odom_epoch == 1
-    node._on_odometry(_odometry(NS + 4 * NS // 20, 2.05, 3.0))     # the heading reset alone
+    for k, yaw in ((4, 3.0), (5, 3.0)):             # the heading reset alone
+        node._on_odometry(_odometry(NS + k * NS // 20, 2.05, yaw))
     assert node._odom_epoch == 2 and node._counts['odometry_jumps'] == 2
+    # One outlier, and one sample more than odom_tolerance_s late: each is dropped once the
+    # next sample goes on from the history; the epoch stays.
+    for k, x, stamp in ((6, 5.0, None), (7, 2.05, None), (8, 2.05, NS), (9, 2.05, None)):
+        node._on_odometry(_odometry(stamp or NS + k * NS // 20, x, 3.0))
+    assert node._odom_epoch == 2 and node._counts['odometry_dropped'] == 2
+    assert node._counts['odometry_jumps'] == 2 and node._counts['time_resets'] == 0
+    assert len(node._odometry) == 4 and node._odometry.latest_stamp_ns == NS + 9 * NS // 20
 
 
 def test_pose_jumps_restart_the_pipeline_and_clock_resets_reset_it(node, monkeypatch):
@@ -468,13 +480,14 @@ def test_pose_jumps_restart_the_pipeline_and_clock_resets_reset_it(node, monkeyp
                         lambda keep_memory=True: calls.append(('restart', keep_memory)))
     node._on_odometry(_odometry(NS, 0.0))
     node._handle_image(_image(NS))
-    node._on_odometry(_odometry(NS + NS // 10, 2.0))          # a pose reset
+    for k in (2, 3):                                          # a pose reset
+        node._on_odometry(_odometry(NS + k * NS // 20, 2.0))
     node._handle_image(_image(NS + NS // 10))                 # of the new odometry epoch
     # The pose jump keeps a stop but not the contacts stored in the old odometry frame.
     assert calls == [('restart', False)]
-    # Odometry going back alone (one sample late by more than odom_tolerance_s looks the
-    # same) is a new epoch too: a held stop must stay.
-    node._on_odometry(_odometry(NS - NS // 2, 0.0))
+    # Odometry going back alone is a new epoch too: a held stop must stay.
+    for k in (0, 1):
+        node._on_odometry(_odometry(NS - NS // 2 + k * NS // 20, 0.0))
     node._apply_requests()
     assert calls == [('restart', False)] and node._odom_epoch == 2
     # The images going back too: a clock reset, from scratch.
@@ -489,7 +502,8 @@ def test_an_odometry_jump_while_an_image_is_decoded_is_not_paired_across(node, m
     decode = messages.image_to_array
 
     def jump_meanwhile(msg):                # as the executor thread may, during decoding
-        node._on_odometry(_odometry(NS + NS // 2 + 1_000_000, 3.0))
+        for k in (1, 2):                    # a jump, and the sample that confirms it
+            node._on_odometry(_odometry(NS + NS // 2 + k * 1_000_000, 3.0))
         return decode(msg)
 
     monkeypatch.setattr(messages, 'image_to_array', jump_meanwhile)

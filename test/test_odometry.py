@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from ipt_nav.odometry import (POSE_JUMP, TIME_RESET, OdometryBuffer, odometry_break,
-                              wrap_angle)
+from ipt_nav.odometry import (POSE_JUMP, TIME_RESET, BreakCheck, OdometryBuffer,
+                              odometry_break, wrap_angle)
 
 S = 1_000_000_000
 
@@ -100,3 +100,43 @@ def test_odometry_breaks_at_clock_resets_and_pose_jumps_not_at_motion():
         broke = odometry_break(buf, stamp, pose, 0.2)
         assert (broke and broke[0]) == kind, (stamp, pose)
     assert 'went back by 0.250 s' in odometry_break(buf, 750 * ms, (1.0, 0.0, 3.1), 0.2)[1]
+
+
+def _settle_all(samples, tolerance_s=0.2):
+    """Feed (stamp_s, x_m) samples through a BreakCheck as the node does; return the
+    histories (one per epoch, as lists of stamps [s]), the breaks and the drop count."""
+    check, histories, breaks, dropped = BreakCheck(), [OdometryBuffer(math.inf)], [], 0
+    for t, x in samples:
+        settled = check.settle(histories[-1], int(t * S), (x, 0.0, 0.0), tolerance_s)
+        if settled.broke is not None:
+            breaks.append(settled.broke[0])
+            histories.append(OdometryBuffer(math.inf))
+        for stamp, pose in settled.samples:
+            histories[-1].add(stamp, *pose)
+        dropped += settled.dropped is not None
+    stamps = [[t for t, _ in samples if h.pose_at(int(t * S), 0.0) is not None]
+              for h in histories]
+    return stamps, breaks, dropped
+
+
+def test_a_break_counts_once_the_next_sample_follows_it():
+    motion = [(1.0, 0.0), (1.05, 0.01)]
+    # Time went back, and the next sample too: a clock reset, both samples in the new epoch.
+    stamps, breaks, dropped = _settle_all(motion + [(0.2, 0.0), (0.25, 0.0)])
+    assert breaks == [TIME_RESET] and stamps == [[1.0, 1.05], [0.2, 0.25]] and not dropped
+    # One sample late by more than the tolerance, the next one newer: it was late, dropped.
+    stamps, breaks, dropped = _settle_all(motion + [(0.7, 0.0), (1.1, 0.02)])
+    assert not breaks and stamps == [[1.0, 1.05, 1.1]] and dropped == 1
+    # A pose jump the next sample goes on from: a driver restart.
+    stamps, breaks, dropped = _settle_all(motion + [(1.1, 3.0), (1.15, 3.01)])
+    assert breaks == [POSE_JUMP] and stamps == [[1.0, 1.05], [1.1, 1.15]] and not dropped
+    # An outlier: the next sample is back on the old track.
+    stamps, breaks, dropped = _settle_all(motion + [(1.1, 3.0), (1.15, 0.02)])
+    assert not breaks and stamps == [[1.0, 1.05, 1.15]] and dropped == 1
+    # A jump of 0.3 m, which the next sample could continue from either side: a break, so
+    # that no pair spans it.
+    stamps, breaks, dropped = _settle_all(motion + [(1.1, 0.31), (1.15, 0.32)])
+    assert breaks == [POSE_JUMP] and not dropped
+    # An outlier followed by another: the first is dropped, the second held in its place.
+    stamps, breaks, dropped = _settle_all(motion + [(1.1, 3.0), (1.15, -3.0), (1.2, -3.0)])
+    assert breaks == [POSE_JUMP] and stamps == [[1.0, 1.05], [1.15, 1.2]] and dropped == 1

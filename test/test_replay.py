@@ -326,7 +326,8 @@ def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
 
 def test_odometry_breaks_as_in_the_node_and_non_finite_odometry_is_dropped(tmp_path, capsys):
     # From frame 3 on the odometry is 3 m further along x (a driver restart), and a
-    # non-finite sample comes just before it: frame 3 must not pair with frame 2.
+    # non-finite sample comes just before it: no frame pairs across it. After frame 1 a
+    # copy of frame 0's sample comes 0.5 s late: frame 2's sample shows it is a stray.
     with BagWriter(tmp_path / 'bag', storage='mcap') as writer:
         writer.write_camera_info(INFO, bagutil.stamp(0), bagutil.camera().intrinsics)
         for i in range(6):
@@ -334,15 +335,23 @@ def test_odometry_breaks_as_in_the_node_and_non_finite_odometry_is_dropped(tmp_p
             if i == 3:
                 writer.write_odometry(ODOM, bagutil.stamp(i) - 1000, (float('nan'), y, yaw))
             writer.write_odometry(ODOM, bagutil.stamp(i), (x + 3.0 * (i >= 3), y, yaw))
+            if i == 1:
+                writer.write_odometry(ODOM, bagutil.stamp(0), bagutil.pose(0),
+                                      log_ns=bagutil.stamp(1) + 1000)
             writer.write_image(IMAGE, bagutil.stamp(i), bagutil.scene_image(i), 'mono8')
     assert main(['replay', str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
                  '--debug-every', '0']) == 0
     summary = read_summary(tmp_path / 'out')
     assert summary['odometry_breaks'] == {'pose': 1} and summary['odometry_non_finite'] == 1
+    assert summary['odometry_dropped'] == 1
+    # Frame 3's odometry is held back until frame 4's confirms the jump, as in the node:
+    # frame 3 has none within odom_tolerance_s; frame 4 starts afresh.
+    assert summary['skipped_no_odometry'] == 1
     rows = read_csv(tmp_path / 'out' / 'steering.csv')
     assert [r['status'] for r in rows][:4] == ['first_frame', 'accumulating', 'ok',
                                                'first_frame']
     assert max(float(r['baseline_m']) for r in rows) < 0.1
     err = capsys.readouterr().err
+    assert '1 stray odometry messages dropped' in err
     assert '1 odometry messages ignored: non-finite pose' in err
     assert 'odometry history broken 1 times (pose)' in err
