@@ -288,7 +288,7 @@ class IptNavNode(Node):
         self._process_ms: List[float] = []
         self._halted = False
 
-        self._odom_lock = threading.Lock()
+        self._odom_lock = threading.Condition(threading.Lock())   # notified on new odometry
         self._odometry = OdometryBuffer(cfg.odom_history_s)
         self._odom_epoch = 0                   # counts the breaks of the odometry history
         self._odom_breaks = BreakCheck()
@@ -423,6 +423,7 @@ class IptNavNode(Node):
                 self._odom_epoch += 1           # the pipeline pairs afresh from this epoch on
             for sample_ns, pose in settled.samples:
                 self._odometry.add(sample_ns, *pose)
+            self._odom_lock.notify_all()
         now = self._now_ns()
         with self._lock:
             self._odom_rx.mark(now)
@@ -589,6 +590,11 @@ class IptNavNode(Node):
             self._ignore_late(back_s)
             return
         with self._odom_lock:     # the pose and its epoch together: a break may come any time
+            # Odometry behind the image: wait, at most odom_tolerance_s, for a sample at or
+            # after its stamp, so that its pose is interpolated, not the last one taken as is.
+            self._odom_lock.wait_for(lambda: not self._odometry or
+                                     self._odometry.latest_stamp_ns >= stamp_ns,
+                                     cfg.odom_tolerance_s)
             pose = self._odometry.pose_at(stamp_ns, cfg.odom_tolerance_s)
             epoch = self._odom_epoch
         if pose is None:

@@ -349,6 +349,22 @@ def test_a_stray_old_image_is_ignored_and_keeps_the_pipeline(node, monkeypatch):
     assert node._counts['time_resets'] == 0 and node._decision.status == 'blocked'
 
 
+def test_an_image_ahead_of_its_odometry_waits_for_it(node, monkeypatch):
+    poses = []
+    real_process = node._pipe.process
+    monkeypatch.setattr(node._pipe, 'process',
+                        lambda frame: poses.append(frame.pose) or real_process(frame))
+    node._on_odometry(_odometry(NS, 0.0))
+    later = threading.Timer(0.03, node._on_odometry, (_odometry(NS + NS // 10, 0.1),))
+    later.start()
+    node._handle_image(_image(NS + NS // 20))     # 50 ms after the newest odometry
+    later.join()
+    assert poses[-1][0] == pytest.approx(0.05)    # interpolated, not the last pose (0.0)
+    # No more odometry within odom_tolerance_s: the newest pose, as it is.
+    node._handle_image(_image(NS + 3 * NS // 20, 1))
+    assert poses[-1][0] == pytest.approx(0.1)
+
+
 def test_images_the_pipeline_rejects_count_as_bad(node):
     node._on_odometry(_odometry(NS, 0.0))
     tiny = _image(NS)
