@@ -43,7 +43,7 @@ class BagWriter:
     """Write a rosbag2 bag of camera, odometry and clock messages.
 
     Use as a context manager; the bag is complete when the block exits
-    normally. Every message's log time equals its header stamp.
+    normally. A message's log time is its header stamp (odometry may be given another).
 
     Args:
         path: bag directory to create (must not exist).

@@ -280,7 +280,11 @@ def run(args) -> int:
         cfg, _ = load_config(args.params)
         if args.detector:
             cfg = cfg.replace(detector=args.detector)
-        counts = [int(c) for c in args.features.split(',') if c.strip()]
+        try:
+            counts = [int(c) for c in args.features.split(',') if c.strip()]
+        except ValueError:
+            raise ValueError(f'--features {args.features!r} is not a comma-separated list of '
+                             'whole numbers') from None
         if args.frames < 2:
             raise ValueError('--frames must be at least 2')
         if args.bags and (args.size or args.sizes):

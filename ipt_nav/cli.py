@@ -7,6 +7,7 @@ arguments and returning the exit code.
 
 import argparse
 import importlib
+import os
 import sys
 from typing import List, Optional
 
@@ -32,9 +33,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    """Run the sub-command named in ``argv`` (default ``sys.argv[1:]``)."""
+    """Run the sub-command named in ``argv`` (default ``sys.argv[1:]``).
+
+    A reader that stops early (``ipt_nav eval ... | head``) ends the command
+    quietly with exit code 1, as other command-line tools do.
+    """
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except BrokenPipeError:
+        # Nothing more can be written; keep the interpreter's final flush from failing too.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == '__main__':

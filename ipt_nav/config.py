@@ -452,12 +452,19 @@ def _node_sections(data: Mapping, namespace: str):
 
 
 def _section_applies(name: str, node_fqn: str) -> bool:
-    """Whether params-file node ``name`` (``/*`` one level, ``/**`` any) matches, as rclpy."""
-    pattern = ('' if name.startswith('/') else '/') + name
-    try:
-        return re.fullmatch(pattern.replace('/*', r'(/\w+)'), node_fqn) is not None
-    except re.error:
-        return False
+    """Whether params-file node ``name`` (``/*`` one level, ``/**`` any) matches, as rclpy.
+
+    Raises:
+        ConfigError: ``name`` has a token other than letters, digits and ``_`` or a
+            wildcard (rcl refuses such a file).
+    """
+    tokens = name.strip('/').split('/')
+    if not all(re.fullmatch(r'\w+|\*\*?', t, re.ASCII) for t in tokens):
+        raise ConfigError(f'{name!r} is not a node name: its parts must be letters, digits '
+                          "and '_', or the wildcards * and **")
+    pattern = ''.join(r'(/\w+)*' if t == '**' else r'(/\w+)' if t == '*' else '/' + t
+                      for t in tokens)
+    return re.fullmatch(pattern, node_fqn, re.ASCII) is not None
 
 
 class _RclLoader(yaml.SafeLoader):

@@ -918,6 +918,9 @@ def run_eval(args) -> int:
     except (BagError, ConfigError, EvalError, OSError, worlds.WorldError) as exc:
         print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
         return 2
+    if world is not None and all(r['contacts_footprints'] is None for r in results.values()):
+        print(f'ipt_nav eval: warning: --world {args.world} given, but no bag has true poses '
+              f'({POSE_TOPIC}): no contact errors against its footprints', file=sys.stderr)
     for mode, result in results.items():
         print(f"classifier_mode {mode}:")
         _print_result(result)
@@ -983,6 +986,28 @@ def _zone_lines(overall: Dict) -> str:
     return '\n'.join(lines)
 
 
+def _train_options(args) -> str:
+    """The options of a ``train`` command line, for the overlay's header."""
+    options = [f'--params {p}' for p in args.params] + [
+        f'--delta {args.delta:g}', f'--zones {args.zones}',
+        f'--band-percentile {args.band_percentile:g}', f'--band-method {args.band_method}']
+    options += [flag for flag, on in (('--balanced', args.balanced),
+                                      ('--zone-split', args.zone_split)) if on]
+    options.append(f'--margin-px {args.margin_px}')
+    if args.single_beta is not None:
+        options.append(f'--single-beta {args.single_beta:g}')
+    if args.max_frames is not None:
+        options.append(f'--max-frames {args.max_frames}')
+    for flag, value, default in (('--image-topic', args.image_topic, Topics.image),
+                                 ('--camera-info-topic', args.camera_info_topic,
+                                  Topics.camera_info),
+                                 ('--odom-topic', args.odom_topic, Topics.odom),
+                                 ('--labels-topic', args.labels_topic, LABELS_TOPIC)):
+        if value != default:
+            options.append(f'{flag} {value}')
+    return ' '.join(options)
+
+
 def run_train(args) -> int:
     """Run ``ipt_nav train``; return the exit code (2 on bad input)."""
     try:
@@ -1008,12 +1033,7 @@ def run_train(args) -> int:
                         band_method=args.band_method, balanced=args.balanced,
                         row_frac=row_frac, split_fracs=fracs)
         new_cfg = cfg.replace(**trained.overlay)
-        comment = ('ipt_nav train ' + ''.join(f'--params {p} ' for p in args.params) +
-                   f'--delta {args.delta:g} --zones {args.zones} '
-                   f'--band-percentile {args.band_percentile:g} '
-                   f'--band-method {args.band_method}'
-                   f"{' --balanced' if args.balanced else ''}"
-                   f"{' --zone-split' if args.zone_split else ''} --margin-px {args.margin_px}\n"
+        comment = (f'ipt_nav train {_train_options(args)}\n'
                    f"bags: {' '.join(str(b) for b in args.bags)}\n"
                    f'{len(pairs)} pairs, {len(d)} features ({int(truth.sum())} obstacle)')
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -451,6 +451,8 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
         meter = _Progress(total, progress)
         frames = bag_frames(reader, topics, cfg, stats, max_frames)
         out.mkdir(parents=True, exist_ok=True)
+        # Written last: without it, the CSVs are those of a run that failed part way.
+        (out / 'summary.json').unlink(missing_ok=True)
         if debug_every > 0:
             debug_dir.mkdir(exist_ok=True)
         if debug_dir.is_dir():

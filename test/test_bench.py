@@ -124,6 +124,8 @@ def test_bench_text_and_errors(capsys):
     assert run(['--size', 'huge']) == 2
     assert run(['/nonexistent/bag']) == 2
     assert 'does not exist' in capsys.readouterr().err
+    assert run(['--features', '100,abc']) == 2
+    assert "--features '100,abc' is not a comma-separated list" in capsys.readouterr().err
 
 
 def test_bench_on_the_sample_bag(capsys):

@@ -2,6 +2,8 @@
 
 import math
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -87,6 +89,8 @@ NO_SECTION = "no '/\\*\\*' or 'ipt_nav_node' section"
     ('/ns/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n', NO_SECTION),
     ('/**:\n  ros__parameters:\n    bogus_m: 1\n', "p.yaml: unknown parameter 'bogus_m'"),
     ('/**: [unclosed\n', 'not valid YAML'),
+    # rcl refuses other characters in a node name; a regex is no wildcard.
+    ('/.*:\n  ros__parameters:\n    camera_height_m: 0.9\n', "'/.*' is not a node name"),
     ('/**:\n  ros__parameters:\n    use_sim_time: 1\n', 'use_sim_time: expected true or false'),
     # Quoted, it is a string (as for rcl).
     ("/**:\n  ros__parameters:\n    camera_height_m: '0.5'\n",
@@ -217,3 +221,13 @@ def test_nested_params_sections_are_read_as_rclpy_reads_them(tmp_path, text):
     path = tmp_path / 'p.yaml'
     path.write_text(text)
     assert load_params_file(str(path)).roi_radius_m == rclpy_overrides([path])['roi_radius_m']
+
+
+def test_a_reader_that_stops_early_ends_the_command_quietly():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.Popen([sys.executable, '-m', 'ipt_nav', 'params'], cwd=root,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=dict(os.environ, PYTHONPATH=root))
+    proc.stdout.close()                 # before it writes: `| head -0`
+    err = proc.stderr.read().decode()
+    assert proc.wait(60) == 1 and 'Traceback' not in err and 'BrokenPipe' not in err

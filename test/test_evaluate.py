@@ -184,6 +184,11 @@ def test_eval_scores_contacts_against_the_world_a_bag_holds(tmp_path, capsys):
     result = evaluate.evaluate([str(tmp_path / 'np')], Config())
     assert result['contacts_footprints'] is None
     assert not result['frames'][str(tmp_path / 'np')]['world']
+    capsys.readouterr()
+    assert run(['eval', str(tmp_path / 'np'), '--world', 'scenario1', '--out',
+                str(tmp_path / 'e1')]) == 0
+    assert 'warning: --world scenario1 given, but no bag has true poses' in \
+        capsys.readouterr().err
     # A bag without its world takes one from --world.
     bare = str(tmp_path / 'bare')
     write_bag(bare, SCENES['b'], n_frames=6, depth=True, true_poses=True)
@@ -414,9 +419,11 @@ def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
     robot.write_text('/**:\n  ros__parameters:\n    beta_zone0_mm: 30.0\n')
     trained = tmp_path / 'trained.yaml'
     assert run(['train', bags['a'], '--params', str(robot), '--max-frames', '3',
-                '--out', str(trained)]) == 0
+                '--single-beta', '25', '--out', str(trained)]) == 0
     header = trained.read_text().splitlines()[0]
+    # The whole command: every option that changes what is trained.
     assert header.startswith(f'# ipt_nav train --params {robot} --delta 0.5 ')
+    assert header.endswith(' --single-beta 25 --max-frames 3') and '-topic' not in header
     assert run(['eval', bags['b'], '--params', str(robot), '--params', str(trained),
                 '--max-frames', '3', '--out', str(tmp_path / 'e')]) == 0
     capsys.readouterr()

@@ -13,7 +13,8 @@ import pytest
 
 import bagutil
 from bagutil import IMAGE, INFO, ODOM, write_scene_bag
-from ipt_nav.bag import BagWriter
+from ipt_nav import replay as replay_module
+from ipt_nav.bag import BagError, BagWriter
 from ipt_nav.camera import Intrinsics
 from ipt_nav.cli import main
 from ipt_nav.replay import (FEATURE_COLUMNS, STEERING_COLUMNS, Calibration,
@@ -255,6 +256,22 @@ def test_truncated_bag(scene_bag, tmp_path, capsys):
         (bag / src.name).write_bytes(data[:len(data) // 2] if src.suffix == '.mcap' else data)
     assert replay(bag, tmp_path / 'out') == 2
     assert f'cannot open bag {bag}' in one_error_line(capsys)
+
+
+def test_a_bag_error_part_way_leaves_no_summary(scene_bag, tmp_path, capsys, monkeypatch):
+    out = tmp_path / 'out'
+    assert replay(scene_bag, out) == 0 and (out / 'summary.json').exists()
+    real_frames = replay_module.bag_frames
+
+    def damaged_after_one(*args, **kwargs):
+        frames = real_frames(*args, **kwargs)
+        yield next(frames)
+        raise BagError('bag is truncated or corrupt after 3 messages')
+    monkeypatch.setattr(replay_module, 'bag_frames', damaged_after_one)
+    assert replay(scene_bag, out) == 2
+    assert 'truncated or corrupt' in one_error_line(capsys)
+    # The CSVs hold what was done; no summary.json describes an earlier run.
+    assert not (out / 'summary.json').exists() and len(read_csv(out / 'steering.csv')) == 1
 
 
 def run_module(*args):

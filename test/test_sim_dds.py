@@ -13,8 +13,10 @@ from ipt_nav.sim.model import SimOptions
 
 @pytest.fixture
 def ros_env(monkeypatch):
-    """The second of this test process's two domains (conftest.py), localhost only."""
+    """The second of this test process's two domains (conftest.py), localhost only; ROS's
+    log directory left to the loop."""
     monkeypatch.setenv('ROS_DOMAIN_ID', str(unique_domain_id(1)))
+    monkeypatch.delenv('ROS_LOG_DIR', raising=False)
 
 
 def test_node_drives_the_simulated_robot(ros_env, tmp_path):
@@ -34,6 +36,8 @@ def test_node_drives_the_simulated_robot(ros_env, tmp_path):
     assert (tmp_path / 'trajectory.png').exists()
     assert report['debug_images'] > 0 and (tmp_path / 'frames.png').exists()
     assert 'CameraInfo' in (tmp_path / 'node.log').read_text()
+    # ROS's own log files stay in the output directory, not in ~/.ros/log.
+    assert any('CameraInfo' in f.read_text() for f in (tmp_path / 'ros_log').iterdir())
     assert report['node_diagnostics'].get('intrinsics_source')
 
 

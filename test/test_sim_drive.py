@@ -60,6 +60,7 @@ def test_duration_between_physics_steps_ends_and_debug_every_0_keeps_no_frames(t
 
     tiny = SimOptions(width_px=64, height_px=48, render_factor=1, shadows=False,
                       reflections=False, camera_rate_hz=4.0)
+    (tmp_path / 'frames.png').write_bytes(b'an earlier run')
     report = drive_inprocess(world.from_dict(BOX_AHEAD), 2.001, Config(downsample_factor=16.0),
                              tiny, out_dir=str(tmp_path), debug_every=0, progress=guard)
     assert report['duration_s'] == 2.0 and report['frames'] == 8     # 2.001 s: 1000 steps

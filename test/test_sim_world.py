@@ -238,6 +238,19 @@ def test_batch_runs_jittered_copies_of_each_world(tmp_path):
     assert [r.split(',')[0] for r in rows] == ['random0_j1', 'random0_j2']
 
 
+@pytest.mark.parametrize('text, seeds, error', [
+    ('3', range(3, 4), None), ('2-5', range(2, 6), None),
+    ('3-', None, 'is not N or A-B'), ('-3', None, 'is not N or A-B'),
+    ('5-2', None, 'is an empty range')])
+def test_seed_ranges(text, seeds, error, capsys):
+    if error is None:
+        assert cli.build_parser().parse_args(['sim', 'batch', '--seeds', text]).seeds == seeds
+        return
+    with pytest.raises(SystemExit):
+        cli.build_parser().parse_args(['sim', 'batch', f'--seeds={text}'])
+    assert error in capsys.readouterr().err
+
+
 @pytest.mark.parametrize('value', ['inf', 'nan', '0', '-1'])
 def test_sim_numbers_must_be_finite_and_positive(value, capsys):
     with pytest.raises(SystemExit):

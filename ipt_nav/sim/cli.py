@@ -146,8 +146,8 @@ def _cmd_drive(args) -> int:
 
 def _seed_range(text: str) -> range:
     try:
-        lo, _, hi = text.partition('-')
-        seeds = range(int(lo), int(hi or lo) + 1)
+        lo, dash, hi = text.partition('-')
+        seeds = range(int(lo), int(hi if dash else lo) + 1)
     except ValueError:
         raise argparse.ArgumentTypeError(f'{text!r} is not N or A-B') from None
     if not seeds:

@@ -138,13 +138,17 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
 
 
 def write_outputs(out_dir: str, world: World, report: Dict, log: RunLog) -> None:
-    """Write report.json, trajectory.png and frames.png into ``out_dir``."""
+    """Write report.json, trajectory.png and frames.png (removed without debug frames,
+    so that none of an earlier run stays) into ``out_dir``."""
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, 'report.json'), 'w', encoding='utf-8') as stream:
         json.dump(report, stream, indent=2)
     plot_trajectory(os.path.join(out_dir, 'trajectory.png'), world, log, report)
+    strip = os.path.join(out_dir, 'frames.png')
     if log.debug:
-        cv2.imwrite(os.path.join(out_dir, 'frames.png'), frame_strip(log.debug))
+        cv2.imwrite(strip, frame_strip(log.debug))
+    elif os.path.exists(strip):
+        os.remove(strip)
 
 
 def frame_strip(images: List[np.ndarray], columns: int = 2) -> np.ndarray:

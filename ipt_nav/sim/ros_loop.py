@@ -146,10 +146,13 @@ def node_command(params_files: Sequence[str] = ()) -> List[str]:
 
 
 def start_node(params_files: Sequence[str], log_path: str) -> subprocess.Popen:
-    """Start :func:`node_command` in a child process (output into ``log_path``)."""
-    args = node_command(params_files)
-    log = open(log_path, 'w', encoding='utf-8')
-    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+    """Start :func:`node_command` in a child process (output into ``log_path``; ROS's own
+    log files, unless ROS_LOG_DIR says otherwise, into ``ros_log/`` beside it)."""
+    env = dict(os.environ)
+    env.setdefault('ROS_LOG_DIR', os.path.join(os.path.dirname(log_path), 'ros_log'))
+    with open(log_path, 'w', encoding='utf-8') as log:
+        return subprocess.Popen(node_command(params_files), stdout=log,
+                                stderr=subprocess.STDOUT, env=env)
 
 
 def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
@@ -176,7 +179,7 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     intr = sim_intrinsics(cfg, options)
     log = RunLog(sim)
     node_proc = start_node(params_files, os.path.join(out_dir, 'node.log'))
-    rclpy.init()
+    rclpy.init(args=['--ros-args', '--disable-external-lib-logs'])    # no file in ~/.ros/log
     node = SimNode(f'/{NODE_NAME}/debug_image', debug_every, cfg.use_twist_stamped)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
