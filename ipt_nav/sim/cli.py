@@ -64,6 +64,9 @@ def _run(func, args) -> int:
     except (worlds.WorldError, ConfigError, ValueError, OSError, RenderError) as exc:
         print(f'ipt_nav sim: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:       # a drive in progress has written its report so far
+        print('\nipt_nav sim: interrupted', file=sys.stderr)
+        return 130
 
 
 def _cmd_world(args) -> int:

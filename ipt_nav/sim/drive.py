@@ -71,7 +71,8 @@ class RunLog:
         if new_collision:
             self.collision_xy.append(pose[:2])
 
-    def report(self, world: World, sim: Simulator, cfg: Config) -> Dict:
+    def report(self, world: World, sim: Simulator, cfg: Config,
+               interrupted: bool = False) -> Dict:
         """Return the run report (see the module docstring)."""
         x, y, yaw = sim.true_pose()
         ox, oy, _ = sim.odom
@@ -88,7 +89,7 @@ class RunLog:
             final_pose=[round(x, 3), round(y, 3), round(yaw, 3)],
             odom_error_m=round(math.hypot(ox - x, oy - y), 3),
             camera_rate_hz=sim.options.camera_rate_hz,
-            render_factor=sim.options.render_factor)
+            render_factor=sim.options.render_factor, interrupted=interrupted)
 
 
 def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
@@ -107,6 +108,9 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
         progress: called with (simulated time [s], partial report) after each frame.
     Returns:
         the report dictionary.
+    Raises:
+        KeyboardInterrupt: Ctrl-C, after writing the outputs of the run so far
+            (``interrupted`` true in the report).
     """
     sim = Simulator(world, cfg, options)
     pipe = Pipeline(cfg, sim_intrinsics(cfg, options))
@@ -114,26 +118,32 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
     end_step = max(1, int(round(duration_s / options.timestep_s)))
     log = RunLog(sim)
     n_frames = step = 0
+    interrupted = False
     with CameraRenderer(sim) as camera:
-        while step < end_step:
-            frame = camera.render(ground_truth=False)
-            res = pipe.process(Frame(frame.bgr, frame.stamp_ns, sim.odom))
-            log.add_result(res, frame.bgr, debug_every)
-            cmd = res.command
-            v, w = (0.0, 0.0) if cmd.stop else (cmd.linear_m_s, cmd.angular_rad_s)
-            sim.set_command(v, w)
-            collisions, t_before = sim.collisions, sim.time_s
-            n_frames += 1
-            # The next frame's step: at least one step on, never past the end.
-            next_step = min(end_step, max(step + 1, int(round(n_frames * steps_per_frame))))
-            sim.step((next_step - step) * options.timestep_s)
-            step = next_step
-            log.add_motion(sim, v, sim.time_s - t_before, sim.collisions > collisions)
-            if progress:
-                progress(sim.time_s, log.report(world, sim, cfg))
-    report = log.report(world, sim, cfg)
+        try:
+            while step < end_step:
+                frame = camera.render(ground_truth=False)
+                res = pipe.process(Frame(frame.bgr, frame.stamp_ns, sim.odom))
+                log.add_result(res, frame.bgr, debug_every)
+                cmd = res.command
+                v, w = (0.0, 0.0) if cmd.stop else (cmd.linear_m_s, cmd.angular_rad_s)
+                sim.set_command(v, w)
+                collisions, t_before = sim.collisions, sim.time_s
+                n_frames += 1
+                # The next frame's step: at least one step on, never past the end.
+                next_step = min(end_step, max(step + 1, int(round(n_frames * steps_per_frame))))
+                sim.step((next_step - step) * options.timestep_s)
+                step = next_step
+                log.add_motion(sim, v, sim.time_s - t_before, sim.collisions > collisions)
+                if progress:
+                    progress(sim.time_s, log.report(world, sim, cfg))
+        except KeyboardInterrupt:       # Ctrl-C: the outputs of the run so far, then stop
+            interrupted = True
+    report = log.report(world, sim, cfg, interrupted)
     if out_dir:
         write_outputs(out_dir, world, report, log)
+    if interrupted:
+        raise KeyboardInterrupt
     return report
 
 

@@ -26,6 +26,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
@@ -173,44 +174,57 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     Raises:
         RuntimeError: the node did not subscribe to the camera within
             ``startup_timeout_s`` or exited before the end of the run.
+        KeyboardInterrupt: Ctrl-C, after writing the outputs of the run so far
+            (``interrupted`` true in the report).
     """
     os.makedirs(out_dir, exist_ok=True)
     sim = Simulator(world, cfg, options)
     intr = sim_intrinsics(cfg, options)
     log = RunLog(sim)
-    node_proc = start_node(params_files, os.path.join(out_dir, 'node.log'))
-    rclpy.init(args=['--ros-args', '--disable-external-lib-logs'])    # no file in ~/.ros/log
-    node = SimNode(f'/{NODE_NAME}/debug_image', debug_every, cfg.use_twist_stamped)
+    # No log file in ~/.ros/log; Ctrl-C raises KeyboardInterrupt without shutting rclpy down.
+    rclpy.init(args=['--ros-args', '--disable-external-lib-logs'],
+               signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
-    spinner.start()
+    node = None
+    interrupted = False
     try:
-        _wait_for_node(node, node_proc, startup_timeout_s)
-        with CameraRenderer(sim) as camera:
-            _loop(sim, camera, node, node_proc, intr, log, duration_s, real_time_factor, world,
-                  cfg, progress)
-        with node.lock:
-            log.debug = list(node.debug)
-            n_commands = node.n_commands
-            diagnostics = dict(node.diagnostics)
-            log.process_ms = list(node.process_ms_means)
-        log.pairs = int(diagnostics.get('pairs', 0))
-    finally:
-        node_proc.terminate()
+        node = SimNode(f'/{NODE_NAME}/debug_image', debug_every, cfg.use_twist_stamped)
+        executor.add_node(node)
+        threading.Thread(target=_spin, args=(executor,), daemon=True).start()
+        node_proc = start_node(params_files, os.path.join(out_dir, 'node.log'))
         try:
-            exit_code = node_proc.wait(10)
-        except subprocess.TimeoutExpired:
-            node_proc.kill()
-            exit_code = node_proc.wait()
+            _wait_for_node(node, node_proc, startup_timeout_s)
+            with CameraRenderer(sim) as camera:
+                try:
+                    _loop(sim, camera, node, node_proc, intr, log, duration_s,
+                          real_time_factor, world, cfg, progress)
+                except KeyboardInterrupt:   # Ctrl-C: the outputs of the run so far, then stop
+                    interrupted = True
+            with node.lock:
+                log.debug = list(node.debug)
+                n_commands = node.n_commands
+                diagnostics = dict(node.diagnostics)
+                log.process_ms = list(node.process_ms_means)
+            log.pairs = int(diagnostics.get('pairs', 0))
+        finally:
+            node_proc.terminate()
+            try:
+                exit_code = node_proc.wait(10)
+            except subprocess.TimeoutExpired:
+                node_proc.kill()
+                exit_code = node_proc.wait()
+    finally:
         executor.shutdown()
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
-    report = log.report(world, sim, cfg)
+    report = log.report(world, sim, cfg, interrupted)
     report.update(mode='dds', commands_received=n_commands, node_exit_code=exit_code,
                   real_time_factor=real_time_factor, debug_images=node.n_debug,
                   node_diagnostics=diagnostics)
     write_outputs(out_dir, world, report, log)
+    if interrupted:
+        raise KeyboardInterrupt
     return report
 
 
