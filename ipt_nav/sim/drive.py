@@ -5,7 +5,8 @@ The in-process loop renders a frame, gives it with the odometry pose to
 next frame (processing time does not advance simulated time). The run report
 has ``collisions`` (contact events between the robot and an obstacle or
 wall), ``distance_m`` (true path length), ``stopped_s`` (time with a
-commanded forward speed of zero), ``duration_s`` and more; it is written to
+commanded forward speed of zero), ``duration_s``, ``interrupted`` (Ctrl-C) and
+more; it is written to
 ``DIR/report.json`` with a top-view trajectory plot ``DIR/trajectory.png``
 and a strip of debug frames ``DIR/frames.png``.
 """
