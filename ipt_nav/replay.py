@@ -181,11 +181,10 @@ class OdometryEpochs:
 
     def add(self, log_ns: int, stamp_ns: int, pose: Pose2D, tolerance_s: float) -> Settled:
         """Add a sample logged at ``log_ns``; return what became of it."""
-        if not self._buffers:
-            self._starts_ns.append(int(log_ns))
-            self._buffers.append(OdometryBuffer(history_s=math.inf))
-        settled = self._breaks.settle(self._buffers[-1], stamp_ns, pose, tolerance_s)
-        if settled.broke is not None:
+        settled = self._breaks.settle(
+            self._buffers[-1] if self._buffers else OdometryBuffer(), stamp_ns, pose,
+            tolerance_s)
+        if settled.broke is not None or not self._buffers:
             self._starts_ns.append(int(log_ns))
             self._buffers.append(OdometryBuffer(history_s=math.inf))
         for sample_ns, sample_pose in settled.samples:

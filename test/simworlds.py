@@ -1,4 +1,4 @@
-"""World descriptions shared by the simulator tests."""
+"""World descriptions and a progress callback shared by the simulator tests."""
 
 # A box in the robot's straight path, 1.1 m ahead of its start.
 BOX_AHEAD = dict(
@@ -8,3 +8,15 @@ BOX_AHEAD = dict(
     obstacles=[dict(type='box', pos=[-0.9, 0.0], size=[0.4, 0.4, 0.5], yaw_deg=10,
                     texture='print', seed=5, color=[0.7, 0.6, 0.4])],
     robot=dict(start=[-2.0, 0.0, 0.0]))
+
+
+def ctrl_c_at(n_frames: int):
+    """A drive's progress callback that raises KeyboardInterrupt (Ctrl-C) at frame
+    ``n_frames``."""
+    calls = []
+
+    def progress(t_s, report):
+        calls.append(t_s)
+        if len(calls) == n_frames:
+            raise KeyboardInterrupt
+    return progress

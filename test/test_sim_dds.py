@@ -4,7 +4,7 @@ import json
 
 import pytest
 from ros_helpers import unique_domain_id
-from simworlds import BOX_AHEAD
+from simworlds import BOX_AHEAD, ctrl_c_at
 
 from ipt_nav.config import Config
 from ipt_nav.sim import world
@@ -43,16 +43,10 @@ def test_node_drives_the_simulated_robot(ros_env, tmp_path):
 
 def test_ctrl_c_stops_the_node_and_writes_the_run_so_far(ros_env, tmp_path):
     from ipt_nav.sim.ros_loop import drive_dds
-    frames = []
-
-    def ctrl_c_at_the_third_frame(t_s, report):
-        frames.append(t_s)
-        if len(frames) == 3:
-            raise KeyboardInterrupt
     options = SimOptions(render_factor=1, shadows=False, reflections=False, camera_rate_hz=4.0)
     with pytest.raises(KeyboardInterrupt):
         drive_dds(world.from_dict(BOX_AHEAD), 30.0, Config(), options, out_dir=str(tmp_path),
-                  progress=ctrl_c_at_the_third_frame)
+                  progress=ctrl_c_at(3))
     report = json.loads((tmp_path / 'report.json').read_text())
     assert report['interrupted'] and report['statuses']['published'] == 3
     assert report['duration_s'] < 1.0 and report['node_exit_code'] == 0

@@ -4,10 +4,11 @@ import json
 
 import numpy as np
 import pytest
-from simworlds import BOX_AHEAD
+from simworlds import BOX_AHEAD, ctrl_c_at
 
+from ipt_nav import cli
 from ipt_nav.config import Config
-from ipt_nav.sim import world
+from ipt_nav.sim import drive, world
 from ipt_nav.sim.drive import drive_inprocess, keeps_debug
 from ipt_nav.sim.model import SimOptions, Simulator
 
@@ -71,28 +72,15 @@ def test_duration_between_physics_steps_ends_and_debug_every_0_keeps_no_frames(t
     assert not any(keeps_debug(n, 0) for n in range(1, 8))
 
 
-def _ctrl_c_at(n_frames):
-    """A progress callback that raises KeyboardInterrupt (Ctrl-C) at frame ``n_frames``."""
-    calls = []
-
-    def progress(t_s, report):
-        calls.append(t_s)
-        if len(calls) == n_frames:
-            raise KeyboardInterrupt
-    return progress
-
-
 def test_ctrl_c_writes_the_run_so_far_and_exits_130(tmp_path, monkeypatch, capsys):
     tiny = SimOptions(width_px=64, height_px=48, render_factor=1, shadows=False,
                       reflections=False, camera_rate_hz=4.0)
     with pytest.raises(KeyboardInterrupt):
         drive_inprocess(world.from_dict(BOX_AHEAD), 10.0, Config(downsample_factor=16.0), tiny,
-                        out_dir=str(tmp_path), progress=_ctrl_c_at(3))
+                        out_dir=str(tmp_path), progress=ctrl_c_at(3))
     report = json.loads((tmp_path / 'report.json').read_text())
     assert report['interrupted'] and report['frames'] == 3 and report['duration_s'] < 1.0
     assert (tmp_path / 'trajectory.png').exists()
-    from ipt_nav import cli
-    from ipt_nav.sim import drive
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
