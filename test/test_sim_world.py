@@ -238,6 +238,26 @@ def test_batch_runs_jittered_copies_of_each_world(tmp_path):
     assert [r.split(',')[0] for r in rows] == ['random0_j1', 'random0_j2']
 
 
+def test_ctrl_c_in_a_batch_keeps_the_table_of_the_runs_before(tmp_path, monkeypatch, capsys):
+    from ipt_nav.sim import drive
+    real = drive.drive_inprocess
+
+    def second_interrupted(w, *args, **kwargs):
+        if w.name == 'random1':
+            raise KeyboardInterrupt
+        return real(w, *args, **kwargs)
+    monkeypatch.setattr(drive, 'drive_inprocess', second_interrupted)
+    out = tmp_path / 'batch'
+    assert cli.main(['sim', 'batch', '--seeds', '0-2', '--duration', '0.5', '--render-factor',
+                     '1', '--quiet', '--out', str(out)]) == 130
+    assert capsys.readouterr().err.strip().endswith('ipt_nav sim: interrupted')
+    rows = (out / 'runs.csv').read_text().splitlines()[1:]
+    assert [r.split(',')[0] for r in rows] == ['random0']
+    total = yaml.safe_load((out / 'summary.json').read_text())['total']
+    assert total['interrupted'] and total['runs'] == 1
+    assert 'interrupted' in (out / 'table.md').read_text()
+
+
 @pytest.mark.parametrize('text, seeds, error', [
     ('3', range(3, 4), None), ('2-5', range(2, 6), None),
     ('3-', None, 'is not N or A-B'), ('-3', None, 'is not N or A-B'),

@@ -226,13 +226,29 @@ def batch(worlds: List[World], duration_s: float, cfg: Config, options: SimOptio
 
     Returns:
         the reports, in the order of ``worlds``.
+    Raises:
+        KeyboardInterrupt: Ctrl-C, after writing the tables of the runs finished
+            before it (``interrupted`` true in the summary's total); the run it
+            stopped has its own report so far.
     """
     reports = []
-    for w in worlds:
-        reports.append(drive_inprocess(w, duration_s, cfg, options,
-                                       out_dir=os.path.join(out_dir, w.name)))
-        if progress:
-            progress(w.name, reports[-1])
+    try:
+        for w in worlds:
+            reports.append(drive_inprocess(w, duration_s, cfg, options,
+                                           out_dir=os.path.join(out_dir, w.name)))
+            if progress:
+                progress(w.name, reports[-1])
+    except KeyboardInterrupt:
+        _write_tables(reports, duration_s, out_dir, interrupted=True)
+        raise
+    _write_tables(reports, duration_s, out_dir, interrupted=False)
+    return reports
+
+
+def _write_tables(reports: List[Dict], duration_s: float, out_dir: str,
+                  interrupted: bool) -> None:
+    """Write runs.csv, table.md and summary.json of a batch's finished runs."""
+    os.makedirs(out_dir, exist_ok=True)
     rows = [[r[k] for k in TABLE_KEYS] for r in reports]
     with open(os.path.join(out_dir, 'runs.csv'), 'w', encoding='utf-8') as stream:
         stream.write(','.join(TABLE_KEYS) + '\n')
@@ -241,7 +257,8 @@ def batch(worlds: List[World], duration_s: float, cfg: Config, options: SimOptio
                  runs_with_collisions=sum(r['collisions'] > 0 for r in reports),
                  distance_m=round(sum(r['distance_m'] for r in reports), 2),
                  mean_exploration_ratio=round(float(np.mean(
-                     [r['exploration_ratio'] for r in reports])), 3) if reports else 0.0)
+                     [r['exploration_ratio'] for r in reports])), 3) if reports else 0.0,
+                 interrupted=interrupted)
     with open(os.path.join(out_dir, 'table.md'), 'w', encoding='utf-8') as stream:
         stream.write('| ' + ' | '.join(TABLE_KEYS) + ' |\n')
         stream.write('|' + '---|' * len(TABLE_KEYS) + '\n')
@@ -249,7 +266,8 @@ def batch(worlds: List[World], duration_s: float, cfg: Config, options: SimOptio
         stream.write(f"\n{total['runs']} runs of {duration_s:g} s: {total['collisions']} "
                      f"collisions in {total['runs_with_collisions']} runs, "
                      f"{total['distance_m']} m in all, mean exploration ratio "
-                     f"{total['mean_exploration_ratio']}\n")
+                     f"{total['mean_exploration_ratio']}"
+                     f"{' (interrupted: the runs finished before Ctrl-C)' if interrupted else ''}"
+                     "\n")
     with open(os.path.join(out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
         json.dump(dict(total=total, runs=reports), stream, indent=2)
-    return reports
