@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Dict
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from ipt_nav.camera import camera_model
 from ipt_nav.config import Config, load_params_file
 from ipt_nav.geometry import world_to_base
 from ipt_nav.messages import camera_info_to_intrinsics
+from ipt_nav.metrics import table1_row
 from ipt_nav.sim import world
 
 NS = 1_000_000_000
@@ -564,29 +566,56 @@ def test_confirmed_triangulated_contacts_lie_on_the_footprints():
     assert tri[0.2]['n'] >= 100 and tri[0.2]['n_unmatched'] <= 0.03 * tri[0.2]['n']
 
 
+SCENARIOS = ('scenario1', 'scenario2', 'scenario3')
+
+
+def crossval(out: Path, *args: str) -> Dict[str, Dict[str, Dict]]:
+    """Run scripts/crossval.sh into ``out``; return its Table 1 rows, all features
+    (``'all'``) and below the horizon, per held-out scenario bag."""
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, CROSSVAL_OUT=str(out),
+               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    done = subprocess.run(['bash', str(root / 'scripts' / 'crossval.sh'), *args],
+                          cwd=root, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert [line.split()[0] for line in lines[1:4]] == list(SCENARIOS)
+    assert lines[4] == 'below the horizon (zones 0-2):'
+    assert [line.split()[0] for line in lines[6:]] == list(SCENARIOS)
+    rows = {}
+    for name in SCENARIOS:
+        assert 'zone1_top_frac' in (out / f'{name}.yaml').read_text()
+        result = json.loads((out / name / 'eval.json').read_text())
+        rows[name] = {'all': result['overall_table'],
+                      'below_horizon': table1_row(result['overall']['below_horizon'])}
+    return rows
+
+
+def meets_quality_target(row: Dict) -> bool:
+    """The evaluation issue's target: AUC >= 0.97, refined recall >= 0.95 at fall-out <= 0.03."""
+    return row['AUC'] >= 0.97 and row['Recall_ref'] >= 0.95 and row['FallOut_ref'] <= 0.03
+
+
 def test_crossval_script_meets_the_quality_target_with_a_boundary_margin(tmp_path):
     # The README's leave-one-bag-out result: trained on the three other
     # bundled bags, each scenario bag reaches AUC >= 0.97 and refined recall
     # >= 0.95 at fall-out <= 0.03 when features within 3 px of a floor/obstacle
     # label boundary are not scored, counting the features above the horizon
     # (below it, the README's second table, it does not).
-    root = Path(__file__).resolve().parent.parent
-    env = dict(os.environ, CROSSVAL_OUT=str(tmp_path),
-               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
-    done = subprocess.run(['bash', str(root / 'scripts' / 'crossval.sh'), '--balanced',
-                           '--zone-split', '--delta', '1', '--margin-px', '3'],
-                          cwd=root, env=env, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr
-    lines = done.stdout.splitlines()
-    names = ['scenario1', 'scenario2', 'scenario3']
-    assert [line.split()[0] for line in lines[1:4]] == names
-    assert lines[4] == 'below the horizon (zones 0-2):'
-    assert [line.split()[0] for line in lines[6:]] == names
-    for name in ('scenario1', 'scenario2', 'scenario3'):
-        assert 'zone1_top_frac' in (tmp_path / f'{name}.yaml').read_text()
-        table = json.loads((tmp_path / name / 'eval.json').read_text())['overall_table']
-        assert table['AUC'] >= 0.97 and table['Recall_ref'] >= 0.95
-        assert table['FallOut_ref'] <= 0.03
+    rows = crossval(tmp_path, '--balanced', '--zone-split', '--delta', '1', '--margin-px', '3')
+    assert all(meets_quality_target(rows[name]['all']) for name in SCENARIOS), rows
+
+
+def test_crossval_with_klt_meets_the_quality_target_below_the_horizon(tmp_path):
+    # The README's KLT rows: with the 3 px margin and delta 8, cross-trained KLT
+    # meets the target on every scenario bag below the horizon as well.
+    klt = tmp_path / 'klt.yaml'
+    klt.write_text('/**:\n  ros__parameters:\n    detector: klt\n')
+    rows = crossval(tmp_path / 'cv', '--balanced', '--zone-split', '--delta', '8',
+                    '--margin-px', '3', '--params', str(klt))
+    for name in SCENARIOS:
+        assert meets_quality_target(rows[name]['all']), rows
+        assert meets_quality_target(rows[name]['below_horizon']), rows
 
 
 def test_shipped_sim_overlay_is_what_train_writes(tmp_path, monkeypatch):
