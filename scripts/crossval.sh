@@ -6,6 +6,7 @@
 # (--balanced, --zone-split, --delta D). Prints one Table 1 row per held-out bag, of all
 # features and of those below the horizon.
 # Usage: scripts/crossval.sh [--balanced] [--zone-split] [--delta D] [--margin-px N]
+#        [--params YAML]... (e.g. an overlay with detector: klt)
 # (sets itself up through scripts/bootstrap.sh; outputs in $CROSSVAL_OUT, default out/crossval)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
