@@ -3,9 +3,10 @@
 # for each scenario bag, `ipt_nav train` on the three other bundled bags, then
 # `ipt_nav eval` on the held-out one with that overlay. Extra arguments go to
 # both commands (e.g. --margin-px 3) or to train only when they are train's
-# (--balanced, --zone-split, --delta D). Prints one Table 1 row per held-out bag, of all
-# features and of those below the horizon.
-# Usage: scripts/crossval.sh [--balanced] [--zone-split] [--delta D] [--margin-px N]
+# (--balanced, --zone-split, --delta D, --band-percentile P, --band-method M). Prints
+# one Table 1 row per held-out bag, of all features and of those below the horizon.
+# Usage: scripts/crossval.sh [--balanced] [--zone-split] [--delta D] [--band-percentile P]
+#        [--band-method M] [--margin-px N]
 #        [--params YAML]... (e.g. an overlay with detector: klt)
 # (sets itself up through scripts/bootstrap.sh; outputs in $CROSSVAL_OUT, default out/crossval)
 set -euo pipefail
@@ -17,7 +18,7 @@ train_args=() common_args=()
 while (($#)); do
     case "$1" in
         --balanced|--zone-split) train_args+=("$1"); shift ;;
-        --delta) train_args+=("$1" "$2"); shift 2 ;;
+        --delta|--band-percentile|--band-method) train_args+=("$1" "$2"); shift 2 ;;
         *) common_args+=("$1"); shift ;;
     esac
 done

@@ -611,8 +611,9 @@ def test_crossval_with_klt_meets_the_quality_target_below_the_horizon(tmp_path):
     # meets the target on every scenario bag below the horizon as well.
     klt = tmp_path / 'klt.yaml'
     klt.write_text('/**:\n  ros__parameters:\n    detector: klt\n')
+    # --band-percentile (its default) checks that the script gives it to train alone.
     rows = crossval(tmp_path / 'cv', '--balanced', '--zone-split', '--delta', '8',
-                    '--margin-px', '3', '--params', str(klt))
+                    '--band-percentile', '95', '--margin-px', '3', '--params', str(klt))
     for name in SCENARIOS:
         assert meets_quality_target(rows[name]['all']), rows
         assert meets_quality_target(rows[name]['below_horizon']), rows
