@@ -3,6 +3,7 @@
 import copy
 import dataclasses
 import hashlib
+import json
 
 import cv2
 import numpy as np
@@ -253,7 +254,7 @@ def test_ctrl_c_in_a_batch_keeps_the_table_of_the_runs_before(tmp_path, monkeypa
     assert capsys.readouterr().err.strip().endswith('ipt_nav sim: interrupted')
     rows = (out / 'runs.csv').read_text().splitlines()[1:]
     assert [r.split(',')[0] for r in rows] == ['random0']
-    total = yaml.safe_load((out / 'summary.json').read_text())['total']
+    total = json.loads((out / 'summary.json').read_text())['total']
     assert total['interrupted'] and total['runs'] == 1
     assert 'interrupted' in (out / 'table.md').read_text()
 
