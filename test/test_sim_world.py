@@ -13,7 +13,7 @@ import yaml
 from ipt_nav import cli
 from ipt_nav.config import ConfigError
 from ipt_nav.sim import cli as sim_cli
-from ipt_nav.sim import world
+from ipt_nav.sim import drive, world
 from ipt_nav.sim.textures import make_texture
 
 GOOD = dict(
@@ -240,7 +240,6 @@ def test_batch_runs_jittered_copies_of_each_world(tmp_path):
 
 
 def test_ctrl_c_in_a_batch_keeps_the_table_of_the_runs_before(tmp_path, monkeypatch, capsys):
-    from ipt_nav.sim import drive
     real = drive.drive_inprocess
 
     def second_interrupted(w, *args, **kwargs):
