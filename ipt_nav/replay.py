@@ -140,10 +140,14 @@ class Calibration:
         self._intrinsics: List[Intrinsics] = []
 
     def add(self, stamp_ns: int, intrinsics: Intrinsics) -> None:
-        """Record the calibration received at ``stamp_ns`` (messages in stamp order)."""
-        if not self._intrinsics or not _same_intrinsics(intrinsics, self._intrinsics[-1]):
-            self._stamps.append(int(stamp_ns))
-            self._intrinsics.append(intrinsics)
+        """Record the calibration stamped ``stamp_ns``, in any order of stamps.
+
+        It is dropped when the one it follows in stamp order is the same.
+        """
+        at = bisect.bisect_right(self._stamps, int(stamp_ns))
+        if at == 0 or not _same_intrinsics(intrinsics, self._intrinsics[at - 1]):
+            self._stamps.insert(at, int(stamp_ns))
+            self._intrinsics.insert(at, intrinsics)
 
     def at(self, stamp_ns: int) -> Optional[Intrinsics]:
         """Return the latest calibration at or before ``stamp_ns``, else the first one.

@@ -317,6 +317,19 @@ def test_calibration_timeline():
     assert cal.at(30) is b and cal.at(10 ** 12) is b
 
 
+def test_calibration_timeline_takes_camera_info_out_of_stamp_order():
+    a = bagutil.camera().intrinsics
+    b = Intrinsics(a.K * [[2], [2], [1]], a.dist, a.width * 2, a.height * 2)
+    cal = Calibration()
+    cal.add(30, b)                      # logged first, stamped later
+    cal.add(10, a)
+    cal.add(20, a)                      # same as the one before it in stamp order
+    assert cal.at(5) is a and cal.at(25) is a and cal.at(29) is a
+    assert cal.at(30) is b and cal.at(10 ** 12) is b
+    cal.add(40, a)
+    assert cal.at(35) is b and cal.at(40) is a
+
+
 def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
     bad = Intrinsics(np.zeros((3, 3)), np.zeros(5), 256, 192)
     with BagWriter(tmp_path / 'bag') as writer:
