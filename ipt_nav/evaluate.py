@@ -679,23 +679,31 @@ def plot_pair_rocs(pairs: Sequence[Dict], path) -> None:
     plt.close(fig)
 
 
+def histogram_panel(ax, zone: str, h: Dict, cfg: Config) -> None:
+    """One zone's panel of :func:`plot_histograms` on matplotlib axes ``ax``; a zone
+    without positives says so, on a 0-1 count axis."""
+    edges = np.asarray(h['bin_edges_mm'])
+    width = np.diff(edges)
+    ax.bar(edges[:-1], h['tp'], width, align='edge', color='tab:blue', alpha=0.6, label='TP')
+    ax.bar(edges[:-1], h['fp'], width, align='edge', color='tab:red', alpha=0.6, label='FP')
+    if zone == 'zone1':
+        ax.axvspan(cfg.refine_low_mm, cfg.refine_high_mm, color='0.85', zorder=0,
+                   label='refinement band')
+    if not np.any(h['tp']) and not np.any(h['fp']):
+        ax.set_ylim(0.0, 1.0)
+        ax.text(0.5, 0.5, 'no positives in this zone', transform=ax.transAxes,
+                ha='center', va='center', color='0.4')
+    ax.set(xlabel=f'D [mm] (last bin: >= {edges[-2]:g})', ylabel='features',
+           title=f'{zone}: positives at the zone betas')
+    ax.legend(fontsize=8)
+
+
 def plot_histograms(hist: Dict, cfg: Config, path) -> None:
     """Fig. 9: D of true and false positives in zones 0-2, with the band in zone 1."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(hist), figsize=(5.5 * len(hist), 4))
     for ax, (zone, h) in zip(np.atleast_1d(axes), hist.items()):
-        edges = np.asarray(h['bin_edges_mm'])
-        width = np.diff(edges)
-        ax.bar(edges[:-1], h['tp'], width, align='edge', color='tab:blue', alpha=0.6,
-               label='TP')
-        ax.bar(edges[:-1], h['fp'], width, align='edge', color='tab:red', alpha=0.6,
-               label='FP')
-        if zone == 'zone1':
-            ax.axvspan(cfg.refine_low_mm, cfg.refine_high_mm, color='0.85', zorder=0,
-                       label='refinement band')
-        ax.set(xlabel=f'D [mm] (last bin: >= {edges[-2]:g})', ylabel='features',
-               title=f'{zone}: positives at the zone betas')
-        ax.legend(fontsize=8)
+        histogram_panel(ax, zone, h, cfg)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -639,3 +639,17 @@ def test_the_overlay_holds_the_trained_values_exactly(tmp_path):
     path.write_text(evaluate.overlay_yaml(overlay, 'test'))
     cfg = load_params_file(str(path))
     assert {k: getattr(cfg, k) for k in overlay} == overlay
+
+
+def test_histogram_panel_of_a_zone_without_positives_says_so():
+    plt = evaluate._pyplot()
+    fig, (empty, full) = plt.subplots(1, 2)
+    edges = [0.0, 10.0, 20.0, 30.0]
+    evaluate.histogram_panel(empty, 'zone0', {'bin_edges_mm': edges, 'tp': [0, 0, 0],
+                                              'fp': [0, 0, 0]}, Config())
+    evaluate.histogram_panel(full, 'zone1', {'bin_edges_mm': edges, 'tp': [3, 0, 1],
+                                             'fp': [1, 0, 0]}, Config())
+    assert [t.get_text() for t in empty.texts] == ['no positives in this zone']
+    assert empty.get_ylim() == (0.0, 1.0)
+    assert not full.texts and full.get_ylim()[1] >= 3
+    plt.close(fig)
