@@ -6,10 +6,13 @@ the same field names as rclpy messages, so :mod:`ipt_nav.messages` converts
 both.
 """
 
+import mmap
+import struct
 from pathlib import Path
 from typing import Dict, Iterator, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
+import yaml
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -195,6 +198,58 @@ def _storage_path(path: Path) -> Path:
     return path
 
 
+def _mcap_string(data: bytes, at: int) -> Tuple[str, int]:
+    """The MCAP string (uint32 byte length, UTF-8) at offset ``at``, and the offset after it."""
+    (n,) = struct.unpack_from('<I', data, at)
+    if at + 4 + n > len(data):
+        raise ValueError('string past the end of its record')
+    return data[at + 4:at + 4 + n].decode('utf-8'), at + 4 + n
+
+
+def _mcap_metadata(data) -> Dict[str, str]:
+    """The entries of the ``rosbag2`` metadata record of MCAP file contents ``data``
+    (bytes-like), {} without; raises ValueError, IndexError or struct.error on a
+    malformed file."""
+    footer = len(data) - 37             # footer record (opcode, length, 20 bytes), magic
+    if footer < 0 or data[footer] != 0x02:
+        return {}
+    summary_start, offsets_start = struct.unpack_from('<QQ', data, footer + 9)
+    at, summary_end, record = summary_start, offsets_start or footer, None
+    while summary_start and at + 9 <= summary_end:
+        opcode, length = struct.unpack_from('<BQ', data, at)
+        if opcode == 0x0D and _mcap_string(data, at + 25)[0] == 'rosbag2':   # metadata index
+            (record,) = struct.unpack_from('<Q', data, at + 9)
+            break
+        at += 9 + length
+    if record is None or data[record] != 0x0C:
+        return {}
+    _, at = _mcap_string(data, record + 9)      # the record's name, 'rosbag2'
+    (size,) = struct.unpack_from('<I', data, at)
+    at, end, entries = at + 4, at + 4 + size, {}
+    while at < end:
+        key, at = _mcap_string(data, at)
+        entries[key], at = _mcap_string(data, at)
+    return entries
+
+
+def _mcap_custom_data(path: Path) -> Dict[str, object]:
+    """The ``custom_data`` of the bag metadata an .mcap file carries itself.
+
+    rosbag2 and rosbags write the bag's metadata.yaml into the file as well, as
+    the ``serialized_metadata`` of a metadata record named ``rosbag2``, found
+    through the summary's metadata index. {} when there is none or it is unreadable.
+    """
+    try:
+        with open(path, 'rb') as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
+            metadata = yaml.safe_load(_mcap_metadata(data).get('serialized_metadata', ''))
+    except (OSError, ValueError, IndexError, struct.error, yaml.YAMLError):
+        return {}
+    if isinstance(metadata, dict):      # rosbag2 nests it as metadata.yaml does, rosbags not
+        metadata = metadata.get('rosbag2_bagfile_information', metadata)
+    custom = metadata.get('custom_data') if isinstance(metadata, dict) else None
+    return dict(custom) if isinstance(custom, dict) else {}
+
+
 def _one_line(exc: BaseException) -> str:
     text = ' '.join(str(exc).split())
     return text or type(exc).__name__
@@ -211,7 +266,8 @@ class BagReader:
 
     def __init__(self, path: PathLike):
         self.path = Path(path)
-        self._reader = Reader(_storage_path(self.path))
+        storage = _storage_path(self.path)
+        self._reader = Reader(storage)
         try:
             self._reader.open()
         except Exception as exc:  # rosbags, sqlite3 and the OS report corruption diversely
@@ -219,9 +275,11 @@ class BagReader:
         self.typestore = typestore()
         # The metadata's custom_data (rosbag2 metadata version >= 6), {} without or
         # when it is not a mapping (rosbags keeps it beside ros_distro, with no
-        # property of its own). Values are as the YAML gave them: check the type.
+        # property of its own); an .mcap file opened without its metadata.yaml
+        # carries its own copy. Values are as the YAML gave them: check the type.
         custom = self._reader.storage.metadata.custom
-        self.custom_data: Dict[str, object] = dict(custom) if isinstance(custom, dict) else {}
+        self.custom_data: Dict[str, object] = dict(custom) if isinstance(custom, dict) else \
+            _mcap_custom_data(storage) if storage.suffix == '.mcap' else {}
         self.topics: Dict[str, str] = {}
         self.message_counts: Dict[str, int] = {}
         for connection in self._reader.connections:

@@ -1,11 +1,13 @@
 """rosbag2 I/O without ROS: round trips in mcap and sqlite3, and one-line BagErrors."""
 
 import math
+import struct
 
 import numpy as np
 import pytest
 
 from bagutil import texture
+from ipt_nav import bag as bag_module
 from ipt_nav.bag import (CAMERA_INFO_TYPE, CLOCK_TYPE, IMAGE_TYPE, ODOMETRY_TYPE, BagError,
                          BagReader, BagWriter)
 from ipt_nav.camera import Intrinsics
@@ -85,6 +87,9 @@ def test_storage_file_can_be_opened_directly(tmp_path, storage):
     storage_file(path).rename(alone)
     with BagReader(alone) as reader:
         assert len(list(reader.messages(['/odom']))) == 3
+        # An .mcap file keeps a copy of the metadata, custom_data included; sqlite3 does not.
+        assert reader.custom_data == ({'ipt_nav/note': 'two\nlines: [1, 2]'}
+                                      if storage == 'mcap' else {})
 
 
 def test_directory_without_metadata_but_one_storage_file(tmp_path):
@@ -93,6 +98,44 @@ def test_directory_without_metadata_but_one_storage_file(tmp_path):
     (path / 'metadata.yaml').unlink()
     with BagReader(path) as reader:
         assert len(list(reader.messages(['/camera/image_raw']))) == 3
+        assert reader.custom_data == {'ipt_nav/note': 'two\nlines: [1, 2]'}
+
+
+def mcap_string(text):
+    return struct.pack('<I', len(text.encode())) + text.encode()
+
+
+def mcap_with_metadata(name, entries):
+    """Minimal MCAP bytes: one metadata record, its index in the summary, the footer."""
+    magic = b'\x89MCAP0\r\n'
+    fields = b''.join(mcap_string(k) + mcap_string(v) for k, v in entries.items())
+    body = mcap_string(name) + struct.pack('<I', len(fields)) + fields
+    record = b'\x0c' + struct.pack('<Q', len(body)) + body
+    index_body = struct.pack('<QQ', len(magic), len(record)) + mcap_string(name)
+    index = b'\x0d' + struct.pack('<Q', len(index_body)) + index_body
+    footer = b'\x02' + struct.pack('<QQQI', 20, len(magic) + len(record), 0, 0)
+    return magic + record + index + footer + magic
+
+
+def test_mcap_metadata_as_rosbag2_nests_it_and_unreadable_files(tmp_path):
+    path = tmp_path / 'x.mcap'
+    nested = 'rosbag2_bagfile_information:\n  version: 9\n  custom_data:\n    k: v\n'
+    path.write_bytes(mcap_with_metadata('rosbag2', {'serialized_metadata': nested}))
+    assert bag_module._mcap_custom_data(path) == {'k': 'v'}
+    path.write_bytes(mcap_with_metadata('rosbag2', {'serialized_metadata': 'custom_data: {a: 1}'}))
+    assert bag_module._mcap_custom_data(path) == {'a': 1}
+    for data in (mcap_with_metadata('other', {'serialized_metadata': 'custom_data: {a: 1}'}),
+                 mcap_with_metadata('rosbag2', {'serialized_metadata': 'custom_data: [1]'}),
+                 mcap_with_metadata('rosbag2', {'serialized_metadata': ': ['}),
+                 mcap_with_metadata('rosbag2', {})):
+        path.write_bytes(data)
+        assert bag_module._mcap_custom_data(path) == {}
+    good = mcap_with_metadata('rosbag2', {'serialized_metadata': 'custom_data: {a: 1}'})
+    past_the_end = b'\x02' + struct.pack('<QQQI', 20, 10 ** 9, 0, 0) + good[-8:]
+    for data in (b'', good[:30], good[:-37] + past_the_end,
+                 good.replace(b'\x0c', b'\x0b', 1)):      # not a metadata record
+        path.write_bytes(data)
+        assert bag_module._mcap_custom_data(path) == {}
 
 
 def test_custom_data_that_is_not_a_mapping_is_ignored(tmp_path):

@@ -181,6 +181,10 @@ def test_eval_scores_contacts_against_the_world_a_bag_holds(tmp_path, capsys):
     assert feet['all']['range_abs_err_m']['median'] < 0.05
     assert run(['eval', path, '--out', str(tmp_path / 'e')]) == 0
     assert 'from the obstacle footprints' in capsys.readouterr().out
+    # The .mcap file alone, without its metadata.yaml, holds the world too.
+    alone = tmp_path / 'alone.mcap'
+    alone.write_bytes(next(Path(path).glob('*.mcap')).read_bytes())
+    assert evaluate.evaluate([str(alone)], Config())['contacts_footprints'] == feet
     # Without true poses the world cannot be placed: no footprint scores, no error.
     write_bag(tmp_path / 'np', SCENES['b'], n_frames=3, world_yaml=WORLD_B)
     result = evaluate.evaluate([str(tmp_path / 'np')], Config())
