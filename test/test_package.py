@@ -3,6 +3,7 @@
 import ast
 import glob
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -90,3 +91,25 @@ def test_bootstrap_reinstalls_when_the_package_definition_changes(tmp_path):
     with open(tmp_path / 'setup.py', 'a') as f:
         f.write('# a new entry point\n')
     assert installs() == 1
+
+
+def sub_commands(parser, prefix=()):
+    """(command words, parser) of every leaf sub-command under an argparse ``parser``."""
+    import argparse
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield prefix, parser
+    for action in subs:
+        for name, sub in action.choices.items():
+            yield from sub_commands(sub, prefix + (name,))
+
+
+def test_readme_names_every_command_line_option():
+    from ipt_nav.cli import build_parser
+    readme = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read()
+    missing = [f"ipt_nav {' '.join(words)} {option}"
+               for words, parser in sub_commands(build_parser())
+               for action in parser._actions for option in action.option_strings
+               if option.startswith('--') and option != '--help'
+               and not re.search(re.escape(option) + r'(?![\w-])', readme)]
+    assert not missing, missing
