@@ -46,6 +46,7 @@ from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsi
 from ipt_nav.geometry import Pose2D
 from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
+from ipt_nav.progress import ProgressLine
 
 PROG = 'ipt_nav replay'
 PACKAGE = 'ipt_nav'
@@ -353,35 +354,8 @@ def steering_row(res: FrameResult, process_ms: float) -> List[object]:
             f'{res.baseline_m:.6f}', f'{process_ms:.3f}', res.reason]
 
 
-class _Progress:
-    """A counter line on stderr: rewritten in place on a terminal, every 10 % otherwise."""
-
-    def __init__(self, total: int, stream: Optional[TextIO]):
-        self.total = max(total, 1)
-        self.stream = stream
-        self.tty = stream is not None and stream.isatty()
-        self._last_time = 0.0
-        self._last_decile = 0
-        self._last_line = ''
-
-    def update(self, images: int, pairs: int, final: bool = False) -> None:
-        """Show the counts (throttled); ``final`` ends the line."""
-        if self.stream is None:
-            return
-        line = f'{PROG}: {images}/{self.total} images, {pairs} pairs processed'
-        if self.tty:
-            now = time.monotonic()
-            if final or now - self._last_time >= 0.2:
-                self._last_time = now
-                self.stream.write('\r' + line + ('\n' if final else ''))
-                self.stream.flush()
-            return
-        decile = 10 * images // self.total
-        if (final or decile > self._last_decile) and line != self._last_line:
-            self._last_decile = decile
-            self._last_line = line
-            self.stream.write(line + '\n')
-            self.stream.flush()
+def _progress_text(images: int, total: int, pairs: int) -> str:
+    return f'{PROG}: {images}/{total} images, {pairs} pairs processed'
 
 
 def _ms_stats(values: List[float]) -> Dict[str, Optional[float]]:
@@ -451,7 +425,7 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
         total = reader.message_counts.get(topics.image, 0)
         if max_frames is not None:
             total = min(total, max_frames)
-        meter = _Progress(total, progress)
+        meter = ProgressLine(total, progress)
         frames = bag_frames(reader, topics, cfg, stats, max_frames)
         out.mkdir(parents=True, exist_ok=True)
         # Written last: without it, the CSVs are those of a run that failed part way.
@@ -486,8 +460,9 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
                         if not cv2.imwrite(str(path), draw.debug_image(res, frame.image)):
                             raise OSError(f'cannot write {path}')
                         debug_written += 1
-                meter.update(stats.images_read, pairs)
-        meter.update(stats.images_read, pairs, final=True)
+                meter.update(stats.images_read, _progress_text(stats.images_read, total, pairs))
+        meter.update(stats.images_read, _progress_text(stats.images_read, total, pairs),
+                     final=True)
         bag_topics = {t: {'type': reader.topics[t], 'messages': reader.message_counts[t]}
                       for t in sorted(reader.topics)}
     summary = {

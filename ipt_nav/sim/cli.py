@@ -17,6 +17,7 @@ import sys
 
 from ipt_nav.config import (Config, ConfigError, add_params_argument, load_params_files,
                             natural_int, non_negative_float, positive_float)
+from ipt_nav.progress import ProgressLine
 from ipt_nav.sim import RenderError, world as worlds
 
 
@@ -86,39 +87,45 @@ def _cmd_world(args) -> int:
     return 0
 
 
-def _progress_printer(quiet: bool):
-    def show(frames, t_s):
-        if not quiet and frames % 10 == 0:
-            print(f'\r{frames} frames, {t_s:.1f} s', end='', file=sys.stderr, flush=True)
-    return show
+def _progress(args) -> ProgressLine:
+    """The progress line of a run of ``args.duration`` simulated seconds."""
+    return ProgressLine(args.duration, None if args.quiet else sys.stderr)
+
+
+def _record_line(frames: int, t_s: float) -> str:
+    return f'{frames} frames, {t_s:.1f} s'
 
 
 def _cmd_record(args) -> int:
     from ipt_nav.bag import BagError
     from ipt_nav.sim.record import record
     world, cfg, options = _setup(args)
+    meter = _progress(args)
     try:
         summary = record(world, args.out, cfg, options, path=args.path,
                          duration_s=args.duration, speed_m_s=args.speed, seed=args.seed,
                          mono=args.mono, storage=args.storage,
                          compress=args.storage == 'mcap' and not args.no_compress,
-                         progress=_progress_printer(args.quiet))
+                         progress=lambda n, t_s: meter.update(t_s, _record_line(n, t_s)))
     except BagError as exc:
         print(f'ipt_nav sim: {exc}', file=sys.stderr)
         return 2
-    if not args.quiet:
-        print(file=sys.stderr)
+    meter.update(summary['duration_s'], _record_line(summary['frames'], summary['duration_s']),
+                 final=True)
     print(json.dumps(summary))
     return 0
 
 
+def _drive_line(t_s: float, report) -> str:
+    return f"{t_s:6.1f} s  {report['distance_m']:.2f} m  {report['collisions']} collisions"
+
+
 def _cmd_drive(args) -> int:
     world, cfg, options = _setup(args)
+    meter = _progress(args)
 
     def show(t_s, report):
-        if not args.quiet:
-            print(f"\r{t_s:6.1f} s  {report['distance_m']:.2f} m  "
-                  f"{report['collisions']} collisions", end='', file=sys.stderr, flush=True)
+        meter.update(t_s, _drive_line(t_s, report))
 
     if args.inprocess:
         from ipt_nav.sim.drive import drive_inprocess
@@ -141,8 +148,7 @@ def _cmd_drive(args) -> int:
         except RuntimeError as exc:
             print(f'\nipt_nav sim: {exc} (see {args.out}/node.log)', file=sys.stderr)
             return 1
-    if not args.quiet:
-        print(file=sys.stderr)
+    meter.update(report['duration_s'], _drive_line(report['duration_s'], report), final=True)
     print(json.dumps(report))
     return 0
 

@@ -1,0 +1,40 @@
+"""A progress line on stderr for the command-line tools (replay, sim record and drive)."""
+
+import time
+from typing import Optional, TextIO
+
+
+class ProgressLine:
+    """One progress line: rewritten in place on a terminal (at most every 0.2 s), on a
+    line of its own at every tenth of ``total`` otherwise (a log file or a pipe).
+
+    Args:
+        total: the amount of work in the units of ``done`` (images, seconds).
+        stream: where to write (stderr); None writes nothing.
+    """
+
+    def __init__(self, total: float, stream: Optional[TextIO]):
+        self.total = total if total > 0 else 1.0
+        self.stream = stream
+        self.tty = stream is not None and stream.isatty()
+        self._last_time = -float('inf')
+        self._last_decile = 0
+        self._last_line = ''
+
+    def update(self, done: float, line: str, final: bool = False) -> None:
+        """Show ``line`` (throttled) for ``done`` of the total; ``final`` ends it."""
+        if self.stream is None:
+            return
+        if self.tty:
+            now = time.monotonic()
+            if final or now - self._last_time >= 0.2:
+                self._last_time = now
+                self.stream.write('\r' + line + ('\n' if final else ''))
+                self.stream.flush()
+            return
+        decile = int(10 * done // self.total)
+        if (final or decile > self._last_decile) and line != self._last_line:
+            self._last_decile = decile
+            self._last_line = line
+            self.stream.write(line + '\n')
+            self.stream.flush()

@@ -1,0 +1,49 @@
+"""The progress line of the command-line tools: in place on a terminal, whole lines in logs."""
+
+import io
+
+from ipt_nav import cli
+from ipt_nav.progress import ProgressLine
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_a_log_gets_a_line_at_every_tenth_and_the_final_one():
+    log = io.StringIO()
+    meter = ProgressLine(20, log)
+    for done in range(1, 20):
+        meter.update(done, f'{done}/20')
+    meter.update(20, '20/20', final=True)
+    meter.update(20, '20/20', final=True)       # the same line again is not repeated
+    assert log.getvalue().splitlines() == [f'{n}/20' for n in range(2, 21, 2)]
+    assert '\r' not in log.getvalue()
+
+
+def test_a_terminal_gets_one_line_rewritten_in_place_and_ended():
+    tty = Terminal()
+    meter = ProgressLine(3, tty)
+    meter.update(1, 'one')
+    meter.update(2, 'two')          # within 0.2 s of the last: not shown
+    meter.update(3, 'three', final=True)
+    assert tty.getvalue() == '\rone\rthree\n'
+
+
+def test_no_stream_and_no_total():
+    ProgressLine(0, None).update(1, 'x', final=True)
+    log = io.StringIO()
+    ProgressLine(0, log).update(0, 'done', final=True)
+    assert log.getvalue() == 'done\n'
+
+
+def test_sim_drive_writes_whole_progress_lines_to_a_log(tmp_path, capsys):
+    assert cli.main(['sim', 'drive', '--world', 'scenario1', '--inprocess', '--duration', '1',
+                     '--render-factor', '1', '--no-shadows', '--debug-every', '0',
+                     '--out', str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert '\r' not in captured.err and 2 <= len(lines) <= 11
+    assert lines[-1].split()[:2] == ['1.0', 's'] and lines[-1].endswith('collisions')
+    assert '"duration_s": 1.0' in captured.out
