@@ -7,7 +7,9 @@ both.
 """
 
 import mmap
+import sqlite3
 import struct
+from contextlib import closing
 from pathlib import Path
 from typing import Dict, Iterator, NamedTuple, Optional, Sequence, Tuple, Union
 
@@ -232,17 +234,26 @@ def _mcap_metadata(data) -> Dict[str, str]:
     return entries
 
 
-def _mcap_custom_data(path: Path) -> Dict[str, object]:
-    """The ``custom_data`` of the bag metadata an .mcap file carries itself.
+def _embedded_metadata_text(path: Path) -> str:
+    """The metadata.yaml text an .mcap or .db3 storage file keeps of its own, '' without.
 
-    rosbag2 and rosbags write the bag's metadata.yaml into the file as well, as
-    the ``serialized_metadata`` of a metadata record named ``rosbag2``, found
-    through the summary's metadata index. {} when there is none or it is unreadable.
+    rosbag2 and rosbags write it into the file too: in an .mcap as the
+    ``serialized_metadata`` of a metadata record named ``rosbag2``, in a .db3 into
+    its ``metadata`` table.
     """
-    try:
+    if path.suffix == '.mcap':
         with open(path, 'rb') as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
-            metadata = yaml.safe_load(_mcap_metadata(data).get('serialized_metadata', ''))
-    except (OSError, ValueError, IndexError, struct.error, yaml.YAMLError):
+            return _mcap_metadata(data).get('serialized_metadata', '')
+    with closing(sqlite3.connect(path.resolve().as_uri() + '?mode=ro', uri=True)) as db:
+        row = db.execute('SELECT metadata FROM metadata ORDER BY rowid DESC LIMIT 1').fetchone()
+    return row[0] if row else ''
+
+
+def _embedded_custom_data(path: Path) -> Dict[str, object]:
+    """The ``custom_data`` of :func:`_embedded_metadata_text`; {} without or unreadable."""
+    try:
+        metadata = yaml.safe_load(_embedded_metadata_text(path))
+    except (OSError, ValueError, IndexError, struct.error, sqlite3.Error, yaml.YAMLError):
         return {}
     if isinstance(metadata, dict):      # rosbag2 nests it as metadata.yaml does, rosbags not
         metadata = metadata.get('rosbag2_bagfile_information', metadata)
@@ -275,11 +286,11 @@ class BagReader:
         self.typestore = typestore()
         # The metadata's custom_data (rosbag2 metadata version >= 6), {} without or
         # when it is not a mapping (rosbags keeps it beside ros_distro, with no
-        # property of its own); an .mcap file opened without its metadata.yaml
+        # property of its own); a storage file opened without its metadata.yaml
         # carries its own copy. Values are as the YAML gave them: check the type.
         custom = self._reader.storage.metadata.custom
         self.custom_data: Dict[str, object] = dict(custom) if isinstance(custom, dict) else \
-            _mcap_custom_data(storage) if storage.suffix == '.mcap' else {}
+            _embedded_custom_data(storage) if storage.suffix in _STORAGE_SUFFIXES else {}
         self.topics: Dict[str, str] = {}
         self.message_counts: Dict[str, int] = {}
         for connection in self._reader.connections:

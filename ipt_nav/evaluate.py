@@ -72,7 +72,7 @@ are in N. Zone 3 and undefined scores are obstacle at every beta (+inf).
   the bias there.
 - ``contacts_footprints``: None unless a bag holds the simulator world it was
   recorded in (metadata ``custom_data`` key :data:`ipt_nav.sim.world.BAG_KEY`,
-  written by ``ipt_nav sim record``, also inside an .mcap file opened alone;
+  written by ``ipt_nav sim record``, also inside a storage file opened alone;
   ``--world`` for a bag without) and
   ``/ground_truth/pose``; else like
   ``contacts``, with the truth the footprint boundaries of the world's obstacles

@@ -1,7 +1,9 @@
 """rosbag2 I/O without ROS: round trips in mcap and sqlite3, and one-line BagErrors."""
 
 import math
+import sqlite3
 import struct
+from contextlib import closing
 
 import numpy as np
 import pytest
@@ -87,9 +89,8 @@ def test_storage_file_can_be_opened_directly(tmp_path, storage):
     storage_file(path).rename(alone)
     with BagReader(alone) as reader:
         assert len(list(reader.messages(['/odom']))) == 3
-        # An .mcap file keeps a copy of the metadata, custom_data included; sqlite3 does not.
-        assert reader.custom_data == ({'ipt_nav/note': 'two\nlines: [1, 2]'}
-                                      if storage == 'mcap' else {})
+        # The storage file keeps a copy of the metadata, custom_data included.
+        assert reader.custom_data == {'ipt_nav/note': 'two\nlines: [1, 2]'}
 
 
 def test_directory_without_metadata_but_one_storage_file(tmp_path):
@@ -121,21 +122,38 @@ def test_mcap_metadata_as_rosbag2_nests_it_and_unreadable_files(tmp_path):
     path = tmp_path / 'x.mcap'
     nested = 'rosbag2_bagfile_information:\n  version: 9\n  custom_data:\n    k: v\n'
     path.write_bytes(mcap_with_metadata('rosbag2', {'serialized_metadata': nested}))
-    assert bag_module._mcap_custom_data(path) == {'k': 'v'}
+    assert bag_module._embedded_custom_data(path) == {'k': 'v'}
     path.write_bytes(mcap_with_metadata('rosbag2', {'serialized_metadata': 'custom_data: {a: 1}'}))
-    assert bag_module._mcap_custom_data(path) == {'a': 1}
+    assert bag_module._embedded_custom_data(path) == {'a': 1}
     for data in (mcap_with_metadata('other', {'serialized_metadata': 'custom_data: {a: 1}'}),
                  mcap_with_metadata('rosbag2', {'serialized_metadata': 'custom_data: [1]'}),
                  mcap_with_metadata('rosbag2', {'serialized_metadata': ': ['}),
                  mcap_with_metadata('rosbag2', {})):
         path.write_bytes(data)
-        assert bag_module._mcap_custom_data(path) == {}
+        assert bag_module._embedded_custom_data(path) == {}
     good = mcap_with_metadata('rosbag2', {'serialized_metadata': 'custom_data: {a: 1}'})
     past_the_end = b'\x02' + struct.pack('<QQQI', 20, 10 ** 9, 0, 0) + good[-8:]
     for data in (b'', good[:30], good[:-37] + past_the_end,
                  good.replace(b'\x0c', b'\x0b', 1)):      # not a metadata record
         path.write_bytes(data)
-        assert bag_module._mcap_custom_data(path) == {}
+        assert bag_module._embedded_custom_data(path) == {}
+
+
+def test_db3_metadata_as_rosbag2_nests_it_and_without_the_table(tmp_path):
+    path = tmp_path / 'x.db3'
+    with closing(sqlite3.connect(path)) as db:
+        db.execute('CREATE TABLE topics(id INTEGER PRIMARY KEY)')
+        db.commit()
+    assert bag_module._embedded_custom_data(path) == {}         # no metadata table
+    with closing(sqlite3.connect(path)) as db:
+        db.execute('CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER, '
+                   'metadata TEXT)')
+        db.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(9, ?)',
+                   ('rosbag2_bagfile_information:\n  custom_data:\n    k: v\n',))
+        db.commit()
+    assert bag_module._embedded_custom_data(path) == {'k': 'v'}
+    path.write_bytes(b'not a database at all')
+    assert bag_module._embedded_custom_data(path) == {}
 
 
 def test_custom_data_that_is_not_a_mapping_is_ignored(tmp_path):
