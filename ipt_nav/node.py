@@ -421,8 +421,7 @@ class IptNavNode(Node):
             if broke is not None:
                 self._odometry.clear()
                 self._odom_epoch += 1           # the pipeline pairs afresh from this epoch on
-            for sample_ns, pose in settled.samples:
-                self._odometry.add(sample_ns, *pose)
+            settled.add_to(self._odometry)
             self._odom_lock.notify_all()
         now = self._now_ns()
         with self._lock:

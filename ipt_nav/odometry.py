@@ -69,6 +69,11 @@ class Settled:
     broke: Optional[Tuple[str, str]] = None
     dropped: Optional[str] = None
 
+    def add_to(self, history: 'OdometryBuffer') -> None:
+        """Add :attr:`samples` to ``history`` (after a break, a fresh one)."""
+        for stamp_ns, pose in self.samples:
+            history.add(stamp_ns, *pose)
+
 
 class BreakCheck:
     """Confirms a break of the odometry history with the sample after it.

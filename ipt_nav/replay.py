@@ -192,8 +192,7 @@ class OdometryEpochs:
         if settled.broke is not None or not self._buffers:
             self._starts_ns.append(int(log_ns))
             self._buffers.append(OdometryBuffer(history_s=math.inf))
-        for sample_ns, sample_pose in settled.samples:
-            self._buffers[-1].add(sample_ns, *sample_pose)
+        settled.add_to(self._buffers[-1])
         return settled
 
     def pose_at(self, log_ns: int, stamp_ns: int,

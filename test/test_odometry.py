@@ -111,8 +111,7 @@ def _settle_all(samples, tolerance_s=0.2):
         if settled.broke is not None:
             breaks.append(settled.broke[0])
             histories.append(OdometryBuffer(math.inf))
-        for stamp, pose in settled.samples:
-            histories[-1].add(stamp, *pose)
+        settled.add_to(histories[-1])
         dropped += settled.dropped is not None
     stamps = [[t for t, _ in samples if h.pose_at(int(t * S), 0.0) is not None]
               for h in histories]
