@@ -8,6 +8,8 @@ import shutil
 import subprocess
 import sys
 
+import pytest
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROS_MODULES = {'rclpy', 'sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs',
                'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces', 'rosbags', 'mujoco'}
@@ -79,17 +81,25 @@ def test_readme_layout_names_every_module():
     assert not missing and 'sim/' in named, f'not in the README layout: {sorted(missing)}'
 
 
-def test_readme_links_reach_their_files_and_headings():
-    readme = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read()
-    links = re.findall(r'\]\(((?!https?:)[^)#\s]+)(?:#([\w-]+))?\)', readme)
-    assert links
+def _heading_slugs(path):
+    """GitHub's anchors of a Markdown file's headings."""
+    titles = re.findall(r'^#+ (.+)$', open(path, encoding='utf-8').read(), re.MULTILINE)
+    return {re.sub(r'[^\w -]', '', s).strip().lower().replace(' ', '-') for s in titles}
+
+
+@pytest.mark.parametrize('doc', ['README.md'] + sorted(
+    os.path.join('doc', f) for f in os.listdir(os.path.join(ROOT, 'doc')) if f.endswith('.md')))
+def test_markdown_links_reach_their_files_and_headings(doc):
+    source = os.path.join(ROOT, doc)
+    links = re.findall(r'\]\(((?!https?:)[^)#\s]*)(?:#([\w-]+))?\)',
+                       open(source, encoding='utf-8').read())
     for path, heading in links:
-        assert os.path.exists(os.path.join(ROOT, path)), path
+        target = os.path.join(os.path.dirname(source), path) if path else source
+        assert os.path.exists(target), f'{doc}: {path}'
         if heading:
-            titles = re.findall(r'^#+ (.+)$', open(os.path.join(ROOT, path),
-                                                   encoding='utf-8').read(), re.MULTILINE)
-            slugs = {re.sub(r'[^\w -]', '', s).strip().lower().replace(' ', '-') for s in titles}
-            assert heading in slugs, f'{path}#{heading}'
+            assert heading in _heading_slugs(target), f'{doc}: {path}#{heading}'
+    if doc == 'README.md':
+        assert links
 
 
 def test_sourcing_bootstrap_keeps_the_callers_shell_options():
