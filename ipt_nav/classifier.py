@@ -26,9 +26,16 @@ def zones(v: np.ndarray, above_horizon: np.ndarray, height: int, cfg: Config) ->
     Returns:
         (N,) int8 zone in 0..3.
     """
+    return zones_by_row(v, above_horizon, cfg.zone1_top_frac * height, cfg.zone0_top_frac * height)
+
+
+def zones_by_row(v: np.ndarray, above_horizon: np.ndarray, zone1_top_px: float,
+                 zone0_top_px: float) -> np.ndarray:
+    """(N,) int8 zone of (N,) rows ``v`` [px]: 3 above the horizon, 2 above row
+    ``zone1_top_px``, 1 above row ``zone0_top_px``, else 0 (v down)."""
     v = np.asarray(v, np.float64)
-    zone = np.where(v < cfg.zone0_top_frac * height, 1, 0)
-    zone = np.where(v < cfg.zone1_top_frac * height, 2, zone)
+    zone = np.where(v < zone0_top_px, 1, 0)
+    zone = np.where(v < zone1_top_px, 2, zone)
     return np.where(above_horizon, 3, zone).astype(np.int8)
 
 

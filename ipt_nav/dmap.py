@@ -36,6 +36,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from ipt_nav.camera import CameraModel, camera_model
+from ipt_nav.classifier import zones_by_row
 from ipt_nav.config import ConfigError
 from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm, floor_points
 from ipt_nav.params import add_params_argument, non_negative_float, positive_float
@@ -90,9 +91,7 @@ class Zones:
     def row_zone(self) -> np.ndarray:
         """Return (height,) int8 zone of each row."""
         v = np.arange(self.height)
-        zone = np.where(v < self.zone0_top_row, 1, 0)
-        zone = np.where(v < self.zone1_top_row, 2, zone)
-        return np.where(v < self.horizon_row, 3, zone).astype(np.int8)
+        return zones_by_row(v, v < self.horizon_row, self.zone1_top_row, self.zone0_top_row)
 
     def fractions(self) -> dict:
         """Return the ``zone1_top_frac`` / ``zone0_top_frac`` parameters they imply."""
