@@ -479,31 +479,35 @@ def single_beta_config(cfg: Config, single_beta_mm: float) -> Config:
 
 
 def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
-                   single_beta_mm: float) -> Dict[str, np.ndarray]:
+                   single_beta_mm: Optional[float]) -> Dict[str, np.ndarray]:
     """Labels of the ``single``, ``zoned`` and ``refined`` variants (module docstring).
 
     Args:
         d: (N,) scores [mm]; zone: (N,) zones; cfg: betas and refinement band.
-        single_beta_mm: beta of the ``single`` variant [mm].
+        single_beta_mm: beta of the ``single`` variant [mm]; None leaves it out.
     """
-    return {'single': classify(d, zone, single_beta_config(cfg, single_beta_mm), refine=False),
-            'zoned': classify(d, zone, cfg, refine=False),
-            'refined': classify(d, zone, cfg, refine=True)}
+    labels = {'zoned': classify(d, zone, cfg, refine=False),
+              'refined': classify(d, zone, cfg, refine=True)}
+    if single_beta_mm is not None:
+        labels['single'] = classify(d, zone, single_beta_config(cfg, single_beta_mm),
+                                    refine=False)
+    return labels
 
 
 def summarize(d, zone, truth, label, cfg: Config,
-              single_beta_mm: float) -> Tuple[Dict, Dict, Dict[str, metrics.Roc]]:
+              single_beta_mm: Optional[float]) -> Tuple[Dict, Dict, Dict[str, metrics.Roc]]:
     """Return :func:`metrics.summary`'s summary, its Table 1 row and its ROC curves
     of one feature set.
 
     ``label`` (the pipeline's labels, or None to leave the ``pipeline``
-    variant out) is scored next to the three variants of :func:`variant_labels`.
+    variant out) is scored next to the variants of :func:`variant_labels`. Without
+    ``single_beta_mm`` the row's FallOut and Recall are the zone betas' unrefined.
     """
     labels = variant_labels(d, zone, cfg, single_beta_mm)
     if label is not None:
         labels['pipeline'] = label
     s, curves = metrics.summary(metrics.roc_scores(d, zone), zone, truth, labels)
-    return s, metrics.table1_row(s['all']), curves
+    return s, metrics.table1_row(s['all'], 'single' if 'single' in labels else 'zoned'), curves
 
 
 def histograms(d, zone, truth, label) -> Dict:
@@ -901,8 +905,6 @@ def _common_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='bag directories with /ground_truth/labels')
     add_params_argument(parser, ' of config/ipt_nav.yaml')
-    parser.add_argument('--single-beta', type=single_beta_mm, metavar='MM',
-                        help='beta of the single-beta columns (default: beta_zone0_mm)')
     parser.add_argument('--image-topic', default=Topics.image)
     parser.add_argument('--camera-info-topic', default=Topics.camera_info)
     parser.add_argument('--odom-topic', default=Topics.odom)
@@ -918,6 +920,8 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser('eval', help='score the classifier on bags with ground truth '
                               '(ROC, AUC, recall, fall-out, Table 1)')
     _common_args(p)
+    p.add_argument('--single-beta', type=single_beta_mm, metavar='MM',
+                   help='beta of the single-beta columns (default: beta_zone0_mm)')
     p.add_argument('--out', metavar='DIR', default=os.path.join('out', 'eval'),
                    help='output directory (default: %(default)s)')
     p.add_argument('--world', metavar='W',
@@ -1054,8 +1058,6 @@ def _train_options(args) -> str:
     options += [flag for flag, on in (('--balanced', args.balanced),
                                       ('--zone-split', args.zone_split)) if on]
     options.append(f'--margin-px {args.margin_px}')
-    if args.single_beta is not None:
-        options.append(f'--single-beta {args.single_beta:g}')
     if args.max_frames is not None:
         options.append(f'--max-frames {args.max_frames}')
     for flag, value, default in (('--image-topic', args.image_topic, Topics.image),
@@ -1075,8 +1077,6 @@ def run_train(args) -> int:
             raise ValueError(f'--band-percentile must be in [0, 100], got '
                              f'{args.band_percentile:g}')
         cfg, topics, files = _setup(args)
-        # In range: --single-beta's type checks it against every zone's beta bounds.
-        single = cfg.beta_zone0_mm if args.single_beta is None else args.single_beta
         pairs, frames, stats = [], {}, {}
         for bag in args.bags:
             stats[bag] = FrameStats()
@@ -1118,8 +1118,7 @@ def run_train(args) -> int:
           f"{trained.overlay['refine_high_mm']:.2f} mm")
     # Train sets the per-zone betas, not the single one: FallOut and Recall are the
     # per-zone betas' without refinement here (eval's table has the single beta's).
-    rows = {name: metrics.table1_row(summarize(d, z, truth, None, c, single)[0]['all'],
-                                     single='zoned')
+    rows = {name: summarize(d, z, truth, None, c, None)[1]
             for name, z, c in (('before', zone, cfg),
                                ('after', classifier.zones(row_frac, zone == 3, 1, new_cfg),
                                 new_cfg))}

@@ -327,20 +327,21 @@ def summary(score: np.ndarray, zone: np.ndarray, truth: np.ndarray,
     return out, curves
 
 
-def table1_row(part: Mapping, single: str = 'single', refined: str = 'refined') -> Dict:
+def table1_row(part: Mapping, single: str = 'single') -> Dict:
     """Table 1's columns from one :func:`summary` part.
 
     Returns:
-        dict with N, FP/N, AUC, fall-out and recall for the single beta without
-        refinement, FPAF/N, fall-out and recall with per-zone beta and refinement,
-        and (not in the paper) Uncl/N, the share left unclassified by refinement.
+        dict with N, FP/N, AUC, fall-out and recall of the variant ``single``
+        (the single beta without refinement), FPAF/N, fall-out and recall of
+        ``refined`` (per-zone beta and refinement), and (not in the paper)
+        Uncl/N, the share left unclassified by refinement.
     """
-    n = part[refined]['n']
+    ref = part['refined']
+    n = ref['n']
     return {'N': part['n'], 'FP/N': part[single]['fp_per_n'], 'AUC': part['auc'],
             'FallOut': part[single]['fallout'], 'Recall': part[single]['recall'],
-            'FPAF/N': part[refined]['fp_per_n'], 'FallOut_ref': part[refined]['fallout'],
-            'Recall_ref': part[refined]['recall'],
-            'Uncl/N': part[refined]['unclassified'] / n if n else None}
+            'FPAF/N': ref['fp_per_n'], 'FallOut_ref': ref['fallout'],
+            'Recall_ref': ref['recall'], 'Uncl/N': ref['unclassified'] / n if n else None}
 
 
 def format_table(rows: Mapping[str, Mapping]) -> str:

@@ -480,11 +480,11 @@ def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
     robot.write_text('/**:\n  ros__parameters:\n    beta_zone0_mm: 30.0\n')
     trained = tmp_path / 'trained.yaml'
     assert run(['train', bags['a'], '--params', str(robot), '--max-frames', '3',
-                '--single-beta', '25', '--out', str(trained)]) == 0
+                '--out', str(trained)]) == 0
     header = trained.read_text().splitlines()[0]
     # The whole command: every option that changes what is trained.
     assert header.startswith(f'# ipt_nav train --params {robot} --delta 0.5 ')
-    assert header.endswith(' --single-beta 25 --max-frames 3') and '-topic' not in header
+    assert header.endswith(' --margin-px 0 --max-frames 3') and '-topic' not in header
     assert run(['eval', bags['b'], '--params', str(robot), '--params', str(trained),
                 '--max-frames', '3', '--out', str(tmp_path / 'e')]) == 0
     capsys.readouterr()
@@ -509,9 +509,7 @@ def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
      'argument --margin-px: expected an integer in [0, 50] (pixels), got 100000'),
     (['train', '--margin-px', '51'],
      'argument --margin-px: expected an integer in [0, 50] (pixels), got 51'),
-    (['train', '--single-beta', '-1'],
-     'argument --single-beta: expected a number in [0, 10000] (mm), got -1'),
-    (['train', '--single-beta', 'nan'],
+    (['eval', '--single-beta', 'nan'],
      'argument --single-beta: expected a number in [0, 10000] (mm), got nan'),
     (['eval', '--single-beta', '-5'],
      'argument --single-beta: expected a number in [0, 10000] (mm), got -5'),
@@ -529,6 +527,14 @@ def test_bad_numbers_are_one_line_errors(argv, message, bags, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith(f'ipt_nav {argv[0]}: error: {message}'), err
     assert not (tmp_path / 'out.yaml').exists()
+
+
+def test_train_has_no_single_beta(bags, tmp_path, capsys):
+    # train scores no single-beta variant: the option would change nothing.
+    with pytest.raises(SystemExit) as exc:
+        cli.main(['train', bags['a'], '--single-beta', '25', '--out', str(tmp_path / 'o.yaml')])
+    assert exc.value.code == 2
+    assert 'unrecognized arguments: --single-beta' in capsys.readouterr().err
 
 
 def test_eval_checks_the_single_beta_before_reading_a_bag(tmp_path):
