@@ -58,7 +58,11 @@ class Intrinsics:
         """Intrinsics from focal length, pixel pitch and down-sampling factor.
 
         f [px] = focal_length_mm / (pixel_size_um * 1e-3 * downsample_factor);
-        a negative principal point means the image centre (width/2, height/2).
+        a negative principal point means (width/2, height/2), the image centre of
+        the paper's Fig. 3 and eq. (10) (so its horizon row at 256x192 is 64.3:
+        "v < 65"). With pixel centres at integer coordinates, as in CameraInfo,
+        the centre is half a pixel up and left of it; a calibrated camera sets
+        the principal point or sends CameraInfo.
         """
         f_px = cfg.focal_length_mm / (cfg.pixel_size_um * 1e-3 * cfg.downsample_factor)
         cx = cfg.principal_point_x_px if cfg.principal_point_x_px >= 0 else width / 2.0
