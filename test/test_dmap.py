@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from cliutil import one_error_line
 from ipt_nav import cli, dmap, replay
 from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
@@ -129,9 +130,7 @@ def test_dmap_errors_are_one_line_on_stderr(tmp_path, capsys):
     afile.write_text('')
     assert run_dmap(['--out', str(afile)]) == 2
     captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert captured.out == '' and len(lines) == 1 and \
-        lines[0].startswith('ipt_nav dmap: error: ') and 'File exists' in lines[0], lines
+    assert captured.out == '' and 'File exists' in one_error_line(captured.err, 'dmap')
 
 
 @pytest.mark.parametrize('argv, message', [

@@ -13,6 +13,7 @@ from typing import Dict
 import numpy as np
 import pytest
 
+from cliutil import one_error_line
 from ipt_nav import classifier, cli, evaluate, metrics, occupancy, synth
 from ipt_nav.bag import BagReader, BagWriter
 from ipt_nav.camera import camera_model
@@ -245,9 +246,7 @@ def test_a_broken_stored_world_is_a_one_line_error(tmp_path, capsys):
     for bag, message in ((path, f'custom_data {world.BAG_KEY} is not valid YAML'),
                          (str(metadata.parent), 'is not a YAML text but a dict')):
         assert run(['eval', bag, '--out', str(tmp_path / 'e')]) == 2
-        err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith('ipt_nav eval: error: ') and \
-            message in err[0], err
+        assert message in one_error_line(capsys.readouterr().err, 'eval')
     # Training needs no world: it does not read it.
     assert run(['train', path, '--out', str(tmp_path / 't.yaml')]) == 0
 

@@ -13,6 +13,7 @@ import pytest
 
 import bagutil
 from bagutil import IMAGE, INFO, ODOM, write_scene_bag
+from cliutil import one_error_line
 from ipt_nav import replay as replay_module
 from ipt_nav.bag import BagError, BagWriter
 from ipt_nav.camera import Intrinsics
@@ -35,14 +36,6 @@ def read_csv(path):
 
 def read_summary(out):
     return json.loads((out / 'summary.json').read_text())
-
-
-def one_error_line(capsys):
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith('ipt_nav replay: error: ')
-    return lines[0]
 
 
 @pytest.fixture(scope='module')
@@ -204,7 +197,7 @@ def test_bad_params_file_names_the_key(scene_bag, tmp_path, capsys):
     params = tmp_path / 'p.yaml'
     params.write_text('ipt_nav_node:\n  ros__parameters:\n    camera_hieght_m: 0.5\n')
     assert replay(scene_bag, tmp_path / 'out', '--params', str(params)) == 2
-    assert "camera_hieght_m" in one_error_line(capsys)
+    assert "camera_hieght_m" in one_error_line(capsys.readouterr().err, 'replay')
 
 
 def test_images_without_odometry_are_skipped_and_counted(tmp_path, capsys):
@@ -224,7 +217,8 @@ def test_images_without_odometry_are_skipped_and_counted(tmp_path, capsys):
 def test_no_odometry_near_any_image_is_an_error(tmp_path, capsys):
     write_scene_bag(tmp_path / 'bag', n_frames=2, odom_offset_ns=10 ** 9 * 100)
     assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
-    assert 'no odometry within 0.2 s of any of the 2 images' in one_error_line(capsys)
+    assert 'no odometry within 0.2 s of any of the 2 images' in \
+        one_error_line(capsys.readouterr().err, 'replay')
     assert 'error' in read_summary(tmp_path / 'out')
 
 
@@ -244,7 +238,7 @@ def write_undecodable(path, n, encoding, first_with_odometry=0):
 def test_unknown_encoding_is_reported(tmp_path, capsys):
     write_undecodable(tmp_path / 'bag', 2, 'yuv420')
     assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
-    line = one_error_line(capsys)
+    line = one_error_line(capsys.readouterr().err, 'replay')
     assert "none of the 2 images could be decoded: unsupported image encoding 'yuv420'" in line
     assert read_summary(tmp_path / 'out')['bad_images'] == 2
 
@@ -254,7 +248,7 @@ def test_images_without_odometry_and_undecodable_ones_are_both_reported(tmp_path
     # pose but an encoding nothing decodes.
     write_undecodable(tmp_path / 'bag', 5, 'weird', first_with_odometry=2)
     assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
-    line = one_error_line(capsys)
+    line = one_error_line(capsys.readouterr().err, 'replay')
     assert '2 of the 5 images have no odometry within 0.2 s' in line
     assert "the other 3 could not be decoded: unsupported image encoding 'weird'" in line
     summary = read_summary(tmp_path / 'out')
@@ -282,7 +276,7 @@ def test_wrong_odometry_type(tmp_path, capsys):
         writer.write_image(IMAGE, bagutil.stamp(0), bagutil.texture((8, 8)), 'mono8')
     assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
     assert ('topic /odom has type rosgraph_msgs/msg/Clock, expected nav_msgs/msg/Odometry'
-            in one_error_line(capsys))
+            in one_error_line(capsys.readouterr().err, 'replay'))
 
 
 def test_truncated_bag(scene_bag, tmp_path, capsys):
@@ -292,7 +286,7 @@ def test_truncated_bag(scene_bag, tmp_path, capsys):
         data = src.read_bytes()
         (bag / src.name).write_bytes(data[:len(data) // 2] if src.suffix == '.mcap' else data)
     assert replay(bag, tmp_path / 'out') == 2
-    assert f'cannot open bag {bag}' in one_error_line(capsys)
+    assert f'cannot open bag {bag}' in one_error_line(capsys.readouterr().err, 'replay')
 
 
 def test_a_bag_error_part_way_leaves_no_summary(scene_bag, tmp_path, capsys, monkeypatch):
@@ -306,7 +300,7 @@ def test_a_bag_error_part_way_leaves_no_summary(scene_bag, tmp_path, capsys, mon
         raise BagError('bag is truncated or corrupt after 3 messages')
     monkeypatch.setattr(replay_module, 'bag_frames', damaged_after_one)
     assert replay(scene_bag, out) == 2
-    assert 'truncated or corrupt' in one_error_line(capsys)
+    assert 'truncated or corrupt' in one_error_line(capsys.readouterr().err, 'replay')
     # The CSVs hold what was done; no summary.json describes an earlier run.
     assert not (out / 'summary.json').exists() and len(read_csv(out / 'steering.csv')) == 1
 
@@ -322,10 +316,9 @@ def test_subprocess_missing_topic_and_missing_bag_give_one_line(scene_bag, tmp_p
                       '/wheel/odom')
     assert proc.returncode == 2
     assert 'Traceback' not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1
-    assert lines[0].startswith('ipt_nav replay: error: topic /wheel/odom is not in bag')
-    assert f'{INFO} (sensor_msgs/msg/CameraInfo, 1 msgs)' in lines[0]
+    line = one_error_line(proc.stderr, 'replay')
+    assert line.startswith('ipt_nav replay: error: topic /wheel/odom is not in bag')
+    assert f'{INFO} (sensor_msgs/msg/CameraInfo, 1 msgs)' in line
 
     proc = run_module(str(tmp_path / 'missing'), '--out', str(tmp_path / 'out'))
     assert proc.returncode == 2 and 'Traceback' not in proc.stderr
@@ -387,7 +380,8 @@ def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
 def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
     out = tmp_path / 'out'
     assert replay(scene_bag, out, '--image-topic', '/camera/image_rect') == 2
-    assert 'topic /camera/image_rect is not in bag' in one_error_line(capsys)
+    assert 'topic /camera/image_rect is not in bag' in \
+        one_error_line(capsys.readouterr().err, 'replay')
     assert not out.exists()
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from cliutil import one_error_line
 from ipt_nav import cli, replay
 from ipt_nav.config import ConfigError
 from ipt_nav.sim import cli as sim_cli
@@ -92,26 +93,19 @@ def test_bad_files(tmp_path, capsys):
     assert 'obstacles[1].height: expected a number' in err and '\n' not in err
 
 
-def one_error_line(err: str) -> str:
-    """The only line of ``err``, checked to be ``ipt_nav sim: error: ...``."""
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('ipt_nav sim: error: '), lines
-    return lines[0]
-
-
 def test_sim_errors_are_one_error_line(tmp_path, capsys):
     broken = tmp_path / 'broken.yaml'
     broken.write_text('size_m: [5, 4\n')               # PyYAML's message spans 6 lines
     assert cli.main(['sim', 'world', '--world', str(broken)]) == 2
     assert f'{broken} is not valid YAML: while parsing a flow sequence in' \
-        in one_error_line(capsys.readouterr().err)
+        in one_error_line(capsys.readouterr().err, 'sim')
     bag = tmp_path / 'bag'
     bag.mkdir()
     assert cli.main(['sim', 'record', '--world', 'scenario1', '--out', str(bag)]) == 2
-    assert one_error_line(capsys.readouterr().err).endswith(
+    assert one_error_line(capsys.readouterr().err, 'sim').endswith(
         'exists already; a bag is never overwritten')
     assert cli.main(['sim', 'batch', '--out', str(tmp_path / 'b')]) == 2
-    assert one_error_line(capsys.readouterr().err).endswith(
+    assert one_error_line(capsys.readouterr().err, 'sim').endswith(
         'nothing to run; give --scenarios and/or --seeds')
 
 
@@ -159,10 +153,10 @@ def test_world_render_writes_the_view_or_says_why_not(tmp_path, capsys, fake_ren
     capsys.readouterr()
     missing_dir = tmp_path / 'no' / 'view.png'
     assert world_render(missing_dir) == 2        # cv2.imwrite returns False, raises nothing
-    assert one_error_line(capsys.readouterr().err).endswith(f'cannot write {missing_dir}')
+    assert one_error_line(capsys.readouterr().err, 'sim').endswith(f'cannot write {missing_dir}')
     assert world_render(tmp_path / 'view.xyz') == 2     # OpenCV has no writer for it
     captured = capsys.readouterr()
-    assert captured.out == '' and one_error_line(captured.err) == \
+    assert captured.out == '' and one_error_line(captured.err, 'sim') == \
         f'ipt_nav sim: error: cannot write {tmp_path}/view.xyz: unknown image type, ' \
         '.png or .jpg expected'
     assert sorted(p.name for p in tmp_path.iterdir()) == ['view.png']
