@@ -202,7 +202,10 @@ def _storage_path(path: Path) -> Path:
 
 
 def _mcap_string(data: bytes, at: int) -> Tuple[str, int]:
-    """The MCAP string (uint32 byte length, UTF-8) at offset ``at``, and the offset after it."""
+    """Return the MCAP string at offset ``at`` and the offset after it.
+
+    The string is stored as a uint32 byte length, then UTF-8.
+    """
     (n,) = struct.unpack_from('<I', data, at)
     if at + 4 + n > len(data):
         raise ValueError('string past the end of its record')
@@ -210,9 +213,11 @@ def _mcap_string(data: bytes, at: int) -> Tuple[str, int]:
 
 
 def _mcap_metadata(data) -> Dict[str, str]:
-    """The entries of the ``rosbag2`` metadata record of MCAP file contents ``data``
-    (bytes-like), {} without; raises ValueError, IndexError or struct.error on a
-    malformed file."""
+    """Return the entries of the ``rosbag2`` metadata record of MCAP file contents ``data``.
+
+    ``data`` is bytes-like; {} without that record. Raises ValueError, IndexError or
+    struct.error on a malformed file.
+    """
     footer = len(data) - 37             # footer record (opcode, length, 20 bytes), magic
     if footer < 0 or data[footer] != 0x02:
         return {}
@@ -236,7 +241,7 @@ def _mcap_metadata(data) -> Dict[str, str]:
 
 
 def _embedded_metadata_text(path: Path) -> str:
-    """The metadata.yaml text an .mcap or .db3 storage file keeps of its own, '' without.
+    """Return the metadata.yaml text an .mcap or .db3 storage file keeps of its own, '' without.
 
     rosbag2 and rosbags write it into the file too: in an .mcap as the
     ``serialized_metadata`` of a metadata record named ``rosbag2``, in a .db3 into
@@ -251,7 +256,7 @@ def _embedded_metadata_text(path: Path) -> str:
 
 
 def _embedded_custom_data(path: Path) -> Dict[str, object]:
-    """The ``custom_data`` of :func:`_embedded_metadata_text`; {} without or unreadable."""
+    """Return the ``custom_data`` of :func:`_embedded_metadata_text`; {} without or unreadable."""
     try:
         metadata = yaml.safe_load(_embedded_metadata_text(path))
     except (OSError, ValueError, IndexError, struct.error, sqlite3.Error, yaml.YAMLError):

@@ -88,7 +88,7 @@ def synthetic_frames(cfg: Config, width: int, height: int, n_frames: int) -> Fra
 
 
 def read_bag_frames(bags: Sequence[str], cfg: Config, max_frames: int) -> FrameList:
-    """Decoded frames of ``bags`` (at most ``max_frames`` per bag), held in memory.
+    """Decode the frames of ``bags`` (at most ``max_frames`` per bag) and hold them in memory.
 
     Each bag's odometry epochs follow the previous bag's: another bag is another
     odometry history, so the pipeline starts afresh there even where time goes back.
@@ -115,7 +115,7 @@ def read_bag_frames(bags: Sequence[str], cfg: Config, max_frames: int) -> FrameL
 
 
 def _image_message(image: np.ndarray) -> SimpleNamespace:
-    """An Image-like message of an (H, W) mono or (H, W, 3) BGR uint8 frame."""
+    """Wrap an (H, W) mono or (H, W, 3) BGR uint8 frame in an Image-like message."""
     fields = array_to_image_fields(image, 'bgr8' if image.ndim == 3 else 'mono8')
     return SimpleNamespace(height=fields.height, width=fields.width, encoding=fields.encoding,
                            is_bigendian=0, step=fields.step, data=fields.data)
@@ -162,8 +162,10 @@ def peak_memory(cfg: Config, frames: FrameList) -> Dict[str, float]:
 
 
 def linear_fit(rows: Sequence[Dict], stage: str) -> Optional[Dict]:
-    """Least-squares ``median_ms[stage] = intercept + a * matches / 100 + b * megapixels``
-    over ``rows`` (:func:`scaling`'s); the pixel term only where they differ.
+    """Least-squares fit of each stage's median time to the matches and the megapixels.
+
+    ``median_ms[stage] = intercept + a * matches / 100 + b * megapixels`` over ``rows``
+    (:func:`scaling`'s); the pixel term only where they differ.
 
     Returns:
         ``{ms_per_100_features, ms_per_megapixel (None without it), intercept_ms, r2}``,
@@ -186,8 +188,10 @@ def linear_fit(rows: Sequence[Dict], stage: str) -> Optional[Dict]:
 
 
 def scaling(runs: Sequence[Tuple[Config, FrameList]], counts: Sequence[int]) -> Dict:
-    """Per-stage medians per ``max_features`` for each ``(cfg, frames)`` of ``runs`` (one
-    per frame size), and per stage their :func:`linear_fit`."""
+    """Per-stage medians per ``max_features``, and per stage their :func:`linear_fit`.
+
+    The medians are taken for each ``(cfg, frames)`` of ``runs`` (one per frame size).
+    """
     rows = []
     for cfg, frames in runs:
         h, w = frames[0][0].image.shape[:2]
@@ -203,8 +207,10 @@ def scaling(runs: Sequence[Tuple[Config, FrameList]], counts: Sequence[int]) -> 
 
 def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = (),
           more_sizes: Sequence[Tuple[Config, FrameList]] = ()) -> Dict:
-    """All figures of the module docstring for ``frames`` under ``cfg``; the scaling
-    runs over ``feature_counts`` on these frames and on each of ``more_sizes``."""
+    """All figures of the module docstring for ``frames`` under ``cfg``.
+
+    The scaling runs over ``feature_counts`` on these frames and on each of ``more_sizes``.
+    """
     times, matches = _run(cfg, frames)
     stages = {s: metrics.median_p90(times[s]) for s in STAGES}
     total = stages['total']['median']
@@ -279,8 +285,11 @@ def add_parser(subparsers) -> None:
 
 
 def synthetic_widths() -> Tuple[int, int]:
-    """Narrowest and widest synthetic frame [px]: where ``FULL_WIDTH_PX / width`` is a valid
-    ``downsample_factor``, and no wider than :func:`ipt_nav.dmap.parse_size` takes."""
+    """Narrowest and widest synthetic frame width [px].
+
+    The widths are those where ``FULL_WIDTH_PX / width`` is a valid ``downsample_factor``,
+    and no wider than :func:`ipt_nav.dmap.parse_size` takes.
+    """
     meta = SCHEMA['downsample_factor'].metadata
     return (math.ceil(FULL_WIDTH_PX / meta['high']),
             min(math.floor(FULL_WIDTH_PX / meta['low']), MAX_SIDE_PX))
@@ -308,8 +317,7 @@ def synthetic_size(text: str, option: str = '--size') -> Tuple[int, int]:
 
 def _synthetic_run(cfg: Config, width: int, height: int,
                    n_frames: int) -> Tuple[Config, FrameList]:
-    """``cfg`` with the paper's field of view at ``width`` x ``height`` and its synthetic
-    frames."""
+    """``cfg`` with the paper's field of view at ``width`` x ``height``, and synthetic frames."""
     cfg = cfg.replace(downsample_factor=FULL_WIDTH_PX / width)
     return cfg, synthetic_frames(cfg, width, height, n_frames)
 

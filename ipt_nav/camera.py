@@ -76,7 +76,7 @@ class Intrinsics:
         return bool(np.any(self.dist != 0.0))
 
     def same_as(self, other: Optional['Intrinsics']) -> bool:
-        """True when ``other`` has the same size, camera matrix and distortion."""
+        """Return True when ``other`` has the same size, camera matrix and distortion."""
         return other is not None and (self.width, self.height) == (other.width, other.height) \
             and np.array_equal(self.K, other.K) and np.array_equal(self.dist, other.dist)
 

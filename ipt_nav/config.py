@@ -327,12 +327,12 @@ SCHEMA: Mapping[str, dataclasses.Field] = MappingProxyType({f.name: f for f in f
 
 
 def plain_value(value):
-    """A config value as YAML and ROS write it (tuples become lists)."""
+    """Return a config value as YAML and ROS write it (tuples become lists)."""
     return list(value) if isinstance(value, tuple) else value
 
 
 def field_type(f: dataclasses.Field) -> type:
-    """The Python type of schema field ``f`` (tuple for the arrays)."""
+    """Return the Python type of schema field ``f`` (tuple for the arrays)."""
     return type(f.default) if f.default is not dataclasses.MISSING else tuple
 
 

@@ -65,7 +65,7 @@ def parse_size(text: str) -> Tuple[int, int]:
 
 
 def size_arg(text: str) -> Tuple[int, int]:
-    """argparse type: :func:`parse_size`, its error reported as the option's."""
+    """Parse a size for argparse by :func:`parse_size`, its error reported as the option's."""
     try:
         return parse_size(text)
     except ValueError as exc:

@@ -34,8 +34,10 @@ def check_image_path(path) -> None:
 
 
 def write_image(path, image: np.ndarray) -> None:
-    """Write an (H, W) or (H, W, 3) BGR uint8 image to ``path``, its extension naming the
-    format; raise OSError when that is unknown or the write fails."""
+    """Write an (H, W) or (H, W, 3) BGR uint8 image to ``path``.
+
+    Its extension names the format; raise OSError when that is unknown or the write fails.
+    """
     check_image_path(path)
     if not cv2.imwrite(str(path), image):
         raise OSError(f'cannot write {path}')
@@ -47,8 +49,11 @@ def _scale_for(height: int) -> int:
 
 
 def _dots(canvas: np.ndarray, centres: np.ndarray, radius_px: int, colour) -> None:
-    """Paint filled discs of ``radius_px`` at (N, 2) pixel ``centres`` (u, v) of an
-    (H, W, 3) canvas in place, all at once (:func:`ipt_nav.edges.point_mask` by a disc)."""
+    """Paint filled discs of ``radius_px`` at (N, 2) pixel ``centres`` (u, v) of a canvas.
+
+    The (H, W, 3) canvas is painted in place, all at once (:func:`ipt_nav.edges.point_mask`
+    by a disc).
+    """
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1, 2 * radius_px + 1))
     canvas[point_mask(canvas.shape[:2], centres, disc).view(bool)] = colour
 

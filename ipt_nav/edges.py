@@ -67,7 +67,7 @@ def gaussian_derivative_kernel(sigma_px: float) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def _correlation_kernel(sigma_px: float) -> np.ndarray:
-    """The derivative kernel reversed, for cv2.filter2D (a correlation)."""
+    """Return the derivative kernel reversed, for cv2.filter2D (a correlation)."""
     return np.ascontiguousarray(gaussian_derivative_kernel(sigma_px)[:, ::-1])
 
 
@@ -79,8 +79,10 @@ def vertical_edge_strength(gray: np.ndarray, sigma_px: float) -> np.ndarray:
 
 
 def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
-    """(H, W) bool edge pixels of an (H, W) float32 ``strength`` map: above ``high``, or
-    above ``low`` and 8-connected to one above ``high`` (thresholds in its grey levels).
+    """(H, W) bool edge pixels of an (H, W) float32 ``strength`` map.
+
+    Edge pixels are above ``high``, or above ``low`` and 8-connected to one above ``high``
+    (thresholds in its grey levels).
 
     Non-maxima along the row are suppressed first, so edges are one pixel wide.
     """
@@ -88,8 +90,10 @@ def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
 
 
 def _hysteresis_components(strength: np.ndarray, low: float, high: float):
-    """Return the (H, W) bool edge map, the (E,) int64 ascending flat indices of its
-    pixels and the (H, W) int32 component labels (valid on edges)."""
+    """Return the (H, W) bool edge map, the flat indices of its pixels and the component labels.
+
+    The indices are (E,) int64 and ascending; the labels (H, W) int32 (valid on edges).
+    """
     f = strength.ravel()
     peak = np.zeros(strength.shape, bool)
     # Along the flattened image; the first and last column are set apart.

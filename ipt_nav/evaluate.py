@@ -149,8 +149,9 @@ class EvalError(Exception):
 
 
 class ContactErrors(NamedTuple):
-    """The contact points of one pair with a finite range, scored against one truth;
-    each field (M,).
+    """The contact points of one pair with a finite range, scored against one truth.
+
+    Each field is (M,).
 
     Attributes:
         range_err_m, bearing_err_rad: estimated minus true range [m] and bearing
@@ -317,7 +318,7 @@ def labels_to_array(msg) -> np.ndarray:
 
 
 def bag_world(reader: BagReader) -> Optional[worlds.World]:
-    """The simulator world a bag was recorded in (metadata ``custom_data``), or None.
+    """Return the simulator world a bag was recorded in (metadata ``custom_data``), or None.
 
     Raises:
         BagError: the stored world is not a valid world.
@@ -453,9 +454,11 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
 
 def unscored_reasons(frames: Dict[str, Dict], stats: Dict[str, FrameStats], topics: Topics,
                      cfg: Config) -> str:
-    """One line: per bag of :func:`score_bag`'s ``frames``, why none of its features was
-    scored: why no image reached the pipeline (:func:`ipt_nav.replay.no_frame_reason`
-    from its ``stats``), else its pairs processed and those without labels."""
+    """One line saying why no feature was scored, per bag of :func:`score_bag`'s ``frames``.
+
+    Per bag: why no image reached the pipeline (:func:`ipt_nav.replay.no_frame_reason`
+    from its ``stats``), else its pairs processed and those without labels.
+    """
     return '; '.join(
         f'{b}: {no_frame_reason(stats[b], topics, cfg)}' if not f['frames_to_pipeline'] else
         f"{b}: {f['pairs_processed']} pairs, {f['pairs_without_labels']} without labels"
@@ -496,8 +499,7 @@ def variant_labels(d: np.ndarray, zone: np.ndarray, cfg: Config,
 
 def summarize(d, zone, truth, label, cfg: Config,
               single_beta_mm: Optional[float]) -> Tuple[Dict, Dict, Dict[str, metrics.Roc]]:
-    """Return :func:`metrics.summary`'s summary, its Table 1 row and its ROC curves
-    of one feature set.
+    """Return the :func:`metrics.summary`, Table 1 row and ROC curves of one feature set.
 
     ``label`` (the pipeline's labels, or None to leave the ``pipeline``
     variant out) is scored next to the variants of :func:`variant_labels`. Without
@@ -525,8 +527,11 @@ def histograms(d, zone, truth, label) -> Dict:
 
 
 def contact_summary(pairs: Sequence[ScoredPair], truth: str = 'contacts') -> Optional[Dict]:
-    """Pooled contact-point errors against ``truth`` (a key of :data:`CONTACT_TRUTHS`,
-    eval.json's key too); None where no pair has that truth or no contact."""
+    """Pooled contact-point errors against ``truth``.
+
+    ``truth`` is a key of :data:`CONTACT_TRUTHS` (eval.json's key too). None where no pair
+    has that truth or no contact.
+    """
     scored = [p.contacts[truth] for p in pairs if truth in p.contacts]
     if not scored:
         return None
@@ -625,9 +630,11 @@ def bag_labels(bags: Sequence[str]) -> Dict[str, str]:
 
 
 def bag_tables(result: Dict) -> str:
-    """Table 1 per bag and overall, as text: of all features, then of those below the horizon
-    (zones 0-2: above it every feature is an obstacle by the horizon rule, so those always
-    count as found)."""
+    """Table 1 per bag and overall, as text.
+
+    Of all features, then of those below the horizon (zones 0-2: above it every feature is an
+    obstacle by the horizon rule, so those always count as found).
+    """
     labels = bag_labels(result['bags'])
     text = []
     for part, title in (('all', ''), ('below_horizon', 'below the horizon (zones 0-2):\n')):
@@ -698,8 +705,10 @@ def plot_pair_rocs(pairs: Sequence[Dict], path) -> None:
 
 
 def histogram_panel(ax, zone: str, h: Dict, cfg: Config) -> None:
-    """One zone's panel of :func:`plot_histograms` on matplotlib axes ``ax``; a zone
-    without positives says so, on a 0-1 count axis."""
+    """One zone's panel of :func:`plot_histograms` on matplotlib axes ``ax``.
+
+    A zone without positives says so, on a 0-1 count axis.
+    """
     edges = np.asarray(h['bin_edges_mm'])
     width = np.diff(edges)
     ax.bar(edges[:-1], h['tp'], width, align='edge', color='tab:blue', alpha=0.6, label='TP')
@@ -865,7 +874,7 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
 
 
 def margin_px(text: str) -> int:
-    """argparse type of ``--margin-px``: an integer in [0, MAX_MARGIN_PX]."""
+    """Parse ``--margin-px`` for argparse: an integer in [0, MAX_MARGIN_PX]."""
     value = int(text)
     if not 0 <= value <= MAX_MARGIN_PX:
         raise argparse.ArgumentTypeError(
@@ -878,7 +887,7 @@ BETA_ZONES = (0, 1, 2)
 
 
 def single_beta_mm(text: str) -> float:
-    """argparse type of ``--single-beta``: a beta every zone's parameter accepts [mm]."""
+    """Parse ``--single-beta`` for argparse: a beta every zone's parameter accepts [mm]."""
     ranges = [(SCHEMA[k].metadata['low'], SCHEMA[k].metadata['high']) for k in BETA_KEYS]
     low, high = max(r[0] for r in ranges), min(r[1] for r in ranges)
     value = float(text)
@@ -889,7 +898,7 @@ def single_beta_mm(text: str) -> float:
 
 
 def zone_list(text: str) -> Tuple[int, ...]:
-    """argparse type of ``--zones``: comma-separated zones among those with a beta (0-2)."""
+    """Parse ``--zones`` for argparse: comma-separated zones among those with a beta (0-2)."""
     try:
         zones = tuple(int(z) for z in text.split(','))
     except ValueError:
@@ -1051,7 +1060,7 @@ def _zone_lines(overall: Dict) -> str:
 
 
 def _train_options(args) -> str:
-    """The options of a ``train`` command line, for the overlay's header."""
+    """Return the options of a ``train`` command line, for the overlay's header."""
     options = [f'--params {p}' for p in args.params] + [
         f'--delta {args.delta:g}', f"--zones {','.join(map(str, args.zones))}",
         f'--band-percentile {args.band_percentile:g}', f'--band-method {args.band_method}']

@@ -146,7 +146,7 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
 
 @lru_cache(maxsize=8)
 def _yaw_grid(half_range_rad: float, steps: int):
-    """(steps,) yaw offsets over [-h, h] [rad], their cosines and sines (read-only)."""
+    """Return (steps,) yaw offsets over [-h, h] [rad], their cosines and sines (read-only)."""
     offsets = np.linspace(-half_range_rad, half_range_rad, steps)
     grid = offsets, np.cos(offsets), np.sin(offsets)
     for values in grid:
@@ -155,8 +155,9 @@ def _yaw_grid(half_range_rad: float, steps: int):
 
 
 def rotate_about(xy: np.ndarray, pivot_xy, angle_rad: float) -> np.ndarray:
-    """Rotate (N, 2) floor points by ``angle_rad`` about ``pivot_xy`` [m] (its x, y;
-    a longer sequence such as a pose is read from its first two entries).
+    """Rotate (N, 2) floor points by ``angle_rad`` about ``pivot_xy`` [m].
+
+    ``pivot_xy`` is read as x, y: a longer sequence such as a pose from its first two entries.
 
     The floor projections of a view move so when its robot yaw changes by that angle.
     """

@@ -332,8 +332,11 @@ def quaternion_from_yaw(yaw_rad: float) -> Tuple[float, float, float, float]:
 
 
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Return the yaw [rad] (rotation about z, in (-pi, pi]) of a quaternion of any
-    non-zero length; NaN for a zero one (no orientation), as for non-finite parts."""
+    """Return the yaw [rad] (rotation about z, in (-pi, pi]) of a quaternion.
+
+    The quaternion may have any non-zero length; NaN for a zero one (no orientation), as for
+    non-finite parts.
+    """
     norm2 = x * x + y * y + z * z + w * w
     if not norm2 > 0.0:
         return math.nan

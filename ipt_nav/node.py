@@ -227,8 +227,11 @@ class IptNavNode(Node):
             f'{name}={value!r}' for name, value in sorted(changes.items())))
 
     def _request(self, **requests) -> None:
-        """Queue pipeline changes for the worker thread: ``cfg`` (Config), ``intrinsics``
-        (Intrinsics or None) and ``reset`` (True: forget everything, the clock went back)."""
+        """Queue pipeline changes for the worker thread.
+
+        ``cfg`` (Config), ``intrinsics`` (Intrinsics or None) and ``reset`` (True: forget
+        everything, the clock went back).
+        """
         with self._lock:
             self._requests.update(requests)
 
@@ -300,7 +303,10 @@ class IptNavNode(Node):
                                       'cleared, pairing afresh')
 
     def _current(self, now_ns: int) -> Decision:
-        """The worker's decision unless it or the inputs are stale (call with the lock held)."""
+        """Return the worker's decision unless it or the inputs are stale.
+
+        Call with the lock held.
+        """
         if self._halted:
             return Decision(STOP, 'shutdown', 'node shutting down', LEVEL_OK)
         timeout_s = self._cfg.watchdog_timeout_s

@@ -124,8 +124,10 @@ def contact_points(camera: CameraModel, uv: np.ndarray, cfg: Config,
 
 
 def _in_roi(xy_base: np.ndarray, range_m: np.ndarray, roi_radius_m: float) -> np.ndarray:
-    """(N,) bool: (N, 2) base_link points [m] of (N,) ``range_m`` inside the semicircular
-    ROI ahead (False for NaN points)."""
+    """(N,) bool: (N, 2) base_link points [m] of (N,) ``range_m`` inside the ROI.
+
+    The ROI is the semicircle ahead; False for NaN points.
+    """
     with np.errstate(invalid='ignore'):
         return (range_m <= roi_radius_m) & (xy_base[:, 0] >= 0.0)
 
@@ -245,7 +247,10 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
 
 
 def true_runs(mask: np.ndarray):
-    """Runs of True in an (S,) bool array: (R,) start and (R,) stop (exclusive) indices."""
+    """Find the runs of True in an (S,) bool array.
+
+    Returns (R,) start and (R,) stop (exclusive) indices.
+    """
     padded = np.zeros(len(mask) + 2, bool)
     padded[1:-1] = mask
     bounds = np.flatnonzero(padded[1:] != padded[:-1])
@@ -254,9 +259,11 @@ def true_runs(mask: np.ndarray):
 
 def _seen_floor(camera: CameraModel, cfg: Config, edges: np.ndarray, samples: int,
                 range_samples: int):
-    """Floor samples inside the ROI of each of the bearing bins between (B+1,) ``edges``
-    [rad]: (B, samples * range_samples) ranges [m] and whether they project into the image
-    (bool); bearings and ranges at sample centres."""
+    """Floor samples inside the ROI of each of the bearing bins between (B+1,) ``edges`` [rad].
+
+    (B, samples * range_samples) ranges [m] and whether they project into the image (bool);
+    bearings and ranges at sample centres.
+    """
     frac = (np.arange(samples) + 0.5) / samples
     bearing = edges[:-1, None, None] + np.diff(edges)[:, None, None] * frac[None, :, None]
     rng = cfg.roi_radius_m * (np.arange(range_samples) + 0.5)[None, None, :] / range_samples
@@ -285,9 +292,12 @@ def seen_floor_table(camera: CameraModel, cfg: Config, bins: int = 180,
 
 
 def blind_zone_m(table: np.ndarray, roi_radius_m: float) -> float:
-    """How far ahead of base_link the camera may not see the floor [m]: over the bearings of
-    a :func:`seen_floor_table` where it sees any, the largest far edge of the nearest cell it
-    sees (NaN when it sees none). Nearer floor is unseen on some bearing of the view."""
+    """How far ahead of base_link the camera may not see the floor [m].
+
+    Over the bearings of a :func:`seen_floor_table` where it sees any, the largest far edge of
+    the nearest cell it sees (NaN when it sees none). Nearer floor is unseen on some bearing
+    of the view.
+    """
     seen = table.any(axis=1)
     if not seen.any():
         return math.nan
@@ -295,9 +305,11 @@ def blind_zone_m(table: np.ndarray, roi_radius_m: float) -> float:
 
 
 def floor_seen(table: np.ndarray, xy_base: np.ndarray, roi_radius_m: float) -> np.ndarray:
-    """(N,) bool: the camera sees the floor at (N, 2) base_link points [m], per the
-    :func:`seen_floor_table` ``table`` (beyond the ROI as its outer ring). Points
-    behind the robot (x < 0) and non-finite ones are not seen."""
+    """(N,) bool: the camera sees the floor at (N, 2) base_link points [m].
+
+    Per the :func:`seen_floor_table` ``table`` (beyond the ROI as its outer ring). Points
+    behind the robot (x < 0) and non-finite ones are not seen.
+    """
     rng, bearing = range_bearing(xy_base)
     bins, rings = table.shape
     with np.errstate(invalid='ignore'):

@@ -92,8 +92,10 @@ class BreakCheck:
 
     def settle(self, odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
                tolerance_s: float) -> Settled:
-        """Settle the sample ``pose`` at ``stamp_ns`` against the history ``odometry``
-        (which the caller updates as the result says)."""
+        """Settle the sample ``pose`` at ``stamp_ns`` against the history ``odometry``.
+
+        The caller updates the history as the result says.
+        """
         sample = (int(stamp_ns), tuple(float(p) for p in pose))
         broke = odometry_break(odometry, stamp_ns, pose, tolerance_s)
         held, self._held = self._held, None

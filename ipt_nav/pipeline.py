@@ -94,7 +94,7 @@ class Features:
     travel_m: np.ndarray
 
     def count(self, label: int) -> int:
-        """Number of features with ``label``."""
+        """Count the features with ``label``."""
         return int(np.count_nonzero(self.label == label))
 
 
@@ -134,8 +134,9 @@ class FrameResult:
 
 @dataclass(frozen=True)
 class Chains:
-    """The chains of matches that end in a frame (``track_max_baseline_m``,
-    ``triangulated_confirm_m``).
+    """The chains of matches that end in a frame.
+
+    For ``track_max_baseline_m`` and ``triangulated_confirm_m``.
 
     Attributes:
         keys: (K,) sorted int64 :func:`position_keys` of the features matched there.
@@ -157,8 +158,10 @@ NO_CHAINS = Chains(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0), np.zero
 
 
 def _find(chains: Chains, uv: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Index into ``chains`` of the chain ending at each of (M, 2) float32 pixels and
-    whether there is one: (M,) int and (M,) bool."""
+    """Index into ``chains`` of the chain ending at each of (M, 2) float32 pixels.
+
+    Also whether there is one: (M,) int and (M,) bool.
+    """
     keys = position_keys(uv)
     if not len(chains.keys):
         return np.zeros(len(keys), np.int64), np.zeros(len(keys), bool)
@@ -297,8 +300,9 @@ class Pipeline:
         self.restart()
 
     def restart(self, keep_memory: bool = True) -> None:
-        """Pair afresh: forget the keyframes and a decision to drive (so the start-up creep
-        follows), but keep a stop and a turn in place in progress.
+        """Pair afresh: forget the keyframes and a decision to drive.
+
+        The start-up creep follows; a stop and a turn in place in progress are kept.
 
         What the robot stopped for is still there, and creeping would drive
         towards it. The turn counts its yaw afresh from the next frame (odometry
@@ -318,8 +322,9 @@ class Pipeline:
             self._last_command = None
 
     def reset(self) -> None:
-        """Forget everything: keyframes, decisions, turns, remembered contacts and the last
-        frame's stamp.
+        """Forget everything, for time going back (a bag looped, a simulation restarted).
+
+        Keyframes, decisions, turns, remembered contacts and the last frame's stamp.
 
         For time going back (a bag looped, a simulation restarted).
         """
@@ -353,22 +358,28 @@ class Pipeline:
         return min(self._cfg.blocked_turn_rad_s, self._cfg.max_angular_rad_s)
 
     def _target_rad(self, turn: '_Turn') -> float:
-        """Angle ``turn`` covers [rad]: ``blocked_turn_rad``, or max(|heading|,
-        ``min_turn_rad``) towards a heading past an obstacle ahead."""
+        """Angle ``turn`` covers [rad].
+
+        ``blocked_turn_rad``, or max(|heading|, ``min_turn_rad``) towards a heading past an
+        obstacle ahead.
+        """
         return self._cfg.blocked_turn_rad if turn.heading_rad is None else \
             max(abs(turn.heading_rad), self._cfg.min_turn_rad)
 
     @property
     def _turn(self) -> Optional['_Turn']:
-        """The turn in place in progress: the held stop's, while the configuration turns
-        and what it asks for is not yet turned (else the stop is a plain one)."""
+        """The turn in place in progress, or None.
+
+        The held stop's turn, while the configuration turns and what it asks for is not yet
+        turned (else the stop is a plain one).
+        """
         turn = self._held_turn
         if turn is None or self._turn_rate() <= 0 or turn.turned_rad >= self._target_rad(turn):
             return None
         return turn
 
     def _held_command(self) -> Command:
-        """The turn in progress, the last decision, or the start-up creep before any."""
+        """Return the turn in progress, the last decision, or the start-up creep before any."""
         if self._turn is not None:
             return Command(0.0, self._turn.direction * self._turn_rate(), False)
         if self._last_command is not None:
@@ -376,12 +387,14 @@ class Pipeline:
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
     def frame_order(self, stamp_ns: int) -> Tuple[Optional[str], float]:
-        """How a frame stamped ``stamp_ns`` [ns] follows the last frame :meth:`process`
-        took, and how much older it is [s]: None (newer, or the first), ``DUPLICATE``
-        (the same stamp), ``LATE_FRAME`` (older by at most ``odom_tolerance_s``:
-        reordered, ignored) or ``TIME_BACK`` (older still: time went back, and
-        :meth:`process` resets if the frame's ``odometry_epoch`` is new, i.e. the
-        odometry went back too, and else ignores it as a stray frame)."""
+        """How a frame stamped ``stamp_ns`` [ns] follows the last frame :meth:`process` took.
+
+        Also how much older it is [s]. The order is None (newer, or the first), ``DUPLICATE``
+        (the same stamp), ``LATE_FRAME`` (older by at most ``odom_tolerance_s``: reordered,
+        ignored) or ``TIME_BACK`` (older still: time went back, and :meth:`process` resets if
+        the frame's ``odometry_epoch`` is new, i.e. the odometry went back too, and else ignores
+        it as a stray frame).
+        """
         last = self._last_stamp_ns
         back_s = 0.0 if last is None else (last - stamp_ns) * 1e-9
         if stamp_ns == last:
@@ -470,8 +483,9 @@ class Pipeline:
         return self._keys[-1], ctx.baseline_m(self._keys[-1])
 
     def _advance_turn(self, ctx: '_Context') -> None:
-        """Add the yaw turned since the last frame; once complete, pair afresh and creep,
-        unless a remembered obstacle lies ahead: then turn on by ``min_turn_rad`` (or
+        """Add the yaw turned since the last frame; once complete, pair afresh and creep.
+
+        If a remembered obstacle lies ahead, turn on instead by ``min_turn_rad`` (or
         ``blocked_turn_rad`` if that is 0; with both 0 there is no turn to make).
 
         Yaw in the turn's direction counts, yaw against it counts back (odometry
@@ -499,10 +513,12 @@ class Pipeline:
         self._last_command = None
 
     def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
-        """Distance [m] to the nearest sector occupied by remembered contacts (as
-        :meth:`_recall` gives them and :func:`occupancy.polar_histogram` counts them)
-        within ``stop_distance_m`` straight ahead, where creeping would run into them
-        (within half the robot's width of the line ahead); None if there is none."""
+        """Distance [m] to the nearest sector occupied by remembered contacts straight ahead.
+
+        Contacts as :meth:`_recall` gives them and :func:`occupancy.polar_histogram` counts
+        them, within ``stop_distance_m`` straight ahead, where creeping would run into them
+        (within half the robot's width of the line ahead); None if there is none.
+        """
         cfg = self._cfg
         xy, triangulated = self._recall(ctx)
         ahead = (xy[:, 0] > 0.0) & (xy[:, 0] <= cfg.stop_distance_m) & \
@@ -511,13 +527,15 @@ class Pipeline:
         return float(occ.nearest_m[occ.occupied].min()) if occ.occupied.any() else None
 
     def _histogram(self, ctx: '_Context', xy: np.ndarray, triangulated: np.ndarray) -> Occupancy:
-        """:func:`occupancy.polar_histogram` of (N, 2) base_link contacts [m], the (N,)
-        ``triangulated`` ones counted apart from traced contacts and floor ends."""
+        """:func:`occupancy.polar_histogram` of (N, 2) base_link contacts [m].
+
+        The (N,) ``triangulated`` ones are counted apart from traced contacts and floor ends.
+        """
         return occupancy.polar_histogram(xy.compress(~triangulated, axis=0), ctx.view.observed,
                                          self._cfg, xy.compress(triangulated, axis=0))
 
     def _waiting(self, ctx: '_Context', status: str, reason: str, **kw) -> FrameResult:
-        """A frame that closes no pair: hold the command, or go on turning."""
+        """Handle a frame that closes no pair: hold the command, or go on turning."""
         turn = self._turn
         if turn is not None:
             status = TURNING
@@ -528,8 +546,11 @@ class Pipeline:
 
     def _stop(self, ctx: '_Context', reason: str, left: float = 1.0, right: float = 0.0,
               heading_rad: Optional[float] = None) -> Command:
-        """Stop; turn in place when enabled (one turn at a time, :meth:`_target_rad`),
-        left if ``left >= right``; ``heading_rad`` is the heading past an obstacle ahead."""
+        """Stop; turn in place when enabled (one turn at a time, :meth:`_target_rad`).
+
+        The turn is left if ``left >= right``; ``heading_rad`` is the heading past an obstacle
+        ahead.
+        """
         self._last_command = STOP
         if self._turn is None:
             self._held_turn = _Turn(1.0 if left >= right else -1.0, 0.0, ctx.pose[2], reason,
@@ -622,9 +643,11 @@ class Pipeline:
 
     def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D,
                       chains: Optional[Chains]):
-        """Pixels and floor points (base_link) under well-triangulated obstacle features,
+        """Pixels and floor points (base_link) under well-triangulated obstacle features.
+
         (K, 2) each; (K,) bool, confirmed (all, unless ``triangulated_confirm_m``); and
-        ``chains`` (if any) holding the points."""
+        ``chains`` (if any) holding the points.
+        """
         cfg = self._cfg
         if not cfg.triangulate_obstacles:
             return np.zeros((0, 2)), np.zeros((0, 2)), np.ones(0, bool), chains
@@ -653,10 +676,12 @@ class Pipeline:
         return xy.compress(inside, axis=0)
 
     def _recall(self, ctx: '_Context') -> Tuple[np.ndarray, np.ndarray]:
-        """Forget contacts older than ``contact_memory_s``; return the remembered ones the
-        camera cannot see now, outside the view or below its bottom row: (K, 2) base_link
+        """Forget contacts older than ``contact_memory_s``; return those the camera cannot see.
+
+        The remembered contacts outside the view or below its bottom row: (K, 2) base_link
         points [m] and (K,) bool, triangulated (else a traced contact or floor end, as in
-        :class:`Contacts`)."""
+        :class:`Contacts`).
+        """
         cfg, m = self._cfg, self._memory
         kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
         # compress(): boolean indexing of (N, 2) arrays is several times slower.
@@ -794,7 +819,7 @@ class _Context:
         return self.view.camera
 
     def pairs_with(self, key: _Keyframe, cfg: Config) -> bool:
-        """True when ``key`` is at most ``max_pair_interval_s`` older than this frame."""
+        """Return True when ``key`` is at most ``max_pair_interval_s`` older than this frame."""
         return self.stamp_ns - key.stamp_ns <= cfg.max_pair_interval_s * 1e9
 
     def baseline_m(self, key: _Keyframe) -> float:

@@ -5,8 +5,10 @@ from typing import Optional, TextIO
 
 
 class ProgressLine:
-    """One progress line: rewritten in place on a terminal (at most every 0.2 s), on a
-    line of its own at every tenth of ``total`` otherwise (a log file or a pipe).
+    """One progress line: rewritten in place on a terminal, on a line of its own otherwise.
+
+    On a terminal at most every 0.2 s; otherwise (a log file or a pipe) at every tenth of
+    ``total``.
 
     Args:
         total: the amount of work in the units of ``done`` (images, seconds).

@@ -201,8 +201,10 @@ class OdometryEpochs:
 
     def pose_at(self, log_ns: int, stamp_ns: int,
                 tolerance_s: float) -> Tuple[int, Optional[Pose2D]]:
-        """The epoch of an image logged at ``log_ns`` and its pose at ``stamp_ns`` in that
-        epoch (None without odometry within ``tolerance_s``)."""
+        """Return the epoch of an image logged at ``log_ns`` and its pose at ``stamp_ns``.
+
+        The pose is in that epoch; None without odometry within ``tolerance_s``.
+        """
         epoch = max(bisect.bisect_right(self._starts_ns, int(log_ns)) - 1, 0)
         return epoch, self._buffers[epoch].pose_at(stamp_ns, tolerance_s)
 
@@ -290,7 +292,7 @@ def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats
 
 
 def _frames(reader, topic, decode, odometry, calibration, cfg, stats, max_images):
-    """Generator behind :func:`bag_frames`."""
+    """Yield the frames of :func:`bag_frames` (its generator)."""
     for item in reader.messages([topic]):
         if max_images is not None and stats.images_read >= max_images:
             return

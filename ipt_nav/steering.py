@@ -53,7 +53,7 @@ def min_gap_rad(cfg: Config) -> float:
 
 
 def free_gaps(free: np.ndarray, edges: np.ndarray) -> List[Tuple[float, float]]:
-    """Runs of free sectors as (low, high) bearings [rad].
+    """Return the runs of free sectors as (low, high) bearings [rad].
 
     Args:
         free: (S,) bool per sector.

@@ -36,8 +36,11 @@ _STATUS_LEVELS = {OK: LEVEL_OK, FIRST_FRAME: LEVEL_OK, ACCUMULATING: LEVEL_OK,
 
 
 def status_level(status: str, command: Command) -> bytes:
-    """DiagnosticStatus level of a pipeline result: at least WARN when the base stands or
-    turns on the spot (``command.linear_m_s == 0``), as while a held stop or turn lasts."""
+    """Return the DiagnosticStatus level of a pipeline result.
+
+    At least WARN when the base stands or turns on the spot (``command.linear_m_s == 0``),
+    as while a held stop or turn lasts.
+    """
     level = _STATUS_LEVELS.get(status, LEVEL_WARN)
     return LEVEL_WARN if level == LEVEL_OK and command.linear_m_s == 0.0 else level
 

@@ -22,7 +22,7 @@ SCENE = synth.Scene(boxes=(synth.Box(1.0, 0.15, 0.0, 0.3, 0.3, 0.4, texture_seed
 
 
 def camera():
-    """The paper's 256x192 camera (lens parameters of the default Config)."""
+    """Return the paper's 256x192 camera, with the lens parameters of the default Config."""
     return synth.paper_camera()
 
 

@@ -28,12 +28,12 @@ NS = 1_000_000_000
 
 
 def unique_domain_id(offset: int = 0) -> int:
-    """This test process's ROS_DOMAIN_ID (set by conftest.py) plus ``offset`` (0 or 1)."""
+    """Return this test process's ROS_DOMAIN_ID (set by conftest.py) plus ``offset`` (0 or 1)."""
     return int(os.environ['ROS_DOMAIN_ID']) + offset
 
 
 def ros_env(domain_id: int, **extra: str) -> Dict[str, str]:
-    """The environment of a child process on ``domain_id``, localhost discovery only."""
+    """Return the environment of a child process on ``domain_id``, localhost discovery only."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.pop('ROS_LOCALHOST_ONLY', None)
@@ -45,7 +45,7 @@ _TYPES: Dict[str, type] = {}
 
 
 def _rclpy_type(msgtype: str) -> type:
-    """The rclpy class of a rosbags type name like 'sensor_msgs/msg/Image'."""
+    """Return the rclpy class of a rosbags type name like 'sensor_msgs/msg/Image'."""
     if msgtype not in _TYPES:
         package, _, name = msgtype.split('/')
         _TYPES[msgtype] = getattr(importlib.import_module(f'{package}.msg'), name)
@@ -198,7 +198,7 @@ class Probe(Node):
             self.destroy_client(client)
 
     def last(self, key: str):
-        """The newest message received on ``key``, or None."""
+        """Return the newest message received on ``key``, or None."""
         return self.received[key][-1][1] if self.received[key] else None
 
     def since(self, key: str, wall_s: float) -> list:

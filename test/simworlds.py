@@ -11,8 +11,10 @@ BOX_AHEAD = dict(
 
 
 def ctrl_c_at(n_frames: int):
-    """A drive's progress callback that raises KeyboardInterrupt (Ctrl-C) at frame
-    ``n_frames``."""
+    """Make a drive's progress callback that raises KeyboardInterrupt (Ctrl-C).
+
+    It raises at frame ``n_frames``.
+    """
     calls = []
 
     def progress(t_s, report):

@@ -123,7 +123,7 @@ def test_params_file_sections_apply_in_file_order_with_rcl_scalar_types(tmp_path
 
 
 def rclpy_overrides(paths):
-    """The parameter values rclpy gives ipt_nav_node for these --params-file files."""
+    """Return the parameter values rclpy gives ipt_nav_node for these --params-file files."""
     import rclpy
     from rclpy.node import Node
 

@@ -252,8 +252,10 @@ def test_a_broken_stored_world_is_a_one_line_error(tmp_path, capsys):
 
 
 def _documented_keys(section: str) -> set:
-    """The top-level ``key``: names (a bullet's first, or after a semicolon) of one
-    bulleted section of ipt_nav.evaluate's docstring."""
+    """Return the ``key``: names of one bulleted section of ipt_nav.evaluate's docstring.
+
+    The top-level names only: a bullet's first, or one after a semicolon.
+    """
     doc = evaluate.__doc__
     text = doc[doc.index(section):]
     text = text[:text.index('\n\n', text.index('\n- '))]
@@ -328,7 +330,7 @@ def test_eval_skips_unlabelled_pairs_and_reports_missing_topic(bags, tmp_path, c
 
 
 def raw_labels(encoding, n_bytes=None):
-    """A ``write_labels`` of the label bytes as ``encoding`` (the first ``n_bytes`` only)."""
+    """Make a ``write_labels`` of the label bytes as ``encoding`` (the first ``n_bytes`` only)."""
     def write(writer, stamp, labels):
         h, w = labels.shape
         msg = writer.typestore.types['sensor_msgs/msg/Image'](
@@ -666,8 +668,10 @@ SCENARIOS = ('scenario1', 'scenario2', 'scenario3')
 
 
 def crossval(out: Path, *args: str) -> Dict[str, Dict[str, Dict]]:
-    """Run scripts/crossval.sh into ``out``; return its Table 1 rows, all features
-    (``'all'``) and below the horizon, per held-out scenario bag."""
+    """Run scripts/crossval.sh into ``out``; return its Table 1 rows per held-out scenario bag.
+
+    The rows of all features (``'all'``) and of those below the horizon.
+    """
     root = Path(__file__).resolve().parent.parent
     env = dict(os.environ, CROSSVAL_OUT=str(out),
                PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
@@ -688,7 +692,10 @@ def crossval(out: Path, *args: str) -> Dict[str, Dict[str, Dict]]:
 
 
 def meets_quality_target(row: Dict) -> bool:
-    """The evaluation issue's target: AUC >= 0.97, refined recall >= 0.95 at fall-out <= 0.03."""
+    """Return whether ``row`` meets the evaluation issue's target.
+
+    AUC >= 0.97, refined recall >= 0.95 at fall-out <= 0.03.
+    """
     return row['AUC'] >= 0.97 and row['Recall_ref'] >= 0.95 and row['FallOut_ref'] <= 0.03
 
 

@@ -23,7 +23,7 @@ LOW = RNG.integers(0, 256, (H, W, 3), dtype=np.uint16)     # low bytes of 16-bit
 
 
 def image_msg(pixels: np.ndarray, encoding: str, pad: int = 0, bigendian: bool = False):
-    """An Image-like record of (H, W[, C]) ``pixels`` with ``pad`` bytes after each row."""
+    """Make an Image-like record of (H, W[, C]) ``pixels`` with ``pad`` bytes after each row."""
     pixels = np.asarray(pixels)
     dtype = pixels.dtype.newbyteorder('>' if bigendian else '<')
     rows = np.ascontiguousarray(pixels, dtype=dtype).reshape(pixels.shape[0], -1)

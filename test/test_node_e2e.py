@@ -48,13 +48,13 @@ def _is_zero(twist) -> bool:
 
 
 def left_scene() -> synth.Scene:
-    """A tall box ahead on the left, as in the pipeline tests."""
+    """Build a tall box ahead on the left, as in the pipeline tests."""
     return synth.Scene(boxes=(synth.Box(1.25, 0.3, 0.0, 0.35, 0.35, 0.6, texture_seed=3,
                                         texture='crate'),), floor_seed=1)
 
 
 def wall_scene() -> synth.Scene:
-    """A wall across the whole view, close ahead."""
+    """Build a wall across the whole view, close ahead."""
     return synth.Scene(boxes=(synth.Box(0.95, 0.0, 0.0, 0.3, 3.0, 0.6, texture_seed=3,
                                         texture='crate'),), floor_seed=1)
 

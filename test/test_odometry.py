@@ -103,8 +103,11 @@ def test_odometry_breaks_at_clock_resets_and_pose_jumps_not_at_motion():
 
 
 def _settle_all(samples, tolerance_s=0.2):
-    """Feed (stamp_s, x_m) samples through a BreakCheck as the node does; return the
-    histories (one per epoch, as lists of stamps [s]), the breaks and the drop count."""
+    """Feed (stamp_s, x_m) samples through a BreakCheck as the node does.
+
+    Return the histories (one per epoch, as lists of stamps [s]), the breaks and the drop
+    count.
+    """
     check, histories, breaks, dropped = BreakCheck(), [OdometryBuffer(math.inf)], [], 0
     for t, x in samples:
         settled = check.settle(histories[-1], int(t * S), (x, 0.0, 0.0), tolerance_s)

@@ -82,7 +82,7 @@ def test_readme_layout_names_every_module():
 
 
 def _heading_slugs(path):
-    """GitHub's anchors of a Markdown file's headings."""
+    """Return GitHub's anchors of a Markdown file's headings."""
     titles = re.findall(r'^#+ (.+)$', open(path, encoding='utf-8').read(), re.MULTILINE)
     return {re.sub(r'[^\w -]', '', s).strip().lower().replace(' ', '-') for s in titles}
 

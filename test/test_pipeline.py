@@ -15,7 +15,7 @@ CFG = Config()
 
 
 def scene(side=1.0):
-    """A tall box ahead on one side (left for side=+1) and a sheet of paper on the floor."""
+    """Build a tall box ahead on one side (left for side=+1) and a sheet of paper on the floor."""
     return Scene(boxes=(Box(1.25, side * 0.3, 0.0, 0.35, 0.35, 0.6, texture_seed=3,
                             texture='crate'),),
                  flat_items=(FlatItem(0.75, -side * 0.25, 0.2, 0.3, 0.21, texture_seed=1),),
@@ -213,7 +213,7 @@ WIDE = CFG.replace(robot_width_m=2.0)
 
 
 def wall_scene():
-    """A dark wall across the whole view 0.9 m ahead."""
+    """Build a dark wall across the whole view 0.9 m ahead."""
     return Scene(boxes=(Box(1.0, 0.0, 0.0, 0.2, 4.0, 0.8, texture_seed=5, texture='crate'),),
                  floor_seed=2)
 
@@ -464,7 +464,10 @@ def test_pairs_skip_keyframes_that_looked_too_far_away():
 
 
 def plain_wall(centre_x):
-    """A plaster (featureless) wall across the view, 0.2 m thick, centred at ``centre_x`` [m]."""
+    """Build a plaster (featureless) wall across the view, centred at ``centre_x`` [m].
+
+    The wall is 0.2 m thick.
+    """
     return Scene(boxes=(Box(centre_x, 0.0, 0.0, 0.2, 3.0, 1.0, texture_seed=1,
                             texture='plaster'),), floor_seed=1)
 
@@ -528,7 +531,7 @@ def test_no_triangulated_contact_lies_under_the_robot():
 
 
 def box_ahead_scene():
-    """A dark box 0.85 m straight ahead of the origin."""
+    """Build a dark box 0.85 m straight ahead of the origin."""
     return Scene(boxes=(Box(0.95, 0.0, 0.0, 0.2, 0.3, 0.6, texture_seed=3, texture='crate'),),
                  floor_seed=1)
 
@@ -630,7 +633,7 @@ def test_a_turn_follows_the_configured_angle_and_resumes_where_it_was():
 
 
 def blocked_by_the_wall(cfg=WIDE):
-    """A pipeline stopped in front of the wall (turning, if ``cfg`` turns), and its result."""
+    """Return a pipeline stopped at the wall (turning, if ``cfg`` turns), and its result."""
     pipe = Pipeline(cfg)
     blocked = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
     assert blocked.status == pipeline.BLOCKED and blocked.command.linear_m_s == 0

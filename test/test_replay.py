@@ -223,7 +223,10 @@ def test_no_odometry_near_any_image_is_an_error(tmp_path, capsys):
 
 
 def write_undecodable(path, n, encoding, first_with_odometry=0):
-    """A bag of ``n`` 4x4 ``encoding`` images, odometry from image ``first_with_odometry`` on."""
+    """Write a bag of ``n`` 4x4 ``encoding`` images.
+
+    Odometry from image ``first_with_odometry`` on.
+    """
     with BagWriter(path) as writer:
         types = writer.typestore.types
         for i in range(n):

@@ -13,8 +13,10 @@ from ipt_nav.sim.model import SimOptions
 
 @pytest.fixture
 def ros_env(monkeypatch):
-    """The second of this test process's two domains (conftest.py), localhost only; ROS's
-    log directory left to the loop."""
+    """Use the second of this test process's two domains (conftest.py), localhost only.
+
+    ROS's log directory is left to the loop.
+    """
     monkeypatch.setenv('ROS_DOMAIN_ID', str(unique_domain_id(1)))
     monkeypatch.delenv('ROS_LOG_DIR', raising=False)
 

@@ -100,7 +100,7 @@ def _cmd_world(args) -> int:
 
 
 def _progress(args) -> ProgressLine:
-    """The progress line of a run of ``args.duration`` simulated seconds."""
+    """Make the progress line of a run of ``args.duration`` simulated seconds."""
     return ProgressLine(args.duration, None if args.quiet else sys.stderr)
 
 

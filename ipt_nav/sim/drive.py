@@ -69,7 +69,7 @@ class RunLog:
 
     def report(self, world: World, sim: Simulator, cfg: Config,
                interrupted: bool = False) -> Dict:
-        """Return the run report (see the module docstring)."""
+        """Return the run report, as the module docstring describes it."""
         x, y, yaw = sim.true_pose()
         ox, oy, _ = sim.odom
         possible = cfg.linear_speed_m_s * sim.time_s
@@ -144,8 +144,10 @@ def drive_inprocess(world: World, duration_s: float, cfg: Config = Config(),
 
 
 def write_outputs(out_dir: str, world: World, report: Dict, log: RunLog) -> None:
-    """Write report.json, trajectory.png and frames.png (removed without debug frames,
-    so that none of an earlier run stays) into ``out_dir``."""
+    """Write report.json, trajectory.png and frames.png into ``out_dir``.
+
+    frames.png is removed without debug frames, so that none of an earlier run stays.
+    """
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, 'report.json'), 'w', encoding='utf-8') as stream:
         json.dump(report, stream, indent=2)

@@ -406,7 +406,7 @@ class Simulator:
         self.in_collision = touching
 
     def true_pose(self) -> Tuple[float, float, float]:
-        """True base_link pose (x [m], y [m], yaw [rad]) in the world."""
+        """Return the true base_link pose (x [m], y [m], yaw [rad]) in the world."""
         pos = self.data.xpos[self._body]
         R = self.data.xmat[self._body].reshape(3, 3)
         return float(pos[0]), float(pos[1]), math.atan2(R[1, 0], R[0, 0])
@@ -417,7 +417,7 @@ class Simulator:
         return float((wl + wr) / 2.0), float((wr - wl) / TRACK_M)
 
     def camera_pose(self) -> Tuple[np.ndarray, np.ndarray]:
-        """True camera pose: R_world_optical (3, 3) and the optical centre (3,) [m]."""
+        """Return the true camera pose: R_world_optical (3, 3) and the optical centre (3,) [m]."""
         R_mj = self.data.cam_xmat[self.camera_id].reshape(3, 3)
         return R_mj * np.array([1.0, -1.0, -1.0]), self.data.cam_xpos[self.camera_id].copy()
 

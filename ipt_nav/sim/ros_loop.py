@@ -147,8 +147,10 @@ def node_command(params_files: Sequence[str] = ()) -> List[str]:
 
 
 def start_node(params_files: Sequence[str], log_path: str) -> subprocess.Popen:
-    """Start :func:`node_command` in a child process (output into ``log_path``; ROS's own
-    log files, unless ROS_LOG_DIR says otherwise, into ``ros_log/`` beside it)."""
+    """Start :func:`node_command` in a child process, its output into ``log_path``.
+
+    ROS's own log files, unless ROS_LOG_DIR says otherwise, go into ``ros_log/`` beside it.
+    """
     env = dict(os.environ)
     env.setdefault('ROS_LOG_DIR', os.path.join(os.path.dirname(log_path), 'ros_log'))
     with open(log_path, 'w', encoding='utf-8') as log:

@@ -211,7 +211,7 @@ def wall_box(wall: Item) -> Tuple[Tuple[float, float], float, float]:
 
 
 def convex_hull(xy: np.ndarray) -> np.ndarray:
-    """The (K, 2) vertices of the convex hull of (N, 2) points, in order."""
+    """Return the (K, 2) vertices of the convex hull of (N, 2) points, in order."""
     return xy[cv2.convexHull(xy.astype(np.float32), returnPoints=False).ravel()]
 
 
@@ -300,7 +300,7 @@ class _Reader:
         return value
 
     def identifier(self, key: str, default: str) -> str:
-        """A name that is safe as a directory name and in the MuJoCo XML."""
+        """Read a name that is safe as a directory name and in the MuJoCo XML."""
         value = self.text(key, default)
         if not re.fullmatch(r'[A-Za-z0-9_][A-Za-z0-9_.-]*', value):
             raise WorldError(f"{self._path(key)}: expected letters, digits, '_', '.' and '-' "
@@ -509,17 +509,21 @@ def save(world: World, path: str) -> None:
 
 
 def floor_polygon(item: Item) -> np.ndarray:
-    """The (K, 2) convex polygon [m] where ``item`` meets the floor: its footprint, but
-    for an irregular shape the hull of its floor ring (its raised vertices may
-    overhang it)."""
+    """Return the (K, 2) convex polygon [m] where ``item`` meets the floor.
+
+    Its footprint, but for an irregular shape the hull of its floor ring (its raised
+    vertices may overhang it).
+    """
     if item.kind != 'irregular':
         return item.footprint()
     return convex_hull(irregular_vertices(item)[:_IRREGULAR_VERTICES, :2])
 
 
 def outline(world: World, spacing_m: float = 0.01) -> np.ndarray:
-    """(K, 2) world points [m] along the :func:`floor_polygon` of every obstacle and
-    perimeter wall, at most ``spacing_m`` apart."""
+    """(K, 2) world points [m] along the floor outline of every obstacle and perimeter wall.
+
+    Along the :func:`floor_polygon` of each, at most ``spacing_m`` apart.
+    """
     polygons = [floor_polygon(it) for it in world.all_obstacles()]
     if not polygons:
         return np.zeros((0, 2))
