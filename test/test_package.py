@@ -1,4 +1,4 @@
-"""Package hygiene: the core imports no ROS, the code passes flake8, the layout is complete."""
+"""Package hygiene: the core imports no ROS, flake8 and pep257 pass, the layout is complete."""
 
 import ast
 import glob
@@ -62,6 +62,19 @@ def test_sim_is_the_only_user_of_mujoco():
 def test_flake8_clean():
     result = subprocess.run([sys.executable, '-m', 'flake8', 'ipt_nav', 'test', 'scripts',
                              'setup.py'], cwd=ROOT, capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+# ament_pep257's default 'ament' convention, over every .py file as ament_pep257 takes them
+# (pydocstyle's own default --match leaves out the test_*.py files).
+AMENT_PEP257 = ['--convention=pep257',
+                '--add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404',
+                r'--match=.*\.py', r'--match-dir=[^\._].*']
+
+
+def test_pep257_clean():
+    result = subprocess.run([sys.executable, '-m', 'pydocstyle', *AMENT_PEP257, 'ipt_nav', 'test',
+                             'scripts', 'setup.py'], cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
 
 
