@@ -136,7 +136,7 @@ class FrameResult:
 class Chains:
     """The chains of matches that end in a frame.
 
-    For ``track_max_baseline_m`` and ``triangulated_confirm_m``.
+    They serve ``track_max_baseline_m`` and ``triangulated_confirm_m``.
 
     Attributes:
         keys: (K,) sorted int64 :func:`position_keys` of the features matched there.
@@ -158,9 +158,9 @@ NO_CHAINS = Chains(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0), np.zero
 
 
 def _find(chains: Chains, uv: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Index into ``chains`` of the chain ending at each of (M, 2) float32 pixels.
+    """Find the chain ending at each of (M, 2) float32 pixels.
 
-    Also whether there is one: (M,) int and (M,) bool.
+    Returns its (M,) int index into ``chains`` and (M,) bool, whether there is one.
     """
     keys = position_keys(uv)
     if not len(chains.keys):
@@ -324,9 +324,7 @@ class Pipeline:
     def reset(self) -> None:
         """Forget everything, for time going back (a bag looped, a simulation restarted).
 
-        Keyframes, decisions, turns, remembered contacts and the last frame's stamp.
-
-        For time going back (a bag looped, a simulation restarted).
+        That is keyframes, decisions, turns, remembered contacts and the last frame's stamp.
         """
         self._last_command: Optional[Command] = None
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
