@@ -122,6 +122,8 @@
     min_triangulated_per_sector: 2
     # Robot width; narrower free gaps are excluded [m] range [0.0, 10.0]
     robot_width_m: 0.38
+    # Robot length, base_link midway along it: contacts beside the body, short of its front, count as ahead only within half the robot width of the line ahead [m] range [0.0, 10.0]
+    robot_length_m: 0.455
     # Clearance kept around contact points when choosing a heading: the half diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is the paper's rule [m] range [0.0, 5.0]
     obstacle_inflation_m: 0.32
     # Contacts seen during this time are remembered (in odometry) where the camera does not see the floor now: outside the view or nearer than its bottom row; 0 forgets at once [s] range [0.0, 600.0]

@@ -204,6 +204,10 @@ class Config:
         2, 'Triangulated obstacle points that make a sector occupied [-]', 1, 10000)
     robot_width_m: float = param(0.38, 'Robot width; narrower free gaps are excluded [m]',
                                  0.0, 10.0)
+    robot_length_m: float = param(
+        0.455, 'Robot length, base_link midway along it: contacts beside the body, short of '
+        'its front, count as ahead only within half the robot width of the line ahead [m]',
+        0.0, 10.0)
     obstacle_inflation_m: float = param(
         0.32, 'Clearance kept around contact points when choosing a heading: the half '
         "diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is "

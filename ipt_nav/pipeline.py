@@ -511,18 +511,16 @@ class Pipeline:
         self._last_command = None
 
     def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
-        """Distance [m] to the nearest sector occupied by remembered contacts straight ahead.
+        """Forward distance [m] to the nearest sector of remembered contacts in the robot's path.
 
         Contacts as :meth:`_recall` gives them and :func:`occupancy.polar_histogram` counts
-        them, within ``stop_distance_m`` straight ahead, where creeping would run into them
-        (within half the robot's width of the line ahead); None if there is none.
+        them, in the path of the stop rule (:func:`steering.corridor_clearance_m`), when
+        nearer than ``stop_distance_m``, where creeping would run into them; else None.
         """
-        cfg = self._cfg
         xy, triangulated = self._recall(ctx)
-        ahead = (xy[:, 0] > 0.0) & (xy[:, 0] <= cfg.stop_distance_m) & \
-            (np.abs(xy[:, 1]) < 0.5 * cfg.robot_width_m)
-        occ = self._histogram(ctx, xy.compress(ahead, axis=0), triangulated[ahead])
-        return float(occ.nearest_m[occ.occupied].min()) if occ.occupied.any() else None
+        ahead_m = steering.corridor_clearance_m(self._histogram(ctx, xy, triangulated),
+                                                self._cfg)
+        return ahead_m if ahead_m < self._cfg.stop_distance_m else None
 
     def _histogram(self, ctx: '_Context', xy: np.ndarray, triangulated: np.ndarray) -> Occupancy:
         """:func:`occupancy.polar_histogram` of (N, 2) base_link contacts [m].

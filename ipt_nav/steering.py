@@ -19,8 +19,8 @@ class Steering:
             (0 when stopped).
         stop: no free gap is wide enough for the robot.
         gaps: free gaps wide enough for the robot, as (low, high) bearings [rad].
-        clearance_m: distance ahead to the nearest occupied sector inside the
-            corridor the robot sweeps driving straight on [m] (+inf if none).
+        clearance_m: distance ahead to the nearest occupied sector in the robot's
+            path (:func:`in_path`) [m] (+inf if none).
     """
 
     angle_rad: float
@@ -62,21 +62,33 @@ def free_gaps(free: np.ndarray, edges: np.ndarray) -> List[Tuple[float, float]]:
     return [(float(edges[a]), float(edges[b])) for a, b in zip(*true_runs(free))]
 
 
-def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
-    """Forward distance to the nearest occupied sector in the robot's corridor [m].
+def in_path(xy: np.ndarray, cfg: Config) -> np.ndarray:
+    """Which points lie ahead in the robot's path: (N,) bool of (N, 2) base_link points [m].
 
-    The corridor is the band within ``obstacle_inflation_m`` of the straight-ahead
-    line, and at least the robot's width; +inf when nothing occupies it.
+    Ahead of the body's front (half ``robot_length_m`` from base_link) the path is the
+    corridor within ``obstacle_inflation_m`` of the straight-ahead line, and at least half
+    the robot's width; beside the body (0 < x up to its front) it is only the body's half
+    width, since driving straight on passes anything further aside.
     """
-    half_width_m = max(cfg.obstacle_inflation_m, 0.5 * cfg.robot_width_m)
+    x, y = xy[:, 0], np.abs(xy[:, 1])
+    corridor_m = max(cfg.obstacle_inflation_m, 0.5 * cfg.robot_width_m)
+    return (x > 0.0) & ((y < 0.5 * cfg.robot_width_m) |
+                        ((x > 0.5 * cfg.robot_length_m) & (y < corridor_m)))
+
+
+def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
+    """Forward distance to the nearest occupied sector in the robot's path [m].
+
+    Each occupied sector counts at its range and its bearing nearest straight ahead, when
+    :func:`in_path` counts that point; +inf when no sector does.
+    """
     edges = occupancy.sector_edges_rad
     occupied = np.flatnonzero(occupancy.occupied)
     # The occupied sectors' bearings nearest straight ahead.
     b = np.minimum(np.maximum(edges[occupied], 0.0), edges[occupied + 1])
     r = occupancy.nearest_m[occupied]
-    with np.errstate(invalid='ignore'):
-        inside = np.abs(r * np.sin(b)) < half_width_m
-    return float(np.min(r[inside] * np.cos(b[inside]), initial=np.inf))
+    xy = np.column_stack((r * np.cos(b), r * np.sin(b)))
+    return float(np.min(xy[in_path(xy, cfg), 0], initial=np.inf))
 
 
 def steer(occupancy: Occupancy, cfg: Config) -> Steering:

@@ -810,6 +810,27 @@ def test_the_check_after_a_turn_counts_remembered_contacts_per_sector():
     assert res[-1].status == pipeline.FIRST_FRAME
 
 
+def test_the_check_after_a_turn_is_the_stop_rule():
+    # A contact remembered 0.25 m aside ahead of the body's front is in the inflated corridor
+    # that stops forward motion: the turn goes on; as far aside beside the body it is not.
+    for point, held in (((0.35, 0.25), True), ((0.1, 0.25), False)):
+        pipe = Pipeline(CFG)
+        wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+        pipe.process(Frame(wall, int(1e9), (0.04, 0.0, 0.0)))
+        pipe._last_command = pipeline.STOP
+        pipe._held_turn = pipeline._Turn(1.0, 0.0, 0.0, 'obstacle 0.30 m ahead', 0.3)
+        c, s = np.cos(0.4), np.sin(0.4)         # where the 0.3 rad turn is found done
+        pipe._memory = pipeline._Memory(np.array([10 ** 9]), np.array(
+            [[0.04 + c * point[0] - s * point[1], s * point[0] + c * point[1]]]),
+            np.array([False]))
+        res = [pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, yaw)))
+               for t, yaw in ((1.5, 0.2), (2.0, 0.4))]
+        assert res[0].status == pipeline.TURNING
+        assert (res[1].status == pipeline.TURNING) == held, point
+        if held:
+            assert 'remembered obstacle 0.35 m ahead' in res[1].reason
+
+
 def test_without_any_turn_angle_a_remembered_contact_does_not_hold_the_robot():
     # min_turn_rad and blocked_turn_rad 0: a turn towards a heading ends, and the robot creeps
     # (there is no angle to turn on by; before, it stood for good).

@@ -10,7 +10,7 @@ from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import backproject_to_floor
 from ipt_nav.occupancy import floor_end_pixels, polar_histogram, sector_edges
-from ipt_nav.steering import command, free_gaps, min_gap_rad, steer
+from ipt_nav.steering import command, free_gaps, in_path, min_gap_rad, steer
 
 # The paper's rules: no inflation of contact points, the centre of the widest gap.
 CFG = Config(obstacle_inflation_m=0.0, steering_rule='widest')
@@ -171,6 +171,22 @@ def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
     # ahead and 0.16 m aside is in its path.
     _, decision, _ = decide([0.385], [24.6], CFG)
     assert decision.clearance_m == pytest.approx(0.35, abs=0.02)     # the sector edge's
+
+
+def test_beside_the_body_only_contacts_within_its_half_width_are_in_its_path():
+    cfg = Config()          # 0.38 m wide, its front 0.23 m ahead, the corridor 0.32 m
+    # 0.3 m away at 80-85 deg: 0.3 m aside, short of the front; driving straight on passes
+    # it 0.1 m clear of the body, so it does not stop forward motion.
+    _, decision, _ = decide([0.3], [84.0], cfg)
+    assert decision.clearance_m == np.inf
+    # As far aside, but ahead of the front: inside the inflated corridor.
+    _, decision, _ = decide([0.5], [32.0], cfg)
+    assert decision.clearance_m == pytest.approx(0.5 * np.cos(np.radians(30.0)))
+    # Beside the body within its half width (a remembered contact, say): in its path.
+    _, decision, _ = decide([0.2], [32.0], cfg)
+    assert decision.clearance_m == pytest.approx(0.2 * np.cos(np.radians(30.0)))
+    xy = np.array([[0.1, 0.25], [0.3, -0.25], [0.1, -0.15], [-0.1, 0.0], [0.3, 0.33]])
+    assert in_path(xy, cfg).tolist() == [False, True, True, False, False]
 
 
 def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
