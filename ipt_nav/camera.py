@@ -128,9 +128,9 @@ class CameraModel:
         """Undistort pixels to viewing directions in the optical frame.
 
         Args:
-            uv: (N, 2) pixel coordinates [px].
+            uv: (N, 2) distorted pixel coordinates [px].
         Returns:
-            (N, 3) float64 ``(x/z, y/z, 1)``.
+            (N, 3) float64 ``(x/z, y/z, 1)`` (undistorted, unitless).
         """
         uv = np.asarray(uv, np.float64).reshape(-1, 2)
         rays = np.ones((len(uv), 3))
@@ -144,11 +144,17 @@ class CameraModel:
         return rays
 
     def normalized(self, uv: np.ndarray) -> np.ndarray:
-        """(N, 2) float64 normalized image coordinates ``(x/z, y/z)`` of (N, 2) pixels [px]."""
+        """(N, 2) float64 normalized coordinates ``(x/z, y/z)`` of (N, 2) distorted pixels [px].
+
+        The coordinates are undistorted, in the optical frame (unitless).
+        """
         return self.rays_optical(uv)[:, :2]
 
     def rays_base(self, uv: np.ndarray) -> np.ndarray:
-        """Return (N, 3) viewing directions of pixels in base_link (not unit length)."""
+        """Return (N, 3) float64 viewing directions in base_link (not unit length).
+
+        ``uv``: (N, 2) distorted pixels [px].
+        """
         return self.rays_optical(uv) @ self.R_base_cam.T
 
     def project_base(self, points: np.ndarray):
@@ -157,7 +163,7 @@ class CameraModel:
         Args:
             points: (N, 3) points in base_link [m].
         Returns:
-            uv: (N, 2) float64 pixels (NaN behind the camera, and with distortion
+            uv: (N, 2) float64 distorted pixels [px] (NaN behind the camera, and with distortion
                 beyond the field the image border spans);
             in_image: (N,) bool, in front of the camera and inside the image.
         """

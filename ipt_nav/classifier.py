@@ -33,7 +33,8 @@ def zones_by_row(v: np.ndarray, above_horizon: np.ndarray, zone1_top_px: float,
                  zone0_top_px: float) -> np.ndarray:
     """(N,) int8 zone of (N,) rows ``v`` [px] (v down).
 
-    3 above the horizon, 2 above row ``zone1_top_px``, 1 above row ``zone0_top_px``, else 0.
+    3 where the (N,) bool ``above_horizon`` is set, 2 above row ``zone1_top_px``, 1 above row
+    ``zone0_top_px`` [px], else 0.
     """
     v = np.asarray(v, np.float64)
     zone = np.where(v < zone0_top_px, 1, 0)

@@ -59,7 +59,10 @@ def _dots(canvas: np.ndarray, centres: np.ndarray, radius_px: int, colour) -> No
 
 
 def annotate_frame(result, image: np.ndarray) -> np.ndarray:
-    """Return the (k*H, k*W, 3) uint8 BGR frame with the classification drawn on it."""
+    """Return the (k*H, k*W, 3) uint8 BGR frame with the classification drawn on it.
+
+    ``image`` is the newer frame, (H, W) mono or (H, W, 3) BGR uint8; ``k = _scale_for(H)``.
+    """
     gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     k = _scale_for(gray.shape[0])
     canvas = cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)

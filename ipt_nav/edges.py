@@ -72,7 +72,7 @@ def _correlation_kernel(sigma_px: float) -> np.ndarray:
 
 
 def vertical_edge_strength(gray: np.ndarray, sigma_px: float) -> np.ndarray:
-    """|dI/du| of an (H, W) uint8 image after Gaussian smoothing [grey levels]."""
+    """(H, W) float32 |dI/du| of an (H, W) uint8 image after Gaussian smoothing [grey levels]."""
     response = cv2.filter2D(gray.astype(np.float32), cv2.CV_32F, _correlation_kernel(sigma_px),
                             borderType=cv2.BORDER_REPLICATE)
     return np.abs(response, out=response)
@@ -113,7 +113,11 @@ def _hysteresis_components(strength: np.ndarray, low: float, high: float):
 
 
 def point_mask(shape: Tuple[int, int], uv: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """(H, W) uint8 mask: 1 at the rounded (N, 2) pixels ``uv`` inside the image, dilated."""
+    """(H, W) uint8 mask: 1 at the rounded (N, 2) pixels ``uv`` inside the image, dilated.
+
+    ``shape`` is (H, W), ``uv`` holds (u, v) [px] and ``kernel`` is the uint8 structuring
+    element of the dilation.
+    """
     mask = np.zeros(shape, np.uint8)
     pix = np.rint(np.asarray(uv, np.float64).reshape(-1, 2)).astype(np.int64)
     inside = (pix[:, 0] >= 0) & (pix[:, 0] < shape[1]) & (pix[:, 1] >= 0) & (pix[:, 1] < shape[0])
@@ -127,7 +131,8 @@ def _successors(shape: Tuple[int, int], flat: np.ndarray, stop: np.ndarray,
 
     In an edge map of ``shape`` (H, W), the step goes to the first edge pixel,
     in order of distance, among the next ``max_gap_px + 1`` rows below,
-    drifting at most one column per row. Pixels in ``stop`` end their trace.
+    drifting at most one column per row. Pixels set in ``stop``, an (H, W) bool or 0/1
+    mask, end their trace.
 
     Returns:
         (E,) int64 index of the next edge pixel (itself at an end).
@@ -233,7 +238,8 @@ def obstacle_contours(gray: np.ndarray, obstacle_uv: np.ndarray, ground_uv: np.n
     """Edge map, obstacle boundaries and contact points of one (H, W) uint8 frame.
 
     Args:
-        obstacle_uv, ground_uv: (N, 2) / (G, 2) pixels of obstacle and ground features.
+        obstacle_uv, ground_uv: (N, 2) / (G, 2) pixels (u, v) of obstacle and ground
+            features [px].
     """
     edges, flat, labels = _hysteresis_components(
         vertical_edge_strength(gray, cfg.edge_sigma_px), cfg.edge_low, cfg.edge_high)

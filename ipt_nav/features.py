@@ -92,7 +92,7 @@ class FeatureExtractor:
         return FrameFeatures(uv, descriptors, gray)
 
     def _detect(self, gray: np.ndarray) -> Tuple[np.ndarray, Optional[np.ndarray]]:
-        """(N, 2) float32 keypoint pixels and their descriptors (None for KLT)."""
+        """(N, 2) float32 keypoint pixels [px] and their (N, D) descriptors (None for KLT)."""
         if self._detector is None:
             corners = cv2.goodFeaturesToTrack(
                 gray, self.cfg.max_features, self.cfg.klt_quality, self.cfg.klt_min_distance_px)
@@ -102,7 +102,10 @@ class FeatureExtractor:
         return np.asarray(cv2.KeyPoint_convert(keypoints), np.float32).reshape(-1, 2), descriptors
 
     def correspond(self, prev: FrameFeatures, cur: FrameFeatures):
-        """Return candidate correspondences ((M, 2), (M, 2)) float64 before the epipolar filter."""
+        """Return candidate correspondences ((M, 2), (M, 2)) float64 before the epipolar filter.
+
+        Pixels [px] in ``prev`` and in ``cur``; row k of both is one feature.
+        """
         if self._detector is None:
             return self._track(prev, cur)
         empty = np.zeros((0, 2))
@@ -124,6 +127,11 @@ class FeatureExtractor:
                 cur.uv.take(idx[1], axis=0).astype(np.float64))
 
     def _track(self, prev: FrameFeatures, cur: FrameFeatures):
+        """Track the corners of ``prev`` into ``cur`` with pyramidal Lucas-Kanade.
+
+        Returns ((M, 2), (M, 2)) float64 pixels [px] as :meth:`correspond`; tracks lost,
+        failing the forward-backward check or leaving the image are dropped.
+        """
         empty = np.zeros((0, 2))
         if len(prev.uv) == 0 or prev.gray.shape != cur.gray.shape:
             return empty, empty
@@ -193,7 +201,11 @@ def position_keys(uv: np.ndarray) -> np.ndarray:
 
 
 def sampson_distance(F: np.ndarray, uv1: np.ndarray, uv2: np.ndarray) -> np.ndarray:
-    """First-order epipolar distance of (N, 2) pixel pairs under F [px]."""
+    """First-order epipolar distance of (N, 2) pixel pairs under F [px].
+
+    ``F`` is (3, 3) with x2^T F x1 = 0 for ``uv1`` (N, 2) in the first image and ``uv2``
+    in the second; returns (N,) float64.
+    """
     return _sampson(F, _homogeneous(uv1), _homogeneous(uv2))
 
 
@@ -205,7 +217,7 @@ def _homogeneous(uv: np.ndarray) -> np.ndarray:
 
 
 def _sampson(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
-    """:func:`sampson_distance` of (N, 3) homogeneous pixels [px]."""
+    """(N,) :func:`sampson_distance` of (N, 3) homogeneous pixels [px]."""
     Fx1 = x1 @ F.T
     Ftx2 = x2 @ F
     num = np.einsum('ij,ij->i', x2, Fx1)
@@ -220,6 +232,10 @@ def epipolar_filter(uv_prev: np.ndarray, uv_cur: np.ndarray, cfg: Config) -> Mat
     Steps 3-4 repeat until the inlier set stops changing or
     ``cfg.ransac_max_refinements`` is reached. With fewer than
     ``cfg.min_matches`` candidates, or when F cannot be estimated, no match is kept.
+
+    Args:
+        uv_prev, uv_cur: (N, 2) float64 candidate pixels in the older and newer
+            frame [px]; row k of both is one feature.
     """
     n = len(uv_cur)
     none = Matches(np.zeros((0, 2)), np.zeros((0, 2)), n, None, 0)

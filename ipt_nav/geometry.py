@@ -40,7 +40,8 @@ def floor_points(rays_world: np.ndarray, centre_world: np.ndarray):
     Returns:
         xy: (N, 2) floor intersections [m]; NaN where lambda <= 0 (the ray
             points level or up, so the point lies above the camera plane).
-        lam: (N,) lambda of eq. 8 for each ray (unit of the ray length).
+        lam: (N,) lambda of eq. 8 for each ray (unit of the ray length);
+            -inf where the ray points level or up.
     """
     rays_world = np.asarray(rays_world, np.float64).reshape(-1, 3)
     dz = rays_world[:, 2]
@@ -63,7 +64,7 @@ def backproject_to_floor(camera: CameraModel, uv: np.ndarray, pose: Pose2D):
         pose: base_link pose in the world.
     Returns:
         xy: (N, 2) world floor coordinates [m], NaN above the horizon.
-        lam: (N,) lambda (> 0 below the horizon).
+        lam: (N,) lambda (> 0 below the horizon, -inf above it).
     """
     R_wc, C_w = camera_pose(camera, pose)
     return floor_points(camera.rays_optical(uv) @ R_wc.T, C_w)
@@ -73,6 +74,9 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
                 pose2: Pose2D):
     """Midpoint triangulation of (N, 2) pixel pairs seen from two robot poses.
 
+    Args:
+        uv1, uv2: (N, 2) distorted pixels [px] of the same points in the images
+            taken at ``pose1`` and ``pose2`` (base_link poses in the world).
     Returns:
         points: (N, 3) world points [m], NaN where the rays are parallel or the
             point lies behind either camera.

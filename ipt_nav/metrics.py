@@ -88,7 +88,10 @@ def _json_float(x: float):
 
 
 def auc(fpr: np.ndarray, tpr: np.ndarray) -> float:
-    """Area under a ROC curve by the trapezoid rule (points ordered by fpr)."""
+    """Area under a ROC curve by the trapezoid rule (points ordered by fpr).
+
+    ``fpr`` and ``tpr`` are (K,) rates in [0, 1]; NaN with fewer than two points or a NaN rate.
+    """
     fpr, tpr = np.asarray(fpr, np.float64), np.asarray(tpr, np.float64)
     if len(fpr) < 2 or np.isnan(fpr).any() or np.isnan(tpr).any():
         return float('nan')

@@ -70,7 +70,7 @@ class Occupancy:
         return 0.5 * (self.sector_edges_rad[:-1] + self.sector_edges_rad[1:])
 
     def laser_ranges(self) -> np.ndarray:
-        """(S,) float32 LaserScan ranges per REP-117.
+        """(S,) float32 LaserScan ranges [m] per REP-117.
 
         The nearest contact for occupied sectors, +inf for observed free
         sectors, NaN for sectors the camera does not see.
@@ -86,6 +86,7 @@ def sector_edges(cfg: Config) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def _sector_edges(sector_deg: float) -> np.ndarray:
+    """Return :func:`sector_edges` for sectors of ``sector_deg`` [deg]: (S+1,) float64 [rad]."""
     n = int(math.ceil(180.0 / sector_deg - 1e-9))
     edges = np.linspace(-math.pi / 2, math.pi / 2, n + 1)
     edges.flags.writeable = False
@@ -154,7 +155,7 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
         ground_uv: (G, 2) pixels of the ground features [px].
         keypoint_uv: (K, 2) all keypoints detected in the frame [px].
     Returns:
-        (F, 2) float64 pixels of floor ends (the topmost ground feature, or the
+        (F, 2) float64 pixels [px] of floor ends (the topmost ground feature, or the
         band centre on the bottom row), at most one per band.
     """
     n = cfg.floor_end_columns
@@ -219,6 +220,12 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
     A patch is ``floor_end_patch_px`` rows [r - patch, r) with r <= ``bottom``
     (K,) and r below the horizon row, plain when its grey-level standard
     deviation is below ``floor_end_max_std`` (variances from exact integer sums).
+
+    Args:
+        gray: (H, W) uint8 image.
+        starts, stops: (K,) int column bounds of the bands [px].
+        bottom: (K,) largest patch end r of each band [px] (v down).
+        horizon: horizon row [px].
     """
     patch, h = cfg.floor_end_patch_px, gray.shape[0]
     none = np.zeros(len(starts), bool)
@@ -326,6 +333,7 @@ def _per_sector(point_sets, edges: np.ndarray, cfg: Config):
 
     Args:
         point_sets: ((M_i, 2) base_link points [m], k_i) pairs.
+        edges: (S+1,) sector boundaries [rad].
     Returns:
         (P, S) int counts and (P, S) ranges [m].
     """

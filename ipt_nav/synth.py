@@ -175,7 +175,7 @@ def room_walls(x_min_m: float, x_max_m: float, y_min_m: float, y_max_m: float,
 # ----------------------------------------------------------------------------- textures
 
 def _wrap_blur(img: np.ndarray, sigma: float) -> np.ndarray:
-    """Blur a periodic (tileable) image with a Gaussian of ``sigma`` [texels]."""
+    """Blur a periodic (tileable) 2-D float image with a Gaussian of ``sigma`` [texels]."""
     if sigma <= 0:
         return img
     pad = int(math.ceil(3 * sigma))
@@ -197,7 +197,7 @@ def _wrapped(draw, size: int, x: float, y: float) -> None:
 
 
 def _terrazzo(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Draw mid-grey cement with dense dark and bright chips of 2-9 texels."""
+    """Draw mid-grey cement with dense dark and bright chips of 2-9 texels: (n, n) float32."""
     img = 0.5 + 0.06 * _noise(rng, n, 12.0) + 0.04 * _noise(rng, n, 3.0)
     for _ in range(n * n // 94):
         x, y = rng.uniform(0, n, 2)
@@ -210,7 +210,7 @@ def _terrazzo(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _crate(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Draw cardboard with printed patches and dots."""
+    """Draw cardboard with printed patches and dots: (n, n) float32."""
     img = 0.55 + 0.08 * _noise(rng, n, 20.0) + 0.05 * _noise(rng, n, 2.0)
     for _ in range(60):
         x, y = rng.uniform(0, n, 2)
@@ -227,7 +227,7 @@ def _crate(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _paper(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Draw a white printed page: margins and lines of dark word blocks."""
+    """Draw a white printed page: margins and lines of dark word blocks, (n, n) float32."""
     img = 0.93 + 0.015 * _noise(rng, n, 1.0)
     margin = n // 10
     y = margin
@@ -244,7 +244,7 @@ def _paper(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _plaster(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Draw a painted wall: soft blotches and a few small marks."""
+    """Draw a painted wall: soft blotches and a few small marks, (n, n) float32."""
     img = 0.7 + 0.08 * _noise(rng, n, 16.0) + 0.05 * _noise(rng, n, 4.0)
     for _ in range(120):
         x, y = rng.uniform(0, n, 2)
@@ -283,7 +283,10 @@ def texture(kind: str, seed: int) -> Tuple[np.ndarray, ...]:
 
 
 def _remap(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Look ``img`` up bilinearly (wrapped) at (M,) texel coordinates."""
+    """Look ``img`` up bilinearly (wrapped) at (M,) texel coordinates.
+
+    ``img`` is a 2-D float32 texture, ``x`` the column and ``y`` the row; returns (M,) float32.
+    """
     m = len(x)
     rows = -(-m // _REMAP_COLS)
     mx = np.zeros(rows * _REMAP_COLS, np.float32)
@@ -296,9 +299,9 @@ def _remap(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def _sample(kind: str, seed: int, a_m: np.ndarray, b_m: np.ndarray, tile_a_m: float,
             tile_b_m: float, footprint_m: np.ndarray) -> np.ndarray:
-    """Return the albedo (M,) in [0, 1] at surface coordinates (a, b) [m].
+    """Return the albedo (M,) float32 in [0, 1] at (M,) surface coordinates (a, b) [m].
 
-    The texture level is chosen for the sample footprint [m] (no aliasing).
+    The texture level is chosen for the (M,) sample footprint [m] (no aliasing).
     """
     levels = texture(kind, seed)
     n = levels[0].shape[0]
@@ -356,7 +359,7 @@ def _box_corners(x_m: float, y_m: float, yaw_rad: float, length_m: float, width_
 
 
 def _candidates(corners: np.ndarray, rays: _Rays) -> np.ndarray:
-    """Return the indices (K,) of the rays that can hit a box with (8, 3) world corners.
+    """Return the indices (K,) of the rays that can hit a box with (8, 3) world corners [m].
 
     The box is clipped to the half-space in front of the camera; its image is
     the convex hull of the clipped vertices' projections, so rays outside their
@@ -380,7 +383,10 @@ def _candidates(corners: np.ndarray, rays: _Rays) -> np.ndarray:
 
 
 def _to_local(x_m: float, y_m: float, yaw_rad: float, origin: np.ndarray, dirs: np.ndarray):
-    """Express a ray origin (3,) and (M, 3) directions in a frame at (x, y, yaw)."""
+    """Express a world ray origin (3,) [m] and (M, 3) directions in a frame at (x, y, yaw).
+
+    Returns them in the same shapes.
+    """
     c, s = math.cos(yaw_rad), math.sin(yaw_rad)
     ox, oy = origin[0] - x_m, origin[1] - y_m
     lo = np.array([c * ox + s * oy, -s * ox + c * oy, origin[2]])
@@ -391,6 +397,8 @@ def _to_local(x_m: float, y_m: float, yaw_rad: float, origin: np.ndarray, dirs: 
 
 def _box_slab(box: Box, origin: np.ndarray, dirs: np.ndarray):
     """Intersect (M, 3) rays from ``origin`` with the box (slab test).
+
+    ``origin`` (3,) [m] and ``dirs`` (M, 3) are in the world, as in :class:`_Rays`.
 
     Returns:
         t: (M,) entry parameter, +inf on a miss (or from inside the box).
@@ -417,13 +425,20 @@ def _box_slab(box: Box, origin: np.ndarray, dirs: np.ndarray):
 
 
 def _box_t(box: Box, origin: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """Return the ray parameter (M,) where the rays enter the box, +inf on a miss."""
+    """Return the ray parameter (M,) where the rays enter the box, +inf on a miss.
+
+    ``origin`` (3,) [m] and ``dirs`` (M, 3) as for :func:`_box_slab`.
+    """
     return _box_slab(box, origin, dirs)[0]
 
 
 def _box_surface(box: Box, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray,
                  footprint_m: np.ndarray) -> np.ndarray:
-    """Return the shaded albedo (M,) of the box where the (M, 3) rays hit it at ``t``."""
+    """Return the shaded albedo (M,) of the box where the (M, 3) rays hit it at ``t``.
+
+    ``origin`` and ``dirs`` as for :func:`_box_slab`; ``t`` (M,) ray parameters and
+    ``footprint_m`` (M,) sample footprints [m].
+    """
     _, axis, lo, ld = _box_slab(box, origin, dirs)
     p = lo + t[:, None] * ld
     rows = np.arange(len(t))
@@ -447,7 +462,10 @@ def _box_surface(box: Box, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray,
 
 
 def _cylinder_parts(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray):
-    """Return the side and top-cap ray parameters (M,) each, +inf on a miss."""
+    """Return the side and top-cap ray parameters (M,) each, +inf on a miss.
+
+    ``origin`` (3,) [m] and ``dirs`` (M, 3) in the world, as for :func:`_box_slab`.
+    """
     ox, oy, oz = origin[0] - cyl.x_m, origin[1] - cyl.y_m, origin[2]
     dx, dy, dz = dirs[:, 0], dirs[:, 1], dirs[:, 2]
     a = dx * dx + dy * dy
@@ -465,13 +483,19 @@ def _cylinder_parts(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray):
 
 
 def _cylinder_t(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """Return the ray parameter (M,) of the first cylinder hit, +inf on a miss."""
+    """Return the ray parameter (M,) of the first cylinder hit, +inf on a miss.
+
+    ``origin`` (3,) [m] and ``dirs`` (M, 3) as for :func:`_box_slab`.
+    """
     return np.fmin(*_cylinder_parts(cyl, origin, dirs))
 
 
 def _cylinder_surface(cyl: Cylinder, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray,
                       footprint_m: np.ndarray) -> np.ndarray:
-    """Return the shaded albedo (M,) of the cylinder where the (M, 3) rays hit it at ``t``."""
+    """Return the shaded albedo (M,) of the cylinder where the (M, 3) rays hit it at ``t``.
+
+    Arguments as for :func:`_box_surface`.
+    """
     t_side, t_top = _cylinder_parts(cyl, origin, dirs)
     top = t_top < t_side
     px = origin[0] - cyl.x_m + t * dirs[:, 0]
@@ -521,7 +545,10 @@ def _cast(scene: Scene, rays: _Rays, solids: list):
 
 
 def _floor_albedo(scene: Scene, xy: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
-    """Return the albedo (M,) of the floor and its flat items at (M, 2) world points [m]."""
+    """Return the albedo (M,) of the floor and its flat items at (M, 2) world points [m].
+
+    ``footprint_m``: (M,) sample footprints on the floor [m].
+    """
     albedo = _sample('terrazzo', scene.floor_seed, xy[:, 0], xy[:, 1], scene.floor_scale_m,
                      scene.floor_scale_m, footprint_m)
     for item in scene.flat_items:
@@ -569,7 +596,8 @@ def _grid_normalized(camera: CameraModel, supersample: int) -> np.ndarray:
 
     Sample (i, j) of the (H*s, W*s) grid sits at pixel
     ``((j + 0.5) / s - 0.5, (i + 0.5) / s - 0.5)``, so s = 1 gives pixel centres
-    and each s x s block is centred on its pixel. Cached per intrinsics.
+    and each s x s block is centred on its pixel. Float64, read-only (M = H*s * W*s),
+    undistorted; cached per intrinsics.
     """
     intr = camera.intrinsics
     key = b''.join((np.asarray(intr.K, np.float64).tobytes(),
