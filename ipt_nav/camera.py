@@ -44,7 +44,8 @@ class Intrinsics:
 
     Attributes:
         K: (3, 3) float64 camera matrix [px].
-        dist: (n,) float64 plumb-bob coefficients (k1, k2, p1, p2[, k3 ...]).
+        dist: (n,) float64 distortion coefficients in OpenCV order (k1, k2, p1, p2[, k3 ...]):
+            plumb_bob (4 or 5) or rational_polynomial (8, 12 or 14).
         width, height: image size [px].
     """
 
