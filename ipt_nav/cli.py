@@ -15,6 +15,7 @@ from typing import List, Optional
 TOOL_MODULES = (
     'ipt_nav.params',
     'ipt_nav.replay',
+    'ipt_nav.player',
     'ipt_nav.dmap',
     'ipt_nav.evaluate',
     'ipt_nav.bench',

@@ -5,12 +5,10 @@ and a ROS_DOMAIN_ID of its own (see :func:`unique_domain_id`), so concurrent tes
 runs never hear each other.
 """
 
-import importlib
 import os
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from rclpy.executors import SingleThreadedExecutor
@@ -23,6 +21,7 @@ from sensor_msgs.msg import Image, LaserScan
 
 from ipt_nav.bag import BagReader
 from ipt_nav.messages import ns_to_stamp_fields
+from ipt_nav.player import paced, rclpy_type, to_rclpy
 
 NS = 1_000_000_000
 
@@ -39,33 +38,6 @@ def ros_env(domain_id: int, **extra: str) -> Dict[str, str]:
     env.pop('ROS_LOCALHOST_ONLY', None)
     env.update(extra)
     return env
-
-
-_TYPES: Dict[str, type] = {}
-
-
-def _rclpy_type(msgtype: str) -> type:
-    """Return the rclpy class of a rosbags type name like 'sensor_msgs/msg/Image'."""
-    if msgtype not in _TYPES:
-        package, _, name = msgtype.split('/')
-        _TYPES[msgtype] = getattr(importlib.import_module(f'{package}.msg'), name)
-    return _TYPES[msgtype]
-
-
-def to_rclpy(msg):
-    """Convert a rosbags message (a dataclass with ``__msgtype__``) into its rclpy twin."""
-    out = _rclpy_type(msg.__msgtype__)()
-    for name, kind in out.get_fields_and_field_types().items():
-        value = getattr(msg, name)
-        if hasattr(value, '__msgtype__'):
-            value = to_rclpy(value)
-        elif isinstance(value, np.ndarray):
-            value = value.tobytes() if kind.startswith('sequence<uint8') or kind.startswith(
-                'uint8[') else value.tolist()
-        elif isinstance(value, list) and value and hasattr(value[0], '__msgtype__'):
-            value = [to_rclpy(v) for v in value]
-        setattr(out, name, value)
-    return out
 
 
 def shift_stamp(msg, offset_ns: int) -> int:
@@ -102,9 +74,9 @@ class Probe(Node):
         self.publishers_by_topic = {}
         # Images and CameraInfo reliable, odometry best effort: the node takes both.
         for topic, kind, qos in (('/camera/image_raw', Image, reliable),
-                                 ('/camera/camera_info', _rclpy_type(
+                                 ('/camera/camera_info', rclpy_type(
                                      'sensor_msgs/msg/CameraInfo'), reliable),
-                                 ('/odom', _rclpy_type('nav_msgs/msg/Odometry'), best_effort),
+                                 ('/odom', rclpy_type('nav_msgs/msg/Odometry'), best_effort),
                                  ('/clock', Clock, reliable)):
             self.publishers_by_topic[topic] = self.create_publisher(kind, topic, qos)
         self._executor = SingleThreadedExecutor(context=self.context)
@@ -155,7 +127,8 @@ class Probe(Node):
              ) -> List[Tuple[str, int, float]]:
         """Publish a bag's messages in real time (scaled by ``rate``), spinning meanwhile.
 
-        Header stamps are shifted by ``offset_ns``; with ``clock`` each message is
+        Paced by :func:`ipt_nav.player.paced`, as ``ipt_nav play`` is. Header stamps
+        are shifted by ``offset_ns``; with ``clock`` each message is
         preceded by /clock at its (shifted) time, as a bag player with a clock does.
 
         Args:
@@ -167,10 +140,8 @@ class Probe(Node):
         with BagReader(bag_path) as reader:
             items = [(m.topic, m.log_time_ns, to_rclpy(m.msg)) for m in reader.messages(
                 [t for t in topics if t in reader.topics])]
-        start_wall, start_log = time.monotonic(), items[0][1]
-        for topic, log_ns, msg in items:
-            due = start_wall + (log_ns - start_log) / NS / rate
-            self.spin_for(due - time.monotonic())
+        for _, (topic, msg) in paced(((log_ns, (topic, msg)) for topic, log_ns, msg in items),
+                                     rate, self.spin_for):
             stamp_ns = shift_stamp(msg, offset_ns)
             if keep is not None and not keep(topic, stamp_ns):
                 if clock:

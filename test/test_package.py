@@ -13,9 +13,10 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROS_MODULES = {'rclpy', 'sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs',
                'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces', 'rosbags', 'mujoco'}
-# Modules allowed to import ROS (node), rosbags (bag I/O) and mujoco (simulator).
+# Modules allowed to import ROS (node, player), rosbags (bag I/O) and mujoco (simulator).
 ALLOWED = {'node.py': {'rclpy', 'sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs',
                        'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces'},
+           'player.py': {'rclpy', 'rosgraph_msgs'},
            'bag.py': {'rosbags'}}
 
 

@@ -7,7 +7,7 @@ runs in its own process on sim time.
 Simulated time advances with the wall clock times ``real_time_factor``, so the
 node's processing latency and frame dropping act as on a robot.
 
-This module and ``ipt_nav/node.py`` are the only ones importing rclpy.
+This module, ``ipt_nav/node.py`` and ``ipt_nav/player.py`` are the only ones importing rclpy.
 """
 
 import os

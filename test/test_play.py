@@ -1,0 +1,249 @@
+"""``ipt_nav play``: a bag's messages over real DDS topics, in a process of its own."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from bagutil import IMAGE, INFO, ODOM, stamp, write_scene_bag
+from cliutil import one_error_line
+from ipt_nav.bag import BagReader, BagWriter
+from ipt_nav.player import PlayError, paced, rclpy_type, select_topics, to_rclpy
+from ros_helpers import NS, ros_env, unique_domain_id
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SAMPLE = os.path.join(ROOT, 'bags', 'sample')
+
+
+def _stamp_ns(msg):
+    """Header stamp of ``msg`` [ns]; for a Clock its clock."""
+    t = msg.clock if hasattr(msg, 'clock') else msg.header.stamp
+    return t.sec * NS + t.nanosec
+
+
+class Listener(Node):
+    """Subscribes to ``topics`` (name: type name) and keeps what arrives, in order."""
+
+    def __init__(self, topics, best_effort=(), **kwargs):
+        super().__init__('ipt_nav_play_listener', **kwargs)
+        self.received = {t: [] for t in topics}
+        for topic, msgtype in topics.items():
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT
+                             if topic in best_effort else ReliabilityPolicy.RELIABLE)
+            self.create_subscription(rclpy_type(msgtype), topic,
+                                     lambda msg, t=topic: self.received[t].append(msg), qos)
+        self.executor_ = SingleThreadedExecutor(context=self.context)
+        self.executor_.add_node(self)
+
+    def spin_while(self, predicate, timeout_s):
+        end = time.monotonic() + timeout_s
+        while predicate() and time.monotonic() < end:
+            self.executor_.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self.executor_.remove_node(self)
+        self.executor_.shutdown()
+        self.destroy_node()
+
+
+@pytest.fixture
+def listener_on():
+    made = []
+
+    def make(topics, **kw):
+        context = Context()
+        rclpy.init(context=context, domain_id=unique_domain_id(1))
+        node = Listener(topics, context=context, **kw)
+        made.append((node, context))
+        return node
+    yield make
+    for node, context in made:
+        node.close()
+        rclpy.try_shutdown(context=context)
+
+
+def start_play(*args):
+    return subprocess.Popen([sys.executable, '-m', 'ipt_nav', 'play', *map(str, args)],
+                            cwd=ROOT, env=ros_env(unique_domain_id(1)), text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def play_to(listener, *args, timeout_s=60.0):
+    """Run ``ipt_nav play ARGS`` while ``listener`` spins; return (exit code, stderr, wall s)."""
+    start = time.monotonic()
+    proc = start_play(*args)
+    listener.spin_while(lambda: proc.poll() is None, timeout_s)
+    listener.spin_while(lambda: True, 0.3)          # the last messages in flight
+    if proc.poll() is None:
+        proc.kill()
+    _, err = proc.communicate(timeout=10)
+    return proc.returncode, err, time.monotonic() - start
+
+
+def test_every_message_arrives_in_order_with_its_stamp(listener_on):
+    with BagReader(SAMPLE) as reader:
+        topics = dict(reader.topics)
+        recorded = {t: [m.stamp_ns for m in reader.messages([t])] for t in topics}
+        span_s = (max(max(s) for s in recorded.values())
+                  - min(min(s) for s in recorded.values())) / NS
+    # A best-effort subscriber as the node's camera one: reliable publishers serve it too.
+    listener = listener_on(topics, best_effort={ODOM})
+    code, err, wall_s = play_to(listener, SAMPLE, '--rate', '2')
+    assert code == 0, err
+    for topic, stamps in recorded.items():
+        got = [_stamp_ns(m) for m in listener.received[topic]]
+        assert got == stamps, topic
+    image = listener.received[IMAGE][0]
+    assert image.encoding == 'mono8' and len(image.data) == image.step * image.height
+    assert len(listener.received[INFO][0].k) == 9
+    # At the recorded pace, twice as fast (plus start-up of the process and discovery).
+    assert span_s / 2 - 0.2 < wall_s < span_s / 2 + 15.0
+    assert 'ipt_nav play: ' in err and 'messages' in err
+
+
+def test_clock_covers_a_bag_without_one_monotonically(listener_on, tmp_path):
+    bag = tmp_path / 'bag'
+    write_scene_bag(bag, n_frames=6)
+    listener = listener_on({'/clock': 'rosgraph_msgs/msg/Clock',
+                            IMAGE: 'sensor_msgs/msg/Image'})
+    code, err, _ = play_to(listener, bag, '--clock', '--rate', '2', '--quiet')
+    assert code == 0 and err == '', err
+    clock = [_stamp_ns(m) for m in listener.received['/clock']]
+    assert clock[0] == stamp(0) and clock[-1] == stamp(5)
+    assert all(b >= a for a, b in zip(clock, clock[1:]))
+    # Before each message and at about 40 Hz in between: 2.5 s of bag in 1.25 s.
+    assert len(clock) > 6 * 3 + 30
+    assert all(b - a <= NS // 10 for a, b in zip(clock, clock[1:]))
+    assert [_stamp_ns(m) for m in listener.received[IMAGE]] == [stamp(i) for i in range(6)]
+
+
+def test_topics_selects_and_recorded_clock_plays_as_a_topic(listener_on):
+    listener = listener_on({'/clock': 'rosgraph_msgs/msg/Clock', ODOM: 'nav_msgs/msg/Odometry',
+                            IMAGE: 'sensor_msgs/msg/Image'})
+    code, err, _ = play_to(listener, SAMPLE, '--rate', '4', '--topics', '/clock', ODOM,
+                           '--quiet')
+    assert code == 0, err
+    with BagReader(SAMPLE) as reader:
+        clock = [m.stamp_ns for m in reader.messages(['/clock'])]
+        n_odom = reader.message_counts[ODOM]
+    assert [_stamp_ns(m) for m in listener.received['/clock']] == clock
+    assert len(listener.received[ODOM]) == n_odom and not listener.received[IMAGE]
+
+
+@pytest.mark.parametrize('args, words', [
+    (['/nonexistent/bag'], 'does not exist'),
+    ([SAMPLE, '--topics', '/odom', '/camera/image_rect'],
+     'topic /camera/image_rect is not in bag'),
+])
+def test_errors_are_one_line_and_exit_2(args, words):
+    proc = start_play(*args)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert words in one_error_line(err, 'play') and out == ''
+
+
+def test_unreadable_bag_is_an_error(tmp_path):
+    bag = tmp_path / 'bad'
+    bag.mkdir()
+    (bag / 'x.mcap').write_bytes(b'not an mcap file')
+    proc = start_play(bag)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and one_error_line(err, 'play')
+
+
+def test_ctrl_c_stops_cleanly(listener_on):
+    listener = listener_on({ODOM: 'nav_msgs/msg/Odometry'})
+    proc = start_play(SAMPLE, '--rate', '0.5')
+    listener.spin_while(lambda: len(listener.received[ODOM]) < 5 and proc.poll() is None, 30.0)
+    assert listener.received[ODOM], 'playing had started'
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130
+    assert 'Traceback' not in err and err.strip().splitlines()[-1] == 'ipt_nav play: interrupted'
+
+
+def test_the_cli_and_other_tools_load_no_rclpy():
+    code = ('import sys; from ipt_nav.cli import build_parser; build_parser(); '
+            'import ipt_nav.player; print("rclpy" in sys.modules)')
+    out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout
+    assert out.strip() == 'False'
+
+
+def test_paced_keeps_the_pace_and_ticks_in_between():
+    ticks, times = [], []
+    start = time.monotonic()
+    items = [(i * NS // 5, i) for i in range(5)]        # 0.8 s of recording
+    got = []
+    for log_ns, item in paced(items, rate=2.0, tick=ticks.append, tick_hz=40.0):
+        times.append(time.monotonic() - start)
+        got.append(item)
+    assert got == [0, 1, 2, 3, 4]
+    for k, t in enumerate(times):
+        assert k * 0.1 - 0.01 <= t < k * 0.1 + 0.08
+    assert ticks == sorted(ticks) and 0 < ticks[0] and ticks[-1] <= 4 * NS // 5
+    assert 10 <= len(ticks) <= 17                       # 40 Hz over 0.4 s, less the items
+
+
+def test_to_rclpy_converts_nested_and_array_fields():
+    with BagReader(SAMPLE) as reader:
+        info = next(m.msg for m in reader.messages([INFO]))
+        odom = next(m.msg for m in reader.messages([ODOM]))
+    out = to_rclpy(info)
+    assert list(out.k) == list(info.k) and out.header.frame_id == info.header.frame_id
+    out = to_rclpy(odom)
+    assert out.pose.pose.position.x == odom.pose.pose.position.x
+    assert list(out.pose.covariance) == list(odom.pose.covariance)
+
+
+def test_the_node_driven_by_play_drives(listener_on, tmp_path):
+    listener = listener_on({'/cmd_vel': 'geometry_msgs/msg/Twist'})
+    with open(tmp_path / 'node.log', 'w') as log:
+        node = subprocess.Popen(
+            [sys.executable, '-c', 'import sys; from ipt_nav.node import main; sys.exit(main())',
+             '--ros-args', '--params-file', os.path.join(ROOT, 'config', 'ipt_nav.yaml'),
+             '-p', 'use_sim_time:=true'], cwd=ROOT, env=ros_env(unique_domain_id(1)),
+            stdout=log, stderr=subprocess.STDOUT)
+    try:
+        listener.spin_while(lambda: not listener.received['/cmd_vel'], 30.0)
+        assert listener.received['/cmd_vel'], (tmp_path / 'node.log').read_text()
+        before = len(listener.received['/cmd_vel'])
+        code, err, _ = play_to(listener, SAMPLE, '--rate', '2', '--quiet')
+        assert code == 0, err
+        during = listener.received['/cmd_vel'][before:]
+        # Driving, and steering: frame pairs were processed (a creep goes straight).
+        assert any(c.linear.x > 0.0 for c in during), (tmp_path / 'node.log').read_text()
+        assert any(c.angular.z != 0.0 for c in during)
+    finally:
+        node.send_signal(signal.SIGINT)
+        try:
+            node.wait(10)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            node.wait()
+
+
+def test_topic_selection_leaves_out_what_cannot_be_published(tmp_path):
+    bag = tmp_path / 'bag'
+    with BagWriter(bag) as writer:
+        writer.write_clock(stamp(0))
+        tf = writer.typestore.types['tf2_msgs/msg/TFMessage'](transforms=[])
+        writer.write_message('/tf', stamp(0), tf)      # no tf2_msgs for rclpy here
+        writer.write_odometry(ODOM, stamp(0), (0.0, 0.0, 0.0))
+    warnings = []
+    with BagReader(bag) as reader:
+        assert select_topics(reader, None, False, warnings.append) == ['/clock', ODOM]
+        assert len(warnings) == 1 and '/tf left out' in warnings[0]
+        # With --clock the player's own /clock replaces the bag's.
+        assert select_topics(reader, None, True, warnings.append) == [ODOM]
+        assert any('--clock publishes it' in w for w in warnings[1:])
+        with pytest.raises(PlayError, match='tf2_msgs/msg/TFMessage, which cannot be'):
+            select_topics(reader, ['/tf'], False, warnings.append)
