@@ -17,12 +17,11 @@ from typing import Callable, Dict, Iterable, Iterator, List, Optional, Sequence,
 import numpy as np
 
 from ipt_nav.bag import CLOCK_TYPE, BagError, BagReader
-from ipt_nav.messages import ns_to_stamp_fields
+from ipt_nav.messages import NS_PER_S, ns_to_stamp_fields
 from ipt_nav.params import positive_float
 from ipt_nav.progress import ProgressLine
 
 PROG = 'ipt_nav play'
-NS = 1_000_000_000
 CLOCK_TOPIC = '/clock'
 CLOCK_RATE_HZ = 40.0        # /clock between messages with --clock (ros2 bag play's default)
 QOS_DEPTH = 10
@@ -89,7 +88,7 @@ def paced(stream: Iterable[Tuple[int, T]], rate: float = 1.0,
         if start_wall is None:
             start_wall, start_ns = time.monotonic(), log_ns
             last_tick_wall = start_wall
-        due = start_wall + (log_ns - start_ns) / NS / rate
+        due = start_wall + (log_ns - start_ns) / NS_PER_S / rate
         if tick is not None:
             period = 1.0 / tick_hz
             while True:
@@ -99,7 +98,7 @@ def paced(stream: Iterable[Tuple[int, T]], rate: float = 1.0,
                     break
                 wait(next_wall - time.monotonic())
                 last_tick_wall = next_wall
-                now_ns = start_ns + int((time.monotonic() - start_wall) * rate * NS)
+                now_ns = start_ns + int((time.monotonic() - start_wall) * rate * NS_PER_S)
                 now_ns = min(now_ns, log_ns)
                 if last_tick_ns is not None:
                     now_ns = max(now_ns, last_tick_ns)
@@ -154,8 +153,8 @@ def select_topics(reader: BagReader, topics: Optional[Sequence[str]], clock: boo
     return chosen
 
 
-def _wait_for_discovery(node, publishers: Dict[str, object], timeout_s: float) -> float:
-    """Wait for the subscribers' discovery; return the seconds waited.
+def _wait_for_discovery(node, publishers: Dict[str, object], timeout_s: float) -> None:
+    """Wait for the subscribers' discovery.
 
     Until one publisher has matched a subscriber and each one has matched as many
     as the ROS graph shows on its topic (a participant's subscriptions appear in
@@ -168,7 +167,6 @@ def _wait_for_discovery(node, publishers: Dict[str, object], timeout_s: float) -
                 n >= node.count_subscribers(t) for t, n in matched.items()):
             break
         time.sleep(0.02)
-    return time.monotonic() - start
 
 
 def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = None,
@@ -252,7 +250,7 @@ def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = Non
 
 
 def _progress_text(done: int, total: int, played_ns: int) -> str:
-    return f'{PROG}: {done}/{total} messages, {played_ns / NS:.1f} s of the bag'
+    return f'{PROG}: {done}/{total} messages, {played_ns / NS_PER_S:.1f} s of the bag'
 
 
 def add_parser(subparsers) -> None:

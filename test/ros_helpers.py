@@ -21,7 +21,7 @@ from sensor_msgs.msg import Image, LaserScan
 
 from ipt_nav.bag import BagReader
 from ipt_nav.messages import ns_to_stamp_fields
-from ipt_nav.player import paced, rclpy_type, to_rclpy
+from ipt_nav.player import clock_message, paced, rclpy_type, to_rclpy
 
 NS = 1_000_000_000
 
@@ -117,9 +117,7 @@ class Probe(Node):
 
     def publish_clock(self, stamp_ns: int) -> None:
         """Publish ``stamp_ns`` on /clock."""
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = ns_to_stamp_fields(stamp_ns)
-        self.publishers_by_topic['/clock'].publish(msg)
+        self.publishers_by_topic['/clock'].publish(clock_message(stamp_ns))
 
     def play(self, bag_path, offset_ns: int = 0, rate: float = 1.0, clock: bool = True,
              keep: Optional[Callable[[str, int], bool]] = None,
@@ -138,10 +136,9 @@ class Probe(Node):
         """
         sent = []
         with BagReader(bag_path) as reader:
-            items = [(m.topic, m.log_time_ns, to_rclpy(m.msg)) for m in reader.messages(
+            items = [(m.log_time_ns, (m.topic, to_rclpy(m.msg))) for m in reader.messages(
                 [t for t in topics if t in reader.topics])]
-        for _, (topic, msg) in paced(((log_ns, (topic, msg)) for topic, log_ns, msg in items),
-                                     rate, self.spin_for):
+        for _, (topic, msg) in paced(items, rate, self.spin_for):
             stamp_ns = shift_stamp(msg, offset_ns)
             if keep is not None and not keep(topic, stamp_ns):
                 if clock:

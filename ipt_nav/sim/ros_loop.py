@@ -34,6 +34,7 @@ from ipt_nav.config import NODE_NAME, Config
 from ipt_nav.messages import (array_to_image_fields, image_to_array,
                               intrinsics_to_camera_info_fields, ns_to_stamp_fields,
                               quaternion_from_yaw)
+from ipt_nav.player import clock_message
 from ipt_nav.replay import keeps_debug
 from ipt_nav.sim.drive import RunLog, write_outputs
 from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
@@ -128,9 +129,7 @@ class SimNode(Node):
 
     def publish_clock(self, stamp_ns: int) -> None:
         """Publish /clock."""
-        msg = Clock()
-        _stamp(msg.clock, stamp_ns)
-        self.clock.publish(msg)
+        self.clock.publish(clock_message(stamp_ns))
 
 
 def node_command(params_files: Sequence[str] = ()) -> List[str]:
