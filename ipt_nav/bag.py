@@ -23,6 +23,7 @@ from ipt_nav.geometry import Pose2D
 from ipt_nav.messages import (array_to_image_fields, header_stamp_ns,
                               intrinsics_to_camera_info_fields, ns_to_stamp_fields,
                               quaternion_from_yaw)
+from ipt_nav.progress import one_line
 
 IMAGE_TYPE = 'sensor_msgs/msg/Image'
 COMPRESSED_IMAGE_TYPE = 'sensor_msgs/msg/CompressedImage'
@@ -268,8 +269,7 @@ def _embedded_custom_data(path: Path) -> Dict[str, object]:
 
 
 def _one_line(exc: BaseException) -> str:
-    text = ' '.join(str(exc).split())
-    return text or type(exc).__name__
+    return one_line(exc) or type(exc).__name__
 
 
 class BagReader:

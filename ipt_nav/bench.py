@@ -42,7 +42,6 @@ import json
 import math
 import resource
 import statistics
-import sys
 import time
 import tracemalloc
 from dataclasses import replace
@@ -59,6 +58,7 @@ from ipt_nav.dmap import MAX_SIDE_PX, SIZES, parse_size
 from ipt_nav.messages import array_to_image_fields, image_to_array
 from ipt_nav.params import add_params_argument
 from ipt_nav.pipeline import Frame, Pipeline
+from ipt_nav.progress import print_error
 from ipt_nav.replay import FrameStats, Topics, bag_frames, load_config, no_frame_reason
 
 STAGES = ('message_decode', 'conversion', 'features', 'matching', 'classification', 'edges',
@@ -352,7 +352,7 @@ def run(args) -> int:
             source = 'synthetic'
         result = bench(cfg, frames, counts, more)
     except (BagError, ConfigError, ValueError) as exc:
-        print(f'ipt_nav bench: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        print_error('ipt_nav bench', exc)
         return 2
     h, w = frames[0][0].image.shape[:2]
     result.update(source=source, size=f'{w}x{h}')

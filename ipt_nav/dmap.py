@@ -29,7 +29,6 @@ row profile) and ``dmap_surface_<dst>.png`` (surface like Figs. 5 and 6), plus
 import argparse
 import math
 import os
-import sys
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
@@ -40,6 +39,7 @@ from ipt_nav.classifier import zones_by_row
 from ipt_nav.config import ConfigError
 from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm, floor_points
 from ipt_nav.params import add_params_argument, non_negative_float, positive_float
+from ipt_nav.progress import print_error
 from ipt_nav.replay import load_config
 
 SIZES = ('256x192', '640x480', '1024x768')
@@ -277,7 +277,7 @@ def run(args) -> int:
         width, height = args.size
         os.makedirs(args.out, exist_ok=True)
     except (ConfigError, OSError, ValueError) as exc:
-        print(f'ipt_nav dmap: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        print_error('ipt_nav dmap', exc)
         return 2
     camera = camera_model(cfg, width, height)
     print(f'camera {width}x{height}, f={camera.intrinsics.K[1, 1]:.1f} px, '

@@ -121,6 +121,7 @@ from ipt_nav.messages import image_to_array, odometry_to_pose
 from ipt_nav.occupancy import Contacts
 from ipt_nav.params import add_params_argument, non_negative_float, positive_int
 from ipt_nav.pipeline import Pipeline
+from ipt_nav.progress import print_error
 from ipt_nav.odometry import OdometryBuffer
 from ipt_nav.replay import (DEPTH_TOPIC, LABELS_TOPIC, POSE_TOPIC, FrameStats, Topics, bag_frames,
                             load_config, no_frame_reason)
@@ -989,7 +990,7 @@ def run_eval(args) -> int:
                                      args.labels_topic, args.max_frames, files, args.margin_px,
                                      world)
     except (BagError, ConfigError, EvalError, OSError, worlds.WorldError) as exc:
-        print(f'ipt_nav eval: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        print_error('ipt_nav eval', exc)
         return 2
     if world is not None and all(r['contacts_footprints'] is None for r in results.values()):
         print(f'ipt_nav eval: warning: --world {args.world} given, but no bag has true poses '
@@ -1109,7 +1110,7 @@ def run_train(args) -> int:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(overlay_yaml(trained.overlay, comment), encoding='utf-8')
     except (BagError, ConfigError, EvalError, OSError, ValueError) as exc:
-        print(f'ipt_nav train: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        print_error('ipt_nav train', exc)
         return 2
     for note in trained.notes:
         print(f'ipt_nav train: warning: {note}', file=sys.stderr)

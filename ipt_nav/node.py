@@ -60,6 +60,7 @@ from ipt_nav.config import NODE_NAME, Config, ConfigError
 from ipt_nav.odometry import TIME_RESET, BreakCheck, OdometryBuffer
 from ipt_nav.pipeline import (ACCUMULATING, BAD_IMAGE, DUPLICATE, LATE_FRAME, TIME_BACK, Frame,
                               Pipeline)
+from ipt_nav.progress import one_line
 from ipt_nav.steering import STOP, Command
 from ipt_nav.supervision import (ERROR, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, NO_ODOMETRY, STARTING,
                                  WATCHDOG, Arrival, Decision, LatestOnly, scan_fields,
@@ -566,7 +567,7 @@ def main(args: Optional[List[str]] = None) -> int:
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except _rclpy.RCLError as exc:       # e.g. a --params-file rcl cannot parse
-        get_logger(NODE_NAME).fatal(f'cannot start: {" ".join(str(exc).split())}')
+        get_logger(NODE_NAME).fatal(f'cannot start: {one_line(exc)}')
         return 2
     signalled: List[int] = []
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -19,7 +19,7 @@ import numpy as np
 from ipt_nav.bag import CLOCK_TYPE, BagError, BagReader
 from ipt_nav.messages import NS_PER_S, ns_to_stamp_fields
 from ipt_nav.params import positive_float
-from ipt_nav.progress import ProgressLine
+from ipt_nav.progress import ProgressLine, print_error
 
 PROG = 'ipt_nav play'
 CLOCK_TOPIC = '/clock'
@@ -279,7 +279,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         play(args.bag, args.rate, args.topics, args.clock, stderr)
     except (BagError, PlayError, OSError) as exc:
-        print(f'{PROG}: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        print_error(PROG, exc)
         return 2
     except KeyboardInterrupt:
         print(f'\n{PROG}: interrupted', file=sys.stderr)

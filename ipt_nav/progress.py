@@ -1,7 +1,18 @@
-"""A progress line on stderr for the command-line tools (replay, sim record and drive)."""
+"""Progress and error lines on stderr for the command-line tools."""
 
+import sys
 import time
 from typing import Optional, TextIO
+
+
+def one_line(message) -> str:
+    """Return ``str(message)`` with every run of whitespace, newlines included, as one space."""
+    return ' '.join(str(message).split())
+
+
+def print_error(prog: str, message, lead: str = '') -> None:
+    """Print ``PROG: error: MESSAGE`` on stderr, on one line (after ``lead``)."""
+    print(f'{lead}{prog}: error: {one_line(message)}', file=sys.stderr)
 
 
 class ProgressLine:

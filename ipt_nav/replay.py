@@ -48,7 +48,7 @@ from ipt_nav.geometry import Pose2D
 from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
 from ipt_nav.params import add_params_argument, load_params_files, natural_int, positive_int
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
-from ipt_nav.progress import ProgressLine
+from ipt_nav.progress import ProgressLine, print_error
 
 PROG = 'ipt_nav replay'
 PACKAGE = 'ipt_nav'
@@ -584,7 +584,7 @@ def run(args: argparse.Namespace) -> int:
         summary = replay(args.bag, cfg, args.out, topics, args.max_frames, args.debug_every,
                          stderr, tuple(files))
     except (BagError, ConfigError, ReplayError, OSError) as exc:
-        print(f'{PROG}: error: {" ".join(str(exc).split())}', file=sys.stderr)
+        print_error(PROG, exc)
         return 2
     except KeyboardInterrupt:
         print(f'{PROG}: interrupted', file=sys.stderr)

@@ -18,9 +18,11 @@ import sys
 from ipt_nav import draw
 from ipt_nav.config import ConfigError
 from ipt_nav.params import add_params_argument, natural_int, non_negative_float, positive_float
-from ipt_nav.progress import ProgressLine
+from ipt_nav.progress import ProgressLine, print_error
 from ipt_nav.replay import load_config
 from ipt_nav.sim import RenderError, world as worlds
+
+PROG = 'ipt_nav sim'
 
 
 def _add_world_args(parser: argparse.ArgumentParser) -> None:
@@ -66,19 +68,14 @@ def _setup(args):
     return _world(args), cfg, options, files
 
 
-def _error(message, lead: str = '') -> None:
-    """Print ``ipt_nav sim: error: <message>`` on stderr, on one line."""
-    print(f'{lead}ipt_nav sim: error: {" ".join(str(message).split())}', file=sys.stderr)
-
-
 def _run(func, args) -> int:
     try:
         return func(args)
     except (worlds.WorldError, ConfigError, ValueError, OSError, RenderError) as exc:
-        _error(exc)
+        print_error(PROG, exc)
         return 2
     except KeyboardInterrupt:       # a drive in progress has written its report so far
-        print('\nipt_nav sim: interrupted', file=sys.stderr)
+        print(f'\n{PROG}: interrupted', file=sys.stderr)
         return 130
 
 
@@ -120,7 +117,7 @@ def _cmd_record(args) -> int:
                          compress=args.storage == 'mcap' and not args.no_compress,
                          progress=lambda n, t_s: meter.update(t_s, _record_line(n, t_s)))
     except BagError as exc:
-        _error(exc)
+        print_error(PROG, exc)
         return 2
     meter.update(summary['duration_s'], _record_line(summary['frames'], summary['duration_s']),
                  final=True)
@@ -150,14 +147,15 @@ def _cmd_drive(args) -> int:
         try:
             from ipt_nav.sim.ros_loop import drive_dds
         except ImportError as exc:
-            _error(f'the DDS loop needs rclpy and ipt_nav.node ({exc}); use --inprocess')
+            print_error(PROG, f'the DDS loop needs rclpy and ipt_nav.node ({exc}); '
+                        'use --inprocess')
             return 2
         try:
             report = drive_dds(world, args.duration, cfg, options, out_dir=args.out,
                                params_files=files, real_time_factor=args.rtf,
                                debug_every=args.debug_every, progress=show)
         except RuntimeError as exc:
-            _error(f'{exc} (see {args.out}/node.log)', lead='\n')
+            print_error(PROG, f'{exc} (see {args.out}/node.log)', lead='\n')
             return 1
     meter.update(report['duration_s'], _drive_line(report['duration_s'], report), final=True)
     print(json.dumps(report))
@@ -185,7 +183,7 @@ def _cmd_batch(args) -> int:
         runs = [worlds.jittered(w, args.jitter_mm / 1000.0, seed)
                 for w in runs for seed in args.jitter_seeds]
     if not runs:
-        _error('nothing to run; give --scenarios and/or --seeds')
+        print_error(PROG, 'nothing to run; give --scenarios and/or --seeds')
         return 2
 
     def show(name, report):
