@@ -6,6 +6,8 @@ runs never hear each other.
 """
 
 import os
+import signal
+import subprocess
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -46,6 +48,34 @@ def shift_stamp(msg, offset_ns: int) -> int:
     ns = stamp.sec * NS + stamp.nanosec + offset_ns
     stamp.sec, stamp.nanosec = ns_to_stamp_fields(ns)
     return ns
+
+
+class NodeProcess:
+    """A node started as ``executable ARGS`` (like ``ros2 run``), its output into ``log_path``."""
+
+    def __init__(self, executable, args, env, log_path):
+        self.log_path = log_path
+        self._log = open(log_path, 'w')
+        self.proc = subprocess.Popen([executable] + list(args), env=env, stdout=self._log,
+                                     stderr=subprocess.STDOUT,
+                                     cwd=os.path.dirname(log_path))
+
+    def log(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        with open(self.log_path) as stream:
+            return stream.read()
+
+    def stop(self, sig=signal.SIGINT, timeout_s: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        try:
+            return self.proc.wait(timeout_s)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait()
+            self._log.close()
 
 
 class Probe(Node):

@@ -29,7 +29,7 @@ from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config
 from ipt_nav.messages import ns_to_stamp_fields
 from ipt_nav.node import DIAGNOSTIC_NAME
-from ros_helpers import NS, Probe, diagnostic_values, ros_env, unique_domain_id
+from ros_helpers import NS, NodeProcess, Probe, diagnostic_values, ros_env, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 IMAGE, INFO, ODOM = '/camera/image_raw', '/camera/camera_info', '/odom'
@@ -107,34 +107,6 @@ def installed(tmp_path_factory):
     env = ros_env(unique_domain_id(0), AMENT_PREFIX_PATH=str(prefix_dir),
                   PYTHONPATH=str(site))
     return os.path.join(prefix, 'lib', 'ipt_nav', 'ipt_nav_node'), share, env, site
-
-
-class NodeProcess:
-    """The installed executable, started like ``ros2 run ipt_nav ipt_nav_node ARGS``."""
-
-    def __init__(self, executable, args, env, log_path):
-        self.log_path = log_path
-        self._log = open(log_path, 'w')
-        self.proc = subprocess.Popen([executable] + list(args), env=env, stdout=self._log,
-                                     stderr=subprocess.STDOUT,
-                                     cwd=os.path.dirname(log_path))
-
-    def log(self) -> str:
-        if not self._log.closed:
-            self._log.flush()
-        with open(self.log_path) as stream:
-            return stream.read()
-
-    def stop(self, sig=signal.SIGINT, timeout_s: float = 10.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            return self.proc.wait(timeout_s)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-                self.proc.wait()
-            self._log.close()
 
 
 @pytest.fixture(scope='module')

@@ -17,7 +17,7 @@ from bagutil import IMAGE, INFO, ODOM, stamp, write_scene_bag
 from cliutil import one_error_line
 from ipt_nav.bag import BagReader, BagWriter
 from ipt_nav.player import PlayError, paced, rclpy_type, select_topics, to_rclpy
-from ros_helpers import NS, ros_env, unique_domain_id
+from ros_helpers import NS, NodeProcess, ros_env, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SAMPLE = os.path.join(ROOT, 'bags', 'sample')
@@ -206,29 +206,23 @@ def test_to_rclpy_converts_nested_and_array_fields():
 
 def test_the_node_driven_by_play_drives(listener_on, tmp_path):
     listener = listener_on({'/cmd_vel': 'geometry_msgs/msg/Twist'})
-    with open(tmp_path / 'node.log', 'w') as log:
-        node = subprocess.Popen(
-            [sys.executable, '-c', 'import sys; from ipt_nav.node import main; sys.exit(main())',
-             '--ros-args', '--params-file', os.path.join(ROOT, 'config', 'ipt_nav.yaml'),
-             '-p', 'use_sim_time:=true'], cwd=ROOT, env=ros_env(unique_domain_id(1)),
-            stdout=log, stderr=subprocess.STDOUT)
+    node = NodeProcess(
+        sys.executable, ['-c', 'import sys; from ipt_nav.node import main; sys.exit(main())',
+                         '--ros-args', '--params-file',
+                         os.path.join(ROOT, 'config', 'ipt_nav.yaml'), '-p', 'use_sim_time:=true'],
+        ros_env(unique_domain_id(1)), tmp_path / 'node.log')
     try:
         listener.spin_while(lambda: not listener.received['/cmd_vel'], 30.0)
-        assert listener.received['/cmd_vel'], (tmp_path / 'node.log').read_text()
+        assert listener.received['/cmd_vel'], node.log()
         before = len(listener.received['/cmd_vel'])
         code, err, _ = play_to(listener, SAMPLE, '--rate', '2', '--quiet')
         assert code == 0, err
         during = listener.received['/cmd_vel'][before:]
         # Driving, and steering: frame pairs were processed (a creep goes straight).
-        assert any(c.linear.x > 0.0 for c in during), (tmp_path / 'node.log').read_text()
+        assert any(c.linear.x > 0.0 for c in during), node.log()
         assert any(c.angular.z != 0.0 for c in during)
     finally:
-        node.send_signal(signal.SIGINT)
-        try:
-            node.wait(10)
-        except subprocess.TimeoutExpired:
-            node.kill()
-            node.wait()
+        node.stop()
 
 
 def test_topic_selection_leaves_out_what_cannot_be_published(tmp_path):
