@@ -43,6 +43,7 @@ from ipt_nav.progress import print_error
 from ipt_nav.replay import load_config
 
 SIZES = ('256x192', '640x480', '1024x768')
+DETAIL_MM = 100.0         # top of the linear detail plots [mm] (like Fig. 5 (b), (d), (f))
 # Sides of an image size [px]. ``ipt_nav dmap`` peaks at about 0.7 kB per pixel (2.4 GB
 # measured at 2048x1536), so some 12 GB at 4096x4096.
 MIN_SIDE_PX, MAX_SIDE_PX = 8, 4096
@@ -185,15 +186,13 @@ def profile_table(dmap: DMap, camera: CameraModel) -> np.ndarray:
                             dmap.zones.row_zone()))
 
 
-def plot(dmap: DMap, path: str, surface_path: Optional[str] = None,
-         detail_mm: float = 100.0) -> None:
+def plot(dmap: DMap, path: str, surface_path: Optional[str] = None) -> None:
     """Save the map as an image with the row profile, and optionally a surface.
 
     Args:
         dmap: the map to draw.
         path: PNG path of the image + profile figure.
-        surface_path: PNG path of a 3-D surface clipped at ``detail_mm`` (None: skip).
-        detail_mm: top of the linear detail plots [mm] (like Fig. 5 (b), (d), (f)).
+        surface_path: PNG path of a 3-D surface clipped at DETAIL_MM (None: skip).
     """
     import matplotlib
     matplotlib.use('Agg')
@@ -218,7 +217,7 @@ def plot(dmap: DMap, path: str, surface_path: Optional[str] = None,
             ax.set_ylim(bottom=0.1)
             ax.set_title('row profile (floor pixels: D = 0)')
         else:
-            ax.set_ylim(0, detail_mm)
+            ax.set_ylim(0, DETAIL_MM)
             ax.set_title('detail')
     for ax in (ax0, ax1, ax2):
         for row, name in ((z.horizon_row, '3|2'), (z.zone1_top_row, '2|1'),
@@ -237,10 +236,10 @@ def plot(dmap: DMap, path: str, surface_path: Optional[str] = None,
         ax = fig.add_subplot(projection='3d')
         step = max(1, w // 128)
         uu, vv = np.meshgrid(np.arange(0, w, step), np.arange(0, h, step))
-        ax.plot_surface(uu, vv, np.clip(dmap.d_mm[::step, ::step], 0, detail_mm),
+        ax.plot_surface(uu, vv, np.clip(dmap.d_mm[::step, ::step], 0, DETAIL_MM),
                         cmap='viridis', linewidth=0)
         ax.set(xlabel='u [px]', ylabel='v [px]', zlabel='D [mm]',
-               title=f'D(x_p, y_p), clipped at {detail_mm:g} mm')
+               title=f'D(x_p, y_p), clipped at {DETAIL_MM:g} mm')
         fig.savefig(surface_path, dpi=90)
         plt.close(fig)
 

@@ -756,6 +756,7 @@ class Training:
 
 
 SPLIT_STEP = 0.02
+MIN_PER_CLASS = 5         # fewer obstacle or floor features in a zone: its beta is not trained
 
 
 def split_candidates(row_frac: np.ndarray, zone: np.ndarray, cfg: Config) -> np.ndarray:
@@ -770,8 +771,7 @@ def split_candidates(row_frac: np.ndarray, zone: np.ndarray, cfg: Config) -> np.
 
 
 def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] = (1, 2),
-          percentile: float = 95.0, min_per_class: int = 5,
-          band_method: str = 'percentile', balanced: bool = False,
+          percentile: float = 95.0, band_method: str = 'percentile', balanced: bool = False,
           row_frac: Optional[np.ndarray] = None, split_fracs: Sequence[float] = ()) -> Training:
     """Train per-zone betas (eq. 18), the zone-1 refinement band (Section 6.2), the zone split.
 
@@ -779,7 +779,7 @@ def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] 
     FP / N_floor + delta * FN / N_obstacle per zone: eq. 18 with delta scaled
     by the zone's floor-to-obstacle ratio, so a zone where floor features
     outnumber obstacles (zone 1, five to one) does not favour fall-out over
-    recall by that ratio. A zone with fewer than ``min_per_class`` obstacle
+    recall by that ratio. A zone with fewer than MIN_PER_CLASS obstacle
     or floor features keeps its configured beta. The band starts at the
     zone-1 beta (trained or kept); its upper end is, with ``band_method``
     'percentile', the ``percentile`` of the zone-1 false positives' D
@@ -808,8 +808,8 @@ def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] 
         split_fracs: ``zone1_top_frac`` values to try (:func:`split_candidates`).
     """
     if not len(split_fracs):
-        return _train_zones(d, zone, truth, cfg, delta, zones, percentile, min_per_class,
-                            band_method, balanced)
+        return _train_zones(d, zone, truth, cfg, delta, zones, percentile, band_method,
+                            balanced)
     if row_frac is None:
         raise ValueError('training the zone split needs the features\' row_frac')
     n_pos = int(np.sum(truth))
@@ -819,7 +819,7 @@ def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] 
         split = cfg.replace(zone1_top_frac=float(frac))
         rezoned = classifier.zones(row_frac, zone == 3, 1, split)
         trained = _train_zones(d, rezoned, truth, split, delta, zones, percentile,
-                               min_per_class, band_method, balanced)
+                               band_method, balanced)
         counts = metrics.confusion(
             classify(d, rezoned, split.replace(**trained.overlay), refine=True), truth)
         costs[float(frac)] = counts.fp + weight * counts.fn
@@ -831,8 +831,7 @@ def train(d, zone, truth, cfg: Config, delta: float = 0.5, zones: Sequence[int] 
 
 
 def _train_zones(d, zone, truth, cfg: Config, delta: float, zones: Sequence[int],
-                 percentile: float, min_per_class: int, band_method: str,
-                 balanced: bool) -> Training:
+                 percentile: float, band_method: str, balanced: bool) -> Training:
     """:func:`train` with the configured zones."""
     score = metrics.roc_scores(d, zone)
     overlay, optima, notes = {}, {}, []
@@ -842,10 +841,10 @@ def _train_zones(d, zone, truth, cfg: Config, delta: float, zones: Sequence[int]
     for z in zones:
         sel = zone == z
         key = f'beta_zone{z}_mm'
-        if min(n_pos[z], n_neg[z]) < min_per_class:
+        if min(n_pos[z], n_neg[z]) < MIN_PER_CLASS:
             optima[z] = None
             notes.append(f'zone {z}: {n_pos[z]} obstacle and {n_neg[z]} floor features, '
-                         f'fewer than {min_per_class}: {key} kept at {getattr(cfg, key):g}')
+                         f'fewer than {MIN_PER_CLASS}: {key} kept at {getattr(cfg, key):g}')
             continue
         optima[z] = metrics.optimum_beta(score[sel], truth[sel], weight[z])
         # The middle of an optimal interval open to a huge floor D can exceed the range.

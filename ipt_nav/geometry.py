@@ -13,6 +13,12 @@ from ipt_nav.camera import CameraModel, rot_z
 
 Pose2D = Tuple[float, float, float]
 
+# Yaw refinement (:func:`yaw_correction`): grid size, per-feature cap of the cost [mm] and the
+# reach of the features it weighs [m].
+YAW_STEPS = 81
+YAW_CAP_MM = 20.0
+YAW_MAX_RANGE_M = 3.0
+
 
 def wrap_angle(angle_rad):
     """Wrap an angle (float or array) into [-pi, pi) [rad]."""
@@ -103,16 +109,15 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
 
 
 def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pose2: Pose2D,
-                   half_range_rad: float, steps: int = 81, cap_mm: float = 20.0,
-                   max_range_m: float = 3.0) -> float:
+                   half_range_rad: float) -> float:
     """Correction of the second pose's yaw that best reconciles the floor projections.
 
     Floor points project to the same place from both poses only when the
     relative pose is right; wheel odometry's yaw is off by tenths of a degree
     between frames, which shifts far projections by centimetres. The
-    correction minimises the sum of min(D, cap) over the features that project
-    within ``max_range_m`` of the first camera (mostly floor; the cap bounds
-    what obstacle points add), over a grid of yaw offsets: the floor point of
+    correction minimises the sum of min(D, YAW_CAP_MM) over the features that project
+    within YAW_MAX_RANGE_M of the first camera (mostly floor; the cap bounds
+    what obstacle points add), over YAW_STEPS yaw offsets: the floor point of
     a ray rotates about the robot position with the robot (:func:`rotate_about`).
 
     Args:
@@ -127,24 +132,24 @@ def yaw_correction(xy1: np.ndarray, xy2: np.ndarray, centre1_xy: np.ndarray, pos
         return 0.0
     with np.errstate(invalid='ignore'):
         dist = np.hypot(xy1[:, 0] - centre1_xy[0], xy1[:, 1] - centre1_xy[1])
-        near = np.isfinite(xy2[:, 0]) & (dist < max_range_m)    # dist is NaN/inf where xy1 is
+        near = np.isfinite(xy2[:, 0]) & (dist < YAW_MAX_RANGE_M)    # dist is NaN/inf where xy1 is
     if np.count_nonzero(near) < 8:
         return 0.0
     p = np.array(pose2[:2])
-    offsets, cos_t, sin_t = _yaw_grid(half_range_rad, steps)
+    offsets, cos_t, sin_t = _yaw_grid(half_range_rad, YAW_STEPS)
     # Rotating r = xy2 - p by t about p: |p + R(t) r - xy1|^2 = a - 2 (b cos t + c sin t).
     r, q = xy2.compress(near, axis=0) - p, xy1.compress(near, axis=0) - p
     a = np.einsum('ij,ij->i', r, r) + np.einsum('ij,ij->i', q, q)
     b = np.einsum('ij,ij->i', r, q)
     c = r[:, 0] * q[:, 1] - r[:, 1] * q[:, 0]
-    # (steps, N), in place from here on (einsum builds outer products faster than multiply).
+    # (YAW_STEPS, N), in place from here on (einsum builds outer products faster than multiply).
     sq = np.einsum('i,j->ij', cos_t, b)
     sq += np.einsum('i,j->ij', sin_t, c)
     sq *= -2.0
     sq += a
     np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
     sq *= 1000.0
-    cost = np.minimum(sq, cap_mm, out=sq).sum(axis=1)
+    cost = np.minimum(sq, YAW_CAP_MM, out=sq).sum(axis=1)
     return float(offsets[int(np.argmin(cost))])
 
 

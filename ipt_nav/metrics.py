@@ -215,11 +215,10 @@ class Optimum:
     high_mm: float
 
 
-def optimum_beta(score: np.ndarray, truth: np.ndarray, delta: float = 0.5,
-                 min_beta_mm: float = 0.0) -> Optional[Optimum]:
+def optimum_beta(score: np.ndarray, truth: np.ndarray, delta: float = 0.5) -> Optional[Optimum]:
     """Train beta on one set of features (Section 6.1, eq. 18).
 
-    Among betas >= ``min_beta_mm`` the cost is piecewise constant with steps at
+    Among betas >= 0 the cost is piecewise constant with steps at
     the finite scores; the lowest optimal interval is chosen (a tie is settled
     towards more obstacles) and its middle returned, the most robust point to
     the features of another recording.
@@ -228,7 +227,6 @@ def optimum_beta(score: np.ndarray, truth: np.ndarray, delta: float = 0.5,
         score: (N,) scores [mm] (+inf ones are positive at every beta).
         truth: (N,) bool, True for obstacle.
         delta: weight of a false negative relative to a false positive.
-        min_beta_mm: smallest admissible beta [mm].
     Returns:
         The optimum, or None when there are no scored features.
     """
@@ -239,7 +237,7 @@ def optimum_beta(score: np.ndarray, truth: np.ndarray, delta: float = 0.5,
     if not len(score):
         return None
     finite = score[np.isfinite(score)]
-    cand = np.unique(np.r_[min_beta_mm, finite[finite > min_beta_mm]])
+    cand = np.unique(np.r_[0.0, finite[finite > 0.0]])
     pos = np.sort(score[truth])
     neg = np.sort(score[~truth])
     fp = len(neg) - np.searchsorted(neg, cand, side='right')
