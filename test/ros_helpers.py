@@ -24,6 +24,7 @@ from sensor_msgs.msg import Image, LaserScan
 from ipt_nav.bag import BagReader
 from ipt_nav.messages import ns_to_stamp_fields
 from ipt_nav.player import clock_message, paced, rclpy_type, to_rclpy
+from ipt_nav.sim.ros_loop import stop_process
 
 NS = 1_000_000_000
 
@@ -67,14 +68,9 @@ class NodeProcess:
             return stream.read()
 
     def stop(self, sig=signal.SIGINT, timeout_s: float = 10.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
         try:
-            return self.proc.wait(timeout_s)
+            return stop_process(self.proc, sig, timeout_s)
         finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-                self.proc.wait()
             self._log.close()
 
 

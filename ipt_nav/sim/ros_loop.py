@@ -10,12 +10,14 @@ node's processing latency and frame dropping act as on a robot.
 This module, ``ipt_nav/node.py`` and ``ipt_nav/player.py`` are the only ones importing rclpy.
 """
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Dict, Iterator, List, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -182,51 +184,65 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     sim = Simulator(world, cfg, options)
     intr = sim_intrinsics(cfg, options)
     log = RunLog(sim)
-    # No log file in ~/.ros/log; Ctrl-C raises KeyboardInterrupt without shutting rclpy down.
-    rclpy.init(args=['--ros-args', '--disable-external-lib-logs'],
-               signal_handler_options=SignalHandlerOptions.NO)
-    executor = SingleThreadedExecutor()
-    node = None
-    interrupted = False
-    try:
-        node = SimNode(f'/{NODE_NAME}/debug_image', debug_every, cfg.use_twist_stamped)
-        executor.add_node(node)
-        threading.Thread(target=_spin, args=(executor,), daemon=True).start()
+    with _spun_sim_node(debug_every, cfg.use_twist_stamped) as node:
         node_proc = start_node(params_files, os.path.join(out_dir, 'node.log'))
         try:
             _wait_for_node(node, node_proc, startup_timeout_s)
             with CameraRenderer(sim) as camera:
-                try:
-                    _loop(sim, camera, node, node_proc, intr, log, duration_s,
-                          real_time_factor, world, cfg, progress)
-                except KeyboardInterrupt:   # Ctrl-C: the outputs of the run so far, then stop
-                    interrupted = True
+                interrupted = _loop(sim, camera, node, node_proc, intr, log, duration_s,
+                                    real_time_factor, world, cfg, progress)
             with node.lock:
                 log.debug = list(node.debug)
-                n_commands = node.n_commands
+                n_commands, n_debug = node.n_commands, node.n_debug
                 diagnostics = dict(node.diagnostics)
                 log.process_ms = list(node.process_ms_means)
-            log.pairs = int(diagnostics.get('pairs', 0))
         finally:
-            node_proc.terminate()
-            try:
-                exit_code = node_proc.wait(10)
-            except subprocess.TimeoutExpired:
-                node_proc.kill()
-                exit_code = node_proc.wait()
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            exit_code = stop_process(node_proc)
+    log.pairs = int(diagnostics.get('pairs', 0))
     report = log.report(world, sim, cfg, interrupted)
     report.update(mode='dds', commands_received=n_commands, node_exit_code=exit_code,
-                  real_time_factor=real_time_factor, debug_images=node.n_debug,
+                  real_time_factor=real_time_factor, debug_images=n_debug,
                   node_diagnostics=diagnostics)
     write_outputs(out_dir, world, report, log)
     if interrupted:
         raise KeyboardInterrupt
     return report
+
+
+def stop_process(proc: subprocess.Popen, sig: int = signal.SIGTERM,
+                 timeout_s: float = 10.0) -> int:
+    """Send ``sig`` to ``proc`` unless it has exited, kill it after ``timeout_s``.
+
+    Returns:
+        its exit code (negative: the signal that ended it).
+    """
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        return proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
+
+
+@contextlib.contextmanager
+def _spun_sim_node(debug_every: int, twist_stamped: bool) -> Iterator[SimNode]:
+    """Yield a :class:`SimNode` spun on a daemon thread; rclpy is shut down on exit."""
+    # No log file in ~/.ros/log; Ctrl-C raises KeyboardInterrupt without shutting rclpy down.
+    rclpy.init(args=['--ros-args', '--disable-external-lib-logs'],
+               signal_handler_options=SignalHandlerOptions.NO)
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        node = SimNode(f'/{NODE_NAME}/debug_image', debug_every, twist_stamped)
+        executor.add_node(node)
+        threading.Thread(target=_spin, args=(executor,), daemon=True).start()
+        yield node
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def _spin(executor) -> None:
@@ -247,35 +263,40 @@ def _wait_for_node(node: SimNode, proc: subprocess.Popen, timeout_s: float) -> N
         time.sleep(0.05)
 
 
-def _loop(sim, camera, node, proc, intr, log, duration_s, rtf, world, cfg, progress) -> None:
+def _loop(sim, camera, node, proc, intr, log, duration_s, rtf, world, cfg, progress) -> bool:
+    """Step, publish and sleep to the real-time factor; return True when Ctrl-C ended it."""
     dt = 1.0 / CLOCK_RATE_HZ
     odom_every = int(round(CLOCK_RATE_HZ / ODOM_RATE_HZ))
     next_frame_s = 0.0
     wall0 = time.monotonic()
-    for tick in range(int(round(duration_s * CLOCK_RATE_HZ)) + 1):
-        t = tick * dt
-        t_before, collisions, applied_v = sim.time_s, sim.collisions, sim.command[0]
-        sim.step_to(t)
-        if tick:
-            log.add_motion(sim, applied_v, sim.time_s - t_before, sim.collisions > collisions)
-        with node.lock:
-            v, w = node.command
-        stamp = sim.stamp_ns
-        node.publish_clock(stamp)
-        if tick % odom_every == 0:
-            node.odom.publish(odometry_msg(sim.odom, sim.odom_twist(), stamp))
-        if t >= next_frame_s - 1e-9:
-            if proc.poll() is not None:
-                raise RuntimeError(f'{NODE_NAME} exited with code {proc.returncode} '
-                                   f'at t = {sim.time_s:.2f} s')
-            next_frame_s += 1.0 / sim.options.camera_rate_hz
-            frame = camera.render(ground_truth=False)
-            node.camera_info.publish(camera_info_msg(intr, stamp, 'camera_optical_frame'))
-            node.image.publish(image_msg(frame.bgr, 'bgr8', stamp, 'camera_optical_frame'))
-            log.statuses['published'] += 1
-            if progress:
-                progress(sim.time_s, log.report(world, sim, cfg))
-        sim.set_command(v, w)
-        delay = wall0 + t / rtf - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
+    try:
+        for tick in range(int(round(duration_s * CLOCK_RATE_HZ)) + 1):
+            t = tick * dt
+            t_before, collisions, applied_v = sim.time_s, sim.collisions, sim.command[0]
+            sim.step_to(t)
+            if tick:
+                log.add_motion(sim, applied_v, sim.time_s - t_before, sim.collisions > collisions)
+            with node.lock:
+                v, w = node.command
+            stamp = sim.stamp_ns
+            node.publish_clock(stamp)
+            if tick % odom_every == 0:
+                node.odom.publish(odometry_msg(sim.odom, sim.odom_twist(), stamp))
+            if t >= next_frame_s - 1e-9:
+                if proc.poll() is not None:
+                    raise RuntimeError(f'{NODE_NAME} exited with code {proc.returncode} '
+                                       f'at t = {sim.time_s:.2f} s')
+                next_frame_s += 1.0 / sim.options.camera_rate_hz
+                frame = camera.render(ground_truth=False)
+                node.camera_info.publish(camera_info_msg(intr, stamp, 'camera_optical_frame'))
+                node.image.publish(image_msg(frame.bgr, 'bgr8', stamp, 'camera_optical_frame'))
+                log.statuses['published'] += 1
+                if progress:
+                    progress(sim.time_s, log.report(world, sim, cfg))
+            sim.set_command(v, w)
+            delay = wall0 + t / rtf - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+    except KeyboardInterrupt:   # Ctrl-C: the outputs of the run so far, then stop
+        return True
+    return False
