@@ -27,6 +27,7 @@ CLOCK_RATE_HZ = 40.0        # /clock between messages with --clock (ros2 bag pla
 QOS_DEPTH = 10
 DISCOVERY_S = 5.0           # at most this long for the publishers to match their subscribers
 ACK_TIMEOUT_S = 2.0         # at the end, for reliable subscribers to take the last messages
+LOOP_GAP_NS = NS_PER_S      # between --loop passes of a bag whose messages share one log time
 
 T = TypeVar('T')
 
@@ -110,6 +111,33 @@ def paced(stream: Iterable[Tuple[int, T]], rate: float = 1.0,
         yield log_ns, item
 
 
+def looped(read: Callable[[], Iterable[Tuple[int, T]]]) -> Iterator[Tuple[int, T]]:
+    """Yield the ``(log_ns, item)`` of ``read()`` pass after pass, until a pass yields nothing.
+
+    Pass k's log times are shifted by k periods [ns], a period being the first
+    pass's span plus one median interval between its distinct log times (the
+    gap a recorder would have left before the next message; ``LOOP_GAP_NS``
+    when all share one time), so that they keep increasing as if the recording
+    had gone on. Each pass calls ``read()`` again.
+    """
+    offset_ns, period_ns, first_times = 0, None, []
+    while True:
+        count = 0
+        for log_ns, item in read():
+            count += 1
+            if period_ns is None:
+                first_times.append(log_ns)
+            yield log_ns + offset_ns, item
+        if not count:
+            return
+        if period_ns is None:
+            distinct = np.unique(first_times)
+            gaps = np.diff(distinct)
+            period_ns = int(distinct[-1] - distinct[0]) + (
+                int(np.median(gaps)) if gaps.size else LOOP_GAP_NS)
+        offset_ns += period_ns
+
+
 def clock_message(stamp_ns: int):
     """Return a rosgraph_msgs/Clock (rclpy) holding ``stamp_ns``."""
     from rosgraph_msgs.msg import Clock
@@ -153,7 +181,57 @@ def select_topics(reader: BagReader, topics: Optional[Sequence[str]], clock: boo
     return chosen
 
 
-def _wait_for_discovery(node, publishers: Dict[str, object], timeout_s: float) -> None:
+def parse_remaps(pairs: Optional[Sequence[str]]) -> Dict[str, str]:
+    """Return ``{FROM: TO}`` of ``--remap`` pairs ``'FROM:=TO'``.
+
+    Raises:
+        PlayError: a pair is not two names joined by ``:=``, or remaps a FROM twice.
+    """
+    remaps: Dict[str, str] = {}
+    for pair in pairs or ():
+        source, _, target = pair.partition(':=')
+        if not source or not target or ':=' in target:
+            raise PlayError(f'--remap {pair}: expected FROM:=TO (two topic names)')
+        if remaps.setdefault(source, target) != target:
+            raise PlayError(f'--remap {pair}: {source} is already remapped to '
+                            f'{remaps[source]}')
+    return remaps
+
+
+def remap_topics(reader: BagReader, chosen: Sequence[str], remaps: Dict[str, str],
+                 clock: bool, warn: Callable[[str], None]) -> Dict[str, str]:
+    """Return the name each topic of ``chosen`` is published under, ``remaps`` applied.
+
+    A FROM of the bag that is not played (left out by --topics, for instance) is
+    ignored with a warning.
+
+    Raises:
+        PlayError: a FROM is not in the bag, a TO is no valid absolute topic name,
+            or one name would carry two types (/clock counting with ``clock``).
+    """
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+    for source, target in remaps.items():
+        try:
+            reader.require_topic(source)
+            validate_full_topic_name(target)
+        except (BagError, InvalidTopicNameException) as exc:
+            # rclpy's message ends in the name and a caret on lines of their own.
+            raise PlayError(f'--remap {source}:={target}: '
+                            f"{str(exc).splitlines()[0].rstrip(':')}") from None
+        if source not in chosen:
+            warn(f'--remap {source}:={target} ignored: {source} is not played')
+    names = {t: remaps.get(t, t) for t in chosen}
+    types = {CLOCK_TOPIC: CLOCK_TYPE} if clock else {}
+    for topic, name in names.items():
+        known = types.setdefault(name, reader.topics[topic])
+        if known != reader.topics[topic]:
+            raise PlayError(f'--remap: {name} would carry both {known} and '
+                            f'{reader.topics[topic]} (from {topic})')
+    return names
+
+
+def _wait_for_discovery(node, publishers: Sequence, timeout_s: float) -> None:
     """Wait for the subscribers' discovery.
 
     Until one publisher has matched a subscriber and each one has matched as many
@@ -162,30 +240,35 @@ def _wait_for_discovery(node, publishers: Dict[str, object], timeout_s: float) -
     """
     start = time.monotonic()
     while time.monotonic() < start + timeout_s:
-        matched = {t: p.get_subscription_count() for t, p in publishers.items()}
-        if any(matched.values()) and all(
-                n >= node.count_subscribers(t) for t, n in matched.items()):
+        matched = [(p.topic_name, p.get_subscription_count()) for p in publishers]
+        if any(n for _, n in matched) and all(
+                n >= node.count_subscribers(t) for t, n in matched):
             break
         time.sleep(0.02)
 
 
 def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = None,
-         clock: bool = False, progress=None) -> Dict[str, int]:
+         clock: bool = False, progress=None, loop: bool = False,
+         remaps: Optional[Dict[str, str]] = None) -> Dict[str, int]:
     """Publish the messages of ``topics`` of a bag on their topics at their recorded pace.
 
-    Each topic gets a reliable publisher (depth 10) of its recorded type. The
-    messages go out in log-time order, ``rate`` times as fast as recorded, once
-    the subscribers are matched (see :func:`_wait_for_discovery`; at most
-    ``DISCOVERY_S``). With ``clock``, /clock (reliable) holds the log time of each
-    message just before it and, in between, the playback time at ``CLOCK_RATE_HZ``.
+    Each topic gets a reliable publisher (depth 10) of its recorded type, under
+    its name in ``remaps`` if there (see :func:`remap_topics`). The messages go
+    out in log-time order, ``rate`` times as fast as recorded, once the
+    subscribers are matched (see :func:`_wait_for_discovery`; at most
+    ``DISCOVERY_S``); with ``loop``, again and again (see :func:`looped`), their
+    header stamps as recorded. With ``clock``, /clock (reliable) holds the
+    (looped) log time of each message just before it and, in between, the
+    playback time at ``CLOCK_RATE_HZ``.
 
     Args:
         progress: stream for the progress line and warnings (stderr), or None.
     Returns:
-        Messages published per topic (``'/clock'`` counts the player's own with ``clock``).
+        Messages published per published topic name (``'/clock'`` counts the
+        player's own with ``clock``); with ``loop`` it returns only for topics without messages.
     Raises:
         BagError: the bag is missing, unreadable or corrupt.
-        PlayError: see :func:`select_topics`.
+        PlayError: see :func:`select_topics` and :func:`remap_topics`.
         KeyboardInterrupt: Ctrl-C, after closing the ROS side.
     """
     def warn(text: str) -> None:
@@ -194,6 +277,7 @@ def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = Non
 
     with BagReader(bag_path) as reader:
         chosen = select_topics(reader, topics, clock, warn)
+        names = remap_topics(reader, chosen, remaps or {}, clock, warn)
         total = sum(reader.message_counts[t] for t in chosen)
         import rclpy
         from rclpy.duration import Duration
@@ -208,15 +292,13 @@ def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = Non
             node = rclpy.create_node('ipt_nav_player', context=context,
                                      start_parameter_services=False)
             qos = QoSProfile(depth=QOS_DEPTH)
-            publishers = {t: node.create_publisher(rclpy_type(reader.topics[t]), t, qos)
+            publishers = {t: node.create_publisher(rclpy_type(reader.topics[t]), names[t], qos)
                           for t in chosen}
             clock_pub = node.create_publisher(rclpy_type(CLOCK_TYPE), CLOCK_TOPIC,
                                               qos) if clock else None
-            everyone = dict(publishers)
-            if clock:
-                everyone[CLOCK_TOPIC] = clock_pub
+            everyone = list(publishers.values()) + [clock_pub] * clock
             _wait_for_discovery(node, everyone, DISCOVERY_S)
-            counts = {t: 0 for t in chosen}
+            counts = {names[t]: 0 for t in chosen}
             if clock:
                 counts[CLOCK_TOPIC] = 0
 
@@ -224,21 +306,24 @@ def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = Non
                 clock_pub.publish(clock_message(stamp_ns))
                 counts[CLOCK_TOPIC] += 1
 
+            def read():
+                # Converted before its time comes, so that it goes out on time.
+                return ((m.log_time_ns, (m.topic, to_rclpy(m.msg)))
+                        for m in reader.messages(chosen))
+
             meter = ProgressLine(total, progress)
-            # Converted before its time comes, so that it goes out on time.
-            stream = ((m.log_time_ns, (m.topic, to_rclpy(m.msg)))
-                      for m in reader.messages(chosen))
+            stream = looped(read) if loop else read()
             done, first_ns, log_ns = 0, None, None
             for log_ns, (topic, msg) in paced(stream, rate,
                                               tick=publish_clock if clock else None):
                 if clock:
                     publish_clock(log_ns)
                 publishers[topic].publish(msg)
-                counts[topic] += 1
+                counts[names[topic]] += 1
                 done += 1
                 first_ns = log_ns if first_ns is None else first_ns
                 meter.update(done, _progress_text(done, total, log_ns - first_ns))
-            for publisher in everyone.values():
+            for publisher in everyone:
                 publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
             played_ns = 0 if first_ns is None else log_ns - first_ns
             meter.update(done, _progress_text(done, total, played_ns), final=True)
@@ -250,7 +335,10 @@ def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = Non
 
 
 def _progress_text(done: int, total: int, played_ns: int) -> str:
-    return f'{PROG}: {done}/{total} messages, {played_ns / NS_PER_S:.1f} s of the bag'
+    """Return the progress line; past ``total`` (with --loop) ``done`` counts in its pass."""
+    lap, in_lap = divmod(done - 1, total) if done > total else (0, done - 1)
+    text = f'{PROG}: {in_lap + 1}/{total} messages, {played_ns / NS_PER_S:.1f} s played'
+    return f'{text} (pass {lap + 1})' if lap else text
 
 
 def add_parser(subparsers) -> None:
@@ -269,15 +357,24 @@ def add_parser(subparsers) -> None:
                         help=f'publish /clock from the playback time: before each message and '
                              f'at {CLOCK_RATE_HZ:g} Hz in between (for bags without /clock; '
                              "the bag's own /clock is then not played)")
+    parser.add_argument('--loop', action='store_true',
+                        help='play the bag again from the start when it ends, until Ctrl-C; '
+                             'header stamps (and a recorded /clock) are published as recorded, '
+                             "--clock's /clock keeps increasing: each pass later by the played "
+                             "messages' span plus their median interval")
+    parser.add_argument('--remap', nargs='+', metavar='FROM:=TO',
+                        help='publish bag topic FROM (after --topics selection) as TO, an '
+                             'absolute topic name')
     parser.add_argument('--quiet', action='store_true', help='no progress line or warnings')
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``ipt_nav play``; return the exit code (2 on a bad bag or topic, 130 on Ctrl-C)."""
+    """Run ``ipt_nav play``; return the exit code (2 on a bad bag, topic or remap; 130: Ctrl-C)."""
     stderr = None if args.quiet else sys.stderr
     try:
-        play(args.bag, args.rate, args.topics, args.clock, stderr)
+        play(args.bag, args.rate, args.topics, args.clock, stderr, args.loop,
+             parse_remaps(args.remap))
     except (BagError, PlayError, OSError) as exc:
         print_error(PROG, exc)
         return 2

@@ -1,11 +1,13 @@
 """``ipt_nav play``: a bag's messages over real DDS topics, in a process of its own."""
 
+import itertools
 import os
 import signal
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -16,7 +18,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from bagutil import IMAGE, INFO, ODOM, stamp, write_scene_bag
 from cliutil import one_error_line
 from ipt_nav.bag import BagReader, BagWriter
-from ipt_nav.player import PlayError, paced, rclpy_type, select_topics, to_rclpy
+from ipt_nav.player import (LOOP_GAP_NS, PlayError, _progress_text, looped, paced,
+                            parse_remaps, rclpy_type, remap_topics, select_topics, to_rclpy)
 from ros_helpers import NS, NodeProcess, ros_env, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -142,6 +145,8 @@ def test_topics_selects_and_recorded_clock_plays_as_a_topic(listener_on):
     (['/nonexistent/bag'], 'does not exist'),
     ([SAMPLE, '--topics', '/odom', '/camera/image_rect'],
      'topic /camera/image_rect is not in bag'),
+    ([SAMPLE, '--remap', '/odom'], '--remap /odom: expected FROM:=TO'),
+    ([SAMPLE, '--remap', '/odom:=/a', '/nope:=/b'], '/nope:=/b: topic /nope is not in bag'),
 ])
 def test_errors_are_one_line_and_exit_2(args, words):
     proc = start_play(*args)
@@ -241,3 +246,116 @@ def test_topic_selection_leaves_out_what_cannot_be_published(tmp_path):
         assert any('--clock publishes it' in w for w in warnings[1:])
         with pytest.raises(PlayError, match='tf2_msgs/msg/TFMessage, which cannot be'):
             select_topics(reader, ['/tf'], False, warnings.append)
+
+
+def test_loop_plays_again_until_ctrl_c_with_a_clock_that_keeps_increasing(listener_on):
+    with BagReader(SAMPLE) as reader:
+        stamps, log_ns = zip(*((m.stamp_ns, m.log_time_ns) for m in reader.messages([ODOM])))
+    stamps = list(stamps)
+    listener = listener_on({'/clock': 'rosgraph_msgs/msg/Clock', ODOM: 'nav_msgs/msg/Odometry'})
+    proc = start_play(SAMPLE, '--topics', ODOM, '--clock', '--loop', '--rate', '5')
+    odom = listener.received[ODOM]
+    # Into the second tenth of the second pass, which the progress line shows.
+    listener.spin_while(lambda: len(odom) < len(stamps) * 1.2 and proc.poll() is None, 30.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130, err
+    assert 'Traceback' not in err and err.strip().splitlines()[-1] == 'ipt_nav play: interrupted'
+    assert '(pass 2)' in err
+    # The second pass starts over with the recorded header stamps.
+    got = [_stamp_ns(m) for m in odom]
+    assert len(got) > len(stamps) and got[:len(stamps)] == stamps
+    assert got[len(stamps):] == stamps[:len(got) - len(stamps)]
+    # /clock goes on: the second pass's first message one median period after the last.
+    clock = [_stamp_ns(m) for m in listener.received['/clock']]
+    assert all(b >= a for a, b in zip(clock, clock[1:]))
+    gap_ns = int(np.median(np.diff(log_ns)))
+    assert log_ns[-1] + gap_ns in clock and clock[-1] > log_ns[-1] + gap_ns
+
+
+def test_remap_publishes_under_the_new_name_after_topic_selection(listener_on):
+    listener = listener_on({ODOM: 'nav_msgs/msg/Odometry', '/robot/odom': 'nav_msgs/msg/Odometry',
+                            INFO: 'sensor_msgs/msg/CameraInfo'})
+    code, err, _ = play_to(listener, SAMPLE, '--rate', '8', '--topics', ODOM, INFO,
+                           '--remap', f'{ODOM}:=/robot/odom', '--quiet')
+    assert code == 0, err
+    with BagReader(SAMPLE) as reader:
+        stamps = {t: [m.stamp_ns for m in reader.messages([t])] for t in (ODOM, INFO)}
+    assert [_stamp_ns(m) for m in listener.received['/robot/odom']] == stamps[ODOM]
+    assert [_stamp_ns(m) for m in listener.received[INFO]] == stamps[INFO]
+    assert not listener.received[ODOM]
+
+
+def test_looped_shifts_each_pass_by_the_span_plus_the_median_interval():
+    reads = []
+
+    def read():
+        reads.append(1)
+        return iter([(100, 'a'), (100, 'b'), (130, 'c'), (150, 'd'), (170, 'e')])
+    # Span 70, distinct intervals 30, 20, 20: a period of 90.
+    got = list(itertools.islice(looped(read), 12))
+    assert [item for _, item in got] == list('abcdeabcdeab')
+    assert [t for t, _ in got] == [100, 100, 130, 150, 170, 190, 190, 220, 240, 260, 280, 280]
+    assert len(reads) == 3
+    lone = list(itertools.islice(looped(lambda: iter([(5, 'x')])), 3))
+    assert lone == [(5, 'x'), (5 + LOOP_GAP_NS, 'x'), (5 + 2 * LOOP_GAP_NS, 'x')]
+    assert list(looped(lambda: iter([]))) == []
+
+
+def test_paced_ticks_keep_increasing_across_loop_passes():
+    ticks, got = [], []
+    items = [(0, 0), (NS // 20, 1), (NS // 10, 2)]      # a period of 0.15 s
+    for log_ns, item in paced(itertools.islice(looped(lambda: iter(items)), 7),
+                              tick=ticks.append, tick_hz=40.0):
+        got.append((log_ns, item))
+    assert got == [(k * 3 * NS // 20 + i * NS // 20, i) for k in range(3) for i in range(3)][:7]
+    assert ticks == sorted(ticks) and ticks[-1] > NS // 10
+
+
+def test_progress_counts_within_the_pass_when_looping():
+    assert _progress_text(0, 4, 0) == 'ipt_nav play: 0/4 messages, 0.0 s played'
+    assert _progress_text(4, 4, NS) == 'ipt_nav play: 4/4 messages, 1.0 s played'
+    assert _progress_text(5, 4, NS) == 'ipt_nav play: 1/4 messages, 1.0 s played (pass 2)'
+    assert _progress_text(12, 4, 2 * NS) == 'ipt_nav play: 4/4 messages, 2.0 s played (pass 3)'
+
+
+@pytest.mark.parametrize('pairs, words', [
+    (['/odom'], 'expected FROM:=TO'),
+    ([':=/x'], 'expected FROM:=TO'),
+    (['/odom:='], 'expected FROM:=TO'),
+    (['/odom:=/a:=/b'], 'expected FROM:=TO'),
+    (['/odom:=/a', '/odom:=/b'], '/odom is already remapped to /a'),
+])
+def test_malformed_remaps_are_errors(pairs, words):
+    with pytest.raises(PlayError, match=words):
+        parse_remaps(pairs)
+
+
+def test_remaps_parse_into_a_mapping():
+    assert parse_remaps(None) == {}
+    assert parse_remaps(['/odom:=/a', '/clock:=/sim/clock', '/odom:=/a']) == {
+        '/odom': '/a', '/clock': '/sim/clock'}
+
+
+def test_remap_topics_renames_the_played_topics_and_checks_the_names():
+    warnings = []
+    with BagReader(SAMPLE) as reader:
+        chosen = [ODOM, IMAGE]
+        assert remap_topics(reader, chosen, {}, False, warnings.append) == {
+            ODOM: ODOM, IMAGE: IMAGE}
+        # A topic of the bag that is not played is only warned about.
+        assert remap_topics(reader, chosen, {ODOM: '/robot/odom', INFO: '/x'}, False,
+                            warnings.append) == {ODOM: '/robot/odom', IMAGE: IMAGE}
+        assert warnings == [f'--remap {INFO}:=/x ignored: {INFO} is not played']
+        # Two topics of one type may share a name; of two types not.
+        assert remap_topics(reader, [ODOM, '/ground_truth/pose'], {ODOM: '/ground_truth/pose'},
+                            False, warnings.append)[ODOM] == '/ground_truth/pose'
+        for remaps, clock, words in [
+                ({'/nope': '/x'}, False, r'--remap /nope:=/x: topic /nope is not in bag'),
+                ({ODOM: 'odom'}, False, r'--remap /odom:=odom: .*must be absolute'),
+                ({ODOM: '/a b'}, False, r'--remap /odom:=/a b: Invalid topic name'),
+                ({ODOM: IMAGE}, False, f'{IMAGE} would carry both nav_msgs/msg/Odometry and '
+                                       'sensor_msgs/msg/Image'),
+                ({ODOM: '/clock'}, True, '/clock would carry both rosgraph_msgs/msg/Clock')]:
+            with pytest.raises(PlayError, match=words):
+                remap_topics(reader, chosen, remaps, clock, warnings.append)
