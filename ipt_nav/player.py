@@ -155,14 +155,13 @@ def select_topics(reader: BagReader, topics: Optional[Sequence[str]], clock: boo
     the bag's own /clock is left out (the player publishes it).
 
     Raises:
-        PlayError: a topic asked for is not in the bag or cannot be published.
+        BagError: a topic asked for is not in the bag.
+        PlayError: a topic asked for cannot be published, or none is left.
     """
     wanted = list(dict.fromkeys(topics)) if topics else sorted(reader.topics)
     chosen = []
     for topic in wanted:
-        if topic not in reader.topics:
-            raise PlayError(f'topic {topic} is not in bag {reader.path}; topics present: '
-                            f'{reader.describe_topics()}')
+        reader.require_topic(topic)
         msgtype = reader.topics[topic]
         if clock and topic == CLOCK_TOPIC:
             warn(f'{CLOCK_TOPIC} of the bag is not played: --clock publishes it')
