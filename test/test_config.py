@@ -2,6 +2,7 @@
 
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -15,6 +16,7 @@ from ipt_nav.params import load_params_file
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 YAML_PATH = os.path.join(ROOT, 'config', 'ipt_nav.yaml')
+PAPER_PATH = os.path.join(ROOT, 'config', 'paper.yaml')
 
 
 def test_shipped_yaml_declares_every_parameter_at_its_default():
@@ -35,6 +37,27 @@ def test_paper_values_are_the_defaults():
     assert cfg.beta_zone0_mm == 21.0 and (cfg.refine_low_mm, cfg.refine_high_mm) == (20.0, 85.0)
     assert cfg.min_baseline_m == 0.031 and cfg.linear_speed_m_s == 0.04
     assert (cfg.window_width_px, cfg.window_height_px) == (9, 15)
+
+
+def readme_paper_column():
+    """``{key: value}`` of the "Paper behaviour" column of README's "Beyond the paper" table."""
+    with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as stream:
+        section = stream.read().split('### Beyond the paper', 1)[1].split('\n## ', 1)[0]
+    rows = [line.split('|') for line in section.splitlines() if line.startswith('| ')]
+    return {key: yaml.safe_load(value) for row in rows[1:]
+            for key, value in re.findall(r'`(\w+): ([^`]+)`', row[3])}
+
+
+def test_paper_overlay_switches_back_every_addition_the_readme_names():
+    column = readme_paper_column()
+    assert len(column) >= 12 and column['triangulate_obstacles'] is False
+    with open(PAPER_PATH) as stream:
+        assert params.params_from_yaml(yaml.safe_load(stream)) == column
+    paper, default = load_params_file(PAPER_PATH), Config()
+    assert paper == default.replace(**column)
+    # Only the additions differ from the defaults; the paper's camera, betas and ROI stay.
+    assert paper.min_baseline_m == paper.max_baseline_m == 0.031
+    assert (paper.beta_zone0_mm, paper.roi_radius_m) == (default.beta_zone0_mm, 1.5)
 
 
 def test_every_parameter_has_a_description_with_unit_and_a_range_or_choices():

@@ -1,17 +1,21 @@
 """The five steps on a synthetic frame pair with known geometry, and the frame-pair logic."""
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
 
 from ipt_nav import pipeline
+from ipt_nav.bench import read_bag_frames
 from ipt_nav.classifier import GROUND, OBSTACLE
 from ipt_nav.config import Config, ConfigError
+from ipt_nav.params import load_params_file
 from ipt_nav.pipeline import Frame, Pipeline
 from ipt_nav.synth import Box, FlatItem, Scene, render
 
 CFG = Config()
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def scene(side=1.0):
@@ -860,3 +864,29 @@ def test_a_blocked_robot_turns_away_from_a_remembered_obstacle_beside_the_view()
     blocked = drive(pipe, wall_scene(), poses[1:])[0]
     assert blocked.status == pipeline.BLOCKED and len(blocked.remembered_xy_base) == 1
     assert np.sign(blocked.command.angular_rad_s) == -direction
+
+
+def _additions_seen(cfg):
+    """Pairs processed on bags/sample and what the additions beyond the paper gave in them."""
+    frames = read_bag_frames([os.path.join(ROOT, 'bags', 'sample')], cfg, 81)
+    pipe = Pipeline(cfg, frames[0][1])
+    seen = dict(pairs=0, yaw_refined=0, triangulated=0, remembered=0, baseline_m=0.0)
+    for frame, _ in frames:
+        res = pipe.process(frame)
+        if res.processed:
+            seen['pairs'] += 1
+            seen['yaw_refined'] += res.yaw_correction_rad != 0.0
+            seen['triangulated'] += int(res.contacts.triangulated.sum())
+            seen['remembered'] += len(res.remembered_xy_base)
+            seen['baseline_m'] = max(seen['baseline_m'], res.baseline_m)
+    return seen
+
+
+def test_paper_overlay_runs_the_paper_method():
+    paper = _additions_seen(load_params_file(os.path.join(ROOT, 'config', 'paper.yaml')))
+    default = _additions_seen(CFG)
+    assert default['yaw_refined'] and default['triangulated'] and default['remembered']
+    assert paper['pairs'] >= 10
+    assert paper['yaw_refined'] == paper['triangulated'] == paper['remembered'] == 0
+    # Consecutive keyframes 31 mm apart (the next frame past it), not reaching back 0.1 m.
+    assert paper['baseline_m'] < 0.05 < default['baseline_m']
