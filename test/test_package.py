@@ -177,3 +177,23 @@ def test_readme_names_every_command_line_option():
                if option.startswith('--') and option != '--help'
                and not re.search(re.escape(option) + r'(?![\w-])', readme)]
     assert not missing, missing
+
+
+def test_concurrent_test_runs_get_their_own_domain_pairs():
+    from domains import claim_domain_pair
+    mine = int(os.environ['ROS_DOMAIN_ID'])      # conftest.py claimed it for this process
+    assert 2 <= mine <= 58 and mine % 2 == 0
+    # Another process starting from this process's pair (as one whose pid matches it
+    # modulo the pair count would) skips it while this process runs.
+    code = ('import sys; sys.path.insert(0, sys.argv[1]); from domains import claim_domain_pair; '
+            'print(claim_domain_pair(int(sys.argv[2]))[0])')
+    start = (mine - 2) // 2
+    other = subprocess.run([sys.executable, '-c', code, os.path.join(ROOT, 'test'), str(start)],
+                           capture_output=True, text=True, check=True)
+    assert int(other.stdout) not in (mine, 0) and int(other.stdout) % 2 == 0
+    # Released with its process: free again for the next one, taken again here.
+    again, lock = claim_domain_pair(int(other.stdout) // 2 - 1)
+    try:
+        assert again == int(other.stdout)
+    finally:
+        lock.close()

@@ -73,10 +73,16 @@ def listener_on():
         rclpy.try_shutdown(context=context)
 
 
+def _default_sigint():
+    # A suite started in the background (``pytest &``) ignores SIGINT, and so would the player.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_play(*args):
     return subprocess.Popen([sys.executable, '-m', 'ipt_nav', 'play', *map(str, args)],
                             cwd=ROOT, env=ros_env(unique_domain_id(1)), text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=_default_sigint)
 
 
 def play_to(listener, *args, timeout_s=60.0):
@@ -255,10 +261,15 @@ def test_loop_plays_again_until_ctrl_c_with_a_clock_that_keeps_increasing(listen
     listener = listener_on({'/clock': 'rosgraph_msgs/msg/Clock', ODOM: 'nav_msgs/msg/Odometry'})
     proc = start_play(SAMPLE, '--topics', ODOM, '--clock', '--loop', '--rate', '5')
     odom = listener.received[ODOM]
-    # Into the second tenth of the second pass, which the progress line shows.
-    listener.spin_while(lambda: len(odom) < len(stamps) * 1.2 and proc.poll() is None, 30.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=20)
+    try:
+        # Into the second tenth of the second pass, which the progress line shows.
+        listener.spin_while(lambda: len(odom) < len(stamps) * 1.2 and proc.poll() is None, 30.0)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:     # it would loop on, publishing into the next tests
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130, err
     assert 'Traceback' not in err and err.strip().splitlines()[-1] == 'ipt_nav play: interrupted'
     assert '(pass 2)' in err
