@@ -1,5 +1,7 @@
-"""Progress and error lines on stderr for the command-line tools."""
+"""Progress and error lines on stderr for the command-line tools, and stopping their children."""
 
+import signal
+import subprocess
 import sys
 import time
 from typing import Optional, TextIO
@@ -13,6 +15,22 @@ def one_line(message) -> str:
 def print_error(prog: str, message, lead: str = '') -> None:
     """Print ``PROG: error: MESSAGE`` on stderr, on one line (after ``lead``)."""
     print(f'{lead}{prog}: error: {one_line(message)}', file=sys.stderr)
+
+
+def stop_process(proc: subprocess.Popen, sig: int = signal.SIGTERM,
+                 timeout_s: float = 10.0) -> int:
+    """Send ``sig`` to ``proc`` unless it has exited, kill it after ``timeout_s``.
+
+    Returns:
+        its exit code (negative: the signal that ended it).
+    """
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        return proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
 
 
 class ProgressLine:

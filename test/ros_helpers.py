@@ -24,7 +24,7 @@ from sensor_msgs.msg import Image, LaserScan
 from ipt_nav.bag import BagReader
 from ipt_nav.messages import ns_to_stamp_fields
 from ipt_nav.player import clock_message, paced, rclpy_type, to_rclpy
-from ipt_nav.sim.ros_loop import stop_process
+from ipt_nav.progress import stop_process
 
 NS = 1_000_000_000
 

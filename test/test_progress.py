@@ -1,9 +1,15 @@
-"""The progress line of the command-line tools: in place on a terminal, whole lines in logs."""
+"""The progress line of the command-line tools: in place on a terminal, whole lines in logs.
+
+And how they stop a child process.
+"""
 
 import io
+import signal
+import subprocess
+import sys
 
 from ipt_nav import cli
-from ipt_nav.progress import ProgressLine
+from ipt_nav.progress import ProgressLine, stop_process
 
 
 class Terminal(io.StringIO):
@@ -47,3 +53,20 @@ def test_sim_drive_writes_whole_progress_lines_to_a_log(tmp_path, capsys):
     assert '\r' not in captured.err and 2 <= len(lines) <= 11
     assert lines[-1].split()[:2] == ['1.0', 's'] and lines[-1].endswith('collisions')
     assert '"duration_s": 1.0' in captured.out
+
+
+def test_stop_process_kills_a_child_that_ignores_the_signal():
+    code = ('import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); '
+            'print("ready", flush=True); time.sleep(60)')
+    proc = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline() == 'ready\n'    # the handler is in place
+    assert stop_process(proc, timeout_s=0.5) == -signal.SIGKILL
+    proc.stdout.close()
+
+
+def test_stop_process_returns_the_code_of_a_child_that_exited():
+    proc = subprocess.Popen([sys.executable, '-c', 'raise SystemExit(3)'])
+    proc.wait()
+    assert stop_process(proc) == 3
+    quits = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
+    assert stop_process(quits) == -signal.SIGTERM

@@ -1,9 +1,6 @@
 """DDS closed loop: the simulator drives ipt_nav_node (a child process) over real topics."""
 
 import json
-import signal
-import subprocess
-import sys
 
 import pytest
 from ros_helpers import unique_domain_id
@@ -67,22 +64,3 @@ def test_camera_info_msg_of_an_8_coefficient_lens_is_rational_polynomial():
     assert msg.distortion_model == 'rational_polynomial'
     assert tuple(camera_info_to_intrinsics(msg).dist) == d8         # the node accepts it
     assert (msg.header.stamp.nanosec, msg.header.frame_id) == (5, 'camera_optical_frame')
-
-
-def test_stop_process_kills_a_child_that_ignores_the_signal():
-    from ipt_nav.sim.ros_loop import stop_process
-    code = ('import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); '
-            'print("ready", flush=True); time.sleep(60)')
-    proc = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
-    assert proc.stdout.readline() == 'ready\n'    # the handler is in place
-    assert stop_process(proc, timeout_s=0.5) == -signal.SIGKILL
-    proc.stdout.close()
-
-
-def test_stop_process_returns_the_code_of_a_child_that_exited():
-    from ipt_nav.sim.ros_loop import stop_process
-    proc = subprocess.Popen([sys.executable, '-c', 'raise SystemExit(3)'])
-    proc.wait()
-    assert stop_process(proc) == 3
-    quits = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
-    assert stop_process(quits) == -signal.SIGTERM

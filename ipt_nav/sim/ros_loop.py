@@ -12,7 +12,6 @@ This module, ``ipt_nav/node.py`` and ``ipt_nav/player.py`` are the only ones imp
 
 import contextlib
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -37,6 +36,7 @@ from ipt_nav.messages import (array_to_image_fields, image_to_array,
                               intrinsics_to_camera_info_fields, ns_to_stamp_fields,
                               quaternion_from_yaw)
 from ipt_nav.player import clock_message
+from ipt_nav.progress import stop_process
 from ipt_nav.replay import keeps_debug
 from ipt_nav.sim.drive import RunLog, write_outputs
 from ipt_nav.sim.model import SimOptions, Simulator, sim_intrinsics
@@ -207,22 +207,6 @@ def drive_dds(world: World, duration_s: float, cfg: Config = Config(),
     if interrupted:
         raise KeyboardInterrupt
     return report
-
-
-def stop_process(proc: subprocess.Popen, sig: int = signal.SIGTERM,
-                 timeout_s: float = 10.0) -> int:
-    """Send ``sig`` to ``proc`` unless it has exited, kill it after ``timeout_s``.
-
-    Returns:
-        its exit code (negative: the signal that ended it).
-    """
-    if proc.poll() is None:
-        proc.send_signal(sig)
-    try:
-        return proc.wait(timeout_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        return proc.wait()
 
 
 @contextlib.contextmanager
