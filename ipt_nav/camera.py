@@ -82,13 +82,19 @@ class Intrinsics:
             and np.array_equal(self.K, other.K) and np.array_equal(self.dist, other.dist)
 
     def scaled_to(self, width: int, height: int) -> 'Intrinsics':
-        """Return these intrinsics rescaled to an image of another size."""
+        """Return these intrinsics rescaled to an image of another size.
+
+        Pixel centres sit at integer coordinates (as in CameraInfo and for
+        ``cv2.resize``), so a pixel coordinate maps as u' = (u + 0.5) sx - 0.5.
+        """
         if (width, height) == (self.width, self.height):
             return self
         sx, sy = width / self.width, height / self.height
         K = self.K.copy()
         K[0] *= sx
         K[1] *= sy
+        K[0, 2] += 0.5 * sx - 0.5
+        K[1, 2] += 0.5 * sy - 0.5
         return Intrinsics(K, self.dist, int(width), int(height))
 
 

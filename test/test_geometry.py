@@ -2,6 +2,7 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -114,9 +115,14 @@ def test_camera_info_intrinsics_and_mount_offsets():
     xy, _ = backproject_to_floor(cam, uv, (0.0, 0.0, 0.0))
     np.testing.assert_allclose(xy[0], p[0, :2], atol=1e-9)
     assert cam.horizon_row() == pytest.approx(119.5 - 310.0 * math.tan(0.3))
-    # Rescaled CameraInfo for a half-size image.
+    # Rescaled CameraInfo for a half-size image: a point lands where cv2.resize puts
+    # the full image's pixel, u' = (u + 0.5) / 2 - 0.5 (a column ramp shows its convention).
     half = camera_model(cfg, 160, 120, intr)
     assert half.intrinsics.K[0, 0] == pytest.approx(150.0)
+    ramp = cv2.resize(np.tile(np.arange(320, dtype=np.float32), (240, 1)), (160, 120))
+    np.testing.assert_allclose(ramp[0, :3], (np.arange(3) + 0.5) * 2 - 0.5)
+    uv_half, _ = half.project_base(p)
+    np.testing.assert_allclose(uv_half, (uv + 0.5) / 2 - 0.5, atol=1e-9)
     # Equal calibrations compare equal, any difference in size, K or distortion does not.
     assert intr.same_as(Intrinsics(K.copy(), np.zeros(5), 320, 240)) and not intr.same_as(None)
     assert not intr.same_as(half.intrinsics)
