@@ -347,7 +347,8 @@ def add_parser(subparsers) -> None:
         description='Publish the messages of a rosbag2 bag (sqlite3 or mcap) on their '
                     'recorded topics with their types, reliable with depth 10, at the pace '
                     'of their log times. Needs rclpy and the message packages.')
-    parser.add_argument('bag', help='bag directory (or its .mcap/.db3 file)')
+    parser.add_argument('bag', help='bag directory (or its .mcap/.db3 file); before --topics '
+                                    "and --remap, or after '--'")
     parser.add_argument('--rate', type=positive_float, default=1.0, metavar='R',
                         help='playback speed relative to the recording (default: %(default)s)')
     parser.add_argument('--topics', nargs='+', metavar='T',
@@ -366,6 +367,14 @@ def add_parser(subparsers) -> None:
                              'absolute topic name')
     parser.add_argument('--quiet', action='store_true', help='no progress line or warnings')
     parser.set_defaults(func=run)
+    error = parser.error
+
+    def error_with_hint(message: str):
+        # --topics and --remap take every word after them, a bag given last included.
+        if 'required: bag' in message:
+            message += " (the bag goes before --topics and --remap, or after '--')"
+        error(message)
+    parser.error = error_with_hint
 
 
 def run(args: argparse.Namespace) -> int:

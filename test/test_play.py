@@ -18,6 +18,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from bagutil import IMAGE, INFO, ODOM, stamp, write_scene_bag
 from cliutil import one_error_line
 from ipt_nav.bag import BagReader, BagWriter
+from ipt_nav.cli import build_parser
 from ipt_nav.player import (LOOP_GAP_NS, PlayError, _progress_text, looped, paced,
                             parse_remaps, rclpy_type, remap_topics, select_topics, to_rclpy)
 from ros_helpers import NS, NodeProcess, ros_env, unique_domain_id
@@ -166,6 +167,16 @@ def test_errors_are_one_line_and_exit_2(args, words):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2
     assert words in one_error_line(err, 'play') and out == ''
+
+
+def test_a_bag_after_topics_is_taken_for_a_topic_and_the_error_says_where_it_goes(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        build_parser().parse_args(['play', '--topics', ODOM, SAMPLE])
+    assert exit_.value.code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last.startswith('ipt_nav play: error: ') and "or after '--'" in last
+    args = build_parser().parse_args(['play', '--topics', ODOM, '--remap', '/a:=/b', '--', SAMPLE])
+    assert (args.bag, args.topics, args.remap) == (SAMPLE, [ODOM], ['/a:=/b'])
 
 
 def test_unreadable_bag_is_an_error(tmp_path):
