@@ -27,6 +27,7 @@ CLOCK_RATE_HZ = 40.0        # /clock between messages with --clock (ros2 bag pla
 QOS_DEPTH = 10
 DISCOVERY_S = 5.0           # at most this long for the publishers to match their subscribers
 ACK_TIMEOUT_S = 2.0         # at the end, for reliable subscribers to take the last messages
+SETTLE_S = 0.5              # after the match, for the subscribers to match the publishers too
 LOOP_GAP_NS = NS_PER_S      # between --loop passes of a bag whose messages share one log time
 
 T = TypeVar('T')
@@ -235,13 +236,17 @@ def _wait_for_discovery(node, publishers: Sequence, timeout_s: float) -> None:
 
     Until one publisher has matched a subscriber and each one has matched as many
     as the ROS graph shows on its topic (a participant's subscriptions appear in
-    the graph together), at most ``timeout_s``.
+    the graph together), at most ``timeout_s``; then ``SETTLE_S`` more: a
+    publisher can match a subscriber before that subscriber has matched it, and a
+    subscriber drops what comes from a publisher it has not matched yet (without
+    the settle the first messages were lost now and then, on every topic).
     """
     start = time.monotonic()
     while time.monotonic() < start + timeout_s:
         matched = [(p.topic_name, p.get_subscription_count()) for p in publishers]
         if any(n for _, n in matched) and all(
                 n >= node.count_subscribers(t) for t, n in matched):
+            time.sleep(SETTLE_S)
             break
         time.sleep(0.02)
 

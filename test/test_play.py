@@ -19,8 +19,10 @@ from bagutil import IMAGE, INFO, ODOM, stamp, write_scene_bag
 from cliutil import one_error_line
 from ipt_nav.bag import BagReader, BagWriter
 from ipt_nav.cli import build_parser
-from ipt_nav.player import (LOOP_GAP_NS, PlayError, _progress_text, looped, paced,
-                            parse_remaps, rclpy_type, remap_topics, select_topics, to_rclpy)
+from ipt_nav import player
+from ipt_nav.player import (LOOP_GAP_NS, SETTLE_S, PlayError, _progress_text, _wait_for_discovery,
+                            looped, paced, parse_remaps, rclpy_type, remap_topics, select_topics,
+                            to_rclpy)
 from ros_helpers import NS, NodeProcess, ros_env, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -205,6 +207,40 @@ def test_the_cli_and_other_tools_load_no_rclpy():
     out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
                          text=True, check=True).stdout
     assert out.strip() == 'False'
+
+
+class _Graph:
+    """A node and publishers whose matches follow ``matched`` (one count per poll) [fake]."""
+
+    def __init__(self, in_graph, matched):
+        self.in_graph, self.matched = in_graph, iter(matched)
+        self.topic_name = '/t'
+
+    def count_subscribers(self, topic):
+        return self.in_graph
+
+    def get_subscription_count(self):
+        return next(self.matched, self.in_graph)
+
+
+@pytest.mark.parametrize('in_graph, matched, polls', [(1, [1], 0), (2, [0, 1, 1, 2], 3)])
+def test_discovery_settles_once_every_subscriber_is_matched(monkeypatch, in_graph, matched,
+                                                            polls):
+    # The subscribers match the publishers after the publishers match them: without the
+    # settle the first messages were lost on every topic now and then (2 of about 210 runs).
+    slept = []
+    monkeypatch.setattr(player.time, 'sleep', slept.append)
+    graph = _Graph(in_graph, matched)
+    _wait_for_discovery(graph, [graph], 5.0)
+    assert slept == [0.02] * polls + [SETTLE_S] and SETTLE_S >= 0.2
+
+
+def test_discovery_gives_up_without_a_settle_when_nobody_subscribes(monkeypatch):
+    slept = []
+    monkeypatch.setattr(player.time, 'sleep', slept.append)
+    graph = _Graph(0, [])
+    _wait_for_discovery(graph, [graph], 0.01)
+    assert slept and set(slept) == {0.02}
 
 
 def test_paced_keeps_the_pace_and_ticks_in_between():
