@@ -17,9 +17,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from bagutil import IMAGE, INFO, ODOM, stamp, write_scene_bag
 from cliutil import one_error_line
+from ipt_nav import player
 from ipt_nav.bag import BagReader, BagWriter
 from ipt_nav.cli import build_parser
-from ipt_nav import player
 from ipt_nav.player import (LOOP_GAP_NS, SETTLE_S, PlayError, _progress_text, _wait_for_discovery,
                             looped, paced, parse_remaps, rclpy_type, remap_topics, select_topics,
                             to_rclpy)
@@ -226,7 +226,7 @@ class _Graph:
 @pytest.mark.parametrize('in_graph, matched, polls', [(1, [1], 0), (2, [0, 1, 1, 2], 3)])
 def test_discovery_settles_once_every_subscriber_is_matched(monkeypatch, in_graph, matched,
                                                             polls):
-    # The subscribers match the publishers after the publishers match them: without the
+    # Subscribers can match the publishers after the publishers match them: without the
     # settle the first messages were lost on every topic now and then (2 of about 210 runs).
     slept = []
     monkeypatch.setattr(player.time, 'sleep', slept.append)
