@@ -42,6 +42,7 @@ BAD_POSE = 'bad_pose'
 NO_VIEW = 'no_view'
 LATE_FRAME = 'late_frame'
 TURNING = 'turning'
+STALLED = 'stalled'
 DUPLICATE = 'duplicate_frame'
 TIME_BACK = 'time_back'      # :meth:`Pipeline.frame_order` only: never a frame's status
 
@@ -253,7 +254,9 @@ class Pipeline:
     """Frame-pair selection, the five steps, and what the robot does in between.
 
     Between pairs the last decision is held (before the first one the robot
-    creeps straight ahead at ``startup_speed_m_s`` to gain parallax). After a
+    creeps straight ahead at ``startup_speed_m_s`` to gain parallax). When
+    driving ahead gives no parallax ``stall_windows`` times in a row, the robot
+    stops (``STALLED``) until the odometry shows motion or starts a new epoch. After a
     stop (blocked, or too few features to judge) the command turns in place
     towards the clearer side until ``blocked_turn_rad`` is turned (then pairing
     starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
@@ -315,6 +318,7 @@ class Pipeline:
             self._held_turn = replace(self._held_turn, last_yaw_rad=None)
         if not keep_memory:
             self._memory = _NO_MEMORY
+            self._stalls = 0            # counted on the odometry that jumped
 
     def _forget_drive(self) -> None:
         """Drop a decision to drive (a stop stays): the start-up creep follows."""
@@ -328,6 +332,7 @@ class Pipeline:
         """
         self._last_command: Optional[Command] = None
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
+        self._stalls = 0            # windows in a row driven ahead without parallax
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
         self._last_stamp_ns: Optional[int] = None
@@ -377,12 +382,21 @@ class Pipeline:
         return turn
 
     def _held_command(self) -> Command:
-        """Return the turn in progress, the last decision, or the start-up creep before any."""
+        """Return the turn in progress, the last decision, or before any the start-up creep.
+
+        A stall (:meth:`_stalled`) holds a stop instead of the creep.
+        """
         if self._turn is not None:
             return Command(0.0, self._turn.direction * self._turn_rate(), False)
         if self._last_command is not None:
             return self._last_command
+        if self._stalled():
+            return STOP
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
+
+    def _stalled(self) -> bool:
+        """True once driving ahead gave no parallax ``stall_windows`` times in a row."""
+        return self._stalls >= self._cfg.stall_windows
 
     def frame_order(self, stamp_ns: int) -> Tuple[Optional[str], float]:
         """How a frame stamped ``stamp_ns`` [ns] follows the last frame :meth:`process` took.
@@ -538,6 +552,12 @@ class Pipeline:
             left_rad = self._target_rad(turn) - turn.turned_rad
             reason = (f'{turn.reason}; turning {np.degrees(left_rad):.0f} deg more to the '
                       f'{"left" if turn.direction > 0 else "right"}')
+        elif self._last_command is None and self._stalled():
+            status = STALLED
+            reason = (f'driven ahead {self._stalls} times for {self._cfg.max_pair_interval_s:g} '
+                      f's, the camera moved less than {1000 * self._cfg.min_baseline_m:.0f} mm '
+                      'each time: blocked, or the odometry is frozen; stopped until it shows '
+                      f'motion ({reason})')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _stop(self, ctx: '_Context', reason: str, left: float = 1.0, right: float = 0.0,
@@ -577,9 +597,14 @@ class Pipeline:
             if self._turn is not None:          # turning in place gives no parallax
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
+            self._stalls += self._held_command().linear_m_s > 0.0
             self._forget_drive()             # commanded motion did not happen: creep again
+            if self._stalled():
+                return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
+                                     n_keypoints=len(feats.uv))
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
                                 n_keypoints=len(feats.uv))
+        self._stalls = 0                        # the camera moved
         ref, base = self._partner(ctx)
         feats = self._keyframe(ctx)
         t = time.perf_counter()

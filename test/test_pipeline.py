@@ -140,6 +140,52 @@ def test_standing_still_gives_no_parallax_and_stop():
     assert res.command.linear_m_s == 0.0 and 'baseline' in res.reason
 
 
+def stand(pipe, image, pose, times_s, epoch=0):
+    """Process ``image`` at ``pose`` stamped each of ``times_s`` [s]; return the results."""
+    return [pipe.process(Frame(image, int(t * 1e9), pose, epoch)) for t in times_s]
+
+
+def test_driving_ahead_without_parallax_stops_until_the_camera_moves():
+    # Frozen odometry (or a blocked robot) while the robot creeps ahead, watched at 2 Hz.
+    pipe = Pipeline(CFG)
+    sc = scene()
+    f0 = frame(pipe, sc, 0.0, 0.0)[0]
+    window_s = CFG.max_pair_interval_s + 0.5        # a keyframe older than this gives up
+    end_s = CFG.stall_windows * window_s
+    results = stand(pipe, f0.image, f0.pose, np.arange(0.0, end_s + 3.0, 0.5))
+    statuses = [r.status for r in results]
+    gave_up = [i for i, s in enumerate(statuses) if s == pipeline.NO_PARALLAX]
+    assert len(gave_up) == CFG.stall_windows - 1 and all(results[i].command.stop for i in gave_up)
+    # Between the windows it creeps again, as before a first decision.
+    assert results[gave_up[-1] + 1].command.linear_m_s == CFG.startup_speed_m_s
+    first = statuses.index(pipeline.STALLED)
+    assert results[first].stamp_ns == int(end_s * 1e9)
+    assert set(statuses[first:]) == {pipeline.STALLED}
+    assert all(r.command == pipeline.STOP for r in results[first:])
+    assert f'driven ahead {CFG.stall_windows} times' in results[-1].reason
+    assert 'odometry is frozen' in results[-1].reason
+    # Once the odometry shows motion the pair is classified and the robot goes on.
+    moved, _ = frame(pipe, sc, 0.04, end_s + 3.5)
+    res = pipe.process(moved)
+    assert res.processed and res.status != pipeline.STALLED
+    # and a later stall counts afresh.
+    later = stand(pipe, moved.image, moved.pose, end_s + 3.5 + np.arange(1, 5) * window_s)
+    assert pipeline.STALLED not in [r.status for r in later[:CFG.stall_windows - 1]]
+
+
+def test_a_stall_is_forgotten_with_a_new_odometry_epoch_and_a_stop_never_stalls():
+    pipe = Pipeline(CFG.replace(stall_windows=1))
+    f0 = frame(pipe, scene(), 0.0, 0.0)[0]
+    times_s = np.arange(0.0, 3 * (CFG.max_pair_interval_s + 0.5), 0.5)
+    assert stand(pipe, f0.image, f0.pose, times_s)[-1].status == pipeline.STALLED
+    res = stand(pipe, f0.image, f0.pose, [times_s[-1] + 0.5], epoch=1)[0]
+    assert res.status == pipeline.FIRST_FRAME and res.command.linear_m_s > 0.0
+    # Standing on purpose (no creep) is no stall.
+    still = Pipeline(CFG.replace(stall_windows=1, startup_speed_m_s=0.0))
+    statuses = {r.status for r in stand(still, f0.image, f0.pose, times_s)}
+    assert pipeline.NO_PARALLAX in statuses and pipeline.STALLED not in statuses
+
+
 def test_after_a_gap_in_the_images_pairing_starts_afresh():
     pipe = Pipeline(CFG)
     sc = scene()

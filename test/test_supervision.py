@@ -60,7 +60,7 @@ def test_a_stop_or_a_turn_on_the_spot_is_never_ok():
     assert status_level('ok', turn) == status_level('accumulating', STOP) == LEVEL_WARN
     assert status_level('first_frame', drive) == LEVEL_OK
     assert status_level('blocked', STOP) == LEVEL_WARN
-    assert status_level('bad_image', STOP) == LEVEL_ERROR
+    assert status_level('bad_image', STOP) == status_level('stalled', STOP) == LEVEL_ERROR
 
 
 def test_arrival_age_is_the_larger_of_node_and_wall_time(monkeypatch):
