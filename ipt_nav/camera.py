@@ -38,6 +38,10 @@ def rot_y(angle_rad: float) -> np.ndarray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
+class IntrinsicsMismatch(ValueError):
+    """Intrinsics that do not scale to the image by one factor (:meth:`Intrinsics.scaled_to`)."""
+
+
 @dataclass(frozen=True)
 class Intrinsics:
     """Pinhole intrinsics of the delivered image.
@@ -86,10 +90,19 @@ class Intrinsics:
 
         Pixel centres sit at integer coordinates (as in CameraInfo and for
         ``cv2.resize``), so a pixel coordinate maps as u' = (u + 0.5) sx - 0.5.
+
+        Raises:
+            IntrinsicsMismatch: the two sizes differ by more than one resize's
+                rounding from a single scale factor (a crop, or another camera's).
         """
         if (width, height) == (self.width, self.height):
             return self
         sx, sy = width / self.width, height / self.height
+        if abs(sx - sy) > 0.5 / self.width + 0.5 / self.height + 1e-9:
+            raise IntrinsicsMismatch(
+                f'intrinsics of a {self.width}x{self.height} image do not scale to the '
+                f'{width}x{height} image by one factor (x {sx:.3f}, y {sy:.3f}): is it this '
+                "camera's CameraInfo, and is a crop given in its roi?")
         K = self.K.copy()
         K[0] *= sx
         K[1] *= sy
@@ -237,6 +250,9 @@ def camera_model(cfg: Config, width: int, height: int,
     ``intrinsics`` (for instance from CameraInfo) is used when given and
     ``cfg.use_camera_info`` is set, rescaled if the image size differs;
     otherwise the lens parameters of ``cfg`` are used.
+
+    Raises:
+        IntrinsicsMismatch: see :meth:`Intrinsics.scaled_to`.
     """
     if intrinsics is not None and cfg.use_camera_info:
         return CameraModel(intrinsics.scaled_to(width, height), cfg)

@@ -268,6 +268,10 @@ def intrinsics_to_camera_info_fields(intrinsics: Intrinsics) -> CameraInfoFields
         np.eye(3).ravel(), np.hstack((K, np.zeros((3, 1)))).ravel())
 
 
+class UncalibratedCamera(ValueError):
+    """CameraInfo with K[0] = 0: by the message's definition, an uncalibrated camera."""
+
+
 def camera_info_to_intrinsics(msg) -> Intrinsics:
     """Convert a sensor_msgs/CameraInfo-like message into :class:`Intrinsics`.
 
@@ -277,12 +281,15 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
     An empty ``d`` means no distortion.
 
     Raises:
+        UncalibratedCamera: K[0] is 0.
         ValueError: zero image size (also after ROI and binning), an ROI past the
-            image, zero or non-finite focal length (an
-            uncalibrated camera), non-finite distortion coefficients, an
-            unsupported distortion model, or a distortion vector of the wrong length.
+            image, a negative or non-finite focal length, non-finite distortion
+            coefficients, an unsupported distortion model, or a distortion vector
+            of the wrong length.
     """
     K = np.asarray(msg.k, dtype=np.float64).reshape(3, 3).copy()
+    if K[0, 0] == 0.0:
+        raise UncalibratedCamera('CameraInfo K[0] is 0: the camera is uncalibrated')
     width, height = int(msg.width), int(msg.height)
     if width <= 0 or height <= 0:
         raise ValueError(f'CameraInfo has zero image size {width}x{height}')

@@ -58,8 +58,8 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from ipt_nav import config, draw, messages
 from ipt_nav.config import NODE_NAME, Config, ConfigError
 from ipt_nav.odometry import TIME_RESET, BreakCheck, OdometryBuffer
-from ipt_nav.pipeline import (ACCUMULATING, BAD_IMAGE, DUPLICATE, LATE_FRAME, TIME_BACK, Frame,
-                              Pipeline)
+from ipt_nav.pipeline import (ACCUMULATING, BAD_CAMERA_INFO, BAD_IMAGE, DUPLICATE, LATE_FRAME,
+                              TIME_BACK, Frame, Pipeline)
 from ipt_nav.progress import one_line
 from ipt_nav.steering import STOP, Command
 from ipt_nav.supervision import (ERROR, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, NO_ODOMETRY, STARTING,
@@ -145,7 +145,8 @@ class IptNavNode(Node):
         self._requests: Dict[str, object] = {}
         self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
                             duplicate_images=0, images_without_odometry=0, errors=0,
-                            late_images=0, time_resets=0, odometry_jumps=0, odometry_dropped=0)
+                            late_images=0, time_resets=0, odometry_jumps=0, odometry_dropped=0,
+                            camera_info_errors=0)
         self._last_stop = 'none yet'
         self._blind_zone_m = math.nan          # of the last image's size
         self._process_ms: List[float] = []
@@ -157,6 +158,7 @@ class IptNavNode(Node):
         self._odom_breaks = BreakCheck()
         self._info_intrinsics = None             # the last CameraInfo applied
         self._intrinsics_source = 'parameters'
+        self._info_error = ''                    # why the last CameraInfo is unusable
         self._intrinsics_logged = False
         self._pipe = Pipeline(cfg)
         self._last_image_error = ''                       # worker thread only
@@ -223,6 +225,8 @@ class IptNavNode(Node):
             if not self._cfg.use_camera_info:
                 requests['intrinsics'] = None
                 self._intrinsics_source = 'parameters'
+                with self._lock:
+                    self._info_error = ''
         self._request(**requests)
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{name}={value!r}' for name, value in sorted(changes.items())))
@@ -253,22 +257,41 @@ class IptNavNode(Node):
             self._counts['camera_info'] += 1
         if not self._cfg.use_camera_info:
             return
+        topic = self._info_sub.topic_name
         try:
-            intrinsics = messages.camera_info_to_intrinsics(msg)
-        except ValueError as exc:
-            self.get_logger().warning(f'ignoring {self._info_sub.topic_name}: {exc}',
-                                      throttle_duration_sec=THROTTLE_S)
+            intrinsics, source = messages.camera_info_to_intrinsics(msg), 'camera_info'
+        except messages.UncalibratedCamera:       # the parameters describe the lens
+            intrinsics, source = None, 'parameters (CameraInfo uncalibrated)'
+        except ValueError as exc:               # a lens model that cannot be used
+            with self._lock:
+                self._info_error = f'unusable CameraInfo on {topic}: {exc}'
+                self._counts['camera_info_errors'] += 1
+            self.get_logger().error(f'{self._info_error}: stopped until a usable one arrives',
+                                    throttle_duration_sec=THROTTLE_S)
             return
-        if intrinsics.same_as(self._info_intrinsics):
+        with self._lock:
+            self._info_error = ''
+        if source == self._intrinsics_source and (
+                intrinsics is None or intrinsics.same_as(self._info_intrinsics)):
             return
         self._info_intrinsics = intrinsics
-        self._intrinsics_source = 'camera_info'
+        self._intrinsics_source = source
         self._request(intrinsics=intrinsics)
+        if intrinsics is None:
+            self.get_logger().info(f'CameraInfo on {topic} is of an uncalibrated camera (K[0] '
+                                   f'is 0): {self._parameters_text()}')
+            return
         K = intrinsics.K
         self.get_logger().info(
-            f'using CameraInfo from {self._info_sub.topic_name}: {intrinsics.width}x'
+            f'using CameraInfo from {topic}: {intrinsics.width}x'
             f'{intrinsics.height}, fx {K[0, 0]:.1f} fy {K[1, 1]:.1f} cx {K[0, 2]:.1f} '
             f'cy {K[1, 2]:.1f} px')
+
+    def _parameters_text(self) -> str:
+        cfg = self._cfg
+        return (f'using the intrinsics parameters (focal_length_mm {cfg.focal_length_mm:g}, '
+                f'pixel_size_um {cfg.pixel_size_um:g}, downsample_factor '
+                f'{cfg.downsample_factor:g})')
 
     def _on_odometry(self, msg: Odometry) -> None:
         stamp_ns, x, y, yaw = messages.odometry_to_pose(msg)
@@ -472,13 +495,16 @@ class IptNavNode(Node):
                                       throttle_duration_sec=THROTTLE_S)
             self._decide(Decision(STOP, NO_ODOMETRY, reason, LEVEL_ERROR))
             return
+        with self._lock:
+            info_error = self._info_error
+        if info_error:
+            self._decide(Decision(STOP, BAD_CAMERA_INFO, info_error, LEVEL_ERROR))
+            return
         if not self._intrinsics_logged and self._intrinsics_source == 'parameters':
             self._intrinsics_logged = True
             self.get_logger().info(
-                f'no CameraInfo on {self._info_sub.topic_name} (or use_camera_info is false): '
-                f'using the intrinsics parameters (focal_length_mm {cfg.focal_length_mm:g}, '
-                f'pixel_size_um {cfg.pixel_size_um:g}, downsample_factor '
-                f'{cfg.downsample_factor:g})')
+                f'no CameraInfo yet on {self._info_sub.topic_name} (or use_camera_info is '
+                f'false): {self._parameters_text()}')
         res = self._pipe.process(Frame(image, stamp_ns, pose, epoch))
         if res.status == LATE_FRAME:        # went back, but its odometry did not: stray
             self._ignore_late(back_s, ', whose odometry did not go back')
@@ -488,7 +514,8 @@ class IptNavNode(Node):
                 self._counts['time_resets'] += 1
             self.get_logger().warning(f'{topic} stamp went back by {back_s:.3f} s, and the '
                                       'odometry with it: pipeline reset')
-        blind_m = self._pipe.blind_zone_m(image.shape[1], image.shape[0])
+        blind_m = math.nan if res.status == BAD_CAMERA_INFO else \
+            self._pipe.blind_zone_m(image.shape[1], image.shape[0])
         with self._lock:
             self._blind_zone_m = blind_m
             self._counts['pairs'] += int(res.processed)

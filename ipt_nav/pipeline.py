@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from ipt_nav import classifier, edges, occupancy, steering
-from ipt_nav.camera import CameraModel, Intrinsics, camera_model
+from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
@@ -39,6 +39,7 @@ NO_PARALLAX = 'no_parallax'
 TOO_FEW_FEATURES = 'too_few_features'
 BAD_IMAGE = 'bad_image'
 BAD_POSE = 'bad_pose'
+BAD_CAMERA_INFO = 'bad_camera_info'
 NO_VIEW = 'no_view'
 LATE_FRAME = 'late_frame'
 TURNING = 'turning'
@@ -450,7 +451,10 @@ class Pipeline:
                 self.restart(keep_memory=False)
             self._epoch = frame.odometry_epoch
         gap_s = 0.0 if self._last_stamp_ns is None else (stamp_ns - self._last_stamp_ns) * 1e-9
-        view = self._view(gray.shape[1], gray.shape[0])
+        try:
+            view = self._view(gray.shape[1], gray.shape[0])
+        except IntrinsicsMismatch as exc:
+            return FrameResult(stamp_ns, BAD_CAMERA_INFO, str(exc), STOP)
         if not view.observed.any():
             return FrameResult(stamp_ns, NO_VIEW, 'the camera sees no floor inside the ROI: '
                                'check the camera_* mount parameters and roi_radius_m', STOP)

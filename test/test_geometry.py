@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ipt_nav import occupancy
-from ipt_nav.camera import CameraModel, Intrinsics, camera_model
+from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm, rotate_about,
                               signed_discrepancy_mm, triangulate, yaw_correction)
@@ -123,6 +123,10 @@ def test_camera_info_intrinsics_and_mount_offsets():
     np.testing.assert_allclose(ramp[0, :3], (np.arange(3) + 0.5) * 2 - 0.5)
     uv_half, _ = half.project_base(p)
     np.testing.assert_allclose(uv_half, (uv + 0.5) / 2 - 0.5, atol=1e-9)
+    # One resize's rounding is a single scale; another aspect ratio is not (a crop?).
+    assert camera_model(cfg, 161, 121, intr).intrinsics.K[1, 1] == pytest.approx(310 * 121 / 240)
+    with pytest.raises(IntrinsicsMismatch, match='320x240 image do not scale to the 320x180'):
+        camera_model(cfg, 320, 180, intr)
     # Equal calibrations compare equal, any difference in size, K or distortion does not.
     assert intr.same_as(Intrinsics(K.copy(), np.zeros(5), 320, 240)) and not intr.same_as(None)
     assert not intr.same_as(half.intrinsics)

@@ -9,6 +9,7 @@ import pytest
 
 from ipt_nav.bag import typestore
 from ipt_nav.messages import (SUPPORTED_ENCODINGS, ImageEncodingError, ImageFormatError,
+                              UncalibratedCamera,
                               array_to_image_fields, camera_info_to_intrinsics,
                               intrinsics_to_camera_info_fields,
                               compressed_image_to_array, image_to_array, ns_to_stamp_fields,
@@ -254,8 +255,11 @@ def test_camera_info_binning_and_roi_describe_the_delivered_image():
 
 
 def test_camera_info_errors():
-    with pytest.raises(ValueError, match='focal length.*calibrated'):
+    with pytest.raises(UncalibratedCamera, match='K.0. is 0: the camera is uncalibrated'):
         camera_info_to_intrinsics(camera_info(k=[0.0] * 9))
+    with pytest.raises(ValueError, match='no positive focal length'):
+        camera_info_to_intrinsics(camera_info(k=[-200.0, 0.0, 128.0, 0.0, 200.0, 96.0,
+                                                 0.0, 0.0, 1.0]))
     with pytest.raises(ValueError, match='zero image size 0x480'):
         camera_info_to_intrinsics(camera_info(width=0))
     with pytest.raises(ValueError, match="'equidistant' is not supported"):

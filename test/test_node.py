@@ -19,7 +19,7 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 from nav_msgs.msg import Odometry
 
 from ipt_nav import config, draw, messages, params
@@ -328,6 +328,41 @@ def test_images_the_pipeline_rejects_count_as_bad(node):
     tiny.height, tiny.width, tiny.step, tiny.data = 4, 4, 4, bytes(16)
     node._handle_image(tiny)
     assert node._counts['bad_images'] == 1 and node._decision.status == 'bad_image'
+
+
+def _camera_info(k, model='plumb_bob', d=(0.0,) * 5, size=(128, 96)) -> CameraInfo:
+    msg = CameraInfo(width=size[0], height=size[1], distortion_model=model, d=list(d))
+    msg.k = [float(v) for v in k]
+    return msg
+
+
+def test_an_unusable_camera_info_stops_until_a_usable_one_comes(node):
+    calibrated = (100.0, 0.0, 63.5, 0.0, 100.0, 47.5, 0.0, 0.0, 1.0)
+    node._on_odometry(_odometry(NS, 0.0))
+    node._on_camera_info(_camera_info(calibrated, 'equidistant', (0.1, 0.0, 0.0, 0.0)))
+    node._handle_image(_image(NS))
+    decision = node._decision
+    assert decision.status == 'bad_camera_info' and decision.command == STOP
+    assert decision.level == LEVEL_ERROR and "'equidistant' is not supported" in decision.reason
+    assert node._counts['camera_info_errors'] == 1
+    node._on_camera_info(_camera_info(calibrated))
+    node._handle_image(_image(NS + NS // 10))
+    assert node._decision.status != 'bad_camera_info'
+    assert node._intrinsics_source == 'camera_info'
+    # An uncalibrated camera (K[0] = 0, as CameraInfo defines it) leaves the parameters.
+    node._on_camera_info(_camera_info((0.0,) * 9))
+    assert node._intrinsics_source == 'parameters (CameraInfo uncalibrated)'
+    node._apply_requests()
+    assert node._pipe._intrinsics is None and node._counts['camera_info_errors'] == 1
+
+
+def test_camera_info_of_another_aspect_ratio_stops(node):
+    node._on_odometry(_odometry(NS, 0.0))
+    node._on_camera_info(_camera_info((100.0, 0.0, 63.5, 0.0, 100.0, 63.5, 0.0, 0.0, 1.0),
+                                      size=(128, 128)))
+    node._handle_image(_image(NS))
+    assert node._decision.status == 'bad_camera_info' and node._decision.command == STOP
+    assert node._decision.level == LEVEL_ERROR and 'do not scale' in node._decision.reason
 
 
 def _stalling(node, stall_s):

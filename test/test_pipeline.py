@@ -8,6 +8,7 @@ import pytest
 
 from ipt_nav import pipeline
 from ipt_nav.bench import read_bag_frames
+from ipt_nav.camera import Intrinsics
 from ipt_nav.classifier import GROUND, OBSTACLE
 from ipt_nav.config import Config, ConfigError
 from ipt_nav.params import load_params_file
@@ -184,6 +185,14 @@ def test_a_stall_is_forgotten_with_a_new_odometry_epoch_and_a_stop_never_stalls(
     still = Pipeline(CFG.replace(stall_windows=1, startup_speed_m_s=0.0))
     statuses = {r.status for r in stand(still, f0.image, f0.pose, times_s)}
     assert pipeline.NO_PARALLAX in statuses and pipeline.STALLED not in statuses
+
+
+def test_intrinsics_of_another_aspect_ratio_stop_with_a_reason():
+    K = np.array([[200.0, 0.0, 127.5], [0.0, 200.0, 127.5], [0.0, 0.0, 1.0]])
+    pipe = Pipeline(CFG, Intrinsics(K, np.zeros(5), 256, 256))
+    res = pipe.process(Frame(np.zeros((192, 256), np.uint8), 0, (0.0, 0.0, 0.0)))
+    assert res.status == pipeline.BAD_CAMERA_INFO and res.command == pipeline.STOP
+    assert 'intrinsics of a 256x256 image do not scale to the 256x192' in res.reason
 
 
 def test_after_a_gap_in_the_images_pairing_starts_afresh():

@@ -376,8 +376,8 @@ def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
     assert summary['camera_info_messages'] == 3
     assert summary['intrinsics_from_camera_info'] is None
     assert summary['pairs_processed'] == 2
-    assert 'warning: 3 CameraInfo messages ignored: CameraInfo K has no positive focal' \
-        in capsys.readouterr().err
+    assert 'warning: 3 CameraInfo messages ignored: CameraInfo K[0] is 0: the camera is ' \
+        'uncalibrated' in capsys.readouterr().err
 
 
 def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
