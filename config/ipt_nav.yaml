@@ -32,7 +32,7 @@
     max_baseline_m: 0.1
     # Older reference frames are dropped; no pair within it means no parallax [s] range [0.05, 120.0]
     max_pair_interval_s: 3.0
-    # Largest gap between an image stamp and the odometry used for it; a frame or odometry sample at most this much older than the last is late (ignored), an older one a clock reset once the odometry after it went back too [s] range [0.0, 10.0]
+    # Largest gap between an image stamp and the odometry used for it; a frame or odometry sample at most this much older than the last is late (ignored), an older one a clock reset once the odometry after it went back too [s] range [0.001, 10.0]
     odom_tolerance_s: 0.2
     # Search range of the correction of the odometry yaw between the two frames, found from the floor features; 0 trusts odometry as the paper does [rad] range [0.0, 0.5]
     yaw_refine_rad: 0.02

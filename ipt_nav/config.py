@@ -90,7 +90,7 @@ class Config:
     odom_tolerance_s: float = param(
         0.2, 'Largest gap between an image stamp and the odometry used for it; a frame or '
         'odometry sample at most this much older than the last is late (ignored), an older '
-        'one a clock reset once the odometry after it went back too [s]', 0.0, 10.0)
+        'one a clock reset once the odometry after it went back too [s]', 0.001, 10.0)
 
     yaw_refine_rad: float = param(
         0.02, 'Search range of the correction of the odometry yaw between the two frames, '

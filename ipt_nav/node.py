@@ -146,7 +146,7 @@ class IptNavNode(Node):
         self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
                             duplicate_images=0, images_without_odometry=0, errors=0,
                             late_images=0, time_resets=0, odometry_jumps=0, odometry_dropped=0,
-                            camera_info_errors=0)
+                            camera_info_errors=0, odometry_invalid=0)
         self._last_stop = 'none yet'
         self._blind_zone_m = math.nan          # of the last image's size
         self._process_ms: List[float] = []
@@ -155,6 +155,7 @@ class IptNavNode(Node):
         self._odom_lock = threading.Condition(threading.Lock())   # notified on new odometry
         self._odometry = OdometryBuffer(cfg.odom_history_s)
         self._odom_epoch = 0                   # counts the breaks of the odometry history
+        self._odom_invalid = ''                # why the last odometry message was not used
         self._odom_breaks = BreakCheck()
         self._info_intrinsics = None             # the last CameraInfo applied
         self._intrinsics_source = 'parameters'
@@ -296,10 +297,12 @@ class IptNavNode(Node):
     def _on_odometry(self, msg: Odometry) -> None:
         stamp_ns, x, y, yaw = messages.odometry_to_pose(msg)
         if not all(math.isfinite(v) for v in (x, y, yaw)):
-            self.get_logger().warning(
-                f'ignoring {self._odom_sub.topic_name}: non-finite pose ({x}, {y}, {yaw}) '
-                '(a zero orientation quaternion gives no yaw)',
-                throttle_duration_sec=THROTTLE_S)
+            invalid = (f'the last odometry on {self._odom_sub.topic_name} has a non-finite pose '
+                       f'({x}, {y}, {yaw}) (a zero orientation quaternion gives no yaw)')
+            with self._lock:
+                self._odom_invalid = invalid
+                self._counts['odometry_invalid'] += 1
+            self.get_logger().warning(f'ignored: {invalid}', throttle_duration_sec=THROTTLE_S)
             return
         with self._odom_lock:
             settled = self._odom_breaks.settle(self._odometry, stamp_ns, (x, y, yaw),
@@ -313,6 +316,7 @@ class IptNavNode(Node):
         now = self._now_ns()
         with self._lock:
             self._odom_rx.mark(now)
+            self._odom_invalid = ''
             self._counts['odometry'] += 1
             self._counts['odometry_dropped'] += settled.dropped is not None
             if broke is not None:
@@ -342,7 +346,8 @@ class IptNavNode(Node):
             reason = (f'the last decision is {decided_s:.2f} s old (watchdog_timeout_s '
                       f'{timeout_s:g} s): processing stalled or every image was dropped')
         if reason is not None:
-            return Decision(STOP, WATCHDOG, reason, LEVEL_ERROR)
+            return Decision(STOP, WATCHDOG, '; '.join(filter(None, (reason, self._odom_invalid))),
+                            LEVEL_ERROR)
         return self._decision
 
     def _on_command_timer(self) -> None:
@@ -489,8 +494,10 @@ class IptNavNode(Node):
         if pose is None:
             with self._lock:
                 self._counts['images_without_odometry'] += 1
-            reason = (f'no odometry on {self._odom_sub.topic_name} within '
-                      f'{cfg.odom_tolerance_s:g} s of the image stamp')
+                invalid = self._odom_invalid
+            reason = '; '.join(filter(None, (f'no odometry on {self._odom_sub.topic_name} within '
+                                             f'{cfg.odom_tolerance_s:g} s of the image stamp',
+                                             invalid)))
             self.get_logger().warning(f'image not used: {reason}',
                                       throttle_duration_sec=THROTTLE_S)
             self._decide(Decision(STOP, NO_ODOMETRY, reason, LEVEL_ERROR))

@@ -73,6 +73,7 @@ def test_every_parameter_has_a_description_with_unit_and_a_range_or_choices():
 @pytest.mark.parametrize('values, message', [
     ({'roi_radius_mm': 1.0}, "unknown parameter 'roi_radius_mm'"),
     ({'roi_radius_m': 100.0}, 'roi_radius_m: 100.0 is out of range'),
+    ({'odom_tolerance_s': 0.0}, 'odom_tolerance_s: 0.0 is out of range'),   # no pose at all
     ({'roi_radius_m': 'far'}, 'roi_radius_m: expected a number'),
     ({'max_features': 1.5}, 'max_features: expected an integer'),
     ({'detector': 'surf'}, "detector: 'surf' is not one of sift, orb, klt"),

@@ -330,6 +330,23 @@ def test_images_the_pipeline_rejects_count_as_bad(node):
     assert node._counts['bad_images'] == 1 and node._decision.status == 'bad_image'
 
 
+def test_odometry_without_a_yaw_is_named_as_the_reason_for_stopping(node):
+    bad = _odometry(NS, 0.0)
+    bad.pose.pose.orientation.w = 0.0               # the zero quaternion
+    node._on_odometry(bad)
+    node._handle_image(_image(NS))
+    assert node._decision.status == 'no_odometry' and node._decision.command == STOP
+    assert 'the last odometry on /odom has a non-finite pose' in node._decision.reason
+    with node._lock:
+        watchdog = node._current(node._now_ns())
+    assert watchdog.status == 'watchdog' and watchdog.command == STOP
+    assert 'zero orientation quaternion' in watchdog.reason
+    assert node._counts['odometry_invalid'] == 1 and node._counts['odometry'] == 0
+    node._on_odometry(_odometry(NS, 0.0))
+    with node._lock:
+        assert 'quaternion' not in node._current(node._now_ns()).reason
+
+
 def _camera_info(k, model='plumb_bob', d=(0.0,) * 5, size=(128, 96)) -> CameraInfo:
     msg = CameraInfo(width=size[0], height=size[1], distortion_model=model, d=list(d))
     msg.k = [float(v) for v in k]
