@@ -34,7 +34,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -58,6 +58,7 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from ipt_nav import config, draw, messages
 from ipt_nav.config import NODE_NAME, Config, ConfigError
 from ipt_nav.odometry import TIME_RESET, BreakCheck, OdometryBuffer
+from ipt_nav.params import load_params_files
 from ipt_nav.pipeline import (ACCUMULATING, BAD_CAMERA_INFO, BAD_IMAGE, DUPLICATE, LATE_FRAME,
                               TIME_BACK, Frame, Pipeline)
 from ipt_nav.progress import one_line
@@ -585,6 +586,21 @@ class IptNavNode(Node):
         self._diag_pub.publish(msg)
 
 
+def params_file_paths(args: Sequence[str]) -> List[str]:
+    """Return the ``--params-file`` paths among the ROS arguments of a command line.
+
+    Those follow a ``--ros-args`` up to the next ``--``.
+    """
+    paths, ros = [], False
+    words = iter(args)
+    for word in words:
+        if word in ('--ros-args', '--'):
+            ros = word == '--ros-args'
+        elif ros and word == '--params-file':
+            paths.append(next(words, ''))
+    return paths
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """Run ``ipt_nav_node`` until SIGINT or SIGTERM, then send a final zero command.
 
@@ -594,10 +610,19 @@ def main(args: Optional[List[str]] = None) -> int:
     exception: they only set a flag, which the spin loop checks at least once
     per command period (the steady command timer keeps the executor waking).
 
+    The ``--params-file`` files are read as the tools read them first: where
+    two files give a parameter values of different types rcl keeps one without
+    a word, so a quoted number after a number would go unnoticed.
+
     Returns:
         0 after a signal, 2 when the parameters are invalid (an unreadable
-        ``--params-file`` included: rcl refuses to initialise then).
+        ``--params-file`` included).
     """
+    try:
+        load_params_files(params_file_paths(sys.argv if args is None else args))
+    except ConfigError as exc:
+        get_logger(NODE_NAME).fatal(f'bad parameters: {exc}')
+        return 2
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except _rclpy.RCLError as exc:       # e.g. a --params-file rcl cannot parse

@@ -25,7 +25,7 @@ from nav_msgs.msg import Odometry
 from ipt_nav import config, draw, messages, params
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
-from ipt_nav.node import DEFAULTS, IptNavNode, main
+from ipt_nav.node import DEFAULTS, IptNavNode, main, params_file_paths
 from ipt_nav.supervision import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Decision
 from ipt_nav.steering import STOP, Command
 from ros_helpers import NS, Probe, diagnostic_values, unique_domain_id
@@ -229,13 +229,24 @@ def test_main_returns_2_on_bad_parameters(tmp_path):
     bad.write_text('/**:\n  ros__parameters:\n    detector: surf\n')
     broken = tmp_path / 'broken.yaml'         # rcl itself refuses it: no context at all
     broken.write_text('/**:\n  ros__parameters:\n    detector: [unclosed\n')
+    # After a file with a number, rcl drops a quoted one silently: the node never sees it.
+    quoted = tmp_path / 'quoted.yaml'
+    quoted.write_text('/**:\n  ros__parameters:\n    camera_height_m: "0.5"\n')
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         for path in (bad, broken, tmp_path / 'missing.yaml'):
             assert main(['ipt_nav_node', '--ros-args', '--params-file', str(path)]) == 2, path
+        assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--params-file',
+                     str(quoted)]) == 2
     finally:
         for s, h in handlers.items():
             signal.signal(s, h)
+
+
+def test_params_files_are_the_ros_arguments_only():
+    assert params_file_paths(['x', '--params-file', 'a', '--ros-args', '-p', 'k:=1',
+                              '--params-file', 'b', '--', '--params-file', 'c', '--ros-args',
+                              '--params-file', 'd']) == ['b', 'd']
 
 
 def test_supervision_levels_are_diagnostic_status_levels():
