@@ -83,6 +83,29 @@ def test_record_errors(tmp_path, capsys):
     assert 'exists already' in capsys.readouterr().err
 
 
+@pytest.mark.parametrize('command', ['record', 'drive', 'batch'])
+def test_a_size_too_large_to_render_is_an_argument_error(command, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        cli.main(['sim', command, '--size', '20000', '20000', '--out', str(tmp_path / 'b')])
+    assert 'argument --size: expected 16 to 4096 px, got 20000' in capsys.readouterr().err
+    assert cli.main(['sim', 'record', '--world', 'scenario1', '--size', '4096', '4096',
+                     '--render-factor', '8', '--out', str(tmp_path / 'b'), '--quiet']) == 2
+    assert 'a colour render of at most 16384 px a side' in capsys.readouterr().err
+    assert not (tmp_path / 'b').exists()
+
+
+def test_a_render_failure_leaves_no_bag(tmp_path, capsys, monkeypatch):
+    from ipt_nav.sim import RenderError, record
+
+    def no_context(sim):
+        raise RenderError('offscreen rendering failed')
+    monkeypatch.setattr(record, 'CameraRenderer', no_context)
+    assert cli.main(['sim', 'record', '--world', 'scenario1', '--out', str(tmp_path / 'b'),
+                     '--quiet']) == 2
+    assert 'offscreen rendering failed' in capsys.readouterr().err
+    assert not (tmp_path / 'b').exists()
+
+
 @pytest.mark.parametrize('name', ['scenario1', 'scenario2', 'scenario3'])
 def test_bundled_scenario_bags(name):
     path = Path(__file__).resolve().parent.parent / 'bags' / name

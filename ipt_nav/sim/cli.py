@@ -17,10 +17,11 @@ import sys
 
 from ipt_nav import draw
 from ipt_nav.config import ConfigError
+from ipt_nav.dmap import MAX_SIDE_PX
 from ipt_nav.params import add_params_argument, natural_int, non_negative_float, positive_float
 from ipt_nav.progress import ProgressLine, print_error
 from ipt_nav.replay import load_config
-from ipt_nav.sim import RenderError, world as worlds
+from ipt_nav.sim import MIN_SIDE_PX, RenderError, world as worlds
 
 PROG = 'ipt_nav sim'
 
@@ -33,6 +34,14 @@ def _add_world_args(parser: argparse.ArgumentParser) -> None:
                         help='random world (without --world) and noise seed (default 0)')
 
 
+def _side_px(text: str) -> int:
+    """Parse a side of ``--size`` for argparse: MIN_SIDE_PX to MAX_SIDE_PX px."""
+    value = int(text)
+    if not MIN_SIDE_PX <= value <= MAX_SIDE_PX:
+        raise argparse.ArgumentTypeError(f'expected {MIN_SIDE_PX} to {MAX_SIDE_PX} px, got {text}')
+    return value
+
+
 def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
     add_params_argument(parser, ' of config/ipt_nav.yaml (camera mount and lens, pipeline)')
     parser.add_argument('--rate', type=positive_float, default=rate_hz, metavar='HZ',
@@ -40,8 +49,9 @@ def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
     parser.add_argument('--render-factor', type=int, default=4, metavar='K',
                         help='render colour K times larger and area-downsample (default 4: '
                         'the paper 1024x768 sensor; 1 is fastest)')
-    parser.add_argument('--size', type=int, nargs=2, default=(256, 192), metavar=('W', 'H'),
-                        help='delivered image size (default 256 192)')
+    parser.add_argument('--size', type=_side_px, nargs=2, default=(256, 192),
+                        metavar=('W', 'H'), help=f'delivered image size, each side {MIN_SIDE_PX} '
+                        f'to {MAX_SIDE_PX} px (default 256 192)')
     parser.add_argument('--no-shadows', action='store_true', help='do not render shadows')
     parser.add_argument('--odom-noise', type=non_negative_float, default=0.02, metavar='FRAC',
                         help='std of the relative error of each wheel increment (default 0.02)')

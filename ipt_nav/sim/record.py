@@ -117,8 +117,9 @@ def record(world: worlds.World, out: str, cfg: Config = Config(),
     odom_set, frame_set = set(np.round(odom_times, 9)), set(np.round(frame_times, 9))
     frames, distance = 0, 0.0
     last = sim.true_pose()
-    with BagWriter(out, storage=storage, compress=compress) as bag, \
-            CameraRenderer(sim) as camera:
+    writer = BagWriter(out, storage=storage, compress=compress)     # refuses an existing path
+    # The renderer before the bag: an OpenGL failure leaves no bag behind.
+    with CameraRenderer(sim) as camera, writer as bag:
         bag.set_custom_data(worlds.BAG_KEY, worlds.to_yaml(world))
         for t in events:
             sim.step_to(t)
