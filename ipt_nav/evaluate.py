@@ -915,7 +915,9 @@ def _common_args(parser: argparse.ArgumentParser) -> None:
                         help='bag directories with /ground_truth/labels')
     add_params_argument(parser, ' of config/ipt_nav.yaml')
     parser.add_argument('--image-topic', default=Topics.image)
-    parser.add_argument('--camera-info-topic', default=Topics.camera_info)
+    parser.add_argument('--camera-info-topic', metavar='T',
+                        help='an error if missing (default: '
+                        f'{Topics.camera_info}, if the bag has it)')
     parser.add_argument('--odom-topic', default=Topics.odom)
     parser.add_argument('--labels-topic', default=LABELS_TOPIC)
     parser.add_argument('--max-frames', type=positive_int, metavar='N', help='images per bag')
@@ -971,7 +973,7 @@ def _setup(args) -> Tuple[Config, Topics, List[str]]:
     if twice is not None:
         raise EvalError(f'bag {twice} is given twice')
     cfg, files = load_config(args.params)
-    return cfg, Topics(args.image_topic, args.camera_info_topic, args.odom_topic), files
+    return cfg, Topics.from_args(args), files
 
 
 def run_eval(args) -> int:
@@ -1070,8 +1072,7 @@ def _train_options(args) -> str:
     if args.max_frames is not None:
         options.append(f'--max-frames {args.max_frames}')
     for flag, value, default in (('--image-topic', args.image_topic, Topics.image),
-                                 ('--camera-info-topic', args.camera_info_topic,
-                                  Topics.camera_info),
+                                 ('--camera-info-topic', args.camera_info_topic, None),
                                  ('--odom-topic', args.odom_topic, Topics.odom),
                                  ('--labels-topic', args.labels_topic, LABELS_TOPIC)):
         if value != default:

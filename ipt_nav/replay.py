@@ -111,11 +111,23 @@ POSE_TOPIC = '/ground_truth/pose'
 
 @dataclass(frozen=True)
 class Topics:
-    """Topic names read from the bag."""
+    """Topic names read from the bag.
+
+    A bag without ``camera_info`` is fine (the lens parameters apply) unless
+    ``camera_info_given``: the user named it.
+    """
 
     image: str = '/camera/image_raw'
     camera_info: str = '/camera/camera_info'
     odom: str = '/odom'
+    camera_info_given: bool = False
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> 'Topics':
+        """Take ``--image-topic``, ``--camera-info-topic`` (None: not given), ``--odom-topic``."""
+        given = args.camera_info_topic is not None
+        return cls(args.image_topic, args.camera_info_topic if given else cls.camera_info,
+                   args.odom_topic, given)
 
 
 @dataclass
@@ -227,10 +239,18 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
 
     Raises:
         BagError: the odometry topic is missing, has another type or holds no
-            usable message; the CameraInfo topic has another type.
+            usable message; the CameraInfo topic has another type, or is
+            missing though ``topics.camera_info_given`` (the bag's CameraInfo
+            topics are listed).
     """
     reader.require_topic(topics.odom, ODOMETRY_TYPE)
     wanted = [topics.odom]
+    if cfg.use_camera_info and topics.camera_info_given \
+            and topics.camera_info not in reader.topics:
+        present = [f'{t} ({reader.message_counts[t]} msgs)' for t in sorted(reader.topics)
+                   if reader.topics[t] == CAMERA_INFO_TYPE]
+        raise BagError(f'topic {topics.camera_info} is not in bag {reader.path}; CameraInfo '
+                       f"topics present: {', '.join(present) or 'none'}")
     if cfg.use_camera_info and topics.camera_info in reader.topics:
         reader.require_topic(topics.camera_info, CAMERA_INFO_TYPE)
         wanted.append(topics.camera_info)
@@ -561,8 +581,9 @@ def add_parser(subparsers) -> None:
                         help='output directory (default: %(default)s)')
     parser.add_argument('--image-topic', default=Topics.image,
                         help='sensor_msgs/Image or CompressedImage topic (default: %(default)s)')
-    parser.add_argument('--camera-info-topic', default=Topics.camera_info,
-                        help='optional sensor_msgs/CameraInfo topic (default: %(default)s)')
+    parser.add_argument('--camera-info-topic', metavar='T',
+                        help='sensor_msgs/CameraInfo topic, an error if missing (default: '
+                        f'{Topics.camera_info}, if the bag has it)')
     parser.add_argument('--odom-topic', default=Topics.odom,
                         help='nav_msgs/Odometry topic (default: %(default)s)')
     parser.add_argument('--max-frames', type=positive_int, metavar='N',
@@ -580,7 +601,7 @@ def run(args: argparse.Namespace) -> int:
     stderr = None if args.quiet else sys.stderr
     try:
         cfg, files = load_config(args.params)
-        topics = Topics(args.image_topic, args.camera_info_topic, args.odom_topic)
+        topics = Topics.from_args(args)
         summary = replay(args.bag, cfg, args.out, topics, args.max_frames, args.debug_every,
                          stderr, tuple(files))
     except (BagError, ConfigError, ReplayError, OSError) as exc:

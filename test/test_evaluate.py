@@ -543,6 +543,23 @@ def test_eval_checks_the_single_beta_before_reading_a_bag(tmp_path):
         evaluate.evaluate([str(tmp_path / 'no_such_bag')], Config(), single_beta_mm=-5)
 
 
+@pytest.mark.parametrize('command', ['eval', 'train'])
+def test_a_camera_info_topic_given_must_be_in_the_bag(command, bags, tmp_path, capsys):
+    assert run([command, bags['a'], '--camera-info-topic', '/nope', '--out',
+                str(tmp_path / 'out.yaml')]) == 2
+    assert one_error_line(capsys.readouterr().err, command).endswith(
+        f"topic /nope is not in bag {bags['a']}; CameraInfo topics present: "
+        '/camera/camera_info (1 msgs)')
+
+
+def test_train_header_names_a_camera_info_topic_given(bags, tmp_path):
+    out = tmp_path / 'info.yaml'
+    assert run(['train', bags['a'], '--max-frames', '3', '--camera-info-topic',
+                '/camera/camera_info', '--out', str(out)]) == 0
+    assert out.read_text().splitlines()[0].endswith(
+        ' --max-frames 3 --camera-info-topic /camera/camera_info')
+
+
 def test_train_options_spell_the_zones_as_given(bags, tmp_path):
     out = tmp_path / 'zones.yaml'
     assert run(['train', bags['a'], bags['b'], '--zones', '2', '--out', str(out)]) == 0

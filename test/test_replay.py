@@ -329,6 +329,17 @@ def test_subprocess_missing_topic_and_missing_bag_give_one_line(scene_bag, tmp_p
                                   'does not exist'
 
 
+def test_a_camera_info_topic_given_must_be_in_the_bag(scene_bag, tmp_path, capsys):
+    assert replay(scene_bag, tmp_path / 'out', '--camera-info-topic', '/nope') == 2
+    assert one_error_line(capsys.readouterr().err, 'replay').endswith(
+        f'topic /nope is not in bag {scene_bag}; CameraInfo topics present: {INFO} (1 msgs)')
+    write_scene_bag(tmp_path / 'bag', n_frames=3, camera_info=None)
+    assert replay(tmp_path / 'bag', tmp_path / 'out') == 0      # the default may be missing
+    assert replay(tmp_path / 'bag', tmp_path / 'out', '--camera-info-topic', INFO) == 2
+    assert one_error_line(capsys.readouterr().err, 'replay').endswith(
+        'CameraInfo topics present: none')
+
+
 def test_default_params_path_is_the_package_config():
     path = default_params_path()
     source = ROOT / 'config' / 'ipt_nav.yaml'
