@@ -38,7 +38,7 @@ from ipt_nav.camera import CameraModel, camera_model
 from ipt_nav.classifier import zones_by_row
 from ipt_nav.config import ConfigError
 from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm, floor_points
-from ipt_nav.params import add_params_argument, non_negative_float, positive_float
+from ipt_nav.params import add_params_argument, non_negative_float, out_dir, positive_float
 from ipt_nav.progress import print_error
 from ipt_nav.replay import load_config
 
@@ -263,7 +263,8 @@ def add_parser(subparsers) -> None:
                    help='zone 2 = rows with D > factor * baseline (default 1)')
     p.add_argument('--flat-mm', type=non_negative_float, default=1.0,
                    help='zone 0 = bottom rows within this of the bottom D [mm] (default 1)')
-    p.add_argument('--out', default='dmap', help='output directory (default ./dmap)')
+    p.add_argument('--out', type=out_dir, default='dmap',
+                   help='output directory (default ./dmap)')
     p.set_defaults(func=run)
 
 

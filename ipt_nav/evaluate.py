@@ -119,7 +119,7 @@ from ipt_nav.config import CLASSIFIER_MODES, SCHEMA, Config, ConfigError
 from ipt_nav.geometry import range_bearing, world_to_base, wrap_angle
 from ipt_nav.messages import image_to_array, odometry_to_pose
 from ipt_nav.occupancy import Contacts
-from ipt_nav.params import add_params_argument, non_negative_float, positive_int
+from ipt_nav.params import add_params_argument, non_negative_float, out_dir, positive_int
 from ipt_nav.pipeline import Pipeline
 from ipt_nav.progress import print_error
 from ipt_nav.odometry import OdometryBuffer
@@ -128,6 +128,7 @@ from ipt_nav.replay import (DEPTH_TOPIC, LABELS_TOPIC, POSE_TOPIC, FrameStats, T
 from ipt_nav.sim import world as worlds
 
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
+TRAIN_COMMAND = 'ipt_nav train'     # the overlay's first line: '# ipt_nav train OPTIONS'
 LABEL_ENCODINGS = ('mono8', '8UC1')
 VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
@@ -873,6 +874,29 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def overlay_out(text: str) -> str:
+    """Parse train's ``--out`` for argparse: a new file, or one that ``ipt_nav train`` wrote.
+
+    Another existing file (``config/ipt_nav.yaml``, say) is not overwritten: the first
+    line of train's overlays is ``# ipt_nav train ...`` (:func:`run_train`).
+    """
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f'{text}: is a directory')
+    if not os.path.lexists(path):
+        out_dir(str(path.parent))
+        return text
+    try:
+        with open(path, encoding='utf-8', errors='replace') as stream:
+            first = stream.readline()
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f'{text}: {exc.strerror}') from None
+    if not first.startswith(f'# {TRAIN_COMMAND} '):
+        raise argparse.ArgumentTypeError(f'{text}: exists and was not written by '
+                                         f'{TRAIN_COMMAND}; not overwritten')
+    return text
+
+
 def margin_px(text: str) -> int:
     """Parse ``--margin-px`` for argparse: an integer in [0, MAX_MARGIN_PX]."""
     value = int(text)
@@ -933,7 +957,7 @@ def add_parser(subparsers) -> None:
     _common_args(p)
     p.add_argument('--single-beta', type=single_beta_mm, metavar='MM',
                    help='beta of the single-beta columns (default: beta_zone0_mm)')
-    p.add_argument('--out', metavar='DIR', default=os.path.join('out', 'eval'),
+    p.add_argument('--out', metavar='DIR', type=out_dir, default=os.path.join('out', 'eval'),
                    help='output directory (default: %(default)s)')
     p.add_argument('--world', metavar='W',
                    help='simulator world of the bags (bundled name or world YAML), for bags '
@@ -963,7 +987,8 @@ def add_parser(subparsers) -> None:
     p.add_argument('--zone-split', action='store_true',
                    help='also train zone1_top_frac, the boundary between zones 2 and 1, '
                    f'over rows every {SPLIT_STEP:g} of the height (default: keep it)')
-    p.add_argument('--out', metavar='YAML', required=True, help='parameter overlay to write')
+    p.add_argument('--out', metavar='YAML', type=overlay_out, required=True,
+                   help='parameter overlay to write (a file that exists only if train wrote it)')
     p.set_defaults(func=run_train)
 
 
@@ -1104,7 +1129,7 @@ def run_train(args) -> int:
                         band_method=args.band_method, balanced=args.balanced,
                         row_frac=row_frac, split_fracs=fracs)
         new_cfg = cfg.replace(**trained.overlay)
-        comment = (f'ipt_nav train {_train_options(args)}\n'
+        comment = (f'{TRAIN_COMMAND} {_train_options(args)}\n'
                    f"bags: {' '.join(str(b) for b in args.bags)}\n"
                    f'{len(pairs)} pairs, {len(d)} features ({int(truth.sum())} obstacle)')
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

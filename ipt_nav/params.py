@@ -2,16 +2,18 @@
 
 Reads and writes ``ros__parameters`` YAML as rcl does (node-name sections and
 wildcards, YAML 1.1 booleans and numbers, later files overriding earlier ones),
-and holds the ``--params`` option, the argparse number types and the
-``ipt_nav params`` command. Kept apart from the schema so that the algorithm
-modules, which take a Config, do not import YAML or argparse.
+and holds the ``--params`` option, the argparse number and output-directory
+types and the ``ipt_nav params`` command. Kept apart from the schema so that
+the algorithm modules, which take a Config, do not import YAML or argparse.
 """
 
 import argparse
 import dataclasses
 import math
+import os
 import re
 import sys
+from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
@@ -281,6 +283,21 @@ def non_negative_float(text: str) -> float:
     if not 0 <= value < math.inf:
         raise argparse.ArgumentTypeError(f'expected a finite number >= 0, got {text}')
     return value
+
+
+def out_dir(text: str) -> str:
+    """Parse an output directory for argparse: a directory, or a path where one can be made.
+
+    A path that is, or lies under, something other than a directory is refused.
+    """
+    path = Path(text)
+    for part in (path, *path.parents):
+        if part.is_dir():
+            break
+        if os.path.lexists(part):
+            where = '' if part == path else f'{part} '
+            raise argparse.ArgumentTypeError(f'{text}: {where}exists and is not a directory')
+    return text
 
 
 def add_parser(subparsers) -> None:

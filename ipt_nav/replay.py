@@ -46,7 +46,8 @@ from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsi
                               image_to_array, odometry_to_pose)
 from ipt_nav.geometry import Pose2D
 from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
-from ipt_nav.params import add_params_argument, load_params_files, natural_int, positive_int
+from ipt_nav.params import (add_params_argument, load_params_files, natural_int, out_dir,
+                            positive_int)
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
 from ipt_nav.progress import ProgressLine, print_error
 
@@ -577,7 +578,7 @@ def add_parser(subparsers) -> None:
                     'features.csv, steering.csv, debug/frame_<stamp_ns>.png and summary.json.')
     parser.add_argument('bag', help='bag directory (or its .mcap/.db3 file)')
     add_params_argument(parser, ' of config/ipt_nav.yaml')
-    parser.add_argument('--out', metavar='DIR', default=DEFAULT_OUT,
+    parser.add_argument('--out', metavar='DIR', type=out_dir, default=DEFAULT_OUT,
                         help='output directory (default: %(default)s)')
     parser.add_argument('--image-topic', default=Topics.image,
                         help='sensor_msgs/Image or CompressedImage topic (default: %(default)s)')

@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from cliutil import one_error_line
 from ipt_nav import cli, dmap, replay
 from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
@@ -125,12 +124,14 @@ def test_too_large_a_size_is_an_error_not_a_memory_error(tmp_path, capsys):
         "'100000x100000' is out of range: width and height must be 8 to 4096 px"
 
 
-def test_dmap_errors_are_one_line_on_stderr(tmp_path, capsys):
+def test_an_out_that_is_a_file_is_an_argument_error(tmp_path, capsys):
     afile = tmp_path / 'afile'
     afile.write_text('')
-    assert run_dmap(['--out', str(afile)]) == 2
+    with pytest.raises(SystemExit) as exc:
+        run_dmap(['--out', str(afile)])
     captured = capsys.readouterr()
-    assert captured.out == '' and 'File exists' in one_error_line(captured.err, 'dmap')
+    assert exc.value.code == 2 and captured.out == ''
+    assert f'argument --out: {afile}: exists and is not a directory' in captured.err
 
 
 @pytest.mark.parametrize('argv, message', [

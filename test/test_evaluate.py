@@ -560,6 +560,30 @@ def test_train_header_names_a_camera_info_topic_given(bags, tmp_path):
         ' --max-frames 3 --camera-info-topic /camera/camera_info')
 
 
+def test_output_paths_are_argument_errors(bags, tmp_path, capsys):
+    afile = tmp_path / 'afile'
+    afile.write_text('')
+    defaults = Path(__file__).resolve().parent.parent / 'config' / 'ipt_nav.yaml'
+    for argv, message in (
+            (['eval', '--out', str(afile)], f'{afile}: exists and is not a directory'),
+            (['train', '--out', str(tmp_path)], f'{tmp_path}: is a directory'),
+            (['train', '--out', str(afile / 'o.yaml')], f'{afile}: exists and is not a directory'),
+            (['train', '--out', str(defaults)],
+             f'{defaults}: exists and was not written by ipt_nav train; not overwritten')):
+        with pytest.raises(SystemExit) as exc:
+            cli.main([argv[0], bags['a'], *argv[1:]])
+        assert exc.value.code == 2
+        assert capsys.readouterr().err.strip().splitlines()[-1] == \
+            f'ipt_nav {argv[0]}: error: argument --out: {message}'
+
+
+def test_train_overwrites_its_own_overlay(bags, tmp_path):
+    out = tmp_path / 'o.yaml'
+    for _ in range(2):
+        assert run(['train', bags['a'], '--max-frames', '3', '--out', str(out)]) == 0
+    assert out.read_text().startswith('# ipt_nav train --delta 0.5 ')
+
+
 def test_train_options_spell_the_zones_as_given(bags, tmp_path):
     out = tmp_path / 'zones.yaml'
     assert run(['train', bags['a'], bags['b'], '--zones', '2', '--out', str(out)]) == 0

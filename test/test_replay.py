@@ -340,6 +340,17 @@ def test_a_camera_info_topic_given_must_be_in_the_bag(scene_bag, tmp_path, capsy
         'CameraInfo topics present: none')
 
 
+def test_an_out_that_is_or_lies_under_a_file_is_an_argument_error(scene_bag, tmp_path, capsys):
+    afile = tmp_path / 'afile'
+    afile.write_text('')
+    for out, message in ((afile, f'{afile}: exists'),
+                         (afile / 'x', f'{afile / "x"}: {afile} exists')):
+        with pytest.raises(SystemExit) as exc:
+            replay(scene_bag, out)
+        assert exc.value.code == 2
+        assert f'argument --out: {message} and is not a directory' in capsys.readouterr().err
+
+
 def test_default_params_path_is_the_package_config():
     path = default_params_path()
     source = ROOT / 'config' / 'ipt_nav.yaml'

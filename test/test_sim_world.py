@@ -109,6 +109,17 @@ def test_sim_errors_are_one_error_line(tmp_path, capsys):
         'nothing to run; give --scenarios and/or --seeds')
 
 
+@pytest.mark.parametrize('command', ['drive', 'batch'])
+def test_an_out_that_is_a_file_is_an_argument_error_before_any_run(command, tmp_path, capsys):
+    afile = tmp_path / 'afile'
+    afile.write_text('')
+    with pytest.raises(SystemExit):
+        cli.main(['sim', command, '--scenarios' if command == 'batch' else '--inprocess',
+                  '--out', str(afile)])
+    assert f'argument --out: {afile}: exists and is not a directory' \
+        in capsys.readouterr().err
+
+
 class _FakeCamera:
     """Stands in for the MuJoCo renderer of ``sim world --render``: a small grey view."""
 

@@ -18,7 +18,8 @@ import sys
 from ipt_nav import draw
 from ipt_nav.config import ConfigError
 from ipt_nav.dmap import MAX_SIDE_PX
-from ipt_nav.params import add_params_argument, natural_int, non_negative_float, positive_float
+from ipt_nav.params import (add_params_argument, natural_int, non_negative_float, out_dir,
+                            positive_float)
 from ipt_nav.progress import ProgressLine, print_error
 from ipt_nav.replay import load_config
 from ipt_nav.sim import MIN_SIDE_PX, RenderError, world as worlds
@@ -246,7 +247,7 @@ def add_parser(subparsers) -> None:
                    help='run the pipeline in this process (no DDS, faster than real time)')
     p.add_argument('--rtf', type=positive_float, default=1.0, metavar='X',
                    help='DDS mode: simulated seconds per wall-clock second (default 1)')
-    p.add_argument('--out', metavar='DIR', default='out/sim_drive',
+    p.add_argument('--out', metavar='DIR', type=out_dir, default='out/sim_drive',
                    help='report.json, trajectory.png, frames.png (default out/sim_drive)')
     p.add_argument('--debug-every', type=natural_int, default=10, metavar='K',
                    help='keep the debug image of every K-th processed pair (default 10, '
@@ -267,7 +268,7 @@ def add_parser(subparsers) -> None:
     _add_sim_args(p, 4.0)
     p.add_argument('--duration', type=positive_float, default=180.0, metavar='S',
                    help='simulated time per run (default 180 s)')
-    p.add_argument('--out', metavar='DIR', default='out/sim_batch',
+    p.add_argument('--out', metavar='DIR', type=out_dir, default='out/sim_batch',
                    help='per-run outputs, runs.csv, table.md, summary.json')
     p.add_argument('--quiet', action='store_true', help='no progress output')
     p.set_defaults(func=lambda a: _run(_cmd_batch, a))
