@@ -121,11 +121,13 @@ def _image_message(image: np.ndarray) -> SimpleNamespace:
                            is_bigendian=0, step=fields.step, data=fields.data)
 
 
-def _run(cfg: Config, frames: FrameList) -> Tuple[Dict[str, List[float]], List[int]]:
+def _run(cfg: Config, frames: FrameList, skipped: Optional[Dict[str, Tuple[int, str]]] = None
+         ) -> Tuple[Dict[str, List[float]], List[int]]:
     """Time one pass; return per-stage lists over processed frames and their matches.
 
     Turning in place after a stop is disabled so that every frame of the
-    scripted path closes a pair.
+    scripted path closes a pair. ``skipped``, if given, gets per status of the
+    frames that closed no pair their count and the last one's reason.
     """
     pipe = Pipeline(cfg.replace(blocked_turn_rad_s=0.0))
     times: Dict[str, List[float]] = {s: [] for s in STAGES}
@@ -140,6 +142,8 @@ def _run(cfg: Config, frames: FrameList) -> Tuple[Dict[str, List[float]], List[i
         res = pipe.process(frame)
         total_ms = 1000.0 * (time.perf_counter() - t0)
         if not res.processed:
+            if skipped is not None:
+                skipped[res.status] = (skipped.get(res.status, (0, ''))[0] + 1, res.reason)
             continue
         times['message_decode'].append(decode_ms)
         times['total'].append(total_ms)
@@ -210,8 +214,17 @@ def bench(cfg: Config, frames: FrameList, feature_counts: Sequence[int] = (),
     """All figures of the module docstring for ``frames`` under ``cfg``.
 
     The scaling runs over ``feature_counts`` on these frames and on each of ``more_sizes``.
+
+    Raises:
+        ValueError: no frame closed a pair (the message gives the frames' statuses).
     """
-    times, matches = _run(cfg, frames)
+    skipped: Dict[str, Tuple[int, str]] = {}
+    times, matches = _run(cfg, frames, skipped)
+    if not times['total']:
+        raise ValueError(f'no frame closed a pair, nothing to time: of the {len(frames)} '
+                         'frames, ' + ', '.join(
+                             f"{n} {status} ({'' if n == 1 else 'the last: '}{reason})"
+                             for status, (n, reason) in skipped.items()))
     stages = {s: metrics.median_p90(times[s]) for s in STAGES}
     total = stages['total']['median']
     feat = stages['features']['median']

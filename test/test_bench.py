@@ -8,6 +8,7 @@ import cv2
 import pytest
 
 import bagutil
+from cliutil import one_error_line
 from ipt_nav import bench, cli, metrics
 from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config
@@ -60,7 +61,7 @@ def test_overhead_is_the_median_of_each_frames_difference(frames, monkeypatch):
     # medians (20 - 11) would be 9.
     times = {s: [0.0, 0.0, 0.0] for s in bench.STAGES}
     times.update(total=[10.0, 20.0, 30.0], features=[9.0, 11.0, 25.0])
-    monkeypatch.setattr(bench, '_run', lambda cfg, frames: (times, [1, 1, 1]))
+    monkeypatch.setattr(bench, '_run', lambda cfg, frames, skipped=None: (times, [1, 1, 1]))
     r = bench.bench(CFG, frames)
     assert r['but_detection']['median'] == pytest.approx(5.0)
     assert r['overhead_fraction'] == pytest.approx(5.0 / 11.0)
@@ -69,7 +70,7 @@ def test_overhead_is_the_median_of_each_frames_difference(frames, monkeypatch):
 
 def test_bench_figures_use_the_shared_median_p90(frames, monkeypatch):
     times = {s: [1.0, 2.0] for s in bench.STAGES}
-    monkeypatch.setattr(bench, '_run', lambda cfg, frames: (times, [1, 1]))
+    monkeypatch.setattr(bench, '_run', lambda cfg, frames, skipped=None: (times, [1, 1]))
     monkeypatch.setattr(metrics, 'median_p90', lambda values: {'median': 7.0, 'p90': 8.0})
     r = bench.bench(CFG, frames, feature_counts=(50,))
     assert r['stages']['total'] == r['but_detection'] == {'median': 7.0, 'p90': 8.0}
@@ -157,9 +158,19 @@ def test_sizes_out_of_range_name_their_option(argv, message, capsys, monkeypatch
     assert not rendered                 # checked before any frame is rendered
 
 
-def test_the_narrowest_synthetic_size_runs(capsys):
-    assert run(['--size', '16x12', '--frames', '2', '--features', '', '--json']) == 0
-    assert json.loads(capsys.readouterr().out)['size'] == '16x12'
+def test_frames_that_close_no_pair_are_an_error_saying_why(capsys):
+    # The narrowest synthetic size is taken, but its frames hold no features.
+    assert run(['--size', '16x12', '--frames', '3', '--features', '', '--json']) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ''
+    assert one_error_line(captured.err, 'bench') == (
+        'ipt_nav bench: error: no frame closed a pair, nothing to time: of the 3 frames, '
+        '1 first_frame (first frame: waiting for the camera to move), 2 too_few_features '
+        '(the last: 0 consistent matches (0 candidates), fewer than 12)')
+    sample = Path(__file__).resolve().parent.parent / 'bags' / 'sample'
+    assert run([str(sample), '--frames', '3', '--features', '']) == 2
+    assert one_error_line(capsys.readouterr().err, 'bench').endswith(
+        '2 accumulating (the last: baseline 20.0 mm so far)')
 
 
 def test_bench_on_the_sample_bag(capsys):
