@@ -120,6 +120,39 @@ class DMap:
     baseline_m: float
 
 
+def _scene_points(camera: CameraModel, dst_m: float):
+    """Return every pixel's (u, v), unit ray, whether it meets the floor within DST, scene point.
+
+    (N, 2) [px], (N, 3), (N,) bool and (N, 3) [m]; rays and points in base_link at the
+    origin, the pixels row by row.
+    """
+    w, h = camera.width, camera.height
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    uv = np.column_stack((u.ravel(), v.ravel()))
+    _, centre = camera_pose(camera, (0.0, 0.0, 0.0))
+    rays = camera.rays_base(uv)
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    _, lam_floor = floor_points(rays, centre)
+    on_floor = (lam_floor > 0) & (lam_floor <= dst_m)
+    return uv, rays, on_floor, centre + np.where(on_floor, lam_floor, dst_m)[:, None] * rays
+
+
+def max_baseline_m(camera: CameraModel, dst_m: float) -> float:
+    """Return the forward motion [m] at which the camera reaches a scene point below the horizon.
+
+    That is, the nearest depth along the optical axis (over its forward share) of the
+    scene points of pixels below the horizon. From there on, those points are behind
+    the second camera: their D is undefined (NaN) and the zones mean nothing. Infinite
+    for a camera that does not look forward.
+    """
+    _, rays, _, points = _scene_points(camera, dst_m)
+    axis = camera.R_base_cam[:, 2]
+    if axis[0] <= 0:
+        return math.inf
+    depth_m = (points[rays[:, 2] < 0] - camera.t_base_cam) @ axis
+    return float(depth_m.min()) / axis[0] if len(depth_m) else math.inf
+
+
 def discrepancy_map(camera: CameraModel, dst_m: float = 1.5, baseline_m: float = 0.031,
                     zone2_factor: float = 1.0, flat_mm: float = 1.0) -> DMap:
     """Compute D for every pixel (Section 4.2, steps I-III), vectorised.
@@ -127,22 +160,16 @@ def discrepancy_map(camera: CameraModel, dst_m: float = 1.5, baseline_m: float =
     Args:
         camera: camera model for the image size of interest.
         dst_m: distance from the optical centre to every scene point [m] (> 0).
-        baseline_m: forward motion of the robot between the two images [m] (> 0).
+        baseline_m: forward motion of the robot between the two images [m] (> 0; from
+            :func:`max_baseline_m` on, pixels below the horizon get NaN too).
         zone2_factor: zone 2 holds the rows with D > zone2_factor * baseline [-].
         flat_mm: tolerance of "nearly constant" for zone 0 [mm].
     """
     if not (dst_m > 0 and baseline_m > 0):
         raise ValueError('dst_m and baseline_m must be positive')
     w, h = camera.width, camera.height
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    uv = np.column_stack((u.ravel(), v.ravel()))
     pose1, pose2 = (0.0, 0.0, 0.0), (baseline_m, 0.0, 0.0)
-    _, centre = camera_pose(camera, pose1)
-    rays = camera.rays_base(uv)
-    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    _, lam_floor = floor_points(rays, centre)
-    on_floor = (lam_floor > 0) & (lam_floor <= dst_m)
-    points = centre + np.where(on_floor, lam_floor, dst_m)[:, None] * rays
+    uv, _, on_floor, points = _scene_points(camera, dst_m)
     uv2, _ = camera.project_base(points - (baseline_m, 0.0, 0.0))
     xy1, _ = backproject_to_floor(camera, uv, pose1)
     xy2, _ = backproject_to_floor(camera, uv2, pose2)
@@ -275,11 +302,16 @@ def run(args) -> int:
         if args.downsample is not None:
             cfg = cfg.replace(downsample_factor=args.downsample)
         width, height = args.size
+        camera = camera_model(cfg, width, height)
+        limit_m = max_baseline_m(camera, min(args.dst))
+        if args.baseline >= limit_m:
+            raise ValueError(f'--baseline {args.baseline:g} m: the camera would reach scene '
+                             f'points below the horizon (at DST {min(args.dst):g} m), which '
+                             f'then have no D; use less than {limit_m:.3g} m')
         os.makedirs(args.out, exist_ok=True)
     except (ConfigError, OSError, ValueError) as exc:
         print_error('ipt_nav dmap', exc)
         return 2
-    camera = camera_model(cfg, width, height)
     print(f'camera {width}x{height}, f={camera.intrinsics.K[1, 1]:.1f} px, '
           f'horizon row {camera.horizon_row():.2f} (eq. 10)')
     print(f"{'DST [m]':>8} {'zone3|2':>8} {'zone2|1':>8} {'zone1|0':>8} "

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from cliutil import one_error_line
 from ipt_nav import cli, dmap, replay
 from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
@@ -145,6 +146,25 @@ def test_dmap_rejects_bad_numbers_before_writing(argv, message, tmp_path, capsys
     with pytest.raises(SystemExit) as exc:
         run_dmap(argv + ['--out', str(tmp_path / 'x')])
     assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / 'x').exists()
+
+
+def test_max_baseline_is_where_pixels_below_the_horizon_lose_their_discrepancy(paper):
+    camera, _ = paper
+    limit = dmap.max_baseline_m(camera, 1.5)
+    assert limit == pytest.approx(0.696, abs=1e-3)
+    below = np.arange(camera.height) >= dmap.discrepancy_map(camera, 1.5, 0.031).zones.horizon_row
+    for baseline, lost in ((0.999 * limit, False), (1.001 * limit, True)):
+        d = dmap.discrepancy_map(camera, 1.5, baseline).d_mm
+        assert np.isnan(d[below]).any() == lost
+
+
+def test_a_baseline_past_the_scene_is_an_error_before_writing(tmp_path, capsys):
+    # It gave 'max D row -1', nan and zone fractions 1.0: every point behind the camera.
+    assert run_dmap(['--baseline', '5', '--dst', '3', '1.5', '--out', str(tmp_path / 'x')]) == 2
+    assert one_error_line(capsys.readouterr().err, 'dmap') == (
+        'ipt_nav dmap: error: --baseline 5 m: the camera would reach scene points below the '
+        'horizon (at DST 1.5 m), which then have no D; use less than 0.696 m')
     assert not (tmp_path / 'x').exists()
 
 
