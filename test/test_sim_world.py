@@ -375,6 +375,13 @@ def test_sim_numbers_must_be_finite_and_positive(value, capsys):
     assert 'expected a finite number > 0' in capsys.readouterr().err
 
 
+@pytest.mark.parametrize('command', ['world', 'record', 'drive', 'batch'])
+def test_a_negative_seed_is_an_error_naming_the_option(command, capsys):
+    with pytest.raises(SystemExit):
+        cli.build_parser().parse_args(['sim', command, '--seed', '-1'])
+    assert 'argument --seed: expected an integer >= 0, got -1' in capsys.readouterr().err
+
+
 def test_odometry_noise_must_be_finite(capsys):
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', 'inf'])

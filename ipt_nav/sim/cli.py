@@ -31,7 +31,7 @@ def _add_world_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--world', metavar='W',
                         help='bundled world name (' + ', '.join(worlds.SCENARIOS)
                         + ') or a world YAML file; default: a random world from --seed')
-    parser.add_argument('--seed', type=int, default=0, metavar='N',
+    parser.add_argument('--seed', type=natural_int, default=0, metavar='N',
                         help='random world (without --world) and noise seed (default 0)')
 
 
@@ -259,7 +259,8 @@ def add_parser(subparsers) -> None:
     p.add_argument('--scenarios', action='store_true', help='the three bundled scenarios')
     p.add_argument('--seeds', type=_seed_range, metavar='A-B',
                    help='random worlds from these seeds, e.g. 0-19')
-    p.add_argument('--seed', type=int, default=0, metavar='N', help='odometry noise seed')
+    p.add_argument('--seed', type=natural_int, default=0, metavar='N',
+                   help='odometry noise seed')
     p.add_argument('--jitter-seeds', type=_seed_range, metavar='A-B',
                    help='instead of each world, copies with the obstacles moved by up to '
                    '--jitter-mm, one per seed (outcomes diverge on small changes)')
