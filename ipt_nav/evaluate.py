@@ -130,6 +130,7 @@ from ipt_nav.sim import world as worlds
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
 TRAIN_COMMAND = 'ipt_nav train'     # the overlay's first line: '# ipt_nav train OPTIONS'
 LABEL_ENCODINGS = ('mono8', '8UC1')
+LISTED_VALUES = 5       # wrong label values named in the error, the rest counted
 VARIANTS = ('single', 'zoned', 'refined', 'pipeline')
 HIST_BIN_MM = 5.0
 HIST_TOP_MM = 300.0
@@ -313,7 +314,10 @@ def labels_to_array(msg) -> np.ndarray:
     labels = image_to_array(msg)
     bad = labels > TRUTH_OBSTACLE
     if bad.any():
-        found = ', '.join(str(v) for v in np.unique(labels[bad]))
+        values = np.unique(labels[bad])
+        found = ', '.join(str(v) for v in values[:LISTED_VALUES])
+        if len(values) > LISTED_VALUES:
+            found += f' and {len(values) - LISTED_VALUES} other values'
         raise BagError(f'{np.count_nonzero(bad)} label pixels hold {found}, expected only '
                        '0 (unknown), 1 (floor) or 2 (obstacle)')
     return labels

@@ -351,6 +351,9 @@ BAD_LABELS = {
     'values': (lambda writer, stamp, labels: write_mono8_labels(
         writer, stamp, np.where(labels == 2, 255, labels).astype(np.uint8)),
         'label pixels hold 255, expected only 0 (unknown), 1 (floor) or 2 (obstacle)'),
+    'many values': (lambda writer, stamp, labels: write_mono8_labels(
+        writer, stamp, np.vstack([np.arange(256) % 253 + 3, labels[1:]]).astype(np.uint8)),
+        '256 label pixels hold 3, 4, 5, 6, 7 and 248 other values, expected only 0'),
     'size': (lambda writer, stamp, labels: write_mono8_labels(writer, stamp, labels[::2, ::2]),
              '128x96 label image, expected the camera image size 256x192'),
 }
