@@ -396,7 +396,7 @@ class Pipeline:
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
     def _stalled(self) -> bool:
-        """True once driving ahead gave no parallax ``stall_windows`` times in a row."""
+        """Return True once driving ahead gave no parallax ``stall_windows`` times in a row."""
         return self._stalls >= self._cfg.stall_windows
 
     def frame_order(self, stamp_ns: int) -> Tuple[Optional[str], float]:
