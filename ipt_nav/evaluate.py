@@ -878,6 +878,43 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
     return '\n'.join(lines) + '\n'
 
 
+TRAINED_ON = 'bags: '       # the overlay's second comment line: the training bags
+
+
+def trained_bags(params_path: str) -> List[str]:
+    """Return the bags an overlay of ``ipt_nav train`` was trained on ([] for another file).
+
+    As its header comment gives them, separated by spaces.
+    """
+    try:
+        with open(params_path, encoding='utf-8', errors='replace') as stream:
+            head = [stream.readline() for _ in range(2)]
+    except OSError:
+        return []
+    if not head[0].startswith(f'# {TRAIN_COMMAND} ') or \
+            not head[1].startswith(f'# {TRAINED_ON}'):
+        return []
+    return head[1][len(f'# {TRAINED_ON}'):].split()
+
+
+def _same_path(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.normpath(a) == os.path.normpath(b)
+
+
+def scored_on_training(params_paths: Sequence[str], bags: Sequence[str]) -> List[str]:
+    """Return a warning for each overlay trained on one of ``bags``: not a test of it."""
+    warnings = []
+    for path in params_paths:
+        both = [bag for bag in bags if any(_same_path(bag, t) for t in trained_bags(path))]
+        if both:
+            warnings.append(f'{path} was trained on {", ".join(both)}, scored here too: the '
+                            'figures for those bags are not a test (score on other bags)')
+    return warnings
+
+
 def overlay_out(text: str) -> str:
     """Parse train's ``--out`` for argparse: a new file, or one that ``ipt_nav train`` wrote.
 
@@ -1010,6 +1047,8 @@ def run_eval(args) -> int:
     results = {}
     try:
         cfg, topics, files = _setup(args)
+        for warning in scored_on_training(args.params, args.bags):
+            print(f'ipt_nav eval: warning: {warning}', file=sys.stderr)
         world = worlds.load(args.world) if args.world else None
         modes = args.modes.split(',') if args.modes else [cfg.classifier_mode]
         # Every mode is checked (ConfigError) before the first evaluation.
@@ -1134,7 +1173,7 @@ def run_train(args) -> int:
                         row_frac=row_frac, split_fracs=fracs)
         new_cfg = cfg.replace(**trained.overlay)
         comment = (f'{TRAIN_COMMAND} {_train_options(args)}\n'
-                   f"bags: {' '.join(str(b) for b in args.bags)}\n"
+                   f"{TRAINED_ON}{' '.join(str(b) for b in args.bags)}\n"
                    f'{len(pairs)} pairs, {len(d)} features ({int(truth.sum())} obstacle)')
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(overlay_yaml(trained.overlay, comment), encoding='utf-8')

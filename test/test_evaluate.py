@@ -465,8 +465,14 @@ def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
     cfg = load_params_file(str(out))
     assert cfg.refine_low_mm == pytest.approx(cfg.beta_zone1_mm, abs=1e-3)
     assert cfg.refine_high_mm >= cfg.refine_low_mm
-    # Trained on a, scored on b.
+    # Trained on a, scored on b: no warning; scoring on a too warns about a.
     assert run(['eval', bags['b'], '--params', str(out), '--out', str(tmp_path / 'e')]) == 0
+    assert 'warning' not in capsys.readouterr().err
+    assert run(['eval', bags['b'], os.path.join(bags['a'], '.'), '--params', str(out),
+                '--out', str(tmp_path / 'ab')]) == 0
+    err = capsys.readouterr().err
+    assert f'warning: {out} was trained on {os.path.join(bags["a"], ".")}, scored here' in err
+    assert bags['b'] not in err
     result = json.loads((tmp_path / 'e' / 'eval.json').read_text())
     assert result['classifier']['beta_zone1_mm'] == pytest.approx(cfg.beta_zone1_mm, abs=1e-3)
     assert str(out) in result['params_files']
