@@ -38,9 +38,9 @@ from ipt_nav.camera import CameraModel, camera_model
 from ipt_nav.classifier import zones_by_row
 from ipt_nav.config import ConfigError
 from ipt_nav.geometry import backproject_to_floor, camera_pose, discrepancy_mm, floor_points
-from ipt_nav.params import add_params_argument, non_negative_float, out_dir, positive_float
+from ipt_nav.params import (add_params_argument, load_config, non_negative_float, out_dir,
+                            positive_float)
 from ipt_nav.progress import print_error
-from ipt_nav.replay import load_config
 
 SIZES = ('256x192', '640x480', '1024x768')
 DETAIL_MM = 100.0         # top of the linear detail plots [mm] (like Fig. 5 (b), (d), (f))

@@ -119,12 +119,13 @@ from ipt_nav.config import CLASSIFIER_MODES, SCHEMA, Config, ConfigError
 from ipt_nav.geometry import range_bearing, world_to_base, wrap_angle
 from ipt_nav.messages import image_to_array, odometry_to_pose
 from ipt_nav.occupancy import Contacts
-from ipt_nav.params import add_params_argument, non_negative_float, out_dir, positive_int
+from ipt_nav.params import (add_params_argument, load_config, non_negative_float, out_dir,
+                            positive_int)
 from ipt_nav.pipeline import Pipeline
 from ipt_nav.progress import print_error
 from ipt_nav.odometry import OdometryBuffer
 from ipt_nav.replay import (DEPTH_TOPIC, LABELS_TOPIC, POSE_TOPIC, FrameStats, Topics, bag_frames,
-                            load_config, no_frame_reason)
+                            no_frame_reason)
 from ipt_nav.sim import world as worlds
 
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2

@@ -2,8 +2,9 @@
 
 Reads and writes ``ros__parameters`` YAML as rcl does (node-name sections and
 wildcards, YAML 1.1 booleans and numbers, later files overriding earlier ones),
-and holds the ``--params`` option, the argparse number and output-directory
-types and the ``ipt_nav params`` command. Kept apart from the schema so that
+finds the package's ``config/ipt_nav.yaml`` that the tools read first, and
+holds the ``--params`` option, the argparse number and output-directory types
+and the ``ipt_nav params`` command. Kept apart from the schema so that
 the algorithm modules, which take a Config, do not import YAML or argparse.
 """
 
@@ -20,6 +21,8 @@ import yaml
 
 from ipt_nav.config import (NODE_NAME, ROS_BUILTIN_PARAMETERS, SCHEMA, Config, ConfigError,
                             check_value, coerce_value, field_type, fields, from_dict, plain_value)
+
+PACKAGE = 'ipt_nav'
 
 
 def params_from_yaml(data: Any, node_name: str = NODE_NAME) -> Dict[str, Any]:
@@ -179,6 +182,39 @@ def load_params_files(paths: Sequence[str], base: Optional[Config] = None,
         raise ConfigError(f'{", ".join(map(str, paths))}: {exc}') from None
 
 
+def default_params_path() -> Optional[Path]:
+    """Return the package's ``config/ipt_nav.yaml``, or None when it cannot be found.
+
+    Looked for next to the source tree (a checkout or an editable install),
+    then under ``share/ipt_nav/config`` of the install prefix that holds this
+    module (colcon), of ``sys.prefix`` (pip) and of every ``AMENT_PREFIX_PATH``
+    entry.
+    """
+    here = Path(__file__).resolve()
+    candidates = [here.parent.parent / 'config' / 'ipt_nav.yaml']
+    prefixes = [here.parents[4]] if len(here.parents) > 4 else []
+    prefixes.append(Path(sys.prefix))
+    prefixes += [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    candidates += [p / 'share' / PACKAGE / 'config' / 'ipt_nav.yaml' for p in prefixes]
+    return next((p for p in candidates if p.is_file()), None)
+
+
+def load_config(params_paths: Sequence[str] = ()) -> Tuple[Config, List[str]]:
+    """Return the package defaults overlaid with each of ``params_paths`` in turn, and the files.
+
+    A later file overrides what an earlier one set, as the node's repeated
+    ``--params-file``.
+
+    Returns:
+        ``(cfg, files)``: the configuration and every file read, defaults first.
+    Raises:
+        ConfigError: a bad file or key (named).
+    """
+    defaults = default_params_path()
+    files = ([str(defaults)] if defaults is not None else []) + [str(p) for p in params_paths]
+    return load_params_files(files), files
+
+
 def _read_params_file(path: str, node_name: str) -> List[Tuple[str, Dict[str, Any]]]:
     """Read the sections of one file that apply to this node.
 
@@ -302,14 +338,16 @@ def out_dir(text: str) -> str:
 
 def add_parser(subparsers) -> None:
     """Register ``ipt_nav params``: print the effective parameters as a params file."""
-    parser = subparsers.add_parser('params', help='print the parameters as a ROS 2 params file')
-    add_params_argument(parser)
+    parser = subparsers.add_parser(
+        'params', help='print the parameters as a ROS 2 params file: the schema defaults, or '
+        'what the tools and the node take with --params files (after config/ipt_nav.yaml)')
+    add_params_argument(parser, ' of config/ipt_nav.yaml')
     parser.set_defaults(func=_params_command)
 
 
 def _params_command(args) -> int:
     try:
-        cfg = load_params_files(args.params)
+        cfg = load_config(args.params)[0] if args.params else Config()
     except ConfigError as exc:
         print(f'ipt_nav params: error: {exc}', file=sys.stderr)
         return 2

@@ -33,7 +33,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Counter, Dict, Iterator, List, Optional, Sequence, TextIO, Tuple
+from typing import Counter, Dict, Iterator, List, Optional, TextIO, Tuple
 
 import numpy as np
 
@@ -46,13 +46,12 @@ from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsi
                               image_to_array, odometry_to_pose)
 from ipt_nav.geometry import Pose2D
 from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
-from ipt_nav.params import (add_params_argument, load_params_files, natural_int, out_dir,
+from ipt_nav.params import (add_params_argument, load_config, natural_int, out_dir,
                             positive_int)
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
 from ipt_nav.progress import ProgressLine, print_error
 
 PROG = 'ipt_nav replay'
-PACKAGE = 'ipt_nav'
 DEFAULT_OUT = os.path.join('out', 'replay')
 
 FEATURE_COLUMNS = ('stamp_ns', 'u', 'v', 'zone', 'discrepancy_mm', 'label', 'prev_stamp_ns',
@@ -69,39 +68,6 @@ _LABEL_TEXT = np.array([LABEL_NAMES[k] for k in (-1, 0, 1)])
 
 class ReplayError(Exception):
     """The bag has nothing the pipeline can use; the message is one line."""
-
-
-def default_params_path() -> Optional[Path]:
-    """Return the package's ``config/ipt_nav.yaml``, or None when it cannot be found.
-
-    Looked for next to the source tree (a checkout or an editable install),
-    then under ``share/ipt_nav/config`` of the install prefix that holds this
-    module (colcon), of ``sys.prefix`` (pip) and of every ``AMENT_PREFIX_PATH``
-    entry.
-    """
-    here = Path(__file__).resolve()
-    candidates = [here.parent.parent / 'config' / 'ipt_nav.yaml']
-    prefixes = [here.parents[4]] if len(here.parents) > 4 else []
-    prefixes.append(Path(sys.prefix))
-    prefixes += [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    candidates += [p / 'share' / PACKAGE / 'config' / 'ipt_nav.yaml' for p in prefixes]
-    return next((p for p in candidates if p.is_file()), None)
-
-
-def load_config(params_paths: Sequence[str] = ()) -> Tuple[Config, List[str]]:
-    """Return the package defaults overlaid with each of ``params_paths`` in turn, and the files.
-
-    A later file overrides what an earlier one set, as the node's repeated
-    ``--params-file``.
-
-    Returns:
-        ``(cfg, files)``: the configuration and every file read, defaults first.
-    Raises:
-        ConfigError: a bad file or key (named).
-    """
-    defaults = default_params_path()
-    files = ([str(defaults)] if defaults is not None else []) + [str(p) for p in params_paths]
-    return load_params_files(files), files
 
 
 # Ground truth of labelled recordings: written by ``ipt_nav sim record``, read by ``ipt_nav eval``.

@@ -12,7 +12,7 @@ import yaml
 
 from ipt_nav import cli, config, params
 from ipt_nav.config import Config, ConfigError, from_dict
-from ipt_nav.params import load_params_file
+from ipt_nav.params import load_config, load_params_file
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 YAML_PATH = os.path.join(ROOT, 'config', 'ipt_nav.yaml')
@@ -211,6 +211,16 @@ def test_params_and_dmap_stack_params_files(tmp_path, capsys):
     assert cli.main(['params'] + alone) == 2
     dm = ['dmap', '--size', '64x48', '--out', str(tmp_path / 'dm')]
     assert cli.main(dm + stacked) == 0 and cli.main(dm + alone) == 2
+
+
+def test_params_with_files_stacks_them_on_the_package_yaml_as_the_tools_do(tmp_path, capsys):
+    # A node section before a later wildcard one: after the package's /** section it wins.
+    node, wild = tmp_path / 'node.yaml', tmp_path / 'wild.yaml'
+    node.write_text('/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n')
+    wild.write_text('/**:\n  ros__parameters:\n    camera_height_m: 0.6\n')
+    assert cli.main(['params', '--params', str(node), '--params', str(wild)]) == 0
+    assert 'camera_height_m: 0.5\n' in capsys.readouterr().out
+    assert load_config([str(node), str(wild)])[0].camera_height_m == 0.5
 
 
 def test_stacked_params_files_give_the_values_rclpy_gives_the_node(tmp_path):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cliutil import one_error_line
-from ipt_nav import cli, dmap, replay
+from ipt_nav import cli, dmap, params
 from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
 from ipt_nav.params import load_params_file
@@ -175,7 +175,7 @@ def test_dmap_params_go_over_the_package_defaults_file(tmp_path, monkeypatch, ca
                     '    downsample_factor: 2.0\n')
     over = tmp_path / 'over.yaml'
     over.write_text('/**:\n  ros__parameters:\n    downsample_factor: 8.0\n')
-    monkeypatch.setattr(replay, 'default_params_path', lambda: base)
+    monkeypatch.setattr(params, 'default_params_path', lambda: base)
     assert run_dmap(['--params', str(over), '--size', '64x48', '--out', str(tmp_path / 'd')]) == 0
     camera = camera_model(Config(camera_pitch_rad=0.2, downsample_factor=8.0), 64, 48)
     assert f'f={camera.intrinsics.K[1, 1]:.1f} px, horizon row {camera.horizon_row():.2f} ' \

@@ -19,8 +19,8 @@ from ipt_nav.bag import BagError, BagWriter
 from ipt_nav.camera import Intrinsics
 from ipt_nav.cli import main
 from ipt_nav.config import Config
-from ipt_nav.replay import (FEATURE_COLUMNS, STEERING_COLUMNS, Calibration,
-                            default_params_path)
+from ipt_nav.params import default_params_path
+from ipt_nav.replay import FEATURE_COLUMNS, STEERING_COLUMNS, Calibration
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from cliutil import one_error_line
-from ipt_nav import cli, replay
+from ipt_nav import cli, params
 from ipt_nav.config import ConfigError
 from ipt_nav.sim import cli as sim_cli
 from ipt_nav.sim import drive, world
@@ -149,7 +149,7 @@ def fake_render(monkeypatch):
 def test_world_render_uses_the_package_defaults_file(tmp_path, monkeypatch, fake_render):
     base = tmp_path / 'ipt_nav.yaml'
     base.write_text('/**:\n  ros__parameters:\n    camera_pitch_rad: 0.3\n')
-    monkeypatch.setattr(replay, 'default_params_path', lambda: base)
+    monkeypatch.setattr(params, 'default_params_path', lambda: base)
     assert cli.main(['sim', 'world', '--world', 'scenario1', '--out', str(tmp_path / 'w.yaml'),
                      '--render', str(tmp_path / 'view.png')]) == 0
     assert [cfg.camera_pitch_rad for cfg in fake_render] == [0.3]
@@ -298,7 +298,7 @@ def test_sim_commands_stack_params_files(tmp_path):
     base.write_text('/**:\n  ros__parameters:\n    camera_height_m: 0.5\n'
                     '    refine_high_mm: 110.0\n')
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(replay, 'default_params_path', lambda: base)
+        mp.setattr(params, 'default_params_path', lambda: base)
         for command in (['drive'], ['record', '--out', 'b'], ['batch']):
             cfg = setup(['sim'] + command + stacked)
             assert (cfg.camera_height_m, cfg.refine_low_mm, cfg.refine_high_mm) == \

@@ -18,10 +18,9 @@ import sys
 from ipt_nav import draw
 from ipt_nav.config import ConfigError
 from ipt_nav.dmap import MAX_SIDE_PX
-from ipt_nav.params import (add_params_argument, natural_int, non_negative_float, out_dir,
-                            positive_float)
+from ipt_nav.params import (add_params_argument, load_config, natural_int, non_negative_float,
+                            out_dir, positive_float)
 from ipt_nav.progress import ProgressLine, print_error
-from ipt_nav.replay import load_config
 from ipt_nav.sim import MIN_SIDE_PX, RenderError, world as worlds
 
 PROG = 'ipt_nav sim'
@@ -68,7 +67,7 @@ def _setup(args):
     """Return the world, the configuration, the simulator options and the params files read.
 
     The configuration is config/ipt_nav.yaml overlaid with each ``--params``
-    file, as replay, eval and bench take it (:func:`ipt_nav.replay.load_config`).
+    file, as replay, eval and bench take it (:func:`ipt_nav.params.load_config`).
     """
     from ipt_nav.sim.model import SimOptions
     cfg, files = load_config(args.params)
