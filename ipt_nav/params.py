@@ -21,6 +21,7 @@ import yaml
 
 from ipt_nav.config import (NODE_NAME, ROS_BUILTIN_PARAMETERS, SCHEMA, Config, ConfigError,
                             check_value, coerce_value, field_type, fields, from_dict, plain_value)
+from ipt_nav.progress import print_error
 
 PACKAGE = 'ipt_nav'
 
@@ -349,7 +350,7 @@ def _params_command(args) -> int:
     try:
         cfg = load_config(args.params)[0] if args.params else Config()
     except ConfigError as exc:
-        print(f'ipt_nav params: error: {exc}', file=sys.stderr)
+        print_error('ipt_nav params', exc)
         return 2
     sys.stdout.write(to_params_yaml(cfg))
     return 0

@@ -213,6 +213,14 @@ def test_params_and_dmap_stack_params_files(tmp_path, capsys):
     assert cli.main(dm + stacked) == 0 and cli.main(dm + alone) == 2
 
 
+def test_params_errors_are_one_line(tmp_path, capsys):
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('/**: [unclosed\n')
+    assert cli.main(['params', '--params', str(broken)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('ipt_nav params: error: ') and err.count('\n') == 1
+
+
 def test_params_with_files_stacks_them_on_the_package_yaml_as_the_tools_do(tmp_path, capsys):
     # A node section before a later wildcard one: after the package's /** section it wins.
     node, wild = tmp_path / 'node.yaml', tmp_path / 'wild.yaml'
