@@ -4,7 +4,7 @@ Left: the newer frame with ground features blue, obstacle features red,
 unclassified ones grey, obstacle contours orange, contact points pink (triangles
 where a textured floor ends at a plain obstacle) and the horizon row. Right: a
 bird's-eye view of the semicircular ROI with the polar histogram (occupied
-sectors shaded, unobserved ones hatched grey), the contact points and the
+sectors shaded, unobserved ones grey), the contact points and the
 steering vector in green (red cross when stopped).
 """
 

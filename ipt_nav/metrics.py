@@ -203,7 +203,7 @@ class Optimum:
             ``[low, high)`` of betas (the cost only changes at feature scores),
             or ``low`` when the interval is unbounded above.
         cost: f at the optimum.
-        fp, fn: FP and FN at the optimum.
+        fp, fn: FP and FN at ``beta_mm``.
         low_mm, high_mm: the optimal interval [mm] (high may be +inf).
     """
 
@@ -244,9 +244,12 @@ def optimum_beta(score: np.ndarray, truth: np.ndarray, delta: float = 0.5) -> Op
     fn = np.searchsorted(pos, cand, side='right')
     cost = fp + delta * fn
     k = int(np.argmin(cost))
-    high = cand[k + 1] if k + 1 < len(cand) else np.inf
+    # Adjacent steps of the same cost (ties between scores, or delta 0) are one interval.
+    end = k + int(np.argmax(np.r_[cost[k:] != cost[k], True]))
+    high = cand[end] if end < len(cand) else np.inf
     beta = cand[k] if np.isinf(high) else 0.5 * (cand[k] + high)
-    return Optimum(float(beta), float(cost[k]), int(fp[k]), int(fn[k]),
+    at = int(np.searchsorted(cand, beta, side='right')) - 1         # the step beta is on
+    return Optimum(float(beta), float(cost[k]), int(fp[at]), int(fn[at]),
                    float(cand[k]), float(high))
 
 

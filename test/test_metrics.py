@@ -129,6 +129,12 @@ def test_optimum_beta_by_hand():
     # Optimum unbounded above: beta is the top score.
     opt = metrics.optimum_beta([1.0, 20.0, 5.0], [False, False, True], delta=0.1)
     assert opt.beta_mm == 20.0 and opt.high_mm == np.inf
+    # Steps of equal cost next to each other are one interval: 1.0 on all of [10, 60) (FP 1
+    # then FN 2), and FP and FN are those at its middle.
+    opt = metrics.optimum_beta([10, 30, 30, 30, 60], [False, False, True, True, True])
+    assert (opt.low_mm, opt.high_mm, opt.beta_mm, opt.fp, opt.fn) == (10.0, 60.0, 35.0, 0, 2)
+    opt = metrics.optimum_beta([10, 20, 40], [False, True, True], delta=0.0)
+    assert (opt.low_mm, opt.high_mm, opt.beta_mm) == (10.0, np.inf, 10.0)
 
 
 def test_train_finds_known_optimum_on_synthetic_set():
