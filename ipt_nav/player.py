@@ -55,7 +55,7 @@ def to_rclpy(msg):
     """Convert a rosbags message (a dataclass with ``__msgtype__``) into its rclpy twin.
 
     Field by field: nested messages and lists of them recursively, uint8
-    arrays as bytes, other numpy arrays as lists.
+    sequences as bytes, other numpy arrays (fixed-size uint8 ones included) as lists.
     """
     out = rclpy_type(msg.__msgtype__)()
     for name, kind in out.get_fields_and_field_types().items():
@@ -63,8 +63,7 @@ def to_rclpy(msg):
         if hasattr(value, '__msgtype__'):
             value = to_rclpy(value)
         elif isinstance(value, np.ndarray):
-            value = value.tobytes() if kind.startswith('sequence<uint8') or kind.startswith(
-                'uint8[') else value.tolist()
+            value = value.tobytes() if kind.startswith('sequence<uint8') else value.tolist()
         elif isinstance(value, list) and value and hasattr(value[0], '__msgtype__'):
             value = [to_rclpy(v) for v in value]
         setattr(out, name, value)

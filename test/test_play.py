@@ -18,7 +18,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from bagutil import IMAGE, INFO, ODOM, stamp, write_scene_bag
 from cliutil import one_error_line
 from ipt_nav import player
-from ipt_nav.bag import BagReader, BagWriter
+from ipt_nav.bag import BagReader, BagWriter, typestore as bag_typestore
 from ipt_nav.cli import build_parser
 from ipt_nav.player import (LOOP_GAP_NS, SETTLE_S, PlayError, _progress_text, _wait_for_discovery,
                             looped, paced, parse_remaps, rclpy_type, remap_topics, select_topics,
@@ -267,6 +267,19 @@ def test_to_rclpy_converts_nested_and_array_fields():
     out = to_rclpy(odom)
     assert out.pose.pose.position.x == odom.pose.pose.position.x
     assert list(out.pose.covariance) == list(odom.pose.covariance)
+
+
+def test_to_rclpy_converts_fixed_size_uint8_arrays():
+    # A UUID (uint8[16]), as in the action status topics of any 'ros2 bag record -a'.
+    types = bag_typestore().types
+    uuid = types['unique_identifier_msgs/msg/UUID'](uuid=np.arange(16, dtype=np.uint8))
+    status = types['action_msgs/msg/GoalStatus'](
+        goal_info=types['action_msgs/msg/GoalInfo'](
+            goal_id=uuid, stamp=types['builtin_interfaces/msg/Time'](sec=1, nanosec=2)),
+        status=2)
+    out = to_rclpy(types['action_msgs/msg/GoalStatusArray'](status_list=[status]))
+    assert list(out.status_list[0].goal_info.goal_id.uuid) == list(range(16))
+    assert out.status_list[0].status == 2 and out.status_list[0].goal_info.stamp.nanosec == 2
 
 
 def test_the_node_driven_by_play_drives(listener_on, tmp_path):
