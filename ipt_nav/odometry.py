@@ -79,8 +79,9 @@ class BreakCheck:
     """Confirms a break of the odometry history with the sample after it.
 
     A sample that :func:`odometry_break` flags is held back, and the next one
-    settles it: after a clock reset, a next sample that went back as well
-    confirms it, a newer one shows the held one was only late; after a pose
+    settles it: after a clock reset, a next sample that went back as well and
+    follows the held one (nearer it than the history's newest) confirms it, any
+    other shows the held one was only late, or a stray; after a pose
     jump, a next sample that goes on from the held one confirms it, one that
     goes on from the history shows an outlier. A stray sample is dropped, so
     it neither starts an odometry epoch nor makes the pipeline forget its
@@ -102,8 +103,9 @@ class BreakCheck:
         dropped = None
         if held is not None:
             (held_ns, held_pose), held_broke = held
-            if held_broke[0] == TIME_RESET:
-                confirmed = broke is not None and broke[0] == TIME_RESET
+            if held_broke[0] == TIME_RESET:     # went back too, and nearer the held one
+                confirmed = broke is not None and broke[0] == TIME_RESET and \
+                    0 <= stamp_ns - held_ns < odometry.latest_stamp_ns - stamp_ns
             else:
                 alone = OdometryBuffer()
                 alone.add(held_ns, *held_pose)

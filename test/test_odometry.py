@@ -129,6 +129,9 @@ def test_a_break_counts_once_the_next_sample_follows_it():
     # One sample late by more than the tolerance, the next one newer: it was late, dropped.
     stamps, breaks, dropped = _settle_all(motion + [(0.7, 0.0), (1.1, 0.02)])
     assert not breaks and stamps == [[1.0, 1.05, 1.1]] and dropped == 1
+    # A stray far back, then a sample a little late that does not follow it: no reset.
+    stamps, breaks, dropped = _settle_all(motion + [(0.3, 0.0), (0.8, 0.01), (1.1, 0.02)])
+    assert not breaks and stamps == [[1.0, 1.05, 1.1]] and dropped == 2
     # A pose jump the next sample goes on from: a driver restart.
     stamps, breaks, dropped = _settle_all(motion + [(1.1, 3.0), (1.15, 3.01)])
     assert breaks == [POSE_JUMP] and stamps == [[1.0, 1.05], [1.1, 1.15]] and not dropped
