@@ -34,6 +34,8 @@
     max_pair_interval_s: 3.0
     # Largest gap between an image stamp and the odometry used for it; a frame or odometry sample at most this much older than the last is late (ignored), an older one a clock reset once the odometry after it went back too [s] range [0.001, 10.0]
     odom_tolerance_s: 0.2
+    # Odometry kept for interpolation at the image stamps (replay: as the node kept it) [s] range [0.1, 60.0]
+    odom_history_s: 2.0
     # Search range of the correction of the odometry yaw between the two frames, found from the floor features; 0 trusts odometry as the paper does [rad] range [0.0, 0.5]
     yaw_refine_rad: 0.02
     # Feature detector: sift, orb or klt [-]
@@ -175,8 +177,6 @@
     use_twist_stamped: false
     # Frame of the occupancy scan and of a TwistStamped command [-]
     base_frame_id: base_link
-    # Odometry kept for interpolation at the image stamps [s] range [0.1, 60.0]
-    odom_history_s: 2.0
     # Render ~/debug_image (only while it has subscribers) [-]
     debug_image_enabled: true
     # Period of the /diagnostics status [s] range [0.1, 60.0]

@@ -91,6 +91,9 @@ class Config:
         0.2, 'Largest gap between an image stamp and the odometry used for it; a frame or '
         'odometry sample at most this much older than the last is late (ignored), an older '
         'one a clock reset once the odometry after it went back too [s]', 0.001, 10.0)
+    odom_history_s: float = param(
+        2.0, 'Odometry kept for interpolation at the image stamps (replay: as the node kept '
+        'it) [s]', 0.1, 60.0, read_only=True)
 
     yaw_refine_rad: float = param(
         0.02, 'Search range of the correction of the odometry yaw between the two frames, '
@@ -284,9 +287,6 @@ class Config:
         read_only=True, group='node')
     base_frame_id: str = param(
         'base_link', 'Frame of the occupancy scan and of a TwistStamped command [-]',
-        read_only=True, group='node')
-    odom_history_s: float = param(
-        2.0, 'Odometry kept for interpolation at the image stamps [s]', 0.1, 60.0,
         read_only=True, group='node')
     debug_image_enabled: bool = param(
         True, 'Render ~/debug_image (only while it has subscribers) [-]', group='node')

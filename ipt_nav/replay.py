@@ -2,8 +2,9 @@
 
 The bag holds camera images (sensor_msgs/Image or CompressedImage), optional
 CameraInfo and nav_msgs/Odometry. Each image gets the odometry pose
-interpolated at its stamp and goes through the same :class:`Pipeline` the
-node uses; odometry breaks where the node's would (:class:`OdometryEpochs`).
+interpolated at its stamp out of the samples the node would have had by then
+(by log time) and goes through the same :class:`Pipeline` the node uses;
+odometry breaks where the node's would (:class:`OdometryEpochs`).
 Outputs in the output directory:
 
 - ``features.csv``: one row per matched feature of the newer frame of every
@@ -42,10 +43,10 @@ from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, OD
                          BagError, BagReader)
 from ipt_nav.camera import Intrinsics
 from ipt_nav.config import Config, ConfigError
-from ipt_nav.messages import (compressed_image_to_array, camera_info_to_intrinsics,
+from ipt_nav.messages import (NS_PER_S, compressed_image_to_array, camera_info_to_intrinsics,
                               image_to_array, odometry_to_pose)
 from ipt_nav.geometry import Pose2D
-from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
+from ipt_nav.odometry import BreakCheck, OdometryBuffer, Sample, Settled
 from ipt_nav.params import (add_params_argument, load_config, natural_int, out_dir,
                             positive_int)
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
@@ -150,42 +151,74 @@ class Calibration:
 
 
 class OdometryEpochs:
-    """The bag's odometry split where its history breaks, as the node splits it.
+    """The bag's odometry split where its history breaks, and known as the node knew it.
 
     A break (a clock reset or a pose jump, :func:`odometry_break`) that the next
     sample confirms (:class:`BreakCheck`) starts a new epoch; stray samples and
     non-finite ones are dropped. Each image takes its pose from the epoch current
-    at its log time, as the node would have.
+    at its log time, out of the samples the node would have had then
+    (:meth:`pose_at`).
+
+    Args:
+        history_s: odometry kept behind the newest sample known, as the node's
+            ``odom_history_s`` [s].
     """
 
-    def __init__(self):
+    def __init__(self, history_s: float = math.inf):
+        self._history_s = history_s
         self._starts_ns: List[int] = []         # log time of each epoch's confirmation
-        self._buffers: List[OdometryBuffer] = []
+        self._buffers: List[OdometryBuffer] = []    # every sample of each epoch
+        self._arrivals: List[List[Tuple[int, Tuple[Sample, ...]]]] = []  # (log_ns, samples)
         self._breaks = BreakCheck()
+        self._known: Optional[Tuple[int, int, OdometryBuffer]] = None   # epoch, fed, buffer
+        self._known_ns = -1                     # log time up to which samples are known
 
     def __len__(self) -> int:
         """Return the number of samples held."""
         return sum(len(b) for b in self._buffers)
 
     def add(self, log_ns: int, stamp_ns: int, pose: Pose2D, tolerance_s: float) -> Settled:
-        """Add a sample logged at ``log_ns``; return what became of it."""
+        """Add a sample logged at ``log_ns`` (in log-time order); return what became of it."""
         settled = self._breaks.settle(
             self._buffers[-1] if self._buffers else OdometryBuffer(), stamp_ns, pose,
             tolerance_s)
         if settled.broke is not None or not self._buffers:
             self._starts_ns.append(int(log_ns))
             self._buffers.append(OdometryBuffer(history_s=math.inf))
+            self._arrivals.append([])
         settled.add_to(self._buffers[-1])
+        if settled.samples:
+            self._arrivals[-1].append((int(log_ns), settled.samples))
         return settled
 
     def pose_at(self, log_ns: int, stamp_ns: int,
                 tolerance_s: float) -> Tuple[int, Optional[Pose2D]]:
         """Return the epoch of an image logged at ``log_ns`` and its pose at ``stamp_ns``.
 
-        The pose is in that epoch; None without odometry within ``tolerance_s``.
+        Call in log-time order. As the node: the samples logged up to the image
+        (or known since: processing goes in order), and while the newest is older
+        than ``stamp_ns`` those logged within ``tolerance_s`` after that, until one
+        is at or after ``stamp_ns``; at most ``history_s`` of them. The pose is in
+        that epoch; None without odometry within ``tolerance_s`` of the stamp.
         """
         epoch = max(bisect.bisect_right(self._starts_ns, int(log_ns)) - 1, 0)
-        return epoch, self._buffers[epoch].pose_at(stamp_ns, tolerance_s)
+        if self._known is None or self._known[0] != epoch:
+            self._known = (epoch, 0, OdometryBuffer(self._history_s))
+        _, fed, buffer = self._known
+        arrivals = self._arrivals[epoch] if epoch < len(self._arrivals) else []
+        self._known_ns = max(self._known_ns, int(log_ns))     # processing starts
+        wait_ns = self._known_ns + int(round(tolerance_s * NS_PER_S))
+        while fed < len(arrivals):
+            arrived_ns, samples = arrivals[fed]
+            behind = len(buffer) and buffer.latest_stamp_ns < stamp_ns
+            if arrived_ns > self._known_ns and not (behind and arrived_ns <= wait_ns):
+                break
+            for sample_ns, pose in samples:
+                buffer.add(sample_ns, *pose)
+            self._known_ns = max(self._known_ns, arrived_ns)
+            fed += 1
+        self._known = (epoch, fed, buffer)
+        return epoch, buffer.pose_at(stamp_ns, tolerance_s)
 
     def span_ns(self) -> Tuple[int, int]:
         """Oldest and newest odometry stamp [ns] over all epochs."""
@@ -221,7 +254,7 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
     if cfg.use_camera_info and topics.camera_info in reader.topics:
         reader.require_topic(topics.camera_info, CAMERA_INFO_TYPE)
         wanted.append(topics.camera_info)
-    odometry = OdometryEpochs()
+    odometry = OdometryEpochs(cfg.odom_history_s)
     calibration = Calibration()
     for item in reader.messages(wanted):
         if item.topic == topics.odom:
@@ -254,7 +287,8 @@ def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats
     The topics are checked and odometry (and CameraInfo) is read in full by
     :func:`load_odometry` before this returns, so a bad bag fails here. The
     pose of each image is interpolated at its stamp
-    (:meth:`OdometryBuffer.pose_at` with ``cfg.odom_tolerance_s``). Images
+    (:meth:`OdometryEpochs.pose_at` with ``cfg.odom_tolerance_s``: the odometry
+    the node would have had, ``cfg.odom_history_s`` of it). Images
     without odometry that close, and images that cannot be decoded, are
     counted in ``stats`` and skipped.
 

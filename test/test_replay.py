@@ -385,6 +385,27 @@ def test_calibration_timeline_takes_camera_info_out_of_stamp_order():
     assert cal.at(35) is b and cal.at(40) is a
 
 
+@pytest.mark.parametrize('log_offset_s, posed', [(0.0, 6), (0.5, 0), (-2.5, 0)])
+def test_images_get_poses_only_from_odometry_the_node_would_have_had(tmp_path, log_offset_s,
+                                                                     posed):
+    # 20 Hz odometry logged on time, 0.5 s after its stamps (the node waits only
+    # odom_tolerance_s for it) or 2.5 s before them (older than odom_history_s by then).
+    path = tmp_path / 'bag'
+    with BagWriter(path) as writer:
+        for k in range(-20, 140):
+            t_ns = bagutil.stamp(0) + k * bagutil.NS // 20
+            writer.write_odometry(ODOM, t_ns, (0.001 * k, 0.0, 0.0),
+                                  log_ns=t_ns + int(log_offset_s * bagutil.NS))
+        for i in range(6):
+            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((16, 16), np.uint8), 'mono8')
+    stats = replay_module.FrameStats()
+    with replay_module.BagReader(str(path)) as reader:
+        frames = list(replay_module.bag_frames(reader, replay_module.Topics(), Config(), stats))
+    assert len(frames) == posed and stats.skipped_no_odometry == 6 - posed
+    if posed:
+        assert frames[3][0].pose[0] == pytest.approx(0.001 * 30)
+
+
 def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
     bad = Intrinsics(np.zeros((3, 3)), np.zeros(5), 256, 192)
     with BagWriter(tmp_path / 'bag') as writer:
