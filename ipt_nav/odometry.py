@@ -91,6 +91,11 @@ class BreakCheck:
     def __init__(self):
         self._held: Optional[Tuple[Sample, Tuple[str, str]]] = None
 
+    @property
+    def holding(self) -> bool:
+        """True while a sample waits for the next one to settle it."""
+        return self._held is not None
+
     def settle(self, odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
                tolerance_s: float) -> Settled:
         """Settle the sample ``pose`` at ``stamp_ns`` against the history ``odometry``.

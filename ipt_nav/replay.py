@@ -109,7 +109,7 @@ class FrameStats:
     odometry_messages: int = 0
     odometry_non_finite: int = 0
     odometry_breaks: Counter[str] = field(default_factory=collections.Counter)  # by kind
-    odometry_dropped: int = 0       # stray samples (:class:`BreakCheck`)
+    odometry_dropped: int = 0       # stray samples (:class:`BreakCheck`), or unsettled at the end
     odometry_span_ns: Optional[Tuple[int, int]] = None
     image_span_ns: Optional[Tuple[int, int]] = None
     camera_info_messages: int = 0
@@ -176,6 +176,11 @@ class OdometryEpochs:
     def __len__(self) -> int:
         """Return the number of samples held."""
         return sum(len(b) for b in self._buffers)
+
+    @property
+    def holding(self) -> bool:
+        """True while the last sample added waits for a next one to settle it."""
+        return self._breaks.holding
 
     def add(self, log_ns: int, stamp_ns: int, pose: Pose2D, tolerance_s: float) -> Settled:
         """Add a sample logged at ``log_ns`` (in log-time order); return what became of it."""
@@ -274,6 +279,7 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
             calibration.add(item.stamp_ns, camera_info_to_intrinsics(item.msg))
         except ValueError as exc:
             stats.camera_info_errors[str(exc)] += 1
+    stats.odometry_dropped += odometry.holding     # the last sample, unsettled at the end
     if not len(odometry):
         raise BagError(f'topic {topics.odom} holds no odometry message with a finite pose')
     stats.odometry_span_ns = odometry.span_ns()

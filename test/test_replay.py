@@ -406,6 +406,18 @@ def test_images_get_poses_only_from_odometry_the_node_would_have_had(tmp_path, l
         assert frames[3][0].pose[0] == pytest.approx(0.001 * 30)
 
 
+def test_a_jump_in_the_last_odometry_sample_counts_as_dropped(tmp_path):
+    with BagWriter(tmp_path / 'bag') as writer:
+        writer.write_odometry(ODOM, bagutil.stamp(0), bagutil.pose(0))
+        writer.write_odometry(ODOM, bagutil.stamp(1), (500.0, 0.0, 0.0))   # nothing settles it
+    stats = replay_module.FrameStats()
+    with replay_module.BagReader(str(tmp_path / 'bag')) as reader:
+        odometry, _ = replay_module.load_odometry(reader, replay_module.Topics(), Config(), stats)
+    assert odometry.holding and len(odometry) == 1
+    assert stats.odometry_messages == 2 and stats.odometry_dropped == 1
+    assert not stats.odometry_breaks
+
+
 def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
     bad = Intrinsics(np.zeros((3, 3)), np.zeros(5), 256, 192)
     with BagWriter(tmp_path / 'bag') as writer:
