@@ -86,13 +86,22 @@ class BagWriter:
         """Store ``key: value`` in the bag metadata's ``custom_data`` (strings)."""
         self._writer.set_custom_data(key, value)
 
-    def header(self, stamp_ns: int, frame_id: str):
-        """Return a std_msgs/Header with ``stamp_ns`` [ns] and ``frame_id``."""
-        types = self.typestore.types
+    def time(self, stamp_ns: int):
+        """Return a builtin_interfaces/Time of ``stamp_ns`` [ns].
+
+        Raises:
+            BagError: its seconds do not fit the message's int32.
+        """
         sec, nanosec = ns_to_stamp_fields(stamp_ns)
-        return types['std_msgs/msg/Header'](
-            stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
-            frame_id=frame_id)
+        if not -2 ** 31 <= sec < 2 ** 31:
+            raise BagError(f'stamp {int(stamp_ns)} ns is out of range: builtin_interfaces/Time '
+                           'holds seconds as an int32 (up to January 2038)')
+        return self.typestore.types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)
+
+    def header(self, stamp_ns: int, frame_id: str):
+        """Return a std_msgs/Header with ``stamp_ns`` [ns] and ``frame_id`` (see :meth:`time`)."""
+        return self.typestore.types['std_msgs/msg/Header'](stamp=self.time(stamp_ns),
+                                                           frame_id=frame_id)
 
     def write_message(self, topic: str, stamp_ns: int, msg) -> None:
         """Serialise a rosbags message (built from ``self.typestore.types``) on ``topic``.
@@ -161,11 +170,8 @@ class BagWriter:
 
     def write_clock(self, stamp_ns: int, topic: str = '/clock') -> None:
         """Write a rosgraph_msgs/Clock holding ``stamp_ns``."""
-        sec, nanosec = ns_to_stamp_fields(stamp_ns)
-        types = self.typestore.types
-        msg = types[CLOCK_TYPE](clock=types['builtin_interfaces/msg/Time'](
-            sec=sec, nanosec=nanosec))
-        self.write_message(topic, stamp_ns, msg)
+        self.write_message(topic, stamp_ns,
+                           self.typestore.types[CLOCK_TYPE](clock=self.time(stamp_ns)))
 
 
 class BagMessage(NamedTuple):

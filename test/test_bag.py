@@ -228,6 +228,12 @@ def test_writer_refuses_existing_path_unknown_storage_and_type_change(tmp_path):
         writer.write_clock(S, topic='/t')
         with pytest.raises(BagError, match='topic /t has type rosgraph_msgs/msg/Clock'):
             writer.write_odometry('/t', S, (0.0, 0.0, 0.0))
+        # builtin_interfaces/Time holds int32 seconds: 2038 is out of range, not a struct error.
+        for write in (lambda t: writer.write_odometry('/odom', t, (0.0, 0.0, 0.0)),
+                      lambda t: writer.write_clock(t)):
+            with pytest.raises(BagError, match=f'stamp {2 ** 31 * S} ns is out of range'):
+                write(2 ** 31 * S)
+        writer.write_clock((2 ** 31 - 1) * S)
 
 
 def test_compressed_mcap_round_trip(tmp_path):
