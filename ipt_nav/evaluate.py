@@ -882,18 +882,27 @@ def overlay_yaml(overlay: Dict[str, float], comment: str) -> str:
 TRAINED_ON = 'bags: '       # the overlay's second comment line: the training bags
 
 
+def _train_header(path) -> Optional[List[str]]:
+    """Return the first two lines of an overlay ``ipt_nav train`` wrote, None for another file.
+
+    Raises:
+        OSError: the file cannot be read.
+    """
+    with open(path, encoding='utf-8', errors='replace') as stream:
+        head = [stream.readline() for _ in range(2)]
+    return head if head[0].startswith(f'# {TRAIN_COMMAND} ') else None
+
+
 def trained_bags(params_path: str) -> List[str]:
     """Return the bags an overlay of ``ipt_nav train`` was trained on ([] for another file).
 
     As its header comment gives them, separated by spaces.
     """
     try:
-        with open(params_path, encoding='utf-8', errors='replace') as stream:
-            head = [stream.readline() for _ in range(2)]
+        head = _train_header(params_path)
     except OSError:
         return []
-    if not head[0].startswith(f'# {TRAIN_COMMAND} ') or \
-            not head[1].startswith(f'# {TRAINED_ON}'):
+    if head is None or not head[1].startswith(f'# {TRAINED_ON}'):
         return []
     return head[1][len(f'# {TRAINED_ON}'):].split()
 
@@ -929,11 +938,10 @@ def overlay_out(text: str) -> str:
         out_dir(str(path.parent))
         return text
     try:
-        with open(path, encoding='utf-8', errors='replace') as stream:
-            first = stream.readline()
+        head = _train_header(path)
     except OSError as exc:
         raise argparse.ArgumentTypeError(f'{text}: {exc.strerror}') from None
-    if not first.startswith(f'# {TRAIN_COMMAND} '):
+    if head is None:
         raise argparse.ArgumentTypeError(f'{text}: exists and was not written by '
                                          f'{TRAIN_COMMAND}; not overwritten')
     return text
