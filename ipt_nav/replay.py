@@ -46,7 +46,7 @@ from ipt_nav.config import Config, ConfigError
 from ipt_nav.messages import (NS_PER_S, compressed_image_to_array, camera_info_to_intrinsics,
                               image_to_array, odometry_to_pose)
 from ipt_nav.geometry import Pose2D
-from ipt_nav.odometry import BreakCheck, OdometryBuffer, Sample, Settled
+from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
 from ipt_nav.params import (add_params_argument, load_config, natural_int, out_dir,
                             positive_int)
 from ipt_nav.pipeline import LABEL_NAMES, Frame, FrameResult, Pipeline
@@ -167,15 +167,19 @@ class OdometryEpochs:
     def __init__(self, history_s: float = math.inf):
         self._history_s = history_s
         self._starts_ns: List[int] = []         # log time of each epoch's confirmation
-        self._buffers: List[OdometryBuffer] = []    # every sample of each epoch
-        self._arrivals: List[List[Tuple[int, Tuple[Sample, ...]]]] = []  # (log_ns, samples)
+        self._arrivals: List[List[Tuple[int, Settled]]] = []    # per epoch, (log_ns, samples)
+        self._history = OdometryBuffer(history_s)   # the newest epoch's, for its breaks
         self._breaks = BreakCheck()
         self._known: Optional[Tuple[int, int, OdometryBuffer]] = None   # epoch, fed, buffer
         self._known_ns = -1                     # log time up to which samples are known
 
     def __len__(self) -> int:
-        """Return the number of samples held."""
-        return sum(len(b) for b in self._buffers)
+        """Return the number of samples kept."""
+        return len(self._stamps_ns())
+
+    def _stamps_ns(self) -> List[int]:
+        return [ns for epoch in self._arrivals for _, settled in epoch
+                for ns, _ in settled.samples]
 
     @property
     def holding(self) -> bool:
@@ -184,16 +188,14 @@ class OdometryEpochs:
 
     def add(self, log_ns: int, stamp_ns: int, pose: Pose2D, tolerance_s: float) -> Settled:
         """Add a sample logged at ``log_ns`` (in log-time order); return what became of it."""
-        settled = self._breaks.settle(
-            self._buffers[-1] if self._buffers else OdometryBuffer(), stamp_ns, pose,
-            tolerance_s)
-        if settled.broke is not None or not self._buffers:
+        settled = self._breaks.settle(self._history, stamp_ns, pose, tolerance_s)
+        if settled.broke is not None or not self._arrivals:
             self._starts_ns.append(int(log_ns))
-            self._buffers.append(OdometryBuffer(history_s=math.inf))
             self._arrivals.append([])
-        settled.add_to(self._buffers[-1])
+            self._history = OdometryBuffer(self._history_s)
+        settled.add_to(self._history)
         if settled.samples:
-            self._arrivals[-1].append((int(log_ns), settled.samples))
+            self._arrivals[-1].append((int(log_ns), settled))
         return settled
 
     def pose_at(self, log_ns: int, stamp_ns: int,
@@ -214,12 +216,11 @@ class OdometryEpochs:
         self._known_ns = max(self._known_ns, int(log_ns))     # processing starts
         wait_ns = self._known_ns + int(round(tolerance_s * NS_PER_S))
         while fed < len(arrivals):
-            arrived_ns, samples = arrivals[fed]
+            arrived_ns, settled = arrivals[fed]
             behind = len(buffer) and buffer.latest_stamp_ns < stamp_ns
             if arrived_ns > self._known_ns and not (behind and arrived_ns <= wait_ns):
                 break
-            for sample_ns, pose in samples:
-                buffer.add(sample_ns, *pose)
+            settled.add_to(buffer)
             self._known_ns = max(self._known_ns, arrived_ns)
             fed += 1
         self._known = (epoch, fed, buffer)
@@ -227,8 +228,8 @@ class OdometryEpochs:
 
     def span_ns(self) -> Tuple[int, int]:
         """Oldest and newest odometry stamp [ns] over all epochs."""
-        return (min(b.oldest_stamp_ns for b in self._buffers),
-                max(b.latest_stamp_ns for b in self._buffers))
+        stamps = self._stamps_ns()
+        return min(stamps), max(stamps)
 
 
 def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
