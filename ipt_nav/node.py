@@ -147,7 +147,8 @@ class IptNavNode(Node):
         self._counts = dict(images=0, odometry=0, camera_info=0, pairs=0, bad_images=0,
                             duplicate_images=0, images_without_odometry=0, errors=0,
                             late_images=0, time_resets=0, odometry_jumps=0, odometry_dropped=0,
-                            camera_info_errors=0, odometry_invalid=0)
+                            camera_info_errors=0, odometry_invalid=0, unstamped_images=0,
+                            unstamped_odometry=0)
         self._last_stop = 'none yet'
         self._blind_zone_m = math.nan          # of the last image's size
         self._process_ms: List[float] = []
@@ -247,8 +248,24 @@ class IptNavNode(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
+    def _stamp_if_unstamped(self, msg, now_ns: int, kind: str, topic: str) -> None:
+        """Give ``msg`` its arrival time ``now_ns`` [ns] as stamp if its header stamp is 0.
+
+        A zero stamp is a driver that does not stamp; the tools take the log time then
+        (:func:`ipt_nav.messages.header_stamp_ns`), the node the time it got the message.
+        """
+        if messages.header_stamp_ns(msg) is not None:
+            return
+        msg.header.stamp = Time(nanoseconds=now_ns).to_msg()
+        with self._lock:
+            self._counts[f'unstamped_{kind}'] += 1
+        self.get_logger().warning(f'{topic}: {kind} with header stamp 0, stamped with the time '
+                                  'it arrived (the pose is then off by the transport delay)',
+                                  throttle_duration_sec=THROTTLE_S)
+
     def _on_image(self, msg: Image) -> None:
         now = self._now_ns()
+        self._stamp_if_unstamped(msg, now, 'images', self._image_sub.topic_name)
         with self._lock:
             self._image_rx.mark(now)
             self._counts['images'] += 1
@@ -296,6 +313,7 @@ class IptNavNode(Node):
                 f'{cfg.downsample_factor:g})')
 
     def _on_odometry(self, msg: Odometry) -> None:
+        self._stamp_if_unstamped(msg, self._now_ns(), 'odometry', self._odom_sub.topic_name)
         stamp_ns, x, y, yaw = messages.odometry_to_pose(msg)
         if not all(math.isfinite(v) for v in (x, y, yaw)):
             invalid = (f'the last odometry on {self._odom_sub.topic_name} has a non-finite pose '

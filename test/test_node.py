@@ -333,6 +333,22 @@ def test_an_image_ahead_of_its_odometry_waits_for_it(node, monkeypatch):
     assert poses[-1][0] == pytest.approx(0.1)
 
 
+def test_unstamped_images_and_odometry_take_their_arrival_time(node, monkeypatch):
+    inbox = []
+    monkeypatch.setattr(node._inbox, 'put', inbox.append)     # the worker gets nothing
+    before = node._now_ns()
+    node._on_odometry(_odometry(before, 0.0))                 # a stamping odometry driver
+    node._on_image(_image(0))
+    node._on_odometry(_odometry(0, 0.0))
+    after = node._now_ns()
+    assert before <= messages.stamp_to_ns(inbox[0].header.stamp) <= after
+    assert before <= node._odometry.latest_stamp_ns <= after
+    node._handle_image(inbox[0])
+    assert node._decision.status == 'first_frame'             # paired, not no_odometry
+    assert node._counts['unstamped_images'] == 1 and node._counts['unstamped_odometry'] == 1
+    assert node._counts['images_without_odometry'] == 0
+
+
 def test_images_the_pipeline_rejects_count_as_bad(node):
     node._on_odometry(_odometry(NS, 0.0))
     tiny = _image(NS)
