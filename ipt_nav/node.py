@@ -34,7 +34,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, Iterator, List, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -604,19 +604,36 @@ class IptNavNode(Node):
         self._diag_pub.publish(msg)
 
 
-def params_file_paths(args: Sequence[str]) -> List[str]:
-    """Return the ``--params-file`` paths among the ROS arguments of a command line.
-
-    Those follow a ``--ros-args`` up to the next ``--``.
-    """
-    paths, ros = [], False
+def _ros_options(args: Sequence[str], options: Sequence[str]) -> Iterator[str]:
+    """Yield the values of ``options`` in the ROS arguments (after ``--ros-args``, to ``--``)."""
+    ros = False
     words = iter(args)
     for word in words:
         if word in ('--ros-args', '--'):
             ros = word == '--ros-args'
-        elif ros and word == '--params-file':
-            paths.append(next(words, ''))
-    return paths
+        elif ros and word in options:
+            yield next(words, '')
+
+
+def params_file_paths(args: Sequence[str]) -> List[str]:
+    """Return the ``--params-file`` paths among the ROS arguments of a command line."""
+    return list(_ros_options(args, ('--params-file',)))
+
+
+def node_path(args: Sequence[str]) -> str:
+    """Return ``[namespace/]name`` of the node under the remaps of a command line.
+
+    As rcl resolves them: the first ``-r``/``--remap`` rule for ``__node``
+    (``__name``) and the first for ``__ns`` win; a rule with a node prefix
+    (``other_node:__ns:=/x``) applies only to the node of that name.
+    """
+    found: Dict[str, str] = {}
+    for rule in _ros_options(args, ('-r', '--remap')):
+        target, _, value = rule.partition(':=')
+        node, _, key = target.rpartition(':')
+        if node in ('', NODE_NAME) and key in ('__node', '__name', '__ns'):
+            found.setdefault('__ns' if key == '__ns' else '__node', value.strip('/'))
+    return '/'.join(filter(None, (found.get('__ns'), found.get('__node', NODE_NAME))))
 
 
 def main(args: Optional[List[str]] = None) -> int:
@@ -628,16 +645,18 @@ def main(args: Optional[List[str]] = None) -> int:
     exception: they only set a flag, which the spin loop checks at least once
     per command period (the steady command timer keeps the executor waking).
 
-    The ``--params-file`` files are read as the tools read them first: where
-    two files give a parameter values of different types rcl keeps one without
-    a word, so a quoted number after a number would go unnoticed.
+    The ``--params-file`` files are read as the tools read them first, for the
+    node's name and namespace after the remaps (:func:`node_path`): where two
+    files give a parameter values of different types rcl keeps one without a
+    word, so a quoted number after a number would go unnoticed.
 
     Returns:
         0 after a signal, 2 when the parameters are invalid (an unreadable
         ``--params-file`` included).
     """
     try:
-        load_params_files(params_file_paths(sys.argv if args is None else args))
+        argv = sys.argv if args is None else args
+        load_params_files(params_file_paths(argv), node_name=node_path(argv))
     except ConfigError as exc:
         get_logger(NODE_NAME).fatal(f'bad parameters: {exc}')
         return 2

@@ -169,7 +169,8 @@ def load_params_files(paths: Sequence[str], base: Optional[Config] = None,
     a ``/ipt_nav_node`` section beats the ``/**`` sections of later ones. Each
     value must have the type rcl gives it (a double is written with a decimal
     point, an array of doubles has nothing else), and the cross-field rules
-    apply to the merged result only.
+    apply to the merged result only. ``node_name`` may start with the node's
+    namespace (``robot1/ipt_nav_node``).
 
     Raises:
         ConfigError: unreadable file, wrong layout, or a bad key (named with its file).

@@ -25,7 +25,7 @@ from nav_msgs.msg import Odometry
 from ipt_nav import config, draw, messages, params
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
-from ipt_nav.node import DEFAULTS, IptNavNode, main, params_file_paths
+from ipt_nav.node import DEFAULTS, IptNavNode, main, node_path, params_file_paths
 from ipt_nav.supervision import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Decision
 from ipt_nav.steering import STOP, Command
 from ros_helpers import NS, Probe, diagnostic_values, unique_domain_id
@@ -238,6 +238,44 @@ def test_main_returns_2_on_bad_parameters(tmp_path):
             assert main(['ipt_nav_node', '--ros-args', '--params-file', str(path)]) == 2, path
         assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--params-file',
                      str(quoted)]) == 2
+    finally:
+        for s, h in handlers.items():
+            signal.signal(s, h)
+
+
+def test_node_path_resolves_the_remaps_as_rcl():
+    cases = [[], ['-r', '__ns:=/robot1'], ['-r', '__node:=nav', '-r', '__node:=second'],
+             ['--remap', 'ipt_nav_node:__node:=nav'], ['-r', 'other:__node:=nav'],
+             ['-r', '__name:=nav2', '-r', '__ns:=/a/b'], ['-r', '__ns:=/x', '-r', '__ns:=/y'],
+             ['-r', 'cmd_vel:=/robot/cmd_vel', '-p', 'detector:=orb']]
+    for remaps in cases:
+        args = ['ipt_nav_node', '--ros-args', *remaps]
+        ctx = Context()
+        rclpy.init(context=ctx, args=args, domain_id=unique_domain_id(1))
+        try:
+            probe = rclpy.create_node(config.NODE_NAME, context=ctx)
+            assert '/' + node_path(args) == probe.get_fully_qualified_name(), remaps
+            probe.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+
+
+def test_main_checks_the_params_files_for_its_namespace(tmp_path):
+    ns = tmp_path / 'robot1.yaml'
+    args = ['ipt_nav_node', '--ros-args', '-r', '__ns:=/robot1', '--params-file', YAML,
+            '--params-file', str(ns)]
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        # Its section, after a number: the quoted one is found.
+        ns.write_text('/robot1/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: "0.5"\n')
+        assert main(args) == 2
+        # A file with only the namespaced node's section is no error: it runs until SIGTERM.
+        ns.write_text('/robot1/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n')
+        timer = threading.Timer(1.0, signal.raise_signal, (signal.SIGTERM,))
+        timer.start()
+        code = main(args)
+        timer.cancel()
+        assert code == 0
     finally:
         for s, h in handlers.items():
             signal.signal(s, h)
