@@ -5,7 +5,7 @@ unclassified ones grey, obstacle contours orange, contact points pink (triangles
 where a textured floor ends at a plain obstacle) and the horizon row. Right: a
 bird's-eye view of the semicircular ROI with the polar histogram (occupied
 sectors shaded, unobserved ones grey), the contact points and the
-steering vector in green (red cross when stopped).
+steering vector in green (a red cross when the command is a stop).
 """
 
 import math
@@ -129,13 +129,14 @@ def polar_panel(result, size_px: int, roi_radius_m: float) -> np.ndarray:
         _dots(panel, to_px(result.contacts.range_m[sel], result.contacts.bearing_rad[sel]), 2,
               PINK)
     tip_c = tuple(int(round(c)) for c in centre)
-    if result.steering is not None and not result.steering.stop:
+    cmd = result.command
+    if cmd.stop:
+        cv2.drawMarker(panel, tip_c, RED, cv2.MARKER_TILTED_CROSS, 20, 3)
+    elif result.steering is not None and not result.steering.stop:
+        # Driving, or turning in place to this heading.
         tip = to_px(np.array([roi_radius_m]), np.array([result.steering.angle_rad]))[0]
         cv2.arrowedLine(panel, tip_c, tuple(int(round(c)) for c in tip), GREEN, 2,
                         cv2.LINE_AA, tipLength=0.08)
-    elif result.steering is not None:
-        cv2.drawMarker(panel, tip_c, RED, cv2.MARKER_TILTED_CROSS, 20, 3)
-    cmd = result.command
     cv2.putText(panel, f'v {cmd.linear_m_s:.2f} m/s  w {cmd.angular_rad_s:+.2f} rad/s',
                 (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.4, WHITE, 1, cv2.LINE_AA)
     return panel

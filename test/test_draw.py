@@ -8,7 +8,7 @@ import pytest
 
 from ipt_nav import draw
 from ipt_nav.classifier import GROUND, OBSTACLE, UNCLASSIFIED
-from ipt_nav.steering import STOP
+from ipt_nav.steering import STOP, Command
 
 
 def _result(uv, label):
@@ -46,3 +46,20 @@ def test_write_image_says_why_it_cannot_write(tmp_path):
                       (tmp_path / 'missing' / 'x.png', f'cannot write {tmp_path}')):
         with pytest.raises(OSError, match=re.escape(why)):
             draw.write_image(path, image)
+
+
+def test_the_panel_shows_the_heading_unless_the_command_is_a_stop():
+    heading = SimpleNamespace(stop=False, angle_rad=-1.0)          # a free gap to the right
+    turning = Command(0.0, -0.3, False)                             # turning in place to it
+    for command, arrow in ((Command(0.04, -0.5, False), True), (turning, True), (STOP, False)):
+        result = _result(np.zeros((0, 2)), np.zeros(0))
+        result.steering, result.command = heading, command
+        panel = draw.polar_panel(result, 200, 1.5)
+        green = np.all(panel == draw.GREEN, axis=2)
+        red = np.all(panel == draw.RED, axis=2)
+        assert green.any() == arrow and red.any() != arrow, command
+        if arrow:                   # to the right of the robot: the right half of the panel
+            assert green[:, 100:].sum() > 10 * green[:, :100].sum()
+        else:                       # the cross on the robot
+            rows, cols = np.nonzero(red)
+            assert abs(rows.mean() - 180) < 2 and abs(cols.mean() - 100) < 2
