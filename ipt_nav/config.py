@@ -21,6 +21,9 @@ ROS_BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 DETECTORS = ('sift', 'orb', 'klt')
 CLASSIFIER_MODES = ('paper', 'signed', 'adaptive')
 STEERING_RULES = ('nearest', 'widest')
+# A window counts towards a stall when its command would have moved the camera this many
+# times min_baseline_m; the start-up creep must (see Config._check_cross_field).
+STALL_TRAVEL_FACTOR = 1.5
 
 
 class ConfigError(ValueError):
@@ -311,6 +314,11 @@ class Config:
             (self.klt_window_px % 2 == 1, 'klt_window_px must be odd'),
             (len(self.distortion_coeffs) in (4, 5, 8),
              'distortion_coeffs needs 4, 5 or 8 values'),
+            (self.startup_speed_m_s == 0.0 or self.startup_speed_m_s * self.max_pair_interval_s
+             >= STALL_TRAVEL_FACTOR * self.min_baseline_m,
+             f'startup_speed_m_s * max_pair_interval_s must be at least {STALL_TRAVEL_FACTOR:g} '
+             'min_baseline_m (or startup_speed_m_s 0): the start-up creep must reach a pair\'s '
+             'baseline within the window, else no parallax reads as a stall'),
         )
         for ok, message in rules:
             if not ok:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ipt_nav import classifier, edges, occupancy, steering
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
-from ipt_nav.config import Config
+from ipt_nav.config import STALL_TRAVEL_FACTOR, Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
                               discrepancy_mm, floor_gradient_mm_per_px, rotate_about,
@@ -601,7 +601,9 @@ class Pipeline:
             if self._turn is not None:          # turning in place gives no parallax
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
-            self._stalls += self._held_command().linear_m_s > 0.0
+            # A stall only where the command would have reached the baseline with a margin.
+            self._stalls += self._held_command().linear_m_s * cfg.max_pair_interval_s >= \
+                STALL_TRAVEL_FACTOR * cfg.min_baseline_m
             self._forget_drive()             # commanded motion did not happen: creep again
             if self._stalled():
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,

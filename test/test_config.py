@@ -82,10 +82,16 @@ def test_every_parameter_has_a_description_with_unit_and_a_range_or_choices():
     ({'distortion_coeffs': [0.1, 0.2]}, 'needs 4, 5 or 8 values'),
     ({'roi_radius_m': math.nan}, 'is not finite'),
     ({'refine_enabled': 1}, 'expected true or false'),
+    # 28 mm of creep per window, less than 1.5 x 31 mm: a moving robot would read as stalled.
+    ({'max_pair_interval_s': 0.7}, 'must be at least 1.5 min_baseline_m'),
 ])
 def test_bad_values_are_rejected_with_the_key_named(values, message):
     with pytest.raises(ConfigError, match=message.replace('[', r'\[').replace('(', r'\(')):
         from_dict(values)
+
+
+def test_a_robot_that_does_not_creep_may_pair_in_any_window():
+    assert from_dict({'max_pair_interval_s': 0.7, 'startup_speed_m_s': 0.0}).stall_windows == 3
 
 
 def test_ints_are_accepted_for_floats_and_lists_for_arrays():

@@ -187,6 +187,21 @@ def test_a_stall_is_forgotten_with_a_new_odometry_epoch_and_a_stop_never_stalls(
     assert pipeline.NO_PARALLAX in statuses and pipeline.STALLED not in statuses
 
 
+def test_a_window_driven_too_slowly_to_reach_the_baseline_is_no_stall():
+    pipe = Pipeline(CFG.replace(stall_windows=1))
+    f0 = frame(pipe, scene(), 0.0, 0.0)[0]
+    pipe.process(f0)
+    # A decision to drive at 10 mm/s: 30 mm in a window, short of 1.5 x 31 mm.
+    pipe._last_command = pipeline.Command(0.01, 0.0, False)
+    window = stand(pipe, f0.image, f0.pose, np.arange(0.5, CFG.max_pair_interval_s + 1.0, 0.5))
+    assert window[-1].status == pipeline.NO_PARALLAX and window[-1].command.stop
+    # The creep that follows would have reached it: that window counts.
+    times_s = 4.0 + np.arange(0.5, CFG.max_pair_interval_s + 1.0, 0.5)
+    creep = stand(pipe, f0.image, f0.pose, times_s)
+    assert creep[0].command.linear_m_s == CFG.startup_speed_m_s
+    assert creep[-1].status == pipeline.STALLED
+
+
 def test_intrinsics_of_another_aspect_ratio_stop_with_a_reason():
     K = np.array([[200.0, 0.0, 127.5], [0.0, 200.0, 127.5], [0.0, 0.0, 1.0]])
     pipe = Pipeline(CFG, Intrinsics(K, np.zeros(5), 256, 256))
