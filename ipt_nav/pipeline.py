@@ -287,8 +287,9 @@ class Pipeline:
         """Use a new configuration, after a :meth:`restart`.
 
         A held stop turns by the angle ``cfg`` asks for, less what it turned
-        already; with no turn rate in ``cfg`` it is a plain stop, and its turn
-        resumes once a configuration has one.
+        already (at the next frame it ends, as turns end, if that is nothing);
+        with no turn rate or angle in ``cfg`` it is a plain stop, and its turn
+        resumes once a configuration has them.
         """
         self._cfg = cfg
         self._extractor = FeatureExtractor(cfg)
@@ -461,8 +462,9 @@ class Pipeline:
         self._last_stamp_ns = stamp_ns
         ctx = _Context(gray, stamp_ns, gap_s, pose, camera_pose(view.camera, pose)[1], view,
                        {'conversion': _ms(t0)})
-        if self._turn is not None:
-            self._advance_turn(ctx)
+        turn = self._held_turn
+        if turn is not None and self._turn_rate() > 0 and self._target_rad(turn) > 0:
+            self._advance_turn(ctx)     # also one that new parameters made complete
         return self._pairing(ctx)
 
     def _result(self, ctx: '_Context', status: str, reason: str, command: Command, **kw):
@@ -510,7 +512,7 @@ class Pipeline:
         no turn).
         """
         cfg = self._cfg
-        turn, yaw_rad = self._turn, ctx.pose[2]
+        turn, yaw_rad = self._held_turn, ctx.pose[2]
         cap = 2.0 * cfg.max_angular_rad_s * ctx.gap_s
         turned = turn.turned_rad if turn.last_yaw_rad is None else turn.turned_rad + min(
             max(turn.direction * wrap_angle(yaw_rad - turn.last_yaw_rad), -cap), cap)

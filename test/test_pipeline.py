@@ -704,6 +704,12 @@ def test_a_turn_follows_the_configured_angle_and_resumes_where_it_was():
     pipe.configure(WIDE)
     r = drive(pipe, wall_scene(), [(0.04, 0.0, yaw, 2.5)])[0]
     assert r.status == pipeline.TURNING and 'turning 23 deg more' in r.reason
+    # A configuration asking for less than turned already ends the turn at the next frame,
+    # as the turn's own end would: here the wall remembered ahead asks for min_turn_rad more.
+    pipe.configure(WIDE.replace(blocked_turn_rad=0.5))
+    r = drive(pipe, wall_scene(), [(0.04, 0.0, yaw, 2.75)])[0]
+    assert r.status == pipeline.TURNING and 'remembered obstacle' in r.reason
+    assert r.command.linear_m_s == 0.0 and r.command.angular_rad_s == direction * 0.3
 
 
 def blocked_by_the_wall(cfg=WIDE):
