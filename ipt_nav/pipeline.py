@@ -554,10 +554,7 @@ class Pipeline:
         """Handle a frame that closes no pair: hold the command, or go on turning."""
         turn = self._turn
         if turn is not None:
-            status = TURNING
-            left_rad = self._target_rad(turn) - turn.turned_rad
-            reason = (f'{turn.reason}; turning {np.degrees(left_rad):.0f} deg more to the '
-                      f'{"left" if turn.direction > 0 else "right"}')
+            status, reason = TURNING, self._turn_text(turn)
         elif self._last_command is None and self._stalled():
             status = STALLED
             reason = (f'driven ahead {self._stalls} times for {self._cfg.max_pair_interval_s:g} '
@@ -565,6 +562,12 @@ class Pipeline:
                       'each time: blocked, or the odometry is frozen; stopped until it shows '
                       f'motion ({reason})')
         return self._result(ctx, status, reason, self._held_command(), **kw)
+
+    def _turn_text(self, turn: '_Turn') -> str:
+        """Why ``turn`` turns, and how far it has to go."""
+        left_rad = self._target_rad(turn) - turn.turned_rad
+        return (f'{turn.reason}; turning {np.degrees(left_rad):.0f} deg more to the '
+                f'{"left" if turn.direction > 0 else "right"}')
 
     def _stop(self, ctx: '_Context', reason: str, left: float = 1.0, right: float = 0.0,
               heading_rad: Optional[float] = None) -> Command:
@@ -790,9 +793,13 @@ class Pipeline:
         heading = f'heading {np.degrees(decision.angle_rad):+.0f} deg'
         if decision.clearance_m < cfg.stop_distance_m:
             reason = f'obstacle {decision.clearance_m:.2f} m ahead'
+            running = self._turn
             cmd = self._stop(ctx, reason, decision.angle_rad, 0.0, decision.angle_rad)
             if self._turn is None:              # no turn rate: the paper's plain stop
                 return self._result(ctx, BLOCKED, f'{reason}: stopped', cmd, **kw)
+            if running is not None:             # one turn at a time: that one goes on
+                return self._result(ctx, TURNING, f'{reason}, but {self._turn_text(running)}',
+                                    cmd, **kw)
             return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
         self._held_turn = None
         self._last_command = steering.command(decision, cfg)

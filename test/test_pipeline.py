@@ -401,6 +401,22 @@ def test_obstacle_close_ahead_turns_in_place_towards_the_heading():
     assert paper.reason.endswith('ahead: stopped')
 
 
+def test_an_obstacle_ahead_during_a_turn_names_the_turn_that_goes_on():
+    sc = Scene(boxes=(Box(0.6, 0.1, 0.0, 0.2, 0.3, 0.6, texture_seed=3),), floor_seed=1)
+    pipe = Pipeline(CFG)
+    blank = np.full((192, 256), 128, np.uint8)
+    pipe.process(Frame(blank, 0, (0.0, 0.0, 0.0)))
+    featureless = pipe.process(Frame(blank, int(1e9), (0.04, 0.0, 0.0)))
+    assert featureless.status == pipeline.TOO_FEW_FEATURES
+    assert featureless.command.angular_rad_s > 0                     # a turn to the left
+    box = drive(pipe, sc, [(0.0, 0.0, 0.0, 5.0), (0.04, 0.0, 0.0, 6.0)])[1]
+    # The box asks for a heading to the right; the turn to the left goes on, and says so.
+    assert box.steering.angle_rad < 0 and box.steering.clearance_m < CFG.stop_distance_m
+    assert box.status == pipeline.TURNING and box.command.angular_rad_s > 0
+    assert 'heading' not in box.reason
+    assert box.reason.endswith('fewer than 12; turning 69 deg more to the left')
+
+
 def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
     poses = [(0.02 * k, 0.0, 0.0, 0.25 * k) for k in range(12)]
     wide = [r for r in drive(Pipeline(CFG), scene(), poses) if r.processed]
