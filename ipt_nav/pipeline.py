@@ -44,6 +44,7 @@ NO_VIEW = 'no_view'
 LATE_FRAME = 'late_frame'
 TURNING = 'turning'
 STALLED = 'stalled'
+UNPAIRED = 'unpaired'
 DUPLICATE = 'duplicate_frame'
 TIME_BACK = 'time_back'      # :meth:`Pipeline.frame_order` only: never a frame's status
 
@@ -257,7 +258,10 @@ class Pipeline:
     Between pairs the last decision is held (before the first one the robot
     creeps straight ahead at ``startup_speed_m_s`` to gain parallax). When
     driving ahead gives no parallax ``stall_windows`` times in a row, the robot
-    stops (``STALLED``) until the odometry shows motion or starts a new epoch. After a
+    stops (``STALLED``) until the odometry shows motion or starts a new epoch. A gap in the
+    frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
+    to drive and starts the pairing afresh; the second such restart in a row stops
+    (``UNPAIRED``) until a frame follows the last one in time and size. After a
     stop (blocked, or too few features to judge) the command turns in place
     towards the clearer side until ``blocked_turn_rad`` is turned (then pairing
     starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
@@ -335,6 +339,7 @@ class Pipeline:
         self._last_command: Optional[Command] = None
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._stalls = 0            # windows in a row driven ahead without parallax
+        self._restarts = 0          # frames in a row that started afresh (gap, size)
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
         self._last_stamp_ns: Optional[int] = None
@@ -386,13 +391,14 @@ class Pipeline:
     def _held_command(self) -> Command:
         """Return the turn in progress, the last decision, or before any the start-up creep.
 
-        A stall (:meth:`_stalled`) holds a stop instead of the creep.
+        A stall (:meth:`_stalled`) or frames that cannot be paired (``UNPAIRED``) hold a
+        stop instead of the creep.
         """
         if self._turn is not None:
             return Command(0.0, self._turn.direction * self._turn_rate(), False)
         if self._last_command is not None:
             return self._last_command
-        if self._stalled():
+        if self._stalled() or self._restarts > 1:
             return STOP
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
@@ -585,16 +591,27 @@ class Pipeline:
     def _pairing(self, ctx: '_Context') -> FrameResult:
         cfg = self._cfg
         ref = self._keys[-1] if self._keys else None
-        if ref is None or ref.features.gray.shape != ctx.gray.shape:
+        if ref is None:
             feats = self._keyframe(ctx, keep=False)
             return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
                                  n_keypoints=len(feats.uv))
-        if ctx.gap_s > cfg.max_pair_interval_s:     # a gap in the images: the views are stale
+        why = None
+        if ref.features.gray.shape != ctx.gray.shape:
+            why = (f'a {ctx.gray.shape[1]}x{ctx.gray.shape[0]} image after '
+                   f'{ref.features.gray.shape[1]}x{ref.features.gray.shape[0]}')
+        elif ctx.gap_s > cfg.max_pair_interval_s:
+            why = f'no frame for {ctx.gap_s:.1f} s, more than {cfg.max_pair_interval_s:g} s'
+        if why is not None:             # the views are stale, and so is the decision
             feats = self._keyframe(ctx, keep=False)
-            self._forget_drive()                    # and so is the decision made from them
-            return self._waiting(ctx, FIRST_FRAME, f'no frame for {ctx.gap_s:.1f} s, more than '
-                                 f'{cfg.max_pair_interval_s:g} s: pairing afresh',
+            self._forget_drive()
+            self._restarts += 1
+            if self._restarts > 1:
+                return self._waiting(ctx, UNPAIRED, f'{why}, the second restart in a row: no '
+                                     'two frames to pair; stopped until one follows the last '
+                                     'in time and size', n_keypoints=len(feats.uv))
+            return self._waiting(ctx, FIRST_FRAME, f'{why}: pairing afresh',
                                  n_keypoints=len(feats.uv))
+        self._restarts = 0
         base = ctx.baseline_m(ref)
         if base < cfg.min_baseline_m:
             if ctx.pairs_with(ref, cfg):

@@ -15,7 +15,7 @@ import numpy as np
 
 from ipt_nav.messages import NS_PER_S
 from ipt_nav.pipeline import (ACCUMULATING, BAD_CAMERA_INFO, BAD_IMAGE, BAD_POSE, BLOCKED,
-                              FIRST_FRAME, NO_VIEW, OK, STALLED)
+                              FIRST_FRAME, NO_VIEW, OK, STALLED, UNPAIRED)
 from ipt_nav.steering import Command
 
 SCAN_RANGE_MIN_M = 0.0      # LaserScan range_min: a remembered contact may lie under the robot [m]
@@ -33,7 +33,8 @@ LEVEL_ERROR = b'\x02'
 # and node-side failures (watchdog, errors, bad input) are errors.
 _STATUS_LEVELS = {OK: LEVEL_OK, FIRST_FRAME: LEVEL_OK, ACCUMULATING: LEVEL_OK,
                   BLOCKED: LEVEL_WARN, BAD_IMAGE: LEVEL_ERROR, BAD_POSE: LEVEL_ERROR,
-                  NO_VIEW: LEVEL_ERROR, STALLED: LEVEL_ERROR, BAD_CAMERA_INFO: LEVEL_ERROR}
+                  NO_VIEW: LEVEL_ERROR, STALLED: LEVEL_ERROR, BAD_CAMERA_INFO: LEVEL_ERROR,
+                  UNPAIRED: LEVEL_ERROR}
 
 
 def status_level(status: str, command: Command) -> bytes:

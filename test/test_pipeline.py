@@ -3,6 +3,7 @@
 import dataclasses
 import os
 
+import cv2
 import numpy as np
 import pytest
 
@@ -219,6 +220,33 @@ def test_after_a_gap_in_the_images_pairing_starts_afresh():
     assert results[1].status == pipeline.FIRST_FRAME and not results[1].processed
     assert 'no frame for 4.0 s' in results[1].reason
     assert results[2].processed and results[2].prev_stamp_ns == int(late * 1e9)
+
+
+def test_frames_that_cannot_be_paired_stop_the_creep_until_they_can():
+    # Frames further apart than max_pair_interval_s: the first restart creeps, the next stops.
+    pipe = Pipeline(CFG)
+    sc = scene()
+    apart = CFG.max_pair_interval_s + 0.5
+    sparse = [pipe.process(frame(pipe, sc, 0.0, k * apart)[0]) for k in range(4)]
+    assert [r.status for r in sparse] == [pipeline.FIRST_FRAME] * 2 + [pipeline.UNPAIRED] * 2
+    assert sparse[1].command.linear_m_s == CFG.startup_speed_m_s
+    assert all(r.command == pipeline.STOP for r in sparse[2:])
+    assert 'the second restart in a row' in sparse[2].reason
+    # A frame in time: pairing goes on, creeping for parallax again.
+    again = pipe.process(frame(pipe, sc, 0.0, 3 * apart + 0.5)[0])
+    assert again.status == pipeline.ACCUMULATING
+    assert again.command.linear_m_s == CFG.startup_speed_m_s
+    # Frames of two sizes in turn (two cameras on one topic): a decision to drive is dropped
+    # at the first change, and the second stops.
+    pipe = Pipeline(CFG)
+    drive = [pipe.process(frame(pipe, sc, x, t)[0]) for x, t in [(0.0, 0.0), (0.04, 1.0)]]
+    assert drive[1].status == pipeline.OK and drive[1].command.linear_m_s > 0
+    small = frame(pipe, sc, 0.08, 2.0)[0]
+    sizes = [pipe.process(Frame(cv2.resize(small.image, (128, 96)), small.stamp_ns, small.pose)),
+             pipe.process(frame(pipe, sc, 0.08, 2.5)[0])]
+    assert [r.status for r in sizes] == [pipeline.FIRST_FRAME, pipeline.UNPAIRED]
+    assert sizes[0].command.linear_m_s == CFG.startup_speed_m_s      # the decision dropped
+    assert sizes[1].command == pipeline.STOP and 'a 256x192 image after 128x96' in sizes[1].reason
 
 
 def test_a_slow_drive_watched_throughout_is_paired_late():
