@@ -166,7 +166,7 @@
     min_turn_rad: 0.3
     # Straight forward speed before the first decision, to gain parallax [m/s] range [0.0, 5.0]
     startup_speed_m_s: 0.04
-    # Windows of max_pair_interval_s in a row in which the robot was driven ahead but the camera moved less than min_baseline_m; after this many it stops until the odometry shows motion (a blocked robot or frozen odometry) [-] range [1, 1000]
+    # Windows of max_pair_interval_s in a row in which the robot was driven ahead but the camera moved less than min_baseline_m, or turned in place at less than half the turn rate; after this many it stops until the odometry shows motion (a blocked robot or frozen odometry) [-] range [1, 1000]
     stall_windows: 3
     # ---- ipt_nav_node only: replay and the tools ignore these ----
     # Zero velocity when the last image, odometry or decision is older than this [s] range [0.05, 60.0]

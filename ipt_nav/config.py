@@ -275,8 +275,9 @@ class Config:
         0.0, 5.0)
     stall_windows: int = param(
         3, 'Windows of max_pair_interval_s in a row in which the robot was driven ahead but '
-        'the camera moved less than min_baseline_m; after this many it stops until the '
-        'odometry shows motion (a blocked robot or frozen odometry) [-]', 1, 1000)
+        'the camera moved less than min_baseline_m, or turned in place at less than half '
+        'the turn rate; after this many it stops until the odometry shows motion (a blocked '
+        'robot or frozen odometry) [-]', 1, 1000)
 
     # ---- ROS node only (ipt_nav_node, group='node'; replay and tools ignore these) ----
     watchdog_timeout_s: float = param(

@@ -258,7 +258,8 @@ class Pipeline:
     Between pairs the last decision is held (before the first one the robot
     creeps straight ahead at ``startup_speed_m_s`` to gain parallax). When
     driving ahead gives no parallax ``stall_windows`` times in a row, the robot
-    stops (``STALLED``) until the odometry shows motion or starts a new epoch. A gap in the
+    stops (``STALLED``) until the odometry shows motion or starts a new epoch; so does a turn
+    in place that turns less than half its rate that many windows in a row. A gap in the
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
     to drive and starts the pairing afresh; the second such restart in a row stops
     (``UNPAIRED``) until a frame follows the last one in time and size. After a
@@ -321,7 +322,7 @@ class Pipeline:
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
         self._forget_drive()
         if self._held_turn is not None:
-            self._held_turn = replace(self._held_turn, last_yaw_rad=None)
+            self._held_turn = replace(self._held_turn, last_yaw_rad=None, window_ns=None)
         if not keep_memory:
             self._memory = _NO_MEMORY
             self._stalls = 0            # counted on the odometry that jumped
@@ -339,6 +340,7 @@ class Pipeline:
         self._last_command: Optional[Command] = None
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._stalls = 0            # windows in a row driven ahead without parallax
+        self._stall_reason = ''     # what the last stall saw
         self._restarts = 0          # frames in a row that started afresh (gap, size)
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
@@ -523,7 +525,8 @@ class Pipeline:
         turned = turn.turned_rad if turn.last_yaw_rad is None else turn.turned_rad + min(
             max(turn.direction * wrap_angle(yaw_rad - turn.last_yaw_rad), -cap), cap)
         if turned < self._target_rad(turn):
-            self._held_turn = replace(turn, turned_rad=turned, last_yaw_rad=yaw_rad)
+            self._held_turn = self._turn_window(ctx, replace(turn, turned_rad=turned,
+                                                             last_yaw_rad=yaw_rad))
             return
         ahead_m = self._remembered_ahead_m(ctx) \
             if cfg.min_turn_rad > 0 or cfg.blocked_turn_rad > 0 else None
@@ -535,6 +538,31 @@ class Pipeline:
         self._held_turn = None
         self._keys = []
         self._last_command = None
+
+    def _turn_window(self, ctx: '_Context', turn: '_Turn') -> Optional['_Turn']:
+        """Return ``turn`` with this frame counted in its window of ``max_pair_interval_s``.
+
+        A window that turned less than half the turn rate gives is slow; after
+        ``stall_windows`` slow ones in a row the base does not turn (or its yaw is frozen):
+        the turn is given up for a stall (None).
+        """
+        cfg = self._cfg
+        if turn.window_ns is None:          # a new turn, or a restart
+            return replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad)
+        window_s = (ctx.stamp_ns - turn.window_ns) * 1e-9
+        if window_s < cfg.max_pair_interval_s:
+            return turn
+        progress_rad = turn.turned_rad - turn.window_rad
+        slow = turn.slow_windows + 1 if progress_rad < 0.5 * self._turn_rate() * window_s else 0
+        if slow < cfg.stall_windows:
+            return replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad,
+                           slow_windows=slow)
+        self._last_command, self._stalls = None, cfg.stall_windows
+        self._stall_reason = (
+            f'turned {np.degrees(progress_rad):.0f} deg in the last {window_s:.1f} s, less than '
+            f'half of {self._turn_rate():g} rad/s, {slow} times in a row: the base does not '
+            'turn, or the odometry is frozen')
+        return None
 
     def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
         """Forward distance [m] to the nearest sector of remembered contacts in the robot's path.
@@ -563,10 +591,7 @@ class Pipeline:
             status, reason = TURNING, self._turn_text(turn)
         elif self._last_command is None and self._stalled():
             status = STALLED
-            reason = (f'driven ahead {self._stalls} times for {self._cfg.max_pair_interval_s:g} '
-                      f's, the camera moved less than {1000 * self._cfg.min_baseline_m:.0f} mm '
-                      'each time: blocked, or the odometry is frozen; stopped until it shows '
-                      f'motion ({reason})')
+            reason = f'{self._stall_reason}; stopped until it shows motion ({reason})'
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _turn_text(self, turn: '_Turn') -> str:
@@ -624,8 +649,13 @@ class Pipeline:
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
             # A stall only where the command would have reached the baseline with a margin.
-            self._stalls += self._held_command().linear_m_s * cfg.max_pair_interval_s >= \
-                STALL_TRAVEL_FACTOR * cfg.min_baseline_m
+            if self._held_command().linear_m_s * cfg.max_pair_interval_s >= \
+                    STALL_TRAVEL_FACTOR * cfg.min_baseline_m:
+                self._stalls += 1
+                self._stall_reason = (
+                    f'driven ahead {self._stalls} times for {cfg.max_pair_interval_s:g} s, the '
+                    f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
+                    'blocked, or the odometry is frozen')
             self._forget_drive()             # commanded motion did not happen: creep again
             if self._stalled():
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
@@ -830,6 +860,9 @@ class _Turn:
     last_yaw_rad: Optional[float]     # None: not yet seen since a reset
     reason: str
     heading_rad: Optional[float]      # past an obstacle ahead (None: blocked_turn_rad)
+    window_ns: Optional[int] = None   # stamp the current window of max_pair_interval_s began
+    window_rad: float = 0.0           # turned_rad then
+    slow_windows: int = 0             # windows in a row that turned too little
 
 
 @dataclass(frozen=True)

@@ -764,6 +764,29 @@ def blocked_by_the_wall(cfg=WIDE):
     return pipe, blocked
 
 
+def test_a_turn_in_place_that_does_not_turn_stalls():
+    pipe, blocked = blocked_by_the_wall()
+    direction = np.sign(blocked.command.angular_rad_s)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    window_s = CFG.max_pair_interval_s
+    # Turning at 0.2 rad/s where 0.3 is asked for: slow, but no stall (more than half).
+    slow = [pipe.process(Frame(wall, int((1.0 + t) * 1e9), (0.04, 0.0, direction * 0.2 * t)))
+            for t in np.arange(0.5, 5.5, 0.5)]
+    assert {r.status for r in slow} == {pipeline.TURNING}
+    # Frozen yaw: after stall_windows windows of no turn, a stop until the odometry moves.
+    yaw, t0 = direction * 0.2 * 5.0, 6.0
+    frozen = [pipe.process(Frame(wall, int((t0 + t) * 1e9), (0.04, 0.0, yaw)))
+              for t in np.arange(0.5, CFG.stall_windows * window_s + 2.0, 0.5)]
+    statuses = [r.status for r in frozen]
+    first = statuses.index(pipeline.STALLED)
+    assert set(statuses[:first]) == {pipeline.TURNING}
+    # Within stall_windows windows of the freeze (the first one began while it turned).
+    assert (CFG.stall_windows - 1) * window_s < (first + 1) * 0.5 <= CFG.stall_windows * window_s
+    assert set(statuses[first:]) == {pipeline.STALLED}
+    assert all(r.command == pipeline.STOP for r in frozen[first:])
+    assert 'the base does not turn, or the odometry is frozen' in frozen[-1].reason
+
+
 def test_only_yaw_towards_the_turn_counts_and_a_yaw_jump_is_no_turn():
     pipe, blocked = blocked_by_the_wall()
     direction = np.sign(blocked.command.angular_rad_s)
