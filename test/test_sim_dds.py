@@ -1,8 +1,15 @@
 """DDS closed loop: the simulator drives ipt_nav_node (a child process) over real topics."""
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
+import yaml
 from ros_helpers import unique_domain_id
 from simworlds import BOX_AHEAD, ctrl_c_at
 
@@ -64,3 +71,60 @@ def test_camera_info_msg_of_an_8_coefficient_lens_is_rational_polynomial():
     assert msg.distortion_model == 'rational_polynomial'
     assert tuple(camera_info_to_intrinsics(msg).dist) == d8         # the node accepts it
     assert (msg.header.stamp.nanosec, msg.header.frame_id) == (5, 'camera_optical_frame')
+
+
+def _children(pid: int):
+    """Return the PIDs of the live processes whose parent is ``pid``."""
+    found = []
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != 'Z':
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return (Path('/proc') / str(pid) / 'stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])
+def test_the_node_ends_with_the_simulator(ros_env, tmp_path, sig):
+    world_file = tmp_path / 'world.yaml'
+    world_file.write_text(yaml.safe_dump(BOX_AHEAD))
+    out = tmp_path / 'run'
+    sim = subprocess.Popen([sys.executable, '-m', 'ipt_nav', 'sim', 'drive', '--world',
+                            str(world_file), '--duration', '120', '--render-factor', '1',
+                            '--no-shadows', '--quiet', '--out', str(out)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    node = None
+    try:
+        deadline = time.monotonic() + 60.0
+        while 'CameraInfo' not in ((out / 'node.log').read_text()
+                                   if (out / 'node.log').exists() else ''):
+            assert sim.poll() is None and time.monotonic() < deadline, 'the drive did not start'
+            time.sleep(0.2)
+        node, = _children(sim.pid)
+        sim.send_signal(sig)
+        sim.wait(30)
+        deadline = time.monotonic() + 15.0
+        while _alive(node) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(node)
+        if sig == signal.SIGTERM:           # as Ctrl-C: the run so far, the node stopped
+            assert sim.returncode == 128 + signal.SIGTERM
+            assert sim.stderr.read().strip().endswith('interrupted by SIGTERM')
+            report = json.loads((out / 'report.json').read_text())
+            assert report['interrupted'] and report['node_exit_code'] == 0
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+            sim.wait()
+        sim.stderr.close()
+        if node is not None and _alive(node):       # left behind: not by the next tests
+            os.kill(node, signal.SIGKILL)

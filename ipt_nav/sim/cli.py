@@ -13,7 +13,10 @@ file; ``--seed`` alone generates a random world from that seed.
 
 import argparse
 import json
+import signal
 import sys
+import threading
+from typing import List
 
 from ipt_nav import draw
 from ipt_nav.config import ConfigError
@@ -79,14 +82,28 @@ def _setup(args):
 
 
 def _run(func, args) -> int:
+    """Run a sub-command; SIGTERM and SIGHUP stop it as Ctrl-C does (outputs so far)."""
+    got: List[int] = []
+
+    def interrupt(signum, _frame):
+        got.append(signum)
+        raise KeyboardInterrupt
+
+    main = threading.current_thread() is threading.main_thread()
+    handlers = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)} \
+        if main else {}
     try:
         return func(args)
     except (worlds.WorldError, ConfigError, ValueError, OSError, RenderError) as exc:
         print_error(PROG, exc)
         return 2
     except KeyboardInterrupt:       # a drive in progress has written its report so far
-        print(f'\n{PROG}: interrupted', file=sys.stderr)
-        return 130
+        by = f' by {signal.Signals(got[0]).name}' if got else ''
+        print(f'\n{PROG}: interrupted{by}', file=sys.stderr)
+        return 128 + (got[0] if got else signal.SIGINT)
+    finally:
+        for s, handler in handlers.items():
+            signal.signal(s, handler)
 
 
 def _cmd_world(args) -> int:

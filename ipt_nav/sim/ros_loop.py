@@ -134,14 +134,24 @@ class SimNode(Node):
         self.clock.publish(clock_message(stamp_ns))
 
 
+# The node's child process ends with the simulator, even when that is killed (Linux:
+# prctl PR_SET_PDEATHSIG = 1; if the simulator is gone already, at once).
+_CHILD = ('import ctypes, os, signal, sys\n'
+          'if sys.platform.startswith("linux"):\n'
+          '    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)\n'
+          '    if os.getppid() != {parent}:\n'
+          '        sys.exit(1)\n'
+          'from ipt_nav.node import main\n'
+          'sys.exit(main())')
+
+
 def node_command(params_files: Sequence[str] = ()) -> List[str]:
     """Command line of ipt_nav_node on sim time, with each of ``params_files`` in turn.
 
     ``use_sim_time`` comes after the files: given first, its ``/**`` entry would
     apply before every file's sections (see :func:`ipt_nav.params.load_params_files`).
     """
-    args = [sys.executable, '-c', 'import sys; from ipt_nav.node import main; sys.exit(main())',
-            '--ros-args']
+    args = [sys.executable, '-c', _CHILD.format(parent=os.getpid()), '--ros-args']
     for path in params_files:
         args += ['--params-file', str(path)]
     return args + ['-p', 'use_sim_time:=true']
