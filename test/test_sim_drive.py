@@ -1,6 +1,7 @@
 """In-process closed loop: the pipeline steers the simulated robot around a box in its path."""
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -43,6 +44,24 @@ def test_pipeline_avoids_the_box(tmp_path):
     assert max(lateral) > 0.3
     box = w.obstacles[0].footprint()
     assert np.all(np.abs(box[:, 1]) < 0.3)
+
+
+def test_the_report_counts_time_stopped_distance_and_the_exploration_ratio():
+    poses = iter([(0.0, 0.0, 0.0)] * 2 + [(0.0, 0.0, 0.1)] + [(0.03, 0.04, 0.1)] * 3)
+    sim = SimpleNamespace(true_pose=lambda: next(poses), odom=(0.0, 0.0, 0.0), time_s=0.0,
+                          collisions=0, collision_s=0.0,
+                          options=SimOptions(camera_rate_hz=4.0, render_factor=1))
+    log = drive.RunLog(sim)
+    log.add_motion(sim, 0.0, 1.5, False)            # standing
+    log.add_motion(sim, 0.0, 0.5, False)            # turning in place
+    log.add_motion(sim, 0.04, 3.0, False)           # 5 cm ahead and aside
+    sim.time_s = 5.0
+    report = log.report(world.from_dict(BOX_AHEAD), sim, Config())
+    assert report['stopped_s'] == 2.0 and report['distance_m'] == 0.05
+    assert report['exploration_ratio'] == round(0.05 / (0.04 * 5.0), 3)
+    assert report['odom_error_m'] == 0.05
+    idle = log.report(world.from_dict(BOX_AHEAD), sim, Config(linear_speed_m_s=0.0))
+    assert idle['exploration_ratio'] == 0.0
 
 
 def test_closed_loop_is_deterministic():
