@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from simworlds import BOX_AHEAD
 from ipt_nav import cli
 from ipt_nav.bag import BagReader
 from ipt_nav.messages import camera_info_to_intrinsics, image_to_array
@@ -126,3 +127,12 @@ def test_wander_path_is_collision_free():
             sim.step(0.05)
         assert sim.collisions == 0
         assert math.dist(start[:2], sim.true_pose()[:2]) > 1.0
+    # A box lower than the chassis, straight ahead: seen too.
+    low = dict(BOX_AHEAD, obstacles=[dict(BOX_AHEAD['obstacles'][0], size=[0.6, 0.6, 0.03],
+                                          pos=[-1.0, 0.0], yaw_deg=0)])
+    sim = Simulator(world.from_dict(low))
+    drive = Wanderer(0.15, seed=1)
+    for _ in range(30 * 20):
+        sim.set_command(*drive(sim, sim.time_s))
+        sim.step(0.05)
+    assert sim.collisions == 0

@@ -46,6 +46,7 @@ class Wanderer:
     """
 
     BEARINGS_RAD = np.radians(np.arange(-60, 61, 10))
+    RAY_HEIGHT_M = 0.005        # below the top of every obstacle a world can hold [m]
 
     def __init__(self, speed_m_s: float, seed: int, clearance_m: float = 0.8):
         self.speed, self.clearance = speed_m_s, clearance_m
@@ -55,7 +56,7 @@ class Wanderer:
 
     def __call__(self, sim: Simulator, t_s: float) -> Tuple[float, float]:
         """Return the (v [m/s], w [rad/s]) command for the current state."""
-        dist = np.array([sim.ray_distance(b) for b in self.BEARINGS_RAD])
+        dist = np.array([sim.ray_distance(b, self.RAY_HEIGHT_M) for b in self.BEARINGS_RAD])
         # Distance from the robot's side to the obstacle along each ray.
         front = dist * np.cos(self.BEARINGS_RAD) - 0.25
         lateral = np.abs(dist * np.sin(self.BEARINGS_RAD))
