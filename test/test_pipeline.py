@@ -788,7 +788,8 @@ def test_a_turn_in_place_that_does_not_turn_stalls():
 
 
 def test_only_yaw_towards_the_turn_counts_and_a_yaw_jump_is_no_turn():
-    pipe, blocked = blocked_by_the_wall()
+    # 20 s without turning would stall (test_a_turn_in_place_that_does_not_turn_stalls).
+    pipe, blocked = blocked_by_the_wall(WIDE.replace(stall_windows=1000))
     direction = np.sign(blocked.command.angular_rad_s)
     wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
 
