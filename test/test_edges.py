@@ -29,6 +29,20 @@ def test_hysteresis_keeps_weak_pixels_connected_to_strong_ones():
     assert e[1:6, 2].all() and not e[:, 7].any()
 
 
+def test_each_vertical_step_gives_one_edge_pixel_per_row():
+    # A dark band and a lighter step: three steps, the response of each several pixels wide.
+    img = np.full((30, 80), 200, np.uint8)
+    img[:, 20:40] = 40
+    img[:, 55:] = 120
+    s = vertical_edge_strength(img, CFG.edge_sigma_px)
+    assert (s[0] >= CFG.edge_low).sum() > 3
+    e = hysteresis(s, CFG.edge_low, CFG.edge_high)
+    # Only the maximum along the row is kept: the edges are one pixel wide.
+    assert np.all(e.sum(axis=1) == 3)
+    for step in (20, 40, 55):
+        assert np.all(e[:, step - 1:step + 2].sum(axis=1) == 1)
+
+
 def test_trace_follows_a_broken_slanted_edge_to_its_bottom_and_stops_at_ground():
     edges = np.zeros((30, 20), bool)
     rows = np.arange(2, 25)
@@ -57,3 +71,18 @@ def test_dark_box_contour_ends_where_the_box_meets_the_floor():
     assert len(c.contact_uv) >= 1
     assert np.all(np.abs(c.contact_uv[:, 1] - 89) <= 1)
     assert np.all(np.abs(c.contact_uv[:, 0] - 59.5) <= 1.5)
+
+
+def test_the_feature_window_reaches_further_up_and_down_than_sideways():
+    # The window is 9 px wide and 15 px high: an edge 6 px beside a feature is outside
+    # it, an edge ending 6 px above a feature inside.
+    assert (CFG.window_width_px, CFG.window_height_px) == (9, 15)
+    img = np.full((60, 100), 200, np.uint8)
+    img[10:30, 30:60] = 40                  # its left border is column 30, rows 10-29
+    ground = np.zeros((0, 2))
+    beside = obstacle_contours(img, np.array([[36.0, 20.0]]), ground, CFG)
+    assert beside.edges[10:30, 30].all()
+    assert not beside.obstacle.any() and len(beside.contact_uv) == 0
+    below = obstacle_contours(img, np.array([[30.0, 35.0]]), ground, CFG)
+    assert below.obstacle[10:30, 30].all() and not below.obstacle[:, 31:].any()
+    assert below.contact_uv.tolist() == [[30, 29]]
