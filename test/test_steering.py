@@ -88,6 +88,17 @@ def test_widest_gap_centre_is_the_heading():
     assert free_gaps(np.array([True, False, True, True]), np.arange(5.0)) == [(0, 1), (2, 4)]
 
 
+def test_between_gaps_of_equal_width_the_one_nearer_straight_ahead_wins():
+    # Free 10 to 30 deg and -60 to -40 deg (both 20 deg wide), and mirrored; all else blocked.
+    centres = np.arange(-87.5, 90.0, 5.0)
+    for side in (1.0, -1.0):
+        free = ((centres > 10) & (centres < 30)) | ((centres > -60) & (centres < -40))
+        bearings = side * centres[~free]
+        _, decision, _ = decide(np.full(len(bearings), 1.0), bearings)
+        assert len(decision.gaps) == 2
+        assert math.degrees(decision.angle_rad) == pytest.approx(side * 20.0)
+
+
 def test_command_never_exceeds_its_limits():
     rng = np.random.default_rng(7)
     cfg = CFG.replace(steer_gain=5.0, max_angular_rad_s=0.3)
@@ -102,14 +113,20 @@ def test_laser_ranges_follow_rep117():
     n = len(sector_edges(CFG)) - 1
     observed = np.zeros(n, bool)
     observed[10:26] = True
-    occ = polar_histogram(points_at([0.7, 0.9], [2.0, 3.0]), observed, CFG)
+    # A contact 2 deg left in view, and one 62 deg right beside the view (remembered).
+    occ = polar_histogram(points_at([0.7, 0.9, 1.2], [2.0, 3.0, -62.0]), observed, CFG)
     ranges = occ.laser_ranges()
     i = int(np.searchsorted(occ.sector_edges_rad, math.radians(2.0)) - 1)
     assert ranges[i] == pytest.approx(0.7)
     free = observed.copy()
     free[i] = False
     assert np.all(np.isposinf(ranges[free]))
-    assert np.all(np.isnan(ranges[~observed]))
+    # The contact beside the view is still a measurement; the rest unseen is NaN.
+    j = int(np.searchsorted(occ.sector_edges_rad, math.radians(-62.0)) - 1)
+    assert not observed[j] and ranges[j] == pytest.approx(1.2)
+    unseen = ~observed
+    unseen[j] = False
+    assert np.all(np.isnan(ranges[unseen]))
     assert ranges.dtype == np.float32 and len(ranges) == 36
 
 
@@ -162,29 +179,32 @@ def test_nearest_rule_turns_only_as_much_as_needed():
 
 def test_corridor_clearance_counts_only_obstacles_in_the_robot_path():
     cfg = Config()
-    occ, decision, _ = decide([0.6], [3.0], cfg)
-    assert decision.clearance_m == pytest.approx(0.6, abs=0.01)
-    # 1 m away at 40 deg is 0.64 m to the side: outside the 0.25 m corridor.
-    _, decision, _ = decide([1.0], [40.0], cfg)
-    assert decision.clearance_m == np.inf
-    # Without inflation (the paper's rule) the corridor is still the robot's width: 0.35 m
-    # ahead and 0.16 m aside is in its path.
-    _, decision, _ = decide([0.385], [24.6], CFG)
-    assert decision.clearance_m == pytest.approx(0.35, abs=0.02)     # the sector edge's
+    for side in (1.0, -1.0):        # left, and mirrored to the right
+        # In the sector at straight ahead: its full range.
+        occ, decision, _ = decide([0.6], [side * 3.0], cfg)
+        assert decision.clearance_m == pytest.approx(0.6)
+        # 1 m away at 40 deg is 0.64 m to the side: outside the 0.25 m corridor.
+        _, decision, _ = decide([1.0], [side * 40.0], cfg)
+        assert decision.clearance_m == np.inf
+        # Without inflation (the paper's rule) the corridor is still the robot's width: 0.35 m
+        # ahead and 0.16 m aside is in its path, counted at its sector's edge nearer ahead.
+        _, decision, _ = decide([0.385], [side * 24.6], CFG)
+        assert decision.clearance_m == pytest.approx(0.385 * np.cos(np.radians(20.0)))
 
 
 def test_beside_the_body_only_contacts_within_its_half_width_are_in_its_path():
     cfg = Config()          # 0.38 m wide, its front 0.23 m ahead, the corridor 0.32 m
     # 0.3 m away at 80-85 deg: 0.3 m aside, short of the front; driving straight on passes
     # it 0.1 m clear of the body, so it does not stop forward motion.
-    _, decision, _ = decide([0.3], [84.0], cfg)
-    assert decision.clearance_m == np.inf
-    # As far aside, but ahead of the front: inside the inflated corridor.
-    _, decision, _ = decide([0.5], [32.0], cfg)
-    assert decision.clearance_m == pytest.approx(0.5 * np.cos(np.radians(30.0)))
-    # Beside the body within its half width (a remembered contact, say): in its path.
-    _, decision, _ = decide([0.2], [32.0], cfg)
-    assert decision.clearance_m == pytest.approx(0.2 * np.cos(np.radians(30.0)))
+    for side in (1.0, -1.0):        # left, and mirrored to the right
+        _, decision, _ = decide([0.3], [side * 84.0], cfg)
+        assert decision.clearance_m == np.inf
+        # As far aside, but ahead of the front: inside the inflated corridor.
+        _, decision, _ = decide([0.5], [side * 32.0], cfg)
+        assert decision.clearance_m == pytest.approx(0.5 * np.cos(np.radians(30.0)))
+        # Beside the body within its half width (a remembered contact, say): in its path.
+        _, decision, _ = decide([0.2], [side * 32.0], cfg)
+        assert decision.clearance_m == pytest.approx(0.2 * np.cos(np.radians(30.0)))
     xy = np.array([[0.1, 0.25], [0.3, -0.25], [0.1, -0.15], [-0.1, 0.0], [0.3, 0.33]])
     assert in_path(xy, cfg).tolist() == [False, True, True, False, False]
 
