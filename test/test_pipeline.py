@@ -605,6 +605,21 @@ def test_a_featureless_wall_ahead_is_not_driven_into_when_floor_is_required():
     assert paper.command.linear_m_s > 0.0
 
 
+def test_without_floor_in_the_corridor_the_turn_goes_to_the_side_with_more_floor_seen():
+    # A plain wall from 0.2 m right to 1.2 m left hides the corridor and the left of the view;
+    # the floor is seen on the right only. Mirrored, on the left only.
+    for side in (1.0, -1.0):
+        sc = Scene(boxes=(Box(0.69, side * 0.5, 0.0, 0.2, 1.4, 1.0, texture_seed=1,
+                              texture='plaster'),), floor_seed=1)
+        res = drive(Pipeline(CFG.replace(min_floor_features=3)), sc,
+                    [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])[1]
+        assert res.status == pipeline.BLOCKED and 'not seen' in res.reason
+        ground_u = res.features.uv[res.features.label == GROUND, 0]
+        assert np.sum(side * (ground_u - 128.0) > 0) >= 20     # on the side away from the wall
+        # REP-103: positive angular.z turns left; the turn goes away from the wall.
+        assert res.command.linear_m_s == 0.0 and -side * res.command.angular_rad_s > 0.0
+
+
 def test_a_plain_wall_is_found_where_the_textured_floor_ends():
     poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
     res = drive(Pipeline(CFG), plain_wall(1.0), poses)[1]
