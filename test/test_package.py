@@ -117,44 +117,73 @@ def test_markdown_links_reach_their_files_and_headings(doc):
 
 
 def test_sourcing_bootstrap_keeps_the_callers_shell_options():
-    # The README has users source it in their own shell: its strict mode must not stay on.
+    # The README has users source it in their own shell: no strict mode is left on, and a
+    # strict caller stays strict (a `false` after it still ends the script).
+    env = {k: v for k, v in os.environ.items() if k != 'VIRTUAL_ENV'}
     script = (f'. {ROOT}/scripts/bootstrap.sh && false; echo "flags=$-"; '
               'shopt -qo pipefail && echo pipefail; echo "range=$ROS_AUTOMATIC_DISCOVERY_RANGE"')
     out = subprocess.run(['bash', '-c', script], capture_output=True, text=True, timeout=600,
-                         env={k: v for k, v in os.environ.items() if k != 'VIRTUAL_ENV'})
+                         env=env)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.split()
     flags = next(line for line in lines if line.startswith('flags='))
     assert not {'e', 'u'} & set(flags[6:]) and 'pipefail' not in lines
     assert 'range=LOCALHOST' in lines
+    strict = (f'set -euo pipefail; . {ROOT}/scripts/bootstrap.sh; echo "flags=$-"; '
+              'shopt -qo pipefail && echo pipefail; false; echo after')
+    out = subprocess.run(['bash', '-c', strict], capture_output=True, text=True, timeout=600,
+                         env=env)
+    lines = out.stdout.split()
+    flags = next(line for line in lines if line.startswith('flags='))
+    assert out.returncode == 1 and {'e', 'u'} <= set(flags[6:]) and 'pipefail' in lines
+    assert 'after' not in lines
 
 
-def test_bootstrap_reinstalls_when_the_package_definition_changes(tmp_path):
-    # A copy of the project's set-up files over a stand-in venv whose python logs its calls.
+def _stand_in_project(tmp_path, python: str):
+    """Copy the set-up files over a stand-in venv whose python runs the sh code ``python``.
+
+    Its calls are logged in ``tmp_path / 'calls'``.
+    """
     for name in ('scripts/bootstrap.sh', 'requirements.txt', 'constraints.txt', 'setup.py',
                  'setup.cfg'):
         (tmp_path / name).parent.mkdir(exist_ok=True)
         shutil.copy(os.path.join(ROOT, name), tmp_path / name)
     bin_dir = tmp_path / '.venv' / 'bin'
     bin_dir.mkdir(parents=True)
-    (bin_dir / 'python').write_text(f'#!/bin/sh\necho "$*" >> {tmp_path}/calls\n')
+    (bin_dir / 'python').write_text(f'#!/bin/sh\necho "$*" >> {tmp_path}/calls\n{python}\n')
     (bin_dir / 'pip').write_text('#!/bin/sh\n')
     (bin_dir / 'activate').write_text('')
     for stub in ('python', 'pip'):
         (bin_dir / stub).chmod(0o755)
 
-    def installs():
-        subprocess.run(['bash', '-c', f'. {tmp_path}/scripts/bootstrap.sh'], check=True,
-                       capture_output=True, timeout=600)
-        calls = tmp_path / 'calls'
-        text = calls.read_text() if calls.exists() else ''
-        calls.unlink(missing_ok=True)
-        return text.count('install -q --no-deps -e')
 
-    assert installs() == 1 and installs() == 0
+def _installs(tmp_path, script: str = '. {root}/scripts/bootstrap.sh'):
+    """Run ``script`` in bash; return its result and the editable installs it made."""
+    out = subprocess.run(['bash', '-c', script.format(root=tmp_path)], capture_output=True,
+                         text=True, timeout=600)
+    calls = tmp_path / 'calls'
+    text = calls.read_text() if calls.exists() else ''
+    calls.unlink(missing_ok=True)
+    return out, text.count('install -q --no-deps -e')
+
+
+def test_bootstrap_reinstalls_when_the_package_definition_changes(tmp_path):
+    _stand_in_project(tmp_path, 'exit 0')
+    assert _installs(tmp_path)[1] == 1 and _installs(tmp_path)[1] == 0
     with open(tmp_path / 'setup.py', 'a') as f:
         f.write('# a new entry point\n')
-    assert installs() == 1
+    assert _installs(tmp_path)[1] == 1
+
+
+def test_a_failed_install_stops_the_callers_command_and_is_retried(tmp_path):
+    # pip fails (no network, say): as the README sources it, the next command must not run.
+    _stand_in_project(tmp_path, 'case "$*" in *"-r "*) exit 1 ;; esac')
+    out, _ = _installs(tmp_path, '. {root}/scripts/bootstrap.sh && echo next')
+    assert out.returncode == 1 and 'next' not in out.stdout
+    assert 'bootstrap: set-up failed' in out.stderr
+    assert not (tmp_path / '.venv' / '.requirements.sha').exists()
+    out, _ = _installs(tmp_path, 'if . {root}/scripts/bootstrap.sh; then echo ok; fi')
+    assert 'ok' not in out.stdout and 'installing Python packages' in out.stderr   # again
 
 
 def sub_commands(parser, prefix=()):
