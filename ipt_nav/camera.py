@@ -26,6 +26,17 @@ _R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0],
                             [0.0, -1.0, 0.0]])
 
 
+def undistort_points(uv: np.ndarray, K: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """(N, 1, 2) normalized undistorted coordinates of (N, 1, 2) float64 pixels [px].
+
+    :data:`UNDISTORT_CRITERIA`'s iterations, in OpenCV 5 (a keyword of undistortPoints)
+    and 4 (undistortPointsIter: rosdep's python3-opencv 4.6 on a ROS robot).
+    """
+    if hasattr(cv2, 'undistortPointsIter'):
+        return cv2.undistortPointsIter(uv, K, dist, None, None, UNDISTORT_CRITERIA)
+    return cv2.undistortPoints(uv, K, dist, criteria=UNDISTORT_CRITERIA)
+
+
 def rot_z(angle_rad: float) -> np.ndarray:
     """Return the 3x3 rotation about z by ``angle_rad`` (counter-clockwise)."""
     c, s = math.cos(angle_rad), math.sin(angle_rad)
@@ -159,8 +170,8 @@ class CameraModel:
             rays[:, 0] = (uv[:, 0] - K[0, 2]) / K[0, 0]
             rays[:, 1] = (uv[:, 1] - K[1, 2]) / K[1, 1]
         elif len(uv):
-            rays[:, :2] = cv2.undistortPoints(uv.reshape(-1, 1, 2), K, self.intrinsics.dist,
-                                              criteria=UNDISTORT_CRITERIA).reshape(-1, 2)
+            rays[:, :2] = undistort_points(uv.reshape(-1, 1, 2), K,
+                                           self.intrinsics.dist).reshape(-1, 2)
         return rays
 
     def normalized(self, uv: np.ndarray) -> np.ndarray:

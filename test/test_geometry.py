@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from ipt_nav import occupancy
+from ipt_nav import camera, occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm, rotate_about,
@@ -209,6 +209,24 @@ def test_undistortion_round_trips_to_the_pixel_at_wide_angle_corners():
     back, inside = cam.project_base(cam.t_base_cam + cam.rays_base(uv))
     assert inside.all()
     np.testing.assert_allclose(back, uv, atol=1e-6)
+
+
+def test_undistortion_iterates_in_opencv_4_as_in_5(monkeypatch):
+    # OpenCV 4 (rosdep's python3-opencv 4.6) takes the iterations in undistortPointsIter;
+    # its undistortPoints has no criteria keyword.
+    uv = np.array([[[0.0, 0.0]], [[255.0, 191.0]]])
+    K = camera_model(Config(), 256, 192).intrinsics.K
+    five = camera.undistort_points(uv, K, np.array(WIDE_ANGLE))
+    calls = []
+
+    def undistort_points_iter(src, K, dist, R, P, criteria):
+        calls.append(criteria)
+        return five
+
+    monkeypatch.setattr(cv2, 'undistortPointsIter', undistort_points_iter, raising=False)
+    monkeypatch.setattr(cv2, 'undistortPoints', None)
+    assert camera.undistort_points(uv, K, np.array(WIDE_ANGLE)) is five
+    assert calls == [camera.UNDISTORT_CRITERIA]
 
 
 def test_rays_outside_the_lens_field_do_not_fold_back_into_the_image():

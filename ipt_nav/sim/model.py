@@ -15,7 +15,7 @@ from typing import Dict, List, Tuple
 import cv2
 import numpy as np
 
-from ipt_nav.camera import UNDISTORT_CRITERIA, Intrinsics, mount_rotation, mount_translation
+from ipt_nav.camera import Intrinsics, mount_rotation, mount_translation, undistort_points
 from ipt_nav.config import Config
 from ipt_nav.sim import GL_HINT, MAX_RENDER_SIDE_PX, MIN_SIDE_PX, RenderError
 from ipt_nav.sim.textures import make_texture
@@ -104,8 +104,8 @@ def pixel_grid(width: int, height: int) -> np.ndarray:
 def undistorted_grid(intr: Intrinsics) -> np.ndarray:
     """Normalised undistorted coordinates (H, W, 2) of every pixel of ``intr``'s image."""
     uv = pixel_grid(intr.width, intr.height).reshape(-1, 1, 2)
-    xy = cv2.undistortPoints(uv, intr.K, intr.dist, criteria=UNDISTORT_CRITERIA) \
-        if intr.has_distortion else (uv - intr.K[:2, 2]) / np.diag(intr.K)[:2]
+    xy = undistort_points(uv, intr.K, intr.dist) if intr.has_distortion \
+        else (uv - intr.K[:2, 2]) / np.diag(intr.K)[:2]
     return xy.reshape(intr.height, intr.width, 2)
 
 
