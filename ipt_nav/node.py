@@ -34,7 +34,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Dict, Iterator, List, Optional, Sequence
+from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rclpy
@@ -604,14 +604,27 @@ class IptNavNode(Node):
         self._diag_pub.publish(msg)
 
 
-def _ros_options(args: Sequence[str], options: Sequence[str]) -> Iterator[str]:
-    """Yield the values of ``options`` in the ROS arguments (after ``--ros-args``, to ``--``)."""
+USAGE = ('usage: ipt_nav_node [--ros-args [--params-file FILE] [-p NAME:=VALUE] '
+         '[-r FROM:=TO] ...]\n'
+         'Visual navigation by inverse perspective transformation; parameters, topics and '
+         'diagnostics are in the README of the ipt_nav package.')
+
+
+def _words(args: Sequence[str]) -> Iterator[Tuple[str, bool]]:
+    """Yield ``(word, is_ros)`` of a command line: ROS words follow ``--ros-args``, to ``--``."""
     ros = False
-    words = iter(args)
-    for word in words:
+    for word in args:
         if word in ('--ros-args', '--'):
             ros = word == '--ros-args'
-        elif ros and word in options:
+        else:
+            yield word, ros
+
+
+def _ros_options(args: Sequence[str], options: Sequence[str]) -> Iterator[str]:
+    """Yield the values of ``options`` in the ROS arguments of a command line."""
+    words = iter([word for word, ros in _words(args) if ros])
+    for word in words:
+        if word in options:
             yield next(words, '')
 
 
@@ -651,11 +664,20 @@ def main(args: Optional[List[str]] = None) -> int:
     word, so a quoted number after a number would go unnoticed.
 
     Returns:
-        0 after a signal, 2 when the parameters are invalid (an unreadable
-        ``--params-file`` included).
+        0 after a signal or for ``--help``, 2 when the parameters are invalid (an
+        unreadable ``--params-file`` included) or an argument is not a ROS argument.
     """
+    argv = sys.argv if args is None else args
+    others = [word for word, ros in _words(argv[1:]) if not ros]
+    if others in (['-h'], ['--help']):
+        print(USAGE)
+        return 0
+    if others:      # rclpy would ignore them: a --params-file before --ros-args, say
+        get_logger(NODE_NAME).fatal(f'unknown argument(s) {" ".join(others)}: ROS arguments '
+                                    'follow --ros-args (ipt_nav_node --ros-args --params-file '
+                                    'FILE)')
+        return 2
     try:
-        argv = sys.argv if args is None else args
         load_params_files(params_file_paths(argv), node_name=node_path(argv))
     except ConfigError as exc:
         get_logger(NODE_NAME).fatal(f'bad parameters: {exc}')

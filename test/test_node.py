@@ -238,6 +238,9 @@ def test_main_returns_2_on_bad_parameters(tmp_path):
             assert main(['ipt_nav_node', '--ros-args', '--params-file', str(path)]) == 2, path
         assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--params-file',
                      str(quoted)]) == 2
+        # Not a ROS argument: rclpy would ignore it and run on the defaults.
+        assert main(['ipt_nav_node', '--params-file', str(quoted)]) == 2
+        assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--', 'extra']) == 2
     finally:
         for s, h in handlers.items():
             signal.signal(s, h)
@@ -279,6 +282,11 @@ def test_main_checks_the_params_files_for_its_namespace(tmp_path):
     finally:
         for s, h in handlers.items():
             signal.signal(s, h)
+
+
+def test_help_prints_the_usage(capsys):
+    assert main(['ipt_nav_node', '--help']) == 0
+    assert capsys.readouterr().out.startswith('usage: ipt_nav_node [--ros-args')
 
 
 def test_params_files_are_the_ros_arguments_only():
