@@ -290,8 +290,8 @@ def add_parser(subparsers) -> None:
                    help='zone 2 = rows with D > factor * baseline (default 1)')
     p.add_argument('--flat-mm', type=non_negative_float, default=1.0,
                    help='zone 0 = bottom rows within this of the bottom D [mm] (default 1)')
-    p.add_argument('--out', type=out_dir, default='dmap',
-                   help='output directory (default ./dmap)')
+    p.add_argument('--out', metavar='DIR', type=out_dir, default=os.path.join('out', 'dmap'),
+                   help='output directory (default: %(default)s)')
     p.set_defaults(func=run)
 
 

@@ -2,6 +2,7 @@
 
 import argparse
 import math
+import os
 
 import numpy as np
 import pytest
@@ -18,6 +19,12 @@ def run_dmap(argv):
     dmap.add_parser(parser.add_subparsers())
     args = parser.parse_args(['dmap'] + argv)
     return args.func(args)
+
+
+def test_the_default_output_is_under_out():
+    parser = argparse.ArgumentParser()
+    dmap.add_parser(parser.add_subparsers())
+    assert parser.parse_args(['dmap']).out == os.path.join('out', 'dmap')   # git-ignored
 
 
 @pytest.fixture(scope='module')
