@@ -272,14 +272,15 @@ def test_nested_params_sections_are_read_as_rclpy_reads_them(tmp_path, text):
     assert load_params_file(str(path)).roi_radius_m == rclpy_overrides([path])['roi_radius_m']
 
 
-def test_a_reader_that_stops_early_ends_the_command_quietly():
+@pytest.mark.parametrize('command', [['params'], ['sim', 'world', '--world', 'scenario1']])
+def test_a_reader_that_stops_early_ends_the_command_quietly(command):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    proc = subprocess.Popen([sys.executable, '-m', 'ipt_nav', 'params'], cwd=root,
+    proc = subprocess.Popen([sys.executable, '-m', 'ipt_nav', *command], cwd=root,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             env=dict(os.environ, PYTHONPATH=root))
     proc.stdout.close()                 # before it writes: `| head -0`
     err = proc.stderr.read().decode()
-    assert proc.wait(60) == 1 and 'Traceback' not in err and 'BrokenPipe' not in err
+    assert proc.wait(60) == 1 and err == ''
 
 
 def test_the_node_parameters_come_under_their_own_heading():

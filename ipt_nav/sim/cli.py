@@ -94,6 +94,8 @@ def _run(func, args) -> int:
         if main else {}
     try:
         return func(args)
+    except BrokenPipeError:     # a reader that stopped early: ipt_nav's main ends quietly
+        raise
     except (worlds.WorldError, ConfigError, ValueError, OSError, RenderError) as exc:
         print_error(PROG, exc)
         return 2
