@@ -46,7 +46,7 @@ class Wanderer:
     """
 
     BEARINGS_RAD = np.radians(np.arange(-60, 61, 10))
-    RAY_HEIGHT_M = 0.005        # below the top of every obstacle a world can hold [m]
+    RAY_HEIGHT_M = 0.005        # meets every obstacle but a box thinner than that [m]
 
     def __init__(self, speed_m_s: float, seed: int, clearance_m: float = 0.8):
         self.speed, self.clearance = speed_m_s, clearance_m
