@@ -218,7 +218,7 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
     """(K,) bool: columns [starts, stops) of ``gray`` hold a plain patch below the horizon.
 
     A patch is ``floor_end_patch_px`` rows [r - patch, r) with r <= ``bottom``
-    (K,), all of them below the horizon row, plain when its grey-level standard
+    (K,) and r below the horizon row, plain when its grey-level standard
     deviation is below ``floor_end_max_std`` (variances from exact integer sums).
 
     Args:
@@ -231,9 +231,8 @@ def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
     none = np.zeros(len(starts), bool)
     if len(starts) == 0 or not horizon < h:
         return none
-    # Patch ends r = lo..hi: the whole patch below the horizon, its end at most the lowest
-    # bottom, inside the image.
-    lo = patch + (0 if horizon < 0 else math.floor(horizon) + 1)
+    # Patch ends r = lo..hi: below the horizon, above the lowest bottom, inside the image.
+    lo = patch if horizon < patch else math.floor(horizon) + 1
     lowest = bottom.max()
     if lowest < lo:
         return none

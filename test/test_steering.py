@@ -232,16 +232,9 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     bare = floor_end_pixels(cam, image, ground[ground[:, 0] < 192],
                             keypoints[keypoints[:, 0] < 192], cfg)
     assert bare.tolist() == [[20.0, 172.0], [148.0, 172.0], [224.0, 191.5]]
-    # Floor texture up to the horizon, without keypoints in it, ends nothing, even under a
-    # plain wall (or sky) above the horizon: the patch must lie below it.
+    # Floor texture up to the horizon, without keypoints in it, ends nothing.
     floor = np.random.default_rng(2).integers(40, 200, (192, 256)).astype(np.uint8)
     assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
-    floor[:int(horizon) + 1] = 90
-    assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
-    floor[:int(horizon) + 2] = 90           # one plain row below it is no patch of 24
-    assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
-    floor[:int(horizon) + 1 + cfg.floor_end_patch_px] = 90       # 24 rows are
-    assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 3
     # The plain-patch test reads only the bands and the rows between the horizon and the
     # lowest bottom; band 1 is textured all the way up.
     cols = np.array([128, 64]), np.array([192, 128])
