@@ -143,7 +143,8 @@ def floor_end_pixels(camera: CameraModel, gray: np.ndarray, ground_uv: np.ndarra
     texture (a plain wall, box or column) when no keypoint at all lies between
     the horizon and ``floor_end_margin_px`` above it, and a plain patch (the
     band wide, ``floor_end_patch_px`` rows high, grey-level standard deviation
-    below ``floor_end_max_std``; floor texture is not plain) lies in between.
+    below ``floor_end_max_std``; floor texture is not plain) ends in between (it
+    may reach above the horizon, where a tall plain obstacle goes on).
     That is only taken as evidence where the floor is textured (the band has
     ``floor_end_min_features`` ground features, or a quarter of all bands
     have) and in runs of at least ``floor_end_min_run`` adjacent bands. The
@@ -215,7 +216,7 @@ def _long_runs(mask: np.ndarray, min_run: int) -> np.ndarray:
 
 def _plain_patch_above(gray: np.ndarray, starts: np.ndarray, stops: np.ndarray,
                        bottom: np.ndarray, horizon: float, cfg: Config) -> np.ndarray:
-    """(K,) bool: columns [starts, stops) of ``gray`` hold a plain patch below the horizon.
+    """(K,) bool: columns [starts, stops) of ``gray`` hold a plain patch ending below the horizon.
 
     A patch is ``floor_end_patch_px`` rows [r - patch, r) with r <= ``bottom``
     (K,) and r below the horizon row, plain when its grey-level standard

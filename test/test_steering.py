@@ -235,6 +235,13 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     # Floor texture up to the horizon, without keypoints in it, ends nothing.
     floor = np.random.default_rng(2).integers(40, 200, (192, 256)).astype(np.uint8)
     assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
+    # The patch ends below the horizon and may reach above it (a tall plain wall beyond the
+    # floor goes on there): plain rows down to the horizon's own row are not enough, one row
+    # more is.
+    floor[:int(horizon)] = 90
+    assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
+    floor[:int(horizon) + 2] = 90
+    assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 3
     # The plain-patch test reads only the bands and the rows between the horizon and the
     # lowest bottom; band 1 is textured all the way up.
     cols = np.array([128, 64]), np.array([192, 128])
