@@ -253,8 +253,10 @@ class IptNavNode(Node):
 
         A zero stamp is a driver that does not stamp; the tools take the log time then
         (:func:`ipt_nav.messages.header_stamp_ns`), the node the time it got the message.
+        On a clock within ``odom_tolerance_s`` of 0 (a simulation starting) 0 is a time.
         """
-        if messages.header_stamp_ns(msg) is not None:
+        if messages.header_stamp_ns(msg) is not None or \
+                now_ns <= self._cfg.odom_tolerance_s * messages.NS_PER_S:
             return
         msg.header.stamp = Time(nanoseconds=now_ns).to_msg()
         with self._lock:

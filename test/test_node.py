@@ -395,6 +395,20 @@ def test_unstamped_images_and_odometry_take_their_arrival_time(node, monkeypatch
     assert node._counts['images_without_odometry'] == 0
 
 
+def test_stamp_0_is_a_time_on_a_clock_that_starts_at_0(context, monkeypatch):
+    sim = IptNavNode(context=context, cli_args=PARAMS_FILE + ['-p', 'use_sim_time:=true'])
+    try:
+        inbox = []
+        monkeypatch.setattr(sim._inbox, 'put', inbox.append)
+        assert sim._now_ns() == 0                   # no /clock yet: a simulation at its start
+        sim._on_odometry(_odometry(0, 0.0))
+        sim._on_image(_image(0))
+        assert messages.stamp_to_ns(inbox[0].header.stamp) == 0
+        assert sim._counts['unstamped_images'] == sim._counts['unstamped_odometry'] == 0
+    finally:
+        sim.destroy_node()
+
+
 def test_images_the_pipeline_rejects_count_as_bad(node):
     node._on_odometry(_odometry(NS, 0.0))
     tiny = _image(NS)
