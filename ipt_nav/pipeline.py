@@ -45,6 +45,7 @@ LATE_FRAME = 'late_frame'
 TURNING = 'turning'
 STALLED = 'stalled'
 UNPAIRED = 'unpaired'
+BLIND = 'blind'
 DUPLICATE = 'duplicate_frame'
 TIME_BACK = 'time_back'      # :meth:`Pipeline.frame_order` only: never a frame's status
 
@@ -262,7 +263,9 @@ class Pipeline:
     in place that turns less than half its rate that many windows in a row. A gap in the
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
     to drive and starts the pairing afresh; the second such restart in a row stops
-    (``UNPAIRED``) until a frame follows the last one in time and size. After a
+    (``UNPAIRED``) until a frame follows the last one in time and size. Too few matches in
+    every pair of a whole turn around stop too (``BLIND``), until a frame holds twice the
+    keypoints of the one that went blind (and at least ``min_matches``). After a
     stop (blocked, or too few features to judge) the command turns in place
     towards the clearer side until ``blocked_turn_rad`` is turned (then pairing
     starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
@@ -342,6 +345,8 @@ class Pipeline:
         self._stalls = 0            # windows in a row driven ahead without parallax
         self._stall_reason = ''     # what the last stall saw
         self._restarts = 0          # frames in a row that started afresh (gap, size)
+        self._blind_pairs = 0       # pairs in a row with too few matches
+        self._blind: Optional[int] = None   # keypoints of the frame that went blind, if so
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
         self._last_stamp_ns: Optional[int] = None
@@ -393,14 +398,14 @@ class Pipeline:
     def _held_command(self) -> Command:
         """Return the turn in progress, the last decision, or before any the start-up creep.
 
-        A stall (:meth:`_stalled`) or frames that cannot be paired (``UNPAIRED``) hold a
-        stop instead of the creep.
+        A stall (:meth:`_stalled`), frames that cannot be paired (``UNPAIRED``) or a blind
+        camera (``BLIND``) hold a stop instead of the creep.
         """
         if self._turn is not None:
             return Command(0.0, self._turn.direction * self._turn_rate(), False)
         if self._last_command is not None:
             return self._last_command
-        if self._stalled() or self._restarts > 1:
+        if self._stalled() or self._restarts > 1 or self._blind is not None:
             return STOP
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
@@ -592,6 +597,11 @@ class Pipeline:
         elif self._last_command is None and self._stalled():
             status = STALLED
             reason = f'{self._stall_reason}; stopped until it shows motion ({reason})'
+        elif self._last_command is None and self._blind is not None:
+            status = BLIND
+            reason = (f'too few matches in {self._blind_pairs} pairs in a row, a whole turn '
+                      'around: the camera sees nothing to match (covered, dark, or a featureless '
+                      f'room); stopped until a frame shows features ({reason})')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _turn_text(self, turn: '_Turn') -> str:
@@ -657,7 +667,10 @@ class Pipeline:
                     f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
                     'blocked, or the odometry is frozen')
             self._forget_drive()             # commanded motion did not happen: creep again
-            if self._stalled():
+            if self._blind is not None and \
+                    len(feats.uv) >= max(cfg.min_matches, 2 * self._blind):
+                self._blind, self._blind_pairs = None, 0    # the view changed: try again
+            if self._stalled() or self._blind is not None:
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
@@ -673,7 +686,14 @@ class Pipeline:
         if len(matches.uv_cur) < cfg.min_matches:
             reason = (f'{len(matches.uv_cur)} consistent matches ({matches.n_candidates} '
                       f'candidates), fewer than {cfg.min_matches}')
+            self._blind_pairs += 1
+            if self._turn_rate() > 0 and cfg.blocked_turn_rad > 0 and self._blind_pairs > \
+                    math.ceil(2 * math.pi / cfg.blocked_turn_rad):
+                self._held_turn, self._last_command = None, None
+                self._blind = len(feats.uv)
+                return self._waiting(ctx, BLIND, reason, **pair)
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
+        self._blind_pairs = 0
         return self._five_steps(ctx, ref, matches, pair)
 
     def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> \

@@ -14,7 +14,7 @@ from typing import Dict, Optional
 import numpy as np
 
 from ipt_nav.messages import NS_PER_S
-from ipt_nav.pipeline import (ACCUMULATING, BAD_CAMERA_INFO, BAD_IMAGE, BAD_POSE, BLOCKED,
+from ipt_nav.pipeline import (ACCUMULATING, BAD_CAMERA_INFO, BAD_IMAGE, BAD_POSE, BLIND, BLOCKED,
                               FIRST_FRAME, NO_VIEW, OK, STALLED, UNPAIRED)
 from ipt_nav.steering import Command
 
@@ -34,7 +34,7 @@ LEVEL_ERROR = b'\x02'
 _STATUS_LEVELS = {OK: LEVEL_OK, FIRST_FRAME: LEVEL_OK, ACCUMULATING: LEVEL_OK,
                   BLOCKED: LEVEL_WARN, BAD_IMAGE: LEVEL_ERROR, BAD_POSE: LEVEL_ERROR,
                   NO_VIEW: LEVEL_ERROR, STALLED: LEVEL_ERROR, BAD_CAMERA_INFO: LEVEL_ERROR,
-                  UNPAIRED: LEVEL_ERROR}
+                  UNPAIRED: LEVEL_ERROR, BLIND: LEVEL_ERROR}
 
 
 def status_level(status: str, command: Command) -> bytes:

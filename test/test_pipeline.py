@@ -1,6 +1,7 @@
 """The five steps on a synthetic frame pair with known geometry, and the frame-pair logic."""
 
 import dataclasses
+import math
 import os
 
 import cv2
@@ -443,6 +444,30 @@ def test_an_obstacle_ahead_during_a_turn_names_the_turn_that_goes_on():
     assert box.status == pipeline.TURNING and box.command.angular_rad_s > 0
     assert 'heading' not in box.reason
     assert box.reason.endswith('fewer than 12; turning 69 deg more to the left')
+
+
+def test_a_camera_that_sees_nothing_a_whole_turn_around_stops_until_it_does():
+    pipe = Pipeline(CFG)
+    blank = np.full((192, 256), 128, np.uint8)
+    x, yaw, t, results = 0.0, 0.0, 0.0, []
+    while len(results) < 600 and (not results or results[-1].status != pipeline.BLIND):
+        res = pipe.process(Frame(blank, int(t * 1e9), (x, 0.0, yaw)))   # odometry follows
+        results.append(res)
+        x, yaw, t = x + 0.25 * res.command.linear_m_s, yaw + 0.25 * res.command.angular_rad_s, \
+            t + 0.25
+    statuses = [r.status for r in results]
+    pairs = math.ceil(2 * math.pi / CFG.blocked_turn_rad)          # 6 turns between 7 pairs
+    assert statuses.count(pipeline.TOO_FEW_FEATURES) == pairs
+    assert statuses[-1] == pipeline.BLIND and results[-1].command == pipeline.STOP
+    assert abs(yaw) >= pairs * CFG.blocked_turn_rad - 1e-9 and x < 0.3
+    assert 'a whole turn around' in results[-1].reason
+    # Stopped, blind, until a frame shows features: then it creeps for parallax again.
+    sc = scene()
+    held = [pipe.process(frame(pipe, sc, x, t + k)[0]) for k in range(1, 6)]
+    assert held[0].status == pipeline.BLIND and held[0].command == pipeline.STOP
+    cleared = next(i for i, r in enumerate(held) if r.status != pipeline.BLIND)
+    assert held[cleared].status == pipeline.NO_PARALLAX
+    assert held[cleared + 1].command.linear_m_s == CFG.startup_speed_m_s
 
 
 def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
