@@ -639,16 +639,19 @@ def node_path(args: Sequence[str]) -> str:
     """Return ``[namespace/]name`` of the node under the remaps of a command line.
 
     As rcl resolves them: the first ``-r``/``--remap`` rule for ``__node``
-    (``__name``) and the first for ``__ns`` win; a rule with a node prefix
-    (``other_node:__ns:=/x``) applies only to the node of that name.
+    (``__name``) that applies wins, then the first for ``__ns``. A rule with a
+    node prefix applies only to the node of that name: the original name for
+    ``__node``, the name it resolved to for ``__ns``.
     """
-    found: Dict[str, str] = {}
+    rules = []                  # (node prefix or '', key, value) in order
     for rule in _ros_options(args, ('-r', '--remap')):
         target, _, value = rule.partition(':=')
         node, _, key = target.rpartition(':')
-        if node in ('', NODE_NAME) and key in ('__node', '__name', '__ns'):
-            found.setdefault('__ns' if key == '__ns' else '__node', value.strip('/'))
-    return '/'.join(filter(None, (found.get('__ns'), found.get('__node', NODE_NAME))))
+        rules.append((node, key, value.strip('/')))
+    name = next((v for node, key, v in rules if key in ('__node', '__name') and
+                 node in ('', NODE_NAME)), NODE_NAME)
+    namespace = next((v for node, key, v in rules if key == '__ns' and node in ('', name)), '')
+    return '/'.join(filter(None, (namespace, name)))
 
 
 def main(args: Optional[List[str]] = None) -> int:

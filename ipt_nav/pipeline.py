@@ -263,9 +263,10 @@ class Pipeline:
     in place that turns less than half its rate that many windows in a row. A gap in the
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
     to drive and starts the pairing afresh; the second such restart in a row stops
-    (``UNPAIRED``) until a frame follows the last one in time and size. Too few matches in
-    every pair of a whole turn around stop too (``BLIND``), until a frame holds twice the
-    keypoints of the one that went blind (and at least ``min_matches``). After a
+    (``UNPAIRED``) until a frame follows the last one in time and size. Too few matches
+    after the turns of a whole turn around stop too (``BLIND``), until a frame holds
+    enough keypoints (:meth:`_blind_release`) or a :meth:`restart`. A turn that
+    stalls goes on once the stall clears. After a
     stop (blocked, or too few features to judge) the command turns in place
     towards the clearer side until ``blocked_turn_rad`` is turned (then pairing
     starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
@@ -320,9 +321,12 @@ class Pipeline:
         What the robot stopped for is still there, and creeping would drive
         towards it. The turn counts its yaw afresh from the next frame (odometry
         may have jumped). The remembered contacts stay unless ``keep_memory`` is
-        false (the odometry frame they are stored in jumped).
+        false (the odometry frame they are stored in jumped). ``BLIND`` ends: the
+        new parameters, intrinsics or odometry look again.
         """
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
+        self._blind_turns = 0       # turns in a row started for too few matches
+        self._blind: Optional[int] = None   # keypoints of the frame that went blind, if so
         self._forget_drive()
         if self._held_turn is not None:
             self._held_turn = replace(self._held_turn, last_yaw_rad=None, window_ns=None)
@@ -345,8 +349,6 @@ class Pipeline:
         self._stalls = 0            # windows in a row driven ahead without parallax
         self._stall_reason = ''     # what the last stall saw
         self._restarts = 0          # frames in a row that started afresh (gap, size)
-        self._blind_pairs = 0       # pairs in a row with too few matches
-        self._blind: Optional[int] = None   # keypoints of the frame that went blind, if so
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
         self._last_stamp_ns: Optional[int] = None
@@ -401,17 +403,27 @@ class Pipeline:
         A stall (:meth:`_stalled`), frames that cannot be paired (``UNPAIRED``) or a blind
         camera (``BLIND``) hold a stop instead of the creep.
         """
+        if self._stalled():
+            return STOP
         if self._turn is not None:
             return Command(0.0, self._turn.direction * self._turn_rate(), False)
         if self._last_command is not None:
             return self._last_command
-        if self._stalled() or self._restarts > 1 or self._blind is not None:
+        if self._restarts > 1 or self._blind is not None:
             return STOP
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
     def _stalled(self) -> bool:
         """Return True once driving ahead gave no parallax ``stall_windows`` times in a row."""
         return self._stalls >= self._cfg.stall_windows
+
+    def _blind_release(self) -> int:
+        """Keypoints a frame needs to end ``BLIND``.
+
+        Twice those of the frame that went blind (at most ``max_features``), at least
+        ``min_matches``.
+        """
+        return max(self._cfg.min_matches, min(2 * self._blind, self._cfg.max_features))
 
     def frame_order(self, stamp_ns: int) -> Tuple[Optional[str], float]:
         """How a frame stamped ``stamp_ns`` [ns] follows the last frame :meth:`process` took.
@@ -544,12 +556,12 @@ class Pipeline:
         self._keys = []
         self._last_command = None
 
-    def _turn_window(self, ctx: '_Context', turn: '_Turn') -> Optional['_Turn']:
+    def _turn_window(self, ctx: '_Context', turn: '_Turn') -> '_Turn':
         """Return ``turn`` with this frame counted in its window of ``max_pair_interval_s``.
 
         A window that turned less than half the turn rate gives is slow; after
         ``stall_windows`` slow ones in a row the base does not turn (or its yaw is frozen):
-        the turn is given up for a stall (None).
+        a stall, which holds a stop until it clears; the turn goes on after it.
         """
         cfg = self._cfg
         if turn.window_ns is None:          # a new turn, or a restart
@@ -559,15 +571,15 @@ class Pipeline:
             return turn
         progress_rad = turn.turned_rad - turn.window_rad
         slow = turn.slow_windows + 1 if progress_rad < 0.5 * self._turn_rate() * window_s else 0
-        if slow < cfg.stall_windows:
-            return replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad,
-                           slow_windows=slow)
-        self._last_command, self._stalls = None, cfg.stall_windows
-        self._stall_reason = (
-            f'turned {np.degrees(progress_rad):.0f} deg in the last {window_s:.1f} s, less than '
-            f'half of {self._turn_rate():g} rad/s, {slow} times in a row: the base does not '
-            'turn, or the odometry is frozen')
-        return None
+        turn = replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad,
+                       slow_windows=slow)
+        if slow >= cfg.stall_windows:       # the stop and the turn stay, for when it clears
+            self._stalls = cfg.stall_windows
+            self._stall_reason = (
+                f'turned {np.degrees(progress_rad):.0f} deg in the last {window_s:.1f} s, less '
+                f'than half of {self._turn_rate():g} rad/s, {slow} times in a row: the base does '
+                'not turn, or the odometry is frozen')
+        return turn
 
     def _remembered_ahead_m(self, ctx: '_Context') -> Optional[float]:
         """Forward distance [m] to the nearest sector of remembered contacts in the robot's path.
@@ -592,16 +604,17 @@ class Pipeline:
     def _waiting(self, ctx: '_Context', status: str, reason: str, **kw) -> FrameResult:
         """Handle a frame that closes no pair: hold the command, or go on turning."""
         turn = self._turn
-        if turn is not None:
-            status, reason = TURNING, self._turn_text(turn)
-        elif self._last_command is None and self._stalled():
+        if self._stalled():
             status = STALLED
             reason = f'{self._stall_reason}; stopped until it shows motion ({reason})'
+        elif turn is not None:
+            status, reason = TURNING, self._turn_text(turn)
         elif self._last_command is None and self._blind is not None:
             status = BLIND
-            reason = (f'too few matches in {self._blind_pairs} pairs in a row, a whole turn '
+            reason = (f'too few matches after {self._blind_turns} turns in a row, a whole turn '
                       'around: the camera sees nothing to match (covered, dark, or a featureless '
-                      f'room); stopped until a frame shows features ({reason})')
+                      f'room); stopped until a frame holds {self._blind_release()} keypoints '
+                      f'({reason})')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _turn_text(self, turn: '_Turn') -> str:
@@ -667,9 +680,8 @@ class Pipeline:
                     f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
                     'blocked, or the odometry is frozen')
             self._forget_drive()             # commanded motion did not happen: creep again
-            if self._blind is not None and \
-                    len(feats.uv) >= max(cfg.min_matches, 2 * self._blind):
-                self._blind, self._blind_pairs = None, 0    # the view changed: try again
+            if self._blind is not None and len(feats.uv) >= self._blind_release():
+                self._blind, self._blind_turns = None, 0    # the view changed: try again
             if self._stalled() or self._blind is not None:
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
@@ -686,14 +698,16 @@ class Pipeline:
         if len(matches.uv_cur) < cfg.min_matches:
             reason = (f'{len(matches.uv_cur)} consistent matches ({matches.n_candidates} '
                       f'candidates), fewer than {cfg.min_matches}')
-            self._blind_pairs += 1
-            if self._turn_rate() > 0 and cfg.blocked_turn_rad > 0 and self._blind_pairs > \
-                    math.ceil(2 * math.pi / cfg.blocked_turn_rad):
-                self._held_turn, self._last_command = None, None
-                self._blind = len(feats.uv)
+            if self._turn is None and self._blind is None:     # a turn would start
+                self._blind_turns += 1
+                if self._turn_rate() > 0 and cfg.blocked_turn_rad > 0 and self._blind_turns > \
+                        math.ceil(2 * math.pi / cfg.blocked_turn_rad):
+                    self._held_turn, self._last_command = None, None
+                    self._blind = len(feats.uv)
+            if self._blind is not None:
                 return self._waiting(ctx, BLIND, reason, **pair)
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
-        self._blind_pairs = 0
+        self._blind_turns, self._blind = 0, None
         return self._five_steps(ctx, ref, matches, pair)
 
     def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> \

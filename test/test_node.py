@@ -250,7 +250,9 @@ def test_node_path_resolves_the_remaps_as_rcl():
     cases = [[], ['-r', '__ns:=/robot1'], ['-r', '__node:=nav', '-r', '__node:=second'],
              ['--remap', 'ipt_nav_node:__node:=nav'], ['-r', 'other:__node:=nav'],
              ['-r', '__name:=nav2', '-r', '__ns:=/a/b'], ['-r', '__ns:=/x', '-r', '__ns:=/y'],
-             ['-r', 'cmd_vel:=/robot/cmd_vel', '-p', 'detector:=orb']]
+             ['-r', 'cmd_vel:=/robot/cmd_vel', '-p', 'detector:=orb'],
+             ['-r', '__node:=nav', '-r', 'nav:__ns:=/x'],
+             ['-r', 'ipt_nav_node:__ns:=/x', '-r', '__node:=nav']]
     for remaps in cases:
         args = ['ipt_nav_node', '--ros-args', *remaps]
         ctx = Context()

@@ -446,20 +446,29 @@ def test_an_obstacle_ahead_during_a_turn_names_the_turn_that_goes_on():
     assert box.reason.endswith('fewer than 12; turning 69 deg more to the left')
 
 
-def test_a_camera_that_sees_nothing_a_whole_turn_around_stops_until_it_does():
-    pipe = Pipeline(CFG)
+def go_blind(pipe):
+    """Drive ``pipe`` on blank frames, the odometry following its commands, until ``BLIND``.
+
+    Returns the results and the final (x [m], yaw [rad], t [s]).
+    """
     blank = np.full((192, 256), 128, np.uint8)
     x, yaw, t, results = 0.0, 0.0, 0.0, []
     while len(results) < 600 and (not results or results[-1].status != pipeline.BLIND):
-        res = pipe.process(Frame(blank, int(t * 1e9), (x, 0.0, yaw)))   # odometry follows
+        res = pipe.process(Frame(blank, int(t * 1e9), (x, 0.0, yaw)))
         results.append(res)
         x, yaw, t = x + 0.25 * res.command.linear_m_s, yaw + 0.25 * res.command.angular_rad_s, \
             t + 0.25
+    return results, (x, yaw, t)
+
+
+def test_a_camera_that_sees_nothing_a_whole_turn_around_stops_until_it_does():
+    pipe = Pipeline(CFG)
+    results, (x, yaw, t) = go_blind(pipe)
     statuses = [r.status for r in results]
-    pairs = math.ceil(2 * math.pi / CFG.blocked_turn_rad)          # 6 turns between 7 pairs
-    assert statuses.count(pipeline.TOO_FEW_FEATURES) == pairs
+    turns = math.ceil(2 * math.pi / CFG.blocked_turn_rad)          # 6 turns between 7 pairs
+    assert statuses.count(pipeline.TOO_FEW_FEATURES) == turns
     assert statuses[-1] == pipeline.BLIND and results[-1].command == pipeline.STOP
-    assert abs(yaw) >= pairs * CFG.blocked_turn_rad - 1e-9 and x < 0.3
+    assert abs(yaw) >= turns * CFG.blocked_turn_rad - 1e-9 and x < 0.3
     assert 'a whole turn around' in results[-1].reason
     # Stopped, blind, until a frame shows features: then it creeps for parallax again.
     sc = scene()
@@ -468,6 +477,30 @@ def test_a_camera_that_sees_nothing_a_whole_turn_around_stops_until_it_does():
     cleared = next(i for i, r in enumerate(held) if r.status != pipeline.BLIND)
     assert held[cleared].status == pipeline.NO_PARALLAX
     assert held[cleared + 1].command.linear_m_s == CFG.startup_speed_m_s
+    # Moved by hand onto a textured floor while blind: a good pair ends it for good, so a
+    # later restart creeps and does not stop as blind.
+    pipe = Pipeline(CFG)
+    results, (x, yaw, t) = go_blind(pipe)
+    pairs = [pipe.process(frame(pipe, sc, 0.04 * k, t + 0.5 * k)[0]) for k in range(1, 5)]
+    assert pairs[0].status == pipeline.BLIND and pairs[1].processed
+    late = pipe.process(frame(pipe, sc, 0.2, t + 8.0)[0])           # after a gap
+    assert late.status == pipeline.FIRST_FRAME and not late.command.stop
+    # New parameters look again, as a new odometry epoch would.
+    pipe = Pipeline(CFG)
+    results, (x, yaw, t) = go_blind(pipe)
+    pipe.configure(CFG.replace(min_matches=10))
+    again = pipe.process(Frame(np.full((192, 256), 128, np.uint8), int((t + 0.25) * 1e9),
+                               (x, 0.0, yaw)))
+    assert again.status == pipeline.FIRST_FRAME and not again.command.stop
+
+
+def test_blind_counts_turns_not_pairs_with_the_camera_ahead_of_base_link():
+    # The camera 0.2 m ahead moves as the robot turns: pairs close within one turn.
+    results, (x, yaw, t) = go_blind(Pipeline(CFG.replace(camera_x_m=0.2)))
+    statuses = [r.status for r in results]
+    assert statuses[-1] == pipeline.BLIND
+    assert statuses.count(pipeline.TOO_FEW_FEATURES) > 7
+    assert abs(yaw) >= 2 * math.pi - 1e-9                             # a whole turn around
 
 
 def test_pairs_reach_back_to_the_oldest_keyframe_within_max_baseline():
@@ -825,6 +858,12 @@ def test_a_turn_in_place_that_does_not_turn_stalls():
     assert set(statuses[first:]) == {pipeline.STALLED}
     assert all(r.command == pipeline.STOP for r in frozen[first:])
     assert 'the base does not turn, or the odometry is frozen' in frozen[-1].reason
+    # The stop and its turn stay: the odometry restarted (a new epoch), the turn goes on,
+    # and the robot does not creep towards the wall it stopped for.
+    t = t0 + CFG.stall_windows * window_s + 2.5
+    resumed = pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, yaw), 1))
+    assert resumed.status == pipeline.TURNING
+    assert resumed.command == pipeline.Command(0.0, direction * 0.3, False)
 
 
 def test_only_yaw_towards_the_turn_counts_and_a_yaw_jump_is_no_turn():

@@ -4,6 +4,7 @@ import copy
 import dataclasses
 import hashlib
 import json
+import signal
 from types import SimpleNamespace
 
 import cv2
@@ -387,3 +388,21 @@ def test_odometry_noise_must_be_finite(capsys):
         cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', 'inf'])
     assert 'expected a finite number >= 0' in capsys.readouterr().err
     assert cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', '0']).odom_noise == 0
+
+
+def test_sigterm_stops_a_sim_command_but_an_ignored_sighup_stays_ignored():
+    seen = {}
+
+    def command(args):
+        seen.update(hup=signal.getsignal(signal.SIGHUP), term=signal.getsignal(signal.SIGTERM))
+        signal.raise_signal(signal.SIGTERM)
+        return 0
+
+    before = signal.signal(signal.SIGHUP, signal.SIG_IGN)          # as under nohup
+    try:
+        assert sim_cli._run(command, None) == 128 + signal.SIGTERM    # as Ctrl-C: interrupted
+        assert seen['hup'] is signal.SIG_IGN and callable(seen['term'])
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL      # put back
+    finally:
+        signal.signal(signal.SIGHUP, before)

@@ -89,9 +89,10 @@ def _run(func, args) -> int:
         got.append(signum)
         raise KeyboardInterrupt
 
-    main = threading.current_thread() is threading.main_thread()
-    handlers = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)} \
-        if main else {}
+    # Only over the default action: a signal ignored by the caller (nohup) stays ignored.
+    handlers = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)
+                if signal.getsignal(s) is signal.SIG_DFL} \
+        if threading.current_thread() is threading.main_thread() else {}
     try:
         return func(args)
     except BrokenPipeError:     # a reader that stopped early: ipt_nav's main ends quietly
