@@ -15,8 +15,13 @@ from typing import Dict, Iterator, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import yaml
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+try:
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+except ImportError as _exc:     # a robot that runs only the node: the other tools still start
+    _NO_ROSBAGS = f'bags need rosbags ({_exc}): pip install rosbags==0.11.9'
+else:
+    _NO_ROSBAGS = ''
 
 from ipt_nav.camera import Intrinsics
 from ipt_nav.geometry import Pose2D
@@ -31,7 +36,7 @@ CAMERA_INFO_TYPE = 'sensor_msgs/msg/CameraInfo'
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 
-STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+STORAGES = ('mcap', 'sqlite3')
 _STORAGE_SUFFIXES = ('.mcap', '.db3')
 
 PathLike = Union[str, Path]
@@ -42,7 +47,13 @@ class BagError(Exception):
 
 
 def typestore():
-    """Return the ROS 2 Jazzy rosbags type store used for every bag."""
+    """Return the ROS 2 Jazzy rosbags type store used for every bag.
+
+    Raises:
+        BagError: rosbags is not installed.
+    """
+    if _NO_ROSBAGS:
+        raise BagError(_NO_ROSBAGS)
     return get_typestore(Stores.ROS2_JAZZY)
 
 
@@ -67,8 +78,8 @@ class BagWriter:
         if self.path.exists():
             raise BagError(f'{self.path} exists already; a bag is never overwritten')
         self.typestore = typestore()
-        self._writer = Writer(self.path, version=Writer.VERSION_LATEST,
-                              storage_plugin=STORAGES[storage])
+        plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
+        self._writer = Writer(self.path, version=Writer.VERSION_LATEST, storage_plugin=plugin)
         if compress:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._connections: Dict[str, object] = {}
@@ -290,12 +301,12 @@ class BagReader:
     def __init__(self, path: PathLike):
         self.path = Path(path)
         storage = _storage_path(self.path)
+        self.typestore = typestore()
         self._reader = Reader(storage)
         try:
             self._reader.open()
         except Exception as exc:  # rosbags, sqlite3 and the OS report corruption diversely
             raise BagError(f'cannot open bag {self.path}: {_one_line(exc)}') from None
-        self.typestore = typestore()
         # The metadata's custom_data (rosbag2 metadata version >= 6), {} without or
         # when it is not a mapping (rosbags keeps it beside ros_distro, with no
         # property of its own); a storage file opened without its metadata.yaml

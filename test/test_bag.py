@@ -1,14 +1,19 @@
 """rosbag2 I/O without ROS: round trips in mcap and sqlite3, and one-line BagErrors."""
 
 import math
+import os
 import sqlite3
 import struct
+import subprocess
+import sys
 from contextlib import closing
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from bagutil import texture
+from cliutil import one_error_line
 from ipt_nav import bag as bag_module
 from ipt_nav.bag import (CAMERA_INFO_TYPE, CLOCK_TYPE, IMAGE_TYPE, ODOMETRY_TYPE, BagError,
                          BagReader, BagWriter)
@@ -245,3 +250,21 @@ def test_compressed_mcap_round_trip(tmp_path):
     np.testing.assert_array_equal(image_to_array(msg.msg), image)
     with pytest.raises(BagError, match='compress needs mcap'):
         BagWriter(tmp_path / 'x', storage='sqlite3', compress=True)
+
+
+def test_without_rosbags_the_bag_tools_say_so_and_the_others_run(tmp_path):
+    # A robot with only the node's dependencies: `ipt_nav params` regenerates the YAML there.
+    root = Path(__file__).resolve().parent.parent
+    code = ("import sys; sys.modules['rosbags'] = None; from ipt_nav.cli import main; "
+            "sys.exit(main(sys.argv[1:]))")
+
+    def run(*args):
+        return subprocess.run([sys.executable, '-c', code, *args], capture_output=True,
+                              text=True, cwd=root, timeout=120,
+                              env=dict(os.environ, PYTHONPATH=str(root)))
+
+    params = run('params')
+    assert params.returncode == 0 and 'ros__parameters' in params.stdout
+    replay = run('replay', str(root / 'bags' / 'sample'), '--out', str(tmp_path / 'r'))
+    assert replay.returncode == 2
+    assert one_error_line(replay.stderr, 'replay').endswith('pip install rosbags==0.11.9')
