@@ -30,6 +30,9 @@ from ipt_nav.steering import STOP, Command, Steering
 
 LABEL_NAMES = classifier.LABEL_NAMES
 MAX_KEYFRAMES = 16
+# BLIND ends when two frames of the standing robot match this many times min_matches: a
+# static view matches itself (hundreds on the test scenes), noise does not (0-30).
+BLIND_SELF_MATCHES = 4
 
 OK = 'ok'
 BLOCKED = 'blocked'
@@ -264,8 +267,8 @@ class Pipeline:
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
     to drive and starts the pairing afresh; the second such restart in a row stops
     (``UNPAIRED``) until a frame follows the last one in time and size. Too few matches
-    after the turns of a whole turn around stop too (``BLIND``), until a frame holds
-    enough keypoints (:meth:`_blind_release`) or a :meth:`restart`. A turn that
+    after the turns of a whole turn around stop too (``BLIND``), until two frames of the
+    standing robot match (``BLIND_SELF_MATCHES``) or a :meth:`restart`. A turn that
     stalls goes on once the stall clears. After a
     stop (blocked, or too few features to judge) the command turns in place
     towards the clearer side until ``blocked_turn_rad`` is turned (then pairing
@@ -326,10 +329,11 @@ class Pipeline:
         """
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
         self._blind_turns = 0       # turns in a row started for too few matches
-        self._blind: Optional[int] = None   # keypoints of the frame that went blind, if so
+        self._blind = False
         self._forget_drive()
         if self._held_turn is not None:
-            self._held_turn = replace(self._held_turn, last_yaw_rad=None, window_ns=None)
+            self._held_turn = replace(self._held_turn, last_yaw_rad=None, window_ns=None,
+                                      slow_windows=0)
         if not keep_memory:
             self._memory = _NO_MEMORY
             self._stalls = 0            # counted on the odometry that jumped
@@ -409,21 +413,13 @@ class Pipeline:
             return Command(0.0, self._turn.direction * self._turn_rate(), False)
         if self._last_command is not None:
             return self._last_command
-        if self._restarts > 1 or self._blind is not None:
+        if self._restarts > 1 or self._blind:
             return STOP
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
     def _stalled(self) -> bool:
         """Return True once driving ahead gave no parallax ``stall_windows`` times in a row."""
         return self._stalls >= self._cfg.stall_windows
-
-    def _blind_release(self) -> int:
-        """Keypoints a frame needs to end ``BLIND``.
-
-        Twice those of the frame that went blind (at most ``max_features``), at least
-        ``min_matches``.
-        """
-        return max(self._cfg.min_matches, min(2 * self._blind, self._cfg.max_features))
 
     def frame_order(self, stamp_ns: int) -> Tuple[Optional[str], float]:
         """How a frame stamped ``stamp_ns`` [ns] follows the last frame :meth:`process` took.
@@ -564,6 +560,8 @@ class Pipeline:
         a stall, which holds a stop until it clears; the turn goes on after it.
         """
         cfg = self._cfg
+        if self._stalled():                 # told to stop: a fresh window once it clears
+            return replace(turn, window_ns=None, slow_windows=0)
         if turn.window_ns is None:          # a new turn, or a restart
             return replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad)
         window_s = (ctx.stamp_ns - turn.window_ns) * 1e-9
@@ -609,12 +607,12 @@ class Pipeline:
             reason = f'{self._stall_reason}; stopped until it shows motion ({reason})'
         elif turn is not None:
             status, reason = TURNING, self._turn_text(turn)
-        elif self._last_command is None and self._blind is not None:
+        elif self._last_command is None and self._blind:
             status = BLIND
-            reason = (f'too few matches after {self._blind_turns} turns in a row, a whole turn '
-                      'around: the camera sees nothing to match (covered, dark, or a featureless '
-                      f'room); stopped until a frame holds {self._blind_release()} keypoints '
-                      f'({reason})')
+            reason = (f'too few matches after {self._blind_turns - 1} turns in a row, a whole '
+                      'turn around: the camera sees nothing to match (covered, dark, or a '
+                      'featureless room); stopped until it sees its view again, '
+                      f'{BLIND_SELF_MATCHES * self._cfg.min_matches} matches ({reason})')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _turn_text(self, turn: '_Turn') -> str:
@@ -680,9 +678,10 @@ class Pipeline:
                     f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
                     'blocked, or the odometry is frozen')
             self._forget_drive()             # commanded motion did not happen: creep again
-            if self._blind is not None and len(feats.uv) >= self._blind_release():
-                self._blind, self._blind_turns = None, 0    # the view changed: try again
-            if self._stalled() or self._blind is not None:
+            if self._blind and len(self._extractor.match(ref.features, feats).uv_cur) >= \
+                    BLIND_SELF_MATCHES * cfg.min_matches:
+                self._blind, self._blind_turns = False, 0   # it sees its view again: look round
+            if self._stalled() or self._blind:
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
@@ -698,16 +697,16 @@ class Pipeline:
         if len(matches.uv_cur) < cfg.min_matches:
             reason = (f'{len(matches.uv_cur)} consistent matches ({matches.n_candidates} '
                       f'candidates), fewer than {cfg.min_matches}')
-            if self._turn is None and self._blind is None:     # a turn would start
+            if self._turn is None and not self._blind:     # a turn would start
                 self._blind_turns += 1
                 if self._turn_rate() > 0 and cfg.blocked_turn_rad > 0 and self._blind_turns > \
                         math.ceil(2 * math.pi / cfg.blocked_turn_rad):
                     self._held_turn, self._last_command = None, None
-                    self._blind = len(feats.uv)
-            if self._blind is not None:
+                    self._blind = True
+            if self._blind:
                 return self._waiting(ctx, BLIND, reason, **pair)
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
-        self._blind_turns, self._blind = 0, None
+        self._blind_turns, self._blind = 0, False
         return self._five_steps(ctx, ref, matches, pair)
 
     def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> \

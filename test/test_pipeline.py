@@ -470,13 +470,23 @@ def test_a_camera_that_sees_nothing_a_whole_turn_around_stops_until_it_does():
     assert statuses[-1] == pipeline.BLIND and results[-1].command == pipeline.STOP
     assert abs(yaw) >= turns * CFG.blocked_turn_rad - 1e-9 and x < 0.3
     assert 'a whole turn around' in results[-1].reason
-    # Stopped, blind, until a frame shows features: then it creeps for parallax again.
+    # Stopped, blind, until it sees its view again (the lights came on, the lens uncovered):
+    # two frames in a row of the standing robot match, then it creeps for parallax again.
     sc = scene()
-    held = [pipe.process(frame(pipe, sc, x, t + k)[0]) for k in range(1, 6)]
+    held = [pipe.process(frame(pipe, sc, x, t + k)[0]) for k in range(1, 12)]
     assert held[0].status == pipeline.BLIND and held[0].command == pipeline.STOP
     cleared = next(i for i, r in enumerate(held) if r.status != pipeline.BLIND)
+    assert cleared > CFG.max_pair_interval_s       # a blank and a textured frame do not match
     assert held[cleared].status == pipeline.NO_PARALLAX
     assert held[cleared + 1].command.linear_m_s == CFG.startup_speed_m_s
+    # Frames of noise (a dark room) never match: blind it stays.
+    pipe = Pipeline(CFG)
+    results, (x, yaw, t) = go_blind(pipe)
+    rng = np.random.default_rng(3)
+    dark = [pipe.process(Frame(cv2.GaussianBlur(rng.normal(30, 10, (192, 256)).clip(0, 255)
+                                                .astype(np.uint8), (3, 3), 0),
+                               int((t + k) * 1e9), (x, 0.0, yaw))) for k in range(1, 12)]
+    assert {r.status for r in dark} == {pipeline.BLIND}
     # Moved by hand onto a textured floor while blind: a good pair ends it for good, so a
     # later restart creeps and does not stop as blind.
     pipe = Pipeline(CFG)
@@ -864,6 +874,13 @@ def test_a_turn_in_place_that_does_not_turn_stalls():
     resumed = pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, yaw), 1))
     assert resumed.status == pipeline.TURNING
     assert resumed.command == pipeline.Command(0.0, direction * 0.3, False)
+    # Its windows count afresh: a slow start (a window without turning) does not stall it
+    # again, and it turns to its end.
+    yaws = [yaw + direction * 0.3 * max(k - 3.5, 0.0) for k in np.arange(0.5, 6.0, 0.5)]
+    later = [pipe.process(Frame(wall, int((t + 0.5 * (i + 1)) * 1e9), (0.04, 0.0, y), 1))
+             for i, y in enumerate(yaws)]
+    assert pipeline.STALLED not in {r.status for r in later}
+    assert later[-1].status != pipeline.TURNING and not later[-1].command.stop
 
 
 def test_only_yaw_towards_the_turn_counts_and_a_yaw_jump_is_no_turn():
