@@ -418,7 +418,10 @@ class Pipeline:
         return Command(self._cfg.startup_speed_m_s, 0.0, self._cfg.startup_speed_m_s == 0.0)
 
     def _stalled(self) -> bool:
-        """Return True once driving ahead gave no parallax ``stall_windows`` times in a row."""
+        """Return True once ``stall_windows`` windows in a row drove ahead without parallax.
+
+        Or turned in place too slowly (:meth:`_turn_window`).
+        """
         return self._stalls >= self._cfg.stall_windows
 
     def frame_order(self, stamp_ns: int) -> Tuple[Optional[str], float]:

@@ -50,6 +50,15 @@ def node(context):
     n.destroy_node()
 
 
+@pytest.fixture
+def main_signals():
+    """Put back the SIGINT and SIGTERM handlers that :func:`main` installs."""
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for s, h in handlers.items():
+        signal.signal(s, h)
+
+
 def test_every_key_of_the_params_file_is_declared_and_in_range(node):
     shipped = params.params_from_yaml(yaml.safe_load(open(YAML)))
     assert set(shipped) == {f.name for f in config.fields()}
@@ -224,7 +233,7 @@ def test_a_params_file_error_names_the_key(context, tmp_path):
     sim_time.destroy_node()                 # rclpy's own parameters are no typo
 
 
-def test_main_returns_2_on_bad_parameters(tmp_path):
+def test_main_returns_2_on_bad_parameters(tmp_path, main_signals):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/**:\n  ros__parameters:\n    detector: surf\n')
     broken = tmp_path / 'broken.yaml'         # rcl itself refuses it: no context at all
@@ -232,18 +241,13 @@ def test_main_returns_2_on_bad_parameters(tmp_path):
     # After a file with a number, rcl drops a quoted one silently: the node never sees it.
     quoted = tmp_path / 'quoted.yaml'
     quoted.write_text('/**:\n  ros__parameters:\n    camera_height_m: "0.5"\n')
-    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        for path in (bad, broken, tmp_path / 'missing.yaml'):
-            assert main(['ipt_nav_node', '--ros-args', '--params-file', str(path)]) == 2, path
-        assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--params-file',
-                     str(quoted)]) == 2
-        # Not a ROS argument: rclpy would ignore it and run on the defaults.
-        assert main(['ipt_nav_node', '--params-file', str(quoted)]) == 2
-        assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--', 'extra']) == 2
-    finally:
-        for s, h in handlers.items():
-            signal.signal(s, h)
+    for path in (bad, broken, tmp_path / 'missing.yaml'):
+        assert main(['ipt_nav_node', '--ros-args', '--params-file', str(path)]) == 2, path
+    assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--params-file',
+                 str(quoted)]) == 2
+    # Not a ROS argument: rclpy would ignore it and run on the defaults.
+    assert main(['ipt_nav_node', '--params-file', str(quoted)]) == 2
+    assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--', 'extra']) == 2
 
 
 def test_node_path_resolves_the_remaps_as_rcl():
@@ -265,25 +269,20 @@ def test_node_path_resolves_the_remaps_as_rcl():
             rclpy.try_shutdown(context=ctx)
 
 
-def test_main_checks_the_params_files_for_its_namespace(tmp_path):
+def test_main_checks_the_params_files_for_its_namespace(tmp_path, main_signals):
     ns = tmp_path / 'robot1.yaml'
     args = ['ipt_nav_node', '--ros-args', '-r', '__ns:=/robot1', '--params-file', YAML,
             '--params-file', str(ns)]
-    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        # Its section, after a number: the quoted one is found.
-        ns.write_text('/robot1/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: "0.5"\n')
-        assert main(args) == 2
-        # A file with only the namespaced node's section is no error: it runs until SIGTERM.
-        ns.write_text('/robot1/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n')
-        timer = threading.Timer(1.0, signal.raise_signal, (signal.SIGTERM,))
-        timer.start()
-        code = main(args)
-        timer.cancel()
-        assert code == 0
-    finally:
-        for s, h in handlers.items():
-            signal.signal(s, h)
+    # Its section, after a number: the quoted one is found.
+    ns.write_text('/robot1/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: "0.5"\n')
+    assert main(args) == 2
+    # A file with only the namespaced node's section is no error: it runs until SIGTERM.
+    ns.write_text('/robot1/ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n')
+    timer = threading.Timer(1.0, signal.raise_signal, (signal.SIGTERM,))
+    timer.start()
+    code = main(args)
+    timer.cancel()
+    assert code == 0
 
 
 def test_help_prints_the_usage(capsys):

@@ -73,24 +73,28 @@ def test_camera_info_msg_of_an_8_coefficient_lens_is_rational_polynomial():
     assert (msg.header.stamp.nanosec, msg.header.frame_id) == (5, 'camera_optical_frame')
 
 
+def _stat(pid: int):
+    """Return ``(state, parent PID)`` of process ``pid`` from /proc, or None if it is gone."""
+    try:
+        fields = (Path('/proc') / str(pid) / 'stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return fields[0], int(fields[1])
+
+
 def _children(pid: int):
     """Return the PIDs of the live processes whose parent is ``pid``."""
     found = []
-    for stat in Path('/proc').glob('[0-9]*/stat'):
-        try:
-            fields = stat.read_text().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid and fields[0] != 'Z':
-            found.append(int(stat.parent.name))
+    for entry in Path('/proc').glob('[0-9]*'):
+        stat = _stat(int(entry.name))
+        if stat is not None and stat[0] != 'Z' and stat[1] == pid:
+            found.append(int(entry.name))
     return found
 
 
 def _alive(pid: int) -> bool:
-    try:
-        return (Path('/proc') / str(pid) / 'stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
+    stat = _stat(pid)
+    return stat is not None and stat[0] != 'Z'
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])
