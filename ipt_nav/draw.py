@@ -4,8 +4,9 @@ Left: the newer frame with ground features blue, obstacle features red,
 unclassified ones grey, obstacle contours orange, contact points pink (triangles
 where a textured floor ends at a plain obstacle) and the horizon row. Right: a
 bird's-eye view of the semicircular ROI with the polar histogram (occupied
-sectors shaded, unobserved ones grey), the contact points and the
-steering vector in green (a red cross when the command is a stop).
+sectors red, sectors only blocked by an occupied neighbour's inflation dark red, observed
+free ones green, unobserved ones grey), the contact points and the steering vector in green
+(a red cross when the command is a stop).
 """
 
 import math
@@ -25,6 +26,11 @@ PINK = (203, 102, 255)
 GREEN = (0, 200, 0)
 WHITE = (255, 255, 255)
 FEATURE_COLOURS = {GROUND: BLUE, OBSTACLE: RED, UNCLASSIFIED: GREY}
+# Polar panel sector fills: occupied, blocked by inflation only, observed free, unobserved.
+OCCUPIED_FILL = (40, 40, 200)
+BLOCKED_FILL = (50, 50, 110)
+FREE_FILL = (60, 90, 60)
+UNSEEN_FILL = (70, 70, 70)
 
 
 def check_image_path(path) -> None:
@@ -46,6 +52,13 @@ def write_image(path, image: np.ndarray) -> None:
 def _scale_for(height: int) -> int:
     """Integer up-scaling so small frames stay legible (256x192 -> x2)."""
     return max(1, int(round(384 / max(height, 1))))
+
+
+def _to_canvas(xy, k: int):
+    """Image coordinates (pixel centres at integers) to those of the same point after a k-fold
+    nearest-neighbour up-scaling: pixel x covers x*k .. x*k + k - 1, its centre (x + 0.5)*k - 0.5.
+    """
+    return (xy + 0.5) * k - 0.5
 
 
 def _dots(canvas: np.ndarray, centres: np.ndarray, radius_px: int, colour) -> None:
@@ -72,14 +85,14 @@ def annotate_frame(result, image: np.ndarray) -> np.ndarray:
     canvas = cv2.resize(canvas, (gray.shape[1] * k, gray.shape[0] * k),
                         interpolation=cv2.INTER_NEAREST)
     if math.isfinite(result.horizon_row) and 0 <= result.horizon_row < gray.shape[0]:
-        y = int(round((result.horizon_row + 0.5) * k))
+        y = int(round(_to_canvas(result.horizon_row, k)))
         cv2.line(canvas, (0, y), (canvas.shape[1] - 1, y), GREEN, 1, cv2.LINE_AA)
     if result.features is not None:
-        pix = (result.features.uv + 0.5) * k
+        pix = _to_canvas(result.features.uv, k)
         for label, colour in FEATURE_COLOURS.items():
             _dots(canvas, pix[result.features.label == label], 2 * k, colour)
     if result.contacts is not None:
-        pix = np.rint((result.contacts.uv + 0.5) * k).astype(np.int32)
+        pix = np.rint(_to_canvas(result.contacts.uv, k)).astype(np.int32)
         for (u, v), inside, end in zip(pix, result.contacts.in_roi, result.contacts.floor_end):
             cv2.drawMarker(canvas, (int(u), int(v)), PINK,
                            cv2.MARKER_TRIANGLE_UP if end else cv2.MARKER_DIAMOND,
@@ -111,12 +124,14 @@ def polar_panel(result, size_px: int, roi_radius_m: float) -> np.ndarray:
             poly = np.vstack((centre, to_px(np.full_like(b, roi_radius_m), b)))
             if occ.occupied[i]:
                 reach = min(occ.nearest_m[i], roi_radius_m)
-                colour = (40, 40, 200)
+                colour = OCCUPIED_FILL
                 poly = np.vstack((centre, to_px(np.full_like(b, reach), b)))
+            elif occ.blocked[i]:
+                colour = BLOCKED_FILL
             elif occ.observed[i]:
-                colour = (60, 90, 60)
+                colour = FREE_FILL
             else:
-                colour = (70, 70, 70)
+                colour = UNSEEN_FILL
             cv2.fillPoly(panel, [np.rint(poly).astype(np.int32)], colour, cv2.LINE_AA)
             cv2.polylines(panel, [np.rint(np.vstack((centre, to_px(
                 np.array([roi_radius_m]), np.array([lo]))))).astype(np.int32)], False,

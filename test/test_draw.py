@@ -26,16 +26,14 @@ def test_feature_dots_take_their_label_colour_and_the_frame_keeps_its_size():
     k = 2                                                           # 192 rows -> x2
     assert out.shape == (192 * k, 256 * k + 192 * k, 3) and out.dtype == np.uint8
     for (u, v), label in list(zip(uv, labels))[:3]:
-        centre = out[int(round((v + 0.5) * k)), int(round((u + 0.5) * k))]
-        assert tuple(centre) == draw.FEATURE_COLOURS[label]
-        # A disc of radius 2k: 2k pixels away still painted, 2k + 2 not.
-        assert tuple(out[int(round((v + 0.5) * k)), int(round((u + 0.5) * k)) + 2 * k]) == \
-            draw.FEATURE_COLOURS[label]
-        assert tuple(out[int(round((v + 0.5) * k)), int(round((u + 0.5) * k)) + 2 * k + 2]) == \
-            (100, 100, 100)
+        row, col = int(round((v + 0.5) * k - 0.5)), int(round((u + 0.5) * k - 0.5))
+        assert tuple(out[row, col]) == draw.FEATURE_COLOURS[label]
+        # A disc of radius 2k: 2k pixels away still painted, 2k + 1 not.
+        assert tuple(out[row, col + 2 * k]) == draw.FEATURE_COLOURS[label]
+        assert tuple(out[row, col + 2 * k + 1]) == (100, 100, 100)
     # Later labels paint over earlier ones where dots overlap, as the colour table orders them.
     both = draw.annotate_frame(_result([(50.0, 50.0), (51.0, 50.0)], [GROUND, OBSTACLE]), gray)
-    assert tuple(both[101, 103]) == draw.FEATURE_COLOURS[OBSTACLE]
+    assert tuple(both[100, 102]) == draw.FEATURE_COLOURS[OBSTACLE]
 
 
 def test_write_image_says_why_it_cannot_write(tmp_path):
@@ -63,3 +61,39 @@ def test_the_panel_shows_the_heading_unless_the_command_is_a_stop():
         else:                       # the cross on the robot
             rows, cols = np.nonzero(red)
             assert abs(rows.mean() - 180) < 2 and abs(cols.mean() - 100) < 2
+
+
+def test_marks_are_centred_on_the_pixel_they_mark_after_up_scaling():
+    # 128 rows -> x3: pixel (10, 20) covers columns 30..32 and rows 60..62, centred at (31, 61).
+    gray = np.full((128, 128), 100, np.uint8)
+    result = _result([(10.0, 20.0)], [OBSTACLE])
+    result.horizon_row = 40.0
+    canvas = draw.annotate_frame(result, gray)
+    rows, cols = np.nonzero(np.all(canvas == draw.FEATURE_COLOURS[OBSTACLE], axis=2))
+    assert (rows.min() + rows.max()) / 2 == 61 and (cols.min() + cols.max()) / 2 == 31
+    green = canvas[:, 60:, 1].astype(int) - canvas[:, 60:, 2]       # anti-aliased: G over R
+    assert np.argmax(green.sum(axis=1)) == 121                      # row 40 covers 120..122
+
+
+def test_sectors_blocked_only_by_inflation_are_drawn_apart_from_free_and_occupied_ones():
+    from ipt_nav.config import Config
+    from ipt_nav.occupancy import polar_histogram
+    cfg = Config(sector_deg=10.0, obstacle_inflation_m=0.3)
+    # One contact straight ahead-left at 1 m: sector 9 (0..10 deg) occupied, its inflation
+    # asin(0.3) = 17.5 deg blocks sectors 7, 8, 10 and 11; the right half is observed, the
+    # far left not.
+    observed = np.arange(18) < 14
+    occupancy = polar_histogram(np.array([[1.0, 0.09]]), observed, cfg)
+    assert occupancy.occupied.tolist() == [i == 9 for i in range(18)]
+    assert np.flatnonzero(occupancy.blocked & ~occupancy.occupied).tolist() == [7, 8, 10, 11]
+    result = _result(np.zeros((0, 2)), np.zeros(0))
+    result.occupancy = occupancy
+    size = 400
+    panel = draw.polar_panel(result, size, cfg.roi_radius_m)
+    centre = np.array([size / 2.0, 0.9 * size])
+    for i, fill in ((9, draw.OCCUPIED_FILL), (8, draw.BLOCKED_FILL), (11, draw.BLOCKED_FILL),
+                    (3, draw.FREE_FILL), (12, draw.FREE_FILL), (16, draw.UNSEEN_FILL)):
+        bearing = occupancy.sector_centres_rad[i]
+        reach = 0.5 * 0.45 * size                   # half the ROI's radius on the panel
+        u, v = centre + reach * np.array([-np.sin(bearing), -np.cos(bearing)])
+        assert tuple(panel[int(round(v)), int(round(u))]) == fill, i
