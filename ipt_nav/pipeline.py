@@ -33,6 +33,8 @@ MAX_KEYFRAMES = 16
 # BLIND ends when two frames of the standing robot match this many times min_matches: a
 # static view matches itself (hundreds on the test scenes), noise does not (0-30).
 BLIND_SELF_MATCHES = 4
+# Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there).
+MAX_POSITION_M = 1e6
 
 OK = 'ok'
 BLOCKED = 'blocked'
@@ -448,14 +450,20 @@ class Pipeline:
             gray = to_gray(frame.image)
         except ValueError as exc:
             return FrameResult(frame.stamp_ns, BAD_IMAGE, str(exc), STOP)
-        stamp_ns = int(frame.stamp_ns)
+        try:
+            stamp_ns = int(frame.stamp_ns)
+        except (TypeError, ValueError, OverflowError):
+            return FrameResult(frame.stamp_ns, BAD_IMAGE, f'stamp {frame.stamp_ns!r} is not a '
+                               'time in integer nanoseconds', STOP)
         try:
             pose = tuple(float(p) for p in frame.pose)
         except (TypeError, ValueError):
             pose = ()
-        if len(pose) != 3 or not all(math.isfinite(p) for p in pose):
+        if len(pose) != 3 or not all(math.isfinite(p) for p in pose) or \
+                max(abs(pose[0]), abs(pose[1])) > MAX_POSITION_M:
             return FrameResult(stamp_ns, BAD_POSE, f'odometry pose {frame.pose!r} is not three '
-                               'finite numbers (x [m], y [m], yaw [rad])', STOP)
+                               f'finite numbers (x [m], y [m], yaw [rad]) with |x|, |y| <= '
+                               f'{MAX_POSITION_M:g} m', STOP)
         order, back_s = self.frame_order(stamp_ns)
         if order == DUPLICATE:
             return FrameResult(stamp_ns, DUPLICATE, 'the stamp of the last frame: ignored',

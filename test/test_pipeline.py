@@ -945,14 +945,18 @@ def test_frame_order_tells_duplicates_late_frames_and_time_going_back():
     assert pipe.frame_order(int(1e9)) == (None, 0.0)
 
 
-def test_a_non_finite_or_malformed_pose_stops_and_changes_nothing():
+def test_a_non_finite_malformed_or_absurd_pose_or_stamp_stops_and_changes_nothing():
     pipe, blocked = blocked_by_the_wall()
     wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
     for pose in [(np.nan, 0.0, 0.0), (0.04, np.inf, 0.0), (0.04, 0.0, np.nan), None, (0.04, 0.0),
-                 (0.04, 0.0, 0.0, 1.0), ('a', 0.0, 0.0)]:
+                 (0.04, 0.0, 0.0, 1.0), ('a', 0.0, 0.0), (1e300, 0.0, 0.0), (0.0, -1.1e6, 0.0)]:
         res = pipe.process(Frame(wall, int(1.25e9), pose))
         assert res.status == pipeline.BAD_POSE and res.command == pipeline.STOP
         assert 'is not three finite numbers' in res.reason
+    for stamp in (np.nan, np.inf, 'a', None):
+        res = pipe.process(Frame(wall, stamp, (0.04, 0.0, -0.1)))
+        assert res.status == pipeline.BAD_IMAGE and res.command == pipeline.STOP
+        assert 'is not a time in integer nanoseconds' in res.reason
     r = pipe.process(Frame(wall, int(1.25e9), (0.04, 0.0, -0.1)))
     assert r.status == pipeline.TURNING and r.command == blocked.command
 
