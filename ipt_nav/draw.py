@@ -55,8 +55,9 @@ def _scale_for(height: int) -> int:
 
 
 def _to_canvas(xy, k: int):
-    """Image coordinates (pixel centres at integers) to those of the same point after a k-fold
-    nearest-neighbour up-scaling: pixel x covers x*k .. x*k + k - 1, its centre (x + 0.5)*k - 0.5.
+    """Map image coordinates [px] to those of a k-fold nearest-neighbour up-scaling.
+
+    Pixel centres are at integers: pixel x covers x*k .. x*k + k - 1, centred at (x + 0.5)*k - 0.5.
     """
     return (xy + 0.5) * k - 0.5
 

@@ -17,7 +17,9 @@ reliable):
   (sensor_msgs/CameraInfo, optional) and ``odom`` (nav_msgs/Odometry);
 - publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped), ``~/occupancy``
   (sensor_msgs/LaserScan), ``~/debug_image`` (bgr8, one per processed frame pair) and
-  ``/diagnostics``.
+  ``/diagnostics``;
+- serves ``~/reset`` (std_srvs/Trigger): the pipeline starts afresh with the next image, as
+  at start-up (how an operator ends a ``stalled`` or ``blind`` stop after freeing the robot).
 
 Threads: the executor runs the subscriptions and two steady-clock timers (the
 command re-publication with its watchdog, and diagnostics); one worker thread
@@ -54,6 +56,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 from sensor_msgs.msg import CameraInfo, Image, LaserScan
+from std_srvs.srv import Trigger
 
 from ipt_nav import config, draw, messages
 from ipt_nav.config import NODE_NAME, Config, ConfigError
@@ -148,7 +151,7 @@ class IptNavNode(Node):
                             duplicate_images=0, images_without_odometry=0, errors=0,
                             late_images=0, time_resets=0, odometry_jumps=0, odometry_dropped=0,
                             camera_info_errors=0, odometry_invalid=0, unstamped_images=0,
-                            unstamped_odometry=0)
+                            unstamped_odometry=0, resets=0)
         self._last_stop = 'none yet'
         self._blind_zone_m = math.nan          # of the last image's size
         self._process_ms: List[float] = []
@@ -182,6 +185,7 @@ class IptNavNode(Node):
             CameraInfo, 'camera/camera_info', self._on_camera_info, qos_profile_sensor_data)
         self._odom_sub = self.create_subscription(
             Odometry, 'odom', self._on_odometry, qos_profile_sensor_data)
+        self._reset_srv = self.create_service(Trigger, '~/reset', self._on_reset)
 
         self._inbox = LatestOnly()
         self._worker = threading.Thread(target=self._work, name='ipt_nav_worker', daemon=True)
@@ -238,10 +242,27 @@ class IptNavNode(Node):
         """Queue pipeline changes for the worker thread.
 
         ``cfg`` (Config), ``intrinsics`` (Intrinsics or None) and ``reset`` (True: forget
-        everything, the clock went back).
+        everything, the clock went back or ``~/reset`` was called).
         """
         with self._lock:
             self._requests.update(requests)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
+        """``~/reset``: forget keyframes, stops, turns, stalls and remembered contacts.
+
+        Applied before the next image, which is a first frame: the start-up creep follows.
+        Until then the current command stands.
+        """
+        self._request(reset=True)
+        with self._lock:
+            self._counts['resets'] += 1
+            status = self._decision.status
+        response.success = True
+        response.message = (f'the pipeline starts afresh with the next image (it was {status}): '
+                            'stops, turns and remembered obstacles are forgotten')
+        self.get_logger().warning(f'{self._reset_srv.service_name} called while {status}: '
+                                  'the pipeline starts afresh with the next image')
+        return response
 
     # ---- inputs (executor thread) -----------------------------------------------------
 

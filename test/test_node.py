@@ -18,9 +18,11 @@ from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
 from nav_msgs.msg import Odometry
+from std_srvs.srv import Trigger
 
 from ipt_nav import config, draw, messages, params
 from ipt_nav.config import ConfigError
@@ -623,3 +625,29 @@ def test_an_odometry_jump_while_an_image_is_decoded_is_not_paired_across(node, m
     node._handle_image(_image(NS + NS // 2 + 1_000_000, 1))
     assert node._counts['odometry_jumps'] == 1
     assert node._decision.status == 'first_frame' and node._counts['pairs'] == 0
+
+
+def test_the_reset_service_starts_the_pipeline_afresh_with_the_next_image(node, context):
+    for k in range(3):
+        node._on_odometry(_odometry(NS + k * NS // 10, 0.0))
+    node._handle_image(_image(NS))
+    node._handle_image(_image(NS + NS // 10))
+    assert node._decision.status == 'accumulating'            # standing: no baseline yet
+    caller = rclpy.create_node('reset_caller', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        client = caller.create_client(Trigger, f'/{config.NODE_NAME}/reset')
+        assert client.wait_for_service(timeout_sec=5.0)
+        executor.add_node(node)
+        executor.add_node(caller)
+        future = client.call_async(Trigger.Request())
+        executor.spin_until_future_complete(future, timeout_sec=5.0)
+        response = future.result()
+    finally:
+        executor.shutdown()
+        caller.destroy_node()
+    assert response.success and '(it was accumulating)' in response.message
+    # The current command stands until the next image, which is a first frame again.
+    assert node._counts['resets'] == 1 and node._decision.status == 'accumulating'
+    node._handle_image(_image(NS + 2 * NS // 10))
+    assert node._decision.status == 'first_frame'
