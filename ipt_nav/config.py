@@ -343,6 +343,11 @@ def fields() -> Tuple[dataclasses.Field, ...]:
 SCHEMA: Mapping[str, dataclasses.Field] = MappingProxyType({f.name: f for f in fields()})
 
 
+def core_values(cfg: Config) -> Tuple[Any, ...]:
+    """Return the values of the pipeline's parameters (group 'core'), in schema order."""
+    return tuple(getattr(cfg, f.name) for f in fields() if f.metadata['group'] == 'core')
+
+
 def plain_value(value):
     """Return a config value as YAML and ROS write it (tuples become lists)."""
     return list(value) if isinstance(value, tuple) else value

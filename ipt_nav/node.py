@@ -222,7 +222,9 @@ class IptNavNode(Node):
 
     def _apply_parameters(self, params) -> None:
         """Hand the accepted Config to the pipeline (applied before the next image)."""
-        changes = self._changes(params)
+        # Only what differs: a re-set of the values in use changes nothing.
+        changes = {name: value for name, value in self._changes(params).items()
+                   if config.plain_value(getattr(self._cfg, name)) != value}
         if not changes:
             return
         self._cfg = config.from_dict(changes, base=self._cfg)
@@ -463,7 +465,7 @@ class IptNavNode(Node):
             try:
                 self._handle_image(msg)
             except Exception as exc:  # the safety net: any failure means stop, never die
-                self._pipe.restart()
+                self._pipe.restart('the last frame raised in processing')
                 with self._lock:
                     self._counts['errors'] += 1
                 reason = f'processing raised {type(exc).__name__}: {exc}'

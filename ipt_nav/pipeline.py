@@ -16,7 +16,7 @@ from typing import Dict, List, Optional, Tuple
 import cv2
 import numpy as np
 
-from ipt_nav import classifier, edges, occupancy, steering
+from ipt_nav import classifier, config, edges, occupancy, steering
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import STALL_TRAVEL_FACTOR, Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
@@ -289,6 +289,7 @@ class Pipeline:
 
     def __init__(self, cfg: Config, intrinsics: Optional[Intrinsics] = None):
         self._intrinsics = intrinsics
+        self._cfg: Optional[Config] = None
         self.reset()
         self.configure(cfg)
 
@@ -298,30 +299,56 @@ class Pipeline:
         return self._cfg
 
     def configure(self, cfg: Config) -> None:
-        """Use a new configuration, after a :meth:`restart`.
+        """Use a new configuration, after a :meth:`restart` if a pipeline parameter changed.
 
+        Parameters of the node alone (group 'node') or the same values change nothing else.
         A held stop turns by the angle ``cfg`` asks for, less what it turned
         already (at the next frame it ends, as turns end, if that is nothing);
         with no turn rate or angle in ``cfg`` it is a plain stop, and its turn
         resumes once a configuration has them.
         """
-        self._cfg = cfg
+        old, self._cfg = self._cfg, cfg
+        if old is not None and config.core_values(old) == config.core_values(cfg):
+            return
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
-        self.restart()
+        self.restart('new parameters')
 
     def set_intrinsics(self, intrinsics: Optional[Intrinsics]) -> None:
-        """Use these intrinsics from now on (None: the lens parameters)."""
+        """Use these intrinsics from now on (None: the lens parameters).
+
+        Intrinsics that give the camera model in use (the same values, or CameraInfo equal
+        to the lens parameters) change nothing else; others restart (:meth:`restart`).
+        """
         if intrinsics is self._intrinsics:
             return
+        same = self._same_camera(intrinsics)
         self._intrinsics = intrinsics
-        self._camera_cache = (None, None)
-        self.restart()
+        if not same:
+            self._camera_cache = (None, None)
+            self.restart('new intrinsics')
 
-    def restart(self, keep_memory: bool = True) -> None:
+    def _same_camera(self, intrinsics: Optional[Intrinsics]) -> bool:
+        """Return True when ``intrinsics`` give the camera model of the last image size."""
+        if intrinsics is not None and intrinsics.same_as(self._intrinsics):
+            return True
+        size, view = self._camera_cache
+        if view is None:
+            return False
+        try:
+            model = camera_model(self._cfg, size[0], size[1], intrinsics)
+        except IntrinsicsMismatch:
+            return False
+        return model.intrinsics.same_as(view.camera.intrinsics)
+
+    def restart(self, why: str = 'restarted', keep_memory: bool = True) -> None:
         """Pair afresh: forget the keyframes and a decision to drive.
 
         The start-up creep follows; a stop and a turn in place in progress are kept.
+        ``why`` names the cause in the next frame's reason (unless no frame came since the
+        start or :meth:`reset`). A second restart before two frames pair (new parameters,
+        intrinsics or odometry epoch at every frame, or a gap) stops with ``UNPAIRED``
+        instead of creeping on without a decision.
 
         What the robot stopped for is still there, and creeping would drive
         towards it. The turn counts its yaw afresh from the next frame (odometry
@@ -330,6 +357,8 @@ class Pipeline:
         new parameters, intrinsics or odometry look again.
         """
         self._keys: List[_Keyframe] = []       # recent keyframes, oldest first
+        # Counted by the next frame (_pairing); before any frame it is the start.
+        self._restart_why = why if self._last_stamp_ns is not None else None
         self._blind_turns = 0       # turns in a row started for too few matches
         self._blind = False
         self._forget_drive()
@@ -354,7 +383,7 @@ class Pipeline:
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._stalls = 0            # windows in a row driven ahead without parallax
         self._stall_reason = ''     # what the last stall saw
-        self._restarts = 0          # frames in a row that started afresh (gap, size)
+        self._restarts = 0          # frames in a row that started afresh (restart, gap, size)
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
         self._last_stamp_ns: Optional[int] = None
@@ -481,7 +510,8 @@ class Pipeline:
             self.reset()
         if frame.odometry_epoch != self._epoch:
             if self._epoch is not None:
-                self.restart(keep_memory=False)
+                self.restart('a new odometry epoch (a pose jump or clock reset)',
+                             keep_memory=False)
             self._epoch = frame.odometry_epoch
         gap_s = 0.0 if self._last_stamp_ns is None else (stamp_ns - self._last_stamp_ns) * 1e-9
         try:
@@ -648,15 +678,15 @@ class Pipeline:
     def _pairing(self, ctx: '_Context') -> FrameResult:
         cfg = self._cfg
         ref = self._keys[-1] if self._keys else None
-        if ref is None:
+        why, self._restart_why = self._restart_why, None
+        if ref is None and why is None:
             feats = self._keyframe(ctx, keep=False)
             return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
                                  n_keypoints=len(feats.uv))
-        why = None
-        if ref.features.gray.shape != ctx.gray.shape:
+        if why is None and ref.features.gray.shape != ctx.gray.shape:
             why = (f'a {ctx.gray.shape[1]}x{ctx.gray.shape[0]} image after '
                    f'{ref.features.gray.shape[1]}x{ref.features.gray.shape[0]}')
-        elif ctx.gap_s > cfg.max_pair_interval_s:
+        elif why is None and ctx.gap_s > cfg.max_pair_interval_s:
             why = f'no frame for {ctx.gap_s:.1f} s, more than {cfg.max_pair_interval_s:g} s'
         if why is not None:             # the views are stale, and so is the decision
             feats = self._keyframe(ctx, keep=False)
@@ -665,7 +695,8 @@ class Pipeline:
             if self._restarts > 1:
                 return self._waiting(ctx, UNPAIRED, f'{why}, the second restart in a row: no '
                                      'two frames to pair; stopped until one follows the last '
-                                     'in time and size', n_keypoints=len(feats.uv))
+                                     'in time and size with no restart between',
+                                     n_keypoints=len(feats.uv))
             return self._waiting(ctx, FIRST_FRAME, f'{why}: pairing afresh',
                                  n_keypoints=len(feats.uv))
         self._restarts = 0

@@ -592,7 +592,7 @@ def test_pose_jumps_restart_the_pipeline_and_clock_resets_reset_it(node, monkeyp
     calls = []
     monkeypatch.setattr(node._pipe, 'reset', lambda: calls.append('reset'))
     monkeypatch.setattr(node._pipe, 'restart',
-                        lambda keep_memory=True: calls.append(('restart', keep_memory)))
+                        lambda why='', keep_memory=True: calls.append(('restart', keep_memory)))
     node._on_odometry(_odometry(NS, 0.0))
     node._handle_image(_image(NS))
     for k in (2, 3):                                          # a pose reset
@@ -651,3 +651,27 @@ def test_the_reset_service_starts_the_pipeline_afresh_with_the_next_image(node, 
     assert node._counts['resets'] == 1 and node._decision.status == 'accumulating'
     node._handle_image(_image(NS + 2 * NS // 10))
     assert node._decision.status == 'first_frame'
+
+
+def test_parameter_sets_that_change_no_pipeline_value_keep_the_pairing(node, monkeypatch):
+    restarts = []
+    real_restart = node._pipe.restart
+    monkeypatch.setattr(node._pipe, 'restart',
+                        lambda *a, **kw: restarts.append(a) or real_restart(*a, **kw))
+    for k in range(3):
+        node._on_odometry(_odometry(NS + k * NS // 10, 0.0))
+    node._handle_image(_image(NS))
+    # The value in use again, and a parameter of the node alone: at every frame they used to
+    # restart the pairing, and the robot crept on without a decision.
+    assert node.set_parameters([Parameter('linear_speed_m_s', value=0.04)])[0].successful
+    assert node.set_parameters([Parameter('watchdog_timeout_s', value=2.0)])[0].successful
+    node._handle_image(_image(NS + NS // 10))
+    assert node._decision.status == 'accumulating' and not restarts
+    assert node._pipe.cfg.watchdog_timeout_s == 2.0
+    # A real change restarts, and a second one before two frames pair stops.
+    for k, beta in ((2, 30.0), (3, 31.0)):
+        node._on_odometry(_odometry(NS + k * NS // 10, 0.0))
+        assert node.set_parameters([Parameter('beta_zone1_mm', value=beta)])[0].successful
+        node._handle_image(_image(NS + k * NS // 10))
+    assert restarts == [('new parameters',)] * 2
+    assert node._decision.status == 'unpaired' and node._decision.command.stop

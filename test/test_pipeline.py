@@ -250,6 +250,52 @@ def test_frames_that_cannot_be_paired_stop_the_creep_until_they_can():
     assert sizes[1].command == pipeline.STOP and 'a 256x192 image after 128x96' in sizes[1].reason
 
 
+def test_restarts_at_every_frame_stop_instead_of_creeping_blind():
+    # New parameters, intrinsics or odometry epochs at every frame: no two frames pair, and
+    # the start-up creep would go on without a decision. The second restart in a row stops.
+    sc = scene()
+    for change in ('parameters', 'intrinsics', 'epoch'):
+        pipe = Pipeline(CFG)
+        results = []
+        for k in range(4):
+            if change == 'parameters':
+                pipe.configure(CFG.replace(beta_zone1_mm=20.0 + k))
+            elif change == 'intrinsics':                # a focal length 1 % longer each time
+                lens = Pipeline(CFG).camera(256, 192).intrinsics
+                zoom = np.diag([1.0 + 0.01 * k, 1.0 + 0.01 * k, 1.0])
+                pipe.set_intrinsics(dataclasses.replace(lens, K=zoom @ lens.K))
+            f = frame(pipe, sc, 0.01 * k, 0.25 * k)[0]
+            results.append(pipe.process(dataclasses.replace(
+                f, odometry_epoch=k if change == 'epoch' else 0)))
+        assert [r.status for r in results] == [pipeline.FIRST_FRAME] * 2 + \
+            [pipeline.UNPAIRED] * 2, change
+        assert results[1].command.linear_m_s == CFG.startup_speed_m_s
+        assert all(r.command == pipeline.STOP for r in results[2:])
+        assert f'new {change}' in results[2].reason or 'new odometry epoch' in results[2].reason
+        assert 'the second restart in a row' in results[2].reason
+        # One frame with no change between (of the same epoch): pairing goes on.
+        again = dataclasses.replace(frame(pipe, sc, 0.04, 1.0)[0],
+                                    odometry_epoch=3 if change == 'epoch' else 0)
+        assert pipe.process(again).status == pipeline.ACCUMULATING
+
+
+def test_the_same_parameters_or_intrinsics_and_node_parameters_do_not_restart():
+    # A re-set of the values in use, or a change of the node's own parameters, keeps the
+    # pair: at every frame it would keep the robot creeping without a decision.
+    sc = scene()
+    pipe = Pipeline(CFG)
+    values = dataclasses.replace(pipe.camera(256, 192).intrinsics)      # equal, not the same
+    pipe.process(frame(pipe, sc, 0.0, 0.0)[0])
+    pipe.set_intrinsics(None)                           # the lens parameters, as before
+    pipe.configure(CFG.replace(watchdog_timeout_s=2.0, debug_image_enabled=False))
+    pipe.set_intrinsics(values)
+    pipe.set_intrinsics(dataclasses.replace(values))
+    pipe.configure(CFG.replace(watchdog_timeout_s=2.0, debug_image_enabled=False))
+    assert pipe.cfg.watchdog_timeout_s == 2.0
+    res = pipe.process(frame(pipe, sc, 0.04, 0.5)[0])
+    assert res.processed and res.prev_stamp_ns == 0
+
+
 def test_a_slow_drive_watched_throughout_is_paired_late():
     # 2.5 mm per frame at 4 Hz: the baseline is reached after max_pair_interval_s.
     pipe = Pipeline(CFG)
