@@ -72,7 +72,7 @@ from ipt_nav.supervision import (ERROR, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, NO_OD
 
 THROTTLE_S = 5.0            # period of repeated warnings [s]
 ACK_TIMEOUT_S = 2.0         # how long the final zero command waits for acknowledgement [s]
-DIAGNOSTIC_NAME = NODE_NAME + ': visual navigation'
+DIAGNOSTIC_SUFFIX = ': visual navigation'   # after the node's name and namespace
 
 _PARAMETER_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
                     float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
@@ -201,6 +201,15 @@ class IptNavNode(Node):
             f'{self._info_sub.topic_name}; commands on {self._cmd_pub.topic_name} '
             f'({"TwistStamped" if cfg.use_twist_stamped else "Twist"}) at '
             f'{cfg.cmd_rate_hz:g} Hz')
+
+    @property
+    def diagnostic_name(self) -> str:
+        """The name of the node's status on ``/diagnostics``.
+
+        Its namespace and name as remapped (``robot1/front_nav: visual navigation``), so that
+        two instances can be told apart; ``ipt_nav_node: visual navigation`` by default.
+        """
+        return self.get_fully_qualified_name().lstrip('/') + DIAGNOSTIC_SUFFIX
 
     @property
     def config(self) -> Config:
@@ -620,7 +629,7 @@ class IptNavNode(Node):
             'frames_dropped': str(self._inbox.dropped),
         }
         values.update((k, str(v)) for k, v in counts.items())
-        status = DiagnosticStatus(level=decision.level, name=DIAGNOSTIC_NAME,
+        status = DiagnosticStatus(level=decision.level, name=self.diagnostic_name,
                                   message=f'{decision.status}: {decision.reason}',
                                   hardware_id=self._cfg.base_frame_id,
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])

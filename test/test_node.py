@@ -675,3 +675,18 @@ def test_parameter_sets_that_change_no_pipeline_value_keep_the_pairing(node, mon
         node._handle_image(_image(NS + k * NS // 10))
     assert restarts == [('new parameters',)] * 2
     assert node._decision.status == 'unpaired' and node._decision.command.stop
+
+
+def test_the_diagnostic_status_is_named_after_the_node_as_remapped(context, monkeypatch):
+    names = []
+    for remaps, name in (([], 'ipt_nav_node'),
+                         (['-r', '__ns:=/robot1', '-r', '__node:=front_nav'], 'robot1/front_nav')):
+        n = IptNavNode(context=context, cli_args=['--ros-args', *remaps])
+        try:
+            published = []
+            monkeypatch.setattr(n._diag_pub, 'publish', published.append)
+            n._on_diagnostics_timer()
+            names.append(published[0].status[0].name)
+            assert names[-1] == f'{name}: visual navigation'
+        finally:
+            n.destroy_node()

@@ -28,7 +28,6 @@ from ipt_nav import synth
 from ipt_nav.bag import BagWriter
 from ipt_nav.config import Config
 from ipt_nav.messages import ns_to_stamp_fields
-from ipt_nav.node import DIAGNOSTIC_NAME
 from ros_helpers import NS, NodeProcess, Probe, diagnostic_values, ros_env, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -208,7 +207,7 @@ def test_obstacle_ahead_left_turns_right_with_scan_and_debug_image(node, probe, 
     assert _stamp_ns(debug.header) in stamps
 
     diag = [d for d in probe.since('diagnostics', start)
-            if d.status and d.status[0].name == DIAGNOSTIC_NAME]
+            if d.status and d.status[0].name == 'ipt_nav_node: visual navigation']
     assert diag
     # use_sim_time: the node's clock is the played /clock.
     assert T0_NS <= _stamp_ns(diag[-1].header) <= node.timeline_ns
