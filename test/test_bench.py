@@ -206,3 +206,18 @@ def test_bench_on_a_colour_bag(tmp_path, capsys):
     assert run([str(tmp_path / 'bag'), '--features', '', '--json']) == 0
     r = json.loads(capsys.readouterr().out)
     assert r['frames'] == 6 and r['pairs'] >= 1
+
+
+def test_bench_times_the_conversion_and_sizes_use_the_detector(monkeypatch):
+    cfg = Config().replace(downsample_factor=8.0)
+    frames = bench.synthetic_frames(cfg, 128, 96, 3)
+    r = bench.bench(cfg, frames)
+    assert r['stages']['conversion']['median'] > 0
+    seen = []
+    real = bench._run
+    monkeypatch.setattr(bench, '_run',
+                        lambda c, f, s=None: seen.append(c.detector) or real(c, f, s))
+    # The --sizes scaling runs take the --detector too.
+    assert run(['--detector', 'orb', '--size', '128x96', '--sizes', '160x120',
+                '--frames', '3', '--features', '50', '--json']) == 0
+    assert set(seen) == {'orb'}

@@ -187,3 +187,12 @@ def test_dmap_params_go_over_the_package_defaults_file(tmp_path, monkeypatch, ca
     camera = camera_model(Config(camera_pitch_rad=0.2, downsample_factor=8.0), 64, 48)
     assert f'f={camera.intrinsics.K[1, 1]:.1f} px, horizon row {camera.horizon_row():.2f} ' \
         in capsys.readouterr().out
+
+
+def test_dmap_zone_options_move_their_boundaries():
+    camera = camera_model(Config(), 256, 192)
+    base = dmap.discrepancy_map(camera, 1.5, 0.031).zones
+    assert dmap.discrepancy_map(camera, 1.5, 0.031, zone2_factor=2.0).zones.zone1_top_row \
+        < base.zone1_top_row
+    assert dmap.discrepancy_map(camera, 1.5, 0.031, flat_mm=10.0).zones.zone0_top_row \
+        < base.zone0_top_row

@@ -806,3 +806,74 @@ def test_histogram_panel_of_a_zone_without_positives_says_so():
     assert empty.get_ylim() == (0.0, 1.0)
     assert not full.texts and full.get_ylim()[1] >= 3
     plt.close(fig)
+
+
+def test_histograms_count_true_and_false_positives_per_zone():
+    d = np.array([30.0, 40.0, 10.0, 500.0, 70.0, np.nan])
+    zone = np.array([1, 1, 1, 1, 2, 1])
+    truth = np.array([True, False, False, True, False, True])
+    label = np.array([1, 1, 0, 1, 1, 1], np.int8)
+    h = evaluate.histograms(d, zone, truth, label)
+    edges = np.asarray(h['zone1']['bin_edges_mm'])
+    tp, fp = np.asarray(h['zone1']['tp']), np.asarray(h['zone1']['fp'])
+    assert tp.sum() == 2 and fp.sum() == 1
+    assert tp[np.searchsorted(edges, 30.0, 'right') - 1] == 1 and tp[-1] == 1
+    assert fp[np.searchsorted(edges, 40.0, 'right') - 1] == 1
+    assert sum(h['zone2']['fp']) == 1 and sum(h['zone2']['tp']) == 0
+
+
+def test_eval_histograms_are_the_zoned_positives(tmp_path, capsys):
+    bag = str(tmp_path / 'a')
+    write_bag(bag, SCENES['a'])
+    assert run(['eval', bag, '--out', str(tmp_path / 'e')]) == 0
+    r = json.loads((tmp_path / 'e' / 'eval.json').read_text())
+    zoned, h = r['overall']['zone1']['zoned'], r['histograms']['zone1']
+    assert (sum(h['tp']), sum(h['fp'])) == (zoned['tp'], zoned['fp'])
+    assert r['overall']['zone1']['zoned']['fp'] != r['overall']['zone1']['refined']['fp']
+
+
+def test_features_on_unknown_pixels_are_not_scored(tmp_path):
+    def half_unknown(writer, stamp, labels):
+        labels = labels.copy()
+        labels[:, :labels.shape[1] // 2] = evaluate.TRUTH_UNKNOWN
+        write_mono8_labels(writer, stamp, labels)
+    full, half = str(tmp_path / 'full'), str(tmp_path / 'half')
+    write_bag(full, SCENES['a'])
+    write_bag(half, SCENES['a'], write_labels=half_unknown)
+    _, f_full, _ = evaluate.score_bag(full, Config())
+    _, f_half, _ = evaluate.score_bag(half, Config())
+    assert f_half['features_unknown'] > f_full['features_unknown']
+    assert f_half['features_scored'] + f_half['features_unknown'] == \
+        f_full['features_scored'] + f_full['features_unknown']
+    assert f_half['features_scored'] < f_full['features_scored']
+
+
+def test_single_beta_columns_use_one_beta_in_every_zone():
+    # D = 30 mm in zones 0, 1 and 2, all obstacles: the single 21 mm beta finds all three,
+    # the zone betas (zone 2: 60 mm) miss the zone-2 one.
+    d, zone, truth = np.full(3, 30.0), np.array([0, 1, 2]), np.ones(3, bool)
+    s, row, _ = evaluate.summarize(d, zone, truth, None, Config(), 21.0)
+    assert s['all']['single']['tp'] == 3 and row['Recall'] == 1.0
+    assert s['all']['zoned']['tp'] == 2
+
+
+def test_eval_single_beta_defaults_to_the_zone0_beta(tmp_path):
+    bag = str(tmp_path / 'a')
+    write_bag(bag, SCENES['a'], n_frames=3)
+    r = evaluate.evaluate([bag], Config().replace(beta_zone0_mm=22.0, beta_zone1_mm=27.0))
+    assert r['classifier']['single_beta_mm'] == 22.0
+
+
+def test_balanced_split_cost_weighs_misses_by_the_class_ratio():
+    rng = np.random.default_rng(4)
+    d = np.r_[rng.uniform(0, 60, 120), rng.uniform(20, 100, 40)]
+    row = rng.uniform(0.35, 0.8, 160)
+    truth = np.r_[np.zeros(120, bool), np.ones(40, bool)]
+    cfg = Config()
+    zone = classifier.zones(row, np.zeros(160, bool), 1, cfg)
+    t = evaluate.train(d, zone, truth, cfg, balanced=True, row_frac=row, split_fracs=[0.46])
+    split = cfg.replace(**t.overlay)
+    c = metrics.confusion(classifier.classify(d, classifier.zones(row, zone == 3, 1, split),
+                                              split, refine=True), truth)
+    assert c.fn > 0
+    assert t.split_costs[0.46] == pytest.approx(c.fp + 0.5 * 120 / 40 * c.fn)

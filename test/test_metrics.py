@@ -200,3 +200,28 @@ def test_summary_and_table():
     assert row['Uncl/N'] == pytest.approx(1 / 6)
     text = metrics.format_table({'scene 1': row})
     assert 'scene 1' in text and 'FPAF/N' in text and '0.9444' in text
+
+
+def test_optimum_below_every_score_is_beta_zero_side():
+    # Floor at -5, -1 (signed D), obstacles at 3, 8: every beta in [0, 3) is perfect.
+    opt = metrics.optimum_beta([-5.0, -1.0, 3.0, 8.0], [False, False, True, True])
+    assert (opt.low_mm, opt.high_mm, opt.beta_mm, opt.cost) == (0.0, 3.0, 1.5, 0.0)
+
+
+def test_refinement_band_ignores_infinite_false_positives():
+    assert metrics.refinement_band([30.0, 40.0, np.inf], 25.0, percentile=100) == (25.0, 40.0)
+
+
+def test_cost_band_high_counts_an_obstacle_tied_with_the_end_as_inside():
+    # classify leaves D <= refine_high unclassified: the obstacle at 30 is lost with H = 30.
+    assert metrics.cost_band_high([30.0, 30.0], [False, True], 20.0, delta=3.0) == 20.0
+
+
+def test_table1_row_columns_by_hand():
+    part = {'n': 10, 'auc': 0.9,
+            'single': metrics.Counts(tp=3, fp=2, tn=4, fn=1, unclassified=0).to_dict(),
+            'refined': metrics.Counts(tp=2, fp=1, tn=4, fn=1, unclassified=2,
+                                      unclassified_obstacle=1).to_dict()}
+    row = metrics.table1_row(part)
+    assert row['FallOut'] == pytest.approx(2 / 6) and row['Recall'] == pytest.approx(3 / 4)
+    assert row['FallOut_ref'] == pytest.approx(1 / 5) and row['Recall_ref'] == pytest.approx(2 / 3)
