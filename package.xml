@@ -7,7 +7,7 @@
     Monocular obstacle avoidance for differential-drive robots by inverse perspective
     transformation (Bonin-Font, Ortiz, Oliver, 2010): SIFT/ORB/KLT features classified as
     obstacle or ground from two odometry poses, obstacle contours, a polar occupancy histogram
-    and steering to the widest free sector.
+    and steering into a free gap (nearest straight ahead, or the paper's widest sector).
   </description>
   <maintainer email="ipt_nav@example.com">ipt_nav developers</maintainer>
   <license>Apache-2.0</license>

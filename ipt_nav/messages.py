@@ -278,7 +278,8 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
     Reads ``k`` (9, row-major K [px]), ``d``, ``distortion_model``, ``width``
     and ``height``; ``binning_x``/``binning_y`` and ``roi`` are applied when
     present, so the result describes the delivered (cropped, binned) image.
-    An empty ``d`` means no distortion.
+    An empty or all-zero ``d`` means no distortion in plumb_bob, rational_polynomial or an
+    empty model; other models (equidistant) are refused with any ``d``.
 
     Raises:
         UncalibratedCamera: K[0] is 0.
@@ -301,12 +302,14 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
     model = str(msg.distortion_model)
     if not np.all(np.isfinite(dist)):
         raise ValueError(f'CameraInfo D has non-finite coefficients {dist.tolist()}')
-    if len(dist) == 0 or not np.any(dist):
-        dist = np.zeros(5)
-    elif model not in _DISTORTION_LENGTHS:
+    # Zero coefficients are a pinhole only in the pinhole models: an equidistant (fisheye)
+    # lens without them still maps angles, not their tangents, to the image radius.
+    if model not in _DISTORTION_LENGTHS and (model or np.any(dist)):
         raise ValueError(
             f'CameraInfo distortion model {model!r} is not supported; supported: '
-            + ', '.join(_DISTORTION_LENGTHS))
+            + ', '.join(_DISTORTION_LENGTHS) + ' (or none: an empty model and D)')
+    if len(dist) == 0 or not np.any(dist):
+        dist = np.zeros(5)
     elif len(dist) not in _DISTORTION_LENGTHS[model]:
         raise ValueError(
             f'CameraInfo {model} needs {" or ".join(map(str, _DISTORTION_LENGTHS[model]))} '
