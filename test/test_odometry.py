@@ -40,6 +40,13 @@ def test_outside_the_buffer_the_nearest_sample_within_tolerance():
     assert odo.pose_at(11 * S + S // 2, 0.2) is None
 
 
+def test_a_sample_exactly_tolerance_s_away_is_used():
+    odo = buffer([(10 * S, 1.0, 2.0, 0.3), (11 * S, 2.0, 2.0, 0.3)])
+    assert odo.pose_at(10 * S - S // 5, 0.2) == (1.0, 2.0, 0.3)
+    assert odo.pose_at(11 * S + S // 5, 0.2) == (2.0, 2.0, 0.3)
+    assert odo.pose_at(11 * S + S // 5 + 1, 0.2) is None
+
+
 def test_a_gap_in_the_odometry_is_not_bridged():
     odo = buffer([(0, 0.0, 0.0, 0.0), (4 * S, 4.0, 0.0, 0.0)])
     assert odo.pose_at(2 * S, 0.2) is None
@@ -94,6 +101,8 @@ def test_odometry_breaks_at_clock_resets_and_pose_jumps_not_at_motion():
             (1_050 * ms, (1.2, 0.0, 3.1), None),                   # 4 m/s
             (1_050 * ms, (1.3, 0.0, 3.1), POSE_JUMP),              # 6 m/s
             (1_050 * ms, (1.0, 0.09, 3.1), None),                  # 1.8 m/s, but under 0.1 m
+            (1_010 * ms, (1.0, 0.09, 3.1), None),                  # 9 m/s, but under 0.1 m
+            (1_010 * ms, (1.0, 0.0, 2.7), None),                   # 40 rad/s, but under 0.5 rad
             (1_050 * ms, (1.0, 0.0, -3.0), None),                  # 0.18 rad across +-pi
             (1_050 * ms, (1.0, 0.0, 2.5), POSE_JUMP),              # 0.6 rad in 50 ms
             (3_000 * ms, (1.0, 0.0, 0.0), None)]:                  # 3.1 rad in 2 s: turning
