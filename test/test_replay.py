@@ -385,11 +385,14 @@ def test_calibration_timeline_takes_camera_info_out_of_stamp_order():
     assert cal.at(35) is b and cal.at(40) is a
 
 
-@pytest.mark.parametrize('log_offset_s, posed', [(0.0, 6), (0.5, 0), (-2.5, 0)])
+@pytest.mark.parametrize('log_offset_s, posed', [(0.0, 6), (0.1, 6), (0.2, 6), (0.5, 0),
+                                                 (-2.5, 0)])
 def test_images_get_poses_only_from_odometry_the_node_would_have_had(tmp_path, log_offset_s,
                                                                      posed):
-    # 20 Hz odometry logged on time, 0.5 s after its stamps (the node waits only
-    # odom_tolerance_s for it) or 2.5 s before them (older than odom_history_s by then).
+    # 20 Hz odometry logged on time, 0.1 s or exactly odom_tolerance_s after its stamps
+    # (the node waits that long for the sample at the image stamp instead of taking an
+    # older one), 0.5 s after them (the node waits only odom_tolerance_s for it) or 2.5 s
+    # before them (older than odom_history_s by then).
     path = tmp_path / 'bag'
     with BagWriter(path) as writer:
         for k in range(-20, 140):
