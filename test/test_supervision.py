@@ -30,6 +30,7 @@ def test_latest_only_keeps_the_newest_and_counts_drops():
 
 def test_watchdog_reason_names_the_stale_input():
     assert watchdog_reason(0.1, 0.2, 1.0, '/img', '/odom') is None
+    assert watchdog_reason(1.0, 1.0, 1.0, '/img', '/odom') is None    # the largest age allowed
     assert watchdog_reason(None, 0.2, 1.0, '/img', '/odom') == 'no image received yet on /img'
     assert 'odometry on /odom is 1.50 s old' in watchdog_reason(0.1, 1.5, 1.0, '/img', '/odom')
     assert 'image on /img is 2.00 s old' in watchdog_reason(2.0, 1.5, 1.0, '/img', '/odom')
@@ -61,6 +62,22 @@ def test_a_stop_or_a_turn_on_the_spot_is_never_ok():
     assert status_level('first_frame', drive) == LEVEL_OK
     assert status_level('blocked', STOP) == LEVEL_WARN
     assert status_level('bad_image', STOP) == status_level('stalled', STOP) == LEVEL_ERROR
+
+
+@pytest.mark.parametrize('status', ['bad_image', 'bad_pose', 'bad_camera_info', 'no_view',
+                                    'stalled', 'unpaired', 'blind'])
+def test_failures_that_stop_the_robot_are_errors_as_the_readme_says(status):
+    # Not only WARN, as for a plain stop: a mount that sees no floor, frames that cannot be
+    # paired and a blind camera need someone to look.
+    assert status_level(status, STOP) == LEVEL_ERROR
+    assert status_level(status, Command(0.04, 0.0, False)) == LEVEL_ERROR
+
+
+@pytest.mark.parametrize('status', ['turning', 'no_parallax', 'too_few_features', 'late_frame',
+                                    'duplicate_frame'])
+def test_waiting_statuses_are_warnings(status):
+    assert status_level(status, STOP) == LEVEL_WARN
+    assert status_level(status, Command(0.04, 0.0, False)) == LEVEL_WARN
 
 
 def test_arrival_age_is_the_larger_of_node_and_wall_time(monkeypatch):
