@@ -127,6 +127,8 @@ def test_camera_info_intrinsics_and_mount_offsets():
     assert camera_model(cfg, 161, 121, intr).intrinsics.K[1, 1] == pytest.approx(310 * 121 / 240)
     with pytest.raises(IntrinsicsMismatch, match='320x240 image do not scale to the 320x180'):
         camera_model(cfg, 320, 180, intr)
+    with pytest.raises(IntrinsicsMismatch, match='do not scale to the 320x232'):
+        camera_model(cfg, 320, 232, intr)           # 8 rows cropped: cy would be 4 px off
     # Equal calibrations compare equal, any difference in size, K or distortion does not.
     assert intr.same_as(Intrinsics(K.copy(), np.zeros(5), 320, 240)) and not intr.same_as(None)
     assert not intr.same_as(half.intrinsics)
@@ -300,3 +302,19 @@ def test_the_blind_zone_is_the_farthest_nearest_floor_seen_over_the_view():
         pts = np.column_stack((r * np.cos(t), r * np.sin(t), np.zeros(len(r))))
         assert cam.project_base(pts)[1].all()
     assert np.isnan(occupancy.blind_zone_m(np.zeros((180, 96), bool), cfg.roi_radius_m))
+    # The far edge of the nearest cell seen, on the bearing where that lies farthest.
+    table = np.zeros((180, 96), bool)
+    table[90, 10:] = table[100, 20:] = True
+    assert occupancy.blind_zone_m(table, 1.5) == pytest.approx(21 * 1.5 / 96)
+
+
+@pytest.mark.parametrize('pitch, sign', [(1.2, -1.0), (-0.9, 1.0)])
+def test_a_horizon_beyond_a_distorted_lens_field_is_on_the_pinhole_side(pitch, sign):
+    # Looking steeply down, the whole image lies below the horizon (-inf: floor ends are
+    # looked for up to the top row); looking up, above it (+inf).
+    cfg = Config(camera_pitch_rad=pitch)
+    pinhole = camera_model(cfg, 256, 192).horizon_row()
+    assert pinhole < 0 if sign < 0 else pinhole > 192
+    barrel = cfg.replace(distortion_coeffs=(-0.3, 0.1, 0.0, 0.0, 0.0))
+    horizon = sign * math.inf
+    assert camera_model(barrel, 256, 192).horizon_row() == horizon
