@@ -226,6 +226,13 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     # Bands 0, 2 and 3 end at their top feature (band 3 has one ground feature, but the
     # floor is textured in a quarter of the bands); band 1 has texture above.
     assert ends.tolist() == [[20.0, 172.0], [148.0, 172.0], [200.0, 180.0]]
+    # Plain is a grey-level std below floor_end_max_std (6): a plain wall with camera noise of
+    # std 3.7 still is, a surface of std 8.4 is not.
+    noisy = image.copy()
+    noisy[:160] = np.random.default_rng(4).integers(84, 97, (160, 256))
+    assert floor_end_pixels(cam, noisy, ground, keypoints, cfg).tolist() == ends.tolist()
+    noisy[:160] = np.random.default_rng(4).integers(76, 105, (160, 256))
+    assert len(floor_end_pixels(cam, noisy, ground, keypoints, cfg)) == 0
     xy, _ = backproject_to_floor(cam, ends, (0.0, 0.0, 0.0))
     assert np.all((xy[:, 0] > 0.6) & (xy[:, 0] < 1.0))
     # Without any ground feature, a band of a textured floor ends on the bottom row.
