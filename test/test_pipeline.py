@@ -69,6 +69,10 @@ def test_box_features_are_obstacles_and_floor_features_ground(pair):
     assert np.mean(f.label[floor] == GROUND) >= 0.95
     assert np.all(f.label[f.zone == 3] == OBSTACLE)
     assert np.all(np.isnan(f.discrepancy_mm[f.zone == 3]))
+    # No travel where D is undefined (a chain through such a feature ends there).
+    undefined = np.isnan(f.discrepancy_mm)
+    assert undefined.any() and np.all(np.isposinf(f.travel_m[undefined]))
+    np.testing.assert_allclose(f.travel_m[~undefined], res.baseline_m)
     # Floor D is tiny where the projection is well conditioned (zone 0).
     assert np.median(f.discrepancy_mm[floor & (f.zone == 0)]) < 5.0
 
@@ -638,8 +642,8 @@ def test_a_triangulated_point_is_confirmed_by_its_chain_one_pair_earlier():
     uv_cur = uv_prev + np.float32(0.5)
     keys = pipeline.position_keys(uv_prev[:3])
     order = keys.argsort()
-    # Earlier points: 5 cm off, 50 cm off, not triangulated; the fourth feature ends no chain.
-    earlier = np.array([[1.0, 0.05], [2.0, 0.5], [np.nan, np.nan]])
+    # Earlier points: 5 cm off, 20 cm off, not triangulated; the fourth feature ends no chain.
+    earlier = np.array([[1.0, 0.05], [2.0, 0.2], [np.nan, np.nan]])
     old = pipeline.Chains(keys[order], np.zeros((3, 2)), np.full(3, 0.1), earlier[order])
     _, _, new = pipeline.extend_chains(old, uv_prev, uv_cur, np.zeros((4, 2)), np.full(4, 0.1),
                                        1.0)
