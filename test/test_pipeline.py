@@ -3,6 +3,7 @@
 import dataclasses
 import math
 import os
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -552,6 +553,36 @@ def test_a_camera_that_sees_nothing_a_whole_turn_around_stops_until_it_does():
     again = pipe.process(Frame(np.full((192, 256), 128, np.uint8), int((t + 0.25) * 1e9),
                                (x, 0.0, yaw)))
     assert again.status == pipeline.FIRST_FRAME and not again.command.stop
+
+
+def test_blind_ends_only_at_blind_self_matches_times_min_matches(monkeypatch):
+    # A dark room's noise can match a little (0-30 matches): the standing robot's frames must
+    # match BLIND_SELF_MATCHES times min_matches to end it.
+    pipe = Pipeline(CFG)
+    _, (x, yaw, t) = go_blind(pipe)
+    image = frame(pipe, scene(), x, t)[0].image
+    need = pipeline.BLIND_SELF_MATCHES * CFG.min_matches
+    for n in (CFG.min_matches, need - 1, need):
+        monkeypatch.setattr(pipe._extractor, 'match',
+                            lambda a, b, n=n: SimpleNamespace(uv_cur=np.zeros((n, 2))))
+        statuses = []
+        for _ in range(2 * int(CFG.max_pair_interval_s) + 2):      # a keyframe grows stale
+            statuses.append(pipe.process(Frame(image, int(t * 1e9), (x, 0.0, yaw))).status)
+            t += 0.5
+        assert (pipeline.NO_PARALLAX in statuses) == (n == need), (n, statuses)
+
+
+def test_a_turn_counts_no_yaw_across_a_new_odometry_epoch():
+    pipe, blocked = blocked_by_the_wall()
+    direction = np.sign(blocked.command.angular_rad_s)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    r = pipe.process(Frame(wall, int(1.25e9), (0.04, 0.0, 0.0)))
+    assert r.status == pipeline.TURNING and 'turning 69 deg more' in r.reason
+    # The odometry restarts 0.2 rad further round (a new epoch): that is no turn.
+    r = pipe.process(Frame(wall, int(1.5e9), (0.0, 0.0, direction * 0.2), 1))
+    assert r.status == pipeline.TURNING and 'turning 69 deg more' in r.reason
+    r = pipe.process(Frame(wall, int(1.75e9), (0.0, 0.0, direction * 0.3), 1))
+    assert r.status == pipeline.TURNING and 'turning 63 deg more' in r.reason
 
 
 def test_blind_counts_turns_not_pairs_with_the_camera_ahead_of_base_link():
