@@ -343,9 +343,19 @@ def fields() -> Tuple[dataclasses.Field, ...]:
 SCHEMA: Mapping[str, dataclasses.Field] = MappingProxyType({f.name: f for f in fields()})
 
 
-def core_values(cfg: Config) -> Tuple[Any, ...]:
-    """Return the values of the pipeline's parameters (group 'core'), in schema order."""
-    return tuple(getattr(cfg, f.name) for f in fields() if f.metadata['group'] == 'core')
+# Pipeline parameters that only scale the command of a decision: a change (a speed governor)
+# applies from the next decision on and keeps the frames paired so far.
+COMMAND_FIELDS = frozenset(('linear_speed_m_s', 'min_speed_fraction', 'steer_gain',
+                            'max_angular_rad_s', 'startup_speed_m_s', 'blocked_turn_rad_s'))
+
+
+def pairing_values(cfg: Config) -> Tuple[Any, ...]:
+    """Return the values whose change restarts the pairing, in schema order.
+
+    Those of the pipeline's parameters (group 'core') but the :data:`COMMAND_FIELDS`.
+    """
+    return tuple(getattr(cfg, f.name) for f in fields()
+                 if f.metadata['group'] == 'core' and f.name not in COMMAND_FIELDS)
 
 
 def plain_value(value):

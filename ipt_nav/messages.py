@@ -240,6 +240,8 @@ _DISTORTION_LENGTHS = {
     'plumb_bob': (4, 5),
     'rational_polynomial': (8, 12, 14),
 }
+# Model names some drivers give a camera without distortion (with a zero or empty D).
+_NO_DISTORTION_MODELS = ('', 'none', 'pinhole')
 
 
 class CameraInfoFields(NamedTuple):
@@ -279,7 +281,7 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
     and ``height``; ``binning_x``/``binning_y`` and ``roi`` are applied when
     present, so the result describes the delivered (cropped, binned) image.
     An empty or all-zero ``d`` means no distortion in plumb_bob, rational_polynomial or an
-    empty model; other models (equidistant) are refused with any ``d``.
+    empty, 'none' or 'pinhole' model; other models (equidistant) are refused with any ``d``.
 
     Raises:
         UncalibratedCamera: K[0] is 0.
@@ -304,10 +306,12 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
         raise ValueError(f'CameraInfo D has non-finite coefficients {dist.tolist()}')
     # Zero coefficients are a pinhole only in the pinhole models: an equidistant (fisheye)
     # lens without them still maps angles, not their tangents, to the image radius.
-    if model not in _DISTORTION_LENGTHS and (model or np.any(dist)):
+    undistorted = model.lower() in _NO_DISTORTION_MODELS
+    if model not in _DISTORTION_LENGTHS and not (undistorted and not np.any(dist)):
         raise ValueError(
             f'CameraInfo distortion model {model!r} is not supported; supported: '
-            + ', '.join(_DISTORTION_LENGTHS) + ' (or none: an empty model and D)')
+            + ', '.join(_DISTORTION_LENGTHS) + ", or an empty, 'none' or 'pinhole' model "
+            'with zero D')
     if len(dist) == 0 or not np.any(dist):
         dist = np.zeros(5)
     elif len(dist) not in _DISTORTION_LENGTHS[model]:

@@ -18,8 +18,9 @@ reliable):
 - publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped), ``~/occupancy``
   (sensor_msgs/LaserScan), ``~/debug_image`` (bgr8, one per processed frame pair) and
   ``/diagnostics``;
-- serves ``~/reset`` (std_srvs/Trigger): the pipeline starts afresh with the next image, as
-  at start-up (how an operator ends a ``stalled`` or ``blind`` stop after freeing the robot).
+- serves ``~/reset`` (std_srvs/Trigger): with the next image a stall, ``blind`` or
+  ``unpaired`` stop ends and the pairing starts afresh (:meth:`ipt_nav.pipeline.Pipeline.recover`:
+  how an operator goes on after freeing the robot).
 
 Threads: the executor runs the subscriptions and two steady-clock timers (the
 command re-publication with its watchdog, and diagnostics); one worker thread
@@ -252,27 +253,28 @@ class IptNavNode(Node):
     def _request(self, **requests) -> None:
         """Queue pipeline changes for the worker thread.
 
-        ``cfg`` (Config), ``intrinsics`` (Intrinsics or None) and ``reset`` (True: forget
-        everything, the clock went back or ``~/reset`` was called).
+        ``cfg`` (Config), ``intrinsics`` (Intrinsics or None), ``reset`` (True: forget
+        everything, the clock went back) and ``recover`` (True: ``~/reset`` was called).
         """
         with self._lock:
             self._requests.update(requests)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
-        """``~/reset``: forget keyframes, stops, turns, stalls and remembered contacts.
+        """``~/reset``: end a stall, ``blind`` or ``unpaired`` stop and pair afresh.
 
-        Applied before the next image, which is a first frame: the start-up creep follows.
-        Until then the current command stands.
+        Applied before the next image (:meth:`ipt_nav.pipeline.Pipeline.recover`); until then
+        the current command stands. A stop, a turn in progress and the remembered contacts stay.
         """
-        self._request(reset=True)
+        self._request(recover=True)
         with self._lock:
             self._counts['resets'] += 1
             status = self._decision.status
         response.success = True
-        response.message = (f'the pipeline starts afresh with the next image (it was {status}): '
-                            'stops, turns and remembered obstacles are forgotten')
+        response.message = (f'was {status}: with the next image a stall, blind or unpaired stop '
+                            'ends and the pairing starts afresh; a stop, a turn in progress and '
+                            'the remembered obstacles stay')
         self.get_logger().warning(f'{self._reset_srv.service_name} called while {status}: '
-                                  'the pipeline starts afresh with the next image')
+                                  'the pairing starts afresh with the next image')
         return response
 
     # ---- inputs (executor thread) -----------------------------------------------------
@@ -496,6 +498,8 @@ class IptNavNode(Node):
             self._pipe.set_intrinsics(requests['intrinsics'])
         if requests.get('reset'):      # the clock went back: start from scratch
             self._pipe.reset()
+        elif requests.get('recover'):
+            self._pipe.recover()
 
     def _log_image_error(self, text: str) -> None:
         """Log a new kind of image error at once, repetitions of the last one throttled."""

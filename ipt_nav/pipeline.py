@@ -33,8 +33,9 @@ MAX_KEYFRAMES = 16
 # BLIND ends when two frames of the standing robot match this many times min_matches: a
 # static view matches itself (hundreds on the test scenes), noise does not (0-30).
 BLIND_SELF_MATCHES = 4
-# Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there).
-MAX_POSITION_M = 1e6
+# Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there; UTM
+# coordinates reach 1e7 m).
+MAX_POSITION_M = 1e9
 
 OK = 'ok'
 BLOCKED = 'blocked'
@@ -301,14 +302,16 @@ class Pipeline:
     def configure(self, cfg: Config) -> None:
         """Use a new configuration, after a :meth:`restart` if a pipeline parameter changed.
 
-        Parameters of the node alone (group 'node') or the same values change nothing else.
+        The same values, parameters of the node alone (group 'node') and those that only
+        scale commands (:data:`ipt_nav.config.COMMAND_FIELDS`: from the next decision on)
+        change nothing else.
         A held stop turns by the angle ``cfg`` asks for, less what it turned
         already (at the next frame it ends, as turns end, if that is nothing);
         with no turn rate or angle in ``cfg`` it is a plain stop, and its turn
         resumes once a configuration has them.
         """
         old, self._cfg = self._cfg, cfg
-        if old is not None and config.core_values(old) == config.core_values(cfg):
+        if old is not None and config.pairing_values(old) == config.pairing_values(cfg):
             return
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
@@ -346,9 +349,10 @@ class Pipeline:
 
         The start-up creep follows; a stop and a turn in place in progress are kept.
         ``why`` names the cause in the next frame's reason (unless no frame came since the
-        start or :meth:`reset`). A second restart before two frames pair (new parameters,
-        intrinsics or odometry epoch at every frame, or a gap) stops with ``UNPAIRED``
-        instead of creeping on without a decision.
+        start or :meth:`reset`). A second restart before the baseline is reached (new
+        parameters, intrinsics or odometry epochs again and again, or gaps) stops with
+        ``UNPAIRED`` instead of creeping on without a decision, until frames pair or a
+        window of ``max_pair_interval_s`` passes without a restart.
 
         What the robot stopped for is still there, and creeping would drive
         towards it. The turn counts its yaw afresh from the next frame (odometry
@@ -374,6 +378,16 @@ class Pipeline:
         if self._last_command is not None and not self._last_command.stop:
             self._last_command = None
 
+    def recover(self) -> None:
+        """End a stall, ``BLIND`` and ``UNPAIRED`` and pair afresh: an operator freed the robot.
+
+        A stop, a turn in place in progress and the remembered contacts stay (what the robot
+        stopped for may still be there): a turn goes on, else the start-up creep follows.
+        """
+        self._stalls = 0
+        self._restarts = 0
+        self.restart('recovery requested')
+
     def reset(self) -> None:
         """Forget everything, for time going back (a bag looped, a simulation restarted).
 
@@ -383,7 +397,7 @@ class Pipeline:
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._stalls = 0            # windows in a row driven ahead without parallax
         self._stall_reason = ''     # what the last stall saw
-        self._restarts = 0          # frames in a row that started afresh (restart, gap, size)
+        self._restarts = 0          # restarts (gap, size too) since a pair or a quiet window
         self._memory = _NO_MEMORY
         self._epoch: Optional[int] = None       # odometry epoch of the last frame
         self._last_stamp_ns: Optional[int] = None
@@ -693,19 +707,19 @@ class Pipeline:
             self._forget_drive()
             self._restarts += 1
             if self._restarts > 1:
-                return self._waiting(ctx, UNPAIRED, f'{why}, the second restart in a row: no '
-                                     'two frames to pair; stopped until one follows the last '
-                                     'in time and size with no restart between',
+                return self._waiting(ctx, UNPAIRED, f'{why}, the second restart before a pair: '
+                                     'stopped until frames pair, or a window of '
+                                     f'{cfg.max_pair_interval_s:g} s passes without a restart',
                                      n_keypoints=len(feats.uv))
             return self._waiting(ctx, FIRST_FRAME, f'{why}: pairing afresh',
                                  n_keypoints=len(feats.uv))
-        self._restarts = 0
         base = ctx.baseline_m(ref)
         if base < cfg.min_baseline_m:
             if ctx.pairs_with(ref, cfg):
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
                                      baseline_m=base)
             feats = self._keyframe(ctx, keep=False)
+            self._restarts = 0          # a whole window without a restart: creep may try again
             reason = (f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
                       f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline')
             if self._turn is not None:          # turning in place gives no parallax
@@ -729,6 +743,7 @@ class Pipeline:
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
                                 n_keypoints=len(feats.uv))
         self._stalls = 0                        # the camera moved
+        self._restarts = 0                      # and the frames pair
         ref, base = self._partner(ctx)
         feats = self._keyframe(ctx)
         t = time.perf_counter()

@@ -290,3 +290,14 @@ def test_the_node_parameters_come_under_their_own_heading():
              if not line.lstrip().startswith('#')}
     assert after == {f.name for f in config.fields() if f.metadata['group'] == 'node'}
     assert {'watchdog_timeout_s', 'cmd_rate_hz'} <= after and 'roi_radius_m' not in after
+
+
+def test_command_fields_are_pipeline_parameters_left_out_of_the_pairing_values():
+    core = [f.name for f in config.fields() if f.metadata['group'] == 'core']
+    assert config.COMMAND_FIELDS < set(core)
+    cfg = config.Config()
+    assert len(config.pairing_values(cfg)) == len(core) - len(config.COMMAND_FIELDS)
+    for name in config.COMMAND_FIELDS:
+        assert config.pairing_values(cfg.replace(**{name: getattr(cfg, name) * 0.5})) == \
+            config.pairing_values(cfg), name
+    assert config.pairing_values(cfg.replace(beta_zone1_mm=30.0)) != config.pairing_values(cfg)

@@ -234,14 +234,14 @@ def test_camera_info_rational_polynomial_and_empty_distortion_of_pinhole_models_
     d8 = [0.1, 0.01, 0.001, 0.002, 0.0, 0.05, 0.0, 0.0]
     intr = camera_info_to_intrinsics(camera_info(distortion_model='rational_polynomial', d=d8))
     np.testing.assert_array_equal(intr.dist, d8)
-    for model in ('plumb_bob', '', 'rational_polynomial'):
+    for model in ('plumb_bob', '', 'rational_polynomial', 'none', 'Pinhole'):
         for d in ([], [0.0] * 5):
             intr = camera_info_to_intrinsics(camera_info(distortion_model=model, d=d))
             assert not intr.has_distortion and len(intr.dist) == 5
     # A fisheye without coefficients is no pinhole (r = f theta, not f tan theta), and an
     # unknown model says nothing: neither is taken as a camera without distortion.
     for model, d in (('equidistant', []), ('equidistant', [0.0] * 4), ('kannala_brandt', []),
-                     ('', [0.1, 0.0, 0.0, 0.0, 0.0])):
+                     ('', [0.1, 0.0, 0.0, 0.0, 0.0]), ('none', [0.1, 0.0, 0.0, 0.0])):
         with pytest.raises(ValueError, match=f'{model!r} is not supported'):
             camera_info_to_intrinsics(camera_info(distortion_model=model, d=d))
 

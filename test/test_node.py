@@ -627,7 +627,7 @@ def test_an_odometry_jump_while_an_image_is_decoded_is_not_paired_across(node, m
     assert node._decision.status == 'first_frame' and node._counts['pairs'] == 0
 
 
-def test_the_reset_service_starts_the_pipeline_afresh_with_the_next_image(node, context):
+def test_the_reset_service_recovers_the_pipeline_with_the_next_image(node, context):
     for k in range(3):
         node._on_odometry(_odometry(NS + k * NS // 10, 0.0))
     node._handle_image(_image(NS))
@@ -646,11 +646,13 @@ def test_the_reset_service_starts_the_pipeline_afresh_with_the_next_image(node, 
     finally:
         executor.shutdown()
         caller.destroy_node()
-    assert response.success and '(it was accumulating)' in response.message
-    # The current command stands until the next image, which is a first frame again.
+    assert response.success and response.message.startswith('was accumulating: ')
+    # The current command stands until the next image, which pairs afresh
+    # (Pipeline.recover: what it ends and keeps is tested in test_pipeline).
     assert node._counts['resets'] == 1 and node._decision.status == 'accumulating'
     node._handle_image(_image(NS + 2 * NS // 10))
     assert node._decision.status == 'first_frame'
+    assert node._decision.reason == 'recovery requested: pairing afresh'
 
 
 def test_parameter_sets_that_change_no_pipeline_value_keep_the_pairing(node, monkeypatch):
@@ -668,6 +670,15 @@ def test_parameter_sets_that_change_no_pipeline_value_keep_the_pairing(node, mon
     node._handle_image(_image(NS + NS // 10))
     assert node._decision.status == 'accumulating' and not restarts
     assert node._pipe.cfg.watchdog_timeout_s == 2.0
+    # use_camera_info set to the value it has keeps the CameraInfo in use.
+    node._on_camera_info(_camera_info((100.0, 0.0, 63.5, 0.0, 100.0, 47.5, 0.0, 0.0, 1.0)))
+    in_use = node._info_intrinsics
+    assert in_use is not None
+    assert node.set_parameters([Parameter('use_camera_info', value=True)])[0].successful
+    assert node._info_intrinsics is in_use and node._intrinsics_source == 'camera_info'
+    node._apply_requests()
+    assert restarts == [('new intrinsics',)]        # the CameraInfo's own restart
+    restarts.clear()
     # A real change restarts, and a second one before two frames pair stops.
     for k, beta in ((2, 30.0), (3, 31.0)):
         node._on_odometry(_odometry(NS + k * NS // 10, 0.0))

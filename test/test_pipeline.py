@@ -194,6 +194,30 @@ def test_a_stall_is_forgotten_with_a_new_odometry_epoch_and_a_stop_never_stalls(
     assert pipeline.NO_PARALLAX in statuses and pipeline.STALLED not in statuses
 
 
+def test_recover_ends_a_stall_and_keeps_a_turn_and_the_remembered_contacts():
+    # Stalled driving ahead: recover() creeps again at the next frame.
+    pipe = Pipeline(CFG.replace(stall_windows=1))
+    f0 = frame(pipe, scene(), 0.0, 0.0)[0]
+    times_s = np.arange(0.0, 3 * (CFG.max_pair_interval_s + 0.5), 0.5)
+    assert stand(pipe, f0.image, f0.pose, times_s)[-1].status == pipeline.STALLED
+    pipe.recover()
+    res = stand(pipe, f0.image, f0.pose, [times_s[-1] + 0.5])[0]
+    assert res.status == pipeline.FIRST_FRAME and res.command.linear_m_s > 0.0
+    assert 'recovery requested' in res.reason
+    # Stalled turning at the wall: the turn goes on, the wall stays remembered.
+    pipe, blocked = blocked_by_the_wall(WIDE.replace(stall_windows=1))
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    window_s = WIDE.max_pair_interval_s
+    frozen = stand(pipe, wall, (0.04, 0.0, 0.0), 1.0 + np.arange(0.5, 2 * window_s + 1.0, 0.5))
+    assert frozen[-1].status == pipeline.STALLED
+    remembered = len(pipe._memory.xy)
+    assert remembered > 0
+    pipe.recover()
+    res = stand(pipe, wall, (0.04, 0.0, 0.0), [2 * window_s + 2.5])[0]
+    assert res.status == pipeline.TURNING and res.command == blocked.command
+    assert len(pipe._memory.xy) == remembered
+
+
 def test_a_window_driven_too_slowly_to_reach_the_baseline_is_no_stall():
     pipe = Pipeline(CFG.replace(stall_windows=1))
     f0 = frame(pipe, scene(), 0.0, 0.0)[0]
@@ -237,11 +261,20 @@ def test_frames_that_cannot_be_paired_stop_the_creep_until_they_can():
     assert [r.status for r in sparse] == [pipeline.FIRST_FRAME] * 2 + [pipeline.UNPAIRED] * 2
     assert sparse[1].command.linear_m_s == CFG.startup_speed_m_s
     assert all(r.command == pipeline.STOP for r in sparse[2:])
-    assert 'the second restart in a row' in sparse[2].reason
-    # A frame in time: pairing goes on, creeping for parallax again.
-    again = pipe.process(frame(pipe, sc, 0.0, 3 * apart + 0.5)[0])
-    assert again.status == pipeline.ACCUMULATING
-    assert again.command.linear_m_s == CFG.startup_speed_m_s
+    assert 'the second restart before a pair' in sparse[2].reason
+    # Frames in time: the standing robot waits a whole window without a restart, then
+    # creeps for parallax again, and the frames pair.
+    t0 = 3 * apart
+    wait = [pipe.process(frame(pipe, sc, 0.0, t0 + t)[0])
+            for t in np.arange(0.5, CFG.max_pair_interval_s + 0.75, 0.5)]
+    assert {r.status for r in wait[:-1]} == {pipeline.ACCUMULATING}
+    assert all(r.command == pipeline.STOP for r in wait)
+    assert wait[-1].status == pipeline.NO_PARALLAX
+    t1 = t0 + CFG.max_pair_interval_s + 1.25
+    creep = [pipe.process(frame(pipe, sc, x, t1 + t)[0]) for x, t in ((0.0, 0.0), (0.04, 1.0))]
+    assert creep[0].status == pipeline.ACCUMULATING
+    assert creep[0].command.linear_m_s == CFG.startup_speed_m_s
+    assert creep[1].processed
     # Frames of two sizes in turn (two cameras on one topic): a decision to drive is dropped
     # at the first change, and the second stops.
     pipe = Pipeline(CFG)
@@ -277,11 +310,43 @@ def test_restarts_at_every_frame_stop_instead_of_creeping_blind():
         assert results[1].command.linear_m_s == CFG.startup_speed_m_s
         assert all(r.command == pipeline.STOP for r in results[2:])
         assert f'new {change}' in results[2].reason or 'new odometry epoch' in results[2].reason
-        assert 'the second restart in a row' in results[2].reason
+        assert 'the second restart before a pair' in results[2].reason
         # One frame with no change between (of the same epoch): pairing goes on.
         again = dataclasses.replace(frame(pipe, sc, 0.04, 1.0)[0],
                                     odometry_epoch=3 if change == 'epoch' else 0)
         assert pipe.process(again).status == pipeline.ACCUMULATING
+
+
+def test_restarts_more_often_than_pairs_stop_the_creep():
+    # A core parameter changed every 2nd or 3rd frame: between two changes the creep never
+    # reaches the baseline. It stops at the second restart instead of creeping on blind.
+    sc = scene()
+    for every in (2, 3):
+        pipe = Pipeline(CFG)
+        x, results = 0.0, []
+        for k in range(16):
+            if k and k % every == 0:
+                pipe.configure(CFG.replace(beta_zone1_mm=20.0 + k))
+            results.append(pipe.process(frame(pipe, sc, x, 0.25 * k)[0]))
+            x += results[-1].command.linear_m_s * 0.25
+        assert not any(r.processed for r in results), every
+        second = 2 * every
+        assert results[second].status == pipeline.UNPAIRED
+        assert all(r.command == pipeline.STOP for r in results[second:]), every
+        assert x <= second * 0.25 * CFG.startup_speed_m_s + 1e-9     # crept until then only
+
+
+def test_a_change_of_speed_alone_keeps_the_pairing():
+    # A speed governor: linear_speed_m_s and the rates only scale the next decision's command.
+    sc = scene()
+    pipe = Pipeline(CFG)
+    pipe.process(frame(pipe, sc, 0.0, 0.0)[0])
+    pipe.configure(CFG.replace(linear_speed_m_s=0.05, max_angular_rad_s=0.4,
+                               startup_speed_m_s=0.03))
+    res = pipe.process(frame(pipe, sc, 0.04, 1.0)[0])
+    assert res.processed and res.prev_stamp_ns == 0
+    assert res.command.linear_m_s <= 0.05 and abs(res.command.angular_rad_s) <= 0.4
+    assert res.command.linear_m_s > CFG.linear_speed_m_s * CFG.min_speed_fraction
 
 
 def test_the_same_parameters_or_intrinsics_and_node_parameters_do_not_restart():
@@ -1030,7 +1095,7 @@ def test_a_non_finite_malformed_or_absurd_pose_or_stamp_stops_and_changes_nothin
     pipe, blocked = blocked_by_the_wall()
     wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
     for pose in [(np.nan, 0.0, 0.0), (0.04, np.inf, 0.0), (0.04, 0.0, np.nan), None, (0.04, 0.0),
-                 (0.04, 0.0, 0.0, 1.0), ('a', 0.0, 0.0), (1e300, 0.0, 0.0), (0.0, -1.1e6, 0.0)]:
+                 (0.04, 0.0, 0.0, 1.0), ('a', 0.0, 0.0), (1e300, 0.0, 0.0), (0.0, -1.1e9, 0.0)]:
         res = pipe.process(Frame(wall, int(1.25e9), pose))
         assert res.status == pipeline.BAD_POSE and res.command == pipeline.STOP
         assert 'is not three finite numbers' in res.reason
@@ -1040,6 +1105,18 @@ def test_a_non_finite_malformed_or_absurd_pose_or_stamp_stops_and_changes_nothin
         assert 'is not a time in integer nanoseconds' in res.reason
     r = pipe.process(Frame(wall, int(1.25e9), (0.04, 0.0, -0.1)))
     assert r.status == pipeline.TURNING and r.command == blocked.command
+
+
+def test_odometry_in_utm_coordinates_gives_the_same_decisions(pair):
+    # GPS-fused odometry: positions of some 4.5e6 m are no absurd poses.
+    _, res, _ = pair
+    pipe, sc = Pipeline(CFG), scene()
+    far = []
+    for x, t in ((0.0, 0.0), (0.04, 1.0)):
+        f = frame(pipe, sc, x, t)[0]
+        far.append(pipe.process(dataclasses.replace(f, pose=(5e5 + x, 4.5e6, 0.0))))
+    assert far[1].status == res.status and far[1].command == pytest.approx(res.command)
+    np.testing.assert_array_equal(far[1].features.label, res.features.label)
 
 
 @pytest.mark.parametrize('change', [dict(camera_yaw_rad=np.pi),   # looking backwards
