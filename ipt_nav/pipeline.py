@@ -303,8 +303,8 @@ class Pipeline:
         """Use a new configuration, after a :meth:`restart` if a pipeline parameter changed.
 
         The same values, parameters of the node alone (group 'node') and those that only
-        scale commands (:data:`ipt_nav.config.COMMAND_FIELDS`: from the next decision on)
-        change nothing else.
+        scale commands (:data:`ipt_nav.config.COMMAND_FIELDS`; a held decision to drive takes
+        them at once) change nothing else.
         A held stop turns by the angle ``cfg`` asks for, less what it turned
         already (at the next frame it ends, as turns end, if that is nothing);
         with no turn rate or angle in ``cfg`` it is a plain stop, and its turn
@@ -312,6 +312,8 @@ class Pipeline:
         """
         old, self._cfg = self._cfg, cfg
         if old is not None and config.pairing_values(old) == config.pairing_values(cfg):
+            if self._last_command is not None and not self._last_command.stop:
+                self._last_command = steering.command(self._last_steering, cfg)
             return
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
@@ -394,6 +396,7 @@ class Pipeline:
         That is keyframes, decisions, turns, remembered contacts and the last frame's stamp.
         """
         self._last_command: Optional[Command] = None
+        self._last_steering: Optional[Steering] = None  # of the last decision to drive
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._stalls = 0            # windows in a row driven ahead without parallax
         self._stall_reason = ''     # what the last stall saw
@@ -939,7 +942,7 @@ class Pipeline:
                                     cmd, **kw)
             return self._result(ctx, OK, f'{reason}: turning in place, {heading}', cmd, **kw)
         self._held_turn = None
-        self._last_command = steering.command(decision, cfg)
+        self._last_steering, self._last_command = decision, steering.command(decision, cfg)
         return self._result(ctx, OK, heading, self._last_command, **kw)
 
 

@@ -347,6 +347,13 @@ def test_a_change_of_speed_alone_keeps_the_pairing():
     assert res.processed and res.prev_stamp_ns == 0
     assert res.command.linear_m_s <= 0.05 and abs(res.command.angular_rad_s) <= 0.4
     assert res.command.linear_m_s > CFG.linear_speed_m_s * CFG.min_speed_fraction
+    # The decision held until the next pair takes new limits at once.
+    assert res.status == pipeline.OK and abs(res.command.angular_rad_s) > 0.1
+    pipe.configure(pipe.cfg.replace(max_angular_rad_s=0.1, linear_speed_m_s=0.02))
+    held = pipe.process(frame(pipe, sc, 0.045, 1.25)[0])
+    assert held.status == pipeline.ACCUMULATING
+    assert abs(held.command.angular_rad_s) == pytest.approx(0.1)
+    assert 0 < held.command.linear_m_s <= 0.02
 
 
 def test_the_same_parameters_or_intrinsics_and_node_parameters_do_not_restart():
