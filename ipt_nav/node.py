@@ -18,9 +18,9 @@ reliable):
 - publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped), ``~/occupancy``
   (sensor_msgs/LaserScan), ``~/debug_image`` (bgr8, one per processed frame pair) and
   ``/diagnostics``;
-- serves ``~/reset`` (std_srvs/Trigger): with the next image a stall, ``blind`` or
-  ``unpaired`` stop ends and the pairing starts afresh (:meth:`ipt_nav.pipeline.Pipeline.recover`:
-  how an operator goes on after freeing the robot).
+- serves ``~/reset`` (std_srvs/Trigger): with the next image a stall, ``blind``,
+  ``unpaired``, a plain stop or repeated processing errors end and the pairing starts afresh
+  (:meth:`ipt_nav.pipeline.Pipeline.recover`: how an operator goes on after freeing the robot).
 
 Threads: the executor runs the subscriptions and two steady-clock timers (the
 command re-publication with its watchdog, and diagnostics); one worker thread
@@ -169,6 +169,8 @@ class IptNavNode(Node):
         self._intrinsics_logged = False
         self._pipe = Pipeline(cfg)
         self._last_image_error = ''                       # worker thread only
+        self._errors_in_a_row = 0        # frames that raised, with no pair decided between
+        self._error_reason = ''          # the last of those (worker thread only)
 
         reliable = QoSProfile(depth=10)
         self._cmd_pub = self.create_publisher(
@@ -260,19 +262,20 @@ class IptNavNode(Node):
             self._requests.update(requests)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
-        """``~/reset``: end a stall, ``blind`` or ``unpaired`` stop and pair afresh.
+        """``~/reset``: end a stall, ``blind``, ``unpaired``, a plain stop or repeated errors.
 
-        Applied before the next image (:meth:`ipt_nav.pipeline.Pipeline.recover`); until then
-        the current command stands. A stop, a turn in progress and the remembered contacts stay.
+        Applied before the next image (:meth:`ipt_nav.pipeline.Pipeline.recover`), which pairs
+        afresh; until then the current command stands. A turn in progress and the remembered
+        contacts stay.
         """
         self._request(recover=True)
         with self._lock:
             self._counts['resets'] += 1
             status = self._decision.status
         response.success = True
-        response.message = (f'was {status}: with the next image a stall, blind or unpaired stop '
-                            'ends and the pairing starts afresh; a stop, a turn in progress and '
-                            'the remembered obstacles stay')
+        response.message = (f'was {status}: with the next image a stall, blind, unpaired, a plain '
+                            'stop or repeated errors end and the pairing starts afresh; a turn '
+                            'in progress and the remembered obstacles stay')
         self.get_logger().warning(f'{self._reset_srv.service_name} called while {status}: '
                                   'the pairing starts afresh with the next image')
         return response
@@ -477,10 +480,13 @@ class IptNavNode(Node):
                 self._handle_image(msg)
             except Exception as exc:  # the safety net: any failure means stop, never die
                 self._pipe.restart('the last frame raised in processing')
+                self._errors_in_a_row += 1
                 with self._lock:
                     self._counts['errors'] += 1
                 reason = f'processing raised {type(exc).__name__}: {exc}'
                 self.get_logger().error(reason, throttle_duration_sec=THROTTLE_S)
+                if self._errors_in_a_row > 1:
+                    self._error_reason = reason
                 self._decide(Decision(STOP, ERROR, reason, LEVEL_ERROR))
 
     def _decide(self, decision: Decision) -> None:
@@ -500,6 +506,8 @@ class IptNavNode(Node):
             self._pipe.reset()
         elif requests.get('recover'):
             self._pipe.recover()
+        if requests.get('reset') or requests.get('recover'):
+            self._errors_in_a_row = 0
 
     def _log_image_error(self, text: str) -> None:
         """Log a new kind of image error at once, repetitions of the last one throttled."""
@@ -585,8 +593,17 @@ class IptNavNode(Node):
             self._counts['pairs'] += int(res.processed)
             self._counts['bad_images'] += int(res.status == BAD_IMAGE)
             self._process_ms.append(res.process_ms)
-        self._decide(Decision(res.command, res.status, res.reason,
-                              status_level(res.status, res.command)))
+        if res.processed:
+            self._errors_in_a_row = 0
+        if self._errors_in_a_row > 1:
+            # The pipeline would creep for parallax, towards pairs that raise again.
+            self._decide(Decision(STOP, ERROR, f'processing raised {self._errors_in_a_row} '
+                                  'times with no pair decided between (the last: '
+                                  f'{self._error_reason}): stopped until ~/reset or a pair',
+                                  LEVEL_ERROR))
+        else:
+            self._decide(Decision(res.command, res.status, res.reason,
+                                  status_level(res.status, res.command)))
         if res.occupancy is not None:
             scan = LaserScan(**scan_fields(res.occupancy, cfg.roi_radius_m))
             scan.header.stamp = msg.header.stamp

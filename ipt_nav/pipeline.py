@@ -310,10 +310,14 @@ class Pipeline:
         with no turn rate or angle in ``cfg`` it is a plain stop, and its turn
         resumes once a configuration has them.
         """
+        old_rate = None if self._cfg is None else self._turn_rate()
         old, self._cfg = self._cfg, cfg
         if old is not None and config.pairing_values(old) == config.pairing_values(cfg):
             if self._last_command is not None and not self._last_command.stop:
                 self._last_command = steering.command(self._last_steering, cfg)
+            if self._held_turn is not None and self._turn_rate() != old_rate:
+                # Windows measured at another rate (or paused at none) say nothing now.
+                self._held_turn = replace(self._held_turn, window_ns=None, slow_windows=0)
             return
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
@@ -381,13 +385,17 @@ class Pipeline:
             self._last_command = None
 
     def recover(self) -> None:
-        """End a stall, ``BLIND`` and ``UNPAIRED`` and pair afresh: an operator freed the robot.
+        """End a stall, ``BLIND``, ``UNPAIRED`` and a plain stop, and pair afresh.
 
-        A stop, a turn in place in progress and the remembered contacts stay (what the robot
-        stopped for may still be there): a turn goes on, else the start-up creep follows.
+        An operator freed the robot. A turn in place in progress and the remembered contacts
+        stay (what the robot stopped for may still be there): the turn goes on; else the
+        start-up creep follows.
         """
         self._stalls = 0
         self._restarts = 0
+        if self._turn is None:          # a plain stop (no turn rate): the way is cleared
+            self._held_turn = None
+            self._last_command = None
         self.restart('recovery requested')
 
     def reset(self) -> None:
@@ -671,6 +679,11 @@ class Pipeline:
                       'turn around: the camera sees nothing to match (covered, dark, or a '
                       'featureless room); stopped until it sees its view again, '
                       f'{BLIND_SELF_MATCHES * self._cfg.min_matches} matches ({reason})')
+        elif self._last_command is None and self._restarts > 1 and status != UNPAIRED:
+            status = UNPAIRED
+            reason = (f'stopped after two restarts before a pair, until frames pair or a window '
+                      f'of {self._cfg.max_pair_interval_s:g} s passes without a restart '
+                      f'({reason})')
         return self._result(ctx, status, reason, self._held_command(), **kw)
 
     def _turn_text(self, turn: '_Turn') -> str:
@@ -722,7 +735,6 @@ class Pipeline:
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
                                      baseline_m=base)
             feats = self._keyframe(ctx, keep=False)
-            self._restarts = 0          # a whole window without a restart: creep may try again
             reason = (f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
                       f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline')
             if self._turn is not None:          # turning in place gives no parallax
@@ -736,6 +748,7 @@ class Pipeline:
                     f'driven ahead {self._stalls} times for {cfg.max_pair_interval_s:g} s, the '
                     f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
                     'blocked, or the odometry is frozen')
+            self._restarts = 0          # a whole window without a restart: creep may try again
             self._forget_drive()             # commanded motion did not happen: creep again
             if self._blind and len(self._extractor.match(ref.features, feats).uv_cur) >= \
                     BLIND_SELF_MATCHES * cfg.min_matches:
@@ -746,7 +759,13 @@ class Pipeline:
             return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
                                 n_keypoints=len(feats.uv))
         self._stalls = 0                        # the camera moved
-        self._restarts = 0                      # and the frames pair
+        result = self._pair(ctx)
+        self._restarts = 0                      # the frames paired, and a decision was made
+        return result
+
+    def _pair(self, ctx: '_Context') -> FrameResult:
+        """Match the frame with its partner keyframe and decide (steps 1 to 5)."""
+        cfg = self._cfg
         ref, base = self._partner(ctx)
         feats = self._keyframe(ctx)
         t = time.perf_counter()

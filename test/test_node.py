@@ -701,3 +701,28 @@ def test_the_diagnostic_status_is_named_after_the_node_as_remapped(context, monk
             assert names[-1] == f'{name}: visual navigation'
         finally:
             n.destroy_node()
+
+
+def test_processing_that_raises_twice_with_no_pair_between_stops_until_reset(node, monkeypatch):
+    def raises(*args):
+        raise RuntimeError('a bug in step 2')
+    monkeypatch.setattr(node._pipe, '_pair', raises)          # every pair raises
+    for k in range(8):
+        node._on_odometry(_odometry(NS + k * NS // 4, 0.05 * k))
+    inbox = []
+    monkeypatch.setattr(node._inbox, 'put', inbox.append)
+    statuses, reasons = [], []
+    for k in range(8):                  # the pipeline alone would creep on between the errors
+        node._on_image(_image(NS + k * NS // 4, k))
+        node._inbox.get = lambda: inbox.pop(0) if inbox else None
+        node._work()
+        statuses.append((node._decision.status, node._decision.command.stop))
+        reasons.append(node._decision.reason)
+    assert statuses[:3] == [('first_frame', False), ('error', True), ('first_frame', False)]
+    assert set(statuses[3:]) == {('error', True)}
+    # A frame that did not raise after the second error: held stopped by the node.
+    assert reasons[4].startswith('processing raised 2 times with no pair decided between')
+    # ~/reset: the pipeline recovers and the errors count afresh.
+    node._request(recover=True)
+    node._apply_requests()
+    assert node._errors_in_a_row == 0

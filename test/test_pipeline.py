@@ -267,7 +267,7 @@ def test_frames_that_cannot_be_paired_stop_the_creep_until_they_can():
     t0 = 3 * apart
     wait = [pipe.process(frame(pipe, sc, 0.0, t0 + t)[0])
             for t in np.arange(0.5, CFG.max_pair_interval_s + 0.75, 0.5)]
-    assert {r.status for r in wait[:-1]} == {pipeline.ACCUMULATING}
+    assert {r.status for r in wait[:-1]} == {pipeline.UNPAIRED}      # held: still an error
     assert all(r.command == pipeline.STOP for r in wait)
     assert wait[-1].status == pipeline.NO_PARALLAX
     t1 = t0 + CFG.max_pair_interval_s + 1.25
@@ -311,10 +311,11 @@ def test_restarts_at_every_frame_stop_instead_of_creeping_blind():
         assert all(r.command == pipeline.STOP for r in results[2:])
         assert f'new {change}' in results[2].reason or 'new odometry epoch' in results[2].reason
         assert 'the second restart before a pair' in results[2].reason
-        # One frame with no change between (of the same epoch): pairing goes on.
+        # A frame with no change between (of the same epoch) holds the stop.
         again = dataclasses.replace(frame(pipe, sc, 0.04, 1.0)[0],
                                     odometry_epoch=3 if change == 'epoch' else 0)
-        assert pipe.process(again).status == pipeline.ACCUMULATING
+        held = pipe.process(again)
+        assert held.status == pipeline.UNPAIRED and held.command == pipeline.STOP
 
 
 def test_restarts_more_often_than_pairs_stop_the_creep():
@@ -354,6 +355,91 @@ def test_a_change_of_speed_alone_keeps_the_pairing():
     assert held.status == pipeline.ACCUMULATING
     assert abs(held.command.angular_rad_s) == pytest.approx(0.1)
     assert 0 < held.command.linear_m_s <= 0.02
+
+
+def test_unpaired_holds_its_status_and_its_stopped_window_is_no_stall():
+    pipe = Pipeline(CFG.replace(stall_windows=1))
+    f0 = frame(pipe, scene(), 0.0, 0.0)[0]
+    apart = CFG.max_pair_interval_s + 0.5
+    gaps = stand(pipe, f0.image, f0.pose, [0.0, apart, 2 * apart])
+    assert gaps[-1].status == pipeline.UNPAIRED
+    # Frames in time again, the robot held stopped: unpaired (an error) until a whole window
+    # passed without a restart, which is no stall (it was told to stand), then the creep.
+    times_s = 2 * apart + np.arange(0.5, CFG.max_pair_interval_s + 1.25, 0.5)
+    after = stand(pipe, f0.image, f0.pose, times_s)
+    statuses = [r.status for r in after]
+    assert set(statuses[:-2]) == {pipeline.UNPAIRED} and statuses[-2] == pipeline.NO_PARALLAX
+    assert all(r.command == pipeline.STOP for r in after[:-1])
+    assert statuses[-1] == pipeline.ACCUMULATING
+    assert after[-1].command.linear_m_s == CFG.startup_speed_m_s
+
+
+def test_pairs_clear_the_restart_count_and_recover_ends_unpaired():
+    pipe = Pipeline(CFG)
+    sc = scene()
+    apart = CFG.max_pair_interval_s + 0.5
+    # A gap, a pair, a gap: one restart at a time, never unpaired.
+    results = [pipe.process(frame(pipe, sc, x, t)[0])
+               for x, t in ((0.0, 0.0), (0.0, apart), (0.04, apart + 1.0), (0.04, 2 * apart + 1))]
+    assert [r.status for r in results[1:]] == [pipeline.FIRST_FRAME, pipeline.OK,
+                                               pipeline.FIRST_FRAME]
+    # Two gaps: unpaired, which recover() ends.
+    unpaired = pipe.process(frame(pipe, sc, 0.04, 3 * apart + 1)[0])
+    assert unpaired.status == pipeline.UNPAIRED
+    pipe.recover()
+    res = pipe.process(frame(pipe, sc, 0.04, 3 * apart + 1.5)[0])
+    assert res.status == pipeline.FIRST_FRAME and res.command.linear_m_s > 0
+
+
+def test_pairs_that_raise_count_as_restarts(monkeypatch):
+    # The node restarts the pipeline when processing raises; a pair that raises every time
+    # never clears the count, so the second one stops instead of creeping on towards it.
+    pipe = Pipeline(CFG)
+    sc = scene()
+
+    def raises(*args):
+        raise RuntimeError('a bug in step 2')
+    monkeypatch.setattr(pipe, '_five_steps', raises)
+    statuses = []
+    for x, t in ((0.0, 0.0), (0.04, 1.0), (0.04, 1.5), (0.08, 2.5), (0.08, 3.0)):
+        try:
+            statuses.append(pipe.process(frame(pipe, sc, x, t)[0]).status)
+        except RuntimeError:
+            statuses.append('raised')
+            pipe.restart('the last frame raised in processing')
+    assert statuses == [pipeline.FIRST_FRAME, 'raised', pipeline.FIRST_FRAME, 'raised',
+                        pipeline.UNPAIRED]
+
+
+def test_pausing_a_turn_by_its_rate_is_no_turn_stall():
+    pipe, blocked = blocked_by_the_wall(WIDE.replace(stall_windows=1))
+    direction = np.sign(blocked.command.angular_rad_s)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    turning = [pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, direction * 0.3 * (t - 1))))
+               for t in (1.5, 2.0)]
+    assert {r.status for r in turning} == {pipeline.TURNING}
+    yaw = direction * 0.3
+    pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=0.0))           # paused
+    paused = stand(pipe, wall, (0.04, 0.0, yaw), np.arange(2.5, 7.0, 0.5))
+    assert all(r.command == pipeline.STOP for r in paused)
+    pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=0.3))           # resumed
+    resumed = [pipe.process(Frame(wall, int(t * 1e9),
+                                  (0.04, 0.0, yaw + direction * 0.3 * (t - 6.5))))
+               for t in (7.0, 7.5)]
+    assert {r.status for r in resumed} == {pipeline.TURNING}, [r.reason for r in resumed]
+    assert resumed[-1].command == blocked.command
+
+
+def test_recover_ends_a_plain_stop():
+    # The paper's stop (no turn): nothing else ends it while the robot stands.
+    pipe, blocked = blocked_by_the_wall(WIDE.replace(blocked_turn_rad_s=0.0))
+    assert blocked.command == pipeline.STOP
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    held = stand(pipe, wall, (0.04, 0.0, 0.0), np.arange(1.5, 6.0, 0.5))
+    assert all(r.command == pipeline.STOP for r in held)
+    pipe.recover()
+    res = stand(pipe, wall, (0.04, 0.0, 0.0), [6.5])[0]
+    assert res.status == pipeline.FIRST_FRAME and res.command.linear_m_s > 0
 
 
 def test_the_same_parameters_or_intrinsics_and_node_parameters_do_not_restart():
