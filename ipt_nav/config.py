@@ -344,7 +344,7 @@ SCHEMA: Mapping[str, dataclasses.Field] = MappingProxyType({f.name: f for f in f
 
 
 # Pipeline parameters that only scale the command of a decision: a change (a speed governor)
-# applies from the next decision on and keeps the frames paired so far.
+# applies at once, to a held decision too, and keeps the frames paired so far.
 COMMAND_FIELDS = frozenset(('linear_speed_m_s', 'min_speed_fraction', 'steer_gain',
                             'max_angular_rad_s', 'startup_speed_m_s', 'blocked_turn_rad_s'))
 

@@ -268,8 +268,9 @@ class Pipeline:
     stops (``STALLED``) until the odometry shows motion or starts a new epoch; so does a turn
     in place that turns less than half its rate that many windows in a row. A gap in the
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
-    to drive and starts the pairing afresh; the second such restart in a row stops
-    (``UNPAIRED``) until a frame follows the last one in time and size. Too few matches
+    to drive and starts the pairing afresh; the second restart of any kind before a pair is
+    decided stops (``UNPAIRED``) until frames pair or a window of ``max_pair_interval_s``
+    passes without a restart (:meth:`restart`). Too few matches
     after the turns of a whole turn around stop too (``BLIND``), until two frames of the
     standing robot match (``BLIND_SELF_MATCHES``) or a :meth:`restart`. A turn that
     stalls goes on once the stall clears. After a
@@ -315,9 +316,13 @@ class Pipeline:
         if old is not None and config.pairing_values(old) == config.pairing_values(cfg):
             if self._last_command is not None and not self._last_command.stop:
                 self._last_command = steering.command(self._last_steering, cfg)
-            if self._held_turn is not None and self._turn_rate() != old_rate:
-                # Windows measured at another rate (or paused at none) say nothing now.
-                self._held_turn = replace(self._held_turn, window_ns=None, slow_windows=0)
+            turn, rate = self._held_turn, self._turn_rate()
+            if turn is not None and old_rate == 0.0 < rate:
+                # Resumed: the paused time was no turning to judge.
+                self._held_turn = replace(turn, window_ns=None, slow_windows=0)
+            elif turn is not None and rate < turn.window_rate:
+                # The window is judged by the lowest rate in force during it.
+                self._held_turn = replace(turn, window_rate=rate)
             return
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
@@ -393,9 +398,8 @@ class Pipeline:
         """
         self._stalls = 0
         self._restarts = 0
-        if self._turn is None:          # a plain stop (no turn rate): the way is cleared
-            self._held_turn = None
-            self._last_command = None
+        if self._turn is None:          # a plain stop (no turn rate now): the way is cleared
+            self._last_command = None   # a paused turn stays, to resume with its rate
         self.restart('recovery requested')
 
     def reset(self) -> None:
@@ -629,19 +633,21 @@ class Pipeline:
         if self._stalled():                 # told to stop: a fresh window once it clears
             return replace(turn, window_ns=None, slow_windows=0)
         if turn.window_ns is None:          # a new turn, or a restart
-            return replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad)
+            return replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad,
+                           window_rate=self._turn_rate())
         window_s = (ctx.stamp_ns - turn.window_ns) * 1e-9
         if window_s < cfg.max_pair_interval_s:
             return turn
         progress_rad = turn.turned_rad - turn.window_rad
-        slow = turn.slow_windows + 1 if progress_rad < 0.5 * self._turn_rate() * window_s else 0
+        rate = turn.window_rate
+        slow = turn.slow_windows + 1 if progress_rad < 0.5 * rate * window_s else 0
         turn = replace(turn, window_ns=ctx.stamp_ns, window_rad=turn.turned_rad,
-                       slow_windows=slow)
+                       window_rate=self._turn_rate(), slow_windows=slow)
         if slow >= cfg.stall_windows:       # the stop and the turn stay, for when it clears
             self._stalls = cfg.stall_windows
             self._stall_reason = (
                 f'turned {np.degrees(progress_rad):.0f} deg in the last {window_s:.1f} s, less '
-                f'than half of {self._turn_rate():g} rad/s, {slow} times in a row: the base does '
+                f'than half of {rate:g} rad/s, {slow} times in a row: the base does '
                 'not turn, or the odometry is frozen')
         return turn
 
@@ -738,6 +744,7 @@ class Pipeline:
             reason = (f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
                       f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline')
             if self._turn is not None:          # turning in place gives no parallax
+                self._restarts = 0              # a whole window without a restart
                 return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
                                      n_keypoints=len(feats.uv))
             # A stall only where the command would have reached the baseline with a margin.
@@ -974,6 +981,7 @@ class _Turn:
     heading_rad: Optional[float]      # past an obstacle ahead (None: blocked_turn_rad)
     window_ns: Optional[int] = None   # stamp the current window of max_pair_interval_s began
     window_rad: float = 0.0           # turned_rad then
+    window_rate: float = 0.0          # the lowest turn rate in force since then [rad/s]
     slow_windows: int = 0             # windows in a row that turned too little
 
 

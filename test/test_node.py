@@ -726,3 +726,40 @@ def test_processing_that_raises_twice_with_no_pair_between_stops_until_reset(nod
     node._request(recover=True)
     node._apply_requests()
     assert node._errors_in_a_row == 0
+
+
+def test_the_error_hold_ends_with_a_decided_pair_or_a_clock_reset(node, monkeypatch):
+    from test_pipeline import scene
+    from ipt_nav.synth import render
+    real_pair, calls = node._pipe._pair, []
+
+    def raises_twice(ctx):
+        calls.append(1)
+        if len(calls) <= 2:
+            raise RuntimeError('a bug in step 2')
+        return real_pair(ctx)
+    monkeypatch.setattr(node._pipe, '_pair', raises_twice)
+    cam, sc = node._pipe.camera(256, 192), scene()
+    inbox = []
+    monkeypatch.setattr(node._inbox, 'put', inbox.append)
+    node._inbox.get = lambda: inbox.pop(0) if inbox else None
+    statuses = []
+    for k in range(12):                 # odometry drives on, 2 cm a frame
+        stamp = NS + k * NS // 4
+        node._on_odometry(_odometry(stamp, 0.02 * k))
+        fields = array_to_image_fields(render(cam, (0.02 * k, 0.0, 0.0), sc).gray, 'mono8')
+        msg = Image(height=fields.height, width=fields.width, encoding=fields.encoding,
+                    step=fields.step, data=fields.data)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp_fields(stamp)
+        node._on_image(msg)
+        node._work()
+        statuses.append(node._decision.status)
+    held = [i for i, s in enumerate(statuses) if s == 'error']
+    assert len(calls) > 2 and len(held) > 2          # two errors, then held
+    assert statuses[-1] not in ('error', 'unpaired')  # a decided pair ended the hold
+    assert node._errors_in_a_row == 0
+    # A clock reset starts the count afresh too.
+    node._errors_in_a_row = 2
+    node._request(reset=True)
+    node._apply_requests()
+    assert node._errors_in_a_row == 0

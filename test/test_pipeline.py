@@ -430,6 +430,48 @@ def test_pausing_a_turn_by_its_rate_is_no_turn_stall():
     assert resumed[-1].command == blocked.command
 
 
+def test_restarts_during_a_turn_do_not_stop_the_robot_after_it():
+    # Two restarts early in a turn: the turn's windows are quiet ones, and once it ends the
+    # robot creeps (it stood unpaired for another window).
+    pipe, blocked = blocked_by_the_wall()
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    yaw, out = 0.0, []
+    for t in np.arange(1.5, 10.0, 0.5):
+        if t in (2.0, 2.5):
+            pipe.configure(pipe.cfg.replace(edge_low=39.0 + 2 * t))
+        out.append(pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, yaw))))
+        yaw += out[-1].command.angular_rad_s * 0.5
+    statuses = [r.status for r in out]
+    assert pipeline.TURNING in statuses and pipeline.UNPAIRED not in statuses
+    after = statuses.index(pipeline.FIRST_FRAME)
+    assert all(r.command.linear_m_s == CFG.startup_speed_m_s for r in out[after:])
+
+
+def test_a_turn_rate_that_keeps_changing_still_stalls_on_frozen_yaw():
+    # A governor alternating max_angular_rad_s between 0.25 and 0.28 every 5 s: windows are
+    # judged by the lowest rate in force, and a base that does not turn still stalls.
+    pipe, blocked = blocked_by_the_wall()
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    statuses = []
+    for k, t in enumerate(np.arange(1.5, 40.0, 0.5)):
+        if k % 10 == 0:
+            pipe.configure(pipe.cfg.replace(max_angular_rad_s=0.25 if k % 20 else 0.28))
+        statuses.append(pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, 0.0))).status)
+    assert statuses[-1] == pipeline.STALLED
+
+
+def test_recover_keeps_a_paused_turn():
+    pipe, blocked = blocked_by_the_wall()
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    yaw = blocked.command.angular_rad_s * 0.5
+    assert pipe.process(Frame(wall, int(1.5e9), (0.04, 0.0, yaw))).status == pipeline.TURNING
+    pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=0.0))           # paused
+    pipe.recover()
+    pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=0.3))           # resumed
+    res = pipe.process(Frame(wall, int(2.0e9), (0.04, 0.0, yaw)))
+    assert res.status == pipeline.TURNING and res.command == blocked.command
+
+
 def test_recover_ends_a_plain_stop():
     # The paper's stop (no turn): nothing else ends it while the robot stands.
     pipe, blocked = blocked_by_the_wall(WIDE.replace(blocked_turn_rad_s=0.0))
