@@ -318,7 +318,8 @@ class Pipeline:
                 self._last_command = steering.command(self._last_steering, cfg)
             turn, rate = self._held_turn, self._turn_rate()
             if turn is not None and old_rate == 0.0 < rate:
-                # Resumed: the paused time was no turning to judge.
+                # Resumed: the paused time was no turning to judge (its window_rate of 0
+                # would pass the window too; a fresh one says so).
                 self._held_turn = replace(turn, window_ns=None, slow_windows=0)
             elif turn is not None and rate < turn.window_rate:
                 # The window is judged by the lowest rate in force during it.
@@ -394,7 +395,8 @@ class Pipeline:
 
         An operator freed the robot. A turn in place in progress and the remembered contacts
         stay (what the robot stopped for may still be there): the turn goes on; else the
-        start-up creep follows.
+        start-up creep follows, and a paused turn (no rate) is kept for when a rate comes
+        back, until the creep's next decision.
         """
         self._stalls = 0
         self._restarts = 0
@@ -625,9 +627,9 @@ class Pipeline:
     def _turn_window(self, ctx: '_Context', turn: '_Turn') -> '_Turn':
         """Return ``turn`` with this frame counted in its window of ``max_pair_interval_s``.
 
-        A window that turned less than half the turn rate gives is slow; after
-        ``stall_windows`` slow ones in a row the base does not turn (or its yaw is frozen):
-        a stall, which holds a stop until it clears; the turn goes on after it.
+        A window that turned less than half the lowest turn rate in force during it is slow;
+        after ``stall_windows`` slow ones in a row the base does not turn (or its yaw is
+        frozen): a stall, which holds a stop until it clears; the turn goes on after it.
         """
         cfg = self._cfg
         if self._stalled():                 # told to stop: a fresh window once it clears

@@ -472,6 +472,60 @@ def test_recover_keeps_a_paused_turn():
     assert res.status == pipeline.TURNING and res.command == blocked.command
 
 
+def turn_with_rates(pipe, wall, schedule, t_end, follow=True):
+    """Frames every 0.5 s from 1.5 s, ``blocked_turn_rad_s`` set as ``schedule`` {t [s]: rate}.
+
+    The base yaws by the commanded rate (``follow``) or not at all.
+    """
+    yaw, out = 0.0, []
+    for t in np.arange(1.5, t_end, 0.5):
+        t = round(float(t), 3)
+        if t in schedule:
+            pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=schedule[t]))
+        r = pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, yaw)))
+        out.append(r)
+        if follow:
+            yaw += r.command.angular_rad_s * 0.5
+    return out
+
+
+def test_a_rate_raised_late_in_a_window_is_no_stall():
+    pipe, blocked = blocked_by_the_wall(SLOW_TURN_CFG)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    out = turn_with_rates(pipe, wall, {1.5: 0.1, 4.0: 0.3, 6.0: 0.1, 10.0: 0.3}, 13.0)
+    assert pipeline.STALLED not in [r.status for r in out], [(r.status, r.reason) for r in out]
+
+
+def test_a_rate_lowered_early_in_a_window_is_no_stall():
+    pipe, blocked = blocked_by_the_wall(SLOW_TURN_CFG)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    out = turn_with_rates(pipe, wall, {1.5: 0.3, 2.0: 0.05}, 12.0)
+    assert pipeline.STALLED not in [r.status for r in out], [(r.status, r.reason) for r in out]
+
+
+def test_a_turn_frozen_from_its_start_stalls_after_one_window():
+    pipe, blocked = blocked_by_the_wall(SLOW_TURN_CFG)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    out = turn_with_rates(pipe, wall, {}, 6.0, follow=False)
+    assert out[-1].status == pipeline.STALLED, [(r.status, r.reason) for r in out]
+
+
+def test_a_window_after_a_raise_is_judged_by_the_raised_rate():
+    # Lowered to 0.05 in one window, raised to 0.3 for the next ones: a base turning at
+    # 0.1 rad/s, less than half of 0.3, stalls.
+    pipe, blocked = blocked_by_the_wall(SLOW_TURN_CFG)
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    yaw, out = 0.0, []
+    for t in np.arange(1.5, 14.0, 0.5):
+        t = round(float(t), 3)
+        if t in (2.0, 5.0):
+            pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=0.05 if t == 2.0 else 0.3))
+        r = pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, yaw)))
+        out.append(r)
+        yaw += np.sign(r.command.angular_rad_s) * min(abs(r.command.angular_rad_s), 0.1) * 0.5
+    assert pipeline.STALLED in [r.status for r in out], [(r.status, r.reason) for r in out]
+
+
 def test_recover_ends_a_plain_stop():
     # The paper's stop (no turn): nothing else ends it while the robot stands.
     pipe, blocked = blocked_by_the_wall(WIDE.replace(blocked_turn_rad_s=0.0))
@@ -564,6 +618,8 @@ def test_adaptive_mode_classifies_the_pair():
 
 # A robot this wide fits only through gaps of 2 asin(1 / 1.5) = 84 deg.
 WIDE = CFG.replace(robot_width_m=2.0)
+# Turns long enough to watch their stall windows.
+SLOW_TURN_CFG = WIDE.replace(stall_windows=1, blocked_turn_rad=6.0)
 
 
 def wall_scene():
