@@ -43,8 +43,8 @@ from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, OD
                          BagError, BagReader)
 from ipt_nav.camera import Intrinsics
 from ipt_nav.config import Config, ConfigError
-from ipt_nav.messages import (NS_PER_S, compressed_image_to_array, camera_info_to_intrinsics,
-                              image_to_array, odometry_to_pose)
+from ipt_nav.messages import (NS_PER_S, UncalibratedCamera, compressed_image_to_array,
+                              camera_info_to_intrinsics, image_to_array, odometry_to_pose)
 from ipt_nav.geometry import Pose2D
 from ipt_nav.odometry import BreakCheck, OdometryBuffer, Settled
 from ipt_nav.params import (add_params_argument, load_config, natural_int, out_dir,
@@ -114,6 +114,7 @@ class FrameStats:
     image_span_ns: Optional[Tuple[int, int]] = None
     camera_info_messages: int = 0
     camera_info_errors: Counter[str] = field(default_factory=collections.Counter)
+    camera_info_uncalibrated: int = 0
     intrinsics: Optional[Intrinsics] = None      # of the last frame yielded
 
 
@@ -123,27 +124,34 @@ def _extend(span: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int]:
 
 
 class Calibration:
-    """Intrinsics from CameraInfo over time, kept only where they change."""
+    """Intrinsics from CameraInfo over time, kept only where they change.
+
+    An entry of None is an uncalibrated camera's CameraInfo (K[0] = 0): the lens parameters
+    apply from its stamp on, as in the node.
+    """
 
     def __init__(self):
         self._stamps: List[int] = []
-        self._intrinsics: List[Intrinsics] = []
+        self._intrinsics: List[Optional[Intrinsics]] = []
 
-    def add(self, stamp_ns: int, intrinsics: Intrinsics) -> None:
+    def add(self, stamp_ns: int, intrinsics: Optional[Intrinsics]) -> None:
         """Record the calibration stamped ``stamp_ns``, in any order of stamps.
 
         It is dropped when the one it follows in stamp order is the same.
         """
         at = bisect.bisect_right(self._stamps, int(stamp_ns))
-        if at == 0 or not intrinsics.same_as(self._intrinsics[at - 1]):
+        before = self._intrinsics[at - 1] if at else None
+        same = before is None if intrinsics is None else intrinsics.same_as(before)
+        if at == 0 or not same:
             self._stamps.insert(at, int(stamp_ns))
             self._intrinsics.insert(at, intrinsics)
 
     def at(self, stamp_ns: int) -> Optional[Intrinsics]:
         """Return the latest calibration at or before ``stamp_ns``, else the first one.
 
-        None when no CameraInfo was valid. Images before the first CameraInfo
-        (a driver publishes it just after the image) get the first calibration.
+        None when no CameraInfo was valid, or the one in force is uncalibrated (the lens
+        parameters). Images before the first CameraInfo (a driver publishes it just after
+        the image) get the first calibration.
         """
         if not self._intrinsics:
             return None
@@ -239,9 +247,9 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
     Odometry is split into :class:`OdometryEpochs` (breaks are counted in
     ``stats.odometry_breaks``, stray samples in ``stats.odometry_dropped``,
     non-finite ones in ``stats.odometry_non_finite``). CameraInfo is read when
-    ``cfg.use_camera_info`` and the topic exists; invalid ones (e.g. an
-    uncalibrated camera's zero K) are counted in ``stats.camera_info_errors``
-    and ignored.
+    ``cfg.use_camera_info`` and the topic exists; an uncalibrated camera's (zero K) selects
+    the lens parameters from its stamp on (``stats.camera_info_uncalibrated``), invalid ones
+    are counted in ``stats.camera_info_errors`` and ignored.
 
     Raises:
         BagError: the odometry topic is missing, has another type or holds no
@@ -278,6 +286,9 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
         stats.camera_info_messages += 1
         try:
             calibration.add(item.stamp_ns, camera_info_to_intrinsics(item.msg))
+        except UncalibratedCamera:          # the lens parameters, from here on
+            calibration.add(item.stamp_ns, None)
+            stats.camera_info_uncalibrated += 1
         except ValueError as exc:
             stats.camera_info_errors[str(exc)] += 1
     stats.odometry_dropped += odometry.holding     # the last sample, unsettled at the end
@@ -536,6 +547,7 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
         'odometry_dropped': stats.odometry_dropped,
         'camera_info_messages': stats.camera_info_messages,
         'camera_info_errors': dict(stats.camera_info_errors),
+        'camera_info_uncalibrated': stats.camera_info_uncalibrated,
         'intrinsics_from_camera_info': _intrinsics_dict(stats.intrinsics),
         'statuses': dict(statuses),
         'labels': dict(labels),
@@ -565,6 +577,10 @@ def _warnings(summary: dict, cfg: Config) -> List[str]:
         notes.append(f'{count} of {n} images skipped: {reason}')
     for reason, count in summary['camera_info_errors'].items():
         notes.append(f'{count} CameraInfo messages ignored: {reason}')
+    if summary['camera_info_uncalibrated']:
+        notes.append(f"{summary['camera_info_uncalibrated']} CameraInfo messages of an "
+                     'uncalibrated camera (K[0] is 0): the lens parameters apply from their '
+                     'stamps')
     if summary['odometry_non_finite']:
         notes.append(f"{summary['odometry_non_finite']} odometry messages ignored: non-finite "
                      'pose')

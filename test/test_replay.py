@@ -421,7 +421,7 @@ def test_a_jump_in_the_last_odometry_sample_counts_as_dropped(tmp_path):
     assert not stats.odometry_breaks
 
 
-def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
+def test_uncalibrated_camera_info_selects_the_lens_parameters_with_a_warning(tmp_path, capsys):
     bad = Intrinsics(np.zeros((3, 3)), np.zeros(5), 256, 192)
     with BagWriter(tmp_path / 'bag') as writer:
         for i in range(3):
@@ -433,9 +433,21 @@ def test_invalid_camera_info_is_ignored_with_a_warning(tmp_path, capsys):
     summary = read_summary(tmp_path / 'out')
     assert summary['camera_info_messages'] == 3
     assert summary['intrinsics_from_camera_info'] is None
-    assert summary['pairs_processed'] == 2
-    assert 'warning: 3 CameraInfo messages ignored: CameraInfo K[0] is 0: the camera is ' \
-        'uncalibrated' in capsys.readouterr().err
+    assert summary['pairs_processed'] == 2 and summary['camera_info_uncalibrated'] == 3
+    assert 'warning: 3 CameraInfo messages of an uncalibrated camera (K[0] is 0): the lens ' \
+        'parameters apply from their stamps' in capsys.readouterr().err
+
+
+def test_an_uncalibrated_camera_info_after_a_calibrated_one_selects_the_lens_parameters():
+    # As in the node: K[0] = 0 means the parameters describe the lens from then on.
+    calibrated = Intrinsics(np.array([[230.0, 0, 127.5], [0, 230.0, 95.5], [0, 0, 1]]),
+                            np.zeros(5), 256, 192)
+    timeline = replay_module.Calibration()
+    for stamp, intrinsics in ((0, calibrated), (5, None), (5, None), (9, calibrated)):
+        timeline.add(stamp, intrinsics)
+    assert timeline.at(-1) is calibrated and timeline.at(4) is calibrated
+    assert timeline.at(5) is None and timeline.at(8) is None
+    assert timeline.at(9) is calibrated
 
 
 def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
