@@ -990,8 +990,8 @@ def _common_args(parser: argparse.ArgumentParser) -> None:
     add_params_argument(parser, ' of config/ipt_nav.yaml')
     parser.add_argument('--image-topic', default=Topics.image)
     parser.add_argument('--camera-info-topic', metavar='T',
-                        help='an error if missing (default: '
-                        f'{Topics.camera_info}, if the bag has it)')
+                        help='an error if missing (default: camera_info beside the image '
+                        'topic, if the bag has it)')
     parser.add_argument('--odom-topic', default=Topics.odom)
     parser.add_argument('--labels-topic', default=LABELS_TOPIC)
     parser.add_argument('--max-frames', type=positive_int, metavar='N', help='images per bag')

@@ -29,6 +29,7 @@ import csv
 import json
 import math
 import os
+import posixpath
 import statistics
 import sys
 import time
@@ -92,9 +93,14 @@ class Topics:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> 'Topics':
-        """Take ``--image-topic``, ``--camera-info-topic`` (None: not given), ``--odom-topic``."""
+        """Take ``--image-topic``, ``--camera-info-topic`` (None: not given), ``--odom-topic``.
+
+        Not given, the CameraInfo topic is the image topic's sibling ``camera_info``, as
+        image_transport pairs them (``/robot1/camera/image_raw``: ``/robot1/camera/camera_info``).
+        """
         given = args.camera_info_topic is not None
-        return cls(args.image_topic, args.camera_info_topic if given else cls.camera_info,
+        sibling = posixpath.join(posixpath.dirname(args.image_topic) or '/', 'camera_info')
+        return cls(args.image_topic, args.camera_info_topic if given else sibling,
                    args.odom_topic, given)
 
 
@@ -607,7 +613,7 @@ def add_parser(subparsers) -> None:
                         help='sensor_msgs/Image or CompressedImage topic (default: %(default)s)')
     parser.add_argument('--camera-info-topic', metavar='T',
                         help='sensor_msgs/CameraInfo topic, an error if missing (default: '
-                        f'{Topics.camera_info}, if the bag has it)')
+                        'camera_info beside the image topic, if the bag has it)')
     parser.add_argument('--odom-topic', default=Topics.odom,
                         help='nav_msgs/Odometry topic (default: %(default)s)')
     parser.add_argument('--max-frames', type=positive_int, metavar='N',

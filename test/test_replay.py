@@ -489,3 +489,22 @@ def test_odometry_breaks_as_in_the_node_and_non_finite_odometry_is_dropped(tmp_p
     assert '1 stray odometry messages dropped' in err
     assert '1 odometry messages ignored: non-finite pose' in err
     assert 'odometry history broken 1 times (pose)' in err
+
+
+def test_the_camera_info_beside_a_named_image_topic_is_used(tmp_path):
+    # A namespaced camera: its CameraInfo is the image topic's sibling, as image_transport
+    # pairs them; it used to be looked for at /camera/camera_info, silently missing.
+    lens = Intrinsics(np.array([[230.0, 0, 127.5], [0, 230.0, 95.5], [0, 0, 1]]),
+                      np.zeros(5), 256, 192)
+    with BagWriter(tmp_path / 'bag') as writer:
+        for i in range(3):
+            writer.write_odometry('/robot1/odom', bagutil.stamp(i), bagutil.pose(2 * i))
+            writer.write_image('/robot1/camera/image_raw', bagutil.stamp(i),
+                               bagutil.scene_image(2 * i), 'mono8')
+            writer.write_camera_info('/robot1/camera/camera_info', bagutil.stamp(i), lens)
+    assert replay(tmp_path / 'bag', tmp_path / 'out', '--image-topic', '/robot1/camera/image_raw',
+                  '--odom-topic', '/robot1/odom') == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['topics_used']['camera_info'] == '/robot1/camera/camera_info'
+    assert summary['camera_info_messages'] == 3
+    assert summary['intrinsics_from_camera_info'] is not None
