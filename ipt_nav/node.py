@@ -170,7 +170,7 @@ class IptNavNode(Node):
         self._pipe = Pipeline(cfg)
         self._last_image_error = ''                       # worker thread only
         self._errors_in_a_row = 0        # frames that raised, with no pair decided between
-        self._error_reason = ''          # the last of those (worker thread only)
+        self._error_reason = ''          # why the last frame that raised did (worker only)
 
         reliable = QoSProfile(depth=10)
         self._cmd_pub = self.create_publisher(
@@ -485,8 +485,7 @@ class IptNavNode(Node):
                     self._counts['errors'] += 1
                 reason = f'processing raised {type(exc).__name__}: {exc}'
                 self.get_logger().error(reason, throttle_duration_sec=THROTTLE_S)
-                if self._errors_in_a_row > 1:
-                    self._error_reason = reason
+                self._error_reason = reason
                 self._decide(Decision(STOP, ERROR, reason, LEVEL_ERROR))
 
     def _decide(self, decision: Decision) -> None:

@@ -721,11 +721,12 @@ class Pipeline:
             feats = self._keyframe(ctx, keep=False)
             return self._waiting(ctx, FIRST_FRAME, 'first frame: waiting for the camera to move',
                                  n_keypoints=len(feats.uv))
-        if why is None and ref.features.gray.shape != ctx.gray.shape:
-            why = (f'a {ctx.gray.shape[1]}x{ctx.gray.shape[0]} image after '
-                   f'{ref.features.gray.shape[1]}x{ref.features.gray.shape[0]}')
-        elif why is None and ctx.gap_s > cfg.max_pair_interval_s:
-            why = f'no frame for {ctx.gap_s:.1f} s, more than {cfg.max_pair_interval_s:g} s'
+        if why is None:                 # no restart since the last frame: is it stale?
+            if ref.features.gray.shape != ctx.gray.shape:
+                why = (f'a {ctx.gray.shape[1]}x{ctx.gray.shape[0]} image after '
+                       f'{ref.features.gray.shape[1]}x{ref.features.gray.shape[0]}')
+            elif ctx.gap_s > cfg.max_pair_interval_s:
+                why = f'no frame for {ctx.gap_s:.1f} s, more than {cfg.max_pair_interval_s:g} s'
         if why is not None:             # the views are stale, and so is the decision
             feats = self._keyframe(ctx, keep=False)
             self._forget_drive()

@@ -122,9 +122,11 @@ def diagnostics(probe):
     return diagnostic_values(msg) if msg is not None else {}
 
 
-def _image(stamp_ns: int, value: int = 0) -> Image:
-    fields = array_to_image_fields(
-        np.random.default_rng(value).integers(0, 256, (96, 128), dtype=np.uint8), 'mono8')
+def _image(stamp_ns: int, value: int = 0, gray=None) -> Image:
+    """Return a mono8 image stamped ``stamp_ns``: ``gray``, or 128x96 noise seeded by ``value``."""
+    if gray is None:
+        gray = np.random.default_rng(value).integers(0, 256, (96, 128), dtype=np.uint8)
+    fields = array_to_image_fields(gray, 'mono8')
     msg = Image(height=fields.height, width=fields.width, encoding=fields.encoding,
                 step=fields.step, data=fields.data)
     msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp_fields(stamp_ns)
@@ -747,11 +749,7 @@ def test_the_error_hold_ends_with_a_decided_pair_or_a_clock_reset(node, monkeypa
     for k in range(12):                 # odometry drives on, 2 cm a frame
         stamp = NS + k * NS // 4
         node._on_odometry(_odometry(stamp, 0.02 * k))
-        fields = array_to_image_fields(render(cam, (0.02 * k, 0.0, 0.0), sc).gray, 'mono8')
-        msg = Image(height=fields.height, width=fields.width, encoding=fields.encoding,
-                    step=fields.step, data=fields.data)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp_fields(stamp)
-        node._on_image(msg)
+        node._on_image(_image(stamp, gray=render(cam, (0.02 * k, 0.0, 0.0), sc).gray))
         node._work()
         statuses.append(node._decision.status)
     held = [i for i, s in enumerate(statuses) if s == 'error']
