@@ -54,6 +54,20 @@ class IntrinsicsMismatch(ValueError):
 
 
 @dataclass(frozen=True)
+class UnusableCameraInfo:
+    """A CameraInfo that gives no usable camera (another lens model, a malformed K or D).
+
+    Handed to :meth:`ipt_nav.pipeline.Pipeline.set_intrinsics` in place of intrinsics, it
+    stops every frame with ``bad_camera_info`` until usable intrinsics (or None) come.
+
+    Attributes:
+        reason: what is wrong with it, for the frames' reason.
+    """
+
+    reason: str
+
+
+@dataclass(frozen=True)
 class Intrinsics:
     """Pinhole intrinsics of the delivered image.
 

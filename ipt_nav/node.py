@@ -60,6 +60,7 @@ from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from std_srvs.srv import Trigger
 
 from ipt_nav import config, draw, messages
+from ipt_nav.camera import UnusableCameraInfo
 from ipt_nav.config import NODE_NAME, Config, ConfigError
 from ipt_nav.odometry import TIME_RESET, BreakCheck, OdometryBuffer
 from ipt_nav.params import load_params_files
@@ -165,7 +166,7 @@ class IptNavNode(Node):
         self._odom_breaks = BreakCheck()
         self._info_intrinsics = None             # the last CameraInfo applied
         self._intrinsics_source = 'parameters'
-        self._info_error = ''                    # why the last CameraInfo is unusable
+        self._info_unusable = False              # the last CameraInfo is unusable
         self._intrinsics_logged = False
         self._pipe = Pipeline(cfg)
         self._last_image_error = ''                       # worker thread only
@@ -246,8 +247,7 @@ class IptNavNode(Node):
             if not self._cfg.use_camera_info:
                 requests['intrinsics'] = None
                 self._intrinsics_source = 'parameters'
-                with self._lock:
-                    self._info_error = ''
+                self._info_unusable = False
         self._request(**requests)
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{name}={value!r}' for name, value in sorted(changes.items())))
@@ -321,17 +321,18 @@ class IptNavNode(Node):
         except messages.UncalibratedCamera:       # the parameters describe the lens
             intrinsics, source = None, 'parameters (CameraInfo uncalibrated)'
         except ValueError as exc:               # a lens model that cannot be used
+            self._info_unusable = True
             with self._lock:
-                self._info_error = f'unusable CameraInfo on {topic}: {exc}'
                 self._counts['camera_info_errors'] += 1
-            self.get_logger().error(f'{self._info_error}: stopped until a usable one arrives',
+            reason = f'unusable CameraInfo on {topic}: {exc}'
+            self._request(intrinsics=UnusableCameraInfo(reason))
+            self.get_logger().error(f'{reason}: stopped until a usable one arrives',
                                     throttle_duration_sec=THROTTLE_S)
             return
-        with self._lock:
-            self._info_error = ''
-        if source == self._intrinsics_source and (
+        if not self._info_unusable and source == self._intrinsics_source and (
                 intrinsics is None or intrinsics.same_as(self._info_intrinsics)):
             return
+        self._info_unusable = False
         self._info_intrinsics = intrinsics
         self._intrinsics_source = source
         self._request(intrinsics=intrinsics)
@@ -566,11 +567,6 @@ class IptNavNode(Node):
                                       throttle_duration_sec=THROTTLE_S)
             self._decide(Decision(STOP, NO_ODOMETRY, reason, LEVEL_ERROR))
             return
-        with self._lock:
-            info_error = self._info_error
-        if info_error:
-            self._decide(Decision(STOP, BAD_CAMERA_INFO, info_error, LEVEL_ERROR))
-            return
         if not self._intrinsics_logged and self._intrinsics_source == 'parameters':
             self._intrinsics_logged = True
             self.get_logger().info(
@@ -580,7 +576,8 @@ class IptNavNode(Node):
         if res.status == LATE_FRAME:        # went back, but its odometry did not: stray
             self._ignore_late(back_s, ', whose odometry did not go back')
             return
-        if order == TIME_BACK and res.status != BAD_IMAGE:
+        if order == TIME_BACK and self._pipe.frame_order(stamp_ns)[0] != TIME_BACK:
+            # The pipeline reset: it took the frame's time (frames it refused keep it behind).
             with self._lock:
                 self._counts['time_resets'] += 1
             self.get_logger().warning(f'{topic} stamp went back by {back_s:.3f} s, and the '

@@ -11,13 +11,14 @@ drive it the same way.
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Tuple, Union
 
 import cv2
 import numpy as np
 
 from ipt_nav import classifier, config, edges, occupancy, steering
-from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
+from ipt_nav.camera import (CameraModel, Intrinsics, IntrinsicsMismatch, UnusableCameraInfo,
+                            camera_model)
 from ipt_nav.config import STALL_TRAVEL_FACTOR, Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
@@ -291,6 +292,7 @@ class Pipeline:
 
     def __init__(self, cfg: Config, intrinsics: Optional[Intrinsics] = None):
         self._intrinsics = intrinsics
+        self._unusable = ''         # why the last CameraInfo gives no usable camera
         self._cfg: Optional[Config] = None
         self.reset()
         self.configure(cfg)
@@ -329,12 +331,18 @@ class Pipeline:
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
         self.restart('new parameters')
 
-    def set_intrinsics(self, intrinsics: Optional[Intrinsics]) -> None:
+    def set_intrinsics(self, intrinsics: Union[Intrinsics, None, UnusableCameraInfo]) -> None:
         """Use these intrinsics from now on (None: the lens parameters).
 
         Intrinsics that give the camera model in use (the same values, or CameraInfo equal
         to the lens parameters) change nothing else; others restart (:meth:`restart`).
+        An :class:`UnusableCameraInfo` stops every frame (``BAD_CAMERA_INFO``, nothing else
+        changes) until intrinsics or None come, as if those frames had not come.
         """
+        if isinstance(intrinsics, UnusableCameraInfo):
+            self._unusable = intrinsics.reason
+            return
+        self._unusable = ''
         if intrinsics is self._intrinsics:
             return
         same = self._same_camera(intrinsics)
@@ -531,6 +539,8 @@ class Pipeline:
         if order == LATE_FRAME:
             return FrameResult(stamp_ns, LATE_FRAME, f'{back_s:.3f} s older than the last '
                                'frame (reordered): ignored', self._held_command())
+        if self._unusable:
+            return FrameResult(stamp_ns, BAD_CAMERA_INFO, self._unusable, STOP)
         if order == TIME_BACK:
             if frame.odometry_epoch == self._epoch:
                 # The odometry did not go back with it: not a clock reset but a stray frame.

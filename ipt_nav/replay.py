@@ -35,14 +35,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Counter, Dict, Iterator, List, Optional, TextIO, Tuple
+from typing import Counter, Dict, Iterator, List, Optional, TextIO, Tuple, Union
 
 import numpy as np
 
 from ipt_nav import draw
 from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, ODOMETRY_TYPE,
                          BagError, BagReader)
-from ipt_nav.camera import Intrinsics
+from ipt_nav.camera import Intrinsics, UnusableCameraInfo
 from ipt_nav.config import Config, ConfigError
 from ipt_nav.messages import (NS_PER_S, UncalibratedCamera, compressed_image_to_array,
                               camera_info_to_intrinsics, image_to_array, odometry_to_pose)
@@ -121,7 +121,7 @@ class FrameStats:
     camera_info_messages: int = 0
     camera_info_errors: Counter[str] = field(default_factory=collections.Counter)
     camera_info_uncalibrated: int = 0
-    intrinsics: Optional[Intrinsics] = None      # of the last frame yielded
+    intrinsics: Optional[Intrinsics] = None      # in force at the last frame yielded
 
 
 def _extend(span: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int]:
@@ -129,33 +129,38 @@ def _extend(span: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int]:
                                                       max(span[1], stamp_ns))
 
 
+CameraSpec = Union[Intrinsics, None, UnusableCameraInfo]
+
+
 class Calibration:
     """Intrinsics from CameraInfo over time, kept only where they change.
 
-    An entry of None is an uncalibrated camera's CameraInfo (K[0] = 0): the lens parameters
-    apply from its stamp on, as in the node.
+    As in the node, an entry of None is an uncalibrated camera's CameraInfo (K[0] = 0): the
+    lens parameters apply from its stamp on; an :class:`UnusableCameraInfo` stops the frames
+    from its stamp on (``bad_camera_info``), until a usable one.
     """
 
     def __init__(self):
         self._stamps: List[int] = []
-        self._intrinsics: List[Optional[Intrinsics]] = []
+        self._intrinsics: List[CameraSpec] = []
 
-    def add(self, stamp_ns: int, intrinsics: Optional[Intrinsics]) -> None:
+    def add(self, stamp_ns: int, intrinsics: CameraSpec) -> None:
         """Record the calibration stamped ``stamp_ns``, in any order of stamps.
 
         It is dropped when the one it follows in stamp order is the same.
         """
         at = bisect.bisect_right(self._stamps, int(stamp_ns))
         before = self._intrinsics[at - 1] if at else None
-        same = before is None if intrinsics is None else intrinsics.same_as(before)
+        both = isinstance(intrinsics, Intrinsics) and isinstance(before, Intrinsics)
+        same = intrinsics.same_as(before) if both else intrinsics == before
         if at == 0 or not same:
             self._stamps.insert(at, int(stamp_ns))
             self._intrinsics.insert(at, intrinsics)
 
-    def at(self, stamp_ns: int) -> Optional[Intrinsics]:
+    def at(self, stamp_ns: int) -> CameraSpec:
         """Return the latest calibration at or before ``stamp_ns``, else the first one.
 
-        None when no CameraInfo was valid, or the one in force is uncalibrated (the lens
+        None when no CameraInfo came, or the one in force is uncalibrated (the lens
         parameters). Images before the first CameraInfo (a driver publishes it just after
         the image) get the first calibration.
         """
@@ -254,8 +259,9 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
     ``stats.odometry_breaks``, stray samples in ``stats.odometry_dropped``,
     non-finite ones in ``stats.odometry_non_finite``). CameraInfo is read when
     ``cfg.use_camera_info`` and the topic exists; an uncalibrated camera's (zero K) selects
-    the lens parameters from its stamp on (``stats.camera_info_uncalibrated``), invalid ones
-    are counted in ``stats.camera_info_errors`` and ignored.
+    the lens parameters from its stamp on (``stats.camera_info_uncalibrated``), an unusable
+    one stops the frames from its stamp on (:class:`Calibration`; counted in
+    ``stats.camera_info_errors``).
 
     Raises:
         BagError: the odometry topic is missing, has another type or holds no
@@ -295,7 +301,9 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
         except UncalibratedCamera:          # the lens parameters, from here on
             calibration.add(item.stamp_ns, None)
             stats.camera_info_uncalibrated += 1
-        except ValueError as exc:
+        except ValueError as exc:           # the frames stop, from here on
+            calibration.add(item.stamp_ns,
+                            UnusableCameraInfo(f'unusable CameraInfo on {item.topic}: {exc}'))
             stats.camera_info_errors[str(exc)] += 1
     stats.odometry_dropped += odometry.holding     # the last sample, unsettled at the end
     if not len(odometry):
@@ -305,7 +313,7 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
 
 
 def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats,
-               max_images: Optional[int] = None) -> Iterator[Tuple[Frame, Optional[Intrinsics]]]:
+               max_images: Optional[int] = None) -> Iterator[Tuple[Frame, CameraSpec]]:
     """Return an iterator over the decodable images of the bag with their poses.
 
     The topics are checked and odometry (and CameraInfo) is read in full by
@@ -318,10 +326,10 @@ def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats
 
     Yields:
         ``(frame, intrinsics)`` in recording order: intrinsics of the latest
-        valid CameraInfo at or before the image (see :meth:`Calibration.at`),
-        or None (then the lens parameters apply). The same object is yielded
-        until the calibration changes, so it can go straight to
-        :meth:`Pipeline.set_intrinsics`.
+        CameraInfo at or before the image (see :meth:`Calibration.at`), None
+        (then the lens parameters apply) or an :class:`UnusableCameraInfo` (the
+        frame stops). The same object is yielded until the calibration changes,
+        so it can go straight to :meth:`Pipeline.set_intrinsics`.
     Raises:
         BagError: a missing or mistyped topic, or a damaged file (also while
             iterating).
@@ -353,8 +361,10 @@ def _frames(reader, topic, decode, odometry, calibration, cfg, stats, max_images
             stats.bad_images[str(exc)] += 1
             continue
         stats.frames_yielded += 1
-        stats.intrinsics = calibration.at(item.stamp_ns)
-        yield Frame(image, item.stamp_ns, pose, epoch), stats.intrinsics
+        camera = calibration.at(item.stamp_ns)
+        if not isinstance(camera, UnusableCameraInfo):   # the pipeline keeps the last one
+            stats.intrinsics = camera
+        yield Frame(image, item.stamp_ns, pose, epoch), camera
 
 
 def _text_column(values: np.ndarray, fmt: str) -> np.ndarray:
@@ -582,7 +592,8 @@ def _warnings(summary: dict, cfg: Config) -> List[str]:
     for reason, count in summary['bad_image_reasons'].items():
         notes.append(f'{count} of {n} images skipped: {reason}')
     for reason, count in summary['camera_info_errors'].items():
-        notes.append(f'{count} CameraInfo messages ignored: {reason}')
+        notes.append(f'{count} CameraInfo messages unusable ({reason}): the frames from their '
+                     'stamps stop (bad_camera_info) until a usable one')
     if summary['camera_info_uncalibrated']:
         notes.append(f"{summary['camera_info_uncalibrated']} CameraInfo messages of an "
                      'uncalibrated camera (K[0] is 0): the lens parameters apply from their '

@@ -465,6 +465,23 @@ def test_an_unusable_camera_info_stops_until_a_usable_one_comes(node):
     assert node._pipe._intrinsics is None and node._counts['camera_info_errors'] == 1
 
 
+def test_a_clock_reset_under_an_unusable_camera_info_waits_for_a_usable_one(node):
+    # The pipeline refuses the frame without resetting: no pipeline reset is counted until
+    # a usable CameraInfo lets one through.
+    calibrated = (100.0, 0.0, 63.5, 0.0, 100.0, 47.5, 0.0, 0.0, 1.0)
+    node._on_odometry(_odometry(NS, 0.0))
+    node._handle_image(_image(NS))
+    for back_s in (0.5, 0.45):                  # the odometry went back: confirmed
+        node._on_odometry(_odometry(NS - int(back_s * NS), 0.0))
+    assert node._counts['time_resets'] == 1
+    node._on_camera_info(_camera_info(calibrated, 'equidistant'))
+    node._handle_image(_image(NS - NS // 2))
+    assert node._decision.status == 'bad_camera_info' and node._counts['time_resets'] == 1
+    node._on_camera_info(_camera_info(calibrated))
+    node._handle_image(_image(NS - int(0.45 * NS)))
+    assert node._decision.status == 'first_frame' and node._counts['time_resets'] == 2
+
+
 def test_camera_info_of_another_aspect_ratio_stops(node):
     node._on_odometry(_odometry(NS, 0.0))
     node._on_camera_info(_camera_info((100.0, 0.0, 63.5, 0.0, 100.0, 63.5, 0.0, 0.0, 1.0),

@@ -11,7 +11,7 @@ import pytest
 
 from ipt_nav import pipeline
 from ipt_nav.bench import read_bag_frames
-from ipt_nav.camera import Intrinsics
+from ipt_nav.camera import Intrinsics, UnusableCameraInfo
 from ipt_nav.classifier import GROUND, OBSTACLE
 from ipt_nav.config import Config, ConfigError
 from ipt_nav.params import load_params_file
@@ -239,6 +239,25 @@ def test_intrinsics_of_another_aspect_ratio_stop_with_a_reason():
     res = pipe.process(Frame(np.zeros((192, 256), np.uint8), 0, (0.0, 0.0, 0.0)))
     assert res.status == pipeline.BAD_CAMERA_INFO and res.command == pipeline.STOP
     assert 'intrinsics of a 256x256 image do not scale to the 256x192' in res.reason
+
+
+def test_an_unusable_camera_info_stops_the_frames_as_if_they_had_not_come():
+    # As in the node: the frames stop, and the pairing goes on once a usable one comes.
+    pipe = Pipeline(CFG)
+    sc = scene()
+    f0, f1, f2 = (frame(pipe, sc, x, t)[0] for x, t in ((0.0, 0.0), (0.02, 0.5), (0.04, 1.0)))
+    assert pipe.process(f0).status == pipeline.FIRST_FRAME
+    pipe.set_intrinsics(UnusableCameraInfo('a fisheye'))
+    res = pipe.process(f1)
+    assert res.status == pipeline.BAD_CAMERA_INFO and res.command == pipeline.STOP
+    assert res.reason == 'a fisheye' and not res.processed
+    assert pipe.process(f0).status == pipeline.DUPLICATE      # the last frame taken is f0
+    # An older stamp under it is no clock reset yet: the pipeline keeps what it had.
+    back = dataclasses.replace(f0, stamp_ns=-10 ** 10, odometry_epoch=1)
+    assert pipe.process(back).status == pipeline.BAD_CAMERA_INFO
+    pipe.set_intrinsics(None)
+    res = pipe.process(f2)
+    assert res.processed and res.prev_stamp_ns == f0.stamp_ns
 
 
 def test_after_a_gap_in_the_images_pairing_starts_afresh():

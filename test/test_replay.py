@@ -16,7 +16,7 @@ from bagutil import IMAGE, INFO, ODOM, write_scene_bag
 from cliutil import one_error_line
 from ipt_nav import replay as replay_module
 from ipt_nav.bag import BagError, BagWriter
-from ipt_nav.camera import Intrinsics
+from ipt_nav.camera import Intrinsics, UnusableCameraInfo
 from ipt_nav.cli import main
 from ipt_nav.config import Config
 from ipt_nav.params import default_params_path
@@ -448,6 +448,36 @@ def test_an_uncalibrated_camera_info_after_a_calibrated_one_selects_the_lens_par
     assert timeline.at(-1) is calibrated and timeline.at(4) is calibrated
     assert timeline.at(5) is None and timeline.at(8) is None
     assert timeline.at(9) is calibrated
+
+
+def test_an_unusable_camera_info_stops_its_frames_as_the_node_does(tmp_path, capsys):
+    # Frames 2 and 3 come with a CameraInfo of 3 plumb_bob coefficients, which the node
+    # refuses (bad_camera_info, a stop); frame 4's usable one pairs on with frame 1.
+    lens = bagutil.camera().intrinsics
+    broken = Intrinsics(lens.K, np.full(3, 0.01), lens.width, lens.height)
+    with BagWriter(tmp_path / 'bag') as writer:
+        for i in range(6):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(2 * i))
+            writer.write_image(IMAGE, bagutil.stamp(i), bagutil.scene_image(2 * i), 'mono8')
+            writer.write_camera_info(INFO, bagutil.stamp(i), broken if i in (2, 3) else lens)
+    assert main(['replay', str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
+                 '--debug-every', '0']) == 0
+    rows = read_csv(tmp_path / 'out' / 'steering.csv')
+    assert [r['status'] for r in rows] == ['first_frame', 'ok', 'bad_camera_info',
+                                           'bad_camera_info', 'ok', 'ok']
+    assert rows[2]['stop'] == '1' and float(rows[2]['linear_m_s']) == 0.0
+    assert rows[2]['reason'].startswith(f'unusable CameraInfo on {INFO}: ')
+    summary = read_summary(tmp_path / 'out')
+    assert sum(summary['camera_info_errors'].values()) == 2
+    assert summary['intrinsics_from_camera_info']['width'] == lens.width
+    assert summary['statuses']['bad_camera_info'] == 2
+    assert '2 CameraInfo messages unusable (' in capsys.readouterr().err
+    timeline = Calibration()
+    for stamp, spec in ((0, lens), (5, UnusableCameraInfo('x')), (6, UnusableCameraInfo('x')),
+                        (7, UnusableCameraInfo('y')), (9, lens)):
+        timeline.add(stamp, spec)
+    assert timeline._stamps == [0, 5, 7, 9]
+    assert timeline.at(6) == UnusableCameraInfo('x') and timeline.at(9) is lens
 
 
 def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
