@@ -316,20 +316,27 @@ class Pipeline:
         old_rate = None if self._cfg is None else self._turn_rate()
         old, self._cfg = self._cfg, cfg
         if old is not None and config.pairing_values(old) == config.pairing_values(cfg):
-            if self._last_command is not None and not self._last_command.stop:
-                self._last_command = steering.command(self._last_steering, cfg)
-            turn, rate = self._held_turn, self._turn_rate()
-            if turn is not None and old_rate == 0.0 < rate:
-                # Resumed: the paused time was no turning to judge (its window_rate of 0
-                # would pass the window too; a fresh one says so).
-                self._held_turn = replace(turn, window_ns=None, slow_windows=0)
-            elif turn is not None and rate < turn.window_rate:
-                # The window is judged by the lowest rate in force during it.
-                self._held_turn = replace(turn, window_rate=rate)
+            self._rescale_commands(old_rate)
             return
         self._extractor = FeatureExtractor(cfg)
         self._camera_cache: Tuple[Optional[Tuple[int, int]], Optional[_View]] = (None, None)
         self.restart('new parameters')
+
+    def _rescale_commands(self, old_rate: float) -> None:
+        """Take new command fields: the held drive at once, and the turn once at ``old_rate``.
+
+        ``old_rate`` is the turn rate before the change [rad/s].
+        """
+        if self._last_command is not None and not self._last_command.stop:
+            self._last_command = steering.command(self._last_steering, self._cfg)
+        turn, rate = self._held_turn, self._turn_rate()
+        if turn is not None and old_rate == 0.0 < rate:
+            # Resumed: the paused time was no turning to judge (its window_rate of 0
+            # would pass the window too; a fresh one says so).
+            self._held_turn = replace(turn, window_ns=None, slow_windows=0)
+        elif turn is not None and rate < turn.window_rate:
+            # The window is judged by the lowest rate in force during it.
+            self._held_turn = replace(turn, window_rate=rate)
 
     def set_intrinsics(self, intrinsics: Union[Intrinsics, None, UnusableCameraInfo]) -> None:
         """Use these intrinsics from now on (None: the lens parameters).
