@@ -363,6 +363,22 @@ class BagReader:
             BagError: a topic is missing, or the file is truncated or corrupt
                 (raised when the damaged part is reached).
         """
+        for connection, log_time_ns, msg in self._stream(topics, decode=True):
+            stamp = header_stamp_ns(msg)
+            yield BagMessage(connection.topic, connection.msgtype,
+                             log_time_ns if stamp is None else stamp, log_time_ns, msg)
+
+    def log_times_ns(self, topic: str) -> Iterator[int]:
+        """Yield the log times [ns] of ``topic``'s messages in order, not deserialising them.
+
+        Raises:
+            BagError: as :meth:`messages`.
+        """
+        for _, log_time_ns, _ in self._stream([topic], decode=False):
+            yield log_time_ns
+
+    def _stream(self, topics: Sequence[str], decode: bool) -> Iterator[Tuple[object, int, object]]:
+        """Yield ``(connection, log_time_ns, message or None)`` of ``topics`` in log order."""
         for topic in topics:
             self.require_topic(topic)
         wanted = set(topics)
@@ -379,11 +395,9 @@ class BagReader:
                 if item is None:
                     return
                 connection, log_time_ns, raw = item
-                msg = self.typestore.deserialize_cdr(raw, connection.msgtype)
+                msg = self.typestore.deserialize_cdr(raw, connection.msgtype) if decode else None
             except Exception as exc:
                 raise BagError(f'bag {self.path} is truncated or corrupt after {count} '
                                f'messages: {_one_line(exc)}') from None
             count += 1
-            stamp = header_stamp_ns(msg)
-            yield BagMessage(connection.topic, connection.msgtype,
-                             log_time_ns if stamp is None else stamp, log_time_ns, msg)
+            yield connection, log_time_ns, msg

@@ -106,13 +106,13 @@ import statistics
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Dict, Iterator, List, NamedTuple, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
 
 from ipt_nav import classifier, metrics
-from ipt_nav.bag import IMAGE_TYPE, ODOMETRY_TYPE, BagError, BagReader
+from ipt_nav.bag import IMAGE_TYPE, ODOMETRY_TYPE, BagError, BagMessage, BagReader
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
 from ipt_nav.config import CLASSIFIER_MODES, SCHEMA, Config, ConfigError
@@ -125,7 +125,7 @@ from ipt_nav.pipeline import Pipeline
 from ipt_nav.progress import print_error
 from ipt_nav.odometry import OdometryBuffer
 from ipt_nav.replay import (DEPTH_TOPIC, LABELS_TOPIC, POSE_TOPIC, FrameStats, Topics, bag_frames,
-                            no_frame_reason)
+                            no_frame_reason, read_bound_ns)
 from ipt_nav.sim import world as worlds
 
 TRUTH_UNKNOWN, TRUTH_FLOOR, TRUTH_OBSTACLE = 0, 1, 2
@@ -342,21 +342,34 @@ def bag_world(reader: BagReader) -> Optional[worlds.World]:
         raise BagError(str(exc)) from None
 
 
-def read_poses(reader: BagReader, topic: str) -> OdometryBuffer:
-    """Every pose of a nav_msgs/Odometry ``topic``, to interpolate at image stamps.
+def _until(reader: BagReader, topic: str, until_ns: Optional[int]) -> Iterator[BagMessage]:
+    """Yield the messages of ``topic`` logged up to ``until_ns`` [ns] (None: all)."""
+    for item in reader.messages([topic]):
+        if until_ns is not None and item.log_time_ns > until_ns:
+            return
+        yield item
+
+
+def read_poses(reader: BagReader, topic: str, until_ns: Optional[int] = None) -> OdometryBuffer:
+    """Every pose of a nav_msgs/Odometry ``topic`` (up to log time ``until_ns`` [ns]).
+
+    To interpolate at image stamps.
 
     Raises:
         BagError: the topic is missing or is not nav_msgs/Odometry.
     """
     reader.require_topic(topic, ODOMETRY_TYPE)
     poses = OdometryBuffer(history_s=math.inf)
-    for item in reader.messages([topic]):
+    for item in _until(reader, topic, until_ns):
         poses.add(*odometry_to_pose(item.msg))
     return poses
 
 
-def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
-    """Return ``{stamp_ns: (H, W) array}`` of every image of ``topic``, decoded by ``decode``.
+def read_images(reader: BagReader, topic: str, decode,
+                until_ns: Optional[int] = None) -> Dict[int, np.ndarray]:
+    """Return ``{stamp_ns: (H, W) array}`` of ``topic``'s images, decoded by ``decode``.
+
+    Every image, or those logged up to ``until_ns`` [ns].
 
     Raises:
         BagError: the topic is missing or is not sensor_msgs/Image, or an image
@@ -364,7 +377,7 @@ def read_images(reader: BagReader, topic: str, decode) -> Dict[int, np.ndarray]:
     """
     reader.require_topic(topic, IMAGE_TYPE)
     out = {}
-    for item in reader.messages([topic]):
+    for item in _until(reader, topic, until_ns):
         try:
             out[item.stamp_ns] = decode(item.msg)
         except (BagError, ValueError) as exc:
@@ -405,14 +418,17 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
     processed = without_labels = unknown = 0
     pipe = Pipeline(cfg.replace(blocked_turn_rad_s=0.0))
     with BagReader(bag) as reader:
-        labels = read_images(reader, labels_topic, labels_to_array)
-        depths = read_images(reader, depth_topic, depth_to_array) \
+        until_ns = read_bound_ns(reader, topics.image, cfg, max_frames) \
+            if topics.image in reader.topics else None
+        labels = read_images(reader, labels_topic, labels_to_array, until_ns)
+        depths = read_images(reader, depth_topic, depth_to_array, until_ns) \
             if depth_topic in reader.topics else {}
         outline = true_poses = None
         if pose_topic in reader.topics:
             world = bag_world(reader) or world
             if world is not None:
-                outline, true_poses = worlds.outline(world), read_poses(reader, pose_topic)
+                outline = worlds.outline(world)
+                true_poses = read_poses(reader, pose_topic, until_ns)
         for frame, intrinsics in bag_frames(reader, topics, cfg, stats, max_frames):
             pipe.set_intrinsics(intrinsics)
             res = pipe.process(frame)

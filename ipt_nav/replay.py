@@ -26,6 +26,7 @@ import argparse
 import bisect
 import collections
 import csv
+import itertools
 import json
 import math
 import os
@@ -251,9 +252,26 @@ class OdometryEpochs:
         return min(stamps), max(stamps)
 
 
-def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
-                  stats: FrameStats) -> Tuple[OdometryEpochs, Calibration]:
-    """Read every odometry message and (if used) every CameraInfo of the bag.
+def read_bound_ns(reader: BagReader, topic: str, cfg: Config,
+                  max_images: Optional[int]) -> Optional[int]:
+    """Log time [ns] past which the first ``max_images`` images of ``topic`` need nothing.
+
+    The ``max_images``-th image's log time and ``cfg.odom_tolerance_s`` beyond, the longest
+    an image waits for odometry; None (read it all) for None or a topic with fewer images.
+    Only log times are read, no message is deserialised.
+    """
+    if max_images is None:
+        return None
+    last = next(itertools.islice(reader.log_times_ns(topic), max_images - 1, None), None)
+    return None if last is None else last + int(round(cfg.odom_tolerance_s * NS_PER_S))
+
+
+def load_odometry(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats,
+                  until_ns: Optional[int] = None) -> Tuple[OdometryEpochs, Calibration]:
+    """Read the odometry and (if used) the CameraInfo of the bag, up to ``until_ns``.
+
+    ``until_ns`` is a log time [ns] (None: all the bag; :func:`read_bound_ns`); reading goes
+    on past it until a pose and, where the CameraInfo topic is read, a CameraInfo came.
 
     Odometry is split into :class:`OdometryEpochs` (breaks are counted in
     ``stats.odometry_breaks``, stray samples in ``stats.odometry_dropped``,
@@ -282,7 +300,12 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
         wanted.append(topics.camera_info)
     odometry = OdometryEpochs(cfg.odom_history_s)
     calibration = Calibration()
+    posed = truncated = False
     for item in reader.messages(wanted):
+        if until_ns is not None and item.log_time_ns > until_ns and posed and \
+                (len(wanted) == 1 or stats.camera_info_messages):
+            truncated = True
+            break
         if item.topic == topics.odom:
             _, x, y, yaw = odometry_to_pose(item.msg)
             stats.odometry_messages += 1
@@ -294,6 +317,7 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
             if settled.broke is not None:
                 stats.odometry_breaks[settled.broke[0]] += 1
             stats.odometry_dropped += settled.dropped is not None
+            posed = posed or bool(settled.samples)
             continue
         stats.camera_info_messages += 1
         try:
@@ -305,7 +329,8 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config,
             calibration.add(item.stamp_ns,
                             UnusableCameraInfo(f'unusable CameraInfo on {item.topic}: {exc}'))
             stats.camera_info_errors[str(exc)] += 1
-    stats.odometry_dropped += odometry.holding     # the last sample, unsettled at the end
+    if not truncated:
+        stats.odometry_dropped += odometry.holding     # the last sample, unsettled at the end
     if not len(odometry):
         raise BagError(f'topic {topics.odom} holds no odometry message with a finite pose')
     stats.odometry_span_ns = odometry.span_ns()
@@ -316,8 +341,9 @@ def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats
                max_images: Optional[int] = None) -> Iterator[Tuple[Frame, CameraSpec]]:
     """Return an iterator over the decodable images of the bag with their poses.
 
-    The topics are checked and odometry (and CameraInfo) is read in full by
-    :func:`load_odometry` before this returns, so a bad bag fails here. The
+    The topics are checked and odometry (and CameraInfo) is read by
+    :func:`load_odometry` before this returns, so a bad bag fails here: all of
+    it, or with ``max_images`` as far as those images need (:func:`read_bound_ns`). The
     pose of each image is interpolated at its stamp
     (:meth:`OdometryEpochs.pose_at` with ``cfg.odom_tolerance_s``: the odometry
     the node would have had, ``cfg.odom_history_s`` of it). Images
@@ -339,7 +365,8 @@ def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats
         reader.require_topic(topics.image)
         raise BagError(f'topic {topics.image} has type {image_type}, expected '
                        f'{IMAGE_TYPE} or {COMPRESSED_IMAGE_TYPE}')
-    odometry, calibration = load_odometry(reader, topics, cfg, stats)
+    odometry, calibration = load_odometry(
+        reader, topics, cfg, stats, read_bound_ns(reader, topics.image, cfg, max_images))
     return _frames(reader, topics.image, _DECODERS[image_type], odometry, calibration, cfg,
                    stats, max_images)
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from cliutil import one_error_line
-from ipt_nav import classifier, cli, evaluate, metrics, occupancy, synth
+from ipt_nav import classifier, cli, evaluate, metrics, occupancy, replay, synth
 from ipt_nav.bag import BagReader, BagWriter
 from ipt_nav.camera import camera_model
 from ipt_nav.config import Config, ConfigError
@@ -370,6 +370,24 @@ def test_bad_label_images_are_one_line_errors(kind, tmp_path, capsys):
         assert len(err) == 1 and err[0].startswith(
             f'ipt_nav {tool}: error: {evaluate.LABELS_TOPIC} at stamp '), err
         assert message in err[0]
+
+
+def test_max_frames_reads_the_truth_only_as_far_as_those_frames(tmp_path, capsys):
+    # The 4th frame's label image is broken: with --max-frames 3 eval never reads it.
+    def labels(writer, stamp, truth):
+        broken = stamp == NS + 3 * NS // 2
+        write_mono8_labels(writer, stamp, truth[::2, ::2] if broken else truth)
+    bag = str(tmp_path / 'bag')
+    write_bag(bag, SCENES['a'], n_frames=4, write_labels=labels, depth=True, true_poses=True)
+    assert run(['eval', bag, '--max-frames', '3', '--out', str(tmp_path / 'e')]) == 0
+    assert run(['eval', bag, '--out', str(tmp_path / 'f')]) == 2
+    assert '128x96 label image' in capsys.readouterr().err
+    with BagReader(bag) as reader:
+        until_ns = replay.read_bound_ns(reader, '/camera/image_raw', Config(), 3)
+        assert until_ns == NS + NS + int(Config().odom_tolerance_s * NS)
+        assert sorted(evaluate.read_images(reader, evaluate.DEPTH_TOPIC, evaluate.depth_to_array,
+                                           until_ns)) == [NS + i * NS // 2 for i in range(3)]
+        assert len(evaluate.read_poses(reader, evaluate.POSE_TOPIC, until_ns)) == 3
 
 
 def test_8uc1_labels_score_like_mono8(bags, tmp_path):

@@ -158,6 +158,30 @@ def test_params_overlay_and_no_camera_info(scene_bag, tmp_path):
     assert summary['debug_images'] == 1
 
 
+def test_max_frames_reads_the_bag_only_as_far_as_those_frames_need(tmp_path):
+    # 8 frames of a bag whose odometry goes on for 60 s past them, with a non-finite sample
+    # at 30 s: --max-frames 8 reads the odometry up to frame 7 and odom_tolerance_s
+    # beyond, and gives the full run's rows.
+    with BagWriter(tmp_path / 'long') as writer:
+        for i in range(8):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
+            writer.write_camera_info(INFO, bagutil.stamp(i), bagutil.camera().intrinsics)
+            writer.write_image(IMAGE, bagutil.stamp(i), bagutil.scene_image(i), 'mono8')
+        for k in range(1, 121):
+            pose = (float('nan'), 0.0, 0.0) if k == 60 else bagutil.pose(7)
+            writer.write_odometry(ODOM, bagutil.stamp(7) + k * bagutil.NS // 2, pose)
+    assert replay(tmp_path / 'long', tmp_path / 'all', '--debug-every', '0') == 0
+    assert replay(tmp_path / 'long', tmp_path / 'some', '--max-frames', '8',
+                  '--debug-every', '0') == 0
+    whole, some = read_summary(tmp_path / 'all'), read_summary(tmp_path / 'some')
+    assert whole['odometry_messages'] == 128 and whole['odometry_non_finite'] == 1
+    assert some['odometry_messages'] == 8 and some['odometry_non_finite'] == 0
+    assert some['odometry_dropped'] == 0 and some['camera_info_messages'] == 8
+    rows = [{k: v for k, v in r.items() if k != 'process_ms'}
+            for out in ('all', 'some') for r in read_csv(tmp_path / out / 'steering.csv')]
+    assert rows[:8] == rows[8:] and len(rows) == 16
+
+
 def test_debug_images_follow_keeps_debug(scene_bag, tmp_path, monkeypatch):
     assert [replay_module.keeps_debug(n, 2) for n in range(1, 6)] == [1, 0, 1, 0, 1]
     assert not any(replay_module.keeps_debug(n, 0) for n in range(1, 6))
@@ -404,7 +428,12 @@ def test_images_get_poses_only_from_odometry_the_node_would_have_had(tmp_path, l
     stats = replay_module.FrameStats()
     with replay_module.BagReader(str(path)) as reader:
         frames = list(replay_module.bag_frames(reader, replay_module.Topics(), Config(), stats))
+        # Read only as far as the 6 images need (their odometry, late as it may be), the
+        # poses are the same.
+        first = list(replay_module.bag_frames(reader, replay_module.Topics(), Config(),
+                                              replay_module.FrameStats(), 6))
     assert len(frames) == posed and stats.skipped_no_odometry == 6 - posed
+    assert [f.pose for f, _ in first] == [f.pose for f, _ in frames]
     if posed:
         assert frames[3][0].pose[0] == pytest.approx(0.001 * 30)
 
