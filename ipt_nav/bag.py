@@ -121,14 +121,24 @@ class BagWriter:
             BagError: ``topic`` was already written with another type.
         """
         msgtype = msg.__msgtype__
+        self._writer.write(self.add_topic(topic, msgtype), int(stamp_ns),
+                           self.typestore.serialize_cdr(msg, msgtype))
+
+    def add_topic(self, topic: str, msgtype: str):
+        """Return the connection of ``topic``, adding it (with no message yet) if new.
+
+        A recorder lists a topic it subscribed to even when nothing was published on it.
+
+        Raises:
+            BagError: ``topic`` was already added with another type.
+        """
         connection = self._connections.get(topic)
         if connection is None:
             connection = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
             self._connections[topic] = connection
         elif connection.msgtype != msgtype:
             raise BagError(f'topic {topic} has type {connection.msgtype}, not {msgtype}')
-        self._writer.write(connection, int(stamp_ns),
-                           self.typestore.serialize_cdr(msg, msgtype))
+        return connection
 
     def write_image(self, topic: str, stamp_ns: int, array: np.ndarray, encoding: str,
                     frame_id: str = 'camera_optical_frame') -> None:

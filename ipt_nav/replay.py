@@ -271,7 +271,8 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config, stats: FrameSt
     """Read the odometry and (if used) the CameraInfo of the bag, up to ``until_ns``.
 
     ``until_ns`` is a log time [ns] (None: all the bag; :func:`read_bound_ns`); reading goes
-    on past it until a pose and, where the CameraInfo topic is read, a CameraInfo came.
+    on past it until a pose came and, where a CameraInfo topic with messages is read, a
+    CameraInfo.
 
     Odometry is split into :class:`OdometryEpochs` (breaks are counted in
     ``stats.odometry_breaks``, stray samples in ``stats.odometry_dropped``,
@@ -300,10 +301,11 @@ def load_odometry(reader: BagReader, topics: Topics, cfg: Config, stats: FrameSt
         wanted.append(topics.camera_info)
     odometry = OdometryEpochs(cfg.odom_history_s)
     calibration = Calibration()
+    awaits_info = len(wanted) > 1 and reader.message_counts[topics.camera_info] > 0
     posed = truncated = False
     for item in reader.messages(wanted):
         if until_ns is not None and item.log_time_ns > until_ns and posed and \
-                (len(wanted) == 1 or stats.camera_info_messages):
+                (stats.camera_info_messages or not awaits_info):
             truncated = True
             break
         if item.topic == topics.odom:

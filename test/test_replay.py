@@ -15,7 +15,7 @@ import bagutil
 from bagutil import IMAGE, INFO, ODOM, write_scene_bag
 from cliutil import one_error_line
 from ipt_nav import replay as replay_module
-from ipt_nav.bag import BagError, BagWriter
+from ipt_nav.bag import CAMERA_INFO_TYPE, BagError, BagWriter
 from ipt_nav.camera import Intrinsics, UnusableCameraInfo
 from ipt_nav.cli import main
 from ipt_nav.config import Config
@@ -180,6 +180,20 @@ def test_max_frames_reads_the_bag_only_as_far_as_those_frames_need(tmp_path):
     rows = [{k: v for k, v in r.items() if k != 'process_ms'}
             for out in ('all', 'some') for r in read_csv(tmp_path / out / 'steering.csv')]
     assert rows[:8] == rows[8:] and len(rows) == 16
+
+
+def test_max_frames_does_not_wait_for_camera_info_on_a_topic_without_any(tmp_path):
+    with BagWriter(tmp_path / 'long') as writer:
+        writer.add_topic(INFO, CAMERA_INFO_TYPE)
+        for i in range(3):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
+            writer.write_image(IMAGE, bagutil.stamp(i), bagutil.scene_image(i), 'mono8')
+        for k in range(1, 41):
+            writer.write_odometry(ODOM, bagutil.stamp(2) + k * bagutil.NS // 2, bagutil.pose(2))
+    assert replay(tmp_path / 'long', tmp_path / 'out', '--max-frames', '3',
+                  '--debug-every', '0') == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['camera_info_messages'] == 0 and summary['odometry_messages'] == 3
 
 
 def test_debug_images_follow_keeps_debug(scene_bag, tmp_path, monkeypatch):
