@@ -289,6 +289,26 @@ def test_main_checks_the_params_files_for_its_namespace(tmp_path, main_signals):
     assert code == 0
 
 
+def _main_until_sigterm(args):
+    """Run :func:`main` with ``args``; SIGTERM after 1 s stops it if it runs."""
+    timer = threading.Timer(1.0, signal.raise_signal, (signal.SIGTERM,))
+    timer.start()
+    try:
+        return main(args)
+    finally:
+        timer.cancel()
+
+
+def test_command_line_overrides_take_part_in_the_cross_field_rules(tmp_path, main_signals):
+    low = tmp_path / 'low.yaml'
+    low.write_text('/**:\n  ros__parameters:\n    edge_low: 60.0\n')
+    args = ['ipt_nav_node', '--ros-args', '--params-file', YAML, '--params-file', str(low)]
+    assert main(args) == 2              # above the default edge_high
+    # rcl applies -p after the files: the parameters the node gets are valid.
+    assert _main_until_sigterm(args + ['-p', 'edge_high:=70.0']) == 0
+    assert _main_until_sigterm(args + ['-p', 'edge_low:=45.0']) == 0
+
+
 def test_help_prints_the_usage(capsys):
     assert main(['ipt_nav_node', '--help']) == 0
     assert capsys.readouterr().out.startswith('usage: ipt_nav_node [--ros-args')
