@@ -63,7 +63,7 @@ from ipt_nav import config, draw, messages
 from ipt_nav.camera import UnusableCameraInfo
 from ipt_nav.config import NODE_NAME, Config, ConfigError
 from ipt_nav.odometry import TIME_RESET, BreakCheck, OdometryBuffer
-from ipt_nav.params import load_params_files
+from ipt_nav.params import check_params_files
 from ipt_nav.pipeline import (ACCUMULATING, BAD_CAMERA_INFO, BAD_IMAGE, DUPLICATE, LATE_FRAME,
                               TIME_BACK, Frame, Pipeline)
 from ipt_nav.progress import one_line
@@ -715,7 +715,8 @@ def main(args: Optional[List[str]] = None) -> int:
     The ``--params-file`` files are read as the tools read them first, for the
     node's name and namespace after the remaps (:func:`node_path`): where two
     files give a parameter values of different types rcl keeps one without a
-    word, so a quoted number after a number would go unnoticed.
+    word, so a quoted number after a number would go unnoticed. The cross-field
+    rules are the node's to check, on the values after the ``-p`` overrides.
 
     Returns:
         0 after a signal or for ``--help``, 2 when the parameters are invalid (an
@@ -732,7 +733,7 @@ def main(args: Optional[List[str]] = None) -> int:
                                     'FILE)')
         return 2
     try:
-        load_params_files(params_file_paths(argv), node_name=node_path(argv))
+        check_params_files(params_file_paths(argv), node_name=node_path(argv))
     except ConfigError as exc:
         get_logger(NODE_NAME).fatal(f'bad parameters: {exc}')
         return 2

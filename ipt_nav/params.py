@@ -184,6 +184,20 @@ def load_params_files(paths: Sequence[str], base: Optional[Config] = None,
         raise ConfigError(f'{", ".join(map(str, paths))}: {exc}') from None
 
 
+def check_params_files(paths: Sequence[str], node_name: str = NODE_NAME) -> None:
+    """Check every value of ``paths`` for ``node_name`` as :func:`load_params_files` does.
+
+    The cross-field rules are left out: they hold for the parameters the node ends
+    up with, after the ``-p`` overrides of its command line too, and the node checks
+    them itself.
+
+    Raises:
+        ConfigError: unreadable file, wrong layout, or a bad key (named with its file).
+    """
+    for path in paths:
+        _read_params_file(str(path), node_name)
+
+
 def default_params_path() -> Optional[Path]:
     """Return the package's ``config/ipt_nav.yaml``, or None when it cannot be found.
 
