@@ -745,7 +745,7 @@ def main(args: Optional[List[str]] = None) -> int:
     signalled: List[int] = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda number, _frame: signalled.append(number))
-    node = None
+    node = executor = None
     code = 0
     try:
         node = IptNavNode()
@@ -762,6 +762,8 @@ def main(args: Optional[List[str]] = None) -> int:
         if node is not None:
             node.halt()
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
         rclpy.try_shutdown()
     return code
 
