@@ -20,11 +20,12 @@ from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from nav_msgs.msg import Odometry
 from std_srvs.srv import Trigger
 
-from ipt_nav import config, draw, messages, params
+from ipt_nav import config, draw, messages, params, synth
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
 from ipt_nav.node import DEFAULTS, IptNavNode, main, node_path, params_file_paths
@@ -204,6 +205,54 @@ def test_slow_processing_neither_delays_the_commands_nor_queues_frames(node, con
     finally:
         probe._executor.remove_node(node)
         probe.destroy_node()
+
+
+def test_best_effort_images_and_camera_info_reach_the_node(node, context):
+    # Most camera drivers publish best effort: a reliable subscription would hear nothing.
+    camera = rclpy.create_node('best_effort_camera', context=context)
+    qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+    images = camera.create_publisher(Image, '/camera/image_raw', qos)
+    infos = camera.create_publisher(CameraInfo, '/camera/camera_info', qos)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + 5.0
+        while time.monotonic() < end and not (
+                node._counts['images'] and node._counts['camera_info']):
+            images.publish(_image(NS))
+            infos.publish(_camera_info((100.0, 0.0, 63.5, 0.0, 100.0, 47.5, 0.0, 0.0, 1.0)))
+            executor.spin_once(timeout_sec=0.05)
+        assert node._counts['images'] and node._counts['camera_info']
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+        camera.destroy_node()
+
+
+def test_an_obstacle_ahead_right_turns_left_and_shows_on_the_right_of_the_scan(
+        node, monkeypatch):
+    sent = {'cmd_vel': [], 'occupancy': []}
+    monkeypatch.setattr(node._cmd_pub, 'publish', sent['cmd_vel'].append)
+    monkeypatch.setattr(node._scan_pub, 'publish', sent['occupancy'].append)
+    scene = synth.Scene(boxes=(synth.Box(1.25, -0.3, 0.0, 0.35, 0.35, 0.6, texture_seed=3,
+                                         texture='crate'),), floor_seed=1)
+    camera = synth.paper_camera()
+    for k in range(3):                          # 4 cm apart: every frame closes a pair
+        stamp = NS + k * NS // 4
+        node._on_odometry(_odometry(stamp, 0.04 * k))
+        seen = synth.render(camera, (0.04 * k, 0.0, 0.0), scene)
+        gray = np.where(seen.labels == synth.LABEL_OBSTACLE, seen.gray // 3, seen.gray)
+        node._image_rx.mark(node._now_ns())     # as _on_image does: the inputs are fresh
+        node._handle_image(_image(stamp, gray=gray.astype(np.uint8)))
+    assert node._decision.status == 'ok', node._decision
+    twist = sent['cmd_vel'][-1]
+    assert twist.linear.x > 0.0 and twist.angular.z > 0.0     # REP-103: positive turns left
+    scan = sent['occupancy'][-1]
+    assert (scan.header.stamp.sec, scan.header.stamp.nanosec) == ns_to_stamp_fields(stamp)
+    assert scan.header.frame_id == 'base_link' and scan.angle_min < scan.angle_max
+    ranges = np.array(scan.ranges)
+    bearings = scan.angle_min + scan.angle_increment * np.arange(len(ranges))
+    assert np.any(np.isfinite(ranges)) and np.all(bearings[np.isfinite(ranges)] < 0.0)
 
 
 def test_twist_stamped_output_in_the_base_frame(context):
