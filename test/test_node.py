@@ -358,6 +358,12 @@ def test_command_line_overrides_take_part_in_the_cross_field_rules(tmp_path, mai
     assert _main_until_sigterm(args + ['-p', 'edge_low:=45.0']) == 0
 
 
+def test_a_quoted_number_on_the_command_line_after_a_file_is_refused(main_signals):
+    # As for a quoted number in a later file, rcl keeps the file's double without a word.
+    assert _main_until_sigterm(['ipt_nav_node', '--ros-args', '--params-file', YAML,
+                                '-p', "camera_height_m:='0.5'"]) == 2
+
+
 def test_help_prints_the_usage(capsys):
     assert main(['ipt_nav_node', '--help']) == 0
     assert capsys.readouterr().out.startswith('usage: ipt_nav_node [--ros-args')
