@@ -277,6 +277,14 @@ def test_camera_info_errors():
         camera_info_to_intrinsics(camera_info(d=[float('nan'), 0.0, 0.0, 0.0, 0.0]))
 
 
+def test_camera_info_whose_k_is_no_camera_matrix_is_refused():
+    # K is [fx 0 cx; 0 fy cy; 0 0 1]: another last row is a malformed K, not a lens.
+    for last_row in ([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], [0.001, 0.0, 1.0]):
+        with pytest.raises(ValueError, match='last row'):
+            camera_info_to_intrinsics(camera_info(
+                k=[500.0, 0.0, 320.0, 0.0, 510.0, 240.0] + last_row))
+
+
 @pytest.mark.parametrize('d, model', [([0.1, -0.2, 0.0, 0.0], 'plumb_bob'),
                                       ([0.1, -0.2, 0.0, 0.0, 0.05], 'plumb_bob'),
                                       ([0.1, -0.2, 0.0, 0.0, 0.05, 0.01, 0.0, 0.0],
