@@ -286,7 +286,8 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
     Raises:
         UncalibratedCamera: K[0] is 0.
         ValueError: zero image size (also after ROI and binning), an ROI past the
-            image, a negative or non-finite focal length, non-finite distortion
+            image, a negative or non-finite focal length, a last row of K other than
+            (0, 0, 1), non-finite distortion
             coefficients, an unsupported distortion model, or a distortion vector
             of the wrong length.
     """
@@ -300,6 +301,9 @@ def camera_info_to_intrinsics(msg) -> Intrinsics:
         raise ValueError(
             f'CameraInfo K has no positive focal length (fx={K[0, 0]}, fy={K[1, 1]}); '
             'is the camera calibrated?')
+    if K[2].tolist() != [0.0, 0.0, 1.0]:
+        raise ValueError(f'CameraInfo K has the last row {K[2].tolist()}, not [0, 0, 1]: it '
+                         'is no camera matrix')
     dist = np.asarray(msg.d, dtype=np.float64).ravel()
     model = str(msg.distortion_model)
     if not np.all(np.isfinite(dist)):
