@@ -63,7 +63,7 @@ from ipt_nav import config, draw, messages
 from ipt_nav.camera import UnusableCameraInfo
 from ipt_nav.config import NODE_NAME, Config, ConfigError
 from ipt_nav.odometry import TIME_RESET, BreakCheck, OdometryBuffer
-from ipt_nav.params import check_params_files
+from ipt_nav.params import check_param_override, check_params_files
 from ipt_nav.pipeline import (ACCUMULATING, BAD_CAMERA_INFO, BAD_IMAGE, DUPLICATE, LATE_FRAME,
                               TIME_BACK, Frame, Pipeline)
 from ipt_nav.progress import one_line
@@ -684,6 +684,22 @@ def params_file_paths(args: Sequence[str]) -> List[str]:
     return list(_ros_options(args, ('--params-file',)))
 
 
+def param_overrides(args: Sequence[str]) -> List[Tuple[str, str]]:
+    """Return ``(name, value text)`` of the ``-p``/``--param`` rules for this node.
+
+    Those without a node prefix, and those whose prefix is the node's name after the remaps
+    (:func:`node_path`).
+    """
+    name = node_path(args).rpartition('/')[2]
+    rules = []
+    for rule in _ros_options(args, ('-p', '--param')):
+        target, _, text = rule.partition(':=')
+        node, _, param = target.rpartition(':')
+        if node in ('', name):
+            rules.append((param, text))
+    return rules
+
+
 def node_path(args: Sequence[str]) -> str:
     """Return ``[namespace/]name`` of the node under the remaps of a command line.
 
@@ -715,8 +731,9 @@ def main(args: Optional[List[str]] = None) -> int:
     The ``--params-file`` files are read as the tools read them first, for the
     node's name and namespace after the remaps (:func:`node_path`): where two
     files give a parameter values of different types rcl keeps one without a
-    word, so a quoted number after a number would go unnoticed. The cross-field
-    rules are the node's to check, on the values after the ``-p`` overrides.
+    word, so a quoted number after a number would go unnoticed; so would a quoted
+    number given with ``-p`` (:func:`param_overrides`), which are checked too. The
+    cross-field rules are the node's to check, on the values after the overrides.
 
     Returns:
         0 after a signal or for ``--help``, 2 when the parameters are invalid (an
@@ -734,6 +751,8 @@ def main(args: Optional[List[str]] = None) -> int:
         return 2
     try:
         check_params_files(params_file_paths(argv), node_name=node_path(argv))
+        for name, text in param_overrides(argv):
+            check_param_override(name, text)
     except ConfigError as exc:
         get_logger(NODE_NAME).fatal(f'bad parameters: {exc}')
         return 2

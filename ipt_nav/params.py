@@ -247,13 +247,40 @@ def _read_params_file(path: str, node_name: str) -> List[Tuple[str, Dict[str, An
         sections = _applying_sections(data, node_name)
         for _, values in sections:
             for name, value in values.items():
-                if name not in SCHEMA:
-                    raise ConfigError(f'unknown parameter {name!r}')
-                _check_ros_type(SCHEMA[name], value)
-                check_value(SCHEMA[name], coerce_value(SCHEMA[name], value))
+                _check_entry(name, value)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
     return sections
+
+
+def check_param_override(name: str, text: str) -> None:
+    """Check the value of a ``-p name:=text`` override on its own, read as rcl reads it.
+
+    rcl applies ``-p`` after the files, and where the file gave the parameter a value of
+    another type it keeps the file's without a word (a quoted ``'0.5'``). Text that is not
+    YAML and the ROS_BUILTIN_PARAMETERS are left to rcl and rclpy.
+
+    Raises:
+        ConfigError: an unknown name, or a value of the wrong type or out of range.
+    """
+    try:
+        value = yaml.load(text, Loader=_RclLoader)
+    except yaml.YAMLError:
+        return
+    if name in ROS_BUILTIN_PARAMETERS:
+        return
+    try:
+        _check_entry(name, value)
+    except ConfigError as exc:
+        raise ConfigError(f'-p {name}:={text}: {exc}') from None
+
+
+def _check_entry(name: str, value: Any) -> None:
+    """Check one parameter value as rcl gives it: a known name, its ROS type, its range."""
+    if name not in SCHEMA:
+        raise ConfigError(f'unknown parameter {name!r}')
+    _check_ros_type(SCHEMA[name], value)
+    check_value(SCHEMA[name], coerce_value(SCHEMA[name], value))
 
 
 def _check_ros_type(f: dataclasses.Field, value) -> None:

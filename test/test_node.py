@@ -28,7 +28,8 @@ from std_srvs.srv import Trigger
 from ipt_nav import config, draw, messages, params, synth
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
-from ipt_nav.node import DEFAULTS, IptNavNode, main, node_path, params_file_paths
+from ipt_nav.node import (DEFAULTS, IptNavNode, main, node_path, param_overrides,
+                          params_file_paths)
 from ipt_nav.supervision import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Decision
 from ipt_nav.steering import STOP, Command
 from ros_helpers import NS, Probe, diagnostic_values, unique_domain_id
@@ -362,6 +363,27 @@ def test_a_quoted_number_on_the_command_line_after_a_file_is_refused(main_signal
     # As for a quoted number in a later file, rcl keeps the file's double without a word.
     assert _main_until_sigterm(['ipt_nav_node', '--ros-args', '--params-file', YAML,
                                 '-p', "camera_height_m:='0.5'"]) == 2
+    # Another node's rule is not this node's to check.
+    assert _main_until_sigterm(['ipt_nav_node', '--ros-args', '--params-file', YAML,
+                                '-p', "other:camera_height_m:='0.5'"]) == 0
+
+
+def test_param_overrides_are_the_rules_for_this_node_under_its_remaps():
+    args = ['ipt_nav_node', '--ros-args', '-p', 'a:=1', '-r', '__node:=nav', '--param',
+            "nav:b:='x'", '-p', 'ipt_nav_node:c:=2.0', '-p', 'd:=[1.0, 2.0]']
+    assert param_overrides(args) == [('a', '1'), ('b', "'x'"), ('d', '[1.0, 2.0]')]
+    assert param_overrides(['ipt_nav_node', '-p', 'a:=1']) == []     # not a ROS argument
+
+
+def test_check_param_override_reads_the_value_as_rcl_does():
+    params.check_param_override('camera_height_m', '0.5')
+    params.check_param_override('use_sim_time', 'true')
+    for name, text, why in (('camera_height_m', "'0.5'", 'camera_height_m'),
+                            ('camera_height_m', '1', 'is an integer'),
+                            ('camera_height_m', '-0.5', 'camera_height_m'),
+                            ('camera_hieght_m', '0.5', 'unknown parameter')):
+        with pytest.raises(ConfigError, match=why):
+            params.check_param_override(name, text)
 
 
 def test_help_prints_the_usage(capsys):
