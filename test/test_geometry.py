@@ -9,8 +9,10 @@ import pytest
 from ipt_nav import camera, occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import Config
-from ipt_nav.geometry import (backproject_to_floor, camera_pose, discrepancy_mm, rotate_about,
-                              signed_discrepancy_mm, triangulate, yaw_correction)
+from ipt_nav.geometry import (backproject_to_floor, base_to_world, camera_pose, discrepancy_mm,
+                              floor_gradient_mm_per_px, range_bearing, rotate_about,
+                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
+                              yaw_correction)
 
 PAPER = Config()
 
@@ -318,3 +320,85 @@ def test_a_horizon_beyond_a_distorted_lens_field_is_on_the_pinhole_side(pitch, s
     barrel = cfg.replace(distortion_coeffs=(-0.3, 0.1, 0.0, 0.0, 0.0))
     horizon = sign * math.inf
     assert camera_model(barrel, 256, 192).horizon_row() == horizon
+
+
+def test_floor_points_keep_zero_discrepancy_with_an_offset_camera_on_a_turning_robot():
+    # The mount offset turns with the robot: a camera 0.2 m ahead of base_link swings round.
+    cam = camera_model(Config(camera_x_m=0.2, camera_y_m=0.05), 256, 192)
+    pose1, pose2 = (0.3, -0.1, 0.2), (0.33, -0.09, 0.5)
+    floor = np.array([[1.4, 0.6, 0.0], [1.8, 0.9, 0.0], [1.2, 0.3, 0.0], [2.0, 1.2, 0.0]])
+    uv1, in1 = project_world(cam, pose1, floor)
+    uv2, in2 = project_world(cam, pose2, floor)
+    assert np.all(in1 & in2)
+    xy1 = backproject_to_floor(cam, uv1, pose1)[0]
+    xy2 = backproject_to_floor(cam, uv2, pose2)[0]
+    np.testing.assert_allclose(xy1, floor[:, :2], atol=1e-9)
+    np.testing.assert_allclose(discrepancy_mm(xy1, xy2), 0.0, atol=1e-6)
+
+
+def test_rays_that_meet_behind_the_second_camera_triangulate_to_nothing():
+    cam = paper_camera()
+    pose1, pose2 = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)
+    behind = np.array([[0.5, 0.0, 0.45]])         # in front of the first camera only
+    c2 = camera_pose(cam, pose2)[1]
+    ahead = 2 * c2 - behind                       # on the same line, in front of the second
+    uv1, in1 = project_world(cam, pose1, behind)
+    uv2, in2 = project_world(cam, pose2, ahead)
+    assert in1[0] and in2[0]
+    points, _ = triangulate(cam, uv1, pose1, uv2, pose2)
+    assert np.isnan(points).all()
+
+
+def test_world_and_base_link_points_convert_both_ways_with_rep103_yaw():
+    pose = (1.0, 2.0, math.pi / 2)                # facing world +y
+    world = np.array([[1.0, 3.0], [0.0, 2.0], [2.0, 2.0]])
+    base = world_to_base(world, pose)
+    # Ahead, to the left, to the right.
+    np.testing.assert_allclose(base, [[1.0, 0.0], [0.0, 1.0], [0.0, -1.0]], atol=1e-12)
+    np.testing.assert_allclose(base_to_world(base, pose), world, atol=1e-12)
+    rng = np.random.default_rng(5)
+    pts, pose = rng.uniform(-3, 3, (20, 2)), (0.4, -0.7, -2.2)
+    np.testing.assert_allclose(base_to_world(world_to_base(pts, pose), pose), pts, atol=1e-12)
+
+
+def test_range_and_bearing_are_positive_to_the_left():
+    rng, bearing = range_bearing(np.array([[1.0, 1.0], [1.0, -1.0], [0.0, 2.0], [3.0, 0.0]]))
+    np.testing.assert_allclose(rng, [math.sqrt(2), math.sqrt(2), 2.0, 3.0])
+    np.testing.assert_allclose(np.degrees(bearing), [45.0, -45.0, 90.0, 0.0])
+    # Eq. 16 on back-projected pixels: left of the principal column is left of the robot.
+    cam = paper_camera()
+    xy, _ = backproject_to_floor(cam, np.array([[40.0, 150.0], [216.0, 150.0]]), (0.0, 0.0, 0.0))
+    _, bearing = range_bearing(xy)
+    assert bearing[0] > 0 > bearing[1] and bearing[0] == pytest.approx(-bearing[1])
+
+
+def test_wrap_angle_maps_into_minus_pi_to_pi():
+    angles = np.array([0.1, math.pi, -math.pi, 1.5 * math.pi, -1.5 * math.pi, 7.0])
+    np.testing.assert_allclose(wrap_angle(angles),
+                               [0.1, -math.pi, -math.pi, -0.5 * math.pi, 0.5 * math.pi,
+                                7.0 - 2 * math.pi], atol=1e-12)
+    assert wrap_angle(-0.2) == pytest.approx(-0.2)
+
+
+def test_floor_gradient_matches_the_closed_form_derivative_of_the_floor_distance():
+    # At the principal column of a camera pitched by phi, a row v sees the floor at
+    # x = Z0 / tan(phi + atan((v - cy) / f)) ahead: dx/dv = -Z0 / sin^2(a) / (f (1 + t^2)).
+    cam = paper_camera()
+    f, cx, cy = cam.intrinsics.K[0, 0], cam.intrinsics.K[0, 2], cam.intrinsics.K[1, 2]
+    v = np.array([100.0, 140.0, 185.0])
+    t = (v - cy) / f
+    a = PAPER.camera_pitch_rad + np.arctan(t)
+    dx_dv = -1000.0 * PAPER.camera_height_m / np.sin(a) ** 2 / (f * (1 + t ** 2))
+    grad = floor_gradient_mm_per_px(cam, np.column_stack((np.full(3, cx), v)), (0.0, 0.0, 0.0),
+                                    np.array([1.0, 0.0]))
+    np.testing.assert_allclose(grad[:, 1], dx_dv, rtol=1e-3)
+    np.testing.assert_allclose(grad[:, 0], 0.0, atol=1e-9)
+
+
+def test_half_the_horizontal_field_of_view_spans_the_outer_pixel_edges():
+    cam = paper_camera()
+    f = cam.intrinsics.K[0, 0]
+    # Principal point at u = 128: the left image edge (-0.5) is 128.5 px off, the right 127.5.
+    expected = 0.5 * (math.atan(128.5 / f) + math.atan(127.5 / f))
+    assert cam.half_fov_rad == pytest.approx(expected)
+    assert math.degrees(cam.half_fov_rad) == pytest.approx(32.6, abs=0.1)
