@@ -50,3 +50,46 @@ def test_noise_estimate_from_the_negative_side_of_floor_residuals():
     assert est == pytest.approx(0.2, rel=0.15)
     # Too few samples: the configured prior.
     assert estimate_noise_px(np.array([-1.0, 2.0]), np.ones(2), CFG) == CFG.feature_noise_px
+
+
+def test_a_discrepancy_equal_to_beta_is_ground_as_in_eq_4():
+    d = np.array([21.0, 21.01, 25.0, 25.01, 60.0, 60.01])
+    zone = np.array([0, 0, 1, 1, 2, 2])
+    assert classify(d, zone, CFG, refine=False).tolist() == [
+        GROUND, OBSTACLE, GROUND, OBSTACLE, GROUND, OBSTACLE]
+
+
+def test_the_refinement_band_includes_both_of_its_ends():
+    # Section 6.2: zone-1 features with D in [20, 85] mm are left unclassified.
+    d = np.array([19.99, 20.0, 85.0, 85.01])
+    assert classify(d, np.ones(4, int), CFG).tolist() == [
+        GROUND, UNCLASSIFIED, UNCLASSIFIED, OBSTACLE]
+
+
+def test_zone_rows_start_at_their_top_row():
+    # Zone 1 from v = 90, zone 0 from v = 169 (of 192).
+    v = np.array([89.99, 90.0, 168.99, 169.0])
+    assert zones(v, np.zeros(4, bool), 192, CFG).tolist() == [2, 1, 1, 0]
+
+
+def test_adaptive_rule_compares_with_the_closed_form_shift_of_the_lowest_obstacle():
+    # Baseline 40 mm, Z0 0.43 m, h 3 cm: s h / (Z0 - h) = 3.0 mm (s h / Z0 would be 2.79).
+    labels = adaptive_classify(np.array([2.9, 3.1]), np.full(2, 0.1), np.zeros(2, int), 0.04,
+                               CFG)
+    assert labels.tolist() == [GROUND, OBSTACLE]
+
+
+def test_adaptive_rule_leaves_the_decision_to_beta_once_noise_reaches_the_baseline():
+    # 3 sigma = 45 mm >= the 40 mm baseline: zone 0's beta (21 mm) decides, not the noise.
+    labels = adaptive_classify(np.array([30.0, 15.0]), np.full(2, 15.0), np.zeros(2, int), 0.04,
+                               CFG)
+    assert labels.tolist() == [OBSTACLE, GROUND]
+
+
+def test_noise_estimate_is_kept_between_its_floor_and_the_prior():
+    gain = np.ones(30)
+    assert estimate_noise_px(np.full(30, -0.001), gain, CFG) == pytest.approx(0.02)
+    assert estimate_noise_px(np.full(30, -3.0), gain, CFG) == CFG.feature_noise_px
+    # 20 negative residuals estimate, 19 are too few.
+    assert estimate_noise_px(np.full(19, -0.1), gain[:19], CFG) == CFG.feature_noise_px
+    assert estimate_noise_px(np.full(20, -0.1), gain[:20], CFG) == pytest.approx(0.1 / 0.6745)
