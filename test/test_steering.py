@@ -9,7 +9,7 @@ from ipt_nav import occupancy
 from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import backproject_to_floor
-from ipt_nav.occupancy import floor_end_pixels, polar_histogram, sector_edges
+from ipt_nav.occupancy import contact_points, floor_end_pixels, polar_histogram, sector_edges
 from ipt_nav.steering import command, free_gaps, in_path, min_gap_rad, steer
 
 # The paper's rules: no inflation of contact points, the centre of the widest gap.
@@ -264,3 +264,72 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     for other in (cfg.replace(floor_end_range_m=0.5), cfg.replace(floor_end_range_m=0.0),
                   cfg.replace(floor_end_min_features=4), cfg.replace(floor_end_min_run=3)):
         assert len(floor_end_pixels(cam, image, ground, keypoints, other)) == 0
+
+
+def test_nearest_rule_breaks_a_tie_of_headings_towards_the_wider_gap():
+    cfg = Config()
+    # Contacts 1 m ahead on either side of 0 block [-25, 25] deg; one 62.5 deg right leaves
+    # a 20 deg gap there, against 65 deg on the left. Both headings are 32.3 deg off.
+    occ, decision, cmd = decide([1.0, 1.0, 1.4], [2.5, -2.5, -62.5], cfg)
+    assert len(decision.gaps) == 2
+    assert decision.angle_rad == pytest.approx(math.radians(25.0) + 0.5 * min_gap_rad(cfg))
+    assert cmd.angular_rad_s > 0                # REP-103: turns left
+
+
+def test_a_contact_straight_to_the_left_occupies_the_leftmost_sector():
+    n = len(sector_edges(CFG)) - 1
+    occ = polar_histogram(np.array([[0.0, 1.0]]), np.ones(n, bool), CFG)
+    assert np.flatnonzero(occ.occupied).tolist() == [n - 1] and occ.counts.sum() == 1
+    occ = polar_histogram(np.zeros((0, 2)), np.ones(n, bool), CFG,
+                          np.array([[0.0, 1.0], [0.0, 1.1]]))
+    assert np.flatnonzero(occ.occupied).tolist() == [n - 1]
+    assert occ.nearest_m[n - 1] == pytest.approx(1.1)
+
+
+def test_contacts_behind_the_robot_are_outside_the_semicircular_roi():
+    n = len(sector_edges(CFG)) - 1
+    behind = np.array([[-0.3, 0.2], [-0.3, -0.2], [-0.01, 0.5]])
+    occ = polar_histogram(behind, np.ones(n, bool), CFG, behind)
+    assert occ.counts.sum() == 0 and not occ.occupied.any()
+    cam = camera_model(CFG, 256, 192)
+    assert not contact_points(cam, np.zeros((0, 2)), CFG, np.zeros((3, 2)), behind).in_roi.any()
+
+
+def test_inflation_near_the_robot_is_the_tangent_angle_asin():
+    # 0.25 m around a contact 0.3 m away at 2.5 deg: asin(0.25 / 0.3) = 56.4 deg either side
+    # of its sector [0, 5] (atan would give 39.8 deg).
+    occ, _, _ = decide([0.3], [2.5], CFG.replace(obstacle_inflation_m=0.25))
+    blocked = np.degrees(occ.sector_edges_rad)[np.flatnonzero(occ.blocked)[[0, -1]] + [0, 1]]
+    assert blocked.tolist() == pytest.approx([-60.0, 65.0])
+
+
+def test_contact_points_mark_floor_ends_and_triangulated_points_by_their_order():
+    cam = camera_model(CFG, 256, 192)
+    contours = np.array([[100.0, 150.0], [150.0, 160.0]])
+    ends = np.array([[60.0, 170.0]])
+    tri_uv, tri_xy = np.array([[200.0, 120.0]]), np.array([[0.9, -0.3]])
+    c = contact_points(cam, contours, CFG, tri_uv, tri_xy, ends)
+    assert c.floor_end.tolist() == [False, False, True, False]
+    assert c.triangulated.tolist() == [False, False, False, True]
+    np.testing.assert_allclose(c.uv, np.vstack((contours, ends, tri_uv)))
+    np.testing.assert_allclose(c.xy_base[3], tri_xy[0])
+    xy, _ = backproject_to_floor(cam, ends, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(c.xy_base[2], xy[0])
+
+
+def test_floor_beyond_the_roi_is_looked_up_in_the_outer_ring():
+    table = np.zeros((180, 96), bool)
+    table[90, -1] = True                        # only the outer ring, just left of ahead
+    pts = np.array([[2.0, 0.01], [1.49, 0.01], [1.0, 0.01]])
+    assert occupancy.floor_seen(table, pts, 1.5).tolist() == [True, True, False]
+
+
+def test_a_gap_exactly_as_wide_as_the_robot_is_free():
+    # A robot 2 * 1.5 * sin(7.5 deg) wide needs 15 deg at the ROI radius: three sectors.
+    cfg = CFG.replace(robot_width_m=2 * 1.5 * math.sin(math.radians(7.5)))
+    assert math.degrees(min_gap_rad(cfg)) == pytest.approx(15.0)
+    centres = np.arange(-87.5, 90.0, 5.0)
+    for middle in (-7.5, 12.5, 37.5):
+        blocked = centres[np.abs(centres - middle) > 8]
+        _, decision, _ = decide(np.full(len(blocked), 1.0), blocked, cfg)
+        assert not decision.stop and math.degrees(decision.angle_rad) == pytest.approx(middle)
