@@ -5,7 +5,7 @@ import pytest
 
 from ipt_nav.config import Config
 from ipt_nav.edges import (Trace, gaussian_derivative_kernel, hysteresis, obstacle_contours,
-                           vertical_edge_strength)
+                           point_mask, vertical_edge_strength)
 
 CFG = Config()
 
@@ -86,3 +86,47 @@ def test_the_feature_window_reaches_further_up_and_down_than_sideways():
     below = obstacle_contours(img, np.array([[30.0, 35.0]]), ground, CFG)
     assert below.obstacle[10:30, 30].all() and not below.obstacle[:, 31:].any()
     assert below.contact_uv.tolist() == [[30, 29]]
+
+
+def test_hysteresis_keeps_a_diagonal_weak_chain_touching_a_strong_pixel():
+    s = np.zeros((10, 12), np.float32)
+    s[np.arange(5), 2 + np.arange(5)] = 45.0    # weak, one column further right per row
+    s[5, 7] = 60.0                              # diagonal to the last weak pixel
+    e = hysteresis(s, 40.0, 50.0)
+    assert e[np.arange(6), 2 + np.arange(6)].all() and e.sum() == 6
+
+
+def test_trace_follows_an_edge_slanting_to_the_left_to_its_bottom():
+    # The mirror image of the slanted edge above: drift is allowed either way.
+    edges = np.zeros((30, 20), bool)
+    rows = np.arange(2, 25)
+    edges[rows, 14 - rows // 6] = True
+    stop, seed = np.zeros_like(edges), np.zeros_like(edges)
+    seed[2, 14] = True
+    assert Trace.build(edges, stop, seed, max_gap_px=0).ends().tolist() == [[14 - 24 // 6, 24]]
+
+
+def test_contour_trace_stops_within_the_ground_stop_radius_of_a_ground_feature():
+    # The box's left border is column 60; a ground feature 2 px beside it at row 70 stops
+    # the trace on entering its 5x5 disc (row 69), one 3 px beside does not.
+    assert CFG.ground_stop_radius_px == 2
+    img = np.full((120, 160), 200, np.uint8)
+    img[30:90, 60:100] = 40
+    obstacle = np.array([[60.0, 40.0]])
+    near = obstacle_contours(img, obstacle, np.array([[62.0, 70.0]]), CFG)
+    assert near.contact_uv.tolist() == [[60, 69]]
+    far = obstacle_contours(img, obstacle, np.array([[63.0, 70.0]]), CFG)
+    assert far.contact_uv.tolist() == [[60, 89]]
+
+
+def test_point_mask_ignores_pixels_outside_the_image():
+    uv = np.array([[-2.0, 5.0], [5.0, -3.0], [10.4, 5.0], [3.0, 4.0]])
+    mask = point_mask((10, 10), uv, np.ones((1, 1), np.uint8))
+    assert mask.sum() == 1 and mask[4, 3] == 1
+
+
+def test_an_edge_on_the_last_column_is_kept():
+    img = np.zeros((10, 40), np.uint8)
+    img[:, -1] = 200                        # the step between the last two columns
+    e = hysteresis(vertical_edge_strength(img, CFG.edge_sigma_px), CFG.edge_low, CFG.edge_high)
+    assert np.all(np.flatnonzero(e.any(axis=0)) == [39]) and e[:, 39].all()
