@@ -89,3 +89,38 @@ def test_no_match_passing_the_ratio_test_gives_no_correspondence(detector):
     uv_prev, uv_cur = ex.correspond(prev, cur)
     assert uv_prev.shape == uv_cur.shape == (0, 2)
     assert len(ex.match(prev, cur).uv_cur) == 0
+
+
+def test_sampson_distance_of_a_rectified_pair_is_the_row_offset_over_root_two():
+    # Pure sideways motion: epipolar lines are rows, x2^T F x1 = v1 - v2.
+    F = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+    uv1 = np.array([[10.0, 20.0], [100.0, 50.0]])
+    uv2 = np.array([[30.0, 23.0], [60.0, 50.0]])
+    np.testing.assert_allclose(sampson_distance(F, uv1, uv2), [3.0 / np.sqrt(2.0), 0.0],
+                               atol=1e-12)
+
+
+def test_fewer_candidates_than_min_matches_keep_no_match():
+    # Rectified correspondences (same row, random disparity) give F from 8 points up.
+    rng = np.random.default_rng(2)
+    uv1 = rng.uniform([10, 10], [240, 180], (CFG.min_matches, 2))
+    uv2 = uv1 + np.column_stack((rng.uniform(2, 30, len(uv1)), np.zeros(len(uv1))))
+    enough = epipolar_filter(uv1, uv2, CFG)
+    assert enough.F is not None and len(enough.uv_cur) == CFG.min_matches
+    few = epipolar_filter(uv1[:-2], uv2[:-2], CFG)
+    assert few.F is None and len(few.uv_cur) == 0 and few.n_candidates == CFG.min_matches - 2
+
+
+def test_of_two_descriptors_at_one_older_position_only_the_closer_match_is_kept():
+    # SIFT gives several orientations at one position: prev 0 and 1 share a pixel.
+    desc = np.zeros((3, 128), np.float32)
+    desc[np.arange(3), np.arange(3)] = 100.0
+    cur_desc = desc.copy()
+    cur_desc[0, 10] = 1.0                       # 1 from prev 0
+    cur_desc[1, 10] = 5.0                       # 5 from prev 1
+    gray = np.zeros((120, 160), np.uint8)
+    prev = FrameFeatures(np.array([[10, 10], [10, 10], [50, 50]], np.float32), desc, gray)
+    cur = FrameFeatures(np.array([[12, 10], [40, 40], [52, 50]], np.float32), cur_desc, gray)
+    uv_prev, uv_cur = FeatureExtractor(CFG).correspond(prev, cur)
+    assert sorted(map(tuple, np.hstack((uv_prev, uv_cur)).tolist())) == [
+        (10.0, 10.0, 12.0, 10.0), (50.0, 50.0, 52.0, 50.0)]
