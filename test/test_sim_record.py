@@ -1,5 +1,6 @@
 """``ipt_nav sim record``: a labelled bag with every topic that ``ipt_nav replay`` reads."""
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -12,8 +13,8 @@ from ipt_nav import cli
 from ipt_nav.bag import BagReader
 from ipt_nav.messages import camera_info_to_intrinsics, image_to_array
 from ipt_nav.sim import world
-from ipt_nav.sim.model import Simulator
-from ipt_nav.sim.record import Wanderer
+from ipt_nav.sim.model import SimOptions, Simulator
+from ipt_nav.sim.record import Wanderer, record
 
 TOPICS = {'/camera/image_raw': 'sensor_msgs/msg/Image',
           '/camera/camera_info': 'sensor_msgs/msg/CameraInfo',
@@ -21,6 +22,9 @@ TOPICS = {'/camera/image_raw': 'sensor_msgs/msg/Image',
           '/ground_truth/labels': 'sensor_msgs/msg/Image',
           '/ground_truth/depth': 'sensor_msgs/msg/Image',
           '/ground_truth/pose': 'nav_msgs/msg/Odometry'}
+# Fast recordings of the robot alone: 16x16 px at 1 Hz.
+TINY = SimOptions(width_px=16, height_px=16, render_factor=1, camera_rate_hz=1.0, shadows=False,
+                  reflections=False)
 
 
 @pytest.fixture(scope='module')
@@ -136,3 +140,93 @@ def test_wander_path_is_collision_free():
         sim.set_command(*drive(sim, sim.time_s))
         sim.step(0.05)
     assert sim.collisions == 0
+
+
+def _serialised(path):
+    with BagReader(path) as reader:
+        return [(m.topic, m.log_time_ns, bytes(reader.typestore.serialize_cdr(m.msg, m.msgtype)))
+                for m in reader.messages(sorted(TOPICS))]
+
+
+def test_the_same_seed_records_the_same_messages_and_another_seed_other_odometry(tmp_path):
+    for name, seed in (('a', 3), ('b', 3), ('c', 4)):
+        options = dataclasses.replace(TINY, camera_rate_hz=4.0, seed=seed)
+        record(world.from_dict(BOX_AHEAD), tmp_path / name, options=options, duration_s=0.5,
+               seed=seed)
+    a, b, c = (_serialised(tmp_path / name) for name in 'abc')
+    assert len(a) == 3 * 4 + 11 * 3 and a == b
+    assert [m[:2] for m in c] == [m[:2] for m in a]
+    differ = {topic for (topic, _, x), (_, _, y) in zip(a, c) if x != y}
+    assert '/odom' in differ and '/camera/camera_info' not in differ
+
+
+def test_recorded_headers_follow_rep_105_and_stamps_increase(bag):
+    frames = {}
+    with BagReader(bag) as reader:
+        for m in reader.messages(sorted(TOPICS)):
+            msg = m.msg
+            if m.topic != '/clock':
+                assert m.stamp_ns == m.log_time_ns
+                frames.setdefault(m.topic, set()).add(
+                    (msg.header.frame_id, getattr(msg, 'child_frame_id', None)))
+            if m.msgtype == 'sensor_msgs/msg/Image':
+                size = {'bgr8': 3, 'mono8': 1, '32FC1': 4}[msg.encoding]
+                assert msg.step == msg.width * size and len(msg.data) == msg.step * msg.height
+                assert msg.is_bigendian == 0
+            frames.setdefault(m.topic + ' stamps', []).append(m.stamp_ns)
+    optical = {('camera_optical_frame', None)}
+    assert frames['/odom'] == {('odom', 'base_link')}
+    assert frames['/ground_truth/pose'] == {('world', 'base_link')}
+    assert frames['/camera/image_raw'] == frames['/camera/camera_info'] == optical
+    assert frames['/ground_truth/labels'] == frames['/ground_truth/depth'] == optical
+    for topic in TOPICS:
+        stamps = frames[topic + ' stamps']
+        assert stamps[0] == 0 and all(np.diff(stamps) > 0), topic
+
+
+def test_odometry_turns_left_on_a_positive_yaw_rate_with_the_twist_in_base_link(bag):
+    with BagReader(bag) as reader:
+        odom = [m.msg for m in reader.messages(['/odom'])]
+    x, y = (np.array([getattr(o.pose.pose.position, a) for o in odom]) for a in 'xy')
+    yaw = np.array([2.0 * math.atan2(o.pose.pose.orientation.z, o.pose.pose.orientation.w)
+                    for o in odom])
+    v = np.array([o.twist.twist.linear.x for o in odom])
+    w = np.array([o.twist.twist.angular.z for o in odom])
+    # The scripted yaw rate 0.25 sin(2 pi t / 16) is positive for 8 s: a left turn (REP-103).
+    assert (x[0], y[0], yaw[0]) == (-2.9, 0.0, 0.0)
+    assert all(np.diff(x) > 0) and y[-1] > 0.01 and yaw[-1] > 0.2
+    assert np.all(w[5:] > 0) and np.allclose(v[5:], 0.15, atol=0.005)
+    dt = 0.05
+    forward = (np.diff(x) * np.cos(yaw[:-1]) + np.diff(y) * np.sin(yaw[:-1])) / dt
+    sideways = (-np.diff(x) * np.sin(yaw[:-1]) + np.diff(y) * np.cos(yaw[:-1])) / dt
+    assert np.allclose(forward[5:], v[6:], atol=0.01) and np.all(np.abs(sideways) < 0.01)
+    assert np.allclose(np.diff(yaw)[5:] / dt, w[6:], atol=0.02)
+
+
+def test_ground_truth_pixels_match_the_documented_camera_in_closed_form(bag):
+    with BagReader(bag) as reader:
+        first = {m.topic: m.msg for m in reader.messages(
+            ['/ground_truth/labels', '/ground_truth/depth', '/camera/camera_info'])
+            if m.stamp_ns == 0}
+    intr = camera_info_to_intrinsics(first['/camera/camera_info'])
+    f = 3.72 / (4.65e-3 * 4)                    # README: f = 3.72 mm, 4.65 um at 1024x768
+    assert np.allclose(intr.K, [[f, 0, 127.5], [0, f, 95.5], [0, 0, 1]], rtol=1e-12)
+    labels = image_to_array(first['/ground_truth/labels'])
+    depth = np.frombuffer(bytes(first['/ground_truth/depth'].data), np.float32).reshape(192, 256)
+    h, tilt = 0.43, math.radians(9.0)
+    # Floor rows: 0.43 m below the camera, pitched 9 deg down, at the start pose (-2.9, 0, 0).
+    for v in (125, 130, 180, 191):      # not the paper sheet, 1 mm thick
+        y_n = (v - 95.5) / f
+        assert np.all(labels[v] == 1)
+        assert depth[v] == pytest.approx(h / (y_n * math.cos(tilt) + math.sin(tilt)), abs=1e-3)
+    assert not (labels[:int(95.5 - f * math.tan(tilt)) + 1] == 1).any()     # the horizon
+    # The front face of the first box, (-1.2, 0.25), 0.45 m deep, turned 15 deg.
+    c, yaw = np.array([-1.2, 0.25]), math.radians(15.0)
+    n = np.array([math.cos(yaw), math.sin(yaw)])
+    C = np.array([-2.9, 0.0, h])
+    for v, u in ((90, 88), (110, 104), (110, 120)):
+        x_n, y_n = (u - 127.5) / f, (v - 95.5) / f
+        ray = np.array([math.cos(tilt) - y_n * math.sin(tilt), -x_n,
+                        -math.sin(tilt) - y_n * math.cos(tilt)])
+        lam = (-0.225 - (C[:2] - c) @ n) / (ray[:2] @ n)   # ray = optical axis + offsets
+        assert labels[v, u] == 2 and depth[v, u] == pytest.approx(lam, abs=1e-3)

@@ -383,6 +383,42 @@ def test_a_negative_seed_is_an_error_naming_the_option(command, capsys):
     assert 'argument --seed: expected an integer >= 0, got -1' in capsys.readouterr().err
 
 
+@pytest.mark.parametrize('command', ['record', 'drive', 'batch'])
+@pytest.mark.parametrize('value', ['-1', '0', 'nan'])
+def test_a_duration_not_above_zero_is_an_error_naming_the_option(command, value, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(['sim', command, '--duration', value, '--out', 'unused'])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == f'ipt_nav sim {command}: error: argument --duration: ' \
+        f'expected a finite number > 0, got {value}'
+
+
+@pytest.mark.parametrize('command', ['record', 'drive', 'batch'])
+def test_an_unknown_world_or_an_out_under_a_file_is_one_error_line(command, tmp_path, capsys):
+    world_args = ['--scenarios'] if command == 'batch' else ['--world', 'scenario1']
+    extra = ['--inprocess'] if command == 'drive' else []
+    if command != 'batch':
+        assert cli.main(['sim', command, '--world', 'nowhere', *extra, '--duration', '0.1',
+                         '--out', str(tmp_path / 'o'), '--quiet']) == 2
+        assert one_error_line(capsys.readouterr().err, 'sim').endswith(
+            'nowhere: no such world file or bundled world (bundled: scenario1, scenario2, '
+            'scenario3)')
+    (tmp_path / 'afile').write_text('')
+    out = str(tmp_path / 'afile' / 'o')
+    args = ['sim', command, *world_args, *extra, '--duration', '0.1', '--out', out, '--quiet']
+    if command == 'record':             # the bag writer's own error, before any frame
+        assert cli.main(args) == 2
+        assert one_error_line(capsys.readouterr().err, 'sim').endswith(
+            f"Not a directory: '{out}'")
+    else:                               # --out is checked as an argument
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main(args)
+        assert exit_info.value.code == 2
+        assert 'exists and is not a directory' in capsys.readouterr().err
+    assert not (tmp_path / 'o').exists()
+
+
 def test_odometry_noise_must_be_finite(capsys):
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', 'inf'])
