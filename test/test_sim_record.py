@@ -230,3 +230,34 @@ def test_ground_truth_pixels_match_the_documented_camera_in_closed_form(bag):
                         -math.sin(tilt) - y_n * math.cos(tilt)])
         lam = (-0.225 - (C[:2] - c) @ n) / (ray[:2] @ n)   # ray = optical axis + offsets
         assert labels[v, u] == 2 and depth[v, u] == pytest.approx(lam, abs=1e-3)
+
+
+def test_an_interrupted_record_closes_the_bag_of_the_frames_so_far(tmp_path):
+    def ctrl_c(frames, t_s):
+        if frames == 2:
+            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        record(world.from_dict(BOX_AHEAD), tmp_path / 'b', options=TINY, duration_s=5.0,
+               progress=ctrl_c)
+    with BagReader(tmp_path / 'b') as reader:
+        assert reader.message_counts['/camera/image_raw'] == 2
+        assert reader.message_counts['/odom'] == 21
+
+
+def test_the_ground_truth_twist_is_the_true_motion_when_the_wheels_slip(tmp_path):
+    # Straight into the box 1.1 m ahead: blocked after about 3 s, the wheels spin on.
+    summary = record(world.from_dict(BOX_AHEAD), tmp_path / 'b', options=TINY,
+                     path='scripted', duration_s=6.0, speed_m_s=0.3)
+    assert summary['collisions'] >= 1
+    with BagReader(tmp_path / 'b') as reader:
+        truth = [m.msg for m in reader.messages(['/ground_truth/pose'])]
+    x, y = (np.array([getattr(p.pose.pose.position, a) for p in truth]) for a in 'xy')
+    yaw = np.array([2.0 * math.atan2(p.pose.pose.orientation.z, p.pose.pose.orientation.w)
+                    for p in truth])
+    forward = (np.diff(x) * np.cos(yaw[1:]) + np.diff(y) * np.sin(yaw[1:])) / 0.05
+    v = np.array([p.twist.twist.linear.x for p in truth])
+    w = np.array([p.twist.twist.angular.z for p in truth])
+    # Driving free, then standing against the box for the last second.
+    assert np.allclose(v[10:40], forward[9:39], atol=0.01) and abs(w[10:40]).max() < 0.3
+    assert np.abs(forward[-20:]).max() < 0.01 and np.abs(v[-20:]).max() < 0.02
+    assert np.abs(w[-20:]).max() < 0.06             # contact chatter; the wheels: > 0.1 rad/s
