@@ -104,6 +104,8 @@ def record(world: worlds.World, out: str, cfg: Config = Config(),
 
     Returns:
         summary with the frame count, distance travelled [m] and collisions.
+    Raises:
+        KeyboardInterrupt: Ctrl-C, after closing the bag of the run so far.
     """
     if path not in PATHS:
         raise ValueError(f"unknown path {path!r}; use {' or '.join(PATHS)}")
@@ -120,24 +122,30 @@ def record(world: worlds.World, out: str, cfg: Config = Config(),
     last = sim.true_pose()
     writer = BagWriter(out, storage=storage, compress=compress)     # refuses an existing path
     # The renderer before the bag: an OpenGL failure leaves no bag behind.
+    interrupted = False
     with CameraRenderer(sim) as camera, writer as bag:
         bag.set_custom_data(worlds.BAG_KEY, worlds.to_yaml(world))
-        for t in events:
-            sim.step_to(t)
-            stamp = sim.stamp_ns
-            if t in odom_set:
-                sim.set_command(*drive(sim, sim.time_s))
-                bag.write_clock(stamp)
-                bag.write_odometry(topics.odom, stamp, sim.odom, sim.odom_twist())
-                pose = sim.true_pose()
-                bag.write_odometry(topics.pose, stamp, pose, sim.odom_twist(),
-                                   frame_id='world')
-                distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
-                last = pose
-            if t in frame_set:
-                write_frame(bag, topics, camera.render(), intrinsics, mono)
-                frames += 1
-                if progress:
-                    progress(frames, sim.time_s)
+        try:
+            for t in events:
+                sim.step_to(t)
+                stamp = sim.stamp_ns
+                if t in odom_set:
+                    sim.set_command(*drive(sim, sim.time_s))
+                    bag.write_clock(stamp)
+                    bag.write_odometry(topics.odom, stamp, sim.odom, sim.odom_twist())
+                    pose = sim.true_pose()
+                    bag.write_odometry(topics.pose, stamp, pose, sim.odom_twist(),
+                                       frame_id='world')
+                    distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
+                    last = pose
+                if t in frame_set:
+                    write_frame(bag, topics, camera.render(), intrinsics, mono)
+                    frames += 1
+                    if progress:
+                        progress(frames, sim.time_s)
+        except KeyboardInterrupt:   # Ctrl-C, SIGTERM, SIGHUP: close the bag of the run so far
+            interrupted = True
+    if interrupted:
+        raise KeyboardInterrupt
     return dict(bag=str(out), world=world.name, frames=frames, duration_s=sim.time_s,
                 distance_m=distance, collisions=sim.collisions)
