@@ -337,6 +337,7 @@ class Simulator:
         self._obstacle_geom = self.geom_labels == LABEL_OBSTACLE
         self.camera_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, 'camera')
         self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, 'base_link')
+        self._base_v = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, 'base')]
         self._wheel_q = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
                          for j in ('wheel_left', 'wheel_right')]
         self._wheel_v = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
@@ -414,6 +415,12 @@ class Simulator:
         pos = self.data.xpos[self._body]
         R = self.data.xmat[self._body].reshape(3, 3)
         return float(pos[0]), float(pos[1]), math.atan2(R[1, 0], R[0, 0])
+
+    def true_twist(self) -> Tuple[float, float]:
+        """Return the true (v [m/s], w [rad/s]) of base_link in base_link (forward, yaw rate)."""
+        vel = self.data.qvel[self._base_v:self._base_v + 6]   # free joint: v world, w local
+        forward = self.data.xmat[self._body].reshape(3, 3)[:, 0]
+        return float(forward @ vel[:3]), float(vel[5])
 
     def odom_twist(self) -> Tuple[float, float]:
         """(v [m/s], w [rad/s]) from the wheel speeds (noise-free)."""

@@ -134,7 +134,7 @@ def record(world: worlds.World, out: str, cfg: Config = Config(),
                     bag.write_clock(stamp)
                     bag.write_odometry(topics.odom, stamp, sim.odom, sim.odom_twist())
                     pose = sim.true_pose()
-                    bag.write_odometry(topics.pose, stamp, pose, sim.odom_twist(),
+                    bag.write_odometry(topics.pose, stamp, pose, sim.true_twist(),
                                        frame_id='world')
                     distance += math.hypot(pose[0] - last[0], pose[1] - last[1])
                     last = pose
