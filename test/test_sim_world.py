@@ -419,6 +419,24 @@ def test_an_unknown_world_or_an_out_under_a_file_is_one_error_line(command, tmp_
     assert not (tmp_path / 'o').exists()
 
 
+@pytest.mark.parametrize('option, value, error', [
+    ('--rate', '0', 'expected 0.1 to 100 Hz, got 0'),
+    ('--rate', '200', 'expected 0.1 to 100 Hz, got 200'),
+    ('--rate', 'nan', 'expected 0.1 to 100 Hz, got nan'),
+    ('--render-factor', '0', 'expected 1 to 8, got 0'),
+    ('--render-factor', '9', 'expected 1 to 8, got 9'),
+    ('--render-factor', '2.5', "invalid int value: '2.5'")])
+def test_rate_and_render_factor_out_of_range_are_errors_naming_the_option(
+        option, value, error, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(['sim', 'record', option, value, '--out', 'unused'])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == \
+        f'ipt_nav sim record: error: argument {option}: {error}'
+    for edge in ('0.1', '100'):
+        assert cli.build_parser().parse_args(['sim', 'drive', '--rate', edge]).rate == float(edge)
+
+
 def test_odometry_noise_must_be_finite(capsys):
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', 'inf'])

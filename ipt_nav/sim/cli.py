@@ -24,7 +24,8 @@ from ipt_nav.dmap import MAX_SIDE_PX
 from ipt_nav.params import (add_params_argument, load_config, natural_int, non_negative_float,
                             out_dir, positive_float)
 from ipt_nav.progress import ProgressLine, print_error
-from ipt_nav.sim import MIN_SIDE_PX, RenderError, world as worlds
+from ipt_nav.sim import (CAMERA_RATE_RANGE_HZ, MIN_SIDE_PX, RENDER_FACTOR_RANGE, RenderError,
+                         world as worlds)
 
 PROG = 'ipt_nav sim'
 
@@ -45,11 +46,25 @@ def _side_px(text: str) -> int:
     return value
 
 
+def _in_range(kind, bounds, unit: str = ''):
+    """Return an argparse type: ``kind(text)`` within the inclusive ``bounds``."""
+    def parse(text: str):
+        value = kind(text)
+        if not bounds[0] <= value <= bounds[1]:
+            raise argparse.ArgumentTypeError(
+                f'expected {bounds[0]:g} to {bounds[1]:g}{unit}, got {text}')
+        return value
+    parse.__name__ = kind.__name__      # argparse's "invalid int value"
+    return parse
+
+
 def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
     add_params_argument(parser, ' of config/ipt_nav.yaml (camera mount and lens, pipeline)')
-    parser.add_argument('--rate', type=positive_float, default=rate_hz, metavar='HZ',
+    parser.add_argument('--rate', type=_in_range(float, CAMERA_RATE_RANGE_HZ, ' Hz'),
+                        default=rate_hz, metavar='HZ',
                         help=f'camera rate (default {rate_hz:g} Hz)')
-    parser.add_argument('--render-factor', type=int, default=4, metavar='K',
+    parser.add_argument('--render-factor', type=_in_range(int, RENDER_FACTOR_RANGE), default=4,
+                        metavar='K',
                         help='render colour K times larger and area-downsample (default 4: '
                         'the paper 1024x768 sensor; 1 is fastest)')
     parser.add_argument('--size', type=_side_px, nargs=2, default=(256, 192),

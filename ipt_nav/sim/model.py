@@ -17,7 +17,8 @@ import numpy as np
 
 from ipt_nav.camera import Intrinsics, mount_rotation, mount_translation, undistort_points
 from ipt_nav.config import Config
-from ipt_nav.sim import GL_HINT, MAX_RENDER_SIDE_PX, MIN_SIDE_PX, RenderError
+from ipt_nav.sim import (CAMERA_RATE_RANGE_HZ, GL_HINT, MAX_RENDER_SIDE_PX, MIN_SIDE_PX,
+                         RENDER_FACTOR_RANGE, RenderError)
 from ipt_nav.sim.textures import make_texture
 from ipt_nav.sim.world import Item, Surface, World, irregular_vertices, wall_box
 
@@ -68,11 +69,13 @@ class SimOptions:
     def __post_init__(self):
         checks = ((min(self.width_px, self.height_px) >= MIN_SIDE_PX,
                    f'image of at least {MIN_SIDE_PX}x{MIN_SIDE_PX} px'),
-                  (1 <= self.render_factor <= 8, 'render_factor in [1, 8]'),
+                  (RENDER_FACTOR_RANGE[0] <= self.render_factor <= RENDER_FACTOR_RANGE[1],
+                   'render_factor in [{}, {}]'.format(*RENDER_FACTOR_RANGE)),
                   (max(self.width_px, self.height_px) * self.render_factor
                    <= MAX_RENDER_SIDE_PX, f'a colour render of at most {MAX_RENDER_SIDE_PX} px '
                    'a side (image side times render_factor)'),
-                  (0.1 <= self.camera_rate_hz <= 100.0, 'camera_rate_hz in [0.1, 100]'),
+                  (CAMERA_RATE_RANGE_HZ[0] <= self.camera_rate_hz <= CAMERA_RATE_RANGE_HZ[1],
+                   'camera_rate_hz in [{:g}, {:g}]'.format(*CAMERA_RATE_RANGE_HZ)),
                   (1e-4 <= self.timestep_s <= 0.01, 'timestep_s in [1e-4, 0.01]'),
                   (self.odom_noise_frac >= 0 and self.odom_bias_frac >= 0,
                    'non-negative odometry noise'),
