@@ -2,158 +2,42 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    ipt_nav/world: |
-      name: scenario1
-      description: Room with boxes, bins and irregular obstacles, shadows and inter-reflections.
-      size_m: [7.0, 6.0]
-      floor:
-        texture: terrazzo
-        color: [0.62, 0.57, 0.5]
-        scale_m: 1.2
-        reflectance: 0.08
-        specular: 0.3
-        shininess: 0.4
-        seed: 11
-      walls:
-        texture: plaster
-        color: [0.82, 0.8, 0.74]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 12
-        height_m: 1.2
-      ambient: 0.4
-      lights:
-      - pos: [-1.0, 0.5, 2.8]
-        dir: [0.0, 0.0, -1.0]
-        diffuse: 0.55
-        specular: 0.3
-        shadows: true
-        directional: false
-      - pos: [1.8, -1.0, 2.8]
-        dir: [0.0, 0.0, -1.0]
-        diffuse: 0.45
-        specular: 0.3
-        shadows: true
-        directional: false
-      obstacles:
-      - type: box
-        pos: [-1.2, 0.25]
-        size: [0.45, 0.4, 0.5]
-        yaw_deg: 14.999999999999998
-        texture: print
-        color: [0.7, 0.55, 0.35]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 1
-      - type: box
-        pos: [0.6, 1.6]
-        size: [0.6, 0.4, 0.35]
-        yaw_deg: -29.999999999999996
-        texture: print
-        color: [0.5, 0.6, 0.7]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 2
-      - type: cylinder
-        pos: [0.2, -1.0]
-        radius: 0.18
-        height: 0.6
-        texture: wood
-        color: [0.45, 0.3, 0.2]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 3
-      - type: irregular
-        pos: [1.6, 0.2]
-        radius: 0.35
-        height: 0.55
-        seed: 4
-        yaw_deg: 0.0
-        texture: print
-        color: [0.6, 0.6, 0.5]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-      - type: irregular
-        pos: [-0.5, -2.1]
-        radius: 0.3
-        height: 0.4
-        seed: 5
-        yaw_deg: 0.0
-        texture: wood
-        color: [0.5, 0.4, 0.3]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-      - type: box
-        pos: [2.6, -1.9]
-        size: [0.5, 0.5, 0.8]
-        yaw_deg: 40.0
-        texture: tiles
-        color: [0.75, 0.75, 0.7]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 6
-      - type: cylinder
-        pos: [-2.3, 1.9]
-        radius: 0.12
-        height: 0.9
-        texture: print
-        color: [0.3, 0.5, 0.3]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 7
-      - type: wall
-        from: [2.3, 1.0]
-        to: [2.3, 2.4]
-        thickness: 0.1
-        height: 1.0
-        texture: print
-        color: [0.6, 0.6, 0.65]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 8
-      flat_items:
-      - type: sheet
-        pos: [-2.0, -0.1]
-        size: [0.21, 0.297]
-        yaw_deg: 20.0
-        texture: plain
-        color: [0.95, 0.95, 0.93]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: mat
-        pos: [0.4, 0.3]
-        size: [0.9, 0.6]
-        yaw_deg: 0.0
-        texture: tiles
-        color: [0.35, 0.3, 0.45]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 9
-      robot:
-        start: [-2.9, 0.0, 0.0]
+    ipt_nav/world: "name: scenario1\ndescription: Room with boxes, bins and irregular
+      obstacles, shadows and inter-reflections.\nsize_m: [7.0, 6.0]\nfloor:\n  texture:
+      terrazzo\n  color: [0.62, 0.57, 0.5]\n  scale_m: 1.2\n  reflectance: 0.08\n\
+      \  specular: 0.3\n  shininess: 0.4\n  seed: 11\nwalls:\n  texture: plaster\n\
+      \  color: [0.82, 0.8, 0.74]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 12\n  height_m: 1.2\nambient: 0.4\nlights:\n\
+      - pos: [-1.0, 0.5, 2.8]\n  dir: [0.0, 0.0, -1.0]\n  diffuse: 0.55\n  specular:
+      0.3\n  shadows: true\n  directional: false\n- pos: [1.8, -1.0, 2.8]\n  dir:
+      [0.0, 0.0, -1.0]\n  diffuse: 0.45\n  specular: 0.3\n  shadows: true\n  directional:
+      false\nobstacles:\n- type: box\n  pos: [-1.2, 0.25]\n  size: [0.45, 0.4, 0.5]\n\
+      \  yaw_deg: 14.999999999999998\n  texture: print\n  color: [0.7, 0.55, 0.35]\n\
+      \  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed:
+      1\n- type: box\n  pos: [0.6, 1.6]\n  size: [0.6, 0.4, 0.35]\n  yaw_deg: -29.999999999999996\n\
+      \  texture: print\n  color: [0.5, 0.6, 0.7]\n  scale_m: 1.0\n  reflectance:
+      0.0\n  specular: 0.2\n  shininess: 0.3\n  seed: 2\n- type: cylinder\n  pos:
+      [0.2, -1.0]\n  radius: 0.18\n  height: 0.6\n  texture: wood\n  color: [0.45,
+      0.3, 0.2]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess:
+      0.3\n  seed: 3\n- type: irregular\n  pos: [1.6, 0.2]\n  radius: 0.35\n  height:
+      0.55\n  seed: 4\n  yaw_deg: 0.0\n  texture: print\n  color: [0.6, 0.6, 0.5]\n\
+      \  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n- type:
+      irregular\n  pos: [-0.5, -2.1]\n  radius: 0.3\n  height: 0.4\n  seed: 5\n  yaw_deg:
+      0.0\n  texture: wood\n  color: [0.5, 0.4, 0.3]\n  scale_m: 1.0\n  reflectance:
+      0.0\n  specular: 0.2\n  shininess: 0.3\n- type: box\n  pos: [2.6, -1.9]\n  size:
+      [0.5, 0.5, 0.8]\n  yaw_deg: 40.0\n  texture: tiles\n  color: [0.75, 0.75, 0.7]\n\
+      \  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed:
+      6\n- type: cylinder\n  pos: [-2.3, 1.9]\n  radius: 0.12\n  height: 0.9\n  texture:
+      print\n  color: [0.3, 0.5, 0.3]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 7\n- type: wall\n  from: [2.3, 1.0]\n  to: [2.3,
+      2.4]\n  thickness: 0.1\n  height: 1.0\n  texture: print\n  color: [0.6, 0.6,
+      0.65]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n\
+      \  seed: 8\nflat_items:\n- type: sheet\n  pos: [-2.0, -0.1]\n  size: [0.21,
+      0.297]\n  yaw_deg: 20.0\n  texture: plain\n  color: [0.95, 0.95, 0.93]\n  scale_m:
+      1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed: 0\n- type:
+      mat\n  pos: [0.4, 0.3]\n  size: [0.9, 0.6]\n  yaw_deg: 0.0\n  texture: tiles\n\
+      \  color: [0.35, 0.3, 0.45]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 9\nrobot:\n  start: [-2.9, 0.0, 0.0]\n"
   duration:
     nanoseconds: 10000000000
   files:

@@ -2,185 +2,49 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    ipt_nav/world: |
-      name: scenario2
-      description: Corridor with a granulated specular floor, columns, walls and specularities.
-      size_m: [14.0, 2.8]
-      floor:
-        texture: terrazzo
-        color: [0.55, 0.52, 0.48]
-        scale_m: 0.5
-        reflectance: 0.12
-        specular: 0.8
-        shininess: 0.8
-        seed: 21
-      walls:
-        texture: plaster
-        color: [0.78, 0.76, 0.7]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.4
-        shininess: 0.3
-        seed: 26
-        height_m: 2.0
-      ambient: 0.35
-      lights:
-      - pos: [-4.5, 0.0, 2.5]
-        dir: [0.0, 0.0, -1.0]
-        diffuse: 0.4
-        specular: 0.6
-        shadows: true
-        directional: false
-      - pos: [0.0, 0.0, 2.5]
-        dir: [0.0, 0.0, -1.0]
-        diffuse: 0.4
-        specular: 0.6
-        shadows: false
-        directional: false
-      - pos: [4.5, 0.0, 2.5]
-        dir: [0.0, 0.0, -1.0]
-        diffuse: 0.4
-        specular: 0.6
-        shadows: false
-        directional: false
-      obstacles:
-      - type: box
-        pos: [-3.0, 1.22]
-        size: [0.35, 0.35, 2.0]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.7, 0.68, 0.62]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [-3.0, -1.22]
-        size: [0.35, 0.35, 2.0]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.7, 0.68, 0.62]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [1.0, 1.22]
-        size: [0.35, 0.35, 2.0]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.7, 0.68, 0.62]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [1.0, -1.22]
-        size: [0.35, 0.35, 2.0]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.7, 0.68, 0.62]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [5.0, 1.22]
-        size: [0.35, 0.35, 2.0]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.7, 0.68, 0.62]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [5.0, -1.22]
-        size: [0.35, 0.35, 2.0]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.7, 0.68, 0.62]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: cylinder
-        pos: [-4.3, 0.45]
-        radius: 0.2
-        height: 0.7
-        texture: print
-        color: [0.3, 0.45, 0.6]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 22
-      - type: box
-        pos: [-1.2, -0.5]
-        size: [0.5, 0.4, 0.45]
-        yaw_deg: 10.0
-        texture: print
-        color: [0.7, 0.55, 0.35]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 23
-      - type: irregular
-        pos: [2.8, 0.55]
-        radius: 0.3
-        height: 0.5
-        seed: 24
-        yaw_deg: 0.0
-        texture: wood
-        color: [0.5, 0.38, 0.28]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-      - type: wall
-        from: [6.2, -1.28]
-        to: [6.2, -0.3]
-        thickness: 0.12
-        height: 1.2
-        texture: plain
-        color: [0.8, 0.78, 0.72]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      flat_items:
-      - type: sheet
-        pos: [-5.2, -0.2]
-        size: [0.21, 0.297]
-        yaw_deg: 70.0
-        texture: plain
-        color: [0.95, 0.95, 0.93]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: mat
-        pos: [0.0, 0.0]
-        size: [1.2, 0.8]
-        yaw_deg: 0.0
-        texture: tiles
-        color: [0.3, 0.35, 0.3]
-        scale_m: 0.6
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 25
-      robot:
-        start: [-6.4, 0.0, 0.0]
+    ipt_nav/world: "name: scenario2\ndescription: Corridor with a granulated specular
+      floor, columns, walls and specularities.\nsize_m: [14.0, 2.8]\nfloor:\n  texture:
+      terrazzo\n  color: [0.55, 0.52, 0.48]\n  scale_m: 0.5\n  reflectance: 0.12\n\
+      \  specular: 0.8\n  shininess: 0.8\n  seed: 21\nwalls:\n  texture: plaster\n\
+      \  color: [0.78, 0.76, 0.7]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.4\n  shininess: 0.3\n  seed: 26\n  height_m: 2.0\nambient: 0.35\nlights:\n\
+      - pos: [-4.5, 0.0, 2.5]\n  dir: [0.0, 0.0, -1.0]\n  diffuse: 0.4\n  specular:
+      0.6\n  shadows: true\n  directional: false\n- pos: [0.0, 0.0, 2.5]\n  dir: [0.0,
+      0.0, -1.0]\n  diffuse: 0.4\n  specular: 0.6\n  shadows: false\n  directional:
+      false\n- pos: [4.5, 0.0, 2.5]\n  dir: [0.0, 0.0, -1.0]\n  diffuse: 0.4\n  specular:
+      0.6\n  shadows: false\n  directional: false\nobstacles:\n- type: box\n  pos:
+      [-3.0, 1.22]\n  size: [0.35, 0.35, 2.0]\n  yaw_deg: 0.0\n  texture: plain\n\
+      \  color: [0.7, 0.68, 0.62]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 0\n- type: box\n  pos: [-3.0, -1.22]\n  size:
+      [0.35, 0.35, 2.0]\n  yaw_deg: 0.0\n  texture: plain\n  color: [0.7, 0.68, 0.62]\n\
+      \  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed:
+      0\n- type: box\n  pos: [1.0, 1.22]\n  size: [0.35, 0.35, 2.0]\n  yaw_deg: 0.0\n\
+      \  texture: plain\n  color: [0.7, 0.68, 0.62]\n  scale_m: 1.0\n  reflectance:
+      0.0\n  specular: 0.2\n  shininess: 0.3\n  seed: 0\n- type: box\n  pos: [1.0,
+      -1.22]\n  size: [0.35, 0.35, 2.0]\n  yaw_deg: 0.0\n  texture: plain\n  color:
+      [0.7, 0.68, 0.62]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess:
+      0.3\n  seed: 0\n- type: box\n  pos: [5.0, 1.22]\n  size: [0.35, 0.35, 2.0]\n\
+      \  yaw_deg: 0.0\n  texture: plain\n  color: [0.7, 0.68, 0.62]\n  scale_m: 1.0\n\
+      \  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed: 0\n- type: box\n\
+      \  pos: [5.0, -1.22]\n  size: [0.35, 0.35, 2.0]\n  yaw_deg: 0.0\n  texture:
+      plain\n  color: [0.7, 0.68, 0.62]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 0\n- type: cylinder\n  pos: [-4.3, 0.45]\n  radius:
+      0.2\n  height: 0.7\n  texture: print\n  color: [0.3, 0.45, 0.6]\n  scale_m:
+      1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed: 22\n- type:
+      box\n  pos: [-1.2, -0.5]\n  size: [0.5, 0.4, 0.45]\n  yaw_deg: 10.0\n  texture:
+      print\n  color: [0.7, 0.55, 0.35]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 23\n- type: irregular\n  pos: [2.8, 0.55]\n \
+      \ radius: 0.3\n  height: 0.5\n  seed: 24\n  yaw_deg: 0.0\n  texture: wood\n\
+      \  color: [0.5, 0.38, 0.28]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n- type: wall\n  from: [6.2, -1.28]\n  to: [6.2, -0.3]\n\
+      \  thickness: 0.12\n  height: 1.2\n  texture: plain\n  color: [0.8, 0.78, 0.72]\n\
+      \  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed:
+      0\nflat_items:\n- type: sheet\n  pos: [-5.2, -0.2]\n  size: [0.21, 0.297]\n\
+      \  yaw_deg: 70.0\n  texture: plain\n  color: [0.95, 0.95, 0.93]\n  scale_m:
+      1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\n  seed: 0\n- type:
+      mat\n  pos: [0.0, 0.0]\n  size: [1.2, 0.8]\n  yaw_deg: 0.0\n  texture: tiles\n\
+      \  color: [0.3, 0.35, 0.3]\n  scale_m: 0.6\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 25\nrobot:\n  start: [-6.4, 0.0, 0.0]\n"
   duration:
     nanoseconds: 10000000000
   files:

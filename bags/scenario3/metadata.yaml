@@ -2,128 +2,35 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    ipt_nav/world: |
-      name: scenario3
-      description: Dim room with a strongly reflective floor, white walls and plain lockers.
-      size_m: [7.0, 4.5]
-      floor:
-        texture: tiles
-        color: [0.72, 0.72, 0.7]
-        scale_m: 1.2
-        reflectance: 0.35
-        specular: 0.9
-        shininess: 0.9
-        seed: 31
-      walls:
-        texture: plain
-        color: [0.95, 0.95, 0.93]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-        height_m: 2.0
-      ambient: 0.1
-      lights:
-      - pos: [0.5, 0.0, 2.6]
-        dir: [0.0, 0.0, -1.0]
-        diffuse: 0.3
-        specular: 0.8
-        shadows: true
-        directional: false
-      obstacles:
-      - type: box
-        pos: [-0.5, 1.95]
-        size: [0.5, 0.45, 1.8]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.75, 0.76, 0.78]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.6
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [0.02, 1.95]
-        size: [0.5, 0.45, 1.8]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.75, 0.76, 0.78]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.6
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [0.54, 1.95]
-        size: [0.5, 0.45, 1.8]
-        yaw_deg: 0.0
-        texture: plain
-        color: [0.75, 0.76, 0.78]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.6
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [2.9, -1.5]
-        size: [0.5, 0.45, 1.8]
-        yaw_deg: 90.0
-        texture: plain
-        color: [0.7, 0.7, 0.72]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.6
-        shininess: 0.3
-        seed: 0
-      - type: box
-        pos: [-0.8, -0.4]
-        size: [0.45, 0.45, 0.45]
-        yaw_deg: 25.0
-        texture: plain
-        color: [0.93, 0.93, 0.9]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      - type: cylinder
-        pos: [1.6, 0.5]
-        radius: 0.15
-        height: 0.7
-        texture: plain
-        color: [0.2, 0.2, 0.22]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.8
-        shininess: 0.3
-        seed: 0
-      - type: irregular
-        pos: [1.0, -1.4]
-        radius: 0.3
-        height: 0.45
-        seed: 32
-        yaw_deg: 0.0
-        texture: wood
-        color: [0.45, 0.35, 0.25]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-      flat_items:
-      - type: sheet
-        pos: [-1.9, 0.4]
-        size: [0.21, 0.297]
-        yaw_deg: 5.0
-        texture: plain
-        color: [0.95, 0.95, 0.93]
-        scale_m: 1.0
-        reflectance: 0.0
-        specular: 0.2
-        shininess: 0.3
-        seed: 0
-      robot:
-        start: [-2.9, 0.0, 0.0]
+    ipt_nav/world: "name: scenario3\ndescription: Dim room with a strongly reflective
+      floor, white walls and plain lockers.\nsize_m: [7.0, 4.5]\nfloor:\n  texture:
+      tiles\n  color: [0.72, 0.72, 0.7]\n  scale_m: 1.2\n  reflectance: 0.35\n  specular:
+      0.9\n  shininess: 0.9\n  seed: 31\nwalls:\n  texture: plain\n  color: [0.95,
+      0.95, 0.93]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.2\n  shininess:
+      0.3\n  seed: 0\n  height_m: 2.0\nambient: 0.1\nlights:\n- pos: [0.5, 0.0, 2.6]\n\
+      \  dir: [0.0, 0.0, -1.0]\n  diffuse: 0.3\n  specular: 0.8\n  shadows: true\n\
+      \  directional: false\nobstacles:\n- type: box\n  pos: [-0.5, 1.95]\n  size:
+      [0.5, 0.45, 1.8]\n  yaw_deg: 0.0\n  texture: plain\n  color: [0.75, 0.76, 0.78]\n\
+      \  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.6\n  shininess: 0.3\n  seed:
+      0\n- type: box\n  pos: [0.02, 1.95]\n  size: [0.5, 0.45, 1.8]\n  yaw_deg: 0.0\n\
+      \  texture: plain\n  color: [0.75, 0.76, 0.78]\n  scale_m: 1.0\n  reflectance:
+      0.0\n  specular: 0.6\n  shininess: 0.3\n  seed: 0\n- type: box\n  pos: [0.54,
+      1.95]\n  size: [0.5, 0.45, 1.8]\n  yaw_deg: 0.0\n  texture: plain\n  color:
+      [0.75, 0.76, 0.78]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular: 0.6\n  shininess:
+      0.3\n  seed: 0\n- type: box\n  pos: [2.9, -1.5]\n  size: [0.5, 0.45, 1.8]\n\
+      \  yaw_deg: 90.0\n  texture: plain\n  color: [0.7, 0.7, 0.72]\n  scale_m: 1.0\n\
+      \  reflectance: 0.0\n  specular: 0.6\n  shininess: 0.3\n  seed: 0\n- type: box\n\
+      \  pos: [-0.8, -0.4]\n  size: [0.45, 0.45, 0.45]\n  yaw_deg: 25.0\n  texture:
+      plain\n  color: [0.93, 0.93, 0.9]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 0\n- type: cylinder\n  pos: [1.6, 0.5]\n  radius:
+      0.15\n  height: 0.7\n  texture: plain\n  color: [0.2, 0.2, 0.22]\n  scale_m:
+      1.0\n  reflectance: 0.0\n  specular: 0.8\n  shininess: 0.3\n  seed: 0\n- type:
+      irregular\n  pos: [1.0, -1.4]\n  radius: 0.3\n  height: 0.45\n  seed: 32\n \
+      \ yaw_deg: 0.0\n  texture: wood\n  color: [0.45, 0.35, 0.25]\n  scale_m: 1.0\n\
+      \  reflectance: 0.0\n  specular: 0.2\n  shininess: 0.3\nflat_items:\n- type:
+      sheet\n  pos: [-1.9, 0.4]\n  size: [0.21, 0.297]\n  yaw_deg: 5.0\n  texture:
+      plain\n  color: [0.95, 0.95, 0.93]\n  scale_m: 1.0\n  reflectance: 0.0\n  specular:
+      0.2\n  shininess: 0.3\n  seed: 0\nrobot:\n  start: [-2.9, 0.0, 0.0]\n"
   duration:
     nanoseconds: 10000000000
   files:
