@@ -64,7 +64,8 @@ def main_signals():
 
 
 def test_every_key_of_the_params_file_is_declared_and_in_range(node):
-    shipped = params.params_from_yaml(yaml.safe_load(open(YAML)))
+    with open(YAML, encoding='utf-8') as stream:
+        shipped = params.params_from_yaml(yaml.safe_load(stream))
     assert set(shipped) == {f.name for f in config.fields()}
     for name, value in shipped.items():
         assert node.has_parameter(name), name
