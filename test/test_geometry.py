@@ -9,10 +9,10 @@ import pytest
 from ipt_nav import camera, occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import Config
-from ipt_nav.geometry import (backproject_to_floor, base_to_world, camera_pose, discrepancy_mm,
-                              floor_gradient_mm_per_px, range_bearing, rotate_about,
-                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
-                              yaw_correction)
+from ipt_nav.geometry import (YAW_MAX_RANGE_M, backproject_to_floor, base_to_world,
+                              camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
+                              range_bearing, rotate_about, signed_discrepancy_mm, triangulate,
+                              world_to_base, wrap_angle, yaw_correction)
 
 PAPER = Config()
 
@@ -193,6 +193,20 @@ def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():
     assert fix == pytest.approx(-0.006, abs=0.0006)
     assert yaw_correction(xy1, xy2, centre1, odom2, 0.0) == 0.0
     assert yaw_correction(xy1[:3], xy2[:3], centre1, odom2, 0.02) == 0.0
+
+
+def test_yaw_refinement_reads_only_projections_within_yaw_max_range_m():
+    # Ten floor points within 3 m of the first camera agree on a +0.01 rad correction,
+    # thirty beyond it on -0.01: only the near ones count, and fewer than 8 give 0.
+    pose2, centre1 = (0.1, 0.0, 0.0), np.zeros(2)
+    rng = np.random.default_rng(7)
+    near = np.column_stack((rng.uniform(0.8, 2.5, 10), rng.uniform(-0.8, 0.8, 10)))
+    far = np.column_stack((rng.uniform(3.2, 6.0, 30), rng.uniform(-2.0, 2.0, 30)))
+    xy1 = np.vstack((near, far))
+    xy2 = np.vstack((rotate_about(near, pose2, -0.01), rotate_about(far, pose2, 0.01)))
+    assert np.hypot(*far.T).min() > YAW_MAX_RANGE_M > np.hypot(*near.T).max()
+    assert yaw_correction(xy1, xy2, centre1, pose2, 0.02) == pytest.approx(0.01, abs=0.0006)
+    assert yaw_correction(xy1[3:], xy2[3:], centre1, pose2, 0.02) == 0.0
 
 
 def test_a_yaw_change_rotates_the_floor_projections_about_the_robot():
