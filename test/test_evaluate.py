@@ -701,6 +701,39 @@ def test_eval_on_the_sample_bag(tmp_path, capsys):
         assert (out / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
 
 
+README_TABLE1_COLUMNS = ('N', 'FP/N', 'AUC', 'FallOut', 'Recall', 'FPAF/N', 'FallOut_ref',
+                         'Recall_ref')
+
+
+def _readme_table1_rows(caption: str) -> Dict[str, Dict[str, float]]:
+    """Return ``{bag: {column: value}}`` of the README's Table 1 after ``caption``."""
+    readme = (Path(__file__).resolve().parent.parent / 'README.md').read_text(encoding='utf-8')
+    text = readme[readme.index(caption):]
+    text = text[text.index('| bag | N |'):]
+    rows = {}
+    for line in text.splitlines()[2:]:
+        if not line.startswith('|'):
+            break
+        cells = [c.strip() for c in line.strip('|').split('|')]
+        rows[cells[0]] = dict(zip(README_TABLE1_COLUMNS, map(float, cells[1:])))
+    return rows
+
+
+@pytest.mark.parametrize('name', ['scenario1', 'scenario2', 'scenario3', 'sample'])
+def test_the_readme_table1_rows_are_what_eval_gives_on_each_bundled_bag(name):
+    # "On the four bundled recordings (... default parameters ...)": both tables, all
+    # features and below the horizon, to the README's three decimals.
+    bag = str(Path(__file__).resolve().parent.parent / 'bags' / name)
+    overall = evaluate.evaluate([bag], Config())['overall']
+    for caption, part in (('On the four bundled recordings', 'all'),
+                          ('Below the horizon (zones 0-2', 'below_horizon')):
+        documented = _readme_table1_rows(caption)[name]
+        measured = table1_row(overall[part])
+        for column, value in documented.items():
+            assert measured[column] == pytest.approx(value, abs=0.0005 + 1e-9), \
+                (part, column, measured[column], value)
+
+
 @pytest.mark.parametrize('name', ['scenario1', 'scenario2', 'scenario3'])
 def test_klt_auc_is_at_most_002_below_sifts_on_each_scenario_bag(name):
     # The evaluation issue's target for the cheap detector, with its default parameters
