@@ -581,3 +581,13 @@ def test_the_camera_info_beside_a_named_image_topic_is_used(tmp_path):
     assert summary['topics_used']['camera_info'] == '/robot1/camera/camera_info'
     assert summary['camera_info_messages'] == 3
     assert summary['intrinsics_from_camera_info'] is not None
+
+
+def test_the_readme_figure_is_the_replay_of_scenario1_at_1_s(tmp_path):
+    # README: "(`ipt_nav replay bags/scenario1`, debug/frame_1000000000.png.)"; the fourth
+    # image (3 Hz) is that frame, and the three before it are all it depends on.
+    assert replay(ROOT / 'bags' / 'scenario1', tmp_path, '--max-frames', '4') == 0
+    made = cv2.imread(str(tmp_path / 'debug' / 'frame_1000000000.png'))
+    shipped = cv2.imread(str(ROOT / 'doc' / 'debug_example.png'))
+    assert made is not None and made.shape == shipped.shape
+    assert np.mean(np.any(made != shipped, axis=2)) < 0.001
