@@ -31,7 +31,7 @@ for held in bags/scenario1 bags/scenario2 bags/scenario3; do
     for b in "${all[@]}"; do [[ "$b" == "$held" ]] || rest+=("$b"); done
     python -m ipt_nav train "${rest[@]}" "${train_args[@]}" "${common_args[@]}" \
         --out "$out/$name.yaml" > "$out/$name.train.txt"
-    python -m ipt_nav eval "$held" --params "$out/$name.yaml" "${common_args[@]}" \
+    python -m ipt_nav eval "$held" "${common_args[@]}" --params "$out/$name.yaml" \
         --out "$out/$name" > "$out/$name.eval.txt"
 done
 python - "$out" <<'PY'
