@@ -787,6 +787,8 @@ def crossval(out: Path, *args: str) -> Dict[str, Dict[str, Dict]]:
     for name in SCENARIOS:
         assert 'zone1_top_frac' in (out / f'{name}.yaml').read_text()
         result = json.loads((out / name / 'eval.json').read_text())
+        # The trained overlay comes last: a --params file cannot override what was trained.
+        assert result['params_files'][-1] == str(out / f'{name}.yaml')
         rows[name] = {'all': result['overall_table'],
                       'below_horizon': table1_row(result['overall']['below_horizon'])}
     return rows
