@@ -124,3 +124,55 @@ def test_of_two_descriptors_at_one_older_position_only_the_closer_match_is_kept(
     uv_prev, uv_cur = FeatureExtractor(CFG).correspond(prev, cur)
     assert sorted(map(tuple, np.hstack((uv_prev, uv_cur)).tolist())) == [
         (10.0, 10.0, 12.0, 10.0), (50.0, 50.0, 52.0, 50.0)]
+
+
+def test_klt_drops_tracks_lost_failing_back_tracking_or_leaving_the_image(monkeypatch):
+    h, w = 120, 160
+    prev_gray, cur_gray = np.zeros((h, w), np.uint8), np.full((h, w), 1, np.uint8)
+    p0 = np.array([[50, 60], [5, 60], [150, 60], [50, 5], [50, 115], [80, 60], [90, 60],
+                   [100, 60]], np.float32)
+    p1 = p0 + np.array([[2, 0], [-6, 0], [w - 150, 0], [0, -6], [0, h - 115], [2, 0], [2, 0],
+                        [2, 0]], np.float32)
+    # Forward: point 5 lost. Back: point 6 lost, point 7 comes back 1 px off (limit 0.5).
+    status = np.array([1, 1, 1, 1, 1, 0, 1, 1], np.uint8)
+    status_back = np.array([1, 1, 1, 1, 1, 1, 0, 1], np.uint8)
+    p0r = p0 + np.array([[0, 0]] * 7 + [[1, 0]], np.float32)
+
+    def lk(a, b, pts, nxt, **kw):
+        forward = a is prev_gray
+        assert forward or (a is cur_gray and b is prev_gray)
+        out, ok = (p1, status) if forward else (p0r, status_back)
+        return out.reshape(-1, 1, 2).copy(), ok.reshape(-1, 1).copy(), np.zeros((len(pts), 1))
+
+    monkeypatch.setattr('ipt_nav.features.cv2.calcOpticalFlowPyrLK', lk)
+    ext = FeatureExtractor(CFG.replace(detector='klt', klt_max_fb_error_px=0.5))
+    uv_prev, uv_cur = ext.correspond(FrameFeatures(p0, None, prev_gray),
+                                     FrameFeatures(p0[:1], None, cur_gray))
+    # Only point 0 stays: 1 leaves left (u -1), 2 right (u = w), 3 above, 4 below (v = h).
+    np.testing.assert_array_equal(uv_prev, [[50.0, 60.0]])
+    np.testing.assert_array_equal(uv_cur, [[52.0, 60.0]])
+
+
+def test_klt_gives_no_correspondence_between_frames_of_different_sizes():
+    a, _ = pair_images()
+    ext = FeatureExtractor(CFG.replace(detector='klt'))
+    small = np.ascontiguousarray(a[::2, ::2])
+    uv_prev, uv_cur = ext.correspond(ext.detect(a), ext.detect(small))
+    assert uv_prev.shape == uv_cur.shape == (0, 2)
+
+
+class _FlatClahe:
+    def apply(self, gray):
+        return np.zeros_like(gray)
+
+
+@pytest.mark.parametrize('detector', ['sift', 'klt'])
+def test_contrast_equalisation_that_finds_fewer_features_is_not_taken(detector):
+    a, _ = pair_images()
+    cfg = CFG.replace(detector=detector, min_keypoints=20000)
+    plain = FeatureExtractor(cfg.replace(contrast_clip_limit=0.0)).detect(a)
+    ext = FeatureExtractor(cfg)
+    ext._clahe = _FlatClahe()          # equalisation that finds nothing
+    found = ext.detect(a)
+    assert 0 < len(plain.uv) < cfg.min_keypoints
+    np.testing.assert_array_equal(found.uv, plain.uv)
