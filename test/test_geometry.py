@@ -9,10 +9,10 @@ import pytest
 from ipt_nav import camera, occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import Config
-from ipt_nav.geometry import (YAW_MAX_RANGE_M, backproject_to_floor, base_to_world,
-                              camera_pose, discrepancy_mm, floor_gradient_mm_per_px,
-                              range_bearing, rotate_about, signed_discrepancy_mm, triangulate,
-                              world_to_base, wrap_angle, yaw_correction)
+from ipt_nav.geometry import (backproject_to_floor, base_to_world, camera_pose, discrepancy_mm,
+                              floor_gradient_mm_per_px, range_bearing, rotate_about,
+                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
+                              yaw_correction)
 
 PAPER = Config()
 
@@ -195,18 +195,44 @@ def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():
     assert yaw_correction(xy1[:3], xy2[:3], centre1, odom2, 0.02) == 0.0
 
 
-def test_yaw_refinement_reads_only_projections_within_yaw_max_range_m():
-    # Ten floor points within 3 m of the first camera agree on a +0.01 rad correction,
-    # thirty beyond it on -0.01: only the near ones count, and fewer than 8 give 0.
-    pose2, centre1 = (0.1, 0.0, 0.0), np.zeros(2)
-    rng = np.random.default_rng(7)
-    near = np.column_stack((rng.uniform(0.8, 2.5, 10), rng.uniform(-0.8, 0.8, 10)))
-    far = np.column_stack((rng.uniform(3.2, 6.0, 30), rng.uniform(-2.0, 2.0, 30)))
-    xy1 = np.vstack((near, far))
-    xy2 = np.vstack((rotate_about(near, pose2, -0.01), rotate_about(far, pose2, 0.01)))
-    assert np.hypot(*far.T).min() > YAW_MAX_RANGE_M > np.hypot(*near.T).max()
-    assert yaw_correction(xy1, xy2, centre1, pose2, 0.02) == pytest.approx(0.01, abs=0.0006)
-    assert yaw_correction(xy1[3:], xy2[3:], centre1, pose2, 0.02) == 0.0
+def _ring(n, radius_m, turn_rad=0.0):
+    """n floor points at radius_m around the origin, and the same turned by turn_rad about it."""
+    angle = np.linspace(-0.5, 0.5, n)
+    xy1 = radius_m * np.column_stack((np.cos(angle), np.sin(angle)))
+    return xy1, radius_m * np.column_stack((np.cos(angle + turn_rad), np.sin(angle + turn_rad)))
+
+
+def test_yaw_refinement_weighs_only_features_within_3_m_of_the_first_camera():
+    # 10 points at 1.5 m agree at no correction; 40 at 5 m ask for +0.01 rad (50 mm each,
+    # capped at 20 mm: 800 mm against 150 mm at the near points if they counted).
+    near1, near2 = _ring(10, 1.5)
+    far1, far2 = _ring(40, 5.0, -0.01)
+    xy1, xy2 = np.vstack((near1, far1)), np.vstack((near2, far2))
+    origin = np.zeros(2)
+    fix = yaw_correction(xy1, xy2, origin, (0.0, 0.0, 0.0), 0.02)
+    assert fix == pytest.approx(0.0, abs=1e-12)
+    # The same points just inside 3 m (29 mm each, capped) win.
+    inside1, inside2 = _ring(40, 2.9, -0.01)
+    assert yaw_correction(np.vstack((near1, inside1)), np.vstack((near2, inside2)), origin,
+                          (0.0, 0.0, 0.0), 0.02) == pytest.approx(0.01)
+    # Beyond 3 m they do not count towards the 8 usable features either.
+    assert yaw_correction(np.vstack((near1[:7], far1)), np.vstack((near2[:7], far2)), origin,
+                          (0.0, 0.0, 0.0), 0.02) == 0.0
+
+
+def test_yaw_refinement_caps_what_each_feature_adds_and_skips_features_above_the_horizon():
+    # 20 floor points at 1 m agree at no correction; 10 obstacle points at 2.5 m ask for
+    # +0.05 rad (125 mm each): uncapped they would win (1250 mm against 1000 mm).
+    floor1, floor2 = _ring(20, 1.0)
+    box1, box2 = _ring(10, 2.5, -0.05)
+    xy1, xy2 = np.vstack((floor1, box1)), np.vstack((floor2, box2))
+    origin = np.zeros(2)
+    fix = yaw_correction(xy1, xy2, origin, (0.0, 0.0, 0.0), 0.05)
+    assert fix == pytest.approx(0.0, abs=1e-12)
+    # Features above the horizon (NaN from the second pose) are no floor to weigh.
+    xy2[20:] = np.nan
+    fix = yaw_correction(xy1, xy2, origin, (0.0, 0.0, 0.0), 0.05)
+    assert fix == pytest.approx(0.0, abs=1e-12)
 
 
 def test_a_yaw_change_rotates_the_floor_projections_about_the_robot():
