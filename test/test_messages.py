@@ -12,7 +12,8 @@ from ipt_nav.messages import (SUPPORTED_ENCODINGS, ImageEncodingError, ImageForm
                               UncalibratedCamera,
                               array_to_image_fields, camera_info_to_intrinsics,
                               intrinsics_to_camera_info_fields,
-                              compressed_image_to_array, image_to_array, ns_to_stamp_fields,
+                              compressed_image_to_array, header_stamp_ns, image_to_array,
+                              ns_to_stamp_fields,
                               odometry_to_pose, quaternion_from_yaw, stamp_to_ns,
                               yaw_from_quaternion)
 
@@ -261,11 +262,32 @@ def test_camera_info_binning_and_roi_describe_the_delivered_image():
                                                                   width=400, height=300)))
 
 
+def test_camera_info_binning_scales_each_axis_by_its_own_factor():
+    intr = camera_info_to_intrinsics(camera_info(binning_x=2, binning_y=4))
+    np.testing.assert_allclose(intr.K, [[250, 0, 160], [0, 127.5, 60], [0, 0, 1]])
+    assert (intr.width, intr.height) == (320, 120)
+    with pytest.raises(ValueError, match='binning 1x1024 leaves no image of the 640x480'):
+        camera_info_to_intrinsics(camera_info(binning_y=1024))
+
+
+def test_an_roi_one_pixel_past_the_image_is_refused_and_one_that_fits_taken():
+    fits = SimpleNamespace(x_offset=240, y_offset=180, width=400, height=300)
+    intr = camera_info_to_intrinsics(camera_info(roi=fits))
+    assert (intr.width, intr.height) == (400, 300)
+    for roi in (SimpleNamespace(x_offset=241, y_offset=180, width=400, height=300),
+                SimpleNamespace(x_offset=240, y_offset=181, width=400, height=300)):
+        with pytest.raises(ValueError, match='extends past the 640x480'):
+            camera_info_to_intrinsics(camera_info(roi=roi))
+
+
 def test_camera_info_errors():
     with pytest.raises(UncalibratedCamera, match='K.0. is 0: the camera is uncalibrated'):
         camera_info_to_intrinsics(camera_info(k=[0.0] * 9))
     with pytest.raises(ValueError, match='no positive focal length'):
         camera_info_to_intrinsics(camera_info(k=[-200.0, 0.0, 128.0, 0.0, 200.0, 96.0,
+                                                 0.0, 0.0, 1.0]))
+    with pytest.raises(ValueError, match='no positive focal length'):
+        camera_info_to_intrinsics(camera_info(k=[500.0, 0.0, 320.0, 0.0, -510.0, 240.0,
                                                  0.0, 0.0, 1.0]))
     with pytest.raises(ValueError, match='zero image size 0x480'):
         camera_info_to_intrinsics(camera_info(width=0))
@@ -354,6 +376,16 @@ def test_stamp_conversion_round_trip():
         sec, nanosec = ns_to_stamp_fields(ns)
         assert 0 <= nanosec < 1_000_000_000
         assert stamp_to_ns(SimpleNamespace(sec=sec, nanosec=nanosec)) == ns
+
+
+def test_header_stamp_is_none_without_a_header_or_when_it_is_zero():
+    def msg(sec, nanosec):
+        return SimpleNamespace(header=SimpleNamespace(stamp=SimpleNamespace(sec=sec,
+                                                                            nanosec=nanosec)))
+    assert header_stamp_ns(msg(3, 5)) == 3_000_000_005
+    assert header_stamp_ns(msg(0, 1)) == 1
+    assert header_stamp_ns(msg(0, 0)) is None
+    assert header_stamp_ns(SimpleNamespace(data=b'')) is None
 
 
 def test_yuv422_of_odd_width_is_a_format_error():
