@@ -111,6 +111,18 @@ def test_odometry_breaks_at_clock_resets_and_pose_jumps_not_at_motion():
     assert 'went back by 0.250 s' in odometry_break(buf, 750 * ms, (1.0, 0.0, 3.1), 0.2)[1]
 
 
+def test_a_sample_at_the_newest_stamp_that_jumps_breaks_and_one_that_refines_it_does_not():
+    # No time between the two: any step is infinitely fast, a jump once over ODOM_JUMP_M or
+    # ODOM_JUMP_RAD, as it is 1 ns later (else it would replace the newest pose unchecked).
+    buf = OdometryBuffer()
+    buf.add(1_000_000_000, 1.0, 0.0, 0.0)
+    for pose, kind in [((6.0, 0.0, 0.0), POSE_JUMP), ((1.0, 0.0, 3.0), POSE_JUMP),
+                       ((1.05, 0.0, 0.1), None)]:
+        for stamp in (1_000_000_000, 1_000_000_001):
+            broke = odometry_break(buf, stamp, pose, 0.2)
+            assert (broke and broke[0]) == kind, (stamp, pose)
+
+
 def _settle_all(samples, tolerance_s=0.2):
     """Feed (stamp_s, x_m) samples through a BreakCheck as the node does.
 
