@@ -39,7 +39,7 @@ def odometry_break(odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
     if odometry.time_jumped_back(stamp_ns, tolerance_s):
         return TIME_RESET, (f'odometry stamp went back by {(latest - stamp_ns) / NS_PER_S:.3f} s '
                             '(bag looped or clock reset)')
-    if stamp_ns <= latest:
+    if stamp_ns < latest:       # late; at the newest stamp, any step is infinitely fast
         return None
     dt_s = (stamp_ns - latest) / NS_PER_S
     step_m = math.hypot(pose[0] - last[0], pose[1] - last[1])
