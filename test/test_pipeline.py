@@ -613,6 +613,23 @@ def test_featureless_pair_stops_with_a_reason():
         assert res.command.stop == (cfg.blocked_turn_rad_s == 0.0)
 
 
+def test_a_pair_with_fewer_consistent_matches_than_min_matches_is_not_judged(monkeypatch):
+    for n in (CFG.min_matches - 1, CFG.min_matches):
+        pipe = Pipeline(CFG)
+        match = pipe._extractor.match
+
+        def first_matches(a, b, n=n, match=match):
+            m = match(a, b)
+            return dataclasses.replace(m, uv_prev=m.uv_prev[:n], uv_cur=m.uv_cur[:n])
+        monkeypatch.setattr(pipe._extractor, 'match', first_matches)
+        sc = scene()
+        pipe.process(frame(pipe, sc, 0.0, 0.0)[0])
+        res = pipe.process(frame(pipe, sc, 0.04, 1.0)[0])
+        assert res.n_matches == n
+        assert (res.status == pipeline.TOO_FEW_FEATURES) == (n < CFG.min_matches), res.reason
+        assert res.command.linear_m_s == 0.0 or n == CFG.min_matches
+
+
 def test_signed_mode_scores_box_points_positive():
     _, res, r = run_pair(cfg=CFG.replace(classifier_mode='signed'))
     f = res.features
@@ -1280,6 +1297,17 @@ def test_a_slightly_late_frame_is_ignored_and_a_stop_kept():
     reset = pipe.process(Frame(render(cam, (0.04, 0.0, 0.0), wall_scene()).gray,
                                int(back_s * 1e9), (0.04, 0.0, 0.0), odometry_epoch=1))
     assert reset.status == pipeline.FIRST_FRAME and not len(pipe._memory.xy)
+
+
+def test_time_going_back_with_the_odometry_starts_as_a_new_pipeline_would():
+    pipe, blocked = blocked_by_the_wall()
+    assert blocked.command.angular_rad_s != 0.0                     # turning in place
+    cam = pipe.camera(256, 192)
+    back = Frame(render(cam, (0.04, 0.0, 0.0), wall_scene()).gray, int(0.2e9),
+                 (0.04, 0.0, 0.0), odometry_epoch=1)
+    res, fresh = pipe.process(back), Pipeline(WIDE).process(back)
+    assert (res.status, res.reason, res.command) == (fresh.status, fresh.reason, fresh.command)
+    assert res.status == pipeline.FIRST_FRAME and not len(pipe._memory.xy)
 
 
 def test_frame_order_tells_duplicates_late_frames_and_time_going_back():
