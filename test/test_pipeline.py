@@ -1169,6 +1169,20 @@ def test_a_restart_or_new_parameters_keep_a_stop_instead_of_creeping_ahead():
     assert first.command.linear_m_s == slow.startup_speed_m_s
 
 
+def test_a_frame_ignored_after_new_parameters_gets_the_creep_not_the_dropped_decision():
+    slow = WIDE.replace(startup_speed_m_s=0.02)
+    poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
+    pipe = Pipeline(slow)
+    free = drive(pipe, Scene(floor_seed=2), poses)[1]
+    assert free.status == pipeline.OK and free.command.linear_m_s > slow.startup_speed_m_s
+    again = drive(pipe, Scene(floor_seed=2), poses[1:])[0]
+    assert again.status == pipeline.DUPLICATE and again.command == free.command
+    pipe.configure(slow.replace(edge_high=40.0))            # restarts: the decision is stale
+    again = drive(pipe, Scene(floor_seed=2), poses[1:])[0]
+    assert again.status == pipeline.DUPLICATE
+    assert again.command.linear_m_s == slow.startup_speed_m_s
+
+
 def test_new_parameters_keep_the_remembered_contacts():
     sc = box_ahead_scene()
     cfg = CFG.replace(blocked_turn_rad_s=0.0)
