@@ -196,43 +196,37 @@ def test_yaw_refinement_undoes_an_odometry_yaw_error_from_floor_features():
 
 
 def _ring(n, radius_m, turn_rad=0.0):
-    """n floor points at radius_m around the origin, and the same turned by turn_rad about it."""
+    """Return n floor points at radius_m about the origin, and the same turned by turn_rad."""
     angle = np.linspace(-0.5, 0.5, n)
     xy1 = radius_m * np.column_stack((np.cos(angle), np.sin(angle)))
     return xy1, radius_m * np.column_stack((np.cos(angle + turn_rad), np.sin(angle + turn_rad)))
 
 
+def _yaw_fix(rings, half_range_rad):
+    """Return the yaw correction of the stacked ``(xy1, xy2)`` rings seen from the origin."""
+    xy1, xy2 = (np.vstack([ring[k] for ring in rings]) for k in (0, 1))
+    return yaw_correction(xy1, xy2, np.zeros(2), (0.0, 0.0, 0.0), half_range_rad)
+
+
 def test_yaw_refinement_weighs_only_features_within_3_m_of_the_first_camera():
     # 10 points at 1.5 m agree at no correction; 40 at 5 m ask for +0.01 rad (50 mm each,
     # capped at 20 mm: 800 mm against 150 mm at the near points if they counted).
-    near1, near2 = _ring(10, 1.5)
-    far1, far2 = _ring(40, 5.0, -0.01)
-    xy1, xy2 = np.vstack((near1, far1)), np.vstack((near2, far2))
-    origin = np.zeros(2)
-    fix = yaw_correction(xy1, xy2, origin, (0.0, 0.0, 0.0), 0.02)
-    assert fix == pytest.approx(0.0, abs=1e-12)
+    near, far = _ring(10, 1.5), _ring(40, 5.0, -0.01)
+    assert _yaw_fix([near, far], 0.02) == pytest.approx(0.0, abs=1e-12)
     # The same points just inside 3 m (29 mm each, capped) win.
-    inside1, inside2 = _ring(40, 2.9, -0.01)
-    assert yaw_correction(np.vstack((near1, inside1)), np.vstack((near2, inside2)), origin,
-                          (0.0, 0.0, 0.0), 0.02) == pytest.approx(0.01)
+    assert _yaw_fix([near, _ring(40, 2.9, -0.01)], 0.02) == pytest.approx(0.01)
     # Beyond 3 m they do not count towards the 8 usable features either.
-    assert yaw_correction(np.vstack((near1[:7], far1)), np.vstack((near2[:7], far2)), origin,
-                          (0.0, 0.0, 0.0), 0.02) == 0.0
+    assert _yaw_fix([(near[0][:7], near[1][:7]), far], 0.02) == 0.0
 
 
 def test_yaw_refinement_caps_what_each_feature_adds_and_skips_features_above_the_horizon():
     # 20 floor points at 1 m agree at no correction; 10 obstacle points at 2.5 m ask for
     # +0.05 rad (125 mm each): uncapped they would win (1250 mm against 1000 mm).
-    floor1, floor2 = _ring(20, 1.0)
-    box1, box2 = _ring(10, 2.5, -0.05)
-    xy1, xy2 = np.vstack((floor1, box1)), np.vstack((floor2, box2))
-    origin = np.zeros(2)
-    fix = yaw_correction(xy1, xy2, origin, (0.0, 0.0, 0.0), 0.05)
-    assert fix == pytest.approx(0.0, abs=1e-12)
+    floor, box = _ring(20, 1.0), _ring(10, 2.5, -0.05)
+    assert _yaw_fix([floor, box], 0.05) == pytest.approx(0.0, abs=1e-12)
     # Features above the horizon (NaN from the second pose) are no floor to weigh.
-    xy2[20:] = np.nan
-    fix = yaw_correction(xy1, xy2, origin, (0.0, 0.0, 0.0), 0.05)
-    assert fix == pytest.approx(0.0, abs=1e-12)
+    assert _yaw_fix([floor, (box[0], np.full_like(box[1], np.nan))], 0.05) == \
+        pytest.approx(0.0, abs=1e-12)
 
 
 def test_a_yaw_change_rotates_the_floor_projections_about_the_robot():
