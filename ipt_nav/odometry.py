@@ -51,6 +51,29 @@ def odometry_break(odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
     return None
 
 
+def late_stray(odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D) -> Optional[str]:
+    """Why a late sample ``pose`` at ``stamp_ns`` is a stray, or None.
+
+    A sample older than the newest one (late, not a clock reset) is compared with
+    the pose the history interpolates at its stamp (the oldest sample's before
+    it): a step or turn beyond the limits of :func:`odometry_break`, over the
+    time to the nearer neighbouring sample, is no motion. None for a sample at
+    or after the newest stamp, and for an empty history.
+    """
+    latest = odometry.latest_stamp_ns
+    if latest is None or stamp_ns >= latest:
+        return None
+    ref = odometry.pose_at(stamp_ns, math.inf)
+    dt_s = odometry.nearest_ns(stamp_ns) / NS_PER_S
+    step_m = math.hypot(pose[0] - ref[0], pose[1] - ref[1])
+    turn_rad = abs(wrap_angle(pose[2] - ref[2]))
+    if step_m > max(ODOM_JUMP_M, ODOM_JUMP_M_S * dt_s) or \
+            turn_rad > max(ODOM_JUMP_RAD, ODOM_JUMP_RAD_S * dt_s):
+        return (f'a late odometry sample is {step_m:.2f} m and {turn_rad:.2f} rad off the poses '
+                f'around it, {dt_s:.3f} s away')
+    return None
+
+
 Sample = Tuple[int, Pose2D]
 
 
@@ -83,7 +106,8 @@ class BreakCheck:
     follows the held one (nearer it than the history's newest) confirms it, any
     other shows the held one was only late, or a stray; after a pose
     jump, a next sample that goes on from the held one confirms it, one that
-    goes on from the history shows an outlier. A stray sample is dropped, so
+    goes on from the history shows an outlier. A late sample off the poses
+    around it (:func:`late_stray`) is an outlier too. A stray sample is dropped, so
     it neither starts an odometry epoch nor makes the pipeline forget its
     remembered contacts; a real break is seen one sample later.
     """
@@ -104,6 +128,9 @@ class BreakCheck:
         """
         sample = (int(stamp_ns), tuple(float(p) for p in pose))
         broke = odometry_break(odometry, stamp_ns, pose, tolerance_s)
+        stray = late_stray(odometry, stamp_ns, pose) if broke is None else None
+        if stray is not None:       # dropped; a held sample waits for the next one
+            return Settled((), dropped=stray)
         held, self._held = self._held, None
         dropped = None
         if held is not None:
@@ -183,6 +210,13 @@ class OdometryBuffer:
             if drop:
                 del self._stamps[:drop]
                 del self._poses[:drop]
+
+    def nearest_ns(self, stamp_ns: int) -> Optional[int]:
+        """Return the time [ns] from ``stamp_ns`` to the nearest sample (None: no sample)."""
+        stamps = self._stamps
+        i = bisect.bisect_left(stamps, stamp_ns)
+        return min((abs(stamps[k] - stamp_ns) for k in (i - 1, i) if 0 <= k < len(stamps)),
+                   default=None)
 
     def time_jumped_back(self, stamp_ns: int, limit_s: float) -> bool:
         """Return True when ``stamp_ns`` is older than the newest sample by more than ``limit_s``.

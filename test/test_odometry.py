@@ -166,3 +166,32 @@ def test_a_break_counts_once_the_next_sample_follows_it():
     # An outlier followed by another: the first is dropped, the second held in its place.
     stamps, breaks, dropped = _settle_all(motion + [(1.1, 3.0), (1.15, -3.0), (1.2, -3.0)])
     assert breaks == [POSE_JUMP] and stamps == [[1.0, 1.05], [1.15, 1.2]] and dropped == 1
+
+
+def test_a_late_sample_off_the_poses_around_it_is_a_stray():
+    motion = [(0.9, 0.0), (0.95, 0.01), (1.0, 0.02)]
+    # Late within the tolerance, 5 m off the poses 0.02 s either side: dropped, where it
+    # would have put x = 2.5 m into the interpolation at 0.96 s.
+    stamps, breaks, dropped = _settle_all(motion + [(0.97, 5.0), (1.05, 0.03)])
+    assert not breaks and stamps == [[0.9, 0.95, 1.0, 1.05]] and dropped == 1
+    # Late and on the track: taken.
+    stamps, breaks, dropped = _settle_all(motion + [(0.97, 0.014), (1.05, 0.03)])
+    assert not breaks and stamps == [[0.9, 0.95, 1.0, 0.97, 1.05]] and not dropped
+    # Off by what the robot could drive in the 0.02 s to its nearer neighbour at 5 m/s: taken.
+    stamps, _, dropped = _settle_all(motion + [(0.97, 0.11), (1.05, 0.03)])
+    assert 0.97 in stamps[0] and not dropped
+    # Before the oldest sample, against it.
+    stamps, _, dropped = _settle_all(motion + [(0.85, 3.0), (0.88, 0.0)])
+    assert stamps == [[0.9, 0.95, 1.0, 0.88]] and dropped == 1
+    # A late stray does not settle a held jump: the sample after it does.
+    stamps, breaks, dropped = _settle_all(motion + [(1.05, 3.0), (0.97, 5.0), (1.1, 3.01)])
+    assert breaks == [POSE_JUMP] and stamps == [[0.9, 0.95, 1.0], [1.05, 1.1]] and dropped == 1
+
+
+def test_a_late_sample_that_replaces_an_older_one_is_checked_too():
+    check, history = BreakCheck(), buffer([(int(0.9 * S), 0.0, 0.0, 0.0),
+                                           (int(1.0 * S), 0.02, 0.0, 0.0)], math.inf)
+    settled = check.settle(history, int(0.9 * S), (4.0, 0.0, 0.0), 0.2)
+    assert settled.samples == () and 'late odometry sample is 4.00 m' in settled.dropped
+    settled = check.settle(history, int(0.9 * S), (0.001, 0.0, 0.2), 0.2)
+    assert settled.samples == ((int(0.9 * S), (0.001, 0.0, 0.2)),) and settled.dropped is None
