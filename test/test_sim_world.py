@@ -156,22 +156,35 @@ def test_world_render_uses_the_package_defaults_file(tmp_path, monkeypatch, fake
     assert [cfg.camera_pitch_rad for cfg in fake_render] == [0.3]
 
 
-def test_world_render_writes_the_view_or_says_why_not(tmp_path, capsys, fake_render):
+def test_world_render_writes_the_view_or_says_why_not(tmp_path, capsys, monkeypatch,
+                                                      fake_render):
     def world_render(path):
         return cli.main(['sim', 'world', '--world', 'scenario1', '--render', str(path)])
 
     assert world_render(tmp_path / 'view.png') == 0
     assert cv2.imread(str(tmp_path / 'view.png')).shape == (6, 8, 3)
     capsys.readouterr()
-    missing_dir = tmp_path / 'no' / 'view.png'
-    assert world_render(missing_dir) == 2        # cv2.imwrite returns False, raises nothing
-    assert one_error_line(capsys.readouterr().err, 'sim').endswith(f'cannot write {missing_dir}')
+    assert world_render(tmp_path / 'new' / 'view.png') == 0     # its folder is made
+    assert cv2.imread(str(tmp_path / 'new' / 'view.png')).shape == (6, 8, 3)
+    capsys.readouterr()
+    (tmp_path / 'afile').write_text('')
+    for option, name in (('--render', 'view.png'), ('--out', 'w.yaml')):
+        under_a_file = tmp_path / 'afile' / name
+        assert cli.main(['sim', 'world', '--world', 'scenario1', option, str(under_a_file)]) == 2
+        captured = capsys.readouterr()       # before any work: no world printed either
+        assert captured.out == '' and one_error_line(captured.err, 'sim') == \
+            f'ipt_nav sim: error: cannot write {under_a_file}: cannot make its folder (File ' \
+            f"exists: {tmp_path / 'afile'})"
+    monkeypatch.setattr(cv2, 'imwrite', lambda path, image: False)
+    assert world_render(tmp_path / 'view2.png') == 2    # cv2.imwrite returns False, raises nothing
+    assert one_error_line(capsys.readouterr().err, 'sim').endswith(
+        f'cannot write {tmp_path / "view2.png"}')
     assert world_render(tmp_path / 'view.xyz') == 2     # OpenCV has no writer for it
     captured = capsys.readouterr()
     assert captured.out == '' and one_error_line(captured.err, 'sim') == \
         f'ipt_nav sim: error: cannot write {tmp_path}/view.xyz: unknown image type, ' \
         '.png or .jpg expected'
-    assert sorted(p.name for p in tmp_path.iterdir()) == ['view.png']
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['afile', 'new', 'view.png']
 
 
 def test_random_worlds_valid_deterministic_and_round_trip(tmp_path):

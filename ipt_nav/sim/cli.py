@@ -16,6 +16,7 @@ import json
 import signal
 import sys
 import threading
+from pathlib import Path
 from typing import List
 
 from ipt_nav import draw
@@ -127,6 +128,12 @@ def _run(func, args) -> int:
 def _cmd_world(args) -> int:
     if args.render:                     # a path no image can be written to, before any work
         draw.check_image_path(args.render)
+    for path in filter(None, (args.out, args.render)):     # their folders, as the tools make
+        try:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OSError(f'cannot write {path}: cannot make its folder ({exc.strerror}: '
+                          f'{exc.filename})') from None
     world = _world(args)
     if args.out:
         worlds.save(world, args.out)
