@@ -41,6 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ipt_nav import synth  # noqa: E402
 from ipt_nav.bag import BagError, BagWriter  # noqa: E402
+from ipt_nav.progress import print_error  # noqa: E402
 
 START_NS = 1_700_000_000 * 10**9    # stamp of the first message [ns]
 DURATION_S = 8.0                    # length of the image stream [s]
@@ -150,8 +151,8 @@ def main(argv=None) -> int:
     try:
         n = write_sample_bag(args.out)
     except BagError as exc:
-        print(f'make_sample_bag: {exc}', file=sys.stderr)
-        return 1
+        print_error('make_sample_bag', exc)
+        return 2
     size = sum(p.stat().st_size for p in args.out.iterdir())
     print(f'wrote {args.out}: {n} images over {DURATION_S:g} s, {size / 1e6:.2f} MB')
     return 0

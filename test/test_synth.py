@@ -221,12 +221,16 @@ def _read_bag(path):
     return topics, out
 
 
-def test_sample_bag_script(tmp_path, monkeypatch):
+def test_sample_bag_script(tmp_path, monkeypatch, capsys):
     script = _load_script()
     monkeypatch.setattr(script, 'DURATION_S', 0.3)
     out = tmp_path / 'sample'
     assert script.main(['--out', str(out)]) == 0
-    assert script.main(['--out', str(out)]) == 1          # never overwritten silently
+    capsys.readouterr()
+    assert script.main(['--out', str(out)]) == 2          # never overwritten silently
+    err = capsys.readouterr().err
+    assert err.startswith('make_sample_bag: error: ') and str(out) in err \
+        and len(err.splitlines()) == 1
     topics, msgs = _read_bag(out)
     assert topics['/camera/image_raw'] == 'sensor_msgs/msg/Image'
     assert topics['/ground_truth/pose'] == 'nav_msgs/msg/Odometry'
