@@ -225,3 +225,19 @@ def test_table1_row_columns_by_hand():
     row = metrics.table1_row(part)
     assert row['FallOut'] == pytest.approx(2 / 6) and row['Recall'] == pytest.approx(3 / 4)
     assert row['FallOut_ref'] == pytest.approx(1 / 5) and row['Recall_ref'] == pytest.approx(2 / 3)
+
+
+def test_auc_of_fewer_than_two_points_is_nan():
+    assert math.isnan(metrics.auc([0.0], [0.0]))
+    assert math.isnan(metrics.auc([], []))
+    assert metrics.auc([0.0, 1.0], [0.0, 1.0]) == 0.5
+
+
+def test_an_unclassified_floor_feature_is_no_unclassified_obstacle():
+    c = metrics.confusion(np.array([-1, -1, 1], np.int8), np.array([False, True, True]))
+    assert (c.unclassified, c.unclassified_obstacle, c.tp) == (2, 1, 1)
+    assert c.recall == 1.0 and c.recall_all == pytest.approx(1 / 2)
+
+
+def test_median_p90_is_the_median_not_the_mean():
+    assert metrics.median_p90([1.0, 2.0, 10.0]) == {'median': 2.0, 'p90': pytest.approx(8.4)}
