@@ -930,3 +930,103 @@ def test_balanced_split_cost_weighs_misses_by_the_class_ratio():
                                               split, refine=True), truth)
     assert c.fn > 0
     assert t.split_costs[0.46] == pytest.approx(c.fp + 0.5 * 120 / 40 * c.fn)
+
+
+def test_contact_summary_by_hand():
+    # In the ROI: a traced contact 0.1 m long at 1 m, a floor end 0.3 m short at 2 m, a
+    # traced phantom (unmatched, bearing 0.5 rad off) and a triangulated one 5 cm long at
+    # 0.5 m.
+    errors = evaluate.ContactErrors(
+        np.array([0.1, -0.3, 0.2, 0.05]), np.array([0.01, -0.02, 0.5, 0.03]),
+        np.array([1.0, 2.0, 1.0, 0.5]), np.array([True, True, False, True]), np.ones(4, bool),
+        np.array([False, False, False, True]), np.array([False, True, False, False]))
+    one = np.ones(1)
+    pair = evaluate.ScoredPair('bag', 1, 0, 0.1, 4, one, one.astype(np.int8), one > 0,
+                               one.astype(np.int8), one, {'contacts': errors})
+    out = evaluate.contact_summary([pair])
+    traced = out['roi_traced']
+    assert (traced['n'], traced['n_unmatched']) == (2, 1)
+    assert traced['range_abs_err_m']['median'] == pytest.approx(0.1)
+    end = out['roi_floor_end']
+    assert end['n'] == 1 and end['range_bias_m'] == pytest.approx(-0.3)
+    assert end['range_rel_err']['median'] == pytest.approx(0.3 / 2.0)     # over the true range
+    everything = out['all']
+    assert (everything['n'], everything['n_unmatched']) == (4, 1)
+    assert everything['range_bias_m'] == pytest.approx(0.05)        # signed: 0.1, -0.3, 0.05
+    assert everything['range_rel_err']['median'] == pytest.approx(0.1)  # 0.1, 0.15, 0.1
+    # The phantom's bearing is not an error of a matched contact.
+    assert everything['bearing_abs_err_deg']['median'] == pytest.approx(math.degrees(0.02))
+
+
+def test_a_contact_is_matched_within_20_cm_of_its_truth():
+    points = np.array([[1.0, 0.15], [1.0, 0.19], [1.0, 0.21], [1.0, 0.3]])
+    contacts = occupancy.contact_points(synth.paper_camera(), np.zeros((0, 2)), Config(),
+                                        np.zeros((4, 2)), points)
+    matched = evaluate.contact_errors(contacts, np.array([[1.0, 0.0]])).matched
+    assert matched.tolist() == [True, True, False, False]
+
+
+def test_a_zone_with_five_of_each_class_is_trained():
+    # Zone 1: five floor features at 1-5 mm, five obstacles at 50-54 mm: trained, beta 27.5.
+    # Zone 2: four floor features: kept.
+    d = np.r_[np.arange(1.0, 6.0), np.arange(50.0, 55.0), np.arange(1.0, 5.0),
+              np.arange(100.0, 105.0)]
+    zone = np.r_[np.ones(10, int), np.full(9, 2)]
+    truth = np.r_[np.zeros(5, bool), np.ones(5, bool), np.zeros(4, bool), np.ones(5, bool)]
+    t = evaluate.train(d, zone, truth, Config())
+    assert t.overlay['beta_zone1_mm'] == 27.5 and t.optima[2] is None
+    assert t.notes == ('zone 2: 5 obstacle and 4 floor features, fewer than 5: beta_zone2_mm '
+                       'kept at 60',)
+
+
+def test_the_band_is_that_of_the_false_positives_above_beta_capped_by_the_percentile():
+    # Beta 25 mm kept: the floor feature at 25 mm is no false positive (D > beta is);
+    # those at 30 and 40 mm are, median 35 mm. The cost band would end at 40 mm (no
+    # obstacle inside): the percentile caps it.
+    d = np.array([25.0, 30.0, 40.0, 100.0])
+    zone, truth = np.ones(4, int), np.array([False, False, False, True])
+    for method in ('percentile', 'cost'):
+        t = evaluate.train(d, zone, truth, Config(), zones=(), percentile=50, band_method=method)
+        assert (t.overlay['refine_low_mm'], t.overlay['refine_high_mm']) == (25.0, 35.0), method
+
+
+def test_balanced_cost_band_weighs_an_obstacle_lost_by_the_class_ratio():
+    # Zone 1: 81 floor features (one false positive at 30 mm), 9 obstacles (one at 28 mm).
+    # Counts: the band to 30 mm costs 0.5 (the obstacle) < 1 (the false positive); rates:
+    # 0.5 * 81 / 9 = 4.5 > 1, no band.
+    d = np.r_[np.full(80, 5.0), 30.0, 28.0, np.full(8, 100.0)]
+    zone, truth = np.ones(90, int), np.r_[np.zeros(81, bool), np.ones(9, bool)]
+    kw = dict(zones=(), percentile=100, band_method='cost')
+    assert evaluate.train(d, zone, truth, Config(), **kw).overlay['refine_high_mm'] == 30.0
+    assert evaluate.train(d, zone, truth, Config(), balanced=True,
+                          **kw).overlay['refine_high_mm'] == 25.0
+
+
+def test_split_cost_does_not_count_obstacles_left_in_the_band():
+    # Zone 1, band 25-40 mm: the false positives at 30 and 40 mm and the obstacle at 35 mm
+    # are unclassified, everything else right: cost 0.
+    d = np.r_[np.full(10, 5.0), 30.0, 40.0, 35.0, np.full(5, 100.0)]
+    truth = np.r_[np.zeros(12, bool), np.ones(6, bool)]
+    row = np.full(18, 0.6)
+    zone = classifier.zones(row, np.zeros(18, bool), 1, Config())
+    t = evaluate.train(d, zone, truth, Config(), zones=(), percentile=100, row_frac=row,
+                       split_fracs=[0.5])
+    assert t.overlay['refine_high_mm'] == 40.0 and t.split_costs == {0.5: 0.0}
+
+
+def test_split_candidates_start_at_the_highest_row_below_the_horizon():
+    fracs = evaluate.split_candidates(np.array([0.1, 0.35, 0.6]), np.array([3, 2, 1]), Config())
+    assert fracs[0] == 0.34
+
+
+def test_margin_px_takes_0_to_50():
+    assert evaluate.margin_px('0') == 0 and evaluate.margin_px('50') == 50
+    for text in ('-1', '51'):
+        with pytest.raises(argparse.ArgumentTypeError):
+            evaluate.margin_px(text)
+
+
+def test_mean_pair_auc_is_the_mean_over_the_pairs(bags):
+    r = evaluate.evaluate([bags['a']], Config())
+    aucs = [p['table']['AUC'] for p in r['pairs'] if p['table']['AUC'] is not None]
+    assert len(aucs) >= 3 and r['mean_pair_auc'] == pytest.approx(sum(aucs) / len(aucs))
