@@ -196,3 +196,43 @@ def test_dmap_zone_options_move_their_boundaries():
         < base.zone1_top_row
     assert dmap.discrepancy_map(camera, 1.5, 0.031, flat_mm=10.0).zones.zone0_top_row \
         < base.zone0_top_row
+
+
+def test_zones_of_hand_made_profiles():
+    nan = np.nan
+    # Horizon at row 1; the first row at most 31 mm is row 3 (31 itself); the bottom run
+    # within 1 mm of the bottom value 5.5 starts at row 5 (row 4 is 5.5 mm below it).
+    profile = np.array([nan, 100.0, 50.0, 31.0, 0.0, 5.0, 5.5])
+    assert dmap._zones(profile, 31.0, 1.0) == dmap.Zones(1, 3, 5, 7)
+    # Flat above the zone-2 bound: no zone 1, and zone 0 does not start above it.
+    assert dmap._zones(np.array([nan, 100.0, 100.0, 100.0]), 31.0, 1.0) == dmap.Zones(1, 4, 4, 4)
+    # No finite row: every row is zone 3.
+    z = dmap._zones(np.full(4, nan), 31.0, 1.0)
+    assert z == dmap.Zones(4, 4, 4, 4) and (z.row_zone() == 3).all()
+
+
+def test_zone_fractions_are_rows_over_the_height():
+    assert dmap.Zones(2, 3, 6, 8).fractions() == {'zone1_top_frac': 0.375, 'zone0_top_frac': 0.75}
+
+
+def test_profile_table_columns(paper):
+    camera, m = paper
+    t = dmap.profile_table(m, camera)
+    assert t.shape == (192, 6) and np.array_equal(t[:, 0], np.arange(192))
+    np.testing.assert_array_equal(t[:, 1], m.profile_mm)
+    np.testing.assert_array_equal(t[:, 4], m.d_mm[:, 128])      # cx = 128 px
+    np.testing.assert_array_equal(t[:, 5], m.zones.row_zone())
+    rows = np.isfinite(t[:, 1])
+    assert np.all(t[rows, 2] <= t[rows, 1]) and np.all(t[rows, 1] <= t[rows, 3])
+    assert np.any(t[rows, 2] < t[rows, 3])
+
+
+def test_the_baseline_limit_itself_and_that_of_the_smallest_dst_are_errors(tmp_path, capsys):
+    limit = dmap.max_baseline_m(camera_model(Config(), 256, 192), 1.5)
+    assert run_dmap(['--baseline', repr(float(limit)), '--out', str(tmp_path / 'x')]) == 2
+    assert 'at DST 1.5 m' in capsys.readouterr().err
+    # 0.5 m is below the limit at DST 1.5 m, not at 0.5 m (0.396 m).
+    out = ['--out', str(tmp_path / 'x')]
+    assert run_dmap(['--baseline', '0.5', '--dst', '0.5', '1.5'] + out) == 2
+    assert 'at DST 0.5 m' in capsys.readouterr().err
+    assert not (tmp_path / 'x').exists()
