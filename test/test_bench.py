@@ -3,6 +3,7 @@
 import argparse
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import cv2
 import pytest
@@ -221,3 +222,25 @@ def test_bench_times_the_conversion_and_sizes_use_the_detector(monkeypatch):
     assert run(['--detector', 'orb', '--size', '128x96', '--sizes', '160x120',
                 '--frames', '3', '--features', '50', '--json']) == 0
     assert set(seen) == {'orb'}
+
+
+def test_synthetic_frames_drive_straight_ahead_one_step_a_frame(frames):
+    step = 1.03 * CFG.min_baseline_m
+    assert [f.pose for f, _ in frames] == [pytest.approx((step * i, 0.0, 0.0)) for i in range(4)]
+
+
+def test_mean_matches_are_means_and_memory_is_in_mib(frames, monkeypatch):
+    times = {s: [1.0, 2.0, 3.0] for s in bench.STAGES}
+    monkeypatch.setattr(bench, '_run', lambda cfg, frames, skipped=None: (times, [1, 1, 4]))
+    monkeypatch.setattr(bench.resource, 'getrusage', lambda who: SimpleNamespace(ru_maxrss=3072))
+    monkeypatch.setattr(bench.tracemalloc, 'get_traced_memory', lambda: (0, 5 * 2 ** 19))
+    r = bench.bench(CFG, frames, feature_counts=(50,))
+    assert r['mean_matches'] == r['scaling']['rows'][0]['mean_matches'] == 2.0
+    assert r['peak_memory'] == {'tracemalloc_mib': 2.5, 'max_rss_mib': 3.0}   # RSS in KiB
+
+
+def test_one_frame_is_an_error_before_any_rendering(capsys, monkeypatch):
+    monkeypatch.setattr(bench, 'synthetic_frames', lambda *a: pytest.fail('rendered'))
+    assert run(['--frames', '1']) == 2
+    assert one_error_line(capsys.readouterr().err, 'bench') == \
+        'ipt_nav bench: error: --frames must be at least 2'
