@@ -1030,3 +1030,11 @@ def test_mean_pair_auc_is_the_mean_over_the_pairs(bags):
     r = evaluate.evaluate([bags['a']], Config())
     aucs = [p['table']['AUC'] for p in r['pairs'] if p['table']['AUC'] is not None]
     assert len(aucs) >= 3 and r['mean_pair_auc'] == pytest.approx(sum(aucs) / len(aucs))
+
+
+def test_row_fractions_re_zone_the_features_as_the_pipeline_zoned_them(bags):
+    cfg = Config()
+    pairs, _, _ = evaluate.score_bag(bags['a'], cfg)
+    row, zone = evaluate.pooled(pairs, ('row_frac', 'zone'))
+    assert len(zone) > 100 and len(set(zone.tolist())) == 4
+    assert np.array_equal(classifier.zones(row, zone == 3, 1, cfg), zone)
