@@ -241,3 +241,21 @@ def test_an_unclassified_floor_feature_is_no_unclassified_obstacle():
 
 def test_median_p90_is_the_median_not_the_mean():
     assert metrics.median_p90([1.0, 2.0, 10.0]) == {'median': 2.0, 'p90': pytest.approx(8.4)}
+
+
+def test_each_summary_part_counts_its_own_obstacles_and_n_prints_as_an_integer():
+    zone = np.array([3, 2, 1, 1, 0, 0])
+    labels = {'single': np.array([1, 1, 1, 1, 0, 0], np.int8),
+              'refined': np.array([1, 1, -1, 1, 0, 0], np.int8)}
+    s, _ = metrics.summary(SCORE, zone, TRUTH, labels)
+    assert [s[f'zone{z}']['n_obstacle'] for z in range(4)] == [0, 1, 1, 1]
+    assert s['below_horizon']['n_obstacle'] == 2 and s['all']['n_obstacle'] == 3
+    row = metrics.format_table({'x': metrics.table1_row(s['all'])}).splitlines()[1]
+    assert row.split()[1] == '6'
+
+
+def test_cost_band_high_takes_the_lowest_of_equal_costs():
+    # beta 20; false positives at 25 and 30, an obstacle at 28, delta 1: H = 25 and H = 30
+    # both cost 1.
+    assert metrics.cost_band_high([25.0, 30.0, 28.0], [False, False, True], 20.0,
+                                  delta=1.0) == 25.0
