@@ -236,3 +236,11 @@ def test_the_baseline_limit_itself_and_that_of_the_smallest_dst_are_errors(tmp_p
     assert run_dmap(['--baseline', '0.5', '--dst', '0.5', '1.5'] + out) == 2
     assert 'at DST 0.5 m' in capsys.readouterr().err
     assert not (tmp_path / 'x').exists()
+
+
+def test_a_partly_finite_row_has_a_profile_and_zone_1_may_start_at_the_horizon():
+    nan = np.nan
+    profile = dmap._row_reduce(np.array([[nan, nan, nan], [nan, 1.0, 3.0]]), np.nanmedian)
+    assert np.isnan(profile[0]) and profile[1] == 2.0
+    # The horizon row is already below the zone-2 bound: no zone 2.
+    assert dmap._zones(np.array([nan, 10.0, 5.0, 5.0]), 31.0, 1.0) == dmap.Zones(1, 1, 2, 4)
