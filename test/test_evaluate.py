@@ -1038,3 +1038,13 @@ def test_row_fractions_re_zone_the_features_as_the_pipeline_zoned_them(bags):
     row, zone = evaluate.pooled(pairs, ('row_frac', 'zone'))
     assert len(zone) > 100 and len(set(zone.tolist())) == 4
     assert np.array_equal(classifier.zones(row, zone == 3, 1, cfg), zone)
+
+
+def test_a_depth_of_zero_or_less_is_no_hit():
+    # Obstacle labels everywhere and a non-positive depth: no scene point, so no foot (a
+    # negative depth along the rays above the horizon would land below the floor).
+    camera = synth.paper_camera()
+    labels = np.full((camera.height, camera.width), evaluate.TRUTH_OBSTACLE, np.uint8)
+    for depth in (0.0, -10.0):
+        depth_m = np.full(labels.shape, depth, np.float32)
+        assert len(evaluate.true_contacts(camera, labels, depth_m)) == 0
