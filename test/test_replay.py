@@ -19,6 +19,7 @@ from ipt_nav.bag import CAMERA_INFO_TYPE, BagError, BagWriter
 from ipt_nav.camera import Intrinsics, UnusableCameraInfo
 from ipt_nav.cli import main
 from ipt_nav.config import Config
+from ipt_nav.messages import array_to_image_fields
 from ipt_nav.params import default_params_path
 from ipt_nav.replay import FEATURE_COLUMNS, STEERING_COLUMNS, Calibration
 
@@ -260,6 +261,14 @@ def test_no_odometry_near_any_image_is_an_error(tmp_path, capsys):
     assert 'error' in read_summary(tmp_path / 'out')
 
 
+def test_max_frames_reads_on_to_the_first_odometry_to_say_how_far_off_it_is(tmp_path, capsys):
+    write_scene_bag(tmp_path / 'bag', n_frames=3, odom_offset_ns=10 ** 9 * 100)
+    assert replay(tmp_path / 'bag', tmp_path / 'out', '--max-frames', '2') == 2
+    line = one_error_line(capsys.readouterr().err, 'replay')
+    assert 'no odometry within 0.2 s of any of the 2 images (odometry stamps' in line
+    assert read_summary(tmp_path / 'out')['odometry_messages'] == 1
+
+
 def write_undecodable(path, n, encoding, first_with_odometry=0):
     """Write a bag of ``n`` 4x4 ``encoding`` images.
 
@@ -452,6 +461,33 @@ def test_images_get_poses_only_from_odometry_the_node_would_have_had(tmp_path, l
         assert frames[3][0].pose[0] == pytest.approx(0.001 * 30)
 
 
+def write_late_image(writer, stamp_ns, log_ns, image):
+    """Write a mono8 image stamped ``stamp_ns`` that the recorder got at ``log_ns``."""
+    fields = array_to_image_fields(image, 'mono8')
+    msg = writer.typestore.types['sensor_msgs/msg/Image'](
+        header=writer.header(stamp_ns, 'cam'), height=fields.height, width=fields.width,
+        encoding=fields.encoding, is_bigendian=0, step=fields.step,
+        data=np.frombuffer(fields.data, dtype=np.uint8))
+    writer.write_message(IMAGE, log_ns, msg)
+
+
+def test_images_logged_late_take_the_odometry_logged_before_them(tmp_path):
+    # Odometry 0.5 s late (more than the node waits), the images 0.6 s late: by the time
+    # each image arrived its odometry had, so it is posed.
+    with BagWriter(tmp_path / 'bag') as writer:
+        for k in range(-20, 140):
+            t_ns = bagutil.stamp(0) + k * bagutil.NS // 20
+            writer.write_odometry(ODOM, t_ns, (0.001 * k, 0.0, 0.0), log_ns=t_ns + bagutil.NS // 2)
+        for i in range(6):
+            write_late_image(writer, bagutil.stamp(i), bagutil.stamp(i) + 6 * bagutil.NS // 10,
+                             np.zeros((16, 16), np.uint8))
+    stats = replay_module.FrameStats()
+    with replay_module.BagReader(str(tmp_path / 'bag')) as reader:
+        frames = list(replay_module.bag_frames(reader, replay_module.Topics(), Config(), stats))
+    assert len(frames) == 6 and stats.skipped_no_odometry == 0
+    assert frames[3][0].pose[0] == pytest.approx(0.001 * 30)
+
+
 def test_a_jump_in_the_last_odometry_sample_counts_as_dropped(tmp_path):
     with BagWriter(tmp_path / 'bag') as writer:
         writer.write_odometry(ODOM, bagutil.stamp(0), bagutil.pose(0))
@@ -491,6 +527,52 @@ def test_an_uncalibrated_camera_info_after_a_calibrated_one_selects_the_lens_par
     assert timeline.at(-1) is calibrated and timeline.at(4) is calibrated
     assert timeline.at(5) is None and timeline.at(8) is None
     assert timeline.at(9) is calibrated
+
+
+def test_each_frame_gets_the_camera_info_in_force_and_the_summary_the_last_usable_one(
+        tmp_path):
+    lens = bagutil.camera().intrinsics
+    uncalibrated = Intrinsics(np.zeros((3, 3)), np.zeros(5), 256, 192)
+    broken = Intrinsics(lens.K, np.full(3, 0.01), lens.width, lens.height)
+    with BagWriter(tmp_path / 'bag') as writer:
+        for i, info in enumerate((lens, lens, uncalibrated, lens, broken)):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
+            writer.write_camera_info(INFO, bagutil.stamp(i), info)
+            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((16, 16), np.uint8), 'mono8')
+    stats = replay_module.FrameStats()
+    with replay_module.BagReader(str(tmp_path / 'bag')) as reader:
+        frames = replay_module.bag_frames(reader, replay_module.Topics(), Config(), stats)
+        cameras = [c for _, c in frames]
+    assert cameras[2] is None and isinstance(cameras[4], UnusableCameraInfo)
+    assert all(c.same_as(lens) for c in (cameras[0], cameras[1], cameras[3]))
+    assert stats.camera_info_uncalibrated == 1 and sum(stats.camera_info_errors.values()) == 1
+    assert stats.intrinsics is cameras[3]       # the pipeline keeps it under the unusable one
+
+
+def test_max_frames_reads_on_to_a_camera_info_logged_after_those_frames(tmp_path):
+    lens = bagutil.camera().intrinsics
+    with BagWriter(tmp_path / 'bag') as writer:
+        for i in range(3):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
+            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((16, 16), np.uint8), 'mono8')
+        for k in range(1, 21):
+            writer.write_odometry(ODOM, bagutil.stamp(2) + k * bagutil.NS // 2, bagutil.pose(2))
+        writer.write_camera_info(INFO, bagutil.stamp(2) + 11 * bagutil.NS, lens)
+    stats = replay_module.FrameStats()
+    with replay_module.BagReader(str(tmp_path / 'bag')) as reader:
+        frames = replay_module.bag_frames(reader, replay_module.Topics(), Config(), stats, 2)
+        cameras = [c for _, c in frames]
+    assert stats.camera_info_messages == 1 and stats.odometry_messages == 23
+    assert len(cameras) == 2 and all(c.same_as(lens) for c in cameras)
+
+
+def test_an_uncalibrated_camera_info_first_keeps_the_lens_parameters_until_a_calibrated_one():
+    calibrated = bagutil.camera().intrinsics
+    timeline = replay_module.Calibration()
+    timeline.add(10, None)
+    timeline.add(20, calibrated)
+    assert timeline.at(0) is None and timeline.at(15) is None
+    assert timeline.at(20) is calibrated
 
 
 def test_an_unusable_camera_info_stops_its_frames_as_the_node_does(tmp_path, capsys):
