@@ -876,3 +876,58 @@ def test_the_error_hold_ends_with_a_decided_pair_or_a_clock_reset(node, monkeypa
     node._request(reset=True)
     node._apply_requests()
     assert node._errors_in_a_row == 0
+
+
+def _arrived_ago(arrival, node, age_s):
+    """Make ``arrival`` ``age_s`` old on the node clock and on the wall clock."""
+    arrival.node_ns = node._now_ns() - int(age_s * NS)
+    arrival.wall_ns = time.monotonic_ns() - int(age_s * NS)
+
+
+def test_either_input_going_stale_alone_stops_a_driving_robot(node):
+    drive = Command(0.04, 0.1, False)
+    node._decide(Decision(drive, 'ok', 'heading +5 deg', LEVEL_OK))
+    timeout_s = node.config.watchdog_timeout_s
+    for stale, fresh, words in ((node._odom_rx, node._image_rx, 'last odometry on /odom'),
+                                (node._image_rx, node._odom_rx,
+                                 'last image on /camera/image_raw')):
+        _arrived_ago(fresh, node, 0.0)
+        _arrived_ago(stale, node, 2 * timeout_s)
+        with node._lock:
+            decision = node._current(node._now_ns())
+        assert decision.status == 'watchdog' and decision.command == STOP
+        assert words in decision.reason and decision.level == LEVEL_ERROR
+        _arrived_ago(stale, node, 0.0)
+        with node._lock:
+            assert node._current(node._now_ns()).command == drive
+
+
+def test_the_node_clock_going_back_stops_and_resets_the_pipeline(node, monkeypatch):
+    resets, sent = [], []
+    monkeypatch.setattr(node._pipe, 'reset', lambda: resets.append(1))
+    monkeypatch.setattr(node, '_publish_command', lambda command, now_ns: sent.append(command))
+    drive = Command(0.04, 0.0, False)
+    node._decide(Decision(drive, 'ok', 'heading +0 deg', LEVEL_OK))
+    for arrival in (node._image_rx, node._odom_rx):
+        _arrived_ago(arrival, node, 0.0)
+    node._on_command_timer()
+    assert sent[-1] == drive and node._counts['time_resets'] == 0
+    node._last_tick_ns = node._now_ns() + 10 * NS          # the next tick is 10 s earlier
+    node._on_command_timer()
+    # What arrived before is of another time: stopped until new inputs, the pipeline reset.
+    assert sent[-1] == STOP and node._counts['time_resets'] == 1
+    with node._lock:
+        assert node._current(node._now_ns()).status == 'watchdog'
+    node._apply_requests()
+    assert resets == [1]
+
+
+def test_stamp_0_is_a_time_only_within_odom_tolerance_s_of_the_clock_start(node, monkeypatch):
+    inbox = []
+    monkeypatch.setattr(node._inbox, 'put', inbox.append)
+    tolerance_ns = int(node.config.odom_tolerance_s * NS)
+    for now_ns in (tolerance_ns // 2, tolerance_ns + NS // 10):
+        monkeypatch.setattr(node, '_now_ns', lambda: now_ns)
+        node._on_image(_image(0))
+    assert [messages.stamp_to_ns(m.header.stamp) for m in inbox] == [0, tolerance_ns + NS // 10]
+    assert node._counts['unstamped_images'] == 1
