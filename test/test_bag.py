@@ -107,6 +107,17 @@ def test_directory_without_metadata_but_one_storage_file(tmp_path):
         assert reader.custom_data == {'ipt_nav/note': 'two\nlines: [1, 2]'}
 
 
+def test_a_directory_of_two_storage_files_without_metadata_is_not_a_bag(tmp_path):
+    two = tmp_path / 'two'
+    two.mkdir()
+    for name, storage in (('a', 'mcap'), ('b', 'sqlite3')):
+        write_bag(tmp_path / name, storage)
+        source = storage_file(tmp_path / name)
+        (two / f'{name}{source.suffix}').write_bytes(source.read_bytes())
+    with pytest.raises(BagError, match='no metadata.yaml and 2 .mcap/.db3 files'):
+        BagReader(two)
+
+
 def mcap_string(text):
     return struct.pack('<I', len(text.encode())) + text.encode()
 
@@ -222,6 +233,24 @@ def test_truncated_file(tmp_path, storage):
         with BagReader(path) as reader:
             list(reader.messages(['/camera/image_raw']))
     assert str(path) in str(info.value) and '\n' not in str(info.value)
+
+
+def test_damage_part_way_names_how_many_messages_came_before_it(tmp_path, monkeypatch):
+    write_bag(tmp_path / 'bag', 'mcap')
+    got = []
+    with BagReader(tmp_path / 'bag') as reader:
+        real = reader._reader.messages
+
+        def damaged(**kwargs):
+            stream = real(**kwargs)
+            yield next(stream)
+            yield next(stream)
+            raise ValueError('chunk CRC mismatch')
+        monkeypatch.setattr(reader._reader, 'messages', damaged)
+        with pytest.raises(BagError, match='is truncated or corrupt after 2 messages: chunk '
+                                           'CRC mismatch$'):
+            got.extend(reader.messages(['/odom', '/camera/image_raw']))
+    assert len(got) == 2
 
 
 def test_writer_refuses_existing_path_unknown_storage_and_type_change(tmp_path):
