@@ -931,3 +931,32 @@ def test_stamp_0_is_a_time_only_within_odom_tolerance_s_of_the_clock_start(node,
         node._on_image(_image(0))
     assert [messages.stamp_to_ns(m.header.stamp) for m in inbox] == [0, tolerance_ns + NS // 10]
     assert node._counts['unstamped_images'] == 1
+
+
+def test_the_camera_info_in_use_before_an_unusable_one_ends_the_stop_when_it_comes_again(node):
+    calibrated = (100.0, 0.0, 63.5, 0.0, 100.0, 47.5, 0.0, 0.0, 1.0)
+    statuses = []
+    for k, info in enumerate((_camera_info(calibrated),
+                              _camera_info(calibrated, 'equidistant', (0.1, 0.0, 0.0, 0.0)),
+                              _camera_info(calibrated))):
+        node._on_odometry(_odometry(NS + k * NS // 20, 0.0))
+        node._on_camera_info(info)
+        node._handle_image(_image(NS + k * NS // 20, k))
+        statuses.append(node._decision.status)
+    assert statuses[1] == 'bad_camera_info' and statuses[2] != 'bad_camera_info', statuses
+    assert node._intrinsics_source == 'camera_info'
+
+
+def test_camera_info_is_ignored_while_use_camera_info_is_false(node):
+    calibrated = (100.0, 0.0, 63.5, 0.0, 100.0, 47.5, 0.0, 0.0, 1.0)
+    node._on_camera_info(_camera_info(calibrated))
+    node._apply_requests()
+    assert node._pipe._intrinsics is not None and node._intrinsics_source == 'camera_info'
+    # Turned off: the parameters describe the lens again, and later CameraInfo is ignored.
+    assert node.set_parameters([Parameter('use_camera_info', value=False)])[0].successful
+    node._apply_requests()
+    assert node._pipe._intrinsics is None and node._intrinsics_source == 'parameters'
+    node._on_camera_info(_camera_info(calibrated, 'equidistant', (0.1, 0.0, 0.0, 0.0)))
+    node._on_camera_info(_camera_info(calibrated))
+    assert 'intrinsics' not in node._requests and node._counts['camera_info'] == 3
+    assert node._intrinsics_source == 'parameters' and node._counts['camera_info_errors'] == 0
