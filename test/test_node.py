@@ -255,6 +255,7 @@ def test_an_obstacle_ahead_right_turns_left_and_shows_on_the_right_of_the_scan(
     ranges = np.array(scan.ranges)
     bearings = scan.angle_min + scan.angle_increment * np.arange(len(ranges))
     assert np.any(np.isfinite(ranges)) and np.all(bearings[np.isfinite(ranges)] < 0.0)
+    assert scan.range_max == node.config.roi_radius_m      # no contact is kept beyond the ROI
 
 
 def test_twist_stamped_output_in_the_base_frame(context):
@@ -960,3 +961,23 @@ def test_camera_info_is_ignored_while_use_camera_info_is_false(node):
     node._on_camera_info(_camera_info(calibrated))
     assert 'intrinsics' not in node._requests and node._counts['camera_info'] == 3
     assert node._intrinsics_source == 'parameters' and node._counts['camera_info_errors'] == 0
+
+
+class _RecordingCondition(threading.Condition):
+    """A Condition that records, at each wait_for, whether its predicate made it wait."""
+
+    def __init__(self):
+        super().__init__(threading.Lock())
+        self.waited = []
+
+    def wait_for(self, predicate, timeout=None):
+        self.waited.append(not predicate())
+        return super().wait_for(predicate, timeout)
+
+
+def test_an_image_waits_for_odometry_only_when_none_is_at_or_after_its_stamp(node):
+    node._odom_lock = _RecordingCondition()
+    node._on_odometry(_odometry(NS, 0.0))
+    node._handle_image(_image(NS))                   # odometry at its stamp: no wait
+    node._handle_image(_image(NS + NS // 100, 1))    # 10 ms after it: waits
+    assert node._odom_lock.waited == [False, True]
