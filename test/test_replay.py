@@ -183,6 +183,22 @@ def test_max_frames_reads_the_bag_only_as_far_as_those_frames_need(tmp_path):
     assert rows[:8] == rows[8:] and len(rows) == 16
 
 
+def test_max_frames_leaves_a_sample_held_at_its_bound_out_of_the_dropped_ones(tmp_path):
+    # A jump held when reading stops is not known to be a stray: all the bag shows it is.
+    with BagWriter(tmp_path / 'bag') as writer:
+        for i in range(4):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
+            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((16, 16), np.uint8), 'mono8')
+            if i == 1:
+                writer.write_odometry(ODOM, bagutil.stamp(1) + bagutil.NS // 10, (100.0, 0, 0))
+    for max_frames, dropped in ((2, 0), (None, 1)):
+        stats = replay_module.FrameStats()
+        with replay_module.BagReader(str(tmp_path / 'bag')) as reader:
+            frames = list(replay_module.bag_frames(reader, replay_module.Topics(), Config(),
+                                                   stats, max_frames))
+        assert stats.odometry_dropped == dropped and len(frames) == (max_frames or 4)
+
+
 def test_max_frames_does_not_wait_for_camera_info_on_a_topic_without_any(tmp_path):
     with BagWriter(tmp_path / 'long') as writer:
         writer.add_topic(INFO, CAMERA_INFO_TYPE)
