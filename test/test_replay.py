@@ -504,6 +504,17 @@ def test_images_logged_late_take_the_odometry_logged_before_them(tmp_path):
     assert frames[3][0].pose[0] == pytest.approx(0.001 * 30)
 
 
+def test_the_error_gives_the_spans_of_the_stamps_not_of_the_log_times(tmp_path, capsys):
+    with BagWriter(tmp_path / 'bag') as writer:
+        for i in range(2):
+            writer.write_odometry(ODOM, bagutil.stamp(i) + 100 * bagutil.NS, bagutil.pose(i))
+            write_late_image(writer, bagutil.stamp(i), bagutil.stamp(i) + 6 * bagutil.NS // 10,
+                             np.zeros((16, 16), np.uint8))
+    assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
+    assert '(odometry stamps 1700000100.000-1700000100.500 s, images ' \
+        '1700000000.000-1700000000.500 s)' in one_error_line(capsys.readouterr().err, 'replay')
+
+
 def test_a_jump_in_the_last_odometry_sample_counts_as_dropped(tmp_path):
     with BagWriter(tmp_path / 'bag') as writer:
         writer.write_odometry(ODOM, bagutil.stamp(0), bagutil.pose(0))
