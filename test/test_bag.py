@@ -253,6 +253,19 @@ def test_damage_part_way_names_how_many_messages_came_before_it(tmp_path, monkey
     assert len(got) == 2
 
 
+def test_a_topic_recorded_with_two_types_has_neither(tmp_path):
+    with BagWriter(tmp_path / 'bag') as writer:
+        writer.write_odometry('/odom', T0, (0.0, 0.0, 0.0))
+        other = writer._writer.add_connection('/odom', CLOCK_TYPE, typestore=writer.typestore)
+        clock = writer.typestore.types[CLOCK_TYPE](clock=writer.time(T0 + 1))
+        writer._writer.write(other, T0 + 1, writer.typestore.serialize_cdr(clock, CLOCK_TYPE))
+    with BagReader(tmp_path / 'bag') as reader:
+        assert reader.topics == {'/odom': f'{ODOMETRY_TYPE}|{CLOCK_TYPE}'}
+        assert reader.message_counts == {'/odom': 2}
+        with pytest.raises(BagError, match=f'has type {ODOMETRY_TYPE}[|]{CLOCK_TYPE}, expected'):
+            reader.require_topic('/odom', ODOMETRY_TYPE)
+
+
 def test_writer_refuses_existing_path_unknown_storage_and_type_change(tmp_path):
     with pytest.raises(BagError, match='exists already'):
         BagWriter(tmp_path)
