@@ -21,7 +21,9 @@ from ipt_nav.cli import main
 from ipt_nav.config import Config
 from ipt_nav.messages import array_to_image_fields
 from ipt_nav.params import default_params_path
+from ipt_nav.pipeline import FrameResult
 from ipt_nav.replay import FEATURE_COLUMNS, STEERING_COLUMNS, Calibration
+from ipt_nav.steering import STOP, Command, Steering
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -117,6 +119,16 @@ def test_outputs_and_columns(scene_run):
     assert summary['intrinsics_from_camera_info']['K'][0][0] == pytest.approx(200.0)
     assert summary['process_ms']['mean'] > 0
     assert summary['config']['min_baseline_m'] == pytest.approx(0.031)
+
+
+def test_a_blocked_row_has_no_steering_angle_and_a_driving_one_has_its_own():
+    rows = [replay_module.steering_row(
+        FrameResult(1, status, 'why', command, processed=True, steering=steering), 1.0)
+        for status, command, steering in (
+            ('blocked', STOP, Steering(0.0, True, [])),
+            ('ok', Command(0.04, 0.0, False), Steering(0.0, False, [(-0.2, 0.2)])))]
+    angle = STEERING_COLUMNS.index('steer_angle_rad')
+    assert [r[angle] for r in rows] == ['', '0.000000']
 
 
 def test_features_csv_gives_the_chain_of_each_summed_score(scene_bag, tmp_path):
