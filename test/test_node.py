@@ -981,3 +981,17 @@ def test_an_image_waits_for_odometry_only_when_none_is_at_or_after_its_stamp(nod
     node._handle_image(_image(NS))                   # odometry at its stamp: no wait
     node._handle_image(_image(NS + NS // 100, 1))    # 10 ms after it: waits
     assert node._odom_lock.waited == [False, True]
+
+
+def test_a_decision_after_halt_sends_zero(node, monkeypatch):
+    sent = []
+    monkeypatch.setattr(node, '_publish_command', lambda command, now_ns: sent.append(command))
+    for arrival in (node._image_rx, node._odom_rx):
+        arrival.mark(node._now_ns())
+    node.halt()
+    # The frame in progress when the node halted decides to drive: it must not go out.
+    node._decide(Decision(Command(0.04, 0.0, False), 'ok', 'heading +0 deg', LEVEL_OK))
+    node._on_command_timer()
+    assert sent and set(sent) == {STOP}
+    with node._lock:
+        assert node._current(node._now_ns()).status == 'shutdown'
