@@ -995,3 +995,14 @@ def test_a_decision_after_halt_sends_zero(node, monkeypatch):
     assert sent and set(sent) == {STOP}
     with node._lock:
         assert node._current(node._now_ns()).status == 'shutdown'
+
+
+def test_diagnostics_give_the_age_of_each_input(node, monkeypatch):
+    published = []
+    monkeypatch.setattr(node._diag_pub, 'publish', published.append)
+    _arrived_ago(node._image_rx, node, 0.0)
+    _arrived_ago(node._odom_rx, node, 5.0)
+    node._on_diagnostics_timer()
+    values = diagnostic_values(published[-1])
+    assert float(values['image_age_s']) < 1.0 <= 5.0 <= float(values['odometry_age_s'])
+    assert values['status'] == 'watchdog' and 'last odometry on /odom' in values['reason']
