@@ -1006,3 +1006,20 @@ def test_diagnostics_give_the_age_of_each_input(node, monkeypatch):
     values = diagnostic_values(published[-1])
     assert float(values['image_age_s']) < 1.0 <= 5.0 <= float(values['odometry_age_s'])
     assert values['status'] == 'watchdog' and 'last odometry on /odom' in values['reason']
+
+
+def test_an_image_that_cannot_be_decoded_stops_a_driving_robot(node):
+    node._on_odometry(_odometry(NS, 0.0))
+    node._decide(Decision(Command(0.04, 0.0, False), 'ok', 'heading +0 deg', LEVEL_OK))
+    bad = _image(NS)
+    bad.encoding = 'yuv420'
+    node._handle_image(bad)
+    assert node._decision.status == 'bad_image' and node._decision.command == STOP
+    assert node._decision.level == LEVEL_ERROR and node._counts['bad_images'] == 1
+
+
+def test_an_image_further_than_odom_tolerance_s_from_any_odometry_is_not_paired(node):
+    node._on_odometry(_odometry(NS, 0.0))
+    node._handle_image(_image(NS + NS // 2))     # 0.5 s after the only sample
+    assert node._decision.status == 'no_odometry' and node._decision.command == STOP
+    assert node._counts['images_without_odometry'] == 1
