@@ -704,6 +704,25 @@ def test_the_camera_info_beside_a_named_image_topic_is_used(tmp_path):
     assert summary['intrinsics_from_camera_info'] is not None
 
 
+def test_the_camera_info_of_a_compressed_image_topic_is_beside_its_base_topic(tmp_path):
+    # image_transport publishes CompressedImage on <base>/compressed and the CameraInfo beside
+    # <base>: /camera/image_raw/compressed goes with /camera/camera_info.
+    with BagWriter(tmp_path / 'bag') as writer:
+        types = writer.typestore.types
+        writer.write_camera_info(INFO, bagutil.stamp(0), bagutil.camera().intrinsics)
+        for i in range(3):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(2 * i))
+            png = cv2.imencode('.png', bagutil.scene_image(2 * i))[1]
+            msg = types['sensor_msgs/msg/CompressedImage'](
+                header=writer.header(bagutil.stamp(i), 'cam'), format='png', data=png.ravel())
+            writer.write_message(IMAGE + '/compressed', bagutil.stamp(i), msg)
+    assert replay(tmp_path / 'bag', tmp_path / 'out', '--image-topic', IMAGE + '/compressed',
+                  '--debug-every', '0') == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['topics_used']['camera_info'] == INFO
+    assert summary['camera_info_messages'] == 1
+
+
 def test_the_readme_figure_is_the_replay_of_scenario1_at_1_s(tmp_path):
     # README: "(`ipt_nav replay bags/scenario1`, debug/frame_1000000000.png.)"; the fourth
     # image (3 Hz) is that frame, and the three before it are all it depends on.
