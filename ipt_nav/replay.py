@@ -97,10 +97,15 @@ class Topics:
         """Take ``--image-topic``, ``--camera-info-topic`` (None: not given), ``--odom-topic``.
 
         Not given, the CameraInfo topic is the image topic's sibling ``camera_info``, as
-        image_transport pairs them (``/robot1/camera/image_raw``: ``/robot1/camera/camera_info``).
+        image_transport pairs them (``/robot1/camera/image_raw``: ``/robot1/camera/camera_info``);
+        of a compressed transport topic, its base topic's (``/camera/image_raw/compressed``:
+        ``/camera/camera_info``).
         """
         given = args.camera_info_topic is not None
-        sibling = posixpath.join(posixpath.dirname(args.image_topic) or '/', 'camera_info')
+        base = args.image_topic         # of a transport topic (<base>/compressed), its base
+        if posixpath.basename(base) == 'compressed':
+            base = posixpath.dirname(base)
+        sibling = posixpath.join(posixpath.dirname(base) or '/', 'camera_info')
         return cls(args.image_topic, args.camera_info_topic if given else sibling,
                    args.odom_topic, given)
 
