@@ -155,6 +155,13 @@ def test_mcap_metadata_as_rosbag2_nests_it_and_unreadable_files(tmp_path):
         assert bag_module._embedded_custom_data(path) == {}
 
 
+def test_an_mcap_string_one_byte_short_is_refused_not_cut():
+    data = mcap_string('abc')
+    assert bag_module._mcap_string(data, 0) == ('abc', 7)
+    with pytest.raises(ValueError, match='past the end'):
+        bag_module._mcap_string(data[:-1], 0)
+
+
 def test_db3_metadata_as_rosbag2_nests_it_and_without_the_table(tmp_path):
     path = tmp_path / 'x.db3'
     with closing(sqlite3.connect(path)) as db:
