@@ -258,6 +258,20 @@ def test_paced_keeps_the_pace_and_ticks_in_between():
     assert 10 <= len(ticks) <= 17                       # 40 Hz over 0.4 s, less the items
 
 
+def test_paced_ticks_start_a_period_after_each_item(monkeypatch):
+    now = [100.0]                       # a wall clock that only the waits advance
+    monkeypatch.setattr(player.time, 'monotonic', lambda: now[0])
+
+    def wait(seconds):
+        now[0] += max(seconds, 0.0)
+    ticks = []
+    items = [(0, 0), (NS // 10, 1), (NS // 5, 2)]
+    assert [i for _, i in paced(items, wait=wait, tick=ticks.append, tick_hz=40.0)] == [0, 1, 2]
+    # 40 Hz between the items, none at an item's own time (its clock goes out with it).
+    ms = [round(t / 1e6) for t in ticks]
+    assert ms == [25, 50, 75, 125, 150, 175]
+
+
 def test_to_rclpy_converts_nested_and_array_fields():
     with BagReader(SAMPLE) as reader:
         info = next(m.msg for m in reader.messages([INFO]))
