@@ -10,8 +10,8 @@ from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import camera_pose, floor_points
 from ipt_nav.sim import world
-from ipt_nav.sim.model import (LABEL_FLOOR, LABEL_OBSTACLE, LABEL_UNKNOWN, SimOptions,
-                               Simulator, sim_intrinsics)
+from ipt_nav.sim.model import (LABEL_FLOOR, LABEL_OBSTACLE, LABEL_UNKNOWN, TRACK_M,
+                               WHEEL_RADIUS_M, SimOptions, Simulator, sim_intrinsics)
 from ipt_nav.sim.render import CameraRenderer
 
 WORLD = world.from_dict(dict(
@@ -151,3 +151,75 @@ def test_lens_distortion_is_rendered_and_published():
     xy_pin = (np.column_stack((u, v)) - intr.K[:2, 2]) / intr.K[0, 0]
     _, lam_pin = floor_points(np.column_stack((xy_pin, np.ones(len(u)))) @ R_wc.T, C_w)
     assert np.median(np.abs(frame.depth_m[v, u] - lam_pin)) > 5 * np.median(err)
+
+
+def _turn_wheels(sim, d_left_m, d_right_m):
+    """Turn the wheel joints by arc lengths [m] and integrate one odometry update."""
+    for joint, d in (('wheel_left', d_left_m), ('wheel_right', d_right_m)):
+        sim.data.qpos[sim.model.joint(joint).qposadr[0]] += d / WHEEL_RADIUS_M
+    sim._update_odometry()
+
+
+def test_wheel_odometry_moves_an_arc_along_its_mid_heading_and_wraps_the_yaw():
+    sim = Simulator(dataclasses.replace(WORLD, start=(1.0, -0.5, 3.0)), CFG,
+                    SimOptions(width_px=16, height_px=16, render_factor=1, odom_noise_frac=0.0,
+                               odom_bias_frac=0.0))
+    _turn_wheels(sim, 0.1, 0.1 + 0.5 * TRACK_M)        # ds = 0.1 + T / 4, dth = +0.5 rad
+    ds = 0.1 + 0.25 * TRACK_M
+    assert sim.odom == pytest.approx((1.0 + ds * math.cos(3.25), -0.5 + ds * math.sin(3.25),
+                                      3.5 - 2.0 * math.pi), abs=1e-9)
+
+
+def test_wheel_odometry_noise_varies_per_increment_and_the_bias_is_constant():
+    straight = dataclasses.replace(WORLD, start=(0.0, 0.0, 0.0))
+    tiny = dict(width_px=16, height_px=16, render_factor=1)
+    noisy = Simulator(straight, CFG, SimOptions(odom_noise_frac=0.1, odom_bias_frac=0.0, **tiny))
+    steps = []
+    for _ in range(400):
+        x0, y0, _ = noisy.odom
+        _turn_wheels(noisy, 0.01, 0.01)
+        steps.append(math.hypot(noisy.odom[0] - x0, noisy.odom[1] - y0) / 0.01)
+    # Each wheel increment is scaled by 1 + N(0, 0.1): their mean by 1 + N(0, 0.1 / sqrt 2).
+    assert np.mean(steps) == pytest.approx(1.0, abs=0.02)
+    assert 0.05 < np.std(steps) < 0.09
+    biased = Simulator(straight, CFG, SimOptions(odom_noise_frac=0.0, odom_bias_frac=0.05, **tiny))
+    poses = [biased.odom]
+    for _ in range(3):
+        _turn_wheels(biased, 0.01, 0.01)
+        poses.append(biased.odom)
+    yaws = np.diff([p[2] for p in poses])
+    assert np.allclose(yaws, yaws[0], rtol=1e-9) and abs(yaws[0]) > 1e-4
+
+
+def test_the_true_twist_is_the_rate_of_the_true_pose():
+    sim = Simulator(WORLD, CFG, SimOptions(width_px=16, height_px=16, render_factor=1))
+    for v, w in ((0.3, 0.0), (0.0, 0.5), (0.2, -0.4)):
+        sim.set_command(v, w)
+        sim.step(1.5)
+        x0, y0, yaw0 = sim.true_pose()
+        sim.step(0.1)
+        x1, y1, yaw1 = sim.true_pose()
+        twist = sim.true_twist()
+        mid = 0.5 * (yaw0 + yaw1)
+        forward = ((x1 - x0) * math.cos(mid) + (y1 - y0) * math.sin(mid)) / 0.1
+        assert twist == pytest.approx((forward, (yaw1 - yaw0) / 0.1), abs=0.02), (v, w)
+        assert twist == pytest.approx((v, w), abs=0.06), (v, w)
+
+
+def test_rays_at_a_positive_bearing_look_left():
+    sim = Simulator(WORLD, CFG, SimOptions(width_px=16, height_px=16, render_factor=1))
+    x, y, _ = sim.true_pose()
+    bearing = math.atan2(0.5 - y, 0.2 - x)          # the box at (0.2, 0.5), 0.4 m wide
+    # It meets the box's face x = 0 (the ray is 0.45 m left of the axis there); to the right
+    # there is nothing (no walls).
+    assert sim.ray_distance(bearing) == pytest.approx(-x / math.cos(bearing), abs=1e-3)
+    assert sim.ray_distance(-bearing) == 20.0
+
+
+def test_contacts_apart_by_more_than_the_gap_are_separate_collisions():
+    sim = Simulator(dataclasses.replace(WORLD, start=(-1.0, 0.5, 0.0)), CFG,
+                    SimOptions(width_px=16, height_px=16, render_factor=1))
+    for v, duration_s in ((0.3, 3.5), (-0.3, 1.0), (0.3, 2.0)):
+        sim.set_command(v, 0.0)
+        sim.step(duration_s)
+    assert sim.collisions == 2 and sim.in_collision
