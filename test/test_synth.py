@@ -275,3 +275,59 @@ def test_committed_sample_bag():
     assert counts['/camera/image_raw'] == counts['/ground_truth/labels'] == 81
     assert counts['/ground_truth/depth'] == counts['/camera/camera_info'] == 81
     assert counts['/odom'] == counts['/ground_truth/pose'] == counts['/clock'] == 421
+
+
+def _brute_force(cam, pose, boxes, cylinders):
+    """Labels and depth of every pixel centre by ray-casting each solid in closed form."""
+    vv, uu = np.mgrid[0:cam.height, 0:cam.width]
+    xy = cam.normalized(np.column_stack((uu.ravel(), vv.ravel())).astype(float))
+    R_wc, C = camera_pose(cam, pose)
+    d = np.column_stack((xy, np.ones(len(xy)))) @ R_wc.T     # t along d: optical depth
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t_floor = np.where(d[:, 2] < 0, -C[2] / d[:, 2], np.inf)
+        best, label = t_floor.copy(), np.where(np.isfinite(t_floor), 1, 0)
+        for b in boxes:
+            c, s = math.cos(b.yaw_rad), math.sin(b.yaw_rad)
+            rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])   # world -> box
+            o, dl = rot @ (C - (b.x_m, b.y_m, 0.0)), d @ rot.T
+            half = np.array([b.length_m / 2, b.width_m / 2])
+            t_in = np.full(len(d), -np.inf)
+            t_out = np.full(len(d), np.inf)
+            for k, (lo, hi) in enumerate(((-half[0], half[0]), (-half[1], half[1]),
+                                          (0.0, b.height_m))):
+                ta, tb = (lo - o[k]) / dl[:, k], (hi - o[k]) / dl[:, k]
+                t_in = np.maximum(t_in, np.minimum(ta, tb))
+                t_out = np.minimum(t_out, np.maximum(ta, tb))
+            t = np.where((t_in <= t_out) & (t_in > 0), t_in, np.inf)
+            closer = t < best
+            best[closer], label[closer] = t[closer], 2
+        for cy in cylinders:
+            ox, oy = C[0] - cy.x_m, C[1] - cy.y_m
+            a = d[:, 0] ** 2 + d[:, 1] ** 2
+            bq = 2 * (ox * d[:, 0] + oy * d[:, 1])
+            disc = bq ** 2 - 4 * a * (ox ** 2 + oy ** 2 - cy.radius_m ** 2)
+            t_side = (-bq - np.sqrt(disc)) / (2 * a)
+            z = C[2] + t_side * d[:, 2]
+            t_side = np.where((disc >= 0) & (t_side > 0) & (z >= 0) & (z <= cy.height_m),
+                              t_side, np.inf)
+            t_top = (cy.height_m - C[2]) / d[:, 2]
+            on_cap = np.hypot(ox + t_top * d[:, 0], oy + t_top * d[:, 1]) <= cy.radius_m
+            t_top = np.where((t_top > 0) & on_cap, t_top, np.inf)
+            t = np.minimum(t_side, t_top)
+            closer = t < best
+            best[closer], label[closer] = t[closer], 2
+    return label.reshape(cam.height, cam.width), best.reshape(cam.height, cam.width)
+
+
+def test_labels_and_depth_of_every_pixel_are_those_of_the_nearest_solid_in_closed_form():
+    cam = CAMERAS['paper']
+    pose = (0.0, 0.0, 0.0)
+    # A low box (its top in view) in front of a tall one, and a short column (its cap in
+    # view) in front of that; the renderer must keep the nearest, whatever the order.
+    boxes = (synth.Box(1.2, 0.25, 0.4, 0.3, 0.3, 0.25), synth.Box(2.2, 0.3, -0.3, 0.6, 0.5, 0.8))
+    cylinders = (synth.Cylinder(1.6, -0.35, 0.15, 0.3), synth.Cylinder(1.9, 0.3, 0.1, 0.3))
+    r = synth.render(cam, pose, synth.Scene(boxes=boxes, cylinders=cylinders), supersample=1)
+    labels, depth = _brute_force(cam, pose, boxes, cylinders)
+    assert (labels == 2).sum() > 3000
+    assert np.array_equal(r.labels, labels)
+    np.testing.assert_allclose(r.depth, depth, rtol=1e-6)
