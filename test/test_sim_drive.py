@@ -111,3 +111,39 @@ def test_ctrl_c_writes_the_run_so_far_and_exits_130(tmp_path, monkeypatch, capsy
     assert cli.main(['sim', 'drive', '--world', 'scenario1', '--inprocess', '--duration', '1',
                      '--quiet', '--out', str(tmp_path / 'cli')]) == 130
     assert capsys.readouterr().err.strip() == 'ipt_nav sim: interrupted'
+
+
+def test_the_distance_is_the_path_length_and_collisions_are_marked_where_new():
+    poses = iter([(0.0, 0.0, 0.0), (0.3, 0.4, 0.0), (0.3, 0.4, 0.0), (0.0, 0.0, 0.0)])
+    sim = SimpleNamespace(true_pose=lambda: next(poses), odom=(0.0, 0.0, 0.0))
+    log = drive.RunLog(sim)
+    log.add_motion(sim, 0.1, 1.0, False)            # 0.5 m out
+    log.add_motion(sim, -0.1, 1.0, True)            # backing up against an obstacle: moving
+    log.add_motion(sim, 0.1, 1.0, False)            # 0.5 m back to the start
+    assert log.distance_m == pytest.approx(1.0) and log.stopped_s == 0.0
+    assert log.collision_xy == [(0.3, 0.4)]
+
+
+def test_batch_totals_count_collisions_and_runs_with_collisions(tmp_path):
+    reports = [dict(world=f'w{i}', collisions=c, distance_m=d, exploration_ratio=e,
+                    stopped_s=0.0, duration_s=10.0, pairs=5, mean_process_ms=1.0,
+                    odom_error_m=0.0)
+               for i, (c, d, e) in enumerate(((3, 1.25, 0.5), (0, 2.0, 0.8), (1, 0.5, 0.2)))]
+    drive._write_tables(reports, 10.0, str(tmp_path), interrupted=False)
+    total = json.loads((tmp_path / 'summary.json').read_text())['total']
+    assert total == dict(runs=3, collisions=4, runs_with_collisions=2, distance_m=3.75,
+                         mean_exploration_ratio=0.5, interrupted=False)
+    assert '3 runs of 10 s: 4 collisions in 2 runs, 3.75 m in all' in \
+        (tmp_path / 'table.md').read_text()
+    rows = (tmp_path / 'runs.csv').read_text().splitlines()
+    assert rows[1] == 'w0,3,1.25,0.5,0.0,10.0,5,1.0,0.0'
+
+
+def test_a_run_that_never_starts_is_stopped_all_along():
+    tiny = SimOptions(width_px=64, height_px=48, render_factor=1, shadows=False,
+                      reflections=False, camera_rate_hz=4.0)
+    report = drive_inprocess(world.from_dict(BOX_AHEAD), 1.0,
+                             Config(downsample_factor=16.0, startup_speed_m_s=0.0), tiny)
+    assert report['statuses'] == {'first_frame': 1, 'accumulating': 3}
+    assert report['stopped_s'] == report['duration_s'] == 1.0
+    assert report['distance_m'] < 0.005 and report['exploration_ratio'] < 0.05
