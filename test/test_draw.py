@@ -97,3 +97,61 @@ def test_sectors_blocked_only_by_inflation_are_drawn_apart_from_free_and_occupie
         reach = 0.5 * 0.45 * size                   # half the ROI's radius on the panel
         u, v = centre + reach * np.array([-np.sin(bearing), -np.cos(bearing)])
         assert tuple(panel[int(round(v)), int(round(u))]) == fill, i
+
+
+def test_ground_features_are_blue_and_obstacle_features_red():
+    gray = np.full((192, 256), 100, np.uint8)
+    out = draw.annotate_frame(_result([(40.0, 120.0), (200.0, 150.0)], [GROUND, OBSTACLE]), gray)
+    b, g, r = (int(c) for c in out[241, 81])                    # (40, 120) at x2
+    assert b > 200 and r < 50                                   # BGR: blue
+    b, g, r = (int(c) for c in out[301, 401])
+    assert r > 200 and b < 50                                   # red
+
+
+def test_contours_are_orange_and_contact_marks_say_where_the_floor_ends_and_the_roi_is():
+    gray = np.full((96, 128), 100, np.uint8)                    # 96 rows -> x4
+    result = _result(np.zeros((0, 2)), np.zeros(0))
+    edges, obstacle = np.zeros((96, 128), bool), np.zeros((96, 128), bool)
+    edges[10, 10:20] = True
+    obstacle[30, 10:20] = True
+    result.contours = SimpleNamespace(edges=edges, obstacle=obstacle, traces=np.zeros_like(edges))
+    result.contacts = SimpleNamespace(uv=np.array([[40.0, 60.0], [100.0, 60.0]]),
+                                      in_roi=np.array([True, False]),
+                                      floor_end=np.array([True, False]),
+                                      range_m=np.array([1.0, 2.5]),
+                                      bearing_rad=np.array([0.5, -0.5]))
+    canvas = draw.annotate_frame(result, gray)
+    assert tuple(canvas[41, 41]) == (110, 110, 110)             # an edge, brightened grey
+    assert tuple(canvas[121, 41]) == draw.ORANGE
+    pink = np.all(canvas == draw.PINK, axis=2)
+    for (u, v), size_px in (((40, 60), 16), ((100, 60), 8)):
+        cu, cv = (u + 0.5) * 4 - 0.5, (v + 0.5) * 4 - 0.5
+        rows, cols = np.nonzero(pink[int(cv) - 12:int(cv) + 13, int(cu) - 12:int(cu) + 13])
+        assert cols.max() - cols.min() == pytest.approx(size_px, abs=2)
+        width = [np.sum(rows == r) for r in (rows.min(), rows.max())]
+        if u == 40:     # a triangle pointing up: a point on top, a wide base
+            assert width[1] > 3 * width[0]
+        else:           # a diamond: points on top and at the bottom
+            assert max(width) <= 2
+    # The panel: the contact in the ROI, 0.5 rad to the left, 1 m off; not the other one.
+    panel = draw.polar_panel(result, 400, 1.5)
+    rows, cols = np.nonzero(np.all(panel == draw.PINK, axis=2))
+    reach = 1.0 * 0.45 * 400 / 1.5
+    assert np.mean(cols) == pytest.approx(200 - reach * np.sin(0.5), abs=1)
+    assert np.mean(rows) == pytest.approx(360 - reach * np.cos(0.5), abs=1)
+
+
+def test_an_occupied_sector_is_drawn_out_to_its_nearest_contact_only():
+    from ipt_nav.config import Config
+    from ipt_nav.occupancy import polar_histogram
+    cfg = Config(sector_deg=10.0)
+    occupancy = polar_histogram(np.array([[0.75, 0.07]]), np.ones(18, bool), cfg)
+    assert occupancy.occupied[9] and occupancy.nearest_m[9] == pytest.approx(0.753, abs=1e-3)
+    result = _result(np.zeros((0, 2)), np.zeros(0))
+    result.occupancy = occupancy
+    panel = draw.polar_panel(result, 400, cfg.roi_radius_m)
+    bearing = occupancy.sector_centres_rad[9]
+    for range_m, fill in ((0.6, draw.OCCUPIED_FILL), (1.0, (30, 30, 30))):
+        reach = range_m * 0.45 * 400 / cfg.roi_radius_m
+        u, v = np.array([200.0, 360.0]) + reach * np.array([-np.sin(bearing), -np.cos(bearing)])
+        assert tuple(panel[int(round(v)), int(round(u))]) == fill, range_m
