@@ -223,3 +223,13 @@ def test_contacts_apart_by_more_than_the_gap_are_separate_collisions():
         sim.set_command(v, 0.0)
         sim.step(duration_s)
     assert sim.collisions == 2 and sim.in_collision
+
+
+def test_running_into_a_column_is_a_collision():
+    # MuJoCo orders a contact's geoms by type: the column comes before the chassis box.
+    sim = Simulator(dataclasses.replace(WORLD, start=(1.5, -1.5, 0.0)), CFG,
+                    SimOptions(width_px=16, height_px=16, render_factor=1))
+    sim.set_command(0.3, 0.0)
+    sim.step(3.0)
+    assert sim.collisions == 1 and sim.in_collision and sim.collision_s > 0.5
+    assert sim.true_pose()[0] < 2.5 - 0.2
