@@ -128,6 +128,9 @@ def test_contours_are_orange_and_contact_marks_say_where_the_floor_ends_and_the_
         cu, cv = (u + 0.5) * 4 - 0.5, (v + 0.5) * 4 - 0.5
         rows, cols = np.nonzero(pink[int(cv) - 12:int(cv) + 13, int(cu) - 12:int(cu) + 13])
         assert cols.max() - cols.min() == pytest.approx(size_px, abs=2)
+        if u == 100:    # the diamond is symmetric about the pixel's centre on the canvas
+            assert (cols.min() + cols.max()) / 2 + int(cu) - 12 == pytest.approx(cu, abs=0.5)
+            assert (rows.min() + rows.max()) / 2 + int(cv) - 12 == pytest.approx(cv, abs=0.5)
         width = [np.sum(rows == r) for r in (rows.min(), rows.max())]
         if u == 40:     # a triangle pointing up: a point on top, a wide base
             assert width[1] > 3 * width[0]
