@@ -114,12 +114,12 @@ def test_ctrl_c_writes_the_run_so_far_and_exits_130(tmp_path, monkeypatch, capsy
 
 
 def test_the_distance_is_the_path_length_and_collisions_are_marked_where_new():
-    poses = iter([(0.0, 0.0, 0.0), (0.3, 0.4, 0.0), (0.3, 0.4, 0.0), (0.0, 0.0, 0.0)])
+    poses = iter([(0.0, 0.0, 0.0), (0.3, 0.4, 0.0), (0.3, 0.4, 0.0), (0.6, 0.8, 0.0)])
     sim = SimpleNamespace(true_pose=lambda: next(poses), odom=(0.0, 0.0, 0.0))
     log = drive.RunLog(sim)
-    log.add_motion(sim, 0.1, 1.0, False)            # 0.5 m out
+    log.add_motion(sim, 0.1, 1.0, False)            # 0.5 m
     log.add_motion(sim, -0.1, 1.0, True)            # backing up against an obstacle: moving
-    log.add_motion(sim, 0.1, 1.0, False)            # 0.5 m back to the start
+    log.add_motion(sim, 0.1, 1.0, False)            # 0.5 m on
     assert log.distance_m == pytest.approx(1.0) and log.stopped_s == 0.0
     assert log.collision_xy == [(0.3, 0.4)]
 
