@@ -68,6 +68,11 @@ def test_bundled_scenarios_load():
     (('name',), 'a"b', "name: expected letters, digits"),       # broke the MuJoCo XML
     (('name',), '../up', 'name: expected letters'),              # a run's output directory
     (('name',), '', 'name: expected letters'),
+    (('ambient',), 1.5, 'ambient: 1.5 is out of range [0.0, 1.0]'),
+    (('floor',), dict(scale_m=0.0), 'floor.scale_m: 0.0 is out of range'),
+    (('lights',), [dict(pos=[0, 0, 2], dir=[0, 0, 0])], 'lights[0].dir: must not be the zero'),
+    (('obstacles', 0), {'type': 'wall', 'from': [0, 1], 'to': [0, 1]},
+     'obstacles[0]: from and to are the same point'),
 ])
 def test_bad_world_names_the_problem(path, value, message):
     with pytest.raises(world.WorldError) as err:
@@ -339,6 +344,9 @@ def test_jittered_worlds_move_obstacles_a_little_and_repeatably():
         moved |= bool(np.any(shift != 0))
         assert (a.kind, a.surface) == (b.kind, b.surface)
     assert moved and copies[0].flat_items == base.flat_items
+    good = world.from_dict(GOOD)                        # a box and a column: both move
+    assert all(a.pos != b.pos for a, b in zip(good.obstacles,
+                                              world.jittered(good, 0.002, 5).obstacles))
 
 
 def test_batch_runs_jittered_copies_of_each_world(tmp_path):
@@ -473,3 +481,59 @@ def test_sigterm_stops_a_sim_command_but_an_ignored_sighup_stays_ignored():
         assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL      # put back
     finally:
         signal.signal(signal.SIGHUP, before)
+
+
+def test_footprints_of_a_turned_box_a_wall_and_a_column_in_closed_form():
+    c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+    box = world.Item('box', pos=(1.0, -0.5), size=(0.4, 0.2, 0.3), yaw_rad=np.radians(30.0))
+    corners = [(1.0 + c * dx - s * dy, -0.5 + s * dx + c * dy)
+               for dx, dy in ((-0.2, -0.1), (0.2, -0.1), (0.2, 0.1), (-0.2, 0.1))]
+    assert np.allclose(box.footprint(), corners, atol=1e-12)
+    # A wall's ends reach half its thickness past from and to.
+    wall = world.Item('wall', start=(0.0, 1.0), end=(0.0, 2.0), thickness=0.1, height=1.0)
+    fp = wall.footprint()
+    assert np.allclose(fp.min(axis=0), (-0.05, 0.95)) and np.allclose(fp.max(axis=0), (0.05, 2.05))
+    column = world.Item('cylinder', pos=(0.5, 0.25), radius=0.3, height=0.5)
+    assert np.allclose(np.hypot(*(column.footprint() - (0.5, 0.25)).T), 0.3)
+    # The perimeter walls stand just outside the floor, their inner faces on its edges.
+    walls = world.from_dict(GOOD).wall_items()
+    inner = np.concatenate([w.footprint() for w in walls])
+    assert np.allclose(np.abs(inner).max(axis=0), (2.6, 2.1))
+    assert all(world.polygon_distance(w.footprint(), (0.0, 0.0)) == pytest.approx(d)
+               for w, d in zip(walls, (2.0, 2.5, 2.0, 2.5)))
+
+
+def test_an_irregular_obstacle_turns_its_floor_ring_by_its_yaw():
+    straight = world.Item('irregular', pos=(0.5, -0.5), radius=0.3, height=0.5, seed=4)
+    turned = dataclasses.replace(straight, yaw_rad=0.7)
+    c, s = np.cos(0.7), np.sin(0.7)
+    ring = world.irregular_vertices(straight)[:9, :2] - (0.5, -0.5)
+    assert np.allclose(world.irregular_vertices(turned)[:9, :2] - (0.5, -0.5),
+                       ring @ np.array([[c, s], [-s, c]]), atol=1e-12)
+
+
+def test_a_point_inside_a_clockwise_polygon_is_at_distance_zero():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    for poly in (square, square[::-1]):
+        assert world.polygon_distance(poly, (0.5, 0.5)) == 0.0
+        assert world.polygon_distance(poly, (1.5, 0.5)) == pytest.approx(0.5)
+
+
+def test_a_start_near_the_side_walls_is_refused():
+    for start in ([0.0, 1.8, 0.0], [0.0, -1.8, 90.0]):
+        with pytest.raises(world.WorldError, match='robot.start: .* closer than 0.3 m'):
+            world.from_dict(with_change(('robot', 'start'), start))
+
+
+def test_the_outline_of_an_overhanging_irregular_obstacle_is_its_floor_ring():
+    for seed in range(50):
+        item = world.Item('irregular', pos=(0.0, 1.0), radius=0.3, height=0.5, seed=seed)
+        ring = world.floor_polygon(item)
+        if len(ring) != len(item.footprint()) or not np.allclose(ring, item.footprint()):
+            break
+    data = dict(GOOD, walls=False, obstacles=[dict(type='irregular', pos=[0.0, 1.0],
+                                                   radius=0.3, height=0.5, seed=seed)])
+    points = world.outline(world.from_dict(data))
+    dist = [abs(cv2.pointPolygonTest(ring.astype(np.float32), tuple(map(float, p)), True))
+            for p in points]
+    assert max(dist) < 1e-4
