@@ -4,7 +4,9 @@ import dataclasses
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
+import cv2
 import numpy as np
 import pytest
 
@@ -261,3 +263,39 @@ def test_the_ground_truth_twist_is_the_true_motion_when_the_wheels_slip(tmp_path
     assert np.allclose(v[10:40], forward[9:39], atol=0.01) and abs(w[10:40]).max() < 0.3
     assert np.abs(forward[-20:]).max() < 0.01 and np.abs(v[-20:]).max() < 0.02
     assert np.abs(w[-20:]).max() < 0.06             # contact chatter; the wheels: > 0.1 rad/s
+    # The summary's distance is the true path length; /odom has the wheels' speed, spinning on.
+    assert summary['distance_m'] == pytest.approx(np.hypot(np.diff(x), np.diff(y)).sum())
+    with BagReader(tmp_path / 'b') as reader:
+        odom = [m.msg for m in reader.messages(['/odom'])]
+    assert np.all(np.array([o.twist.twist.linear.x for o in odom[-20:]]) > 0.02)
+
+
+def test_the_wanderer_turns_to_the_freer_side_and_stops_short_of_an_obstacle():
+    def fake(near_m, left_m, right_m):
+        def distance(bearing, height_m):
+            return near_m if abs(bearing) < 0.2 else left_m if bearing > 0 else right_m
+        return SimpleNamespace(ray_distance=distance)
+
+    for left, right, turn in ((3.0, 1.0, 1.0), (1.0, 3.0, -1.0)):
+        # 0.65 m ahead: 0.4 m from the front, inside the clearance: slow, turning away.
+        drive = Wanderer(0.2, seed=0)
+        assert drive(fake(0.65, left, right), 0.0) == pytest.approx((0.06, 0.6 * turn))
+        # 0.5 m: closer than 0.35 m to the front: turning in place, the same way.
+        assert drive(fake(0.5, right, left), 0.1) == pytest.approx((0.0, 0.6 * turn))
+        # Clear beyond clearance + 0.3 m: the turn ends, then on at speed, a small yaw rate.
+        assert drive(fake(5.0, 5.0, 5.0), 0.2) == pytest.approx((0.06, 0.0))
+        v, w = drive(fake(5.0, 5.0, 5.0), 0.3)
+        assert v == 0.2 and 0.0 < abs(w) <= 0.4
+
+
+def test_a_mono_bag_holds_the_grey_of_the_colour_image(tmp_path):
+    for name, mono in (('bgr', False), ('mono', True)):
+        record(world.from_dict(BOX_AHEAD), tmp_path / name, options=TINY, duration_s=0.0,
+               mono=mono)
+    images = []
+    for name in ('bgr', 'mono'):
+        with BagReader(tmp_path / name) as reader:
+            images.append(image_to_array(next(reader.messages(['/camera/image_raw'])).msg))
+    bgr, grey = images
+    assert grey.shape == (16, 16) and bgr[..., 0].mean() != bgr[..., 2].mean()
+    assert np.array_equal(grey, cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
