@@ -2,6 +2,7 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -331,3 +332,24 @@ def test_labels_and_depth_of_every_pixel_are_those_of_the_nearest_solid_in_close
     assert (labels == 2).sum() > 3000
     assert np.array_equal(r.labels, labels)
     np.testing.assert_allclose(r.depth, depth, rtol=1e-6)
+
+
+def test_a_turned_sheet_covers_its_own_rectangle_on_the_floor():
+    cam = CAMERAS['paper']
+    pose = (0.0, 0.0, 0.0)
+    sheet = synth.FlatItem(1.0, 0.1, 0.5, 0.297, 0.21, texture_seed=3)
+    with_sheet, without = (synth.render(cam, pose, synth.Scene(flat_items=items, floor_seed=5),
+                                        supersample=1) for items in ((sheet,), ()))
+    changed = with_sheet.gray != without.gray
+    c, s = math.cos(sheet.yaw_rad), math.sin(sheet.yaw_rad)
+    corners = [(sheet.x_m + c * a - s * b, sheet.y_m + s * a + c * b, 0.0)
+               for a, b in ((-0.1485, -0.105), (0.1485, -0.105), (0.1485, 0.105),
+                            (-0.1485, 0.105))]
+    uv, ok = cam.project_base(_base_points(corners, pose))
+    quad = np.zeros(changed.shape, np.uint8)
+    cv2.fillConvexPoly(quad, np.rint(uv).astype(np.int32), 1)
+    inside = quad.astype(bool)
+    assert ok.all() and changed.sum() > 200
+    assert (changed & ~cv2.dilate(quad, np.ones((3, 3), np.uint8)).astype(bool)).sum() == 0
+    assert changed[cv2.erode(quad, np.ones((3, 3), np.uint8)).astype(bool)].mean() > 0.95
+    assert inside.sum() == pytest.approx(changed.sum(), rel=0.1)
