@@ -1,5 +1,6 @@
 """The config schema, the shipped parameter file and parameter-file loading."""
 
+import argparse
 import math
 import os
 import re
@@ -84,6 +85,14 @@ def test_every_parameter_has_a_description_with_unit_and_a_range_or_choices():
     ({'refine_enabled': 1}, 'expected true or false'),
     # 28 mm of creep per window, less than 1.5 x 31 mm: a moving robot would read as stalled.
     ({'max_pair_interval_s': 0.7}, 'must be at least 1.5 min_baseline_m'),
+    # A boolean is no number: true is not a 1 m camera height nor a 1-feature budget.
+    ({'camera_height_m': True}, 'camera_height_m: expected a number, got True'),
+    ({'max_features': True}, 'max_features: expected an integer, got True'),
+    ({'distortion_coeffs': [True, 0.0, 0.0, 0.0, 0.0]}, 'distortion_coeffs: expected a list'),
+    ({'distortion_coeffs': [0.0, 0.0, 0.0, 0.0, 1000.0]}, 'distortion_coeffs: 1000.0 is out of'),
+    ({'distortion_coeffs': [0.0] * 6}, 'needs 4, 5 or 8 values'),
+    ({'zone1_top_frac': 0.9}, 'zone1_top_frac must not exceed zone0_top_frac'),
+    ({'klt_window_px': 10}, 'klt_window_px must be odd'),
 ])
 def test_bad_values_are_rejected_with_the_key_named(values, message):
     with pytest.raises(ConfigError, match=message.replace('[', r'\[').replace('(', r'\(')):
@@ -92,6 +101,13 @@ def test_bad_values_are_rejected_with_the_key_named(values, message):
 
 def test_a_robot_that_does_not_creep_may_pair_in_any_window():
     assert from_dict({'max_pair_interval_s': 0.7, 'startup_speed_m_s': 0.0}).stall_windows == 3
+
+
+def test_cross_field_rules_allow_their_equalities():
+    assert from_dict({'edge_low': 50.0}).edge_low == 50.0
+    # The start-up creep covers exactly 1.5 min_baseline_m (46.5 mm) per window.
+    cfg = from_dict({'startup_speed_m_s': 0.031, 'max_pair_interval_s': 1.5})
+    assert cfg.startup_speed_m_s * cfg.max_pair_interval_s == 1.5 * cfg.min_baseline_m
 
 
 def test_ints_are_accepted_for_floats_and_lists_for_arrays():
@@ -126,6 +142,10 @@ NO_SECTION = "no '/\\*\\*' or 'ipt_nav_node' section"
     # Quoted, it is a string (as for rcl).
     ("/**:\n  ros__parameters:\n    camera_height_m: '0.5'\n",
      "camera_height_m: expected a number, got '0.5'"),
+    # rcl reads these as doubles, not strings.
+    ('/**:\n  ros__parameters:\n    roi_radius_m: .inf\n', 'roi_radius_m: inf is not finite'),
+    ('/**:\n  ros__parameters:\n    roi_radius_m: -.INF\n', 'roi_radius_m: -inf is not finite'),
+    ('/**:\n  ros__parameters:\n    camera_height_m: true\n', 'camera_height_m: expected a'),
 ])
 def test_bad_params_files_name_the_problem(tmp_path, text, message):
     path = tmp_path / 'p.yaml'
@@ -177,6 +197,59 @@ def test_params_file_values_are_those_rclpy_gives_the_node(tmp_path):
     cfg = load_params_file(str(path))
     assert overrides == {k: getattr(cfg, k) for k in overrides}
     assert all(type(v) is type(getattr(cfg, k)) for k, v in overrides.items())
+
+
+def test_params_file_booleans_and_integers_are_spelled_as_rcl_spells_them(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    refine_enabled: True\n'
+                    '    triangulate_obstacles: ON\n    use_camera_info: n\n'
+                    '    debug_image_enabled: Yes\n    use_twist_stamped: y\n'
+                    '    min_keypoints: 010\n    max_features: 0X1F\n')
+    cfg = load_params_file(str(path))
+    assert (cfg.refine_enabled, cfg.triangulate_obstacles, cfg.use_camera_info,
+            cfg.debug_image_enabled, cfg.use_twist_stamped) == (True, True, False, True, True)
+    assert (cfg.min_keypoints, cfg.max_features) == (8, 31)      # octal and hexadecimal
+    overrides = rclpy_overrides([path])
+    assert overrides == {k: getattr(cfg, k) for k in overrides}
+
+
+def test_sections_of_the_root_namespace_do_not_apply_to_a_namespaced_node(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/*:\n  ros__parameters:\n    roi_radius_m: 2.0\n'
+                    'ipt_nav_node:\n  ros__parameters:\n    roi_radius_m: 2.5\n'
+                    'ipt_nav:\n  ros__parameters:\n    camera_height_m: 0.9\n'
+                    '/robot1/*:\n  ros__parameters:\n    sector_deg: 10.0\n'
+                    '/**:\n  ros__parameters:\n    camera_height_m: 0.5\n')
+    cfg = load_params_file(str(path), node_name='robot1/ipt_nav_node')
+    assert (cfg.roi_radius_m, cfg.sector_deg, cfg.camera_height_m) == (1.5, 10.0, 0.5)
+    path.write_text('ipt_nav:\n  ros__parameters:\n    camera_height_m: 0.9\n')
+    with pytest.raises(ConfigError, match=NO_SECTION):
+        load_params_file(str(path))
+
+
+def test_checked_params_files_refuse_a_value_out_of_range_but_leave_the_cross_field_rules(
+        tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    edge_low: 60.0\n')
+    params.check_params_files([str(path)])
+    path.write_text('/**:\n  ros__parameters:\n    linear_speed_m_s: -0.1\n')
+    with pytest.raises(ConfigError, match=r'p.yaml: linear_speed_m_s: -0.1 is out of range'):
+        params.check_params_files([str(path)])
+
+
+def test_argument_types_take_zero_where_they_say_so():
+    assert params.natural_int('0') == 0 and params.non_negative_float('0') == 0.0
+    for parse, text in ((params.natural_int, '-1'), (params.non_negative_float, '-0.1'),
+                        (params.positive_int, '0'), (params.positive_float, '0')):
+        with pytest.raises(argparse.ArgumentTypeError):
+            parse(text)
+
+
+def test_a_missing_command_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([])
+    assert exit_info.value.code == 2
+    assert 'the following arguments are required: command' in capsys.readouterr().err
 
 
 @pytest.mark.parametrize('line, message', [
