@@ -237,6 +237,19 @@ def test_checked_params_files_refuse_a_value_out_of_range_but_leave_the_cross_fi
         params.check_params_files([str(path)])
 
 
+def test_param_overrides_are_typed_as_rcl_types_them():
+    # rcl reads 1e-1 as a double and y as true (PyYAML: strings); 1_000 is a string for rcl.
+    params.check_param_override('odom_tolerance_s', '1e-1')
+    params.check_param_override('refine_enabled', 'y')
+    with pytest.raises(ConfigError, match="max_features: expected an integer, got '1_000'"):
+        params.check_param_override('max_features', '1_000')
+
+
+def test_config_dicts_hold_lists_for_the_arrays():
+    values = Config().to_dict()
+    assert values['distortion_coeffs'] == [0.0] * 5 and from_dict(values) == Config()
+
+
 def test_argument_types_take_zero_where_they_say_so():
     assert params.natural_int('0') == 0 and params.non_negative_float('0') == 0.0
     for parse, text in ((params.natural_int, '-1'), (params.non_negative_float, '-0.1'),
