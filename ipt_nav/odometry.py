@@ -42,12 +42,23 @@ def odometry_break(odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D,
     if stamp_ns < latest:       # late; at the newest stamp, any step is infinitely fast
         return None
     dt_s = (stamp_ns - latest) / NS_PER_S
-    step_m = math.hypot(pose[0] - last[0], pose[1] - last[1])
-    turn_rad = abs(wrap_angle(pose[2] - last[2]))
+    jump = _jump(last, pose, dt_s)
+    if jump is not None:
+        return POSE_JUMP, f'odometry jumped {jump} in {dt_s:.3f} s (driver restart or pose reset)'
+    return None
+
+
+def _jump(a: Pose2D, b: Pose2D, dt_s: float) -> Optional[str]:
+    """Return ``'S m and T rad'`` from ``a`` to ``b`` when no motion in ``dt_s`` [s] gives it.
+
+    A step longer than ``ODOM_JUMP_M`` and faster than ``ODOM_JUMP_M_S``, or a turn larger
+    than ``ODOM_JUMP_RAD`` and faster than ``ODOM_JUMP_RAD_S``; else None.
+    """
+    step_m = math.hypot(b[0] - a[0], b[1] - a[1])
+    turn_rad = abs(wrap_angle(b[2] - a[2]))
     if step_m > max(ODOM_JUMP_M, ODOM_JUMP_M_S * dt_s) or \
             turn_rad > max(ODOM_JUMP_RAD, ODOM_JUMP_RAD_S * dt_s):
-        return POSE_JUMP, (f'odometry jumped {step_m:.2f} m and {turn_rad:.2f} rad in '
-                           f'{dt_s:.3f} s (driver restart or pose reset)')
+        return f'{step_m:.2f} m and {turn_rad:.2f} rad'
     return None
 
 
@@ -63,14 +74,10 @@ def late_stray(odometry: 'OdometryBuffer', stamp_ns: int, pose: Pose2D) -> Optio
     latest = odometry.latest_stamp_ns
     if latest is None or stamp_ns >= latest:
         return None
-    ref = odometry.pose_at(stamp_ns, math.inf)
     dt_s = odometry.nearest_ns(stamp_ns) / NS_PER_S
-    step_m = math.hypot(pose[0] - ref[0], pose[1] - ref[1])
-    turn_rad = abs(wrap_angle(pose[2] - ref[2]))
-    if step_m > max(ODOM_JUMP_M, ODOM_JUMP_M_S * dt_s) or \
-            turn_rad > max(ODOM_JUMP_RAD, ODOM_JUMP_RAD_S * dt_s):
-        return (f'a late odometry sample is {step_m:.2f} m and {turn_rad:.2f} rad off the poses '
-                f'around it, {dt_s:.3f} s away')
+    jump = _jump(odometry.pose_at(stamp_ns, math.inf), pose, dt_s)
+    if jump is not None:
+        return f'a late odometry sample is {jump} off the poses around it, {dt_s:.3f} s away'
     return None
 
 
