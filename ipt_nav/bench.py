@@ -52,14 +52,14 @@ import numpy as np
 
 from ipt_nav import metrics, synth
 from ipt_nav.bag import BagError, BagReader
-from ipt_nav.camera import camera_model
+from ipt_nav.camera import CameraSpec, camera_model
 from ipt_nav.config import DETECTORS, SCHEMA, Config, ConfigError
 from ipt_nav.dmap import MAX_SIDE_PX, SIZES, parse_size
 from ipt_nav.messages import array_to_image_fields, image_to_array
 from ipt_nav.params import add_params_argument, load_config
 from ipt_nav.pipeline import Frame, Pipeline
 from ipt_nav.progress import print_error
-from ipt_nav.replay import CameraSpec, FrameStats, Topics, bag_frames, no_frame_reason
+from ipt_nav.replay import FrameStats, Topics, bag_frames, no_frame_reason
 
 STAGES = ('message_decode', 'conversion', 'features', 'matching', 'classification', 'edges',
           'occupancy', 'total')

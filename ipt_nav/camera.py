@@ -9,7 +9,7 @@ the top-left pixel centre, u to the right, v down.
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Optional
+from typing import Optional, Union
 
 import cv2
 import numpy as np
@@ -134,6 +134,10 @@ class Intrinsics:
         K[0, 2] += 0.5 * sx - 0.5
         K[1, 2] += 0.5 * sy - 0.5
         return Intrinsics(K, self.dist, int(width), int(height))
+
+
+# What Pipeline.set_intrinsics takes: intrinsics, None (the lens parameters) or a refusal.
+CameraSpec = Union[Intrinsics, None, UnusableCameraInfo]
 
 
 def mount_rotation(cfg: Config) -> np.ndarray:

@@ -11,14 +11,14 @@ drive it the same way.
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Dict, List, Optional, Tuple, Union
+from typing import Dict, List, Optional, Tuple
 
 import cv2
 import numpy as np
 
 from ipt_nav import classifier, config, edges, occupancy, steering
-from ipt_nav.camera import (CameraModel, Intrinsics, IntrinsicsMismatch, UnusableCameraInfo,
-                            camera_model)
+from ipt_nav.camera import (CameraModel, CameraSpec, Intrinsics, IntrinsicsMismatch,
+                            UnusableCameraInfo, camera_model)
 from ipt_nav.config import STALL_TRAVEL_FACTOR, Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
@@ -338,7 +338,7 @@ class Pipeline:
             # The window is judged by the lowest rate in force during it.
             self._held_turn = replace(turn, window_rate=rate)
 
-    def set_intrinsics(self, intrinsics: Union[Intrinsics, None, UnusableCameraInfo]) -> None:
+    def set_intrinsics(self, intrinsics: CameraSpec) -> None:
         """Use these intrinsics from now on (None: the lens parameters).
 
         Intrinsics that give the camera model in use (the same values, or CameraInfo equal

@@ -36,14 +36,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Counter, Dict, Iterator, List, Optional, TextIO, Tuple, Union
+from typing import Counter, Dict, Iterator, List, Optional, TextIO, Tuple
 
 import numpy as np
 
 from ipt_nav import draw
 from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, ODOMETRY_TYPE,
                          BagError, BagReader)
-from ipt_nav.camera import Intrinsics, UnusableCameraInfo
+from ipt_nav.camera import CameraSpec, Intrinsics, UnusableCameraInfo
 from ipt_nav.config import Config, ConfigError
 from ipt_nav.messages import (NS_PER_S, UncalibratedCamera, compressed_image_to_array,
                               camera_info_to_intrinsics, image_to_array, odometry_to_pose)
@@ -133,9 +133,6 @@ class FrameStats:
 def _extend(span: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int]:
     return (stamp_ns, stamp_ns) if span is None else (min(span[0], stamp_ns),
                                                       max(span[1], stamp_ns))
-
-
-CameraSpec = Union[Intrinsics, None, UnusableCameraInfo]
 
 
 class Calibration:
