@@ -39,14 +39,6 @@ def _add_world_args(parser: argparse.ArgumentParser) -> None:
                         help='random world (without --world) and noise seed (default 0)')
 
 
-def _side_px(text: str) -> int:
-    """Parse a side of ``--size`` for argparse: MIN_SIDE_PX to MAX_SIDE_PX px."""
-    value = int(text)
-    if not MIN_SIDE_PX <= value <= MAX_SIDE_PX:
-        raise argparse.ArgumentTypeError(f'expected {MIN_SIDE_PX} to {MAX_SIDE_PX} px, got {text}')
-    return value
-
-
 def _in_range(kind, bounds, unit: str = ''):
     """Return an argparse type: ``kind(text)`` within the inclusive ``bounds``."""
     def parse(text: str):
@@ -57,6 +49,9 @@ def _in_range(kind, bounds, unit: str = ''):
         return value
     parse.__name__ = kind.__name__      # argparse's "invalid int value"
     return parse
+
+
+_side_px = _in_range(int, (MIN_SIDE_PX, MAX_SIDE_PX), ' px')   # a side of --size
 
 
 def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
