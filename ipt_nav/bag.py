@@ -163,30 +163,34 @@ class BagWriter:
 
     def write_odometry(self, topic: str, stamp_ns: int, pose: Pose2D,
                        twist: Tuple[float, float] = (0.0, 0.0), frame_id: str = 'odom',
-                       child_frame_id: str = 'base_link', log_ns: Optional[int] = None) -> None:
+                       child_frame_id: str = 'base_link', log_ns: Optional[int] = None,
+                       covariances: Optional[Tuple[np.ndarray, np.ndarray]] = None) -> None:
         """Write a nav_msgs/Odometry.
 
         Args:
             pose: ``(x_m, y_m, yaw_rad)`` of ``child_frame_id`` in ``frame_id``.
             twist: ``(linear_x_m_s, angular_z_rad_s)`` in ``child_frame_id``.
             log_ns: when the recorder received it [ns] (default ``stamp_ns``).
+            covariances: (36,) pose and twist covariances (default zeros: exact).
         """
         types = self.typestore.types
         x, y, yaw = (float(v) for v in pose)
         qx, qy, qz, qw = quaternion_from_yaw(yaw)
         vector3 = types['geometry_msgs/msg/Vector3']
+        pose_cov, twist_cov = (np.zeros(36), np.zeros(36)) if covariances is None else (
+            np.asarray(c, np.float64) for c in covariances)
         msg = types[ODOMETRY_TYPE](
             header=self.header(stamp_ns, frame_id), child_frame_id=child_frame_id,
             pose=types['geometry_msgs/msg/PoseWithCovariance'](
                 pose=types['geometry_msgs/msg/Pose'](
                     position=types['geometry_msgs/msg/Point'](x=x, y=y, z=0.0),
                     orientation=types['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw)),
-                covariance=np.zeros(36)),
+                covariance=pose_cov),
             twist=types['geometry_msgs/msg/TwistWithCovariance'](
                 twist=types['geometry_msgs/msg/Twist'](
                     linear=vector3(x=float(twist[0]), y=0.0, z=0.0),
                     angular=vector3(x=0.0, y=0.0, z=float(twist[1]))),
-                covariance=np.zeros(36)))
+                covariance=twist_cov))
         self.write_message(topic, stamp_ns if log_ns is None else log_ns, msg)
 
     def write_clock(self, stamp_ns: int, topic: str = '/clock') -> None:

@@ -73,6 +73,19 @@ def test_camera_info_msg_of_an_8_coefficient_lens_is_rational_polynomial():
     assert (msg.header.stamp.nanosec, msg.header.frame_id) == (5, 'camera_optical_frame')
 
 
+def test_odometry_msg_carries_the_simulators_covariances_as_rclpy_arrays():
+    from ipt_nav.sim.model import Simulator
+    from ipt_nav.sim.ros_loop import odometry_msg
+    sim = Simulator(world.load('scenario1'), Config(), SimOptions())
+    sim.set_command(0.2, 0.1)
+    sim.step(0.5)
+    pose_cov, twist_cov = sim.odom_covariances()
+    msg = odometry_msg(sim.odom, sim.odom_twist(), 7, (pose_cov, twist_cov))
+    assert list(msg.pose.covariance) == pose_cov.tolist() and pose_cov[0] > 0
+    assert list(msg.twist.covariance) == twist_cov.tolist() and twist_cov[35] > 0
+    assert not any(odometry_msg(sim.odom, sim.odom_twist(), 7).pose.covariance)
+
+
 def _stat(pid: int):
     """Return ``(state, parent PID)`` of process ``pid`` from /proc, or None if it is gone."""
     try:

@@ -205,6 +205,22 @@ def test_odometry_turns_left_on_a_positive_yaw_rate_with_the_twist_in_base_link(
     assert np.allclose(np.diff(yaw)[5:] / dt, w[6:], atol=0.02)
 
 
+def test_odometry_reports_a_growing_planar_covariance_and_the_ground_truth_none(bag):
+    with BagReader(bag) as reader:
+        odom = [m.msg for m in reader.messages(['/odom'])]
+        truth = [m.msg for m in reader.messages(['/ground_truth/pose'])]
+    pose = np.array([o.pose.covariance for o in odom]).reshape(-1, 6, 6)
+    twist = np.array([o.twist.covariance for o in odom]).reshape(-1, 6, 6)
+    assert not pose[0, [0, 1, 5], [0, 1, 5]].any()            # the start pose is known
+    var = pose[:, [0, 1, 5], [0, 1, 5]]
+    assert np.all(np.diff(var, axis=0) >= 0) and np.all(var[-1] > 0)
+    # 0.3 % per wheel over some 0.45 m: x to within about 1 mm (1 sigma), yaw to 6 mrad.
+    assert 0.5e-3 < math.sqrt(var[-1, 0]) < 2e-3 and 2e-3 < math.sqrt(var[-1, 2]) < 1e-2
+    assert np.all(pose[:, [2, 3, 4], [2, 3, 4]] == 1e6) and np.allclose(pose, pose.swapaxes(1, 2))
+    assert np.all(twist[5:, 0, 0] > 0) and np.all(twist[:, [1, 2, 3, 4], [1, 2, 3, 4]] == 1e6)
+    assert not any(np.any(t.pose.covariance) or np.any(t.twist.covariance) for t in truth)
+
+
 def test_ground_truth_pixels_match_the_documented_camera_in_closed_form(bag):
     with BagReader(bag) as reader:
         first = {m.topic: m.msg for m in reader.messages(

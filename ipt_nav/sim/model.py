@@ -19,6 +19,7 @@ from ipt_nav.camera import Intrinsics, mount_rotation, mount_translation, undist
 from ipt_nav.config import Config
 from ipt_nav.sim import (CAMERA_RATE_RANGE_HZ, GL_HINT, MAX_RENDER_SIDE_PX, MIN_SIDE_PX,
                          RENDER_FACTOR_RANGE, RenderError)
+from ipt_nav.sim.odom import WheelOdometry
 from ipt_nav.sim.textures import make_texture
 from ipt_nav.sim.world import Item, Surface, World, irregular_vertices, wall_box
 
@@ -312,7 +313,6 @@ class Simulator:
     """The robot in a world: physics, wheel odometry, collisions, true camera pose.
 
     Attributes:
-        odom: wheel-odometry pose (x [m], y [m], yaw [rad]); starts at the true start.
         collisions: collision events (robot-obstacle contacts; contacts less than
             COLLISION_GAP_S apart belong to one event).
         collision_s: simulated time in contact with an obstacle [s].
@@ -349,7 +349,9 @@ class Simulator:
         self._bias = 1.0 + options.odom_bias_frac * self._rng.standard_normal(2)
         mujoco.mj_forward(m, self.data)
         self._last_wheels = self.data.qpos[self._wheel_q].copy()
-        self.odom = tuple(world.start)     # odometry starts at the true start pose
+        # Odometry starts at the true start pose.
+        self._odometry = WheelOdometry(world.start, TRACK_M, options.odom_noise_frac,
+                                       options.odom_bias_frac)
         self.command = (0.0, 0.0)
         self.collisions = 0
         self.collision_s = 0.0
@@ -392,12 +394,7 @@ class Simulator:
         d_phi = wheels - self._last_wheels
         self._last_wheels = wheels.copy()
         noise = 1.0 + self.options.odom_noise_frac * self._rng.standard_normal(2)
-        d_left, d_right = WHEEL_RADIUS_M * d_phi * self._bias * noise
-        ds, dth = (d_left + d_right) / 2.0, (d_right - d_left) / TRACK_M
-        x, y, th = self.odom
-        mid = th + dth / 2.0
-        self.odom = (x + ds * math.cos(mid), y + ds * math.sin(mid),
-                     math.atan2(math.sin(th + dth), math.cos(th + dth)))
+        self._odometry.update(*(WHEEL_RADIUS_M * d_phi * self._bias * noise))
 
     def _check_contacts(self) -> None:
         d = self.data
@@ -425,10 +422,23 @@ class Simulator:
         forward = self.data.xmat[self._body].reshape(3, 3)[:, 0]
         return float(forward @ vel[:3]), float(vel[5])
 
+    @property
+    def odom(self) -> Tuple[float, float, float]:
+        """Wheel-odometry pose (x [m], y [m], yaw [rad]) of base_link in odom."""
+        return self._odometry.pose
+
+    def _wheel_speeds(self) -> np.ndarray:
+        """(left, right) wheel speeds [m/s] with the wheels' scale errors (as the odometry)."""
+        return self.data.qvel[self._wheel_v] * WHEEL_RADIUS_M * self._bias
+
     def odom_twist(self) -> Tuple[float, float]:
-        """(v [m/s], w [rad/s]) from the wheel speeds (noise-free)."""
-        wl, wr = self.data.qvel[self._wheel_v] * WHEEL_RADIUS_M
+        """(v [m/s], w [rad/s]) from the wheel speeds (with their scale errors, no noise)."""
+        wl, wr = self._wheel_speeds()
         return float((wl + wr) / 2.0), float((wr - wl) / TRACK_M)
+
+    def odom_covariances(self) -> Tuple[np.ndarray, np.ndarray]:
+        """(36,) covariances of the odometry pose and twist (nav_msgs/Odometry layout)."""
+        return self._odometry.covariances(*self._wheel_speeds())
 
     def camera_pose(self) -> Tuple[np.ndarray, np.ndarray]:
         """Return the true camera pose: R_world_optical (3, 3) and the optical centre (3,) [m]."""

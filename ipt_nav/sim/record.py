@@ -132,7 +132,8 @@ def record(world: worlds.World, out: str, cfg: Config = Config(),
                 if t in odom_set:
                     sim.set_command(*drive(sim, sim.time_s))
                     bag.write_clock(stamp)
-                    bag.write_odometry(topics.odom, stamp, sim.odom, sim.odom_twist())
+                    bag.write_odometry(topics.odom, stamp, sim.odom, sim.odom_twist(),
+                                       covariances=sim.odom_covariances())
                     pose = sim.true_pose()
                     bag.write_odometry(topics.pose, stamp, pose, sim.true_twist(),
                                        frame_id='world')

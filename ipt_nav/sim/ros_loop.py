@@ -70,9 +70,15 @@ def camera_info_msg(intr: Intrinsics, stamp_ns: int, frame_id: str) -> CameraInf
     return msg
 
 
-def odometry_msg(pose, twist, stamp_ns: int) -> Odometry:
-    """Build a nav_msgs/Odometry of base_link in odom from (x, y, yaw) and (v, w)."""
+def odometry_msg(pose, twist, stamp_ns: int, covariances=None) -> Odometry:
+    """Build a nav_msgs/Odometry of base_link in odom from (x, y, yaw) and (v, w).
+
+    ``covariances``: the (36,) pose and twist covariances (default zeros).
+    """
     msg = Odometry()
+    if covariances is not None:
+        msg.pose.covariance, msg.twist.covariance = (np.asarray(c, np.float64)
+                                                     for c in covariances)
     _stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id, msg.child_frame_id = 'odom', 'base_link'
     x, y, yaw = (float(v) for v in pose)
@@ -275,7 +281,8 @@ def _loop(sim, camera, node, proc, intr, log, duration_s, rtf, world, cfg, progr
             stamp = sim.stamp_ns
             node.publish_clock(stamp)
             if tick % odom_every == 0:
-                node.odom.publish(odometry_msg(sim.odom, sim.odom_twist(), stamp))
+                node.odom.publish(odometry_msg(sim.odom, sim.odom_twist(), stamp,
+                                               sim.odom_covariances()))
             if t >= next_frame_s - 1e-9:
                 if proc.poll() is not None:
                     raise RuntimeError(f'{NODE_NAME} exited with code {proc.returncode} '
