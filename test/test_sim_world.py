@@ -446,8 +446,11 @@ def test_an_unknown_world_or_an_out_under_a_file_is_one_error_line(command, tmp_
     ('--rate', 'nan', 'expected 0.1 to 100 Hz, got nan'),
     ('--render-factor', '0', 'expected 1 to 8, got 0'),
     ('--render-factor', '9', 'expected 1 to 8, got 9'),
-    ('--render-factor', '2.5', "invalid int value: '2.5'")])
-def test_rate_and_render_factor_out_of_range_are_errors_naming_the_option(
+    ('--render-factor', '2.5', "invalid int value: '2.5'"),
+    # 1e9 m/s made MuJoCo zero the wheel commands: a bag of a robot standing still, exit 0.
+    ('--speed', '1e9', 'expected 0 to 5 m/s, got 1e9'),
+    ('--speed', '-0.1', 'expected 0 to 5 m/s, got -0.1')])
+def test_rate_render_factor_and_speed_out_of_range_are_errors_naming_the_option(
         option, value, error, capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main(['sim', 'record', option, value, '--out', 'unused'])
@@ -456,6 +459,9 @@ def test_rate_and_render_factor_out_of_range_are_errors_naming_the_option(
         f'ipt_nav sim record: error: argument {option}: {error}'
     for edge in ('0.1', '100'):
         assert cli.build_parser().parse_args(['sim', 'drive', '--rate', edge]).rate == float(edge)
+    for edge in ('0', '5'):
+        assert cli.build_parser().parse_args(
+            ['sim', 'record', '--speed', edge, '--out', 'x']).speed == float(edge)
 
 
 def test_odometry_noise_must_be_finite(capsys):

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import List
 
 from ipt_nav import draw
-from ipt_nav.config import ConfigError
+from ipt_nav.config import SCHEMA, ConfigError
 from ipt_nav.dmap import MAX_SIDE_PX
 from ipt_nav.params import (add_params_argument, load_config, natural_int, non_negative_float,
                             out_dir, positive_float)
@@ -52,6 +52,8 @@ def _in_range(kind, bounds, unit: str = ''):
 
 
 _side_px = _in_range(int, (MIN_SIDE_PX, MAX_SIDE_PX), ' px')   # a side of --size
+# The forward speed of a recording [m/s]: the range of the node's.
+SPEED_RANGE_M_S = tuple(SCHEMA['linear_speed_m_s'].metadata[k] for k in ('low', 'high'))
 
 
 def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
@@ -265,8 +267,9 @@ def add_parser(subparsers) -> None:
                    'avoidance (default)')
     p.add_argument('--duration', type=positive_float, default=20.0, metavar='S',
                    help='simulated time (default 20 s)')
-    p.add_argument('--speed', type=positive_float, default=0.15, metavar='M_S',
-                   help='forward speed (default 0.15 m/s)')
+    p.add_argument('--speed', type=_in_range(float, SPEED_RANGE_M_S, ' m/s'), default=0.15,
+                   metavar='M_S', help='forward speed, {:g} to {:g} m/s as the node\'s '
+                   'linear_speed_m_s (default 0.15 m/s)'.format(*SPEED_RANGE_M_S))
     p.add_argument('--mono', action='store_true', help='record mono8 instead of bgr8 images')
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     p.add_argument('--no-compress', action='store_true', help='no zstd compression (mcap)')
