@@ -173,6 +173,8 @@
     watchdog_timeout_s: 1.0
     # Rate at which the current command is re-published on cmd_vel [Hz] range [1.0, 100.0]
     cmd_rate_hz: 10.0
+    # Camera input: raw (sensor_msgs/Image on camera/image_raw) or compressed (sensor_msgs/CompressedImage, JPEG or PNG, on camera/image_raw/compressed) [-]
+    image_transport: raw
     # Publish geometry_msgs/TwistStamped instead of Twist on cmd_vel [-]
     use_twist_stamped: false
     # Frame of the occupancy scan and of a TwistStamped command [-]

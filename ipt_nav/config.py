@@ -21,6 +21,7 @@ ROS_BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 DETECTORS = ('sift', 'orb', 'klt')
 CLASSIFIER_MODES = ('paper', 'signed', 'adaptive')
 STEERING_RULES = ('nearest', 'widest')
+IMAGE_TRANSPORTS = ('raw', 'compressed')
 # A window counts towards a stall when its command would have moved the camera this many
 # times min_baseline_m; the start-up creep must (see Config._check_cross_field).
 STALL_TRAVEL_FACTOR = 1.5
@@ -286,6 +287,10 @@ class Config:
     cmd_rate_hz: float = param(
         10.0, 'Rate at which the current command is re-published on cmd_vel [Hz]',
         1.0, 100.0, read_only=True, group='node')
+    image_transport: str = param(
+        'raw', 'Camera input: raw (sensor_msgs/Image on camera/image_raw) or compressed '
+        '(sensor_msgs/CompressedImage, JPEG or PNG, on camera/image_raw/compressed) [-]',
+        choices=IMAGE_TRANSPORTS, read_only=True, group='node')
     use_twist_stamped: bool = param(
         False, 'Publish geometry_msgs/TwistStamped instead of Twist on cmd_vel [-]',
         read_only=True, group='node')

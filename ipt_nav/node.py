@@ -13,8 +13,10 @@ Topics (relative names, remappable the ROS way; inputs use sensor-data QoS so
 that best-effort and reliable publishers are both received, outputs are
 reliable):
 
-- subscribes ``camera/image_raw`` (sensor_msgs/Image), ``camera/camera_info``
-  (sensor_msgs/CameraInfo, optional) and ``odom`` (nav_msgs/Odometry);
+- subscribes ``camera/image_raw`` (sensor_msgs/Image; with ``image_transport``
+  ``compressed``, sensor_msgs/CompressedImage on ``camera/image_raw/compressed``),
+  ``camera/camera_info`` (sensor_msgs/CameraInfo, optional) and ``odom``
+  (nav_msgs/Odometry);
 - publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped), ``~/occupancy``
   (sensor_msgs/LaserScan), ``~/debug_image`` (bgr8, one per processed frame pair) and
   ``/diagnostics``;
@@ -56,7 +58,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
-from sensor_msgs.msg import CameraInfo, Image, LaserScan
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, LaserScan
 from std_srvs.srv import Trigger
 
 from ipt_nav import config, draw, messages
@@ -183,8 +185,14 @@ class IptNavNode(Node):
         # guards each publish), so a tick cannot send an older decision after a newer one.
         self._publish_lock = threading.RLock()
 
+        # As image_transport: a transport's topic is beside the (remapped) base topic.
+        compressed = cfg.image_transport == 'compressed'
+        self._decode = (messages.compressed_image_to_array if compressed
+                        else messages.image_to_array)
         self._image_sub = self.create_subscription(
-            Image, 'camera/image_raw', self._on_image, qos_profile_sensor_data)
+            CompressedImage if compressed else Image,
+            self.resolve_topic_name('camera/image_raw') + '/compressed' if compressed
+            else 'camera/image_raw', self._on_image, qos_profile_sensor_data)
         self._info_sub = self.create_subscription(
             CameraInfo, 'camera/camera_info', self._on_camera_info, qos_profile_sensor_data)
         self._odom_sub = self.create_subscription(
@@ -302,7 +310,7 @@ class IptNavNode(Node):
                                   'it arrived (the pose is then off by the transport delay)',
                                   throttle_duration_sec=THROTTLE_S)
 
-    def _on_image(self, msg: Image) -> None:
+    def _on_image(self, msg) -> None:
         now = self._now_ns()
         self._stamp_if_unstamped(msg, now, 'images', self._image_sub.topic_name)
         with self._lock:
@@ -524,12 +532,12 @@ class IptNavNode(Node):
                                   f'{back_s:.3f} s older than the last one{why}',
                                   throttle_duration_sec=THROTTLE_S)
 
-    def _handle_image(self, msg: Image) -> None:
+    def _handle_image(self, msg) -> None:
         self._apply_requests()
         cfg = self._pipe.cfg
         topic = self._image_sub.topic_name
         try:
-            image = messages.image_to_array(msg)
+            image = self._decode(msg)
         except (messages.ImageEncodingError, messages.ImageFormatError) as exc:
             with self._lock:
                 self._counts['bad_images'] += 1

@@ -9,6 +9,7 @@ import signal
 import threading
 import time
 
+import cv2
 import numpy as np
 import pytest
 import rclpy
@@ -21,7 +22,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from nav_msgs.msg import Odometry
 from std_srvs.srv import Trigger
 
@@ -271,6 +272,65 @@ def test_twist_stamped_output_in_the_base_frame(context):
     finally:
         probe._executor.remove_node(node)
         probe.destroy_node()
+        node.destroy_node()
+
+
+def _compressed(stamp_ns: int, gray, ext: str = '.png') -> CompressedImage:
+    msg = CompressedImage(format='mono8; png compressed' if ext == '.png' else 'jpeg',
+                          data=cv2.imencode(ext, gray)[1].tobytes())
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp_fields(stamp_ns)
+    return msg
+
+
+def test_compressed_transport_listens_beside_the_remapped_base_topic(context):
+    node = IptNavNode(context=context, cli_args=PARAMS_FILE + [
+        '-p', 'image_transport:=compressed', '-r', 'camera/image_raw:=/front/image_raw'])
+    camera = rclpy.create_node('compressed_camera', context=context)
+    qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+    images = camera.create_publisher(CompressedImage, '/front/image_raw/compressed', qos)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        assert node._image_sub.topic_name == '/front/image_raw/compressed'
+        assert node._image_sub.msg_type is CompressedImage
+        assert node.describe_parameter('image_transport').read_only
+        end = time.monotonic() + 5.0
+        while time.monotonic() < end and not node._counts['images']:
+            images.publish(_compressed(NS, np.zeros((96, 128), np.uint8)))
+            executor.spin_once(timeout_sec=0.05)
+        assert node._counts['images']
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+        camera.destroy_node()
+        node.destroy_node()
+    raw = IptNavNode(context=context, cli_args=PARAMS_FILE)
+    assert (raw._image_sub.topic_name, raw._image_sub.msg_type) == ('/camera/image_raw', Image)
+    raw.destroy_node()
+    with pytest.raises(ConfigError, match='image_transport.*theora.*raw, compressed'):
+        IptNavNode(context=context, cli_args=PARAMS_FILE + ['-p', 'image_transport:=theora'])
+
+
+def test_compressed_images_drive_the_pipeline_as_raw_ones_and_garbage_stops(context):
+    node = IptNavNode(context=context,
+                      cli_args=PARAMS_FILE + ['-p', 'image_transport:=compressed'])
+    try:
+        scene = synth.Scene(boxes=(synth.Box(1.25, -0.3, 0.0, 0.35, 0.35, 0.6, texture_seed=3,
+                                             texture='crate'),), floor_seed=1)
+        camera = synth.paper_camera()
+        for k in range(3):
+            stamp = NS + k * NS // 4
+            node._on_odometry(_odometry(stamp, 0.04 * k))
+            seen = synth.render(camera, (0.04 * k, 0.0, 0.0), scene)
+            node._image_rx.mark(node._now_ns())
+            node._handle_image(_compressed(stamp, seen.gray.astype(np.uint8)))
+        assert node._decision.status == 'ok', node._decision
+        assert node._decision.command.angular_rad_s > 0.0         # away from the box, left
+        node._handle_image(CompressedImage(format='jpeg', data=b'not a jpeg'))
+        assert node._decision.status == 'bad_image' and node._decision.command == STOP
+        assert 'cannot decode 10-byte compressed image' in node._decision.reason
+        assert node._counts['bad_images'] == 1
+    finally:
         node.destroy_node()
 
 
@@ -732,14 +792,14 @@ def test_an_odometry_jump_while_an_image_is_decoded_is_not_paired_across(node, m
     node._on_odometry(_odometry(NS, 0.0))
     node._handle_image(_image(NS))
     node._on_odometry(_odometry(NS + NS // 2, 0.04))
-    decode = messages.image_to_array
+    decode = node._decode
 
     def jump_meanwhile(msg):                # as the executor thread may, during decoding
         for k in (1, 2):                    # a jump, and the sample that confirms it
             node._on_odometry(_odometry(NS + NS // 2 + k * 1_000_000, 3.0))
         return decode(msg)
 
-    monkeypatch.setattr(messages, 'image_to_array', jump_meanwhile)
+    monkeypatch.setattr(node, '_decode', jump_meanwhile)
     node._handle_image(_image(NS + NS // 2 + 1_000_000, 1))
     assert node._counts['odometry_jumps'] == 1
     assert node._decision.status == 'first_frame' and node._counts['pairs'] == 0
