@@ -1135,6 +1135,47 @@ def test_contacts_in_the_blind_zone_below_the_view_are_remembered():
         assert later.status == pipeline.BLOCKED and later.command.stop
 
 
+@pytest.fixture(scope='module')
+def to_and_fro():
+    """Frames of the box ahead, driving 0.16 m towards it and back, 0.04 m a frame."""
+    cam = Pipeline(CFG).camera(256, 192)
+    images = []
+    for k in range(5):
+        r = render(cam, (0.04 * k, 0.0, 0.0), box_ahead_scene(), supersample=1)
+        images.append(np.where(r.labels == 2, r.gray // 3, r.gray).astype(np.uint8))
+    return [(images[k], (0.04 * k, 0.0, 0.0)) for k in (0, 1, 2, 3, 4, 3, 2, 1)]
+
+
+def run_to_and_fro(pipe, path, n, dt_s):
+    """Process ``n`` frames going round ``path``, ``dt_s`` apart; yield each result."""
+    for k in range(n):
+        image, pose = path[k % len(path)]
+        yield pipe.process(Frame(image, int(k * dt_s * 1e9), pose))
+
+
+def test_remembered_contacts_older_than_contact_memory_s_are_forgotten_on_a_long_run(
+        to_and_fro):
+    cfg = CFG.replace(contact_memory_s=1.0, blocked_turn_rad_s=0.0)
+    pipe = Pipeline(cfg)
+    sizes = []
+    for res in run_to_and_fro(pipe, to_and_fro, 24, 0.25):
+        if res.processed:
+            ages_s = (res.stamp_ns - pipe._memory.stamps_ns) * 1e-9
+            assert np.all(ages_s <= cfg.contact_memory_s), res.stamp_ns
+            sizes.append(len(pipe._memory.xy))
+    # Every pair adds contacts (the box is in view), and the memory does not grow with them.
+    assert len(sizes) > 15 and min(sizes[4:]) > 0
+    assert max(sizes[-8:]) < 1.5 * max(sizes[:8])
+
+
+def test_keyframes_stay_at_most_max_keyframes_however_many_pair(to_and_fro):
+    # 10 frames a second, each closing a pair: 30 keyframes within max_pair_interval_s.
+    pipe = Pipeline(CFG.replace(blocked_turn_rad_s=0.0))
+    for res in run_to_and_fro(pipe, to_and_fro, 2 * pipeline.MAX_KEYFRAMES, 0.1):
+        assert len(pipe._keys) <= pipeline.MAX_KEYFRAMES
+    assert res.processed and len(pipe._keys) == pipeline.MAX_KEYFRAMES
+
+
 def test_a_restart_or_new_parameters_keep_a_stop_instead_of_creeping_ahead():
     poses = [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)]
     pipe = Pipeline(WIDE)
