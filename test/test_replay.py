@@ -685,6 +685,29 @@ def test_odometry_breaks_as_in_the_node_and_non_finite_odometry_is_dropped(tmp_p
     assert 'odometry history broken 1 times (pose)' in err
 
 
+def test_a_looped_bag_pairs_afresh_each_pass_and_keeps_the_debug_images_of_each(tmp_path):
+    # The same 6 frames recorded three times: each pass's stamps repeat the first's (a bag
+    # recorded from a looping player, or recordings merged), its log times follow them.
+    span_ns = 6 * bagutil.FRAME_DT_NS
+    with BagWriter(tmp_path / 'bag') as writer:
+        for p in range(3):
+            for i in range(6):
+                log_ns = bagutil.stamp(i) + p * span_ns
+                writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i), log_ns=log_ns)
+                write_late_image(writer, bagutil.stamp(i), log_ns, bagutil.scene_image(i))
+    assert replay(tmp_path / 'bag', tmp_path / 'out') == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['odometry_breaks'] == {'time': 2}
+    rows = read_csv(tmp_path / 'out' / 'steering.csv')
+    assert [r['status'] for r in rows].count('first_frame') == 3
+    assert max(float(r['baseline_m']) for r in rows) < 0.1, 'no pair across the loop'
+    # Each processed pair's overlay is kept: a later pass's do not overwrite an earlier
+    # pass's at the same stamps (the summary counted them, the directory held fewer).
+    processed = [r for r in rows if r['n_matches'] != '0']
+    assert summary['debug_images'] == summary['pairs_processed'] == len(processed)
+    assert len(list((tmp_path / 'out' / 'debug').glob('*.png'))) == summary['debug_images']
+
+
 def test_the_camera_info_beside_a_named_image_topic_is_used(tmp_path):
     # A namespaced camera: its CameraInfo is the image topic's sibling, as image_transport
     # pairs them; it used to be looked for at /camera/camera_info, silently missing.
