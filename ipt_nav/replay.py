@@ -18,7 +18,8 @@ Outputs in the output directory:
   the command and its reason, feature and contact counts, the keypoints of the
   frame, the pair's matches kept by the epipolar filter and their share of the
   candidates, the odometry yaw correction [rad], the baseline [m] and the time).
-- ``debug/frame_<stamp_ns>.png``: annotated frames (every K-th processed pair).
+- ``debug/frame_<stamp_ns>.png``: annotated frames (every K-th processed pair;
+  ``frame_<stamp_ns>_<pair number>.png`` for a stamp met again, in a looped bag).
 - ``summary.json``: counts, timings and the configuration used.
 """
 
@@ -569,6 +570,8 @@ def replay(bag_path: str, cfg: Config, out_dir: str, topics: Topics = Topics(),
                     contacts += 0 if res.contacts is None else len(res.contacts.uv)
                     if keeps_debug(pairs, debug_every):
                         path = debug_dir / f'frame_{res.stamp_ns}.png'
+                        if path.exists():   # stamps repeat (a looped bag): keep both
+                            path = debug_dir / f'frame_{res.stamp_ns}_{pairs}.png'
                         draw.write_image(path, draw.debug_image(res, frame.image))
                         debug_written += 1
                 meter.update(stats.images_read, _progress_text(stats.images_read, total, pairs))
