@@ -1083,3 +1083,28 @@ def test_an_image_further_than_odom_tolerance_s_from_any_odometry_is_not_paired(
     node._handle_image(_image(NS + NS // 2))     # 0.5 s after the only sample
     assert node._decision.status == 'no_odometry' and node._decision.command == STOP
     assert node._counts['images_without_odometry'] == 1
+
+
+def test_a_watchdog_timeout_set_through_the_parameter_service_applies_without_an_image(
+        node, context):
+    # The inputs stopped 1.5 s ago (no image comes to carry the change to the pipeline): a
+    # longer timeout lets the held decision out at once, a shorter one stops it again, and
+    # one out of range is refused with the reason.
+    probe = Probe(context=context, debug=False)
+    probe._executor.add_node(node)
+    try:
+        drive = Command(0.04, 0.1, False)
+        node._decide(Decision(drive, 'ok', 'heading +5 deg', LEVEL_OK))
+        for arrival in (node._image_rx, node._odom_rx, node._decided):
+            _arrived_ago(arrival, node, 1.5)
+        for timeout_s, command in ((2.0, drive), (1.0, STOP)):
+            result, = probe.set_remote_parameters('ipt_nav_node', watchdog_timeout_s=timeout_s)
+            assert result.successful, result.reason
+            with node._lock:
+                assert node._current(node._now_ns()).command == command, timeout_s
+        result, = probe.set_remote_parameters('ipt_nav_node', watchdog_timeout_s=0.0)
+        assert not result.successful and 'watchdog_timeout_s' in result.reason
+        assert node.config.watchdog_timeout_s == 1.0
+    finally:
+        probe._executor.remove_node(node)
+        probe.destroy_node()
