@@ -1108,3 +1108,36 @@ def test_a_watchdog_timeout_set_through_the_parameter_service_applies_without_an
     finally:
         probe._executor.remove_node(node)
         probe.destroy_node()
+
+
+def test_a_clock_a_hair_behind_on_clock_keeps_a_stop_and_the_remembered_contacts(
+        context, monkeypatch):
+    # /clock 1 ms behind the last (two publishers of it, or a system clock stepped back):
+    # no input went back, so nothing resets; it used to forget a plain stop and the
+    # remembered contacts and creep ahead. Going back by more still resets.
+    sim = IptNavNode(context=context, cli_args=PARAMS_FILE + ['-p', 'use_sim_time:=true'])
+    resets = []
+    monkeypatch.setattr(sim._pipe, 'reset', lambda: resets.append(1))
+    probe = Probe(context=context, debug=False)
+    probe._executor.add_node(sim)
+    try:
+        assert probe.spin_until(
+            lambda: probe.publishers_by_topic['/clock'].get_subscription_count() > 0, 5.0)
+        stop = Decision(STOP, 'blocked', 'obstacle 0.40 m ahead: stopped', LEVEL_WARN)
+        for back_ns, reset in ((0, False), (NS // 1000, False), (10 * NS, True)):
+            now_ns = 100 * NS - back_ns
+            probe.publish_clock(now_ns)
+            assert probe.spin_until(lambda: sim._now_ns() == now_ns, 5.0)
+            for arrival in (sim._image_rx, sim._odom_rx):
+                arrival.mark(now_ns)
+            sim._decide(stop)
+            probe.spin_for(0.25)                # command ticks at 10 Hz
+            assert (sim._counts['time_resets'] == 1) == reset, back_ns
+            sim._apply_requests()
+            assert resets == [1] * reset, back_ns
+        with sim._lock:
+            assert sim._current(sim._now_ns()).status == 'watchdog'    # inputs forgotten
+    finally:
+        probe._executor.remove_node(sim)
+        probe.destroy_node()
+        sim.destroy_node()
