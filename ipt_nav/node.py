@@ -421,13 +421,17 @@ class IptNavNode(Node):
         """Re-publish the current command; stop when the inputs went stale."""
         now = self._now_ns()
         with self._lock:
-            if self._last_tick_ns is not None and now < self._last_tick_ns:
-                # The node clock went back (a simulation or bag restarted).
+            # The node clock went back (a simulation or bag restarted); by at most
+            # odom_tolerance_s it is jitter (two /clock publishers, a clock step), as for inputs.
+            back = self._last_tick_ns is not None and \
+                self._last_tick_ns - now > self._cfg.odom_tolerance_s * messages.NS_PER_S
+            if back:
                 self._image_rx.forget()
                 self._odom_rx.forget()
                 self._requests['reset'] = True
                 self._counts['time_resets'] += 1
-            self._last_tick_ns = now
+            if back or self._last_tick_ns is None or now > self._last_tick_ns:
+                self._last_tick_ns = now
         decision = self._publish_current()
         if decision.status == WATCHDOG:
             self.get_logger().warning(f'stopping: {decision.reason}',
