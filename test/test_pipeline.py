@@ -1400,6 +1400,20 @@ def test_a_non_finite_malformed_or_absurd_pose_or_stamp_stops_and_changes_nothin
     assert r.status == pipeline.TURNING and r.command == blocked.command
 
 
+def test_a_pose_too_large_for_a_float_or_a_stamp_beyond_int64_stops_and_changes_nothing():
+    pipe, blocked = blocked_by_the_wall()
+    wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+    for pose in [(10 ** 400, 0.0, 0.0), (0.04, 0.0, -10 ** 309)]:
+        res = pipe.process(Frame(wall, int(1.25e9), pose))
+        assert res.status == pipeline.BAD_POSE and res.command == pipeline.STOP
+    for stamp in (2 ** 63, 10 ** 30, -2 ** 63 - 1):
+        res = pipe.process(Frame(wall, stamp, (0.04, 0.0, -0.1)))
+        assert res.status == pipeline.BAD_IMAGE and res.command == pipeline.STOP
+        assert 'is not a time in integer nanoseconds' in res.reason
+    r = pipe.process(Frame(wall, int(1.25e9), (0.04, 0.0, -0.1)))
+    assert r.status == pipeline.TURNING and r.command == blocked.command
+
+
 def test_odometry_in_utm_coordinates_gives_the_same_decisions(pair):
     # GPS-fused odometry: positions of some 4.5e6 m are no absurd poses.
     _, res, _ = pair
