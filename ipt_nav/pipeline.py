@@ -528,11 +528,13 @@ class Pipeline:
         try:
             stamp_ns = int(frame.stamp_ns)
         except (TypeError, ValueError, OverflowError):
+            stamp_ns = None
+        if stamp_ns is None or not -2 ** 63 <= stamp_ns < 2 ** 63:     # int64, as memory holds it
             return FrameResult(frame.stamp_ns, BAD_IMAGE, f'stamp {frame.stamp_ns!r} is not a '
                                'time in integer nanoseconds', STOP)
         try:
             pose = tuple(float(p) for p in frame.pose)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             pose = ()
         if len(pose) != 3 or not all(math.isfinite(p) for p in pose) or \
                 max(abs(pose[0]), abs(pose[1])) > MAX_POSITION_M:
