@@ -14,6 +14,7 @@
     contact_memory_s: 0.0
     blocked_turn_rad_s: 0.0
     stop_distance_m: 0.0
+    min_flow_fraction: 0.0
     contrast_clip_limit: 0.0
     min_floor_features: 0
     track_max_baseline_m: 0.0

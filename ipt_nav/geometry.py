@@ -221,6 +221,46 @@ def floor_gradient_mm_per_px(camera: CameraModel, uv: np.ndarray, pose: Pose2D,
     return np.column_stack((along[:, 0] - along[:, 1], along[:, 2] - along[:, 3])) / (2 * step_px)
 
 
+def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
+                     pose2: Pose2D, min_flow_px: float = 1.0,
+                     percentile: float = 50.0) -> Tuple[float, int]:
+    """How far matched features moved, as a share of the motion the odometry predicts.
+
+    Each feature below the horizon in the first view is taken as a floor point and
+    carried into the second view: ``e`` its predicted image motion, ``o`` the observed
+    one (both in undistorted coordinates), ``o.e / e.e`` its share. Static points above the
+    floor are nearer along their ray than the floor and move more (driving ahead, about
+    Z0 / (Z0 - h)); a camera that did not move while the odometry did (wheels slipping, a
+    frozen camera) gives about 0.
+
+    Args:
+        uv1, uv2: (N, 2) matched distorted pixels of the two views [px].
+        pose1, pose2: the robot poses of the views (odometry).
+        min_flow_px: features predicted to move less are not counted (in units of the
+            focal length fx) [px].
+        percentile: which of the shares to return [%]: the lower nearest rank (50: the median).
+    Returns:
+        That share [-] (NaN where no feature counts) and how many features count.
+    """
+    rays1, rays2 = camera.rays_optical(uv1), camera.rays_optical(uv2)
+    R_wc1, C1 = camera_pose(camera, pose1)
+    xy, _ = floor_points(rays1 @ R_wc1.T, C1)
+    R_wc2, C2 = camera_pose(camera, pose2)
+    seen = (np.hstack((xy, np.zeros((len(xy), 1)))) - C2) @ R_wc2     # view 2 optical frame
+    with np.errstate(invalid='ignore', divide='ignore'):
+        e = seen[:, :2] / seen[:, 2:] - rays1[:, :2]
+        ee = np.einsum('ij,ij->i', e, e)
+        # NaN (above the horizon) and points behind the second camera do not count.
+        counted = (ee >= (min_flow_px / camera.intrinsics.K[0, 0]) ** 2) & (seen[:, 2] > 0)
+    n = int(counted.sum())
+    if not n:
+        return float('nan'), 0
+    share = np.einsum('ij,ij->i', (rays2[:, :2] - rays1[:, :2])[counted], e[counted]) / \
+        ee[counted]
+    k = int(percentile / 100.0 * (n - 1))
+    return float(np.partition(share, k)[k]), n
+
+
 def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:
     """Express (N, 2) world floor points in base_link at ``pose`` [m]."""
     x, y, yaw = pose

@@ -22,7 +22,8 @@ from ipt_nav.camera import (CameraModel, CameraSpec, Intrinsics, IntrinsicsMisma
 from ipt_nav.config import STALL_TRAVEL_FACTOR, Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
-                              discrepancy_mm, floor_gradient_mm_per_px, rotate_about,
+                              discrepancy_mm, floor_flow_ratio, floor_gradient_mm_per_px,
+                              rotate_about,
                               signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
                               yaw_correction)
 from ipt_nav.edges import Contours
@@ -34,6 +35,11 @@ MAX_KEYFRAMES = 16
 # BLIND ends when two frames of the standing robot match this many times min_matches: a
 # static view matches itself (hundreds on the test scenes), noise does not (0-30).
 BLIND_SELF_MATCHES = 4
+# The static-camera test of a pair (``min_flow_fraction``): the share of the predicted floor
+# motion that a fifth of the features reach, counting features predicted to move at least
+# STATIC_MIN_FLOW_PX, when at least STATIC_MIN_FEATURES of them are (else the odometry is
+# trusted). Moving, the bundled bags give 0.81 or more; standing, 0.04 or less.
+STATIC_QUANTILE, STATIC_MIN_FLOW_PX, STATIC_MIN_FEATURES = 80.0, 2.0, 8
 # Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there; UTM
 # coordinates reach 1e7 m).
 MAX_POSITION_M = 1e9
@@ -265,8 +271,9 @@ class Pipeline:
 
     Between pairs the last decision is held (before the first one the robot
     creeps straight ahead at ``startup_speed_m_s`` to gain parallax). When
-    driving ahead gives no parallax ``stall_windows`` times in a row, the robot
-    stops (``STALLED``) until the odometry shows motion or starts a new epoch; so does a turn
+    driving ahead gives no parallax ``stall_windows`` times in a row (the odometry shows no
+    motion, or the images do not move with it: ``min_flow_fraction``), the robot
+    stops (``STALLED``) until a pair shows the camera moving or a new epoch starts; so does a turn
     in place that turns less than half its rate that many windows in a row. A gap in the
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
     to drive and starts the pairing afresh; the second restart of any kind before a pair is
@@ -763,34 +770,42 @@ class Pipeline:
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
                                      baseline_m=base)
             feats = self._keyframe(ctx, keep=False)
-            reason = (f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
-                      f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline')
-            if self._turn is not None:          # turning in place gives no parallax
-                self._restarts = 0              # a whole window without a restart
-                return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
-                                     n_keypoints=len(feats.uv))
-            # A stall only where the command would have reached the baseline with a margin.
-            if self._held_command().linear_m_s * cfg.max_pair_interval_s >= \
-                    STALL_TRAVEL_FACTOR * cfg.min_baseline_m:
-                self._stalls += 1
-                self._stall_reason = (
-                    f'driven ahead {self._stalls} times for {cfg.max_pair_interval_s:g} s, the '
-                    f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
-                    'blocked, or the odometry is frozen')
-            self._restarts = 0          # a whole window without a restart: creep may try again
-            self._forget_drive()             # commanded motion did not happen: creep again
-            if self._blind and len(self._extractor.match(ref.features, feats).uv_cur) >= \
-                    BLIND_SELF_MATCHES * cfg.min_matches:
-                self._blind, self._blind_turns = False, 0   # it sees its view again: look round
-            if self._stalled() or self._blind:
-                return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
-                                     n_keypoints=len(feats.uv))
-            return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
-                                n_keypoints=len(feats.uv))
-        self._stalls = 0                        # the camera moved
+            return self._no_parallax(
+                ctx, ref, feats, f'camera moved {1000 * base:.1f} mm in '
+                f'{cfg.max_pair_interval_s:g} s, less than the '
+                f'{1000 * cfg.min_baseline_m:.0f} mm baseline', baseline_m=base,
+                n_keypoints=len(feats.uv))
         result = self._pair(ctx)
         self._restarts = 0                      # the frames paired, and a decision was made
         return result
+
+    def _no_parallax(self, ctx: '_Context', ref: _Keyframe, feats: FrameFeatures, reason: str,
+                     cause: str = 'blocked, or the odometry is frozen', **kw) -> FrameResult:
+        """Handle a window in which the camera did not move far enough (``NO_PARALLAX``).
+
+        ``feats`` are the frame's features, now the only keyframe; ``cause`` is what a stall
+        of such windows means; ``kw`` go to the result. A turn goes on; driving ahead stops
+        and counts towards a stall, then creeps again.
+        """
+        cfg = self._cfg
+        if self._turn is not None:          # turning in place gives no parallax
+            self._restarts = 0              # a whole window without a restart
+            return self._waiting(ctx, NO_PARALLAX, reason, **kw)
+        # A stall only where the command would have reached the baseline with a margin.
+        if self._held_command().linear_m_s * cfg.max_pair_interval_s >= \
+                STALL_TRAVEL_FACTOR * cfg.min_baseline_m:
+            self._stalls += 1
+            self._stall_reason = (
+                f'driven ahead {self._stalls} times for {cfg.max_pair_interval_s:g} s, the '
+                f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: {cause}')
+        self._restarts = 0          # a whole window without a restart: creep may try again
+        self._forget_drive()             # commanded motion did not happen: creep again
+        if self._blind and len(self._extractor.match(ref.features, feats).uv_cur) >= \
+                BLIND_SELF_MATCHES * cfg.min_matches:
+            self._blind, self._blind_turns = False, 0   # it sees its view again: look round
+        if self._stalled() or self._blind:
+            return self._waiting(ctx, NO_PARALLAX, reason, **kw)
+        return self._result(ctx, NO_PARALLAX, reason, STOP, **kw)
 
     def _pair(self, ctx: '_Context') -> FrameResult:
         """Match the frame with its partner keyframe and decide (steps 1 to 5)."""
@@ -799,9 +814,20 @@ class Pipeline:
         feats = self._keyframe(ctx)
         t = time.perf_counter()
         matches = self._extractor.match(ref.features, feats)
+        share, counted = floor_flow_ratio(
+            ctx.camera, matches.uv_prev, ref.pose, matches.uv_cur, ctx.pose, STATIC_MIN_FLOW_PX,
+            STATIC_QUANTILE) if cfg.min_flow_fraction > 0 else (math.nan, 0)
         ctx.timings['matching'] = _ms(t)
         pair = dict(baseline_m=base, prev_stamp_ns=ref.stamp_ns, n_matches=len(matches.uv_cur),
                     inlier_ratio=matches.inlier_ratio, n_keypoints=len(feats.uv))
+        if counted >= STATIC_MIN_FEATURES and share < cfg.min_flow_fraction:
+            self._keys = self._keys[-1:]        # the odometry between them is wrong
+            return self._no_parallax(
+                ctx, ref, feats, f'the camera did not move with the odometry '
+                f'({1000 * base:.0f} mm): four in five of {counted} features moved at most '
+                f'{share:.2f} of the floor motion it predicts', 'blocked with the wheels '
+                'slipping, or a frozen camera', **pair)
+        self._stalls = 0                        # the camera moved
         if len(matches.uv_cur) < cfg.min_matches:
             reason = (f'{len(matches.uv_cur)} consistent matches ({matches.n_candidates} '
                       f'candidates), fewer than {cfg.min_matches}')

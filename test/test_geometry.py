@@ -10,9 +10,9 @@ from ipt_nav import camera, occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import (backproject_to_floor, base_to_world, camera_pose, discrepancy_mm,
-                              floor_gradient_mm_per_px, range_bearing, rotate_about,
-                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
-                              yaw_correction)
+                              floor_flow_ratio, floor_gradient_mm_per_px, range_bearing,
+                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
+                              wrap_angle, yaw_correction)
 
 PAPER = Config()
 
@@ -436,3 +436,40 @@ def test_half_the_horizontal_field_of_view_spans_the_outer_pixel_edges():
     expected = 0.5 * (math.atan(128.5 / f) + math.atan(127.5 / f))
     assert cam.half_fov_rad == pytest.approx(expected)
     assert math.degrees(cam.half_fov_rad) == pytest.approx(32.6, abs=0.1)
+
+
+def test_floor_flow_ratio_is_one_on_the_floor_zero_standing_and_more_above_the_floor():
+    cam = paper_camera()
+    rng = np.random.default_rng(5)
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.05, 0.01, 0.03)
+    floor = np.column_stack((rng.uniform(0.8, 2.5, 40), rng.uniform(-0.5, 0.5, 40), np.zeros(40)))
+    uv1, _ = project_world(cam, pose1, floor)
+    uv2, _ = project_world(cam, pose2, floor)
+    share, counted = floor_flow_ratio(cam, uv1, pose1, uv2, pose2)
+    assert share == pytest.approx(1.0) and counted == 40
+    # The same pixels seen again (the camera stood): nothing moved.
+    assert floor_flow_ratio(cam, uv1, pose1, uv1, pose2) == (0.0, 40)
+    # Points 0.2 m up are nearer than the floor on their rays: driving ahead, they move about
+    # Z0 / (Z0 - h) = 0.43 / 0.23 times as far.
+    up, ahead = floor + np.array([0.0, 0.0, 0.2]), (0.01, 0.0, 0.0)
+    share_up, _ = floor_flow_ratio(cam, project_world(cam, pose1, up)[0], pose1,
+                                   project_world(cam, ahead, up)[0], ahead, min_flow_px=0.1)
+    assert share_up == pytest.approx(0.43 / 0.23, rel=0.05)
+    # Half-way: every percentile is one half.
+    half = uv1 + 0.5 * (uv2 - uv1)
+    assert floor_flow_ratio(cam, uv1, pose1, half, pose2, percentile=80.0)[0] == \
+        pytest.approx(0.5)
+
+
+def test_floor_flow_ratio_counts_neither_rows_above_the_horizon_nor_short_predicted_motion():
+    cam = paper_camera()
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.04, 0.0, 0.0)
+    sky = np.array([[128.0, 10.0], [30.0, 40.0]])                # above the horizon (v 64.3)
+    share, counted = floor_flow_ratio(cam, sky, pose1, sky + 3.0, pose2)
+    assert math.isnan(share) and counted == 0
+    far = np.array([[128.0, 66.0]])          # the floor 30 m ahead: far less than 1 px
+    near = np.array([[128.0, 180.0]])        # about 0.6 m ahead: several px
+    share, counted = floor_flow_ratio(cam, np.vstack((sky, far, near)), pose1,
+                                      np.vstack((sky, far, near)), pose2)
+    assert (share, counted) == (0.0, 1)
+    assert floor_flow_ratio(cam, near, pose1, near, pose2, min_flow_px=50.0)[1] == 0

@@ -16,7 +16,7 @@ from ipt_nav.classifier import GROUND, OBSTACLE
 from ipt_nav.config import Config, ConfigError
 from ipt_nav.params import load_params_file
 from ipt_nav.pipeline import Frame, Pipeline
-from ipt_nav.synth import Box, FlatItem, Scene, render
+from ipt_nav.synth import Box, FlatItem, Scene, render, room_walls
 
 CFG = Config()
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -179,6 +179,44 @@ def test_driving_ahead_without_parallax_stops_until_the_camera_moves():
     # and a later stall counts afresh.
     later = stand(pipe, moved.image, moved.pose, end_s + 3.5 + np.arange(1, 5) * window_s)
     assert pipeline.STALLED not in [r.status for r in later[:CFG.stall_windows - 1]]
+
+
+def test_a_camera_that_does_not_move_while_the_odometry_does_never_drives_ahead():
+    # Wheels slipping against an obstacle below the view, or a camera repeating its view:
+    # the odometry travels 35 mm a frame, the images differ by sensor noise alone.
+    room = Scene(boxes=room_walls(-2.0, 3.5, -2.5, 2.5), floor_seed=1)
+    for detector, sc in (('sift', scene()), ('orb', room)):
+        pipe = Pipeline(CFG.replace(detector=detector))
+        cam = pipe.camera(256, 192)
+        for k in range(6):
+            image = render(cam, (0.0, 0.0, 0.0), sc, noise_std=2.0, noise_seed=k).gray
+            res = pipe.process(Frame(image, int(k * 0.5e9), (0.035 * k, 0.0, 0.0)))
+            assert k == 0 or res.command.linear_m_s == 0.0, (detector, k, res.reason)
+
+
+def test_slipping_wheels_stall_the_robot_until_the_camera_moves_and_0_trusts_the_odometry():
+    def standing(pipe, k):
+        image = render(pipe.camera(256, 192), (0.0, 0.0, 0.0), scene(), noise_std=2.0,
+                       noise_seed=k).gray
+        return pipe.process(Frame(image, int(k * 0.5e9), (0.035 * k, 0.0, 0.0)))
+
+    pipe = Pipeline(CFG)
+    res = [standing(pipe, k) for k in range(8)]
+    assert {r.status for r in res[1:3]} == {pipeline.NO_PARALLAX}
+    assert 'the camera did not move with the odometry (35 mm)' in res[1].reason
+    assert res[1].baseline_m == pytest.approx(0.035) and res[1].n_matches >= 100
+    assert res[-1].status == pipeline.STALLED and res[-1].command == pipeline.STOP
+    assert 'blocked with the wheels slipping, or a frozen camera' in res[-1].reason
+    # Each such pair leaves the frame as the only keyframe: the slip is never paired across.
+    assert len(pipe._keys) == 1 and pipe._keys[0].stamp_ns == res[-1].stamp_ns
+    # The camera moves again (freed): the stall ends with the first pair that shows it.
+    x0 = 0.035 * 7
+    moved = [pipe.process(Frame(frame(pipe, scene(), x0 + 0.04 * j, 4.0 + 0.5 * j)[0].image,
+                                int((4.0 + 0.5 * j) * 1e9), (x0 + 0.04 * j, 0.0, 0.0)))
+             for j in range(1, 3)]
+    assert moved[-1].processed and moved[-1].status != pipeline.STALLED
+    trusting = Pipeline(CFG.replace(min_flow_fraction=0.0))
+    assert any(standing(trusting, k).processed for k in range(3))
 
 
 def test_a_stall_is_forgotten_with_a_new_odometry_epoch_and_a_stop_never_stalls():

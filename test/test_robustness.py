@@ -176,8 +176,9 @@ def test_random_frame_streams_give_safe_commands_with_reasons(views):
     choices = [None, intrinsics, UnusableCameraInfo('a fisheye'),
                Intrinsics(intrinsics.K, intrinsics.dist, 96, 96)]
     statuses = set()
-    for _ in range(12):
-        pipe = Pipeline(cfg)
+    for run in range(12):
+        # Views drawn at random do not move with the odometry: half the runs trust it.
+        pipe = Pipeline(cfg.replace(min_flow_fraction=0.0) if run % 2 else cfg)
         x = yaw = 0.0
         stamp, epoch = 0, 0
         for _ in range(10):
