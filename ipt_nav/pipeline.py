@@ -38,7 +38,7 @@ BLIND_SELF_MATCHES = 4
 # The static-camera test of a pair (``min_flow_fraction``): the share of the predicted floor
 # motion that a fifth of the features reach, counting features predicted to move at least
 # STATIC_MIN_FLOW_PX, when at least STATIC_MIN_FEATURES of them are (else the odometry is
-# trusted). Moving, the bundled bags give 0.81 or more; standing, 0.04 or less.
+# trusted). Moving, the bundled bags give 0.81 or more; standing, 0.01 or less.
 STATIC_QUANTILE, STATIC_MIN_FLOW_PX, STATIC_MIN_FEATURES = 80.0, 2.0, 8
 # Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there; UTM
 # coordinates reach 1e7 m).
