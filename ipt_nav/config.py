@@ -325,6 +325,8 @@ class Config:
             (self.window_width_px % 2 == 1 and self.window_height_px % 2 == 1,
              'window_width_px and window_height_px must be odd'),
             (self.klt_window_px % 2 == 1, 'klt_window_px must be odd'),
+            (self.min_matches <= self.max_features, 'min_matches must not exceed '
+             'max_features: no pair could have that many matches'),
             (len(self.distortion_coeffs) in (4, 5, 8),
              'distortion_coeffs needs 4, 5 or 8 values'),
             (self.startup_speed_m_s == 0.0 or self.startup_speed_m_s * self.max_pair_interval_s

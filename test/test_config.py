@@ -93,6 +93,9 @@ def test_every_parameter_has_a_description_with_unit_and_a_range_or_choices():
     ({'distortion_coeffs': [0.0] * 6}, 'needs 4, 5 or 8 values'),
     ({'zone1_top_frac': 0.9}, 'zone1_top_frac must not exceed zone0_top_frac'),
     ({'klt_window_px': 10}, 'klt_window_px must be odd'),
+    # 1000 matches of at most 800 features: every pair too few, the robot blind for good.
+    ({'min_matches': 1000}, 'min_matches must not exceed max_features'),
+    ({'max_features': 11}, 'min_matches must not exceed max_features'),
 ])
 def test_bad_values_are_rejected_with_the_key_named(values, message):
     with pytest.raises(ConfigError, match=message.replace('[', r'\[').replace('(', r'\(')):

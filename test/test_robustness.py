@@ -150,7 +150,7 @@ def at_limit(name, value):
     """CFG with ``name`` at ``value``, other values adjusted to the cross-field rules."""
     fixes = (dict(), dict(edge_low=0.0, edge_high=1000.0), dict(refine_low_mm=0.0,
              refine_high_mm=10000.0), dict(zone1_top_frac=0.0, zone0_top_frac=1.0),
-             dict(startup_speed_m_s=0.0))
+             dict(startup_speed_m_s=0.0), dict(min_matches=8, max_features=20000))
     for fix in fixes:
         try:
             return CFG.replace(**{**fix, name: value})
