@@ -14,6 +14,7 @@ from ipt_nav.bench import read_bag_frames
 from ipt_nav.camera import Intrinsics, UnusableCameraInfo
 from ipt_nav.classifier import GROUND, OBSTACLE
 from ipt_nav.config import Config, ConfigError
+from ipt_nav.features import FrameFeatures, Matches
 from ipt_nav.params import load_params_file
 from ipt_nav.pipeline import Frame, Pipeline
 from ipt_nav.synth import Box, FlatItem, Scene, render, room_walls
@@ -217,6 +218,68 @@ def test_slipping_wheels_stall_the_robot_until_the_camera_moves_and_0_trusts_the
     assert moved[-1].processed and moved[-1].status != pipeline.STALLED
     trusting = Pipeline(CFG.replace(min_flow_fraction=0.0))
     assert any(standing(trusting, k).processed for k in range(3))
+
+
+class _PointMatcher:
+    """Exact matches of world points between frames whose grey level is the frame number.
+
+    ``points(k)`` are the (N, 3) world points at frame k [m], the same points in each frame.
+    """
+
+    def __init__(self, cam, poses, points):
+        self.cam, self.poses, self.points = cam, poses, points
+
+    def detect(self, gray):
+        return FrameFeatures(np.zeros((0, 2), np.float32), None, gray)
+
+    def _uv(self, features):
+        k = int(features.gray[0, 0])
+        x, y, yaw = self.poses[k]
+        c, s = math.cos(yaw), math.sin(yaw)
+        base = (self.points(k) - np.array([x, y, 0.0])) @ np.array([[c, -s, 0], [s, c, 0],
+                                                                    [0, 0, 1]])
+        return self.cam.project_base(base)
+
+    def match(self, prev, cur):
+        (uv1, in1), (uv2, in2) = self._uv(prev), self._uv(cur)
+        both = in1 & in2
+        return Matches(uv1[both], uv2[both], int(both.sum()), None, 0)
+
+
+def run_points(points, frames=4, cfg=CFG):
+    """Drive ahead 35 mm a frame with exact odometry; matches from ``points`` (_PointMatcher)."""
+    poses = [(0.035 * k, 0.0, 0.0) for k in range(frames)]
+    pipe = Pipeline(cfg)
+    pipe._extractor = _PointMatcher(pipe.camera(256, 192), poses, points)
+    return [pipe.process(Frame(np.full((192, 256), k, np.uint8), int(k * 0.5e9), poses[k]))
+            for k in range(frames)]
+
+
+def did_not_move(results):
+    return ['did not move with the odometry' in r.reason for r in results]
+
+
+def test_a_pair_stands_when_four_in_five_of_at_least_eight_features_did_not_move():
+    rng = np.random.default_rng(4)
+
+    def riding(n):          # points on something that moves with the robot, 0.7-0.9 m ahead
+        return np.column_stack((rng.uniform(0.7, 0.9, n), rng.uniform(-0.3, 0.3, n),
+                                rng.uniform(0.0, 0.1, n)))
+
+    def floor(n):           # floor points 0.7-1.1 m ahead of the start
+        return np.column_stack((rng.uniform(0.7, 1.1, n), rng.uniform(-0.3, 0.3, n),
+                                np.zeros(n)))
+
+    def scene_of(n_riding, n_floor):
+        ride, ground = riding(n_riding), floor(n_floor)
+        return lambda k: np.vstack((ride + [0.035 * k, 0.0, 0.0], ground))
+
+    # 70 % stood still in the image, 30 % moved as floor: the camera moved.
+    assert not any(did_not_move(run_points(scene_of(70, 30))))
+    assert did_not_move(run_points(scene_of(90, 10)))[1:] == [True] * 3
+    # Fewer than eight features counted: the odometry is trusted.
+    assert not any(did_not_move(run_points(scene_of(7, 0))))
+    assert did_not_move(run_points(scene_of(8, 0)))[1]
 
 
 def test_a_stall_is_forgotten_with_a_new_odometry_epoch_and_a_stop_never_stalls():
