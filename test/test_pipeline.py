@@ -220,6 +220,22 @@ def test_slipping_wheels_stall_the_robot_until_the_camera_moves_and_0_trusts_the
     assert any(standing(trusting, k).processed for k in range(3))
 
 
+def test_an_obstacle_moving_away_ahead_of_a_moving_camera_does_not_stall_the_robot():
+    # A cart or a person 0.7 m ahead, as wide as the view, walks on at the robot's speed: its
+    # features stand still in the image while the camera and the odometry move (35 mm a frame).
+    pipe = Pipeline(CFG)
+    cam = pipe.camera(256, 192)
+    walls = room_walls(-2.0, 6.5, -2.5, 2.5)
+    res = []
+    for k in range(5):
+        x = 0.035 * k
+        sc = Scene(boxes=walls + (Box(x + 0.8, 0.0, 0.0, 0.2, 1.2, 1.5, texture_seed=7),),
+                   floor_seed=1)
+        res.append(pipe.process(Frame(render(cam, (x, 0.0, 0.0), sc).gray, int(k * 0.5e9),
+                                      (x, 0.0, 0.0))))
+    assert pipeline.STALLED not in [r.status for r in res], [r.reason for r in res]
+
+
 class _PointMatcher:
     """Exact matches of world points between frames whose grey level is the frame number.
 
