@@ -236,6 +236,18 @@ def test_an_obstacle_moving_away_ahead_of_a_moving_camera_does_not_stall_the_rob
     assert pipeline.STALLED not in [r.status for r in res], [r.reason for r in res]
 
 
+def test_a_standing_camera_that_tips_a_third_of_a_degree_still_did_not_move():
+    # Wheels slipping against an obstacle below the view rock the body: the camera pitches
+    # 6 mrad (1.2 px) between the frames while the odometry travels 35 mm.
+    pipe = Pipeline(CFG)
+    tipped = Pipeline(CFG.replace(camera_pitch_rad=CFG.camera_pitch_rad - 0.006))
+    pipe.process(Frame(render(pipe.camera(256, 192), (0.0, 0.0, 0.0), scene()).gray, 0,
+                       (0.0, 0.0, 0.0)))
+    res = pipe.process(Frame(render(tipped.camera(256, 192), (0.0, 0.0, 0.0), scene()).gray,
+                             int(0.5e9), (0.035, 0.0, 0.0)))
+    assert res.status == pipeline.NO_PARALLAX and res.command == pipeline.STOP, res.reason
+
+
 class _PointMatcher:
     """Exact matches of world points between frames whose grey level is the frame number.
 
