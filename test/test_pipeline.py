@@ -310,6 +310,17 @@ def test_a_pair_stands_when_four_in_five_of_at_least_eight_features_did_not_move
     assert did_not_move(run_points(scene_of(8, 0)))[1]
 
 
+def test_a_far_wall_mirrored_in_a_glossy_floor_does_not_make_a_moving_camera_stand():
+    # A plain polished floor shows the mirror image of a textured wall 4 m ahead: those points
+    # lie below the floor, further along their rays, and move less than floor points would.
+    rng = np.random.default_rng(2)
+    wall = np.column_stack((np.full(400, 4.0), rng.uniform(-1.5, 1.5, 400),
+                            rng.uniform(0.0, 2.5, 400)))
+    both = np.vstack((wall, wall * [1.0, 1.0, -1.0]))
+    res = run_points(lambda k: both)
+    assert not any(did_not_move(res)), [r.reason for r in res]
+
+
 def test_a_stall_is_forgotten_with_a_new_odometry_epoch_and_a_stop_never_stalls():
     pipe = Pipeline(CFG.replace(stall_windows=1))
     f0 = frame(pipe, scene(), 0.0, 0.0)[0]
