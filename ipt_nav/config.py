@@ -275,17 +275,19 @@ class Config:
         0.04, 'Straight forward speed before the first decision, to gain parallax [m/s]',
         0.0, 5.0)
     min_flow_fraction: float = param(
-        0.3, 'A pair is taken as a camera that did not move while the odometry did (wheels '
-        'slipping against an obstacle, a frozen camera) when fewer than a fifth of its matched '
-        'features below the horizon moved this share of the image motion the odometry '
-        'predicts for floor points: no parallax, as if the baseline were not reached; 0 '
-        'trusts the odometry [-]', 0.0, 1.0)
+        0.3, 'A pair made driving ahead is taken as a camera that did not move while the '
+        'odometry did (wheels slipping against an obstacle, an object ahead moving with the '
+        'robot, a frozen camera) when fewer than one in 20 of its matched features below the '
+        'horizon (at least 8 predicted to move 2 px or more) moved this share of the image '
+        'motion the odometry predicts for floor points: it stops and turns as from an '
+        'obstacle, and stall_windows such pairs in a row stall; 0 trusts the odometry [-]',
+        0.0, 1.0)
     stall_windows: int = param(
         3, 'Windows of max_pair_interval_s in a row in which the robot was driven ahead but '
-        'the camera moved less than min_baseline_m (or not with the odometry, '
-        'min_flow_fraction), or turned in place at less than half the turn rate; after this '
-        'many it stops until a pair shows the camera moving (a blocked robot or frozen '
-        'odometry) [-]', 1, 1000)
+        'the camera moved less than min_baseline_m, or turned in place at less than half '
+        'the turn rate (or pairs in a row did not move with the odometry, min_flow_fraction); '
+        'after this many it stops until a pair shows the camera moving (a blocked robot, '
+        'frozen odometry or a frozen camera) [-]', 1, 1000)
 
     # ---- ROS node only (ipt_nav_node, group='node'; replay and tools ignore these) ----
     watchdog_timeout_s: float = param(

@@ -36,10 +36,12 @@ MAX_KEYFRAMES = 16
 # static view matches itself (hundreds on the test scenes), noise does not (0-30).
 BLIND_SELF_MATCHES = 4
 # The static-camera test of a pair (``min_flow_fraction``): the share of the predicted floor
-# motion that a fifth of the features reach, counting features predicted to move at least
+# motion that one in 20 features reaches, counting features predicted to move at least
 # STATIC_MIN_FLOW_PX, when at least STATIC_MIN_FEATURES of them are (else the odometry is
-# trusted). Moving, the bundled bags give 0.81 or more; standing, 0.01 or less.
-STATIC_QUANTILE, STATIC_MIN_FLOW_PX, STATIC_MIN_FEATURES = 80.0, 2.0, 8
+# trusted). A high percentile: one true floor or obstacle feature in 20 among mirror images
+# of far walls, or features of an object that moves with the robot, shows the motion.
+STATIC_PERCENTILE, STATIC_MIN_FLOW_PX, STATIC_MIN_FEATURES = 95.0, 2.0, 8
+STATIC_MAX_TURN_RAD = 0.2      # pairs whose odometry turned more are not tested
 # Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there; UTM
 # coordinates reach 1e7 m).
 MAX_POSITION_M = 1e9
@@ -271,8 +273,9 @@ class Pipeline:
 
     Between pairs the last decision is held (before the first one the robot
     creeps straight ahead at ``startup_speed_m_s`` to gain parallax). When
-    driving ahead gives no parallax ``stall_windows`` times in a row (the odometry shows no
-    motion, or the images do not move with it: ``min_flow_fraction``), the robot
+    driving ahead gives no parallax ``stall_windows`` times in a row, or that many pairs in a
+    row do not move with the odometry (``min_flow_fraction``; one such pair stops and turns as
+    from an obstacle), the robot
     stops (``STALLED``) until a pair shows the camera moving or a new epoch starts; so does a turn
     in place that turns less than half its rate that many windows in a row. A gap in the
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
@@ -405,7 +408,7 @@ class Pipeline:
                                       slow_windows=0)
         if not keep_memory:
             self._memory = _NO_MEMORY
-            self._stalls = 0            # counted on the odometry that jumped
+            self._stalls = self._static_pairs = 0       # counted on the odometry that jumped
 
     def _forget_drive(self) -> None:
         """Drop a decision to drive (a stop stays): the start-up creep follows."""
@@ -420,7 +423,7 @@ class Pipeline:
         start-up creep follows, and a paused turn (no rate) is kept for when a rate comes
         back, until the creep's next decision.
         """
-        self._stalls = 0
+        self._stalls = self._static_pairs = 0
         self._restarts = 0
         if self._turn is None:          # a plain stop (no turn rate now): the way is cleared
             self._last_command = None   # a paused turn stays, to resume with its rate
@@ -435,6 +438,7 @@ class Pipeline:
         self._last_steering: Optional[Steering] = None  # of the last decision to drive
         self._held_turn: Optional[_Turn] = None     # the turn a held stop asks for, so far
         self._stalls = 0            # windows in a row driven ahead without parallax
+        self._static_pairs = 0      # pairs in a row whose images did not move with the odometry
         self._stall_reason = ''     # what the last stall saw
         self._restarts = 0          # restarts (gap, size too) since a pair or a quiet window
         self._memory = _NO_MEMORY
@@ -780,12 +784,11 @@ class Pipeline:
         return result
 
     def _no_parallax(self, ctx: '_Context', ref: _Keyframe, feats: FrameFeatures, reason: str,
-                     cause: str = 'blocked, or the odometry is frozen', **kw) -> FrameResult:
+                     **kw) -> FrameResult:
         """Handle a window in which the camera did not move far enough (``NO_PARALLAX``).
 
-        ``feats`` are the frame's features, now the only keyframe; ``cause`` is what a stall
-        of such windows means; ``kw`` go to the result. A turn goes on; driving ahead stops
-        and counts towards a stall, then creeps again.
+        ``feats`` are the frame's features, now the only keyframe; ``kw`` go to the result.
+        A turn goes on; driving ahead stops and counts towards a stall, then creeps again.
         """
         cfg = self._cfg
         if self._turn is not None:          # turning in place gives no parallax
@@ -797,7 +800,8 @@ class Pipeline:
             self._stalls += 1
             self._stall_reason = (
                 f'driven ahead {self._stalls} times for {cfg.max_pair_interval_s:g} s, the '
-                f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: {cause}')
+                f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
+                'blocked, or the odometry is frozen')
         self._restarts = 0          # a whole window without a restart: creep may try again
         self._forget_drive()             # commanded motion did not happen: creep again
         if self._blind and len(self._extractor.match(ref.features, feats).uv_cur) >= \
@@ -814,20 +818,17 @@ class Pipeline:
         feats = self._keyframe(ctx)
         t = time.perf_counter()
         matches = self._extractor.match(ref.features, feats)
+        # Not across a turn: its views lie far apart, with few true matches.
         share, counted = floor_flow_ratio(
             ctx.camera, matches.uv_prev, ref.pose, matches.uv_cur, ctx.pose, STATIC_MIN_FLOW_PX,
-            STATIC_QUANTILE) if cfg.min_flow_fraction > 0 else (math.nan, 0)
+            STATIC_PERCENTILE) if cfg.min_flow_fraction > 0 and \
+            abs(wrap_angle(ctx.pose[2] - ref.pose[2])) <= STATIC_MAX_TURN_RAD else (math.nan, 0)
         ctx.timings['matching'] = _ms(t)
         pair = dict(baseline_m=base, prev_stamp_ns=ref.stamp_ns, n_matches=len(matches.uv_cur),
                     inlier_ratio=matches.inlier_ratio, n_keypoints=len(feats.uv))
         if counted >= STATIC_MIN_FEATURES and share < cfg.min_flow_fraction:
-            self._keys = self._keys[-1:]        # the odometry between them is wrong
-            return self._no_parallax(
-                ctx, ref, feats, f'the camera did not move with the odometry '
-                f'({1000 * base:.0f} mm): four in five of {counted} features moved at most '
-                f'{share:.2f} of the floor motion it predicts', 'blocked with the wheels '
-                'slipping, or a frozen camera', **pair)
-        self._stalls = 0                        # the camera moved
+            return self._static_pair(ctx, share, counted, pair)
+        self._stalls = self._static_pairs = 0           # the camera moved
         if len(matches.uv_cur) < cfg.min_matches:
             reason = (f'{len(matches.uv_cur)} consistent matches ({matches.n_candidates} '
                       f'candidates), fewer than {cfg.min_matches}')
@@ -842,6 +843,27 @@ class Pipeline:
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
         self._blind_turns, self._blind = 0, False
         return self._five_steps(ctx, ref, matches, pair)
+
+    def _static_pair(self, ctx: '_Context', share: float, counted: int, pair) -> FrameResult:
+        """Handle a pair whose images did not move with the odometry (``min_flow_fraction``).
+
+        Something holds the robot (its wheels slip against an obstacle below the view, or an
+        object ahead moves with it), or the camera is frozen: stop and turn away as from an
+        obstacle; ``stall_windows`` such pairs in a row are a stall. The frame becomes the
+        only keyframe, so that the odometry in between is never paired across.
+        """
+        cfg = self._cfg
+        self._keys = self._keys[-1:]
+        self._static_pairs += 1
+        reason = (f'the camera did not move with the odometry ({1000 * pair["baseline_m"]:.0f} '
+                  f'mm): 19 in 20 of {counted} features moved at most {share:.2f} of the floor '
+                  'motion it predicts')
+        if self._static_pairs >= cfg.stall_windows:
+            self._stalls = cfg.stall_windows
+            self._stall_reason = (f'{self._static_pairs} pairs in a row did not move with the '
+                                  'odometry: a frozen camera, or wheels slipping')
+            return self._waiting(ctx, BLOCKED, reason, **pair)
+        return self._result(ctx, BLOCKED, reason, self._stop(ctx, reason), **pair)
 
     def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> \
             Tuple[Features, Pose2D, Optional[Chains]]:

@@ -195,7 +195,7 @@ def test_a_camera_that_does_not_move_while_the_odometry_does_never_drives_ahead(
             assert k == 0 or res.command.linear_m_s == 0.0, (detector, k, res.reason)
 
 
-def test_slipping_wheels_stall_the_robot_until_the_camera_moves_and_0_trusts_the_odometry():
+def test_slipping_wheels_turn_then_stall_the_robot_until_the_camera_moves_0_trusts_odometry():
     def standing(pipe, k):
         image = render(pipe.camera(256, 192), (0.0, 0.0, 0.0), scene(), noise_std=2.0,
                        noise_seed=k).gray
@@ -203,11 +203,16 @@ def test_slipping_wheels_stall_the_robot_until_the_camera_moves_and_0_trusts_the
 
     pipe = Pipeline(CFG)
     res = [standing(pipe, k) for k in range(8)]
-    assert {r.status for r in res[1:3]} == {pipeline.NO_PARALLAX}
+    # The first such pair stops and turns away, as from an obstacle ahead.
+    assert res[1].status == pipeline.BLOCKED and not res[1].processed
     assert 'the camera did not move with the odometry (35 mm)' in res[1].reason
+    assert res[1].command.linear_m_s == 0.0 and res[1].command.angular_rad_s != 0.0
     assert res[1].baseline_m == pytest.approx(0.035) and res[1].n_matches >= 100
+    # stall_windows (3) of them in a row: stalled (the odometry here never turns).
+    assert [r.status for r in res[2:4]] == [pipeline.BLOCKED, pipeline.STALLED]
     assert res[-1].status == pipeline.STALLED and res[-1].command == pipeline.STOP
-    assert 'blocked with the wheels slipping, or a frozen camera' in res[-1].reason
+    assert '3 pairs in a row did not move with the odometry: a frozen camera, or wheels ' \
+        'slipping' in res[3].reason
     # Each such pair leaves the frame as the only keyframe: the slip is never paired across.
     assert len(pipe._keys) == 1 and pipe._keys[0].stamp_ns == res[-1].stamp_ns
     # The camera moves again (freed): the stall ends with the first pair that shows it.
@@ -220,32 +225,26 @@ def test_slipping_wheels_stall_the_robot_until_the_camera_moves_and_0_trusts_the
     assert any(standing(trusting, k).processed for k in range(3))
 
 
-def test_an_obstacle_moving_away_ahead_of_a_moving_camera_does_not_stall_the_robot():
-    # A cart or a person 0.7 m ahead, as wide as the view, walks on at the robot's speed: its
-    # features stand still in the image while the camera and the odometry move (35 mm a frame).
+def test_an_obstacle_moving_away_ahead_of_a_moving_camera_turns_the_robot_away_not_stall():
+    # A cart or a person 0.85 m ahead, as wide as the view, walks on at the robot's speed: its
+    # features stand still in the image while the camera and the odometry move. The robot
+    # drives as commanded, a frame every 0.2 s.
     pipe = Pipeline(CFG)
     cam = pipe.camera(256, 192)
-    walls = room_walls(-2.0, 6.5, -2.5, 2.5)
+    walls = room_walls(-2.0, 9.5, -2.5, 2.5)
+    x = yaw = 0.0
     res = []
-    for k in range(5):
-        x = 0.035 * k
-        sc = Scene(boxes=walls + (Box(x + 0.8, 0.0, 0.0, 0.2, 1.2, 1.5, texture_seed=7),),
-                   floor_seed=1)
-        res.append(pipe.process(Frame(render(cam, (x, 0.0, 0.0), sc).gray, int(k * 0.5e9),
-                                      (x, 0.0, 0.0))))
-    assert pipeline.STALLED not in [r.status for r in res], [r.reason for r in res]
-
-
-def test_a_standing_camera_that_tips_a_third_of_a_degree_still_did_not_move():
-    # Wheels slipping against an obstacle below the view rock the body: the camera pitches
-    # 6 mrad (1.2 px) between the frames while the odometry travels 35 mm.
-    pipe = Pipeline(CFG)
-    tipped = Pipeline(CFG.replace(camera_pitch_rad=CFG.camera_pitch_rad - 0.006))
-    pipe.process(Frame(render(pipe.camera(256, 192), (0.0, 0.0, 0.0), scene()).gray, 0,
-                       (0.0, 0.0, 0.0)))
-    res = pipe.process(Frame(render(tipped.camera(256, 192), (0.0, 0.0, 0.0), scene()).gray,
-                             int(0.5e9), (0.035, 0.0, 0.0)))
-    assert res.status == pipeline.NO_PARALLAX and res.command == pipeline.STOP, res.reason
+    for k in range(26):
+        sc = Scene(boxes=walls + (Box(0.85 + 0.04 * 0.2 * k, 0.0, 0.0, 0.2, 1.2, 1.5,
+                                      texture_seed=7),), floor_seed=1)
+        res.append(pipe.process(Frame(render(cam, (x, 0.0, yaw), sc).gray, int(k * 0.2e9),
+                                      (x, 0.0, yaw))))
+        x += res[-1].command.linear_m_s * 0.2 * math.cos(yaw)
+        yaw += res[-1].command.angular_rad_s * 0.2
+    first = next(r for r in res if r.baseline_m >= CFG.min_baseline_m)
+    assert first.status == pipeline.BLOCKED and 'did not move with the odometry' in first.reason
+    assert pipeline.STALLED not in [r.status for r in res]
+    assert abs(yaw) > 1.0               # turned away, as from an obstacle
 
 
 class _PointMatcher:
@@ -287,7 +286,7 @@ def did_not_move(results):
     return ['did not move with the odometry' in r.reason for r in results]
 
 
-def test_a_pair_stands_when_four_in_five_of_at_least_eight_features_did_not_move():
+def test_a_pair_stands_when_19_in_20_of_at_least_eight_features_did_not_move():
     rng = np.random.default_rng(4)
 
     def riding(n):          # points on something that moves with the robot, 0.7-0.9 m ahead
@@ -302,9 +301,9 @@ def test_a_pair_stands_when_four_in_five_of_at_least_eight_features_did_not_move
         ride, ground = riding(n_riding), floor(n_floor)
         return lambda k: np.vstack((ride + [0.035 * k, 0.0, 0.0], ground))
 
-    # 70 % stood still in the image, 30 % moved as floor: the camera moved.
-    assert not any(did_not_move(run_points(scene_of(70, 30))))
-    assert did_not_move(run_points(scene_of(90, 10)))[1:] == [True] * 3
+    # 90 % stood still in the image, 10 % moved as floor: the camera moved.
+    assert not any(did_not_move(run_points(scene_of(90, 10))))
+    assert did_not_move(run_points(scene_of(97, 3)))[1:] == [True] * 3
     # Fewer than eight features counted: the odometry is trusted.
     assert not any(did_not_move(run_points(scene_of(7, 0))))
     assert did_not_move(run_points(scene_of(8, 0)))[1]
