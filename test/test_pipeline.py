@@ -247,6 +247,15 @@ def test_an_obstacle_moving_away_ahead_of_a_moving_camera_turns_the_robot_away_n
     assert abs(yaw) > 1.0               # turned away, as from an obstacle
 
 
+def test_the_static_camera_test_skips_pairs_whose_odometry_turned_more_than_0_2_rad():
+    image = render(Pipeline(CFG).camera(256, 192), (0.0, 0.0, 0.0), scene()).gray
+    for yaw, tested in ((0.19, True), (-0.19, True), (0.21, False), (-0.21, False)):
+        pipe = Pipeline(CFG)
+        pipe.process(Frame(image, 0, (0.0, 0.0, 0.0)))
+        res = pipe.process(Frame(image, int(0.5e9), (0.035, 0.0, yaw)))
+        assert ('did not move with the odometry' in res.reason) == tested, (yaw, res.reason)
+
+
 class _PointMatcher:
     """Exact matches of world points between frames whose grey level is the frame number.
 
