@@ -128,7 +128,7 @@
     robot_length_m: 0.455
     # Clearance kept around contact points when choosing a heading: the half diagonal of a Pioneer 3DX (0.30 m, swept when turning in place) and a margin; 0 is the paper's rule [m] range [0.0, 5.0]
     obstacle_inflation_m: 0.32
-    # Contacts seen during this time are remembered (in odometry) where the camera does not see the floor now: outside the view or nearer than its bottom row; 0 forgets at once [s] range [0.0, 600.0]
+    # Contacts seen during this time are remembered (in odometry) where the camera does not see the floor now: outside the view or nearer than its bottom row (the newest 20000 at most); 0 forgets at once [s] range [0.0, 600.0]
     contact_memory_s: 10.0
     # Where a textured floor ends nearer than this below a plain image band without any keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 is the paper's rule (no such contact) [m] range [0.0, 20.0]
     floor_end_range_m: 1.0

@@ -221,8 +221,8 @@ class Config:
         "the paper's rule [m]", 0.0, 5.0)
     contact_memory_s: float = param(
         10.0, 'Contacts seen during this time are remembered (in odometry) where the camera '
-        'does not see the floor now: outside the view or nearer than its bottom row; 0 forgets '
-        'at once [s]', 0.0, 600.0)
+        'does not see the floor now: outside the view or nearer than its bottom row (the newest '
+        '20000 at most); 0 forgets at once [s]', 0.0, 600.0)
     floor_end_range_m: float = param(
         1.0, 'Where a textured floor ends nearer than this below a plain image band without '
         "any keypoint up to the horizon, a featureless obstacle stands: a contact point; 0 "

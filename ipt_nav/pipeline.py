@@ -32,6 +32,9 @@ from ipt_nav.steering import STOP, Command, Steering
 
 LABEL_NAMES = classifier.LABEL_NAMES
 MAX_KEYFRAMES = 16
+# The newest contacts kept in memory at most (``contact_memory_s``): the default 10 s holds
+# some 2k-6k, the allowed 600 s would grow the cost of every pair for ten minutes.
+MAX_REMEMBERED = 20000
 # BLIND ends when two frames of the standing robot match this many times min_matches: a
 # static view matches itself (hundreds on the test scenes), noise does not (0-30).
 BLIND_SELF_MATCHES = 4
@@ -960,7 +963,10 @@ class Pipeline:
         return xy.compress(unseen, axis=0), m.triangulated[unseen]
 
     def _remembered(self, ctx: '_Context', *contacts: Contacts) -> Tuple[np.ndarray, np.ndarray]:
-        """:meth:`_recall`, then store the ROI points of this pair's ``contacts``."""
+        """:meth:`_recall`, then store the ROI points of this pair's ``contacts``.
+
+        At most the newest MAX_REMEMBERED points are kept.
+        """
         recalled = self._recall(ctx)
         m = self._memory
         stamps, xy, triangulated = [m.stamps_ns], [m.xy], [m.triangulated]
@@ -968,8 +974,9 @@ class Pipeline:
             stamps.append(np.full(np.count_nonzero(c.in_roi), ctx.stamp_ns))
             xy.append(base_to_world(c.xy_base.compress(c.in_roi, axis=0), ctx.pose))
             triangulated.append(c.triangulated[c.in_roi])
-        self._memory = _Memory(np.concatenate(stamps), np.concatenate(xy),
-                               np.concatenate(triangulated))
+        # Oldest first: the newest MAX_REMEMBERED are the tail.
+        self._memory = _Memory(*(np.concatenate(part)[-MAX_REMEMBERED:]
+                                 for part in (stamps, xy, triangulated)))
         return recalled
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:

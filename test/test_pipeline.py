@@ -1316,6 +1316,20 @@ def test_remembered_contacts_older_than_contact_memory_s_are_forgotten_on_a_long
     assert max(sizes[-8:]) < 1.5 * max(sizes[:8])
 
 
+def test_the_memory_keeps_the_newest_max_remembered_contacts(to_and_fro, monkeypatch):
+    monkeypatch.setattr(pipeline, 'MAX_REMEMBERED', 50)
+    pipe = Pipeline(CFG.replace(contact_memory_s=600.0, blocked_turn_rad_s=0.0))
+    stored = []
+    for res in run_to_and_fro(pipe, to_and_fro, 12, 0.25):
+        if res.processed:
+            stored.append(int(res.contacts.in_roi.sum()))
+            stamps = pipe._memory.stamps_ns
+            assert len(stamps) == len(pipe._memory.xy) == len(pipe._memory.triangulated)
+            assert len(stamps) == min(50, sum(stored))
+            assert stamps[-1] == res.stamp_ns and np.all(np.diff(stamps) >= 0)
+    assert sum(stored) > 50
+
+
 def test_keyframes_stay_at_most_max_keyframes_however_many_pair(to_and_fro):
     # 10 frames a second, each closing a pair: 30 keyframes within max_pair_interval_s.
     pipe = Pipeline(CFG.replace(blocked_turn_rad_s=0.0))
