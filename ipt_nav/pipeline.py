@@ -23,9 +23,8 @@ from ipt_nav.config import STALL_TRAVEL_FACTOR, Config
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
                               discrepancy_mm, floor_flow_ratio, floor_gradient_mm_per_px,
-                              rotate_about,
-                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
-                              yaw_correction)
+                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
+                              wrap_angle, yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -278,8 +277,8 @@ class Pipeline:
     creeps straight ahead at ``startup_speed_m_s`` to gain parallax). When
     driving ahead gives no parallax ``stall_windows`` times in a row, or that many pairs in a
     row do not move with the odometry (``min_flow_fraction``; one such pair stops and turns as
-    from an obstacle), the robot
-    stops (``STALLED``) until a pair shows the camera moving or a new epoch starts; so does a turn
+    from an obstacle), the robot stops (``STALLED``) until a pair shows the camera moving or
+    a new epoch starts; so does a turn
     in place that turns less than half its rate that many windows in a row. A gap in the
     frames (longer than ``max_pair_interval_s``) or a change of image size drops a decision
     to drive and starts the pairing afresh; the second restart of any kind before a pair is
@@ -777,42 +776,33 @@ class Pipeline:
                 return self._waiting(ctx, ACCUMULATING, f'baseline {1000 * base:.1f} mm so far',
                                      baseline_m=base)
             feats = self._keyframe(ctx, keep=False)
-            return self._no_parallax(
-                ctx, ref, feats, f'camera moved {1000 * base:.1f} mm in '
-                f'{cfg.max_pair_interval_s:g} s, less than the '
-                f'{1000 * cfg.min_baseline_m:.0f} mm baseline', baseline_m=base,
-                n_keypoints=len(feats.uv))
+            reason = (f'camera moved {1000 * base:.1f} mm in {cfg.max_pair_interval_s:g} s, '
+                      f'less than the {1000 * cfg.min_baseline_m:.0f} mm baseline')
+            if self._turn is not None:          # turning in place gives no parallax
+                self._restarts = 0              # a whole window without a restart
+                return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
+                                     n_keypoints=len(feats.uv))
+            # A stall only where the command would have reached the baseline with a margin.
+            if self._held_command().linear_m_s * cfg.max_pair_interval_s >= \
+                    STALL_TRAVEL_FACTOR * cfg.min_baseline_m:
+                self._stalls += 1
+                self._stall_reason = (
+                    f'driven ahead {self._stalls} times for {cfg.max_pair_interval_s:g} s, the '
+                    f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
+                    'blocked, or the odometry is frozen')
+            self._restarts = 0          # a whole window without a restart: creep may try again
+            self._forget_drive()             # commanded motion did not happen: creep again
+            if self._blind and len(self._extractor.match(ref.features, feats).uv_cur) >= \
+                    BLIND_SELF_MATCHES * cfg.min_matches:
+                self._blind, self._blind_turns = False, 0   # it sees its view again: look round
+            if self._stalled() or self._blind:
+                return self._waiting(ctx, NO_PARALLAX, reason, baseline_m=base,
+                                     n_keypoints=len(feats.uv))
+            return self._result(ctx, NO_PARALLAX, reason, STOP, baseline_m=base,
+                                n_keypoints=len(feats.uv))
         result = self._pair(ctx)
         self._restarts = 0                      # the frames paired, and a decision was made
         return result
-
-    def _no_parallax(self, ctx: '_Context', ref: _Keyframe, feats: FrameFeatures, reason: str,
-                     **kw) -> FrameResult:
-        """Handle a window in which the camera did not move far enough (``NO_PARALLAX``).
-
-        ``feats`` are the frame's features, now the only keyframe; ``kw`` go to the result.
-        A turn goes on; driving ahead stops and counts towards a stall, then creeps again.
-        """
-        cfg = self._cfg
-        if self._turn is not None:          # turning in place gives no parallax
-            self._restarts = 0              # a whole window without a restart
-            return self._waiting(ctx, NO_PARALLAX, reason, **kw)
-        # A stall only where the command would have reached the baseline with a margin.
-        if self._held_command().linear_m_s * cfg.max_pair_interval_s >= \
-                STALL_TRAVEL_FACTOR * cfg.min_baseline_m:
-            self._stalls += 1
-            self._stall_reason = (
-                f'driven ahead {self._stalls} times for {cfg.max_pair_interval_s:g} s, the '
-                f'camera moved less than {1000 * cfg.min_baseline_m:.0f} mm each time: '
-                'blocked, or the odometry is frozen')
-        self._restarts = 0          # a whole window without a restart: creep may try again
-        self._forget_drive()             # commanded motion did not happen: creep again
-        if self._blind and len(self._extractor.match(ref.features, feats).uv_cur) >= \
-                BLIND_SELF_MATCHES * cfg.min_matches:
-            self._blind, self._blind_turns = False, 0   # it sees its view again: look round
-        if self._stalled() or self._blind:
-            return self._waiting(ctx, NO_PARALLAX, reason, **kw)
-        return self._result(ctx, NO_PARALLAX, reason, STOP, **kw)
 
     def _pair(self, ctx: '_Context') -> FrameResult:
         """Match the frame with its partner keyframe and decide (steps 1 to 5)."""
