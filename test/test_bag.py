@@ -2,6 +2,7 @@
 
 import math
 import os
+import re
 import sqlite3
 import struct
 import subprocess
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from bagutil import texture
 from cliutil import one_error_line
@@ -258,6 +260,54 @@ def test_damage_part_way_names_how_many_messages_came_before_it(tmp_path, monkey
                                            'CRC mismatch$'):
             got.extend(reader.messages(['/odom', '/camera/image_raw']))
     assert len(got) == 2
+
+
+def set_listed_count(path, topic, count):
+    """Make the bag's metadata.yaml list ``count`` messages of ``topic``."""
+    metadata = yaml.safe_load((path / 'metadata.yaml').read_text())
+    for entry in metadata['rosbag2_bagfile_information']['topics_with_message_count']:
+        if entry['topic_metadata']['name'] == topic:
+            entry['message_count'] = count
+    (path / 'metadata.yaml').write_text(yaml.safe_dump(metadata))
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_a_storage_file_holding_fewer_messages_than_the_metadata_lists_is_damaged(tmp_path,
+                                                                                  storage):
+    path = tmp_path / 'bag'
+    write_bag(path, storage)
+    set_listed_count(path, '/camera/image_raw', 30)
+    with BagReader(path) as reader:
+        assert len(list(reader.messages(['/odom']))) == 3
+        with pytest.raises(BagError) as info:
+            list(reader.messages(['/odom', '/camera/image_raw']))
+    assert str(path) in str(info.value) and '/camera/image_raw' in str(info.value)
+    assert re.search(r'\b3\b.*\b30\b', str(info.value)), info.value
+
+
+def mcap_records(data):
+    """Yield ``(opcode, offset of the body)`` of the records of MCAP bytes, up to the footer."""
+    at = 8
+    while at + 9 <= len(data):
+        opcode, length = struct.unpack_from('<BQ', data, at)
+        yield opcode, at + 9
+        if opcode == 0x02:
+            return
+        at += 9 + length
+
+
+def test_a_chunk_index_that_skips_messages_is_damage_not_a_shorter_bag(tmp_path):
+    # The chunk index says the chunk's messages start after the first one (logged at T0):
+    # rosbags skips that message without a word.
+    path = tmp_path / 'bag'
+    write_bag(path, 'mcap')
+    data = bytearray(storage_file(path).read_bytes())
+    (body,) = [at for opcode, at in mcap_records(data) if opcode == 0x08]
+    struct.pack_into('<Q', data, body, T0 + 1)
+    storage_file(path).write_bytes(bytes(data))
+    with pytest.raises(BagError, match='/odom'):
+        with BagReader(path) as reader:
+            list(reader.messages(['/odom']))
 
 
 def test_a_topic_recorded_with_two_types_has_neither(tmp_path):

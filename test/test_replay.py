@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -365,6 +366,26 @@ def test_truncated_bag(scene_bag, tmp_path, capsys):
         (bag / src.name).write_bytes(data[:len(data) // 2] if src.suffix == '.mcap' else data)
     assert replay(bag, tmp_path / 'out') == 2
     assert f'cannot open bag {bag}' in one_error_line(capsys.readouterr().err, 'replay')
+
+
+def test_a_chunk_index_that_hides_the_first_frame_is_an_error_not_a_shorter_replay(
+        scene_bag, tmp_path, capsys):
+    # The summary's chunk index says the messages start after the first frame's: rosbags
+    # skips its image, odometry and CameraInfo, and the replay would go on without them.
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    for src in scene_bag.iterdir():
+        (bag / src.name).write_bytes(src.read_bytes())
+    mcap = next(bag.glob('*.mcap'))
+    data = bytearray(mcap.read_bytes())
+    at = 8
+    while data[at] != 0x08:             # the chunk index record, in the summary
+        at += 9 + struct.unpack_from('<Q', data, at + 1)[0]
+    struct.pack_into('<Q', data, at + 9, bagutil.stamp(0) + 1)    # its message_start_time
+    mcap.write_bytes(bytes(data))
+    assert replay(bag, tmp_path / 'out') == 2
+    assert str(bag) in one_error_line(capsys.readouterr().err, 'replay')
+    assert not (tmp_path / 'out' / 'summary.json').exists()
 
 
 def test_a_bag_error_part_way_leaves_no_summary(scene_bag, tmp_path, capsys, monkeypatch):
