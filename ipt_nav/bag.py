@@ -391,6 +391,18 @@ class BagReader:
         for _, log_time_ns, _ in self._stream([topic], decode=False):
             yield log_time_ns
 
+    def _check_counts(self, read: Dict[str, int]) -> None:
+        """Raise BagError when a topic gave fewer of its messages than the bag lists.
+
+        A damaged index (or a metadata.yaml that disagrees with its storage file) makes
+        rosbags skip messages without a word.
+        """
+        for topic in sorted(read):
+            if read[topic] < self.message_counts[topic]:
+                raise BagError(f'bag {self.path} is truncated or corrupt: topic {topic} gave '
+                               f'{read[topic]} of the {self.message_counts[topic]} messages '
+                               'the bag lists')
+
     def _stream(self, topics: Sequence[str], decode: bool) -> Iterator[Tuple[object, int, object]]:
         """Yield ``(connection, log_time_ns, message or None)`` of ``topics`` in log order."""
         for topic in topics:
@@ -400,18 +412,23 @@ class BagReader:
         if not connections:
             return
         count = 0
+        read: Dict[str, int] = dict.fromkeys(wanted, 0)
         stream = self._reader.messages(connections=connections)
         while True:
             # Only rosbags code runs inside this try: whatever it raises means a
             # damaged file, since the consumer's code never runs in this frame.
             try:
                 item = next(stream, None)
-                if item is None:
-                    return
-                connection, log_time_ns, raw = item
-                msg = self.typestore.deserialize_cdr(raw, connection.msgtype) if decode else None
+                if item is not None:
+                    connection, log_time_ns, raw = item
+                    msg = self.typestore.deserialize_cdr(raw, connection.msgtype) \
+                        if decode else None
             except Exception as exc:
                 raise BagError(f'bag {self.path} is truncated or corrupt after {count} '
                                f'messages: {_one_line(exc)}') from None
+            if item is None:
+                self._check_counts(read)
+                return
+            read[connection.topic] += 1
             count += 1
             yield connection, log_time_ns, msg
