@@ -120,6 +120,22 @@ def test_a_directory_of_two_storage_files_without_metadata_is_not_a_bag(tmp_path
         BagReader(two)
 
 
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_a_storage_file_its_neighbour_metadata_does_not_list_is_read_alone(tmp_path, storage):
+    # A second recording copied into a bag directory: naming it must not read the first.
+    path = tmp_path / 'bag'
+    write_bag(path, storage)
+    listed = storage_file(path)
+    with BagWriter(tmp_path / 'other', storage=storage) as writer:
+        writer.write_odometry('/wheel/odom', T0, (0.0, 0.0, 0.0))
+    other = path / ('other' + listed.suffix)
+    other.write_bytes(storage_file(tmp_path / 'other').read_bytes())
+    with BagReader(other) as reader:
+        assert reader.message_counts == {'/wheel/odom': 1}
+    with BagReader(listed) as reader:
+        assert reader.message_counts['/odom'] == 3
+
+
 def mcap_string(text):
     return struct.pack('<I', len(text.encode())) + text.encode()
 
