@@ -228,9 +228,19 @@ def _storage_path(path: Path) -> Path:
     if path.suffix not in _STORAGE_SUFFIXES:
         raise BagError(f'{path} is not a rosbag2 bag: expected a bag directory '
                        'or a .mcap or .db3 file')
-    if (path.parent / 'metadata.yaml').exists():
+    if (path.parent / 'metadata.yaml').exists() and _listed(path):
         return path.parent
     return path
+
+
+def _listed(path: Path) -> bool:
+    """Whether the metadata.yaml beside storage file ``path`` lists it (True if unreadable)."""
+    try:
+        info = yaml.safe_load((path.parent / 'metadata.yaml').read_text(encoding='utf-8'))
+        files = info['rosbag2_bagfile_information']['relative_file_paths']
+        return path.name in [Path(str(f)).name for f in files]
+    except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError):
+        return True         # rosbags names what is wrong with it
 
 
 def _mcap_string(data: bytes, at: int) -> Tuple[str, int]:
