@@ -372,6 +372,27 @@ def test_bad_label_images_are_one_line_errors(kind, tmp_path, capsys):
         assert message in err[0]
 
 
+def test_a_depth_image_of_another_size_is_a_one_line_error(tmp_path, capsys):
+    # As a label image of another size: the true contact line cannot be drawn from it,
+    # and eval.json must not say 'depth' while no contact was scored against it.
+    camera = synth.paper_camera()
+    bag = tmp_path / 'bag'
+    with BagWriter(bag) as writer:
+        writer.write_camera_info('/camera/camera_info', NS, camera.intrinsics)
+        for i in range(3):
+            stamp = NS + i * NS // 2
+            pose = (STEP_M * i, 0.0, 0.0)
+            r = synth.render(camera, pose, SCENES['a'], supersample=1)
+            writer.write_odometry('/odom', stamp, pose)
+            writer.write_image('/camera/image_raw', stamp, r.gray, 'mono8')
+            write_mono8_labels(writer, stamp, r.labels)
+            writer.write_image(evaluate.DEPTH_TOPIC, stamp,
+                               np.ascontiguousarray(r.depth[::2, ::2]), '32FC1')
+    assert run(['eval', str(bag), '--out', str(tmp_path / 'out')]) == 2
+    line = one_error_line(capsys.readouterr().err, 'eval')
+    assert f'{evaluate.DEPTH_TOPIC} at stamp ' in line and '128x96' in line, line
+
+
 def test_max_frames_reads_the_truth_only_as_far_as_those_frames(tmp_path, capsys):
     # The 4th frame's label image is broken: with --max-frames 3 eval never reads it.
     def labels(writer, stamp, truth):
