@@ -408,8 +408,8 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
         per-bag counts of ``eval.json['frames']`` and ``{stage: [ms, ...]}``.
     Raises:
         BagError: unreadable bag, missing or mistyped topic, a label or depth
-            image that cannot be decoded, a label image of another size than
-            its camera image.
+            image that cannot be decoded, a label or depth image of another size
+            than its camera image.
     """
     stats = FrameStats() if stats is None else stats
     statuses = collections.Counter()
@@ -452,8 +452,11 @@ def score_bag(bag: str, cfg: Config, topics: Topics = Topics(), labels_topic: st
             unknown += int(np.count_nonzero(~known))
             contacts = {}
             depth = depths.get(res.stamp_ns)
-            if res.contacts is not None and depth is not None and \
-                    depth.shape == truth_image.shape:
+            if depth is not None and depth.shape != truth_image.shape:
+                (h, w), (img_h, img_w) = depth.shape, truth_image.shape
+                raise BagError(f'{depth_topic} at stamp {res.stamp_ns} ns: {w}x{h} depth '
+                               f'image, expected the camera image size {img_w}x{img_h}')
+            if res.contacts is not None and depth is not None:
                 contacts['contacts'] = contact_errors(res.contacts, true_contacts(
                     pipe.camera(depth.shape[1], depth.shape[0]), truth_image, depth))
             pose = None if true_poses is None else \
