@@ -665,6 +665,28 @@ def test_an_unusable_camera_info_stops_its_frames_as_the_node_does(tmp_path, cap
     assert timeline.at(6) == UnusableCameraInfo('x') and timeline.at(9) is lens
 
 
+def test_a_camera_info_that_does_not_scale_to_the_images_is_counted_and_warned_about(tmp_path,
+                                                                                     capsys):
+    # 320x200 intrinsics for 256x192 images: no single scale factor (a crop, another
+    # camera's). The node refuses them as it refuses any unusable CameraInfo.
+    lens = bagutil.camera().intrinsics
+    other = Intrinsics(lens.K, lens.dist, 320, 200)
+    with BagWriter(tmp_path / 'bag') as writer:
+        writer.write_camera_info(INFO, bagutil.stamp(0), other)
+        for i in range(4):
+            writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(2 * i))
+            writer.write_image(IMAGE, bagutil.stamp(i), bagutil.scene_image(2 * i), 'mono8')
+    assert main(['replay', str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'),
+                 '--debug-every', '0']) == 0
+    summary = read_summary(tmp_path / 'out')
+    assert summary['statuses'] == {'bad_camera_info': 4}
+    assert sum(summary['camera_info_errors'].values()) == 1
+    assert summary['intrinsics_from_camera_info'] is None
+    warnings = [line for line in capsys.readouterr().err.splitlines() if ': warning: ' in line]
+    assert any('1 CameraInfo messages unusable (' in line and 'do not scale' in line
+               for line in warnings), warnings
+
+
 def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
     out = tmp_path / 'out'
     assert replay(scene_bag, out, '--image-topic', '/camera/image_rect') == 2
