@@ -44,7 +44,7 @@ import numpy as np
 from ipt_nav import draw
 from ipt_nav.bag import (CAMERA_INFO_TYPE, COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, ODOMETRY_TYPE,
                          BagError, BagReader)
-from ipt_nav.camera import CameraSpec, Intrinsics, UnusableCameraInfo
+from ipt_nav.camera import CameraSpec, Intrinsics, IntrinsicsMismatch, UnusableCameraInfo
 from ipt_nav.config import Config, ConfigError
 from ipt_nav.messages import (NS_PER_S, UncalibratedCamera, compressed_image_to_array,
                               camera_info_to_intrinsics, image_to_array, odometry_to_pose)
@@ -372,13 +372,18 @@ def bag_frames(reader: BagReader, topics: Topics, cfg: Config, stats: FrameStats
                        f'{IMAGE_TYPE} or {COMPRESSED_IMAGE_TYPE}')
     odometry, calibration = load_odometry(
         reader, topics, cfg, stats, read_bound_ns(reader, topics.image, cfg, max_images))
-    return _frames(reader, topics.image, _DECODERS[image_type], odometry, calibration, cfg,
-                   stats, max_images)
+    return _frames(reader, topics, _DECODERS[image_type], odometry, calibration, cfg, stats,
+                   max_images)
 
 
-def _frames(reader, topic, decode, odometry, calibration, cfg, stats, max_images):
-    """Yield the frames of :func:`bag_frames` (its generator)."""
-    for item in reader.messages([topic]):
+def _frames(reader, topics, decode, odometry, calibration, cfg, stats, max_images):
+    """Yield the frames of :func:`bag_frames` (its generator).
+
+    Intrinsics that do not scale to an image's size are refused as an unusable CameraInfo
+    (counted in ``stats.camera_info_errors`` once per CameraInfo and image size).
+    """
+    checked = {}        # (id of the intrinsics, image shape) -> them, or their refusal
+    for item in reader.messages([topics.image]):
         if max_images is not None and stats.images_read >= max_images:
             return
         stats.images_read += 1
@@ -394,6 +399,17 @@ def _frames(reader, topic, decode, odometry, calibration, cfg, stats, max_images
             continue
         stats.frames_yielded += 1
         camera = calibration.at(item.stamp_ns)
+        if isinstance(camera, Intrinsics):
+            key = id(camera), image.shape[:2]
+            if key not in checked:
+                checked[key] = camera
+                try:
+                    camera.scaled_to(image.shape[1], image.shape[0])
+                except IntrinsicsMismatch as exc:
+                    stats.camera_info_errors[str(exc)] += 1
+                    checked[key] = UnusableCameraInfo(
+                        f'unusable CameraInfo on {topics.camera_info}: {exc}')
+            camera = checked[key]
         if not isinstance(camera, UnusableCameraInfo):   # the pipeline keeps the last one
             stats.intrinsics = camera
         yield Frame(image, item.stamp_ns, pose, epoch), camera

@@ -598,7 +598,8 @@ def test_each_frame_gets_the_camera_info_in_force_and_the_summary_the_last_usabl
         for i, info in enumerate((lens, lens, uncalibrated, lens, broken)):
             writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
             writer.write_camera_info(INFO, bagutil.stamp(i), info)
-            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((16, 16), np.uint8), 'mono8')
+            # 32x24: the 256x192 intrinsics scaled by one factor.
+            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((24, 32), np.uint8), 'mono8')
     stats = replay_module.FrameStats()
     with replay_module.BagReader(str(tmp_path / 'bag')) as reader:
         frames = replay_module.bag_frames(reader, replay_module.Topics(), Config(), stats)
@@ -614,7 +615,8 @@ def test_max_frames_reads_on_to_a_camera_info_logged_after_those_frames(tmp_path
     with BagWriter(tmp_path / 'bag') as writer:
         for i in range(3):
             writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(i))
-            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((16, 16), np.uint8), 'mono8')
+            # 32x24: the 256x192 intrinsics scaled by one factor.
+            writer.write_image(IMAGE, bagutil.stamp(i), np.zeros((24, 32), np.uint8), 'mono8')
         for k in range(1, 21):
             writer.write_odometry(ODOM, bagutil.stamp(2) + k * bagutil.NS // 2, bagutil.pose(2))
         writer.write_camera_info(INFO, bagutil.stamp(2) + 11 * bagutil.NS, lens)
