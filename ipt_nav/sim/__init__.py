@@ -1,8 +1,8 @@
 """Simulated Pioneer-like robot in MuJoCo worlds described by YAML files.
 
-``world`` (schema, validation, random worlds) and ``textures`` need only numpy
-and cv2; ``model``, ``render`` and the tools built on them import mujoco, which
-is used nowhere else in ipt_nav.
+``world`` (schema, validation, random worlds), ``textures`` and ``odom`` (wheel
+odometry and its covariance) need only numpy and cv2; ``model``, ``render`` and the
+tools built on them import mujoco, which is used nowhere else in ipt_nav.
 """
 
 # Smallest delivered image side, and largest side of the colour render (image side times
