@@ -318,6 +318,31 @@ def test_a_pair_stands_when_19_in_20_of_at_least_eight_features_did_not_move():
     assert did_not_move(run_points(scene_of(8, 0)))[1]
 
 
+def test_features_predicted_to_move_less_than_2_px_do_not_count_in_the_static_test():
+    rng = np.random.default_rng(6)
+    # 100 points on the floor 1.3-1.6 m ahead that go along with the robot (1-2 px of predicted
+    # motion a frame) and 4 static floor points 0.7-0.9 m ahead (about 5 px): too few to judge.
+    riding = np.column_stack((rng.uniform(1.3, 1.6, 100), rng.uniform(-0.3, 0.3, 100),
+                              np.zeros(100)))
+    near = np.column_stack((rng.uniform(0.7, 0.9, 4), rng.uniform(-0.2, 0.2, 4), np.zeros(4)))
+    # Each frame pairs with the one before (max_baseline_m 35 mm), 35 mm away.
+    res = run_points(lambda k: np.vstack((riding + [0.035 * k, 0.0, 0.0], near)), 4,
+                     CFG.replace(max_baseline_m=0.035))
+    assert not any(did_not_move(res)), [r.reason for r in res]
+
+
+def test_a_pair_that_moved_ends_the_count_of_static_pairs_in_a_row():
+    rng = np.random.default_rng(7)
+    ground = np.column_stack((rng.uniform(0.7, 1.1, 60), rng.uniform(-0.3, 0.3, 60),
+                              np.zeros(60)))
+    static = (1, 3, 5)                  # these frames' pairs see the points go along
+    # Each frame pairs with the one before (max_baseline_m 35 mm).
+    res = run_points(lambda k: ground + [0.035 * sum(j <= k for j in static), 0.0, 0.0], 7,
+                     CFG.replace(max_baseline_m=0.035))
+    assert did_not_move(res) == [k in static for k in range(7)]
+    assert pipeline.STALLED not in [r.status for r in res]
+
+
 def test_a_far_wall_mirrored_in_a_glossy_floor_does_not_make_a_moving_camera_stand():
     # A plain polished floor shows the mirror image of a textured wall 4 m ahead: those points
     # lie below the floor, further along their rays, and move less than floor points would.
