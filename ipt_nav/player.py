@@ -29,6 +29,7 @@ DISCOVERY_S = 5.0           # at most this long for the publishers to match thei
 ACK_TIMEOUT_S = 2.0         # at the end, for reliable subscribers to take the last messages
 SETTLE_S = 0.5              # after the match, for the subscribers to match the publishers too
 LOOP_GAP_NS = NS_PER_S      # between --loop passes of a bag whose messages share one log time
+GAP_WARN_S = 10.0           # a wait longer than this for the next message is warned about [s]
 
 T = TypeVar('T')
 
@@ -180,6 +181,20 @@ def select_topics(reader: BagReader, topics: Optional[Sequence[str]], clock: boo
     return chosen
 
 
+def largest_log_gap(reader: BagReader, topics: Sequence[str]) -> Tuple[int, int]:
+    """Largest step [ns] between consecutive log times of ``topics``, and the messages before it.
+
+    Only log times are read. ``(0, 0)`` for fewer than two messages.
+    """
+    times = np.sort(np.array([t for topic in topics for t in reader.log_times_ns(topic)],
+                             np.int64))
+    if len(times) < 2:
+        return 0, 0
+    steps = np.diff(times)
+    k = int(steps.argmax())
+    return int(steps[k]), k + 1
+
+
 def parse_remaps(pairs: Optional[Sequence[str]]) -> Dict[str, str]:
     """Return ``{FROM: TO}`` of ``--remap`` pairs ``'FROM:=TO'``.
 
@@ -282,6 +297,11 @@ def play(bag_path: str, rate: float = 1.0, topics: Optional[Sequence[str]] = Non
         chosen = select_topics(reader, topics, clock, warn)
         names = remap_topics(reader, chosen, remaps or {}, clock, warn)
         total = sum(reader.message_counts[t] for t in chosen)
+        gap_ns, before = largest_log_gap(reader, chosen)
+        if gap_ns / NS_PER_S / rate > GAP_WARN_S:
+            warn(f'the log times jump by {gap_ns / NS_PER_S:.6g} s after {before} of {total} '
+                 f'messages: at the recorded pace ({rate:g}x) that is a wait of '
+                 f'{gap_ns / NS_PER_S / rate:.6g} s')
         import rclpy
         from rclpy.duration import Duration
         from rclpy.qos import QoSProfile

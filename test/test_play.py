@@ -1,5 +1,6 @@
 """``ipt_nav play``: a bag's messages over real DDS topics, in a process of its own."""
 
+import io
 import itertools
 import os
 import signal
@@ -21,8 +22,8 @@ from ipt_nav import player
 from ipt_nav.bag import BagReader, BagWriter, typestore as bag_typestore
 from ipt_nav.cli import build_parser
 from ipt_nav.player import (LOOP_GAP_NS, SETTLE_S, PlayError, _progress_text, _wait_for_discovery,
-                            looped, paced, parse_remaps, rclpy_type, remap_topics, select_topics,
-                            to_rclpy)
+                            largest_log_gap, looped, paced, parse_remaps, rclpy_type,
+                            remap_topics, select_topics, to_rclpy)
 from ros_helpers import NS, NodeProcess, ros_env, unique_domain_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -333,6 +334,28 @@ def test_topic_selection_leaves_out_what_cannot_be_published(tmp_path):
         assert any('--clock publishes it' in w for w in warnings[1:])
         with pytest.raises(PlayError, match='tf2_msgs/msg/TFMessage, which cannot be'):
             select_topics(reader, ['/tf'], False, warnings.append)
+
+
+def test_a_long_wait_for_the_next_message_is_warned_about_before_playing(tmp_path, monkeypatch):
+    # A message logged a day late would keep the player silent for a day.
+    bag = tmp_path / 'bag'
+    with BagWriter(bag) as writer:
+        for t_ns in (stamp(0), stamp(0) + NS // 10, stamp(0) + 4 * NS // 10):
+            writer.write_odometry(ODOM, t_ns, (0.0, 0.0, 0.0))
+        writer.write_clock(stamp(0) + NS // 5)
+    with BagReader(bag) as reader:
+        assert largest_log_gap(reader, [ODOM, '/clock']) == (NS // 5, 3)
+        assert largest_log_gap(reader, [ODOM]) == (3 * NS // 10, 2)
+        assert largest_log_gap(reader, ['/clock']) == (0, 0)
+    monkeypatch.setattr(player, 'GAP_WARN_S', 0.1)
+    monkeypatch.setattr(player, 'DISCOVERY_S', 0.1)
+    err = io.StringIO()
+    player.play(str(bag), rate=1.5, progress=err)
+    assert 'warning: the log times jump by 0.2 s after 3 of 4 messages: at the recorded ' \
+        'pace (1.5x) that is a wait of 0.133333 s' in err.getvalue()
+    quiet = io.StringIO()
+    player.play(str(bag), rate=2.5, progress=quiet)
+    assert 'jump' not in quiet.getvalue()
 
 
 def test_loop_plays_again_until_ctrl_c_with_a_clock_that_keeps_increasing(listener_on):
