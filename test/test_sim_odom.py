@@ -90,3 +90,18 @@ def test_the_six_by_six_layout_puts_x_y_yaw_and_v_w_where_ros_reads_them():
     assert [twist[i, i] for i in (1, 2, 3, 4)] == [UNOBSERVED_VARIANCE] * 4
     pose36, twist36 = WheelOdometry((0, 0, 0), T, 0.0, 0.01).covariances(0.1, 0.1)
     assert pose36.shape == twist36.shape == (36,) and twist36[0] == pytest.approx(5e-7)
+
+
+def test_one_turning_step_has_the_covariance_of_the_midpoint_rule_differentiated_numerically():
+    sigma, start, d = 0.05, (0.0, 0.0, 1.0), np.array([0.1, 0.2])
+
+    def end(increments):
+        odom = WheelOdometry(start, T, 0.0, 0.0)
+        odom.update(*increments)
+        return np.array(odom.pose)
+    h = 1e-7
+    G = np.stack([(end(d + h * e) - end(d - h * e)) / (2 * h) for e in np.eye(2)], axis=1)
+    odom = WheelOdometry(start, T, sigma, 0.0)
+    odom.update(*d)
+    np.testing.assert_allclose(odom.covariance(), (G * sigma * d) @ (G * sigma * d).T,
+                               rtol=1e-6, atol=1e-15)
