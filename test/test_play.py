@@ -358,6 +358,18 @@ def test_a_long_wait_for_the_next_message_is_warned_about_before_playing(tmp_pat
     assert 'jump' not in quiet.getvalue()
 
 
+def test_a_wait_of_exactly_gap_warn_s_is_not_warned_about(tmp_path, monkeypatch):
+    bag = tmp_path / 'bag'
+    with BagWriter(bag) as writer:
+        for t_ns in (stamp(0), stamp(0) + NS // 5):
+            writer.write_odometry(ODOM, t_ns, (0.0, 0.0, 0.0))
+    monkeypatch.setattr(player, 'GAP_WARN_S', 0.1)
+    monkeypatch.setattr(player, 'DISCOVERY_S', 0.1)
+    err = io.StringIO()
+    player.play(str(bag), rate=2.0, progress=err)      # 0.2 s at 2x: a wait of 0.1 s
+    assert 'jump' not in err.getvalue()
+
+
 def test_loop_plays_again_until_ctrl_c_with_a_clock_that_keeps_increasing(listener_on):
     with BagReader(SAMPLE) as reader:
         stamps, log_ns = zip(*((m.stamp_ns, m.log_time_ns) for m in reader.messages([ODOM])))
