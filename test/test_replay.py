@@ -689,6 +689,29 @@ def test_a_camera_info_that_does_not_scale_to_the_images_is_counted_and_warned_a
                for line in warnings), warnings
 
 
+def test_a_camera_info_is_checked_again_for_each_image_size_and_each_camera_info(tmp_path):
+    # 256x192 intrinsics: fine for 256x192 images, not for 320x200 ones that follow; and a
+    # second, 320x200 CameraInfo is refused for the 256x192 images it was checked against.
+    lens = bagutil.camera().intrinsics
+    other = Intrinsics(lens.K, lens.dist, 320, 200)
+    for name, infos, sizes in (('sizes', [(0, lens)], [0, 0, 1, 1]),
+                               ('infos', [(0, lens), (2, other)], [0, 0, 0, 0])):
+        with BagWriter(tmp_path / name) as writer:
+            for i, spec in infos:
+                writer.write_camera_info(INFO, bagutil.stamp(i), spec)
+            for i, wide in enumerate(sizes):
+                image = bagutil.scene_image(2 * i)
+                if wide:
+                    image = np.ascontiguousarray(np.pad(image, ((4, 4), (32, 32)), 'edge'))
+                writer.write_odometry(ODOM, bagutil.stamp(i), bagutil.pose(2 * i))
+                writer.write_image(IMAGE, bagutil.stamp(i), image, 'mono8')
+        assert main(['replay', str(tmp_path / name), '--out', str(tmp_path / name / 'out'),
+                     '--debug-every', '0']) == 0
+        summary = read_summary(tmp_path / name / 'out')
+        assert summary['statuses']['bad_camera_info'] == 2, (name, summary['statuses'])
+        assert sum(summary['camera_info_errors'].values()) == 1, name
+
+
 def test_a_bag_error_leaves_no_outputs(scene_bag, tmp_path, capsys):
     out = tmp_path / 'out'
     assert replay(scene_bag, out, '--image-topic', '/camera/image_rect') == 2
