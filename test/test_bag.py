@@ -209,6 +209,19 @@ def test_custom_data_that_is_not_a_mapping_is_ignored(tmp_path):
         assert reader.custom_data == {} and '/odom' in reader.topics
 
 
+@pytest.mark.parametrize('text', ['{ not yaml: [', '{}', 'rosbag2_bagfile_information: 3',
+                                  'rosbag2_bagfile_information: {relative_file_paths: 3}'])
+def test_a_storage_file_beside_an_unreadable_metadata_yaml_names_what_is_wrong_with_it(
+        tmp_path, text):
+    # Whether it lists the file cannot be told: the directory is opened, and rosbags says why
+    # its metadata.yaml is unusable, rather than the storage file being read alone.
+    path = tmp_path / 'bag'
+    write_bag(path, 'mcap')
+    (path / 'metadata.yaml').write_text(text)
+    with pytest.raises(BagError, match='metadata'):
+        BagReader(storage_file(path))
+
+
 def test_missing_path(tmp_path):
     with pytest.raises(BagError, match=r'^bag .*nope does not exist$'):
         BagReader(tmp_path / 'nope')
@@ -299,6 +312,15 @@ def test_a_storage_file_holding_fewer_messages_than_the_metadata_lists_is_damage
             list(reader.messages(['/odom', '/camera/image_raw']))
     assert str(path) in str(info.value) and '/camera/image_raw' in str(info.value)
     assert re.search(r'\b3\b.*\b30\b', str(info.value)), info.value
+
+
+def test_a_metadata_yaml_that_lists_fewer_messages_than_its_storage_holds_reads_them_all(
+        tmp_path):
+    path = tmp_path / 'bag'
+    write_bag(path, 'mcap')
+    set_listed_count(path, '/odom', 1)
+    with BagReader(path) as reader:
+        assert len(list(reader.messages(['/odom']))) == 3
 
 
 def mcap_records(data):
