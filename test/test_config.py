@@ -111,6 +111,7 @@ def test_cross_field_rules_allow_their_equalities():
     # The start-up creep covers exactly 1.5 min_baseline_m (46.5 mm) per window.
     cfg = from_dict({'startup_speed_m_s': 0.031, 'max_pair_interval_s': 1.5})
     assert cfg.startup_speed_m_s * cfg.max_pair_interval_s == 1.5 * cfg.min_baseline_m
+    assert from_dict({'min_matches': 800, 'max_features': 800}).min_matches == 800
 
 
 def test_ints_are_accepted_for_floats_and_lists_for_arrays():
