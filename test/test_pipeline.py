@@ -331,6 +331,25 @@ def test_features_predicted_to_move_less_than_2_px_do_not_count_in_the_static_te
     assert not any(did_not_move(res)), [r.reason for r in res]
 
 
+def test_recover_and_a_new_odometry_epoch_end_the_count_of_static_pairs_in_a_row():
+    def standing(pipe, k, epoch=0):
+        image = render(pipe.camera(256, 192), (0.0, 0.0, 0.0), scene(), noise_std=2.0,
+                       noise_seed=k).gray
+        return pipe.process(Frame(image, int(k * 0.5e9), (0.035 * k, 0.0, 0.0), epoch))
+
+    for restart in ('recover', 'epoch'):
+        pipe = Pipeline(CFG)
+        assert [standing(pipe, k).status for k in range(3)][1:] == [pipeline.BLOCKED] * 2
+        if restart == 'recover':
+            pipe.recover()
+            res = [standing(pipe, k) for k in (3, 4)]
+        else:
+            res = [standing(pipe, k, epoch=1) for k in (3, 4)]
+        # Two in a row before, one after: no stall (stall_windows 3).
+        assert res[-1].status != pipeline.STALLED, (restart, res[-1].reason)
+        assert 'did not move with the odometry' in res[-1].reason, restart
+
+
 def test_a_pair_that_moved_ends_the_count_of_static_pairs_in_a_row():
     rng = np.random.default_rng(7)
     ground = np.column_stack((rng.uniform(0.7, 1.1, 60), rng.uniform(-0.3, 0.3, 60),
