@@ -983,6 +983,17 @@ def test_the_node_clock_going_back_stops_and_resets_the_pipeline(node, monkeypat
     assert resets == [1]
 
 
+def test_node_clock_steps_back_within_odom_tolerance_s_add_up_to_a_reset(node, monkeypatch):
+    # Each tick a little behind the one before: jitter is measured from the latest tick,
+    # so a clock that keeps going back is a reset once it is odom_tolerance_s behind.
+    monkeypatch.setattr(node, '_publish_command', lambda command, now_ns: None)
+    step_ns = int(0.6 * node._cfg.odom_tolerance_s * NS)
+    for k, resets in ((0, 0), (1, 0), (2, 1)):
+        monkeypatch.setattr(node, '_now_ns', lambda k=k: 100 * NS - k * step_ns)
+        node._on_command_timer()
+        assert node._counts['time_resets'] == resets, k
+
+
 def test_stamp_0_is_a_time_only_within_odom_tolerance_s_of_the_clock_start(node, monkeypatch):
     inbox = []
     monkeypatch.setattr(node._inbox, 'put', inbox.append)
