@@ -256,6 +256,16 @@ def test_the_static_camera_test_skips_pairs_whose_odometry_turned_more_than_0_2_
         assert ('did not move with the odometry' in res.reason) == tested, (yaw, res.reason)
 
 
+def test_the_static_camera_test_measures_the_turn_across_plus_minus_pi():
+    # Facing -x, the odometry yaw steps from pi - 0.05 to -pi + 0.05: a turn of 0.1 rad.
+    room = Scene(boxes=room_walls(-2.5, 2.5, -2.5, 2.5), floor_seed=1)
+    pipe = Pipeline(CFG)
+    image = render(pipe.camera(256, 192), (0.0, 0.0, math.pi - 0.05), room).gray
+    pipe.process(Frame(image, 0, (0.0, 0.0, math.pi - 0.05)))
+    res = pipe.process(Frame(image, int(0.5e9), (-0.035, 0.0, -math.pi + 0.05)))
+    assert 'did not move with the odometry' in res.reason, res.reason
+
+
 class _PointMatcher:
     """Exact matches of world points between frames whose grey level is the frame number.
 
