@@ -392,13 +392,15 @@ class BagReader:
             yield BagMessage(connection.topic, connection.msgtype,
                              log_time_ns if stamp is None else stamp, log_time_ns, msg)
 
-    def log_times_ns(self, topic: str) -> Iterator[int]:
-        """Yield the log times [ns] of ``topic``'s messages in order, not deserialising them.
+    def log_times_ns(self, topics: Sequence[str]) -> Iterator[int]:
+        """Yield the log times [ns] of the messages of ``topics`` in log order, in one pass.
+
+        The messages are not deserialised.
 
         Raises:
             BagError: as :meth:`messages`.
         """
-        for _, log_time_ns, _ in self._stream([topic], decode=False):
+        for _, log_time_ns, _ in self._stream(topics, decode=False):
             yield log_time_ns
 
     def _check_counts(self, read: Dict[str, int]) -> None:

@@ -184,10 +184,9 @@ def select_topics(reader: BagReader, topics: Optional[Sequence[str]], clock: boo
 def largest_log_gap(reader: BagReader, topics: Sequence[str]) -> Tuple[int, int]:
     """Largest step [ns] between consecutive log times of ``topics``, and the messages before it.
 
-    Only log times are read. ``(0, 0)`` for fewer than two messages.
+    Only log times are read, in one pass over the bag. ``(0, 0)`` for fewer than two messages.
     """
-    times = np.sort(np.array([t for topic in topics for t in reader.log_times_ns(topic)],
-                             np.int64))
+    times = np.fromiter(reader.log_times_ns(topics), np.int64)
     if len(times) < 2:
         return 0, 0
     steps = np.diff(times)

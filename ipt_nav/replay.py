@@ -265,7 +265,7 @@ def read_bound_ns(reader: BagReader, topic: str, cfg: Config,
     """
     if max_images is None:
         return None
-    last = next(itertools.islice(reader.log_times_ns(topic), max_images - 1, None), None)
+    last = next(itertools.islice(reader.log_times_ns([topic]), max_images - 1, None), None)
     return None if last is None else last + int(round(cfg.odom_tolerance_s * NS_PER_S))
 
 
