@@ -221,7 +221,7 @@ def floor_gradient_mm_per_px(camera: CameraModel, uv: np.ndarray, pose: Pose2D,
     return np.column_stack((along[:, 0] - along[:, 1], along[:, 2] - along[:, 3])) / (2 * step_px)
 
 
-def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
+def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, uv2: np.ndarray,
                      pose2: Pose2D, min_flow_px: float = 1.0,
                      percentile: float = 50.0) -> Tuple[float, int]:
     """How far matched features moved, as a share of the motion the odometry predicts.
@@ -235,7 +235,9 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: n
 
     Args:
         uv1, uv2: (N, 2) matched distorted pixels of the two views [px].
-        pose1, pose2: the robot poses of the views (odometry).
+        xy1: (N, 2) world floor points of ``uv1`` from the first view's pose
+            (:func:`backproject_to_floor`; NaN above the horizon) [m].
+        pose2: the robot pose of the second view (odometry).
         min_flow_px: features predicted to move less are not counted (in units of the
             focal length fx) [px].
         percentile: which of the shares to return [%]: the lower nearest rank (50: the median).
@@ -243,10 +245,8 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: n
         That share [-] (NaN where no feature counts) and how many features count.
     """
     rays1, rays2 = camera.rays_optical(uv1), camera.rays_optical(uv2)
-    R_wc1, C1 = camera_pose(camera, pose1)
-    xy, _ = floor_points(rays1 @ R_wc1.T, C1)
     R_wc2, C2 = camera_pose(camera, pose2)
-    seen = (np.hstack((xy, np.zeros((len(xy), 1)))) - C2) @ R_wc2     # view 2 optical frame
+    seen = (np.hstack((xy1, np.zeros((len(xy1), 1)))) - C2) @ R_wc2     # view 2 optical frame
     with np.errstate(invalid='ignore', divide='ignore'):
         e = seen[:, :2] / seen[:, 2:] - rays1[:, :2]
         ee = np.einsum('ij,ij->i', e, e)

@@ -811,9 +811,11 @@ class Pipeline:
         feats = self._keyframe(ctx)
         t = time.perf_counter()
         matches = self._extractor.match(ref.features, feats)
+        # The older view's floor points, for the static-camera test and step 1.
+        xy_prev, _ = backproject_to_floor(ctx.camera, matches.uv_prev, ref.pose)
         # Not across a turn: its views lie far apart, with few true matches.
         share, counted = floor_flow_ratio(
-            ctx.camera, matches.uv_prev, ref.pose, matches.uv_cur, ctx.pose, STATIC_MIN_FLOW_PX,
+            ctx.camera, matches.uv_prev, xy_prev, matches.uv_cur, ctx.pose, STATIC_MIN_FLOW_PX,
             STATIC_PERCENTILE) if cfg.min_flow_fraction > 0 and \
             abs(wrap_angle(ctx.pose[2] - ref.pose[2])) <= STATIC_MAX_TURN_RAD else (math.nan, 0)
         ctx.timings['matching'] = _ms(t)
@@ -835,7 +837,7 @@ class Pipeline:
                 return self._waiting(ctx, BLIND, reason, **pair)
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
         self._blind_turns, self._blind = 0, False
-        return self._five_steps(ctx, ref, matches, pair)
+        return self._five_steps(ctx, ref, matches, xy_prev, pair)
 
     def _static_pair(self, ctx: '_Context', share: float, counted: int, pair) -> FrameResult:
         """Handle a pair whose images did not move with the odometry (``min_flow_fraction``).
@@ -858,16 +860,17 @@ class Pipeline:
             return self._waiting(ctx, BLOCKED, reason, **pair)
         return self._result(ctx, BLOCKED, reason, self._stop(ctx, reason), **pair)
 
-    def _classify(self, ctx: '_Context', ref: _Keyframe, matches, base: float) -> \
-            Tuple[Features, Pose2D, Optional[Chains]]:
+    def _classify(self, ctx: '_Context', ref: _Keyframe, matches, xy_prev: np.ndarray,
+                  base: float) -> Tuple[Features, Pose2D, Optional[Chains]]:
         """Step 1: yaw refinement, discrepancy, zones and labels of the matched features.
+
+        ``xy_prev``: (N, 2) world floor points of ``matches.uv_prev`` from ``ref.pose`` [m].
 
         Returns the features, the newer frame's pose with the refined yaw, and the
         chains of matches that end in it (:func:`extend_chains`; None where neither
         ``track_max_baseline_m`` nor ``triangulated_confirm_m`` needs them, and for KLT).
         """
         cfg, cam = self._cfg, ctx.camera
-        xy_prev, _ = backproject_to_floor(cam, matches.uv_prev, ref.pose)
         xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, ctx.pose)
         yaw_fix = yaw_correction(xy_prev, xy_cur, ref.centre[:2], ctx.pose, cfg.yaw_refine_rad)
         pose = (ctx.pose[0], ctx.pose[1], ctx.pose[2] + yaw_fix)
@@ -969,10 +972,11 @@ class Pipeline:
                                  for part in (stamps, xy, triangulated)))
         return recalled
 
-    def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, pair) -> FrameResult:
+    def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, xy_prev: np.ndarray,
+                    pair) -> FrameResult:
         cfg = self._cfg
         t = time.perf_counter()
-        features, pose, chains = self._classify(ctx, ref, matches, pair['baseline_m'])
+        features, pose, chains = self._classify(ctx, ref, matches, xy_prev, pair['baseline_m'])
         yaw_fix = pose[2] - ctx.pose[2]
         ctx.timings['classification'] = _ms(t)
 

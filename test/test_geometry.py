@@ -438,6 +438,11 @@ def test_half_the_horizontal_field_of_view_spans_the_outer_pixel_edges():
     assert math.degrees(cam.half_fov_rad) == pytest.approx(32.6, abs=0.1)
 
 
+def flow_ratio(cam, uv1, pose1, uv2, pose2, **kw):
+    """:func:`floor_flow_ratio`, the first view's floor points back-projected from ``pose1``."""
+    return floor_flow_ratio(cam, uv1, backproject_to_floor(cam, uv1, pose1)[0], uv2, pose2, **kw)
+
+
 def test_floor_flow_ratio_is_one_on_the_floor_zero_standing_and_more_above_the_floor():
     cam = paper_camera()
     rng = np.random.default_rng(5)
@@ -445,19 +450,19 @@ def test_floor_flow_ratio_is_one_on_the_floor_zero_standing_and_more_above_the_f
     floor = np.column_stack((rng.uniform(0.8, 2.5, 40), rng.uniform(-0.5, 0.5, 40), np.zeros(40)))
     uv1, _ = project_world(cam, pose1, floor)
     uv2, _ = project_world(cam, pose2, floor)
-    share, counted = floor_flow_ratio(cam, uv1, pose1, uv2, pose2)
+    share, counted = flow_ratio(cam, uv1, pose1, uv2, pose2)
     assert share == pytest.approx(1.0) and counted == 40
     # The same pixels seen again (the camera stood): nothing moved.
-    assert floor_flow_ratio(cam, uv1, pose1, uv1, pose2) == (0.0, 40)
+    assert flow_ratio(cam, uv1, pose1, uv1, pose2) == (0.0, 40)
     # Points 0.2 m up are nearer than the floor on their rays: driving ahead, they move about
     # Z0 / (Z0 - h) = 0.43 / 0.23 times as far.
     up, ahead = floor + np.array([0.0, 0.0, 0.2]), (0.01, 0.0, 0.0)
-    share_up, _ = floor_flow_ratio(cam, project_world(cam, pose1, up)[0], pose1,
-                                   project_world(cam, ahead, up)[0], ahead, min_flow_px=0.1)
+    share_up, _ = flow_ratio(cam, project_world(cam, pose1, up)[0], pose1,
+                             project_world(cam, ahead, up)[0], ahead, min_flow_px=0.1)
     assert share_up == pytest.approx(0.43 / 0.23, rel=0.05)
     # Half-way: every percentile is one half.
     half = uv1 + 0.5 * (uv2 - uv1)
-    assert floor_flow_ratio(cam, uv1, pose1, half, pose2, percentile=80.0)[0] == \
+    assert flow_ratio(cam, uv1, pose1, half, pose2, percentile=80.0)[0] == \
         pytest.approx(0.5)
 
 
@@ -465,11 +470,11 @@ def test_floor_flow_ratio_counts_neither_rows_above_the_horizon_nor_short_predic
     cam = paper_camera()
     pose1, pose2 = (0.0, 0.0, 0.0), (0.04, 0.0, 0.0)
     sky = np.array([[128.0, 10.0], [30.0, 40.0]])                # above the horizon (v 64.3)
-    share, counted = floor_flow_ratio(cam, sky, pose1, sky + 3.0, pose2)
+    share, counted = flow_ratio(cam, sky, pose1, sky + 3.0, pose2)
     assert math.isnan(share) and counted == 0
     far = np.array([[128.0, 66.0]])          # the floor 30 m ahead: far less than 1 px
     near = np.array([[128.0, 180.0]])        # about 0.6 m ahead: several px
-    share, counted = floor_flow_ratio(cam, np.vstack((sky, far, near)), pose1,
-                                      np.vstack((sky, far, near)), pose2)
+    share, counted = flow_ratio(cam, np.vstack((sky, far, near)), pose1,
+                                np.vstack((sky, far, near)), pose2)
     assert (share, counted) == (0.0, 1)
-    assert floor_flow_ratio(cam, near, pose1, near, pose2, min_flow_px=50.0)[1] == 0
+    assert flow_ratio(cam, near, pose1, near, pose2, min_flow_px=50.0)[1] == 0
