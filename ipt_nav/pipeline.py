@@ -947,7 +947,9 @@ class Pipeline:
         :class:`Contacts`).
         """
         cfg, m = self._cfg, self._memory
-        kept = ctx.stamp_ns - m.stamps_ns <= cfg.contact_memory_s * 1e9
+        # Compared with a Python-int bound: int64 stamp differences could wrap.
+        oldest_ns = max(ctx.stamp_ns - math.floor(cfg.contact_memory_s * 1e9), -2 ** 63)
+        kept = m.stamps_ns >= oldest_ns
         # compress(): boolean indexing of (N, 2) arrays is several times slower.
         self._memory = m = _Memory(m.stamps_ns[kept], m.xy.compress(kept, axis=0),
                                    m.triangulated[kept])

@@ -1370,6 +1370,20 @@ def test_remembered_contacts_older_than_contact_memory_s_are_forgotten_on_a_long
     assert max(sizes[-8:]) < 1.5 * max(sizes[:8])
 
 
+def test_contacts_from_the_far_end_of_the_int64_stamps_are_forgotten(to_and_fro):
+    # Stamps from -2^63 then from near 2^63 in one odometry epoch: about 1.8e10 s apart, a
+    # difference that wraps in int64 and made the old contacts look 1 s in the future.
+    pipe = Pipeline(CFG.replace(contact_memory_s=1.0, blocked_turn_rad_s=0.0))
+    for k in range(4):
+        image, pose = to_and_fro[k]
+        pipe.process(Frame(image, -2 ** 63 + k * 250_000_000, pose))
+    assert len(pipe._memory.xy) > 0
+    late = 2 ** 63 - 10 ** 9
+    for k, (image, pose) in enumerate(to_and_fro[3:5]):
+        res = pipe.process(Frame(image, late + k * 250_000_000, pose))
+    assert res.processed and np.all(pipe._memory.stamps_ns == res.stamp_ns)
+
+
 def test_the_memory_keeps_the_newest_max_remembered_contacts(to_and_fro, monkeypatch):
     monkeypatch.setattr(pipeline, 'MAX_REMEMBERED', 50)
     pipe = Pipeline(CFG.replace(contact_memory_s=600.0, blocked_turn_rad_s=0.0))
