@@ -170,7 +170,7 @@ def compressed_image_to_array(msg) -> np.ndarray:
     if image.dtype != np.uint8:
         raise ImageFormatError(
             f'compressed image of format {str(msg.format)!r} decodes to {image.dtype.name}, '
-            'not 8 or 16 bits')
+            'not unsigned 8 or 16 bits')
     if image.ndim == 3 and image.shape[2] == 1:
         return np.ascontiguousarray(image[:, :, 0])
     if image.ndim == 3 and image.shape[2] == 4:

@@ -211,6 +211,11 @@ def test_compressed_images():
     np.testing.assert_array_equal(out, GRAY)
     with pytest.raises(ImageFormatError, match="4-byte compressed image of format 'jpeg'"):
         compressed_image_to_array(SimpleNamespace(format='jpeg', data=b'\x00\x01\x02\x03'))
+    for dtype in (np.int8, np.int16, np.float32):     # TIFF keeps them
+        ok, tiff = cv2.imencode('.tiff', GRAY.astype(dtype))
+        with pytest.raises(ImageFormatError, match=f'decodes to {np.dtype(dtype).name}, not '
+                           'unsigned 8 or 16 bits'):
+            compressed_image_to_array(SimpleNamespace(format='tiff', data=tiff))
 
 
 def camera_info(**changes):
