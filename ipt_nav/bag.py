@@ -329,8 +329,11 @@ class BagReader:
         self._reader = Reader(storage)
         try:
             self._reader.open()
-        except Exception as exc:  # rosbags, sqlite3 and the OS report corruption diversely
+        except OSError as exc:
             raise BagError(f'cannot open bag {self.path}: {_one_line(exc)}') from None
+        except Exception as exc:  # rosbags and sqlite3 report corruption diversely
+            raise BagError(f'cannot open bag {self.path}: truncated or corrupt '
+                           f'({_one_line(exc)})') from None
         # The metadata's custom_data (rosbag2 metadata version >= 6), {} without or
         # when it is not a mapping (rosbags keeps it beside ros_distro, with no
         # property of its own); a storage file opened without its metadata.yaml

@@ -236,8 +236,17 @@ def test_not_a_bag(tmp_path):
         BagReader(text)
     fake = tmp_path / 'fake.mcap'
     fake.write_bytes(b'not an mcap file at all')
-    with pytest.raises(BagError, match='cannot open bag .*fake.mcap'):
+    with pytest.raises(BagError, match='cannot open bag .*fake.mcap: truncated or corrupt'):
         BagReader(fake)
+
+
+def test_a_bag_cut_after_its_magic_is_truncated_or_corrupt(tmp_path):
+    # An mcap of its 8 magic bytes alone: rosbags says "ord() expected a character ...".
+    write_bag(tmp_path / 'bag', 'mcap')
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(next((tmp_path / 'bag').glob('*.mcap')).read_bytes()[:8])
+    with pytest.raises(BagError, match=r'cannot open bag .*cut.mcap: truncated or corrupt \('):
+        BagReader(cut)
 
 
 def test_missing_topic_names_it_and_lists_the_present_ones(tmp_path):
