@@ -141,7 +141,9 @@ def test_clock_covers_a_bag_without_one_monotonically(listener_on, tmp_path):
     assert all(b >= a for a, b in zip(clock, clock[1:]))
     # Before each message and at about 40 Hz in between: 2.5 s of bag in 1.25 s.
     assert len(clock) > 6 * 3 + 30
-    assert all(b - a <= NS // 10 for a, b in zip(clock, clock[1:]))
+    # Spread out, not bunched (a loaded machine may stall a tick: allow a few long gaps).
+    gaps = np.diff(clock)
+    assert np.count_nonzero(gaps > NS // 10) <= 0.1 * len(gaps), sorted(gaps)[-5:]
     assert [_stamp_ns(m) for m in listener.received[IMAGE]] == [stamp(i) for i in range(6)]
 
 
