@@ -52,7 +52,10 @@ def param(default, description: str, low=None, high=None, choices: Sequence[str]
 
 @dataclass(frozen=True)
 class Config:
-    """Every ipt_nav parameter with the paper's values as defaults (Section 6)."""
+    """Every ipt_nav parameter; defaults: the paper's values (Section 6) but for the additions.
+
+    Those beyond the paper are on by default; ``config/paper.yaml`` switches them back.
+    """
 
     # Camera mount relative to base_link (REP-103: x forward, y left, z up).
     camera_height_m: float = param(0.43, 'Camera optical centre height above the floor [m]',
