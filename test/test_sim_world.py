@@ -1,9 +1,11 @@
 """World YAML schema: bundled and random worlds, validation errors, round trip."""
 
+import argparse
 import copy
 import dataclasses
 import hashlib
 import json
+import re
 import signal
 from types import SimpleNamespace
 
@@ -113,6 +115,24 @@ def test_sim_errors_are_one_error_line(tmp_path, capsys):
     assert cli.main(['sim', 'batch', '--out', str(tmp_path / 'b')]) == 2
     assert one_error_line(capsys.readouterr().err, 'sim').endswith(
         'nothing to run; give --scenarios and/or --seeds')
+
+
+def _sub_commands(parser):
+    return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+
+
+def test_sim_help_synopsis_brackets_exactly_the_optional_options():
+    commands = _sub_commands(_sub_commands(cli.build_parser())['sim'])
+    synopses = [line.split()[2:] for line in sim_cli.__doc__.splitlines()
+                if line.startswith('    ipt_nav sim ')]
+    assert [words[0] for words in synopses] == list(commands)
+    for name, *words in synopses:
+        actions = commands[name]._actions
+        given = re.findall(r'--[\w-]+', ' '.join(words))
+        unbracketed = re.findall(r'--[\w-]+', re.sub(r'\[[^]]*\]', '', ' '.join(words)))
+        assert set(given) <= {o for a in actions for o in a.option_strings}, name
+        assert set(unbracketed) == {o for a in actions if a.required for o in a.option_strings
+                                    if o.startswith('--')}, name
 
 
 @pytest.mark.parametrize('command', ['drive', 'batch'])

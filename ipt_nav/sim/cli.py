@@ -2,13 +2,13 @@
 
 Sub-commands::
 
-    ipt_nav sim world  (--world W | --seed N) [--out YAML] [--render PNG]
-    ipt_nav sim record (--world W | --seed N) [--path scripted|wander] --out BAG
-    ipt_nav sim drive  (--world W | --seed N) --duration S [--inprocess] [--out DIR]
-    ipt_nav sim batch  [--scenarios] [--seeds A-B] --duration S [--out DIR]
+    ipt_nav sim world  [--world W] [--seed N] [--out YAML] [--render PNG]
+    ipt_nav sim record [--world W] [--seed N] [--path scripted|wander] --out BAG
+    ipt_nav sim drive  [--world W] [--seed N] [--duration S] [--inprocess] [--out DIR]
+    ipt_nav sim batch  [--scenarios] [--seeds A-B] [--duration S] [--out DIR]
 
 ``W`` is a bundled world name (scenario1, scenario2, scenario3) or a YAML
-file; ``--seed`` alone generates a random world from that seed.
+file; without it ``--seed`` (default 0) generates a random world from that seed.
 """
 
 import argparse
