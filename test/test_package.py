@@ -126,6 +126,12 @@ def test_markdown_links_reach_their_files_and_headings(doc):
         assert links
 
 
+def test_readme_lines_fit_99_columns_but_table_rows():
+    lines = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read().splitlines()
+    long = [n for n, line in enumerate(lines, 1) if len(line) > 99 and not line.startswith('|')]
+    assert not long, f'README lines over 99 columns: {long}'
+
+
 def test_sourcing_bootstrap_keeps_the_callers_shell_options():
     # The README has users source it in their own shell: no strict mode is left on, and a
     # strict caller stays strict (a `false` after it still ends the script).
