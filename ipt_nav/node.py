@@ -1,7 +1,7 @@
 """ROS 2 node ``ipt_nav_node``: the pipeline on live topics, driving the base safely.
 
-A thin adapter and, with :mod:`ipt_nav.sim.ros_loop`, the only module that
-imports rclpy and message packages. It decodes messages with
+A thin adapter and, with :mod:`ipt_nav.player` and :mod:`ipt_nav.sim.ros_loop`, the
+only module that imports rclpy and message packages. It decodes messages with
 :mod:`ipt_nav.messages`, pairs each image with the
 odometry pose interpolated at its stamp (:class:`ipt_nav.odometry.OdometryBuffer`),
 runs the same :class:`ipt_nav.pipeline.Pipeline` as ``ipt_nav replay`` and
