@@ -75,7 +75,9 @@ from ipt_nav.supervision import (ERROR, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, NO_OD
                                  status_level, watchdog_reason)
 
 THROTTLE_S = 5.0            # period of repeated warnings [s]
-ACK_TIMEOUT_S = 2.0         # how long the final zero command waits for acknowledgement [s]
+# How long the final zero command waits for acknowledgement [s]: a Fast DDS reader acknowledges
+# with the writer's next heartbeat, every 3 s.
+ACK_TIMEOUT_S = 3.5
 DIAGNOSTIC_SUFFIX = ': visual navigation'   # after the node's name and namespace
 
 _PARAMETER_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,

@@ -345,6 +345,8 @@ def test_sigterm_sends_a_final_zero_and_exits_cleanly(node, probe, bags):
     assert node.proc.wait(5) == 0, node.log()
     after = probe.since('cmd_vel', signalled)
     assert after and _is_zero(after[-1]), node.log()
+    # The probe's reliable subscription acknowledges it (Fast DDS: with a heartbeat, every 3 s).
+    assert 'final zero command sent\n' in node.log(), node.log()
 
 
 def test_bad_parameter_file_fails_with_the_reason(installed, tmp_path):
