@@ -470,6 +470,8 @@ class IptNavNode(Node):
                 return
             self._halted = True
         self._inbox.close()
+        with self._odom_lock:               # an image waiting for odometry
+            self._odom_lock.notify_all()
         if self.context.ok():               # stop at once, not after the frame in progress
             self._publish_command(STOP, self._now_ns())
         self._worker.join(timeout=5.0)
@@ -564,8 +566,9 @@ class IptNavNode(Node):
             return
         with self._odom_lock:     # the pose and its epoch together: a break may come any time
             # Odometry behind the image: wait, at most odom_tolerance_s, for a sample at or
-            # after its stamp, so that its pose is interpolated, not the last one taken as is.
-            self._odom_lock.wait_for(lambda: not self._odometry or
+            # after its stamp, so that its pose is interpolated, not the last one taken as is;
+            # halt() ends the wait (odom_tolerance_s may be longer than it waits for the worker).
+            self._odom_lock.wait_for(lambda: self._halted or not self._odometry or
                                      self._odometry.latest_stamp_ns >= stamp_ns,
                                      cfg.odom_tolerance_s)
             pose = self._odometry.pose_at(stamp_ns, cfg.odom_tolerance_s)

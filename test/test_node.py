@@ -1068,6 +1068,22 @@ def test_a_decision_after_halt_sends_zero(node, monkeypatch):
         assert node._current(node._now_ns()).status == 'shutdown'
 
 
+def test_halt_ends_an_image_waiting_for_odometry_at_once(context):
+    # odom_tolerance_s may be 10 s, longer than halt waits for the worker (5 s).
+    node = IptNavNode(context=context, cli_args=PARAMS_FILE + ['-p', 'odom_tolerance_s:=8.0'])
+    try:
+        node._on_odometry(_odometry(NS, 0.0))
+        node._on_image(_image(3 * NS))           # ahead of the odometry: waits for it
+        end = time.monotonic() + 5.0
+        while node._inbox._item is not None and time.monotonic() < end:
+            time.sleep(0.01)
+        started = time.monotonic()
+        node.halt()
+        assert time.monotonic() - started < 2.0 and not node._worker.is_alive()
+    finally:
+        node.destroy_node()
+
+
 def test_diagnostics_give_the_age_of_each_input(node, monkeypatch):
     published = []
     monkeypatch.setattr(node._diag_pub, 'publish', published.append)
