@@ -26,7 +26,9 @@ CLOCK_TOPIC = '/clock'
 CLOCK_RATE_HZ = 40.0        # /clock between messages with --clock (ros2 bag play's default)
 QOS_DEPTH = 10
 DISCOVERY_S = 5.0           # at most this long for the publishers to match their subscribers
-ACK_TIMEOUT_S = 2.0         # at the end, for reliable subscribers to take the last messages
+# At the end, how long reliable subscribers have to acknowledge the last messages [s]: a Fast
+# DDS reader acknowledges with the writer's next heartbeat, every 3 s (as node.ACK_TIMEOUT_S).
+ACK_TIMEOUT_S = 3.5
 SETTLE_S = 0.5              # after the match, for the subscribers to match the publishers too
 LOOP_GAP_NS = NS_PER_S      # between --loop passes of a bag whose messages share one log time
 GAP_WARN_S = 10.0           # a wait longer than this for the next message is warned about [s]
