@@ -12,10 +12,12 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROS_MODULES = {'rclpy', 'sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs', 'std_srvs',
-               'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces', 'rosbags', 'mujoco'}
+               'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces', 'rcl_interfaces',
+               'ament_index_python', 'rosbags', 'mujoco'}
 # Modules allowed to import ROS (node, player), rosbags (bag I/O) and mujoco (simulator).
 ALLOWED = {'node.py': {'rclpy', 'sensor_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs',
-                       'std_srvs', 'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces'},
+                       'std_srvs', 'diagnostic_msgs', 'rosgraph_msgs', 'builtin_interfaces',
+                       'rcl_interfaces'},
            'player.py': {'rclpy', 'rosgraph_msgs'},
            'bag.py': {'rosbags'}}
 
@@ -36,14 +38,16 @@ def test_core_modules_import_no_ros():
         assert not bad, f'{os.path.basename(path)} imports {sorted(bad)}'
 
 
-def test_package_xml_declares_every_ros_package_the_package_imports():
+def test_package_xml_declares_the_ros_packages_the_package_imports_and_no_others():
     declared = set(re.findall(r'<exec_depend>(\w+)</exec_depend>',
                               open(os.path.join(ROOT, 'package.xml')).read()))
     imported = set()
     for path in glob.glob(os.path.join(ROOT, 'ipt_nav', '**', '*.py'), recursive=True):
         imported |= set(imported_roots(path)) & ROS_MODULES
-    # rosbags and mujoco come from pip (no rosdep key); builtin_interfaces with rclpy.
-    assert imported - {'rosbags', 'mujoco', 'builtin_interfaces'} <= declared, sorted(imported)
+    # rosbags and mujoco come from pip (no rosdep key); builtin_interfaces with rclpy; std_msgs
+    # for the Header of every message the node publishes.
+    assert imported - {'rosbags', 'mujoco', 'builtin_interfaces'} | {'std_msgs'} == \
+        {d for d in declared if not d.startswith('python3')}, sorted(imported)
 
 
 CORE_MODULES = ('camera', 'classifier', 'config', 'draw', 'edges', 'features', 'geometry',
