@@ -282,8 +282,10 @@ class Config:
         'odometry did (wheels slipping against an obstacle, an object ahead moving with the '
         'robot, a frozen camera) when fewer than one in 20 of its matched features below the '
         'horizon (at least 8 predicted to move 2 px or more) moved this share of the image '
-        'motion the odometry predicts for floor points: it stops and turns as from an '
-        'obstacle, and stall_windows such pairs in a row stall; 0 trusts the odometry [-]',
+        'motion the odometry predicts for floor points (a turn of the camera against the '
+        'odometry of up to 20 mrad, a tilting camera, taken out first): it stops and turns '
+        'as from an obstacle, and stall_windows such pairs in a row stall; 0 trusts the '
+        'odometry [-]',
         0.0, 1.0)
     stall_windows: int = param(
         3, 'Windows of max_pair_interval_s in a row in which the robot was driven ahead but '

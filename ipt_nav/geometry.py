@@ -18,6 +18,9 @@ Pose2D = Tuple[float, float, float]
 YAW_STEPS = 81
 YAW_CAP_MM = 20.0
 YAW_MAX_RANGE_M = 3.0
+# The turn fit of the static-camera test (:func:`epipolar_turn`): its second pass leaves out
+# points farther from their epipolar line than TURN_CUT times the median distance.
+TURN_CUT = 4.0
 
 
 def wrap_angle(angle_rad):
@@ -221,9 +224,9 @@ def floor_gradient_mm_per_px(camera: CameraModel, uv: np.ndarray, pose: Pose2D,
     return np.column_stack((along[:, 0] - along[:, 1], along[:, 2] - along[:, 3])) / (2 * step_px)
 
 
-def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, uv2: np.ndarray,
-                     pose2: Pose2D, min_flow_px: float = 1.0,
-                     percentile: float = 50.0) -> Tuple[float, int]:
+def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, pose1: Pose2D,
+                     uv2: np.ndarray, pose2: Pose2D, min_flow_px: float = 1.0,
+                     percentile: float = 50.0, max_turn_rad: float = 0.0) -> Tuple[float, int]:
     """How far matched features moved, as a share of the motion the odometry predicts.
 
     Each feature below the horizon in the first view is taken as a floor point and
@@ -233,32 +236,93 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, uv2:
     Z0 / (Z0 - h)); a camera that did not move while the odometry did (wheels slipping, a
     frozen camera) gives about 0.
 
+    A camera that also tilts between the frames (vibration, a body rocking on slipping
+    wheels) adds a few pixels of motion that shares alone take for parallax. With
+    ``max_turn_rad`` the second view's turn against the odometry is fitted first
+    (:func:`epipolar_turn`); when it is at most that large, it is taken out of ``o``, and
+    both motions are measured from where the odometry's rotation alone carries each ray
+    (its point at infinity), so that only motion along the epipolar lines counts. A larger
+    turn (the odometry turned, the camera did not) leaves the shares as they are.
+
     Args:
         uv1, uv2: (N, 2) matched distorted pixels of the two views [px].
         xy1: (N, 2) world floor points of ``uv1`` from the first view's pose
             (:func:`backproject_to_floor`; NaN above the horizon) [m].
-        pose2: the robot pose of the second view (odometry).
+        pose1, pose2: the robot poses of the two views (odometry).
         min_flow_px: features predicted to move less are not counted (in units of the
             focal length fx) [px].
         percentile: which of the shares to return [%]: the lower nearest rank (50: the median).
+        max_turn_rad: the largest fitted turn taken out [rad]; 0 fits none.
     Returns:
         That share [-] (NaN where no feature counts) and how many features count.
     """
     rays1, rays2 = camera.rays_optical(uv1), camera.rays_optical(uv2)
     R_wc2, C2 = camera_pose(camera, pose2)
     seen = (np.hstack((xy1, np.zeros((len(xy1), 1)))) - C2) @ R_wc2     # view 2 optical frame
+    f_px = camera.intrinsics.K[0, 0]
+    origin, observed = rays1[:, :2], rays2[:, :2]
+    if max_turn_rad > 0 and len(rays1):
+        R_wc1, C1 = camera_pose(camera, pose1)
+        far = rays1 @ (R_wc1.T @ R_wc2)         # the first view's rays in the second's frame
+        far = far[:, :2] / far[:, 2:]
+        turn, shift = epipolar_turn(observed, far, (C1 - C2) @ R_wc2)
+        if turn @ turn <= max_turn_rad ** 2:
+            origin, observed = far, observed + shift
     with np.errstate(invalid='ignore', divide='ignore'):
-        e = seen[:, :2] / seen[:, 2:] - rays1[:, :2]
+        e = seen[:, :2] / seen[:, 2:] - origin
         ee = np.einsum('ij,ij->i', e, e)
         # NaN (above the horizon) and points behind the second camera do not count.
-        counted = (ee >= (min_flow_px / camera.intrinsics.K[0, 0]) ** 2) & (seen[:, 2] > 0)
+        counted = (ee >= (min_flow_px / f_px) ** 2) & (seen[:, 2] > 0)
     n = int(counted.sum())
     if not n:
         return float('nan'), 0
-    share = np.einsum('ij,ij->i', (rays2[:, :2] - rays1[:, :2])[counted], e[counted]) / \
-        ee[counted]
+    share = np.einsum('ij,ij->i', (observed - origin)[counted], e[counted]) / ee[counted]
     k = int(percentile / 100.0 * (n - 1))
     return float(np.partition(share, k)[k]), n
+
+
+def epipolar_turn(x2: np.ndarray, far: np.ndarray,
+                  centre1: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Small rotation of the second view that puts its points on their epipolar lines.
+
+    A static point on a ray of the first view shows in the second on the line from the
+    epipole (the first optical centre seen from the second) through the ray's point at
+    infinity: where along it depends on the point's depth, the distance across it only on a
+    turn of the second view (a rotation omega moves a point x by J(x) omega, to first
+    order). Least squares of those distances, then again without the points left farther
+    from their line than TURN_CUT times the median distance (mismatches).
+
+    Args:
+        x2: (N, 2) the points in the second view, normalised (undistorted, z = 1).
+        far: (N, 2) the points at infinity of their first-view rays there (in front of the
+            second view: a small turn).
+        centre1: (3,) the first optical centre in the second view's optical frame [m].
+    Returns:
+        omega: (3,) the rotation vector [rad] in the second view's optical frame (0 in
+            directions that no point tells, as when the centres coincide).
+        shift: (N, 2) J(x2) omega, what it moves each point (normalised).
+    """
+    x, y = x2[:, 0], x2[:, 1]
+    xy = x * y
+    # J(x2) of rays turned by omega x ray: d(x, y) / d(omega), (N, 2, 3).
+    jac = np.empty((len(x2), 2, 3))
+    jac[:, 0, 0], jac[:, 0, 1], jac[:, 0, 2] = -xy, 1.0 + x * x, -y
+    jac[:, 1, 0], jac[:, 1, 1], jac[:, 1, 2] = -1.0 - y * y, xy, x
+    line = centre1[2] * far - centre1[:2]           # each epipolar line's direction
+    across = line[:, ::-1] * [-1.0, 1.0]            # unit normals (0: the line has no direction)
+    across /= np.maximum(np.sqrt(np.einsum('ij,ij->i', line, line)), 1e-300)[:, None]
+    gap = np.einsum('ij,ij->i', across, x2 - far)   # distance from the line
+    a = np.einsum('ij,ijk->ik', across, jac)        # its change per omega
+
+    def fit(weight):
+        aw = a * weight[:, None]
+        normal = aw.T @ a
+        normal.flat[::4] += 1e-12
+        return -np.linalg.solve(normal, aw.T @ gap)
+
+    left = np.abs(gap + a @ fit(np.ones(len(x2))))
+    omega = fit(left <= TURN_CUT * np.median(left))
+    return omega, (jac.reshape(-1, 3) @ omega).reshape(-1, 2)
 
 
 def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:

@@ -41,9 +41,12 @@ BLIND_SELF_MATCHES = 4
 # motion that one in 20 features reaches, counting features predicted to move at least
 # STATIC_MIN_FLOW_PX, when at least STATIC_MIN_FEATURES of them are (else the odometry is
 # trusted). A high percentile: one true floor or obstacle feature in 20 among mirror images
-# of far walls, or features of an object that moves with the robot, shows the motion.
+# of far walls, or features of an object that moves with the robot, shows the motion. A turn
+# of the camera against the odometry of at most STATIC_MAX_TILT_RAD (a tilting, vibrating
+# camera; odometry yaw errors) is fitted and taken out first (geometry.floor_flow_ratio).
 STATIC_PERCENTILE, STATIC_MIN_FLOW_PX, STATIC_MIN_FEATURES = 95.0, 2.0, 8
 STATIC_MAX_TURN_RAD = 0.2      # pairs whose odometry turned more are not tested
+STATIC_MAX_TILT_RAD = 0.02     # [rad]; the moving pairs of the bundled bags fit 16 mrad or less
 # Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there; UTM
 # coordinates reach 1e7 m).
 MAX_POSITION_M = 1e9
@@ -815,8 +818,9 @@ class Pipeline:
         xy_prev, _ = backproject_to_floor(ctx.camera, matches.uv_prev, ref.pose)
         # Not across a turn: its views lie far apart, with few true matches.
         share, counted = floor_flow_ratio(
-            ctx.camera, matches.uv_prev, xy_prev, matches.uv_cur, ctx.pose, STATIC_MIN_FLOW_PX,
-            STATIC_PERCENTILE) if cfg.min_flow_fraction > 0 and \
+            ctx.camera, matches.uv_prev, xy_prev, ref.pose, matches.uv_cur, ctx.pose,
+            STATIC_MIN_FLOW_PX, STATIC_PERCENTILE, STATIC_MAX_TILT_RAD) \
+            if cfg.min_flow_fraction > 0 and \
             abs(wrap_angle(ctx.pose[2] - ref.pose[2])) <= STATIC_MAX_TURN_RAD else (math.nan, 0)
         ctx.timings['matching'] = _ms(t)
         pair = dict(baseline_m=base, prev_stamp_ns=ref.stamp_ns, n_matches=len(matches.uv_cur),

@@ -1,6 +1,7 @@
 """Closed-form geometry: back-projection, discrepancy, horizon row (eqs. 2-4, 8-10)."""
 
 import math
+import warnings
 
 import cv2
 import numpy as np
@@ -440,7 +441,8 @@ def test_half_the_horizontal_field_of_view_spans_the_outer_pixel_edges():
 
 def flow_ratio(cam, uv1, pose1, uv2, pose2, **kw):
     """:func:`floor_flow_ratio`, the first view's floor points back-projected from ``pose1``."""
-    return floor_flow_ratio(cam, uv1, backproject_to_floor(cam, uv1, pose1)[0], uv2, pose2, **kw)
+    return floor_flow_ratio(cam, uv1, backproject_to_floor(cam, uv1, pose1)[0], pose1, uv2, pose2,
+                            **kw)
 
 
 def test_floor_flow_ratio_is_one_on_the_floor_zero_standing_and_more_above_the_floor():
@@ -464,6 +466,54 @@ def test_floor_flow_ratio_is_one_on_the_floor_zero_standing_and_more_above_the_f
     half = uv1 + 0.5 * (uv2 - uv1)
     assert flow_ratio(cam, uv1, pose1, half, pose2, percentile=80.0)[0] == \
         pytest.approx(0.5)
+
+
+def test_floor_flow_ratio_takes_out_a_small_turn_of_the_camera_against_the_odometry():
+    cam = paper_camera()
+    rng = np.random.default_rng(8)
+    # Static points at every depth: the floor, up to 0.4 m above it, a wall 4 m ahead.
+    points = np.vstack([np.column_stack((rng.uniform(*x, 60), rng.uniform(*y, 60),
+                                         rng.uniform(*z, 60)))
+                        for x, y, z in (((0.7, 3.0), (-0.8, 0.8), (0.0, 0.0)),
+                                        ((0.9, 1.5), (-0.5, 0.5), (0.05, 0.4)),
+                                        ((4.0, 4.0), (-2.0, 2.0), (0.0, 1.5)))])
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.035, 0.0, 0.0)
+    tilted = paper_camera(PAPER.replace(camera_pitch_rad=PAPER.camera_pitch_rad - 0.006,
+                                        camera_yaw_rad=-0.005))
+    (uv1, in1), (stood, in2), (drove, in3), (straight, in4) = (
+        project_world(c, p, points) for c, p in ((cam, pose1), (tilted, pose1), (tilted, pose2),
+                                                 (cam, pose2)))
+    seen = in1 & in2 & in3 & in4
+    uv1, stood, drove, straight = uv1[seen], stood[seen], drove[seen], straight[seen]
+
+    def share(uv2, pose=pose2, max_turn_rad=0.02, percentile=95.0):
+        return flow_ratio(cam, uv1, pose1, uv2, pose, min_flow_px=2.0, percentile=percentile,
+                          max_turn_rad=max_turn_rad)
+
+    # The camera stood and tilted 6 mrad up and 5 mrad right while the odometry drove 35 mm:
+    # every point moved about 1.2 px, which the shares alone take for motion.
+    assert share(stood, max_turn_rad=0.0)[0] > 0.3
+    assert share(stood)[0] == pytest.approx(0.0, abs=0.01)
+    # Driving while tilting: the shares of a camera that did not tilt.
+    assert share(drove, max_turn_rad=0.0)[0] > share(straight, max_turn_rad=0.0)[0] + 0.3
+    for percentile in (50.0, 95.0):
+        assert share(drove, percentile=percentile)[0] == pytest.approx(
+            share(straight, max_turn_rad=0.0, percentile=percentile)[0], abs=0.01)
+    # Six mismatches 25 px off their epipolar lines are left out of the fit.
+    mismatched = stood + np.where(np.arange(len(stood))[:, None] < 6, [25.0, 0.0], 0.0)
+    assert share(mismatched)[0] == pytest.approx(0.0, abs=0.01)
+    # The odometry turned 15 mrad, the camera did not: only the motion along the epipolar
+    # lines counts (the odometry's turn alone predicts 3 px).
+    assert share(uv1, (0.035, 0.0, 0.015))[0] == pytest.approx(0.0, abs=0.01)
+    # It turned 0.1 rad: a larger turn than max_turn_rad is not taken out.
+    assert share(uv1, (0.035, 0.0, 0.1)) == share(uv1, (0.035, 0.0, 0.1), max_turn_rad=0.0)
+    # Without a baseline no epipolar line has a direction, without matches there is none:
+    # nothing tells a turn, nothing counts, nothing warns.
+    with warnings.catch_warnings():
+        warnings.simplefilter('error', RuntimeWarning)
+        for uv in (uv1, uv1[:0]):
+            share_still, counted = flow_ratio(cam, uv, pose1, uv, pose1, max_turn_rad=0.02)
+            assert math.isnan(share_still) and counted == 0
 
 
 def test_floor_flow_ratio_counts_neither_rows_above_the_horizon_nor_short_predicted_motion():
