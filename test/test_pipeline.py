@@ -247,6 +247,26 @@ def test_an_obstacle_moving_away_ahead_of_a_moving_camera_turns_the_robot_away_n
     assert abs(yaw) > 1.0               # turned away, as from an obstacle
 
 
+def test_a_standing_camera_that_tilts_a_few_mrad_while_the_odometry_moves_did_not_move():
+    # Wheels slipping against an obstacle below the view rock the body, or the camera
+    # vibrates: between the frames it tilts by 6-11 mrad (1.2-2.3 px), in pitch, yaw or both,
+    # while the odometry travels 35 mm.
+    for detector, pitch, yaw in (('sift', -0.006, 0.0), ('sift', 0.0, 0.006),
+                                 ('sift', -0.008, -0.008), ('klt', -0.006, 0.006)):
+        cfg = CFG.replace(detector=detector)
+        pipe = Pipeline(cfg)
+        tilted = Pipeline(cfg.replace(camera_pitch_rad=cfg.camera_pitch_rad + pitch,
+                                      camera_yaw_rad=yaw))
+        pipe.process(Frame(render(pipe.camera(256, 192), (0.0, 0.0, 0.0), scene(),
+                                  noise_std=2.0, noise_seed=0).gray, 0, (0.0, 0.0, 0.0)))
+        res = pipe.process(Frame(render(tilted.camera(256, 192), (0.0, 0.0, 0.0), scene(),
+                                        noise_std=2.0, noise_seed=1).gray, int(0.5e9),
+                                 (0.035, 0.0, 0.0)))
+        assert res.status == pipeline.BLOCKED and res.command.linear_m_s == 0.0, \
+            (detector, pitch, yaw, res.reason)
+        assert 'did not move with the odometry' in res.reason
+
+
 def test_the_static_camera_test_skips_pairs_whose_odometry_turned_more_than_0_2_rad():
     image = render(Pipeline(CFG).camera(256, 192), (0.0, 0.0, 0.0), scene()).gray
     for yaw, tested in ((0.19, True), (-0.19, True), (0.21, False), (-0.21, False)):
