@@ -333,3 +333,16 @@ def test_a_gap_exactly_as_wide_as_the_robot_is_free():
         blocked = centres[np.abs(centres - middle) > 8]
         _, decision, _ = decide(np.full(len(blocked), 1.0), blocked, cfg)
         assert not decision.stop and math.degrees(decision.angle_rad) == pytest.approx(middle)
+
+
+def test_a_contact_nearer_than_the_inflation_blocks_every_heading():
+    # 0.1 m away with 0.25 m of inflation: asin would be of 2.5, the body is on it whatever the
+    # heading (pi / 2 either side): stop.
+    occ, decision, _ = decide([0.1], [2.5], CFG.replace(obstacle_inflation_m=0.25))
+    assert occ.occupied.sum() == 1 and occ.blocked.all() and decision.stop
+
+
+def test_a_contact_on_the_roi_circle_is_inside_it():
+    occ, _, _ = decide([1.5], [0.0])
+    assert occ.counts.sum() == 1 and occ.occupied.sum() == 1
+
