@@ -346,3 +346,10 @@ def test_a_contact_on_the_roi_circle_is_inside_it():
     occ, _, _ = decide([1.5], [0.0])
     assert occ.counts.sum() == 1 and occ.occupied.sum() == 1
 
+
+def test_a_robot_wider_than_the_roi_needs_the_whole_semicircle():
+    cfg = CFG.replace(robot_width_m=4.0)
+    assert min_gap_rad(cfg) == pytest.approx(math.pi)
+    _, decision, _ = decide([], [], cfg)
+    assert not decision.stop and decision.angle_rad == pytest.approx(0.0)
+    assert decide([1.0], [80.0], cfg)[1].stop
