@@ -130,3 +130,29 @@ def test_an_edge_on_the_last_column_is_kept():
     img[:, -1] = 200                        # the step between the last two columns
     e = hysteresis(vertical_edge_strength(img, CFG.edge_sigma_px), CFG.edge_low, CFG.edge_high)
     assert np.all(np.flatnonzero(e.any(axis=0)) == [39]) and e[:, 39].all()
+
+
+def test_an_edge_on_the_first_column_is_kept_one_pixel_wide():
+    # A strength map by hand (low 40, high 45): row 1 peaks at column 0, although the last
+    # column of row 0 before it in memory is stronger; row 2's plateau keeps its right end.
+    strength = np.zeros((3, 4), np.float32)
+    strength[0, 3], strength[1, 0], strength[2, :2] = 60.0, 50.0, 50.0
+    e = hysteresis(strength, 40.0, 45.0)
+    assert np.argwhere(e).tolist() == [[0, 3], [1, 0], [2, 1]]
+
+
+def test_point_mask_keeps_the_last_row_and_column():
+    mask = point_mask((10, 8), np.array([[7.0, 9.0], [7.4, 9.4]]), np.ones((1, 1), np.uint8))
+    assert mask.sum() == 1 and mask[9, 7] == 1
+
+
+def test_a_trace_jumps_a_missing_row_of_a_diagonal_edge():
+    # A 45 deg edge with row 5 missing: the step from row 4 to row 6 drifts two columns,
+    # one per row (trace_gap_px 1).
+    edges = np.zeros((10, 12), bool)
+    rows = np.r_[0:5, 6:10]
+    edges[rows, rows] = True
+    seed = np.zeros_like(edges)
+    seed[0, 0] = True
+    trace = Trace.build(edges, np.zeros_like(edges), seed, max_gap_px=1)
+    assert trace.ends().tolist() == [[9, 9]]
