@@ -93,3 +93,20 @@ def test_noise_estimate_is_kept_between_its_floor_and_the_prior():
     # 20 negative residuals estimate, 19 are too few.
     assert estimate_noise_px(np.full(19, -0.1), gain[:19], CFG) == CFG.feature_noise_px
     assert estimate_noise_px(np.full(20, -0.1), gain[:20], CFG) == pytest.approx(0.1 / 0.6745)
+
+
+def test_residuals_of_zero_gain_are_no_noise_samples():
+    # 20 residuals of 0.1 px estimate 0.1 / 0.6745 px; 30 negative ones over a zero gain
+    # (-inf px) are not samples, neither of the count nor of the median.
+    signed = np.r_[np.full(20, -0.1), np.full(30, -1.0)]
+    gain = np.r_[np.ones(20), np.zeros(30)]
+    assert estimate_noise_px(signed, gain, CFG) == pytest.approx(0.1 / 0.6745)
+
+
+def test_a_lowest_obstacle_above_the_camera_counts_at_nine_tenths_of_its_height():
+    # h is capped at 0.9 Z0 = 0.387 m: s h / (Z0 - h) = 40 * 9 = 360 mm (h 1 m above a
+    # 0.43 m camera would give a negative shift, every score above the noise an obstacle).
+    cfg = CFG.replace(min_obstacle_height_m=1.0)
+    labels = adaptive_classify(np.array([350.0, 370.0]), np.full(2, 0.1), np.zeros(2, int),
+                               0.04, cfg)
+    assert labels.tolist() == [GROUND, OBSTACLE]
