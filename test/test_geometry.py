@@ -528,3 +528,52 @@ def test_floor_flow_ratio_counts_neither_rows_above_the_horizon_nor_short_predic
                                 np.vstack((sky, far, near)), pose2)
     assert (share, counted) == (0.0, 1)
     assert flow_ratio(cam, near, pose1, near, pose2, min_flow_px=50.0)[1] == 0
+
+
+def test_a_principal_point_of_zero_is_the_first_pixel_not_the_centre():
+    K = Intrinsics.from_config(Config(principal_point_x_px=0.0, principal_point_y_px=0.0),
+                               256, 192).K
+    assert K[0, 2] == 0.0 and K[1, 2] == 0.0
+
+
+def test_intrinsics_scale_within_one_resize_rounding_of_one_factor_only():
+    intr = Intrinsics.from_config(PAPER, 256, 192)
+    # 0.5 / 256 + 0.5 / 192 = 0.0046 of a scale difference is one resize's rounding.
+    assert intr.scaled_to(129, 97).width == 129                 # 0.5039 and 0.5052
+    with pytest.raises(IntrinsicsMismatch):
+        intr.scaled_to(128, 97)                                 # 0.5 and 0.5052: a row added
+
+
+def test_the_outer_half_pixel_of_the_image_border_is_inside_the_image():
+    cam = paper_camera()
+    uv = np.array([[128.0, -0.4], [-0.4, 150.0], [255.4, 191.4]])
+    _, inside = cam.project_base(cam.t_base_cam + cam.rays_base(uv))
+    assert inside.all()
+
+
+def test_negative_distortion_coefficients_alone_distort():
+    intr = Intrinsics(Intrinsics.from_config(PAPER, 256, 192).K, np.array([-0.2, 0, 0, 0, 0.0]),
+                      256, 192)
+    cam = CameraModel(intr, PAPER)
+    assert intr.has_distortion
+    corner = np.array([[0.0, 0.0]])
+    ray = cam.rays_optical(corner)
+    # Barrel distortion: the corner pixel sees further out than the pinhole would.
+    assert abs(ray[0, 0]) > abs(paper_camera().rays_optical(corner)[0, 0])
+    np.testing.assert_allclose(cam.project_base(cam.t_base_cam + cam.rays_base(corner))[0],
+                               corner, atol=1e-6)
+
+
+def test_camera_info_is_ignored_unless_use_camera_info():
+    intr = Intrinsics(np.array([[300.0, 0, 159.5], [0, 300.0, 119.5], [0, 0, 1]]), np.zeros(5),
+                      320, 240)
+    cam = camera_model(PAPER.replace(use_camera_info=False), 320, 240, intr)
+    assert cam.intrinsics.same_as(Intrinsics.from_config(PAPER, 320, 240))
+
+
+def test_a_camera_mounted_to_the_left_sees_its_own_axis_at_the_principal_point():
+    cfg = Config(camera_x_m=0.1, camera_y_m=0.2, camera_pitch_rad=0.3)
+    cam = paper_camera(cfg)
+    # 2 m along the optical axis from (0.1, 0.2, 0.43) m in base_link.
+    p = np.array([0.1 + 2 * math.cos(0.3), 0.2, 0.43 - 2 * math.sin(0.3)])
+    np.testing.assert_allclose(cam.project_base(p)[0], [cam.intrinsics.K[:2, 2]], atol=1e-9)
