@@ -577,3 +577,24 @@ def test_a_camera_mounted_to_the_left_sees_its_own_axis_at_the_principal_point()
     # 2 m along the optical axis from (0.1, 0.2, 0.43) m in base_link.
     p = np.array([0.1 + 2 * math.cos(0.3), 0.2, 0.43 - 2 * math.sin(0.3)])
     np.testing.assert_allclose(cam.project_base(p)[0], [cam.intrinsics.K[:2, 2]], atol=1e-9)
+
+
+def test_nearly_parallel_rays_triangulate_to_nothing():
+    # A point 200 km away seen 5 cm apart: 3.7e-8 rad of parallax, 1 - b^2 below 1e-12.
+    cam = paper_camera()
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.05, 0.0, 0.0)
+    far = np.array([[2e5, 3e4, 0.43]])
+    uv1, _ = project_world(cam, pose1, far)
+    uv2, _ = project_world(cam, pose2, far)
+    points, parallax = triangulate(cam, uv1, pose1, uv2, pose2)
+    assert np.isnan(points).all() and 0 < parallax[0] < 1e-6
+
+
+def test_yaw_refinement_needs_eight_usable_features():
+    assert _yaw_fix([_ring(7, 1.5, -0.01)], 0.02) == 0.0
+    assert _yaw_fix([_ring(8, 1.5, -0.01)], 0.02) == pytest.approx(0.01)
+
+
+def test_signed_discrepancy_of_a_standing_camera_is_zero():
+    xy1, xy2 = np.array([[1.0, 0.0]]), np.array([[1.01, 0.02]])
+    assert signed_discrepancy_mm(xy1, xy2, np.zeros(2)).tolist() == [0.0]
