@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from ipt_nav.odometry import (POSE_JUMP, TIME_RESET, BreakCheck, OdometryBuffer,
+from ipt_nav.odometry import (POSE_JUMP, TIME_RESET, BreakCheck, OdometryBuffer, late_stray,
                               odometry_break, wrap_angle)
 
 S = 1_000_000_000
@@ -195,3 +195,11 @@ def test_a_late_sample_that_replaces_an_older_one_is_checked_too():
     assert settled.samples == () and 'late odometry sample is 4.00 m' in settled.dropped
     settled = check.settle(history, int(0.9 * S), (0.001, 0.0, 0.2), 0.2)
     assert settled.samples == ((int(0.9 * S), (0.001, 0.0, 0.2)),) and settled.dropped is None
+
+
+def test_a_late_sample_is_judged_over_the_time_to_its_nearer_neighbour():
+    history = buffer([(0, 0.0, 0.0, 0.0), (10 * S, 0.0, 0.0, 0.0)], math.inf)
+    assert history.nearest_ns(int(0.01 * S)) == int(0.01 * S)
+    assert history.nearest_ns(int(9.5 * S)) == int(0.5 * S)
+    # 0.3 m off 0.01 s after a sample is no motion, however far the newest sample is.
+    assert '0.30 m' in late_stray(history, int(0.01 * S), (0.3, 0.0, 0.0))
