@@ -91,3 +91,17 @@ def test_arrival_age_is_the_larger_of_node_and_wall_time(monkeypatch):
     assert rx.age_s(100_500_000_000) == pytest.approx(3.0)
     rx.forget()
     assert rx.age_s(100_500_000_000) is None
+
+
+def test_close_wakes_every_waiting_reader():
+    box, got = LatestOnly(), []
+    readers = [threading.Thread(target=lambda: got.append(box.get()), daemon=True)
+               for _ in range(2)]
+    for reader in readers:
+        reader.start()
+    while len(box._cond._waiters) < 2:                  # both wait in get()
+        threading.Event().wait(0.001)
+    box.close()
+    for reader in readers:
+        reader.join(2.0)
+    assert got == [None, None]
