@@ -259,3 +259,11 @@ def test_cost_band_high_takes_the_lowest_of_equal_costs():
     # both cost 1.
     assert metrics.cost_band_high([25.0, 30.0, 28.0], [False, False, True], 20.0,
                                   delta=1.0) == 25.0
+
+
+def test_cost_band_high_leaves_out_features_no_band_can_reach():
+    # Zone-1 floor features without a floor projection (+inf) stay obstacles whatever the
+    # band: they neither weigh for a band up to +inf nor for any finite end.
+    score = np.array([30.0, 40.0, np.inf, np.inf, np.inf])
+    truth = np.array([False, True, False, False, False])
+    assert metrics.cost_band_high(score, truth, 20.0, delta=0.5) == 30.0
