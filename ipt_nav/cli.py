@@ -37,11 +37,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Run the sub-command named in ``argv`` (default ``sys.argv[1:]``).
 
     A reader that stops early (``ipt_nav eval ... | head``) ends the command
-    quietly with exit code 1, as other command-line tools do.
+    quietly with exit code 1, as other command-line tools do; Ctrl-C ends it
+    with ``ipt_nav COMMAND: interrupted`` and exit code 130.
     """
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        # After a progress line of its own; what a command wrote so far is as it documents.
+        print(f'\nipt_nav {args.command}: interrupted', file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # Nothing more can be written; keep the interpreter's final flush from failing too.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

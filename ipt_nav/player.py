@@ -403,7 +403,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``ipt_nav play``; return the exit code (2 on a bad bag, topic or remap; 130: Ctrl-C)."""
+    """Run ``ipt_nav play``; return the exit code (2 on a bad bag, topic or remap)."""
     stderr = None if args.quiet else sys.stderr
     try:
         play(args.bag, args.rate, args.topics, args.clock, stderr, args.loop,
@@ -411,7 +411,4 @@ def run(args: argparse.Namespace) -> int:
     except (BagError, PlayError, OSError) as exc:
         print_error(PROG, exc)
         return 2
-    except KeyboardInterrupt:
-        print(f'\n{PROG}: interrupted', file=sys.stderr)
-        return 130
     return 0

@@ -698,9 +698,6 @@ def run(args: argparse.Namespace) -> int:
     except (BagError, ConfigError, ReplayError, OSError) as exc:
         print_error(PROG, exc)
         return 2
-    except KeyboardInterrupt:
-        print(f'{PROG}: interrupted', file=sys.stderr)
-        return 130
     if stderr is not None:
         for note in _warnings(summary, cfg):
             print(f'{PROG}: warning: {note}', file=stderr)

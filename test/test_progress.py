@@ -8,7 +8,9 @@ import signal
 import subprocess
 import sys
 
-from ipt_nav import cli
+import pytest
+
+from ipt_nav import bench, cli, dmap, evaluate, player, replay
 from ipt_nav.progress import ProgressLine, stop_process
 
 
@@ -53,6 +55,30 @@ def test_sim_drive_writes_whole_progress_lines_to_a_log(tmp_path, capsys):
     assert '\r' not in captured.err and 2 <= len(lines) <= 11
     assert lines[-1].split()[:2] == ['1.0', 's'] and lines[-1].endswith('collisions')
     assert '"duration_s": 1.0' in captured.out
+
+
+@pytest.mark.parametrize('module, name, command', [
+    (replay, 'replay', 'replay'), (player, 'play', 'play'), (evaluate, 'score_bag', 'eval'),
+    (evaluate, 'score_bag', 'train'), (dmap, 'discrepancy_map', 'dmap'),
+    (bench, '_synthetic_run', 'bench')])
+def test_ctrl_c_ends_every_command_with_one_line_and_code_130(module, name, command, tmp_path,
+                                                              capsys, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(module, name, interrupted)
+    bag = tmp_path / 'bag.mcap'         # never opened: eval and train only check it exists
+    bag.touch()
+    argv = [command] + ([str(bag)] if command in ('replay', 'play', 'eval', 'train') else [])
+    if command in ('replay', 'eval', 'train'):
+        argv += ['--out', str(tmp_path / ('o.yaml' if command == 'train' else 'out'))]
+    try:
+        code = cli.main(argv)
+    except KeyboardInterrupt:
+        pytest.fail(f'Ctrl-C escaped ipt_nav {command}')
+    assert code == 130
+    assert capsys.readouterr().err.strip().splitlines() == [f'ipt_nav {command}: interrupted']
+    assert not (tmp_path / 'o.yaml').exists()
 
 
 def test_stop_process_kills_a_child_that_ignores_the_signal():
