@@ -241,6 +241,9 @@ def _read_params_file(path: str, node_name: str) -> List[Tuple[str, Dict[str, An
             data = yaml.load(stream, Loader=_RclLoader)
     except OSError as exc:
         raise ConfigError(f'cannot read parameter file {path}: {exc.strerror}') from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f'parameter file {path} is not UTF-8 text (byte {exc.start})') \
+            from None
     except yaml.YAMLError as exc:
         raise ConfigError(f'parameter file {path} is not valid YAML: {exc}') from None
     try:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from cliutil import one_error_line
 from ipt_nav import cli, config, params
 from ipt_nav.config import Config, ConfigError, from_dict
 from ipt_nav.params import load_config, load_params_file
@@ -156,6 +157,14 @@ def test_bad_params_files_name_the_problem(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(ConfigError, match=message):
         load_params_file(str(path))
+
+
+def test_a_params_file_that_is_not_utf8_is_a_one_line_error(tmp_path, capsys):
+    path = tmp_path / 'p.yaml'
+    path.write_bytes(b'/**:\n  ros__parameters:\n    max_features: 50 \xff\n')
+    assert cli.main(['params', '--params', str(path)]) == 2
+    assert one_error_line(capsys.readouterr().err, 'params').endswith(
+        f'parameter file {path} is not UTF-8 text (byte 45)')
 
 
 ORDERED = ('ipt_nav_node:\n  ros__parameters:\n    camera_height_m: 0.5\n'

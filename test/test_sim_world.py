@@ -115,6 +115,11 @@ def test_sim_errors_are_one_error_line(tmp_path, capsys):
     assert cli.main(['sim', 'batch', '--out', str(tmp_path / 'b')]) == 2
     assert one_error_line(capsys.readouterr().err, 'sim').endswith(
         'nothing to run; give --scenarios and/or --seeds')
+    latin1 = tmp_path / 'latin1.yaml'
+    latin1.write_bytes(b'name: caf\xe9\n')
+    assert cli.main(['sim', 'world', '--world', str(latin1)]) == 2
+    assert one_error_line(capsys.readouterr().err, 'sim').endswith(
+        f'world file {latin1} is not UTF-8 text (byte 9)')
 
 
 def _sub_commands(parser):

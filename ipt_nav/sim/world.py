@@ -482,6 +482,8 @@ def load(name_or_path: str) -> World:
             return from_yaml(stream.read(), path)
     except OSError as exc:
         raise WorldError(f'cannot read world file {path}: {exc.strerror}') from None
+    except UnicodeDecodeError as exc:
+        raise WorldError(f'world file {path} is not UTF-8 text (byte {exc.start})') from None
 
 
 def from_yaml(text: str, source: str = 'world') -> World:
