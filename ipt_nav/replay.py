@@ -265,7 +265,9 @@ def read_bound_ns(reader: BagReader, topic: str, cfg: Config,
     """
     if max_images is None:
         return None
-    last = next(itertools.islice(reader.log_times_ns([topic]), max_images - 1, None), None)
+    # islice takes at most sys.maxsize: no bag holds more images.
+    skip = min(max_images, sys.maxsize) - 1
+    last = next(itertools.islice(reader.log_times_ns([topic]), skip, None), None)
     return None if last is None else last + int(round(cfg.odom_tolerance_s * NS_PER_S))
 
 

@@ -196,6 +196,11 @@ def test_max_frames_reads_the_bag_only_as_far_as_those_frames_need(tmp_path):
     assert rows[:8] == rows[8:] and len(rows) == 16
 
 
+def test_max_frames_past_any_count_a_bag_holds_reads_it_all(scene_bag, scene_run, tmp_path):
+    assert replay(scene_bag, tmp_path / 'out', '--max-frames', str(2 ** 64)) == 0
+    assert read_summary(tmp_path / 'out')['images_read'] == read_summary(scene_run)['images_read']
+
+
 def test_max_frames_leaves_a_sample_held_at_its_bound_out_of_the_dropped_ones(tmp_path):
     # A jump held when reading stops is not known to be a stray: all the bag shows it is.
     with BagWriter(tmp_path / 'bag') as writer:
