@@ -378,8 +378,11 @@ def non_negative_float(text: str) -> float:
 def out_dir(text: str) -> str:
     """Parse an output directory for argparse: a directory, or a path where one can be made.
 
-    A path that is, or lies under, something other than a directory is refused.
+    A path that is, or lies under, something other than a directory is refused, and so is
+    an empty one (an unset shell variable; the tools would write into the working directory).
     """
+    if not text:
+        raise argparse.ArgumentTypeError('expected a directory, got an empty path')
     path = Path(text)
     for part in (path, *path.parents):
         if part.is_dir():

@@ -452,6 +452,17 @@ def test_an_out_that_is_or_lies_under_a_file_is_an_argument_error(scene_bag, tmp
         assert f'argument --out: {message} and is not a directory' in capsys.readouterr().err
 
 
+@pytest.mark.parametrize('command', [['replay', 'bag'], ['eval', 'bag'], ['dmap'],
+                                     ['sim', 'drive'], ['sim', 'batch']])
+def test_an_empty_out_is_an_argument_error(command, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)         # replay and eval wrote their outputs here
+    with pytest.raises(SystemExit) as exc:
+        main(command + ['--out', ''])
+    assert exc.value.code == 2 and not os.listdir(tmp_path)
+    assert capsys.readouterr().err.strip().splitlines()[-1].endswith(
+        'argument --out: expected a directory, got an empty path')
+
+
 def test_default_params_path_is_the_package_config():
     path = default_params_path()
     source = ROOT / 'config' / 'ipt_nav.yaml'
