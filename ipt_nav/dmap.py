@@ -296,22 +296,28 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Compute, save and print the maps of ``ipt_nav dmap``; return the exit code."""
+    """Run ``ipt_nav dmap``; return the exit code (2 on bad input or a file not written)."""
     try:
-        cfg, _ = load_config(args.params)
-        if args.downsample is not None:
-            cfg = cfg.replace(downsample_factor=args.downsample)
-        width, height = args.size
-        camera = camera_model(cfg, width, height)
-        limit_m = max_baseline_m(camera, min(args.dst))
-        if args.baseline >= limit_m:
-            raise ValueError(f'--baseline {args.baseline:g} m: the camera would reach scene '
-                             f'points below the horizon (at DST {min(args.dst):g} m), which '
-                             f'then have no D; use less than {limit_m:.3g} m')
-        os.makedirs(args.out, exist_ok=True)
+        _compute_and_save(args)
     except (ConfigError, OSError, ValueError) as exc:
         print_error('ipt_nav dmap', exc)
         return 2
+    return 0
+
+
+def _compute_and_save(args) -> None:
+    """Compute, save and print the maps of ``ipt_nav dmap``."""
+    cfg, _ = load_config(args.params)
+    if args.downsample is not None:
+        cfg = cfg.replace(downsample_factor=args.downsample)
+    width, height = args.size
+    camera = camera_model(cfg, width, height)
+    limit_m = max_baseline_m(camera, min(args.dst))
+    if args.baseline >= limit_m:
+        raise ValueError(f'--baseline {args.baseline:g} m: the camera would reach scene '
+                         f'points below the horizon (at DST {min(args.dst):g} m), which '
+                         f'then have no D; use less than {limit_m:.3g} m')
+    os.makedirs(args.out, exist_ok=True)
     print(f'camera {width}x{height}, f={camera.intrinsics.K[1, 1]:.1f} px, '
           f'horizon row {camera.horizon_row():.2f} (eq. 10)')
     print(f"{'DST [m]':>8} {'zone3|2':>8} {'zone2|1':>8} {'zone1|0':>8} "
@@ -343,4 +349,3 @@ def run(args) -> int:
                 + ''.join(f'    {k}: {v:.6f}\n' for k, v in frac.items()))
     print(f"wrote {args.out}/ (zone overlay dmap_zones.yaml: "
           + ', '.join(f'{k}={v:.4f}' for k, v in frac.items()) + ')')
-    return 0

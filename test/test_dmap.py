@@ -175,6 +175,15 @@ def test_a_baseline_past_the_scene_is_an_error_before_writing(tmp_path, capsys):
     assert not (tmp_path / 'x').exists()
 
 
+def test_a_file_that_cannot_be_written_is_a_one_line_error(tmp_path, capsys):
+    in_the_way = tmp_path / 'dmap_surface_1.5.png'
+    in_the_way.mkdir()
+    assert run_dmap(['--size', '64x48', '--out', str(tmp_path)]) == 2
+    assert one_error_line(capsys.readouterr().err, 'dmap').endswith(
+        f"Is a directory: '{in_the_way}'")
+    assert not (tmp_path / 'dmap_zones.yaml').exists()
+
+
 def test_dmap_params_go_over_the_package_defaults_file(tmp_path, monkeypatch, capsys):
     # As replay, eval and bench: config/ipt_nav.yaml first, then each --params file.
     base = tmp_path / 'ipt_nav.yaml'
