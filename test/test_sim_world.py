@@ -441,6 +441,22 @@ def test_a_duration_not_above_zero_is_an_error_naming_the_option(command, value,
 
 
 @pytest.mark.parametrize('command', ['record', 'drive', 'batch'])
+@pytest.mark.parametrize('value, error', [
+    # 1e308 s overflowed the event and step counts: an OverflowError traceback.
+    ('1e308', 'expected at most 86400 s (a simulated day), got 1e308'),
+    ('86400.1', 'expected at most 86400 s (a simulated day), got 86400.1'),
+    ('a', "invalid float value: 'a'")])
+def test_a_duration_past_a_day_is_an_error_naming_the_option(command, value, error, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.build_parser().parse_args(['sim', command, '--duration', value, '--out', 'u'])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == \
+        f'ipt_nav sim {command}: error: argument --duration: {error}'
+    args = cli.build_parser().parse_args(['sim', command, '--duration', '86400', '--out', 'u'])
+    assert args.duration == 86400.0
+
+
+@pytest.mark.parametrize('command', ['record', 'drive', 'batch'])
 def test_an_unknown_world_or_an_out_under_a_file_is_one_error_line(command, tmp_path, capsys):
     world_args = ['--scenarios'] if command == 'batch' else ['--world', 'scenario1']
     extra = ['--inprocess'] if command == 'drive' else []

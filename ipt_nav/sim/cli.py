@@ -52,6 +52,21 @@ def _in_range(kind, bounds, unit: str = ''):
 
 
 _side_px = _in_range(int, (MIN_SIDE_PX, MAX_SIDE_PX), ' px')   # a side of --size
+# Longest --duration [s]: a simulated day (a recording lists its 25 event times a second
+# up front; longer values overflowed the step and event counts).
+MAX_DURATION_S = 86400.0
+
+
+def _duration_s(text: str) -> float:
+    """Parse a ``--duration`` for argparse: a finite number > 0, at most MAX_DURATION_S [s]."""
+    value = positive_float(text)
+    if value > MAX_DURATION_S:
+        raise argparse.ArgumentTypeError(f'expected at most {MAX_DURATION_S:g} s (a simulated '
+                                         f'day), got {text}')
+    return value
+
+
+_duration_s.__name__ = 'float'      # argparse's "invalid float value"
 # The forward speed of a recording [m/s]: the range of the node's.
 SPEED_RANGE_M_S = tuple(SCHEMA['linear_speed_m_s'].metadata[k] for k in ('low', 'high'))
 
@@ -265,7 +280,7 @@ def add_parser(subparsers) -> None:
     p.add_argument('--path', choices=('scripted', 'wander'), default='wander',
                    help='scripted: fixed sinusoidal path; wander: ground-truth obstacle '
                    'avoidance (default)')
-    p.add_argument('--duration', type=positive_float, default=20.0, metavar='S',
+    p.add_argument('--duration', type=_duration_s, default=20.0, metavar='S',
                    help='simulated time (default 20 s)')
     p.add_argument('--speed', type=_in_range(float, SPEED_RANGE_M_S, ' m/s'), default=0.15,
                    metavar='M_S', help='forward speed, {:g} to {:g} m/s as the node\'s '
@@ -280,7 +295,7 @@ def add_parser(subparsers) -> None:
     p = sub.add_parser('drive', help='closed-loop navigation run with the pipeline')
     _add_world_args(p)
     _add_sim_args(p, 4.0)
-    p.add_argument('--duration', type=positive_float, default=180.0, metavar='S',
+    p.add_argument('--duration', type=_duration_s, default=180.0, metavar='S',
                    help='simulated time (default 180 s)')
     p.add_argument('--inprocess', action='store_true',
                    help='run the pipeline in this process (no DDS, faster than real time)')
@@ -306,7 +321,7 @@ def add_parser(subparsers) -> None:
     p.add_argument('--jitter-mm', type=positive_float, default=2.0, metavar='MM',
                    help='largest shift of --jitter-seeds in x and y (default 2 mm)')
     _add_sim_args(p, 4.0)
-    p.add_argument('--duration', type=positive_float, default=180.0, metavar='S',
+    p.add_argument('--duration', type=_duration_s, default=180.0, metavar='S',
                    help='simulated time per run (default 180 s)')
     p.add_argument('--out', metavar='DIR', type=out_dir, default='out/sim_batch',
                    help='per-run outputs, runs.csv, table.md, summary.json')
