@@ -392,6 +392,20 @@ def test_a_reader_that_stops_early_ends_the_command_quietly(command):
     assert proc.wait(60) == 1 and err == ''
 
 
+@pytest.mark.parametrize('command', [['params'], ['bench', '--frames', '2', '--features', '']])
+def test_output_to_a_full_disk_is_a_one_line_error(command, tmp_path):
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    # Block-buffered, as stdout to a file is: the last write fails at the flush.
+    env = {k: v for k, v in os.environ.items() if k != 'PYTHONUNBUFFERED'}
+    with open('/dev/full', 'w') as full:
+        proc = subprocess.run([sys.executable, '-m', 'ipt_nav', *command], cwd=tmp_path,
+                              stdout=full, stderr=subprocess.PIPE, timeout=60,
+                              env=dict(env, PYTHONPATH=root))
+    assert proc.returncode == 2
+    assert one_error_line(proc.stderr.decode(), command[0]).endswith(
+        '[Errno 28] No space left on device')
+
+
 def test_the_node_parameters_come_under_their_own_heading():
     lines = params.to_params_yaml().splitlines()
     heading = lines.index('    # ---- ' + params.GROUP_HEADINGS['node'] + ' ----')
