@@ -213,8 +213,12 @@ class BagMessage(NamedTuple):
     msg: object
 
 
-def _storage_path(path: Path) -> Path:
-    """Return what rosbags should open for ``path``: a bag directory or a storage file."""
+def storage_path(path: Path) -> Path:
+    """Return what rosbags should open for ``path``: a bag directory or a storage file.
+
+    Raises:
+        BagError: ``path`` does not exist or is not a rosbag2 bag.
+    """
     if not path.exists():
         raise BagError(f'bag {path} does not exist')
     if path.is_dir():
@@ -324,7 +328,7 @@ class BagReader:
 
     def __init__(self, path: PathLike):
         self.path = Path(path)
-        storage = _storage_path(self.path)
+        storage = storage_path(self.path)
         self.typestore = typestore()
         self._reader = Reader(storage)
         try:

@@ -112,7 +112,8 @@ import cv2
 import numpy as np
 
 from ipt_nav import classifier, metrics
-from ipt_nav.bag import IMAGE_TYPE, ODOMETRY_TYPE, BagError, BagMessage, BagReader
+from ipt_nav.bag import (IMAGE_TYPE, ODOMETRY_TYPE, BagError, BagMessage, BagReader,
+                         storage_path)
 from ipt_nav.camera import CameraModel
 from ipt_nav.classifier import classify
 from ipt_nav.config import CLASSIFIER_MODES, SCHEMA, Config, ConfigError
@@ -1062,8 +1063,10 @@ def add_parser(subparsers) -> None:
 
 
 def _setup(args) -> Tuple[Config, Topics, List[str]]:
-    seen = collections.Counter(Path(b).resolve() for b in args.bags)
-    twice = next((b for b in args.bags if seen[Path(b).resolve()] > 1), None)
+    # What each path opens: a bag directory and its storage file are one bag.
+    opened = [storage_path(Path(b)).resolve() for b in args.bags]
+    seen = collections.Counter(opened)
+    twice = next((b for b, o in zip(args.bags, opened) if seen[o] > 1), None)
     if twice is not None:
         raise EvalError(f'bag {twice} is given twice')
     cfg, files = load_config(args.params)

@@ -471,6 +471,10 @@ def test_bags_sharing_a_name_keep_their_rows(tmp_path, capsys):
     assert [line.split('@')[0] for line in pairs] == ['d1/bag', 'd1/bag', 'd2/bag', 'd2/bag']
     assert run(['eval', bags[0], bags[0] + '/', '--out', str(tmp_path / 'x')]) == 2
     assert f'error: bag {bags[0]} is given twice' in capsys.readouterr().err
+    # Its storage file opens the same bag: every feature was scored twice.
+    mcap = str(tmp_path / 'd1' / 'bag' / 'bag.mcap')
+    assert run(['train', mcap, bags[0], '--out', str(tmp_path / 'x.yaml')]) == 2
+    assert f'error: bag {mcap} is given twice' in capsys.readouterr().err
 
 
 def test_eval_modes_side_by_side(bags, tmp_path, capsys):
