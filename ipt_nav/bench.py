@@ -56,7 +56,7 @@ from ipt_nav.camera import CameraSpec, camera_model
 from ipt_nav.config import DETECTORS, SCHEMA, Config, ConfigError
 from ipt_nav.dmap import MAX_SIDE_PX, SIZES, parse_size
 from ipt_nav.messages import array_to_image_fields, image_to_array
-from ipt_nav.params import add_params_argument, load_config
+from ipt_nav.params import add_params_argument, in_range, load_config
 from ipt_nav.pipeline import Frame, Pipeline
 from ipt_nav.progress import print_error
 from ipt_nav.replay import FrameStats, Topics, bag_frames, no_frame_reason
@@ -72,6 +72,7 @@ BENCH_SCENE = synth.Scene(
     flat_items=(synth.FlatItem(0.8, -0.3, 0.2, 0.3, 0.21),), floor_seed=1)
 
 FrameList = List[Tuple[Frame, CameraSpec]]
+FRAMES_RANGE = (2, 100000)      # --frames per bag or synthetic run (more sat silent for ever)
 FULL_WIDTH_PX = 4.0 * 256.0     # the paper's sensor width: downsample_factor = this / width
 
 
@@ -283,8 +284,9 @@ def add_parser(subparsers) -> None:
     p.add_argument('--size', help=f"synthetic frame size, {'|'.join(SIZES)} or any WxH "
                    f'at least {synthetic_widths()[0]} px wide (default 256x192; bag frames '
                    'keep their own)')
-    p.add_argument('--frames', type=int, default=12, help='frames per bag or synthetic run '
-                   '(default 12)')
+    p.add_argument('--frames', type=in_range(int, FRAMES_RANGE), default=12,
+                   help=f'frames per bag or synthetic run, {FRAMES_RANGE[0]} to '
+                   f'{FRAMES_RANGE[1]} (default 12)')
     p.add_argument('--features', default='100,200,400,800',
                    help="max_features values of the scaling run, comma-separated; '' skips it "
                    '(default 100,200,400,800)')
@@ -346,8 +348,6 @@ def run(args) -> int:
         except ValueError:
             raise ValueError(f'--features {args.features!r} is not a comma-separated list of '
                              'whole numbers') from None
-        if args.frames < 2:
-            raise ValueError('--frames must be at least 2')
         if args.bags and (args.size or args.sizes):
             raise ValueError('--size and --sizes are for synthetic frames: bag frames keep '
                              'their size')

@@ -343,6 +343,18 @@ def add_params_argument(parser: argparse.ArgumentParser, what: str = '') -> None
                         'files, a later one overriding an earlier one')
 
 
+def in_range(kind, bounds, unit: str = ''):
+    """Return an argparse type: ``kind(text)`` within the inclusive ``bounds``."""
+    def parse(text: str):
+        value = kind(text)
+        if not bounds[0] <= value <= bounds[1]:
+            raise argparse.ArgumentTypeError(
+                f'expected {bounds[0]:g} to {bounds[1]:g}{unit}, got {text}')
+        return value
+    parse.__name__ = kind.__name__      # argparse's "invalid int value"
+    return parse
+
+
 def positive_int(text: str) -> int:
     """Parse an argument for argparse: an integer > 0."""
     value = int(text)

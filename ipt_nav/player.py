@@ -18,11 +18,13 @@ import numpy as np
 
 from ipt_nav.bag import CLOCK_TYPE, BagError, BagReader
 from ipt_nav.messages import NS_PER_S, ns_to_stamp_fields
-from ipt_nav.params import positive_float
+from ipt_nav.params import in_range
 from ipt_nav.progress import ProgressLine, print_error
 
 PROG = 'ipt_nav play'
 CLOCK_TOPIC = '/clock'
+# --rate: a slower one made a wait overflow time.sleep (1e-300 is 1e300 times the recording).
+RATE_RANGE = (1e-3, 1e6)
 CLOCK_RATE_HZ = 40.0        # /clock between messages with --clock (ros2 bag play's default)
 QOS_DEPTH = 10
 DISCOVERY_S = 5.0           # at most this long for the publishers to match their subscribers
@@ -374,8 +376,9 @@ def add_parser(subparsers) -> None:
                     'of their log times. Needs rclpy and the message packages.')
     parser.add_argument('bag', help='bag directory (or its .mcap/.db3 file); before --topics '
                                     "and --remap, or after '--'")
-    parser.add_argument('--rate', type=positive_float, default=1.0, metavar='R',
-                        help='playback speed relative to the recording (default: %(default)s)')
+    parser.add_argument('--rate', type=in_range(float, RATE_RANGE), default=1.0, metavar='R',
+                        help='playback speed relative to the recording, '
+                        f'{RATE_RANGE[0]:g} to {RATE_RANGE[1]:g} (default: %(default)s)')
     parser.add_argument('--topics', nargs='+', metavar='T',
                         help='topics to play (default: every topic of a type importable here)')
     parser.add_argument('--clock', action='store_true',

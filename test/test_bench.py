@@ -239,8 +239,12 @@ def test_mean_matches_are_means_and_memory_is_in_mib(frames, monkeypatch):
     assert r['peak_memory'] == {'tracemalloc_mib': 2.5, 'max_rss_mib': 3.0}   # RSS in KiB
 
 
-def test_one_frame_is_an_error_before_any_rendering(capsys, monkeypatch):
+@pytest.mark.parametrize('frames', ['1', '100001', '99999999999999999999'])
+def test_frames_outside_2_to_100000_are_an_argument_error(frames, capsys, monkeypatch):
+    # 1e20 frames sat silent for ever.
     monkeypatch.setattr(bench, 'synthetic_frames', lambda *a: pytest.fail('rendered'))
-    assert run(['--frames', '1']) == 2
-    assert one_error_line(capsys.readouterr().err, 'bench') == \
-        'ipt_nav bench: error: --frames must be at least 2'
+    with pytest.raises(SystemExit) as exit_info:
+        run(['--frames', frames])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1].endswith(
+        f' bench: error: argument --frames: expected 2 to 100000, got {frames}')

@@ -184,6 +184,18 @@ def test_a_bag_after_topics_is_taken_for_a_topic_and_the_error_says_where_it_goe
     assert (args.bag, args.topics, args.remap) == (SAMPLE, [ODOM], ['/a:=/b'])
 
 
+@pytest.mark.parametrize('rate', ['0', '1e-300', '0.0009', '2e6', 'nan'])
+def test_rate_outside_1e_3_to_1e6_is_an_argument_error(rate, capsys):
+    # 1e-300 made the first wait overflow time.sleep (a traceback).
+    with pytest.raises(SystemExit) as exit_:
+        build_parser().parse_args(['play', '--rate', rate, SAMPLE])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == \
+        f'ipt_nav play: error: argument --rate: expected 0.001 to 1e+06, got {rate}'
+    assert [build_parser().parse_args(['play', '--rate', r, SAMPLE]).rate
+            for r in ('0.001', '1e6')] == [0.001, 1e6]
+
+
 def test_unreadable_bag_is_an_error(tmp_path):
     bag = tmp_path / 'bad'
     bag.mkdir()

@@ -505,11 +505,26 @@ def test_rate_render_factor_and_speed_out_of_range_are_errors_naming_the_option(
             ['sim', 'record', '--speed', edge, '--out', 'x']).speed == float(edge)
 
 
-def test_odometry_noise_must_be_finite(capsys):
-    with pytest.raises(SystemExit):
-        cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', 'inf'])
-    assert 'expected a finite number >= 0' in capsys.readouterr().err
-    assert cli.build_parser().parse_args(['sim', 'drive', '--odom-noise', '0']).odom_noise == 0
+@pytest.mark.parametrize('argv, error', [
+    # 1e308 gave numpy warnings, 'math domain error' and a bag without metadata.yaml.
+    (['drive', '--odom-noise', 'inf'], 'argument --odom-noise: expected 0 to 1, got inf'),
+    (['drive', '--odom-noise', '1.5'], 'argument --odom-noise: expected 0 to 1, got 1.5'),
+    (['drive', '--odom-noise', '-0.1'], 'argument --odom-noise: expected 0 to 1, got -0.1'),
+    # All the worlds are built before the first run: this range hung.
+    (['batch', '--seeds', '0-99999999999999999999'],
+     "argument --seeds: '0-99999999999999999999' holds 100000000000000000000 seeds, more "
+     'than 10000'),
+    (['batch', '--jitter-seeds', '1-10001'],
+     "argument --jitter-seeds: '1-10001' holds 10001 seeds, more than 10000")])
+def test_odometry_noise_and_seed_ranges_are_bounded(argv, error, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.build_parser().parse_args(['sim', *argv])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == \
+        f'ipt_nav sim {argv[0]}: error: {error}'
+    parse = cli.build_parser().parse_args
+    assert [parse(['sim', 'drive', '--odom-noise', v]).odom_noise for v in ('0', '1')] == [0, 1]
+    assert len(parse(['sim', 'batch', '--seeds', '1-10000']).seeds) == 10000
 
 
 def test_sigterm_stops_a_sim_command_but_an_ignored_sighup_stays_ignored():

@@ -22,8 +22,8 @@ from typing import List
 from ipt_nav import draw
 from ipt_nav.config import SCHEMA, ConfigError
 from ipt_nav.dmap import MAX_SIDE_PX
-from ipt_nav.params import (add_params_argument, load_config, natural_int, non_negative_float,
-                            out_dir, positive_float)
+from ipt_nav.params import (add_params_argument, in_range, load_config, natural_int, out_dir,
+                            positive_float)
 from ipt_nav.progress import ProgressLine, print_error
 from ipt_nav.sim import (CAMERA_RATE_RANGE_HZ, MIN_SIDE_PX, RENDER_FACTOR_RANGE, RenderError,
                          world as worlds)
@@ -39,19 +39,7 @@ def _add_world_args(parser: argparse.ArgumentParser) -> None:
                         help='random world (without --world) and noise seed (default 0)')
 
 
-def _in_range(kind, bounds, unit: str = ''):
-    """Return an argparse type: ``kind(text)`` within the inclusive ``bounds``."""
-    def parse(text: str):
-        value = kind(text)
-        if not bounds[0] <= value <= bounds[1]:
-            raise argparse.ArgumentTypeError(
-                f'expected {bounds[0]:g} to {bounds[1]:g}{unit}, got {text}')
-        return value
-    parse.__name__ = kind.__name__      # argparse's "invalid int value"
-    return parse
-
-
-_side_px = _in_range(int, (MIN_SIDE_PX, MAX_SIDE_PX), ' px')   # a side of --size
+_side_px = in_range(int, (MIN_SIDE_PX, MAX_SIDE_PX), ' px')   # a side of --size
 # Longest --duration [s]: a simulated day (a recording lists its 25 event times a second
 # up front; longer values overflowed the step and event counts).
 MAX_DURATION_S = 86400.0
@@ -69,14 +57,17 @@ def _duration_s(text: str) -> float:
 _duration_s.__name__ = 'float'      # argparse's "invalid float value"
 # The forward speed of a recording [m/s]: the range of the node's.
 SPEED_RANGE_M_S = tuple(SCHEMA['linear_speed_m_s'].metadata[k] for k in ('low', 'high'))
+# The std of each wheel increment's relative error [-] (1e308 overflowed the odometry).
+ODOM_NOISE_RANGE = (0.0, 1.0)
+MAX_SEEDS = 10000           # worlds of one --seeds or --jitter-seeds range
 
 
 def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
     add_params_argument(parser, ' of config/ipt_nav.yaml (camera mount and lens, pipeline)')
-    parser.add_argument('--rate', type=_in_range(float, CAMERA_RATE_RANGE_HZ, ' Hz'),
+    parser.add_argument('--rate', type=in_range(float, CAMERA_RATE_RANGE_HZ, ' Hz'),
                         default=rate_hz, metavar='HZ',
                         help=f'camera rate (default {rate_hz:g} Hz)')
-    parser.add_argument('--render-factor', type=_in_range(int, RENDER_FACTOR_RANGE), default=4,
+    parser.add_argument('--render-factor', type=in_range(int, RENDER_FACTOR_RANGE), default=4,
                         metavar='K',
                         help='render colour K times larger and area-downsample (default 4: '
                         'the paper 1024x768 sensor; 1 is fastest)')
@@ -84,8 +75,10 @@ def _add_sim_args(parser: argparse.ArgumentParser, rate_hz: float) -> None:
                         metavar=('W', 'H'), help=f'delivered image size, each side {MIN_SIDE_PX} '
                         f'to {MAX_SIDE_PX} px (default 256 192)')
     parser.add_argument('--no-shadows', action='store_true', help='do not render shadows')
-    parser.add_argument('--odom-noise', type=non_negative_float, default=0.02, metavar='FRAC',
-                        help='std of the relative error of each wheel increment (default 0.02)')
+    parser.add_argument('--odom-noise', type=in_range(float, ODOM_NOISE_RANGE), default=0.02,
+                        metavar='FRAC', help='std of the relative error of each wheel '
+                        f'increment, {ODOM_NOISE_RANGE[0]:g} to {ODOM_NOISE_RANGE[1]:g} '
+                        '(default 0.02)')
 
 
 def _world(args) -> worlds.World:
@@ -234,6 +227,9 @@ def _seed_range(text: str) -> range:
         raise argparse.ArgumentTypeError(f'{text!r} is not N or A-B') from None
     if not seeds:
         raise argparse.ArgumentTypeError(f'{text!r} is an empty range')
+    count = seeds.stop - seeds.start    # len() overflows past sys.maxsize
+    if count > MAX_SEEDS:               # every world is built before the first run
+        raise argparse.ArgumentTypeError(f'{text!r} holds {count} seeds, more than {MAX_SEEDS}')
     return seeds
 
 
@@ -282,7 +278,7 @@ def add_parser(subparsers) -> None:
                    'avoidance (default)')
     p.add_argument('--duration', type=_duration_s, default=20.0, metavar='S',
                    help='simulated time (default 20 s)')
-    p.add_argument('--speed', type=_in_range(float, SPEED_RANGE_M_S, ' m/s'), default=0.15,
+    p.add_argument('--speed', type=in_range(float, SPEED_RANGE_M_S, ' m/s'), default=0.15,
                    metavar='M_S', help='forward speed, {:g} to {:g} m/s as the node\'s '
                    'linear_speed_m_s (default 0.15 m/s)'.format(*SPEED_RANGE_M_S))
     p.add_argument('--mono', action='store_true', help='record mono8 instead of bgr8 images')
