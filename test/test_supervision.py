@@ -2,6 +2,7 @@
 
 import math
 import threading
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -99,7 +100,8 @@ def test_close_wakes_every_waiting_reader():
                for _ in range(2)]
     for reader in readers:
         reader.start()
-    while len(box._cond._waiters) < 2:                  # both wait in get()
+    deadline = time.monotonic() + 10.0
+    while len(box._cond._waiters) < 2 and time.monotonic() < deadline:   # both wait in get()
         threading.Event().wait(0.001)
     box.close()
     for reader in readers:
