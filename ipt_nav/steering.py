@@ -71,9 +71,9 @@ def in_path(xy: np.ndarray, cfg: Config) -> np.ndarray:
     width, since driving straight on passes anything further aside.
     """
     x, y = xy[:, 0], np.abs(xy[:, 1])
-    corridor_m = max(cfg.obstacle_inflation_m, 0.5 * cfg.robot_width_m)
+    # The body's half width holds ahead of the front too: the corridor is at least that.
     return (x > 0.0) & ((y < 0.5 * cfg.robot_width_m) |
-                        ((x > 0.5 * cfg.robot_length_m) & (y < corridor_m)))
+                        ((x > 0.5 * cfg.robot_length_m) & (y < cfg.obstacle_inflation_m)))
 
 
 def corridor_clearance_m(occupancy: Occupancy, cfg: Config) -> float:
