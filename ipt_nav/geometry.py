@@ -4,6 +4,7 @@ World frame: the odometry frame (REP-103, z up, floor at z = 0). A robot pose
 is ``(x [m], y [m], yaw [rad])`` of base_link in that frame.
 """
 
+import math
 from functools import lru_cache
 from typing import Tuple
 
@@ -19,8 +20,11 @@ YAW_STEPS = 81
 YAW_CAP_MM = 20.0
 YAW_MAX_RANGE_M = 3.0
 # The turn fit of the static-camera test (:func:`epipolar_turn`): its second pass leaves out
-# points farther from their epipolar line than TURN_CUT times the median distance.
+# points farther from their epipolar line than TURN_CUT times the median distance; a turn is
+# taken out only when known to TURN_SIGMA_RAD (the root of the summed variances of its three
+# components, from the spread of the points about their lines).
 TURN_CUT = 4.0
+TURN_SIGMA_RAD = 0.002
 
 
 def wrap_angle(angle_rad):
@@ -242,7 +246,9 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, pose
     (:func:`epipolar_turn`); when it is at most that large, it is taken out of ``o``, and
     both motions are measured from where the odometry's rotation alone carries each ray
     (its point at infinity), so that only motion along the epipolar lines counts. A larger
-    turn (the odometry turned, the camera did not) leaves the shares as they are.
+    turn (the odometry turned, the camera did not), or one the points do not pin down to
+    ``TURN_SIGMA_RAD`` (few of them, in a small part of the view: a wrong tilt moves them
+    along their lines), leaves the shares as they are.
 
     Args:
         uv1, uv2: (N, 2) matched distorted pixels of the two views [px].
@@ -265,8 +271,8 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, pose
         R_wc1, C1 = camera_pose(camera, pose1)
         far = rays1 @ (R_wc1.T @ R_wc2)         # the first view's rays in the second's frame
         far = far[:, :2] / far[:, 2:]
-        turn, shift = epipolar_turn(observed, far, (C1 - C2) @ R_wc2)
-        if turn @ turn <= max_turn_rad ** 2:
+        turn, shift, sigma = epipolar_turn(observed, far, (C1 - C2) @ R_wc2)
+        if turn @ turn <= max_turn_rad ** 2 and sigma <= TURN_SIGMA_RAD:
             origin, observed = far, observed + shift
     with np.errstate(invalid='ignore', divide='ignore'):
         e = seen[:, :2] / seen[:, 2:] - origin
@@ -282,7 +288,7 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, pose
 
 
 def epipolar_turn(x2: np.ndarray, far: np.ndarray,
-                  centre1: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+                  centre1: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
     """Small rotation of the second view that puts its points on their epipolar lines.
 
     A static point on a ray of the first view shows in the second on the line from the
@@ -301,6 +307,8 @@ def epipolar_turn(x2: np.ndarray, far: np.ndarray,
         omega: (3,) the rotation vector [rad] in the second view's optical frame (0 in
             directions that no point tells, as when the centres coincide).
         shift: (N, 2) J(x2) omega, what it moves each point (normalised).
+        sigma: the root of the summed variances of omega's components [rad], from the
+            points' spread about their lines (inf with 3 or fewer points left in the fit).
     """
     x, y = x2[:, 0], x2[:, 1]
     xy = x * y
@@ -318,11 +326,16 @@ def epipolar_turn(x2: np.ndarray, far: np.ndarray,
         aw = a * weight[:, None]
         normal = aw.T @ a
         normal.flat[::4] += 1e-12
-        return -np.linalg.solve(normal, aw.T @ gap)
+        inverse = np.linalg.inv(normal)
+        return -inverse @ (aw.T @ gap), inverse
 
-    left = np.abs(gap + a @ fit(np.ones(len(x2))))
-    omega = fit(left <= TURN_CUT * np.median(left))
-    return omega, (jac.reshape(-1, 3) @ omega).reshape(-1, 2)
+    left = np.abs(gap + a @ fit(np.ones(len(x2)))[0])
+    kept = left <= TURN_CUT * np.median(left)
+    omega, inverse = fit(kept)
+    dof = int(kept.sum()) - 3
+    left = (gap + a @ omega)[kept]
+    sigma = math.sqrt(left @ left / dof * np.trace(inverse)) if dof > 0 else math.inf
+    return omega, (jac.reshape(-1, 3) @ omega).reshape(-1, 2), sigma
 
 
 def world_to_base(xy: np.ndarray, pose: Pose2D) -> np.ndarray:

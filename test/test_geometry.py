@@ -516,6 +516,24 @@ def test_floor_flow_ratio_takes_out_a_small_turn_of_the_camera_against_the_odome
             assert math.isnan(share_still) and counted == 0
 
 
+def test_floor_flow_ratio_takes_out_no_turn_that_few_features_in_a_strip_leave_open():
+    # 15 floor points 0.7-1.5 m straight ahead, at most 5 cm aside, seen with 0.35 px of noise
+    # by a camera that drove the 35 mm its odometry says: across their epipolar lines, which
+    # all run down from the image centre, they barely tell a pitch, which moves them along.
+    # A pitch fitted to their noise (up to 18 mrad) made a moving camera stand.
+    cam = paper_camera()
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.035, 0.0, 0.0)
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        strip = np.column_stack((rng.uniform(0.7, 1.5, 15), rng.uniform(-0.05, 0.05, 15),
+                                 np.zeros(15)))
+        uv1, uv2 = (project_world(cam, pose, strip)[0] + rng.normal(0.0, 0.35, (15, 2))
+                    for pose in (pose1, pose2))
+        share, counted = flow_ratio(cam, uv1, pose1, uv2, pose2, min_flow_px=2.0,
+                                    percentile=95.0, max_turn_rad=0.02)
+        assert share >= 0.3 or counted < 8, seed
+
+
 def test_floor_flow_ratio_counts_neither_rows_above_the_horizon_nor_short_predicted_motion():
     cam = paper_camera()
     pose1, pose2 = (0.0, 0.0, 0.0), (0.04, 0.0, 0.0)
