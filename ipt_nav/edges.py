@@ -81,8 +81,8 @@ def vertical_edge_strength(gray: np.ndarray, sigma_px: float) -> np.ndarray:
 def hysteresis(strength: np.ndarray, low: float, high: float) -> np.ndarray:
     """(H, W) bool edge pixels of an (H, W) float32 ``strength`` map.
 
-    Edge pixels are above ``high``, or above ``low`` and 8-connected to one above ``high``
-    (thresholds in its grey levels).
+    Edge pixels reach ``high``, or reach ``low`` and are 8-connected to one that reaches
+    ``high`` (strength >= threshold, in its grey levels).
 
     Non-maxima along the row are suppressed first, so edges are one pixel wide.
     """

@@ -29,6 +29,15 @@ def test_hysteresis_keeps_weak_pixels_connected_to_strong_ones():
     assert e[1:6, 2].all() and not e[:, 7].any()
 
 
+def test_hysteresis_thresholds_count_a_strength_equal_to_them():
+    s = np.zeros((10, 10), np.float32)
+    s[1:5, 2], s[5, 2] = 40.0, 50.0           # exactly low, touching exactly high: kept
+    s[1:5, 7], s[5, 7] = 39.99, 50.0          # just under low: only the strong pixel
+    e = hysteresis(s, 40.0, 50.0)
+    assert e[1:6, 2].all() and e[5, 7] and not e[1:5, 7].any()
+    assert not hysteresis(s, 40.0, 50.01).any()       # nothing reaches high
+
+
 def test_each_vertical_step_gives_one_edge_pixel_per_row():
     # A dark band and a lighter step: three steps, the response of each several pixels wide.
     img = np.full((30, 80), 200, np.uint8)
