@@ -25,6 +25,18 @@ IMAGE_TRANSPORTS = ('raw', 'compressed')
 # A window counts towards a stall when its command would have moved the camera this many
 # times min_baseline_m; the start-up creep must (see Config._check_cross_field).
 STALL_TRAVEL_FACTOR = 1.5
+# The static-camera test of a pair (``min_flow_fraction``): the share of the predicted floor
+# motion that one in 20 features reaches, counting features predicted to move at least
+# STATIC_MIN_FLOW_PX, when at least STATIC_MIN_FEATURES of them are (else the odometry is
+# trusted). A high percentile: one true floor or obstacle feature in 20 among mirror images
+# of far walls, or features of an object that moves with the robot, shows the motion. A turn
+# of the camera against the odometry of at most STATIC_MAX_TILT_RAD (a tilting, vibrating
+# camera; odometry yaw errors) is fitted and taken out first (geometry.floor_flow_ratio).
+# The pipeline applies them; min_flow_fraction's description quotes them.
+STATIC_PERCENTILE, STATIC_MIN_FLOW_PX, STATIC_MIN_FEATURES = 95.0, 2.0, 8
+STATIC_MAX_TURN_RAD = 0.2      # pairs whose odometry turned more are not tested
+STATIC_MAX_TILT_RAD = 0.02     # [rad]; the moving pairs of the bundled bags fit 16 mrad or less
+STATIC_ONE_IN = round(100.0 / (100.0 - STATIC_PERCENTILE))  # one in this many reach the share
 
 
 class ConfigError(ValueError):
@@ -280,10 +292,12 @@ class Config:
     min_flow_fraction: float = param(
         0.3, 'A pair made driving ahead is taken as a camera that did not move while the '
         'odometry did (wheels slipping against an obstacle, an object ahead moving with the '
-        'robot, a frozen camera) when fewer than one in 20 of its matched features below the '
-        'horizon (at least 8 predicted to move 2 px or more) moved this share of the image '
-        'motion the odometry predicts for floor points (a turn of the camera against the '
-        'odometry of up to 20 mrad, a tilting camera, taken out first): it stops and turns '
+        'robot, a frozen camera) when fewer than one in '
+        f'{STATIC_ONE_IN} of its matched features below the '
+        f'horizon (at least {STATIC_MIN_FEATURES} predicted to move {STATIC_MIN_FLOW_PX:g} px or '
+        'more) moved this share of the image motion the odometry predicts for floor points (a '
+        f'turn of the camera against the odometry of up to {1000 * STATIC_MAX_TILT_RAD:g} mrad, '
+        'a tilting camera, taken out first): it stops and turns '
         'as from an obstacle, and stall_windows such pairs in a row stall; 0 trusts the '
         'odometry [-]',
         0.0, 1.0)

@@ -19,7 +19,9 @@ import numpy as np
 from ipt_nav import classifier, config, edges, occupancy, steering
 from ipt_nav.camera import (CameraModel, CameraSpec, Intrinsics, IntrinsicsMismatch,
                             UnusableCameraInfo, camera_model)
-from ipt_nav.config import STALL_TRAVEL_FACTOR, Config
+from ipt_nav.config import (STALL_TRAVEL_FACTOR, STATIC_MAX_TILT_RAD, STATIC_MAX_TURN_RAD,
+                            STATIC_MIN_FEATURES, STATIC_MIN_FLOW_PX, STATIC_ONE_IN,
+                            STATIC_PERCENTILE, Config)
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
                               discrepancy_mm, floor_flow_ratio, floor_gradient_mm_per_px,
@@ -37,16 +39,6 @@ MAX_REMEMBERED = 20000
 # BLIND ends when two frames of the standing robot match this many times min_matches: a
 # static view matches itself (hundreds on the test scenes), noise does not (0-30).
 BLIND_SELF_MATCHES = 4
-# The static-camera test of a pair (``min_flow_fraction``): the share of the predicted floor
-# motion that one in 20 features reaches, counting features predicted to move at least
-# STATIC_MIN_FLOW_PX, when at least STATIC_MIN_FEATURES of them are (else the odometry is
-# trusted). A high percentile: one true floor or obstacle feature in 20 among mirror images
-# of far walls, or features of an object that moves with the robot, shows the motion. A turn
-# of the camera against the odometry of at most STATIC_MAX_TILT_RAD (a tilting, vibrating
-# camera; odometry yaw errors) is fitted and taken out first (geometry.floor_flow_ratio).
-STATIC_PERCENTILE, STATIC_MIN_FLOW_PX, STATIC_MIN_FEATURES = 95.0, 2.0, 8
-STATIC_MAX_TURN_RAD = 0.2      # pairs whose odometry turned more are not tested
-STATIC_MAX_TILT_RAD = 0.02     # [rad]; the moving pairs of the bundled bags fit 16 mrad or less
 # Odometry positions further out are taken as corrupt (float64 keeps 0.1 um there; UTM
 # coordinates reach 1e7 m).
 MAX_POSITION_M = 1e9
@@ -855,8 +847,8 @@ class Pipeline:
         self._keys = self._keys[-1:]
         self._static_pairs += 1
         reason = (f'the camera did not move with the odometry ({1000 * pair["baseline_m"]:.0f} '
-                  f'mm): 19 in 20 of {counted} features moved at most {share:.2f} of the floor '
-                  'motion it predicts')
+                  f'mm): {STATIC_ONE_IN - 1} in {STATIC_ONE_IN} of {counted} features moved at '
+                  f'most {share:.2f} of the floor motion it predicts')
         if self._static_pairs >= cfg.stall_windows:
             self._stalls = cfg.stall_windows
             self._stall_reason = (f'{self._static_pairs} pairs in a row did not move with the '

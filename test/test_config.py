@@ -424,3 +424,11 @@ def test_command_fields_are_pipeline_parameters_left_out_of_the_pairing_values()
         assert config.pairing_values(cfg.replace(**{name: getattr(cfg, name) * 0.5})) == \
             config.pairing_values(cfg), name
     assert config.pairing_values(cfg.replace(beta_zone1_mm=30.0)) != config.pairing_values(cfg)
+
+
+def test_min_flow_fraction_describes_the_pipeline_s_static_check_constants():
+    text = config.SCHEMA['min_flow_fraction'].metadata['description']
+    assert config.STATIC_ONE_IN == 20
+    assert ('fewer than one in 20 of its matched features below the horizon (at least 8 '
+            'predicted to move 2 px or more)') in text
+    assert 'of up to 20 mrad' in text

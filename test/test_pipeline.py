@@ -205,7 +205,7 @@ def test_slipping_wheels_turn_then_stall_the_robot_until_the_camera_moves_0_trus
     res = [standing(pipe, k) for k in range(8)]
     # The first such pair stops and turns away, as from an obstacle ahead.
     assert res[1].status == pipeline.BLOCKED and not res[1].processed
-    assert 'the camera did not move with the odometry (35 mm)' in res[1].reason
+    assert 'the camera did not move with the odometry (35 mm): 19 in 20 of ' in res[1].reason
     assert res[1].command.linear_m_s == 0.0 and res[1].command.angular_rad_s != 0.0
     assert res[1].baseline_m == pytest.approx(0.035) and res[1].n_matches >= 100
     # stall_windows (3) of them in a row: stalled (the odometry here never turns).
