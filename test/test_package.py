@@ -130,10 +130,12 @@ def test_markdown_links_reach_their_files_and_headings(doc):
         assert links
 
 
-def test_readme_lines_fit_99_columns_but_table_rows():
-    lines = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read().splitlines()
+@pytest.mark.parametrize('name', ['README.md'] + sorted(
+    os.path.join('doc', f) for f in os.listdir(os.path.join(ROOT, 'doc')) if f.endswith('.md')))
+def test_prose_lines_fit_99_columns_but_table_rows(name):
+    lines = open(os.path.join(ROOT, name), encoding='utf-8').read().splitlines()
     long = [n for n, line in enumerate(lines, 1) if len(line) > 99 and not line.startswith('|')]
-    assert not long, f'README lines over 99 columns: {long}'
+    assert not long, f'{name} lines over 99 columns: {long}'
 
 
 def test_sourcing_bootstrap_keeps_the_callers_shell_options():
