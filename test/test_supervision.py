@@ -94,15 +94,31 @@ def test_arrival_age_is_the_larger_of_node_and_wall_time(monkeypatch):
     assert rx.age_s(100_500_000_000) is None
 
 
+class _CountingCondition(threading.Condition):
+    """A condition that counts the calls of :meth:`wait` (made with its lock held)."""
+
+    def __init__(self):
+        super().__init__()
+        self.waits = 0
+
+    def wait(self, timeout=None):
+        self.waits += 1
+        return super().wait(timeout)
+
+
 def test_close_wakes_every_waiting_reader():
     box, got = LatestOnly(), []
+    box._cond = _CountingCondition()
     readers = [threading.Thread(target=lambda: got.append(box.get()), daemon=True)
                for _ in range(2)]
     for reader in readers:
         reader.start()
-    deadline = time.monotonic() + 10.0
-    while len(box._cond._waiters) < 2 and time.monotonic() < deadline:   # both wait in get()
+    deadline, waits = time.monotonic() + 10.0, 0
+    while waits < 2 and time.monotonic() < deadline:    # both wait in get(), the lock released
         threading.Event().wait(0.001)
+        with box._cond:
+            waits = box._cond.waits
+    assert waits == 2
     box.close()
     for reader in readers:
         reader.join(2.0)
