@@ -16,6 +16,10 @@ import numpy as np
 from ipt_nav.camera import Intrinsics
 
 NS_PER_S = 1_000_000_000
+# How long a publisher's last messages wait for acknowledgement [s] (the node's final zero
+# command, play's last messages): a Fast DDS reader acknowledges at the writer's next heartbeat,
+# every 3 s.
+ACK_TIMEOUT_S = 3.5
 
 
 class ImageEncodingError(ValueError):

@@ -75,9 +75,6 @@ from ipt_nav.supervision import (ERROR, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, NO_OD
                                  status_level, watchdog_reason)
 
 THROTTLE_S = 5.0            # period of repeated warnings [s]
-# How long the final zero command waits for acknowledgement [s]: a Fast DDS reader acknowledges
-# with the writer's next heartbeat, every 3 s.
-ACK_TIMEOUT_S = 3.5
 DIAGNOSTIC_SUFFIX = ': visual navigation'   # after the node's name and namespace
 
 _PARAMETER_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
@@ -477,9 +474,9 @@ class IptNavNode(Node):
         self._worker.join(timeout=5.0)
         if self.context.ok():
             self._publish_command(STOP, self._now_ns())
-            acked = self._cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+            acked = self._cmd_pub.wait_for_all_acked(Duration(seconds=messages.ACK_TIMEOUT_S))
             self.get_logger().info('final zero command sent' + (
-                '' if acked else f', not acknowledged within {ACK_TIMEOUT_S:g} s'))
+                '' if acked else f', not acknowledged within {messages.ACK_TIMEOUT_S:g} s'))
 
     def destroy_node(self) -> None:
         """Halt (final zero command), then destroy the node."""

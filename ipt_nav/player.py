@@ -17,7 +17,7 @@ from typing import Callable, Dict, Iterable, Iterator, List, Optional, Sequence,
 import numpy as np
 
 from ipt_nav.bag import CLOCK_TYPE, BagError, BagReader
-from ipt_nav.messages import NS_PER_S, ns_to_stamp_fields
+from ipt_nav.messages import ACK_TIMEOUT_S, NS_PER_S, ns_to_stamp_fields
 from ipt_nav.params import in_range
 from ipt_nav.progress import ProgressLine, print_error
 
@@ -28,9 +28,6 @@ RATE_RANGE = (1e-3, 1e6)
 CLOCK_RATE_HZ = 40.0        # /clock between messages with --clock (ros2 bag play's default)
 QOS_DEPTH = 10
 DISCOVERY_S = 5.0           # at most this long for the publishers to match their subscribers
-# At the end, how long reliable subscribers have to acknowledge the last messages [s]: a Fast
-# DDS reader acknowledges with the writer's next heartbeat, every 3 s (as node.ACK_TIMEOUT_S).
-ACK_TIMEOUT_S = 3.5
 SETTLE_S = 0.5              # after the match, for the subscribers to match the publishers too
 LOOP_GAP_NS = NS_PER_S      # between --loop passes of a bag whose messages share one log time
 GAP_WARN_S = 10.0           # a wait longer than this for the next message is warned about [s]
