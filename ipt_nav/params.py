@@ -343,13 +343,18 @@ def add_params_argument(parser: argparse.ArgumentParser, what: str = '') -> None
                         'files, a later one overriding an earlier one')
 
 
-def in_range(kind, bounds, unit: str = ''):
-    """Return an argparse type: ``kind(text)`` within the inclusive ``bounds``."""
+def in_range(kind, bounds, unit: str = '', open_low: bool = False):
+    """Return an argparse type: ``kind(text)`` within the inclusive ``bounds``.
+
+    With ``open_low`` the lower bound is exclusive (a duration above 0, say).
+    """
+    low, high = bounds
+    label = f"{low:g}{' (exclusive)' if open_low else ''} to {high:g}{unit}"
+
     def parse(text: str):
         value = kind(text)
-        if not bounds[0] <= value <= bounds[1]:
-            raise argparse.ArgumentTypeError(
-                f'expected {bounds[0]:g} to {bounds[1]:g}{unit}, got {text}')
+        if not (low < value <= high if open_low else low <= value <= high):
+            raise argparse.ArgumentTypeError(f'expected {label}, got {text}')
         return value
     parse.__name__ = kind.__name__      # argparse's "invalid int value"
     return parse

@@ -271,6 +271,19 @@ def test_argument_types_take_zero_where_they_say_so():
             parse(text)
 
 
+@pytest.mark.parametrize('open_low, accepted, refused', [
+    (False, ('0', '1e-9', '2'), ('-1e-9', '2.001', 'nan', 'inf')),
+    (True, ('1e-9', '2'), ('0', '-0', '-1e-9', '2.001', 'nan', 'inf'))])
+def test_ranges_hold_their_bounds_the_lower_one_open_on_request(open_low, accepted, refused):
+    parse = params.in_range(float, (0.0, 2.0), ' s', open_low)
+    assert [parse(text) for text in accepted] == [float(text) for text in accepted]
+    lower = '0 (exclusive)' if open_low else '0'
+    for text in refused:
+        with pytest.raises(argparse.ArgumentTypeError,
+                           match=fr'^expected {re.escape(lower)} to 2 s, got {text}$'):
+            parse(text)
+
+
 def test_a_missing_command_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main([])

@@ -430,30 +430,24 @@ def test_a_negative_seed_is_an_error_naming_the_option(command, capsys):
 
 
 @pytest.mark.parametrize('command', ['record', 'drive', 'batch'])
-@pytest.mark.parametrize('value', ['-1', '0', 'nan'])
-def test_a_duration_not_above_zero_is_an_error_naming_the_option(command, value, capsys):
+@pytest.mark.parametrize('value, error', [
+    ('-1', 'expected 0 (exclusive) to 86400 s, got -1'),
+    ('0', 'expected 0 (exclusive) to 86400 s, got 0'),
+    ('nan', 'expected 0 (exclusive) to 86400 s, got nan'),
+    # 1e308 s overflowed the event and step counts: an OverflowError traceback.
+    ('1e308', 'expected 0 (exclusive) to 86400 s, got 1e308'),
+    ('86400.1', 'expected 0 (exclusive) to 86400 s, got 86400.1'),
+    ('a', "invalid float value: 'a'")])
+def test_a_duration_is_above_zero_and_at_most_a_day(command, value, error, capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main(['sim', command, '--duration', value, '--out', 'unused'])
     assert exit_info.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err == f'ipt_nav sim {command}: error: argument --duration: ' \
-        f'expected a finite number > 0, got {value}'
-
-
-@pytest.mark.parametrize('command', ['record', 'drive', 'batch'])
-@pytest.mark.parametrize('value, error', [
-    # 1e308 s overflowed the event and step counts: an OverflowError traceback.
-    ('1e308', 'expected at most 86400 s (a simulated day), got 1e308'),
-    ('86400.1', 'expected at most 86400 s (a simulated day), got 86400.1'),
-    ('a', "invalid float value: 'a'")])
-def test_a_duration_past_a_day_is_an_error_naming_the_option(command, value, error, capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        cli.build_parser().parse_args(['sim', command, '--duration', value, '--out', 'u'])
-    assert exit_info.value.code == 2
     assert capsys.readouterr().err.strip().splitlines()[-1] == \
         f'ipt_nav sim {command}: error: argument --duration: {error}'
-    args = cli.build_parser().parse_args(['sim', command, '--duration', '86400', '--out', 'u'])
-    assert args.duration == 86400.0
+    for value in (1e-9, 86400.0):
+        args = cli.build_parser().parse_args(['sim', command, '--duration', repr(value),
+                                              '--out', 'u'])
+        assert args.duration == value
 
 
 @pytest.mark.parametrize('command', ['record', 'drive', 'batch'])

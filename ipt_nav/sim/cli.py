@@ -43,18 +43,7 @@ _side_px = in_range(int, (MIN_SIDE_PX, MAX_SIDE_PX), ' px')   # a side of --size
 # Longest --duration [s]: a simulated day (a recording lists its 25 event times a second
 # up front; longer values overflowed the step and event counts).
 MAX_DURATION_S = 86400.0
-
-
-def _duration_s(text: str) -> float:
-    """Parse a ``--duration`` for argparse: a finite number > 0, at most MAX_DURATION_S [s]."""
-    value = positive_float(text)
-    if value > MAX_DURATION_S:
-        raise argparse.ArgumentTypeError(f'expected at most {MAX_DURATION_S:g} s (a simulated '
-                                         f'day), got {text}')
-    return value
-
-
-_duration_s.__name__ = 'float'      # argparse's "invalid float value"
+_duration_s = in_range(float, (0.0, MAX_DURATION_S), ' s', open_low=True)     # --duration
 # The forward speed of a recording [m/s]: the range of the node's.
 SPEED_RANGE_M_S = tuple(SCHEMA['linear_speed_m_s'].metadata[k] for k in ('low', 'high'))
 # The std of each wheel increment's relative error [-] (1e308 overflowed the odometry).
