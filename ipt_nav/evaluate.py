@@ -120,8 +120,8 @@ from ipt_nav.config import CLASSIFIER_MODES, SCHEMA, Config, ConfigError
 from ipt_nav.geometry import range_bearing, world_to_base, wrap_angle
 from ipt_nav.messages import image_to_array, odometry_to_pose
 from ipt_nav.occupancy import Contacts
-from ipt_nav.params import (add_params_argument, load_config, non_negative_float, out_dir,
-                            positive_int)
+from ipt_nav.params import (add_params_argument, in_range, load_config, non_negative_float,
+                            out_dir, positive_int)
 from ipt_nav.pipeline import Pipeline
 from ipt_nav.progress import print_error
 from ipt_nav.odometry import OdometryBuffer
@@ -967,28 +967,11 @@ def overlay_out(text: str) -> str:
     return text
 
 
-def margin_px(text: str) -> int:
-    """Parse ``--margin-px`` for argparse: an integer in [0, MAX_MARGIN_PX]."""
-    value = int(text)
-    if not 0 <= value <= MAX_MARGIN_PX:
-        raise argparse.ArgumentTypeError(
-            f'expected an integer in [0, {MAX_MARGIN_PX}] (pixels), got {text}')
-    return value
-
-
 BETA_KEYS = ('beta_zone0_mm', 'beta_zone1_mm', 'beta_zone2_mm')
 BETA_ZONES = (0, 1, 2)
-
-
-def single_beta_mm(text: str) -> float:
-    """Parse ``--single-beta`` for argparse: a beta every zone's parameter accepts [mm]."""
-    ranges = [(SCHEMA[k].metadata['low'], SCHEMA[k].metadata['high']) for k in BETA_KEYS]
-    low, high = max(r[0] for r in ranges), min(r[1] for r in ranges)
-    value = float(text)
-    if not low <= value <= high:
-        raise argparse.ArgumentTypeError(f'expected a number in [{low:g}, {high:g}] (mm), '
-                                         f'got {text}')
-    return value
+# --single-beta [mm]: a beta every zone's parameter accepts.
+SINGLE_BETA_RANGE_MM = (max(SCHEMA[k].metadata['low'] for k in BETA_KEYS),
+                        min(SCHEMA[k].metadata['high'] for k in BETA_KEYS))
 
 
 def zone_list(text: str) -> Tuple[int, ...]:
@@ -1015,7 +998,8 @@ def _common_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--odom-topic', default=Topics.odom)
     parser.add_argument('--labels-topic', default=LABELS_TOPIC)
     parser.add_argument('--max-frames', type=positive_int, metavar='N', help='images per bag')
-    parser.add_argument('--margin-px', type=margin_px, default=0, metavar='PX',
+    parser.add_argument('--margin-px', type=in_range(int, (0, MAX_MARGIN_PX), ' px'), default=0,
+                        metavar='PX',
                         help='features within PX of both floor and obstacle pixels are not '
                         f'scored, 0 to {MAX_MARGIN_PX} (default 0: the label at the pixel)')
 
@@ -1025,7 +1009,8 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser('eval', help='score the classifier on bags with ground truth '
                               '(ROC, AUC, recall, fall-out, Table 1)')
     _common_args(p)
-    p.add_argument('--single-beta', type=single_beta_mm, metavar='MM',
+    p.add_argument('--single-beta', type=in_range(float, SINGLE_BETA_RANGE_MM, ' mm'),
+                   metavar='MM',
                    help='beta of the single-beta columns (default: beta_zone0_mm)')
     p.add_argument('--out', metavar='DIR', type=out_dir, default=os.path.join('out', 'eval'),
                    help='output directory (default: %(default)s)')
@@ -1044,7 +1029,7 @@ def add_parser(subparsers) -> None:
     p.add_argument('--zones', type=zone_list, default='1,2',
                    help='zones whose beta is trained, comma-separated among 0, 1 and 2 '
                    '(default 1,2)')
-    p.add_argument('--band-percentile', type=float, default=95.0,
+    p.add_argument('--band-percentile', type=in_range(float, (0.0, 100.0), ' %'), default=95.0,
                    help='upper end of the refinement band: this percentile of the zone-1 '
                    'false positives\' D (default 95)')
     p.add_argument('--band-method', choices=('percentile', 'cost'), default='percentile',
@@ -1182,9 +1167,6 @@ def _train_options(args) -> str:
 def run_train(args) -> int:
     """Run ``ipt_nav train``; return the exit code (2 on bad input)."""
     try:
-        if not 0 <= args.band_percentile <= 100:
-            raise ValueError(f'--band-percentile must be in [0, 100], got '
-                             f'{args.band_percentile:g}')
         cfg, topics, files = _setup(args)
         pairs, frames, stats = [], {}, {}
         for bag in args.bags:

@@ -552,20 +552,22 @@ def test_trained_overlay_stacks_on_a_robot_params_file(bags, tmp_path, capsys):
     (['train', '--delta', 'nan'], 'argument --delta: expected a finite number >= 0, got nan'),
     (['train', '--delta', 'inf'], 'argument --delta: expected a finite number >= 0, got inf'),
     (['train', '--delta', '-1'], 'argument --delta: expected a finite number >= 0, got -1'),
-    (['train', '--band-percentile', '100.5'], '--band-percentile must be in [0, 100], got 100.5'),
-    (['train', '--band-percentile', '-5'], '--band-percentile must be in [0, 100], got -5'),
+    (['train', '--band-percentile', '100.5'],
+     'argument --band-percentile: expected 0 to 100 %, got 100.5'),
+    (['train', '--band-percentile', '-5'],
+     'argument --band-percentile: expected 0 to 100 %, got -5'),
     (['eval', '--max-frames', '0'], 'argument --max-frames: expected a positive integer, got 0'),
     (['train', '--max-frames', '-2'], 'argument --max-frames: expected a positive integer'),
     (['eval', '--margin-px', '-1'],
-     'argument --margin-px: expected an integer in [0, 50] (pixels), got -1'),
+     'argument --margin-px: expected 0 to 50 px, got -1'),
     (['eval', '--margin-px', '100000'],
-     'argument --margin-px: expected an integer in [0, 50] (pixels), got 100000'),
+     'argument --margin-px: expected 0 to 50 px, got 100000'),
     (['train', '--margin-px', '51'],
-     'argument --margin-px: expected an integer in [0, 50] (pixels), got 51'),
+     'argument --margin-px: expected 0 to 50 px, got 51'),
     (['eval', '--single-beta', 'nan'],
-     'argument --single-beta: expected a number in [0, 10000] (mm), got nan'),
+     'argument --single-beta: expected 0 to 10000 mm, got nan'),
     (['eval', '--single-beta', '-5'],
-     'argument --single-beta: expected a number in [0, 10000] (mm), got -5'),
+     'argument --single-beta: expected 0 to 10000 mm, got -5'),
     (['train', '--zones', 'a'],
      "argument --zones: expected comma-separated zones among 0, 1, 2 (the zones with a beta), "
      "got 'a'"),
@@ -1044,11 +1046,20 @@ def test_split_candidates_start_at_the_highest_row_below_the_horizon():
     assert fracs[0] == 0.34
 
 
-def test_margin_px_takes_0_to_50():
-    assert evaluate.margin_px('0') == 0 and evaluate.margin_px('50') == 50
-    for text in ('-1', '51'):
-        with pytest.raises(argparse.ArgumentTypeError):
-            evaluate.margin_px(text)
+@pytest.mark.parametrize('option, accepted, refused', [
+    ('--margin-px', ('0', '50'), ('-1', '51', '1.5')),
+    ('--single-beta', ('0', '10000'), ('-0.001', '10000.001', 'nan')),
+    ('--band-percentile', ('0', '100'), ('-0.001', '100.001', 'nan'))])
+def test_range_options_take_their_bounds(option, accepted, refused, capsys):
+    command = 'eval' if option == '--single-beta' else 'train'
+    dest = option[2:].replace('-', '_')
+    for text in accepted:
+        args = cli.build_parser().parse_args([command, 'b', option, text, '--out', 'o.yaml'])
+        assert getattr(args, dest) == float(text)
+    for text in refused:
+        with pytest.raises(SystemExit):
+            cli.build_parser().parse_args([command, 'b', option, text, '--out', 'o.yaml'])
+        assert f'argument {option}: ' in capsys.readouterr().err
 
 
 def test_mean_pair_auc_is_the_mean_over_the_pairs(bags):
