@@ -236,8 +236,8 @@ class CameraModel:
         """Row of the horizon (eq. 10) at the principal column [px].
 
         Rays of rows above it point level or upwards (lambda < 0 in eq. 8).
-        Returns -inf when the whole image looks below the horizon, +inf when
-        it all looks above.
+        With distortion, -inf when the horizon lies beyond the lens' field above
+        the image (the whole image looks below it), +inf beyond it below.
         """
         return self._horizon_row
 
@@ -258,10 +258,9 @@ class CameraModel:
     @cached_property
     def _horizon_row(self) -> float:
         # Optical-frame direction whose base_link z vanishes at x = 0:
-        # z = r20 * 0 + r21 * y + r22 = 0.
+        # z = r20 * 0 + r21 * y + r22 = 0, with r21 = -cos(camera_pitch_rad), never 0 in the
+        # pitch's range (at most 1.5 rad: |r21| >= 0.07).
         r = self.R_base_cam[2]
-        if abs(r[1]) < 1e-12:
-            return -math.inf if r[2] < 0 else math.inf
         y_n = -r[2] / r[1]
         K = self.intrinsics.K
         if not self.intrinsics.has_distortion:

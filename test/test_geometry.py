@@ -9,7 +9,7 @@ import pytest
 
 from ipt_nav import camera, occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
-from ipt_nav.config import Config
+from ipt_nav.config import SCHEMA, Config
 from ipt_nav.geometry import (backproject_to_floor, base_to_world, camera_pose, discrepancy_mm,
                               floor_flow_ratio, floor_gradient_mm_per_px, range_bearing,
                               rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
@@ -355,6 +355,16 @@ def test_a_horizon_beyond_a_distorted_lens_field_is_on_the_pinhole_side(pitch, s
     barrel = cfg.replace(distortion_coeffs=(-0.3, 0.1, 0.0, 0.0, 0.0))
     horizon = sign * math.inf
     assert camera_model(barrel, 256, 192).horizon_row() == horizon
+
+
+def test_the_pitch_range_keeps_the_horizon_row_finite():
+    # The horizon row divides by cos(camera_pitch_rad): its range stays off +-90 deg.
+    meta = SCHEMA['camera_pitch_rad'].metadata
+    assert -math.pi / 2 < meta['low'] and meta['high'] < math.pi / 2
+    for pitch in (meta['low'], meta['high']):
+        cam = camera_model(Config(camera_pitch_rad=pitch), 256, 192)
+        (f, _, _), (_, _, cy) = cam.intrinsics.K[0], cam.intrinsics.K[1]
+        assert cam.horizon_row() == pytest.approx(cy - f * math.tan(pitch))
 
 
 def test_floor_points_keep_zero_discrepancy_with_an_offset_camera_on_a_turning_robot():
