@@ -211,8 +211,10 @@ class Trace:
 
     def ends(self) -> np.ndarray:
         """(M, 2) int32 distinct end pixels (u, v) of the seeds' traces, by pointer doubling."""
+        # Each step goes one row down or more, so a trace ends within H - 1 steps; k doublings
+        # of the successor map take 2^k of them.
         end = self.step
-        for _ in range(int(np.ceil(np.log2(self.shape[0] + 1))) + 1):
+        for _ in range(max(self.shape[0] - 2, 0).bit_length()):
             end = end[end]
         reached = np.zeros(len(self.flat), bool)
         reached[end[self.seeds]] = True

@@ -165,3 +165,14 @@ def test_a_trace_jumps_a_missing_row_of_a_diagonal_edge():
     seed[0, 0] = True
     trace = Trace.build(edges, np.zeros_like(edges), seed, max_gap_px=1)
     assert trace.ends().tolist() == [[9, 9]]
+
+
+def test_a_trace_down_every_row_of_the_image_ends_on_the_last():
+    # The longest trace, H - 1 steps: the pointer doubling takes enough of them at every
+    # height, also just past a power of two.
+    for h in range(1, 70):
+        edges = np.zeros((h, 3), bool)
+        edges[:, 1] = True
+        seed = np.zeros_like(edges)
+        seed[0, 1] = True
+        assert Trace.build(edges, np.zeros_like(edges), seed).ends().tolist() == [[1, h - 1]]
