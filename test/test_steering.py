@@ -239,6 +239,12 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     bare = floor_end_pixels(cam, image, ground[ground[:, 0] < 192],
                             keypoints[keypoints[:, 0] < 192], cfg)
     assert bare.tolist() == [[20.0, 172.0], [148.0, 172.0], [224.0, 191.5]]
+    # There the bottom row's centre, 191.5, is the floor's end: a keypoint is texture above
+    # it from floor_end_margin_px (6) higher up, and takes the band's floor end away.
+    for v, ends in ((185.4, [[20.0, 172.0], [148.0, 172.0]]), (185.6, bare.tolist())):
+        seen = np.vstack((keypoints[keypoints[:, 0] < 192], [[224.0, v]]))
+        assert floor_end_pixels(cam, image, ground[ground[:, 0] < 192], seen, cfg).tolist() \
+            == ends
     # Floor texture up to the horizon, without keypoints in it, ends nothing.
     floor = np.random.default_rng(2).integers(40, 200, (192, 256)).astype(np.uint8)
     assert len(floor_end_pixels(cam, floor, ground, keypoints, cfg)) == 0
