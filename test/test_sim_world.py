@@ -401,6 +401,20 @@ def test_ctrl_c_in_a_batch_keeps_the_table_of_the_runs_before(tmp_path, monkeypa
     assert 'interrupted' in (out / 'table.md').read_text()
 
 
+@pytest.mark.parametrize('command', [[], ['world'], ['record'], ['drive'], ['batch']])
+def test_sim_help_is_plain_text(command, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(['sim', *command, '--help'])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert not re.search(r'``|:[a-z]+:`|::', out), out
+    if not command:
+        assert 'ipt_nav sim: world files,' in out and '\nSub-commands:\n' in out
+        assert 'W is a bundled world name' in out and 'without it --seed (default 0)' in out
+    assert sim_cli._plain('``a``: :func:`b.load` of :class:`~c.World`::\n') == \
+        'a: b.load of c.World:\n'
+
+
 @pytest.mark.parametrize('text, seeds, error', [
     ('3', range(3, 4), None), ('2-5', range(2, 6), None),
     ('3-', None, 'is not N or A-B'), ('-3', None, 'is not N or A-B'),

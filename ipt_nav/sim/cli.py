@@ -13,6 +13,7 @@ file; without it ``--seed`` (default 0) generates a random world from that seed.
 
 import argparse
 import json
+import re
 import signal
 import sys
 import threading
@@ -246,10 +247,16 @@ def _cmd_batch(args) -> int:
     return 0
 
 
+def _plain(text: str) -> str:
+    """Return reST ``text`` as plain text: no literal or role markup, ``::`` as a colon."""
+    text = re.sub(r':[a-z]+:`~?([^`]*)`', r'\1', text).replace('``', '')
+    return re.sub(r'::$', ':', text, flags=re.MULTILINE)
+
+
 def add_parser(subparsers) -> None:
     """Register ``ipt_nav sim`` and its sub-commands."""
     sim = subparsers.add_parser('sim', help='simulated Pioneer worlds (MuJoCo)',
-                                description=__doc__,
+                                description=_plain(__doc__),
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = sim.add_subparsers(dest='sim_command', required=True)
 
