@@ -79,8 +79,13 @@ def backproject_to_floor(camera: CameraModel, uv: np.ndarray, pose: Pose2D):
         xy: (N, 2) world floor coordinates [m], NaN above the horizon.
         lam: (N,) lambda (> 0 below the horizon, -inf above it).
     """
+    return rays_to_floor(camera, camera.rays_optical(uv), pose)
+
+
+def rays_to_floor(camera: CameraModel, rays: np.ndarray, pose: Pose2D):
+    """:func:`backproject_to_floor` of (N, 3) optical-frame rays (``camera.rays_optical``)."""
     R_wc, C_w = camera_pose(camera, pose)
-    return floor_points(camera.rays_optical(uv) @ R_wc.T, C_w)
+    return floor_points(rays @ R_wc.T, C_w)
 
 
 def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.ndarray,
@@ -228,8 +233,8 @@ def floor_gradient_mm_per_px(camera: CameraModel, uv: np.ndarray, pose: Pose2D,
     return np.column_stack((along[:, 0] - along[:, 1], along[:, 2] - along[:, 3])) / (2 * step_px)
 
 
-def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, pose1: Pose2D,
-                     uv2: np.ndarray, pose2: Pose2D, min_flow_px: float = 1.0,
+def floor_flow_ratio(camera: CameraModel, rays1: np.ndarray, xy1: np.ndarray, pose1: Pose2D,
+                     rays2: np.ndarray, pose2: Pose2D, min_flow_px: float = 1.0,
                      percentile: float = 50.0, max_turn_rad: float = 0.0) -> Tuple[float, int]:
     """How far matched features moved, as a share of the motion the odometry predicts.
 
@@ -251,9 +256,10 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, pose
     along their lines), leaves the shares as they are.
 
     Args:
-        uv1, uv2: (N, 2) matched distorted pixels of the two views [px].
-        xy1: (N, 2) world floor points of ``uv1`` from the first view's pose
-            (:func:`backproject_to_floor`; NaN above the horizon) [m].
+        rays1, rays2: (N, 3) optical-frame rays of the matched pixels of the two views
+            (:meth:`CameraModel.rays_optical`: undistorted, z = 1).
+        xy1: (N, 2) world floor points of ``rays1`` from the first view's pose
+            (:func:`rays_to_floor`; NaN above the horizon) [m].
         pose1, pose2: the robot poses of the two views (odometry).
         min_flow_px: features predicted to move less are not counted (in units of the
             focal length fx) [px].
@@ -262,7 +268,6 @@ def floor_flow_ratio(camera: CameraModel, uv1: np.ndarray, xy1: np.ndarray, pose
     Returns:
         That share [-] (NaN where no feature counts) and how many features count.
     """
-    rays1, rays2 = camera.rays_optical(uv1), camera.rays_optical(uv2)
     R_wc2, C2 = camera_pose(camera, pose2)
     seen = (np.hstack((xy1, np.zeros((len(xy1), 1)))) - C2) @ R_wc2     # view 2 optical frame
     f_px = camera.intrinsics.K[0, 0]

@@ -25,8 +25,8 @@ from ipt_nav.config import (STALL_TRAVEL_FACTOR, STATIC_MAX_TILT_RAD, STATIC_MAX
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
                               discrepancy_mm, floor_flow_ratio, floor_gradient_mm_per_px,
-                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
-                              wrap_angle, yaw_correction)
+                              rays_to_floor, rotate_about, signed_discrepancy_mm, triangulate,
+                              world_to_base, wrap_angle, yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -806,11 +806,14 @@ class Pipeline:
         feats = self._keyframe(ctx)
         t = time.perf_counter()
         matches = self._extractor.match(ref.features, feats)
-        # The older view's floor points, for the static-camera test and step 1.
-        xy_prev, _ = backproject_to_floor(ctx.camera, matches.uv_prev, ref.pose)
+        # Both views' rays and the older view's floor points, for the static-camera test and
+        # step 1.
+        rays_prev = ctx.camera.rays_optical(matches.uv_prev)
+        rays_cur = ctx.camera.rays_optical(matches.uv_cur)
+        xy_prev, _ = rays_to_floor(ctx.camera, rays_prev, ref.pose)
         # Not across a turn: its views lie far apart, with few true matches.
         share, counted = floor_flow_ratio(
-            ctx.camera, matches.uv_prev, xy_prev, ref.pose, matches.uv_cur, ctx.pose,
+            ctx.camera, rays_prev, xy_prev, ref.pose, rays_cur, ctx.pose,
             STATIC_MIN_FLOW_PX, STATIC_PERCENTILE, STATIC_MAX_TILT_RAD) \
             if cfg.min_flow_fraction > 0 and \
             abs(wrap_angle(ctx.pose[2] - ref.pose[2])) <= STATIC_MAX_TURN_RAD else (math.nan, 0)
@@ -833,7 +836,7 @@ class Pipeline:
                 return self._waiting(ctx, BLIND, reason, **pair)
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
         self._blind_turns, self._blind = 0, False
-        return self._five_steps(ctx, ref, matches, xy_prev, pair)
+        return self._five_steps(ctx, ref, matches, xy_prev, rays_cur, pair)
 
     def _static_pair(self, ctx: '_Context', share: float, counted: int, pair) -> FrameResult:
         """Handle a pair whose images did not move with the odometry (``min_flow_fraction``).
@@ -857,17 +860,18 @@ class Pipeline:
         return self._result(ctx, BLOCKED, reason, self._stop(ctx, reason), **pair)
 
     def _classify(self, ctx: '_Context', ref: _Keyframe, matches, xy_prev: np.ndarray,
-                  base: float) -> Tuple[Features, Pose2D, Optional[Chains]]:
+                  rays_cur: np.ndarray, base: float) -> Tuple[Features, Pose2D, Optional[Chains]]:
         """Step 1: yaw refinement, discrepancy, zones and labels of the matched features.
 
-        ``xy_prev``: (N, 2) world floor points of ``matches.uv_prev`` from ``ref.pose`` [m].
+        ``xy_prev``: (N, 2) world floor points of ``matches.uv_prev`` from ``ref.pose`` [m];
+        ``rays_cur``: (N, 3) optical rays of ``matches.uv_cur``.
 
         Returns the features, the newer frame's pose with the refined yaw, and the
         chains of matches that end in it (:func:`extend_chains`; None where neither
         ``track_max_baseline_m`` nor ``triangulated_confirm_m`` needs them, and for KLT).
         """
         cfg, cam = self._cfg, ctx.camera
-        xy_cur, lam = backproject_to_floor(cam, matches.uv_cur, ctx.pose)
+        xy_cur, lam = rays_to_floor(cam, rays_cur, ctx.pose)
         yaw_fix = yaw_correction(xy_prev, xy_cur, ref.centre[:2], ctx.pose, cfg.yaw_refine_rad)
         pose = (ctx.pose[0], ctx.pose[1], ctx.pose[2] + yaw_fix)
         xy_cur = rotate_about(xy_cur, pose, yaw_fix)
@@ -971,10 +975,11 @@ class Pipeline:
         return recalled
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, xy_prev: np.ndarray,
-                    pair) -> FrameResult:
+                    rays_cur: np.ndarray, pair) -> FrameResult:
         cfg = self._cfg
         t = time.perf_counter()
-        features, pose, chains = self._classify(ctx, ref, matches, xy_prev, pair['baseline_m'])
+        features, pose, chains = self._classify(ctx, ref, matches, xy_prev, rays_cur,
+                                                pair['baseline_m'])
         yaw_fix = pose[2] - ctx.pose[2]
         ctx.timings['classification'] = _ms(t)
 

@@ -450,9 +450,9 @@ def test_half_the_horizontal_field_of_view_spans_the_outer_pixel_edges():
 
 
 def flow_ratio(cam, uv1, pose1, uv2, pose2, **kw):
-    """:func:`floor_flow_ratio`, the first view's floor points back-projected from ``pose1``."""
-    return floor_flow_ratio(cam, uv1, backproject_to_floor(cam, uv1, pose1)[0], pose1, uv2, pose2,
-                            **kw)
+    """:func:`floor_flow_ratio` of pixels, the first view's floor points from ``pose1``."""
+    return floor_flow_ratio(cam, cam.rays_optical(uv1), backproject_to_floor(cam, uv1, pose1)[0],
+                            pose1, cam.rays_optical(uv2), pose2, **kw)
 
 
 def test_floor_flow_ratio_is_one_on_the_floor_zero_standing_and_more_above_the_floor():
