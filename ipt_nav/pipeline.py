@@ -282,11 +282,12 @@ class Pipeline:
     after the turns of a whole turn around stop too (``BLIND``), until two frames of the
     standing robot match (``BLIND_SELF_MATCHES``) or a :meth:`restart`. A turn that
     stalls goes on once the stall clears. After a
-    stop (blocked, or too few features to judge) the command turns in place
-    towards the clearer side until ``blocked_turn_rad`` is turned (then pairing
-    starts afresh) or a pair finds a free heading; ``blocked_turn_rad_s = 0``
-    keeps the paper's plain stop. Pairs are processed whenever the baseline
-    is reached, so replayed recordings are classified whatever was commanded. Contacts are
+    stop the command turns in place, towards the clearer side of an obstacle ahead and
+    to the left after a pair without a side to judge by (blocked, too few matches),
+    until ``blocked_turn_rad`` is turned (then pairing starts afresh) or a pair finds a
+    free heading; ``blocked_turn_rad_s = 0`` keeps the paper's plain stop. Pairs are
+    processed whenever the baseline is reached, so replayed recordings are classified
+    whatever was commanded. Contacts are
     remembered in the odometry frame for ``contact_memory_s`` and count where
     the camera does not see the floor at the moment (beside the view, or
     nearer than its bottom row).
