@@ -167,7 +167,7 @@
     min_turn_rad: 0.3
     # Straight forward speed before the first decision, to gain parallax [m/s] range [0.0, 5.0]
     startup_speed_m_s: 0.04
-    # A pair made driving ahead is taken as a camera that did not move while the odometry did (wheels slipping against an obstacle, an object ahead moving with the robot, a frozen camera) when fewer than one in 20 of its matched features below the horizon (at least 8 predicted to move 2 px or more) moved this share of the image motion the odometry predicts for floor points (a turn of the camera against the odometry of up to 20 mrad, a tilting camera, taken out first): it stops and turns as from an obstacle, and stall_windows such pairs in a row stall; 0 trusts the odometry [-] range [0.0, 1.0]
+    # A pair made driving ahead is taken as a camera that did not move while the odometry did (wheels slipping against an obstacle, an object ahead moving with the robot, a frozen camera) when fewer than one in 20 of its matched features below the horizon (at least 8 predicted to move 2 px or more) moved this share of the image motion the odometry predicts for floor points (a turn of the camera against the odometry of up to 20 mrad, a tilting camera, taken out first): it stops and turns left, and stall_windows such pairs in a row stall; 0 trusts the odometry [-] range [0.0, 1.0]
     min_flow_fraction: 0.3
     # Windows of max_pair_interval_s in a row in which the robot was driven ahead but the camera moved less than min_baseline_m, or turned in place at less than half the turn rate (or pairs in a row did not move with the odometry, min_flow_fraction); after this many it stops until a pair shows the camera moving (a blocked robot, frozen odometry or a frozen camera) [-] range [1, 1000]
     stall_windows: 3

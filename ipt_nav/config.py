@@ -298,7 +298,7 @@ class Config:
         'more) moved this share of the image motion the odometry predicts for floor points (a '
         f'turn of the camera against the odometry of up to {1000 * STATIC_MAX_TILT_RAD:g} mrad, '
         'a tilting camera, taken out first): it stops and turns '
-        'as from an obstacle, and stall_windows such pairs in a row stall; 0 trusts the '
+        'left, and stall_windows such pairs in a row stall; 0 trusts the '
         'odometry [-]',
         0.0, 1.0)
     stall_windows: int = param(

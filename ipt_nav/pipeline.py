@@ -843,8 +843,8 @@ class Pipeline:
         """Handle a pair whose images did not move with the odometry (``min_flow_fraction``).
 
         Something holds the robot (its wheels slip against an obstacle below the view, or an
-        object ahead moves with it), or the camera is frozen: stop and turn away as from an
-        obstacle; ``stall_windows`` such pairs in a row are a stall. The frame becomes the
+        object ahead moves with it), or the camera is frozen: stop and turn left (no side to
+        judge by); ``stall_windows`` such pairs in a row are a stall. The frame becomes the
         only keyframe, so that the odometry in between is never paired across.
         """
         cfg = self._cfg

@@ -203,10 +203,10 @@ def test_slipping_wheels_turn_then_stall_the_robot_until_the_camera_moves_0_trus
 
     pipe = Pipeline(CFG)
     res = [standing(pipe, k) for k in range(8)]
-    # The first such pair stops and turns away, as from an obstacle ahead.
+    # The first such pair stops and turns left: it has no side to judge by.
     assert res[1].status == pipeline.BLOCKED and not res[1].processed
     assert 'the camera did not move with the odometry (35 mm): 19 in 20 of ' in res[1].reason
-    assert res[1].command.linear_m_s == 0.0 and res[1].command.angular_rad_s != 0.0
+    assert res[1].command.linear_m_s == 0.0 and res[1].command.angular_rad_s > 0.0
     assert res[1].baseline_m == pytest.approx(0.035) and res[1].n_matches >= 100
     # stall_windows (3) of them in a row: stalled (the odometry here never turns).
     assert [r.status for r in res[2:4]] == [pipeline.BLOCKED, pipeline.STALLED]
@@ -244,7 +244,7 @@ def test_an_obstacle_moving_away_ahead_of_a_moving_camera_turns_the_robot_away_n
     first = next(r for r in res if r.baseline_m >= CFG.min_baseline_m)
     assert first.status == pipeline.BLOCKED and 'did not move with the odometry' in first.reason
     assert pipeline.STALLED not in [r.status for r in res]
-    assert abs(yaw) > 1.0               # turned away, as from an obstacle
+    assert yaw > 1.0                    # turned away, to the left
 
 
 def test_a_standing_camera_that_tilts_a_few_mrad_while_the_odometry_moves_did_not_move():
