@@ -206,6 +206,7 @@ def test_compressed_images():
     ok, png = cv2.imencode('.png', with_alpha(BGR))
     out = compressed_image_to_array(SimpleNamespace(format='png', data=png))
     np.testing.assert_array_equal(out, BGR)
+    assert out.flags.c_contiguous
     ok, png = cv2.imencode('.png', CASES['mono16'][0])
     out = compressed_image_to_array(SimpleNamespace(format='png', data=png))
     np.testing.assert_array_equal(out, GRAY)
@@ -398,3 +399,50 @@ def test_yuv422_of_odd_width_is_a_format_error():
                           data=bytes(12))
     with pytest.raises(ImageFormatError, match='3x2 yuv422 image: cannot be converted'):
         image_to_array(odd)
+
+
+def test_zero_height_and_data_short_of_the_last_rows_padding_are_format_errors():
+    good = image_msg(GRAY, 'mono8', pad=4)
+    with pytest.raises(ImageFormatError, match='positive'):
+        image_to_array(SimpleNamespace(**{**vars(good), 'height': 0}))
+    # ROS sizes data as step * height: a last row without its padding is a short message.
+    with pytest.raises(ImageFormatError, match=r'data has 80 bytes, expected .* = 84'):
+        image_to_array(SimpleNamespace(**{**vars(good), 'data': good.data[:-4]}))
+
+
+def test_image_data_given_as_a_list_of_byte_values():
+    msg = image_msg(GRAY, 'mono8', pad=2)
+    out = image_to_array(SimpleNamespace(**{**vars(msg), 'data': list(msg.data)}))
+    np.testing.assert_array_equal(out, GRAY)
+
+
+def test_array_to_image_fields_refuses_an_empty_array_and_a_shape_or_type_of_another():
+    with pytest.raises(ImageFormatError, match='non-empty'):
+        array_to_image_fields(np.zeros((0, W), np.uint8), 'mono8')
+    with pytest.raises(ImageFormatError, match=r'mono8 needs a non-empty \(H, W\) uint8'):
+        array_to_image_fields(BGR, 'mono8')
+    # Only floats become float32: an integer depth image is no 32FC1 one.
+    with pytest.raises(ImageFormatError, match='32FC1 needs .* float32 array, got .* int64'):
+        array_to_image_fields(GRAY.astype(np.int64), '32FC1')
+
+
+def test_camera_info_fields_have_identity_rectification_and_a_zero_fourth_column():
+    fields = intrinsics_to_camera_info_fields(camera_info_to_intrinsics(camera_info()))
+    np.testing.assert_array_equal(fields.r, np.eye(3).ravel())
+    np.testing.assert_array_equal(fields.p, [500, 0, 320, 0, 0, 510, 240, 0, 0, 0, 1, 0])
+
+
+def test_camera_info_with_a_non_finite_k_entry_is_refused():
+    for i, value in ((0, math.nan), (2, math.inf), (5, -math.inf)):
+        k = [500.0, 0.0, 320.0, 0.0, 510.0, 240.0, 0.0, 0.0, 1.0]
+        k[i] = value
+        with pytest.raises(ValueError, match='no positive focal length'):
+            camera_info_to_intrinsics(camera_info(k=k))
+
+
+def test_camera_info_binning_floors_the_size_and_may_leave_one_pixel():
+    intr = camera_info_to_intrinsics(camera_info(width=641, height=481, binning_x=2,
+                                                 binning_y=2))
+    assert (intr.width, intr.height) == (320, 240)
+    intr = camera_info_to_intrinsics(camera_info(binning_x=640, binning_y=480))
+    assert (intr.width, intr.height) == (1, 1)
