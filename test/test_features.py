@@ -176,3 +176,123 @@ def test_contrast_equalisation_that_finds_fewer_features_is_not_taken(detector):
     found = ext.detect(a)
     assert 0 < len(plain.uv) < cfg.min_keypoints
     np.testing.assert_array_equal(found.uv, plain.uv)
+
+
+class _NoClahe:
+    def apply(self, gray):
+        raise AssertionError('a frame with min_keypoints features was equalised')
+
+
+def test_a_frame_with_exactly_min_keypoints_features_is_not_equalised():
+    a, _ = pair_images()
+    n = len(FeatureExtractor(CFG.replace(contrast_clip_limit=0.0)).detect(a).uv)
+    ext = FeatureExtractor(CFG.replace(min_keypoints=n))
+    ext._clahe = _NoClahe()
+    assert len(ext.detect(a).uv) == n
+
+
+def test_a_frame_with_one_descriptor_gives_no_correspondence():
+    # The ratio test needs a second-nearest descriptor.
+    desc = np.eye(3, 128, dtype=np.float32) * 100.0
+    gray = np.zeros((120, 160), np.uint8)
+    uv = np.array([[10, 10], [30, 30], [50, 50]], np.float32)
+    prev, cur = FrameFeatures(uv, desc, gray), FrameFeatures(uv[:1] + 1, desc[:1], gray)
+    for a, b in ((prev, cur), (cur, prev)):
+        uv_a, uv_b = FeatureExtractor(CFG).correspond(a, b)
+        assert uv_a.shape == uv_b.shape == (0, 2)
+
+
+def test_of_two_descriptors_at_one_older_position_the_closer_wins_whatever_its_new_pixel():
+    # As the test above, with the closer match's newer pixel sorting after the other's
+    # position key (v is the high word): closeness decides, not the key order.
+    desc = np.zeros((3, 128), np.float32)
+    desc[np.arange(3), np.arange(3)] = 100.0
+    cur_desc = desc.copy()
+    cur_desc[0, 10] = 5.0                       # 5 from prev 0
+    cur_desc[1, 10] = 1.0                       # 1 from prev 1
+    gray = np.zeros((120, 160), np.uint8)
+    prev = FrameFeatures(np.array([[10, 10], [10, 10], [50, 50]], np.float32), desc, gray)
+    cur = FrameFeatures(np.array([[12, 10], [40, 40], [52, 50]], np.float32), cur_desc, gray)
+    uv_prev, uv_cur = FeatureExtractor(CFG).correspond(prev, cur)
+    assert sorted(map(tuple, np.hstack((uv_prev, uv_cur)).tolist())) == [
+        (10.0, 10.0, 40.0, 40.0), (50.0, 50.0, 52.0, 50.0)]
+
+
+def test_identical_descriptors_match_although_their_squared_distance_rounds_below_zero():
+    rng = np.random.default_rng(5)
+    desc = rng.uniform(0, 100, (40, 128)).astype(np.float32)
+    uv = rng.permutation(80).reshape(40, 2).astype(np.float32)
+    gray = np.zeros((120, 160), np.uint8)
+    perm = rng.permutation(40)
+    prev, cur = FrameFeatures(uv, desc, gray), FrameFeatures(uv[perm] + 1, desc[perm], gray)
+    uv_prev, uv_cur = FeatureExtractor(CFG).correspond(prev, cur)
+    assert len(uv_prev) == 40
+    np.testing.assert_array_equal(uv_cur, uv_prev + 1)
+
+
+def test_klt_keeps_tracks_on_the_border_pixels(monkeypatch):
+    h, w = 120, 160
+    prev_gray, cur_gray = np.zeros((h, w), np.uint8), np.full((h, w), 1, np.uint8)
+    p0 = np.array([[2, 2], [w - 3, h - 3]], np.float32)
+    p1 = np.array([[0, 0], [w - 1, h - 1]], np.float32)
+
+    def lk(a, b, pts, nxt, **kw):
+        return p1.reshape(-1, 1, 2).copy(), np.ones((2, 1), np.uint8), np.zeros((2, 1))
+
+    monkeypatch.setattr('ipt_nav.features.cv2.calcOpticalFlowPyrLK', lk)
+    ext = FeatureExtractor(CFG.replace(detector='klt', klt_max_fb_error_px=0.0))
+    _, uv_cur = ext.correspond(FrameFeatures(p0, None, prev_gray),
+                               FrameFeatures(p0, None, cur_gray))
+    np.testing.assert_array_equal(uv_cur, p1)
+
+
+def rectified(n, seed=2):
+    """(n, 2) exact rectified correspondences: same row, random disparity [px]."""
+    rng = np.random.default_rng(seed)
+    uv1 = rng.uniform([10, 10], [240, 180], (n, 2))
+    return uv1, uv1 + np.column_stack((rng.uniform(2, 30, n), np.zeros(n)))
+
+
+def test_refinement_stops_once_the_inliers_repeat_even_at_eight():
+    for n in (8, 30):
+        uv1, uv2 = rectified(n)
+        m = epipolar_filter(uv1, uv2, CFG.replace(min_matches=8))
+        assert (len(m.uv_cur), m.refinements) == (n, 1)
+
+
+def test_no_refinement_keeps_the_ransac_inliers():
+    uv1, uv2 = rectified(40)
+    bad = np.random.default_rng(1).uniform([0, 0], [256, 192], (8, 2))
+    m = epipolar_filter(np.vstack((uv1, bad)), np.vstack((uv2, bad[::-1])),
+                        CFG.replace(ransac_max_refinements=0))
+    assert m.refinements == 0 and m.n_candidates == 48
+    np.testing.assert_array_equal(m.uv_prev, uv1)
+
+
+def test_sampson_distance_of_an_asymmetric_f():
+    # x2^T F x1 = 2 v1 - v2; F x1 = (0, -1, 2 v1), F^T x2 = (0, 2, -v2): denominator 5.
+    F = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 2.0, 0.0]])
+    uv1 = np.array([[10.0, 20.0], [7.0, 3.0]])
+    uv2 = np.array([[30.0, 35.0], [1.0, 6.0]])
+    np.testing.assert_allclose(sampson_distance(F, uv1, uv2), [5 / np.sqrt(5), 0.0],
+                               atol=1e-12)
+
+
+def test_klt_from_a_frame_without_corners_gives_no_correspondence():
+    a, _ = pair_images()
+    ext = FeatureExtractor(CFG.replace(detector='klt'))
+    blank = ext.detect(np.zeros_like(a))
+    assert len(blank.uv) == 0
+    uv_prev, uv_cur = ext.correspond(blank, ext.detect(a))
+    assert uv_prev.shape == uv_cur.shape == (0, 2)
+
+
+def test_descriptor_matching_of_a_frame_without_descriptors_gives_no_correspondence():
+    # KLT corners (no descriptors) handed to a SIFT extractor, in either role.
+    a, b = pair_images()
+    corners = FeatureExtractor(CFG.replace(detector='klt')).detect(a)
+    ext = FeatureExtractor(CFG)
+    sift = ext.detect(b)
+    for prev, cur in ((corners, sift), (sift, corners)):
+        uv_prev, uv_cur = ext.correspond(prev, cur)
+        assert uv_prev.shape == uv_cur.shape == (0, 2)
