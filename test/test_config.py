@@ -445,3 +445,37 @@ def test_min_flow_fraction_describes_the_pipeline_s_static_check_constants():
     assert ('fewer than one in 20 of its matched features below the horizon (at least 8 '
             'predicted to move 2 px or more)') in text
     assert 'of up to 20 mrad' in text
+
+
+def test_a_leading_zero_before_a_decimal_digit_makes_a_double_as_for_rcl(tmp_path):
+    # C strtol stops at the 9 of 09, so rcl reads the scalar as a double.
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    sector_deg: 09\n')
+    assert load_params_file(str(path)).sector_deg == 9.0 == rclpy_overrides([path])['sector_deg']
+
+
+def test_param_overrides_leave_the_builtin_parameters_and_text_that_is_not_yaml_to_rcl():
+    params.check_param_override('use_sim_time', 'true')
+    params.check_param_override('max_features', '[unclosed')
+
+
+def test_float_argument_types_refuse_infinity():
+    for parse in (params.positive_float, params.non_negative_float):
+        for text in ('inf', 'nan'):
+            with pytest.raises(argparse.ArgumentTypeError, match=f'finite number .* got {text}'):
+                parse(text)
+
+
+@pytest.mark.parametrize('where', ['colcon', 'pip', 'ament'])
+def test_default_params_path_looks_in_the_install_prefixes(where, tmp_path, monkeypatch):
+    # The module as colcon installs it: <prefix>/lib/python3.X/site-packages/ipt_nav.
+    module = tmp_path / 'colcon' / 'lib' / 'python3.11' / 'site-packages' / 'ipt_nav' / 'p.py'
+    monkeypatch.setattr(params, '__file__', str(module))
+    monkeypatch.setattr(sys, 'prefix', str(tmp_path / 'pip'))
+    monkeypatch.setenv('AMENT_PREFIX_PATH', os.pathsep.join(
+        [str(tmp_path / 'other'), str(tmp_path / 'ament')]))
+    assert params.default_params_path() is None
+    found = tmp_path / where / 'share' / 'ipt_nav' / 'config' / 'ipt_nav.yaml'
+    found.parent.mkdir(parents=True)
+    found.write_text('')
+    assert params.default_params_path() == found
