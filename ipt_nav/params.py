@@ -76,10 +76,13 @@ def _merge_sections(sections: Sequence[Tuple[str, Mapping[str, Any]]]) -> Dict[s
 
 
 def _node_sections(data: Mapping, namespace: str):
-    """Yield (node name, ros__parameters mapping) of a params file in file order."""
+    """Yield (node name, ros__parameters mapping) of a params file in file order.
+
+    An empty mapping (``ns: {}``) holds no section, as for rcl.
+    """
     for key, value in data.items():
         name = f"{namespace.rstrip('/')}/{str(key).lstrip('/')}" if namespace else str(key)
-        if not isinstance(value, dict) or not value:
+        if not isinstance(value, dict):
             raise ConfigError(f'{name!r} has no ros__parameters mapping')
         if 'ros__parameters' not in value:
             yield from _node_sections(value, name)

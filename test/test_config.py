@@ -479,3 +479,14 @@ def test_default_params_path_looks_in_the_install_prefixes(where, tmp_path, monk
     found.parent.mkdir(parents=True)
     found.write_text('')
     assert params.default_params_path() == found
+
+
+def test_an_empty_node_mapping_is_taken_as_rcl_takes_it_and_a_scalar_refused(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('ns: {}\n/**: {}\nipt_nav_node:\n  ros__parameters:\n    roi_radius_m: 2.0\n')
+    assert load_params_file(str(path)).roi_radius_m == 2.0 == \
+        rclpy_overrides([path])['roi_radius_m']
+    for text in ('/**: 3\n', '/**:\n  ros__parameters: [1]\n', 'ns:\n  node: 3\n'):
+        path.write_text(text)
+        with pytest.raises(ConfigError, match="has no ros__parameters mapping"):
+            load_params_file(str(path))
