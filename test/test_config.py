@@ -490,3 +490,17 @@ def test_an_empty_node_mapping_is_taken_as_rcl_takes_it_and_a_scalar_refused(tmp
         path.write_text(text)
         with pytest.raises(ConfigError, match="has no ros__parameters mapping"):
             load_params_file(str(path))
+
+
+def test_a_signed_integer_with_a_leading_zero_is_octal_as_for_rcl(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    min_keypoints: +010\n')
+    assert load_params_file(str(path)).min_keypoints == 8 == \
+        rclpy_overrides([path])['min_keypoints']
+
+
+def test_an_out_that_is_a_dangling_symlink_is_refused(tmp_path):
+    link = tmp_path / 'out'
+    link.symlink_to(tmp_path / 'missing')
+    with pytest.raises(argparse.ArgumentTypeError, match='exists and is not a directory'):
+        params.out_dir(str(link))
