@@ -3,6 +3,7 @@
 import argparse
 import math
 import os
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -253,3 +254,44 @@ def test_a_partly_finite_row_has_a_profile_and_zone_1_may_start_at_the_horizon()
     assert np.isnan(profile[0]) and profile[1] == 2.0
     # The horizon row is already below the zone-2 bound: no zone 2.
     assert dmap._zones(np.array([nan, 10.0, 5.0, 5.0]), 31.0, 1.0) == dmap.Zones(1, 1, 2, 4)
+
+
+def test_the_baseline_limit_is_that_of_the_smallest_dst_in_any_order(tmp_path, capsys):
+    assert run_dmap(['--baseline', '0.5', '--dst', '1.5', '0.5',
+                     '--out', str(tmp_path / 'x')]) == 2
+    assert 'at DST 0.5 m' in capsys.readouterr().err
+    assert not (tmp_path / 'x').exists()
+
+
+def test_a_downsample_of_zero_is_an_error_not_the_default(tmp_path, capsys):
+    assert run_dmap(['--downsample', '0', '--out', str(tmp_path / 'x')]) == 2
+    assert 'downsample_factor: 0.0 is out of range' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('dst, baseline', [(1.5, 0.0), (1.5, math.nan), (0.0, 0.031),
+                                           (math.nan, 0.031)])
+def test_discrepancy_map_refuses_a_dst_or_baseline_that_is_not_positive(dst, baseline):
+    with pytest.raises(ValueError, match='dst_m and baseline_m must be positive'):
+        dmap.discrepancy_map(camera_model(Config(), 64, 48), dst, baseline)
+
+
+def test_zones_of_a_flat_profile_and_of_a_row_exactly_flat_mm_off():
+    # Every row within flat_mm of the bottom one (and below the zone-2 bound): all zone 0.
+    assert dmap._zones(np.array([5.0, 5.0, 5.0]), 31.0, 1.0) == dmap.Zones(0, 0, 0, 3)
+    # "Within flat_mm" includes flat_mm itself: 4.5 is 1.0 mm off the bottom 5.5.
+    profile = np.array([np.nan, 100.0, 4.5, 5.5])
+    assert dmap._zones(profile, 31.0, 1.0) == dmap.Zones(1, 2, 2, 4)
+
+
+def test_row_profiles_leave_infinite_values_out():
+    profile = dmap._row_reduce(np.array([[np.inf, 1.0, 3.0], [-np.inf, np.inf, np.nan]]),
+                               np.nanmedian)
+    assert profile[0] == 2.0 and np.isnan(profile[1])
+
+
+def test_the_principal_column_is_the_nearest_column_inside_the_image(paper):
+    _, m = paper
+    for cx, col in ((127.6, 128), (-3.0, 0), (300.0, 255)):
+        K = np.array([[1.0, 0.0, cx], [0.0, 1.0, 96.0], [0.0, 0.0, 1.0]])
+        camera = SimpleNamespace(intrinsics=SimpleNamespace(K=K), width=256)
+        np.testing.assert_array_equal(dmap.profile_table(m, camera)[:, 4], m.d_mm[:, col])
