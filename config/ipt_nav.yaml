@@ -37,7 +37,7 @@
     odom_tolerance_s: 0.2
     # Odometry kept for interpolation at the image stamps (replay: as the node kept it) [s] range [0.1, 60.0]
     odom_history_s: 2.0
-    # Search range of the correction of the odometry yaw between the two frames, found from the floor features (a pair whose correction ends on it triangulates nothing); 0 trusts odometry as the paper does [rad] range [0.0, 0.5]
+    # Search range of the correction of the odometry yaw between the two frames, found from the floor features; 0 trusts odometry as the paper does [rad] range [0.0, 0.5]
     yaw_refine_rad: 0.02
     # Feature detector: sift, orb or klt [-]
     detector: sift

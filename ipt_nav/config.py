@@ -116,8 +116,7 @@ class Config:
 
     yaw_refine_rad: float = param(
         0.02, 'Search range of the correction of the odometry yaw between the two frames, '
-        'found from the floor features (a pair whose correction ends on it triangulates '
-        "nothing); 0 trusts odometry as the paper does [rad]", 0.0, 0.5)
+        "found from the floor features; 0 trusts odometry as the paper does [rad]", 0.0, 0.5)
 
     # Features, matching and outlier rejection (Section 3.3).
     detector: str = param('sift', 'Feature detector: sift, orb or klt [-]', choices=DETECTORS)

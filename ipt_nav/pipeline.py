@@ -23,11 +23,10 @@ from ipt_nav.config import (STALL_TRAVEL_FACTOR, STATIC_MAX_TILT_RAD, STATIC_MAX
                             STATIC_MIN_FEATURES, STATIC_MIN_FLOW_PX, STATIC_ONE_IN,
                             STATIC_PERCENTILE, Config)
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
-from ipt_nav.geometry import (YAW_STEPS, Pose2D, backproject_to_floor, base_to_world,
-                              camera_pose, discrepancy_mm, floor_flow_ratio,
-                              floor_gradient_mm_per_px, rays_to_floor, rotate_about,
-                              signed_discrepancy_mm, triangulate, world_to_base, wrap_angle,
-                              yaw_correction)
+from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
+                              discrepancy_mm, floor_flow_ratio, floor_gradient_mm_per_px,
+                              rays_to_floor, rotate_about, signed_discrepancy_mm, triangulate,
+                              world_to_base, wrap_angle, yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
 from ipt_nav.steering import STOP, Command, Steering
@@ -912,15 +911,10 @@ class Pipeline:
         """Pixels and floor points (base_link) under well-triangulated obstacle features.
 
         (K, 2) each; (K,) bool, confirmed (all, unless ``triangulated_confirm_m``); and
-        ``chains`` (if any) holding the points. None where the yaw refinement ended on its
-        bound (``yaw_refine_rad``): the odometry's yaw error may exceed it, and the rays of
-        far features then meet short of them.
+        ``chains`` (if any) holding the points.
         """
         cfg = self._cfg
-        # Half a grid step (2 h / (YAW_STEPS - 1)) inside the bound h.
-        bounded = abs(pose[2] - ctx.pose[2]) >= \
-            (1.0 - 1.0 / (YAW_STEPS - 1)) * cfg.yaw_refine_rad > 0
-        if not cfg.triangulate_obstacles or bounded:
+        if not cfg.triangulate_obstacles:
             return np.zeros((0, 2)), np.zeros((0, 2)), np.ones(0, bool), chains
         sel = features.label == classifier.OBSTACLE
         uv, uv_prev = features.uv.compress(sel, axis=0), features.uv_prev.compress(sel, axis=0)

@@ -911,32 +911,6 @@ def test_wall_ahead_is_found_by_triangulated_features_not_contours():
     assert not paper.contacts.in_roi.any() and paper.steering.angle_rad == 0.0
 
 
-def test_a_pair_whose_yaw_refinement_ends_on_its_bound_triangulates_nothing():
-    # The wall of test_wall_ahead_is_found_by_triangulated_features_not_contours, with the
-    # odometry yaw of the second frame off by odom_yaw: within yaw_refine_rad (0.02) the
-    # refinement undoes it; beyond, it stops at the bound and the rays left 5-10 mrad apart
-    # met short of the face (0.24-0.45 m median) before the gate.
-    def second(odom_yaw, cfg=CFG):
-        pipe = Pipeline(cfg)
-        cam = pipe.camera(256, 192)
-        for (x, yaw), t in (((0.0, 0.0), 0.0), ((0.04, odom_yaw), 1.0)):
-            r = render(cam, (x, 0.0, 0.0), wall_scene())
-            gray = np.where(r.labels == 2, r.gray // 3, r.gray).astype(np.uint8)
-            res = pipe.process(Frame(gray, int(t * 1e9), (x, 0.0, yaw)))
-        return res, res.contacts.triangulated & res.contacts.in_roi
-
-    res, tri = second(0.019)
-    assert res.yaw_correction_rad == pytest.approx(-0.019, abs=1e-6)
-    assert tri.sum() >= 5 and np.all(np.abs(res.contacts.xy_base[tri, 0] - 0.86) < 0.05)
-    for odom_yaw in (0.03, -0.03):
-        res, tri = second(odom_yaw)
-        assert res.processed and res.yaw_correction_rad == pytest.approx(-np.sign(odom_yaw) * 0.02)
-        assert not tri.any()
-    # Without the refinement (0 trusts odometry) nothing is on a bound.
-    res, tri = second(0.0, CFG.replace(yaw_refine_rad=0.0))
-    assert res.yaw_correction_rad == 0.0 and tri.sum() >= 5
-
-
 def test_blocked_view_stops_then_turns_in_place_then_drives_on():
     pipe = Pipeline(WIDE)
     first, blocked = drive(pipe, wall_scene(), [(0.0, 0.0, 0.0, 0.0), (0.04, 0.0, 0.0, 1.0)])
