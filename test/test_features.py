@@ -111,18 +111,24 @@ def test_fewer_candidates_than_min_matches_keep_no_match():
     assert few.F is None and len(few.uv_cur) == 0 and few.n_candidates == CFG.min_matches - 2
 
 
-def test_of_two_descriptors_at_one_older_position_only_the_closer_match_is_kept():
-    # SIFT gives several orientations at one position: prev 0 and 1 share a pixel.
+def _two_at_one_older_position(dist_from_0: float, dist_from_1: float):
+    """Match prev 0 and 1, which share a pixel (SIFT gives several orientations at one
+    position), to cur 0 at (12, 10) and cur 1 at (40, 40), at these descriptor distances;
+    prev 2 matches cur 2 alone. Returns the sorted (u_prev, v_prev, u_cur, v_cur) rows."""
     desc = np.zeros((3, 128), np.float32)
     desc[np.arange(3), np.arange(3)] = 100.0
     cur_desc = desc.copy()
-    cur_desc[0, 10] = 1.0                       # 1 from prev 0
-    cur_desc[1, 10] = 5.0                       # 5 from prev 1
+    cur_desc[0, 10] = dist_from_0
+    cur_desc[1, 10] = dist_from_1
     gray = np.zeros((120, 160), np.uint8)
     prev = FrameFeatures(np.array([[10, 10], [10, 10], [50, 50]], np.float32), desc, gray)
     cur = FrameFeatures(np.array([[12, 10], [40, 40], [52, 50]], np.float32), cur_desc, gray)
     uv_prev, uv_cur = FeatureExtractor(CFG).correspond(prev, cur)
-    assert sorted(map(tuple, np.hstack((uv_prev, uv_cur)).tolist())) == [
+    return sorted(map(tuple, np.hstack((uv_prev, uv_cur)).tolist()))
+
+
+def test_of_two_descriptors_at_one_older_position_only_the_closer_match_is_kept():
+    assert _two_at_one_older_position(1.0, 5.0) == [
         (10.0, 10.0, 12.0, 10.0), (50.0, 50.0, 52.0, 50.0)]
 
 
@@ -203,18 +209,9 @@ def test_a_frame_with_one_descriptor_gives_no_correspondence():
 
 
 def test_of_two_descriptors_at_one_older_position_the_closer_wins_whatever_its_new_pixel():
-    # As the test above, with the closer match's newer pixel sorting after the other's
-    # position key (v is the high word): closeness decides, not the key order.
-    desc = np.zeros((3, 128), np.float32)
-    desc[np.arange(3), np.arange(3)] = 100.0
-    cur_desc = desc.copy()
-    cur_desc[0, 10] = 5.0                       # 5 from prev 0
-    cur_desc[1, 10] = 1.0                       # 1 from prev 1
-    gray = np.zeros((120, 160), np.uint8)
-    prev = FrameFeatures(np.array([[10, 10], [10, 10], [50, 50]], np.float32), desc, gray)
-    cur = FrameFeatures(np.array([[12, 10], [40, 40], [52, 50]], np.float32), cur_desc, gray)
-    uv_prev, uv_cur = FeatureExtractor(CFG).correspond(prev, cur)
-    assert sorted(map(tuple, np.hstack((uv_prev, uv_cur)).tolist())) == [
+    # The closer match's newer pixel (40, 40) sorts after the other's position key (v is
+    # the high word): closeness decides, not the key order.
+    assert _two_at_one_older_position(5.0, 1.0) == [
         (10.0, 10.0, 40.0, 40.0), (50.0, 50.0, 52.0, 50.0)]
 
 
