@@ -112,9 +112,12 @@ def test_fewer_candidates_than_min_matches_keep_no_match():
 
 
 def _two_at_one_older_position(dist_from_0: float, dist_from_1: float):
-    """Match prev 0 and 1, which share a pixel (SIFT gives several orientations at one
-    position), to cur 0 at (12, 10) and cur 1 at (40, 40), at these descriptor distances;
-    prev 2 matches cur 2 alone. Returns the sorted (u_prev, v_prev, u_cur, v_cur) rows."""
+    """Sorted (u_prev, v_prev, u_cur, v_cur) rows of the matches of a three-feature frame pair.
+
+    Prev 0 and 1 share a pixel (SIFT gives several orientations at one position) and lie
+    these descriptor distances from cur 0 at (12, 10) and cur 1 at (40, 40); prev 2 matches
+    cur 2 alone.
+    """
     desc = np.zeros((3, 128), np.float32)
     desc[np.arange(3), np.arange(3)] = 100.0
     cur_desc = desc.copy()
