@@ -193,12 +193,11 @@ def _zones(profile: np.ndarray, zone2_mm: float, flat_mm: float) -> Zones:
     finite = np.isfinite(profile)
     if not finite.any():
         return Zones(h, h, h, h)
-    top = int(np.argmax(finite))
-    below = np.arange(h) >= top
-    low = below & finite & (profile <= zone2_mm)
+    top = int(np.argmax(finite))            # every finite row lies at or below it
+    low = finite & (profile <= zone2_mm)
     zone1 = int(np.argmax(low)) if low.any() else h
     # Bottom run of rows within flat_mm of the bottom row's value.
-    flat = finite & (np.abs(profile - profile[finite][-1]) <= flat_mm) & below
+    flat = finite & (np.abs(profile - profile[finite][-1]) <= flat_mm)
     run = np.flatnonzero(~flat[::-1])
     zone0 = h - int(run[0]) if len(run) else top
     return Zones(top, zone1, max(zone0, zone1), h)
