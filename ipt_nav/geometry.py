@@ -100,13 +100,19 @@ def triangulate(camera: CameraModel, uv1: np.ndarray, pose1: Pose2D, uv2: np.nda
             point lies behind either camera.
         parallax_rad: (N,) angle between the two rays [rad].
     """
-    (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
     uv1, uv2 = (np.asarray(uv, np.float64).reshape(-1, 2) for uv in (uv1, uv2))
     rays = camera.rays_optical(np.concatenate((uv1, uv2)))
-    n = len(uv1)                            # unequal lengths raise below
-    dirs = np.empty((2, n, 3))              # unit directions of both views' rays
-    np.matmul(rays[:n], R1.T, out=dirs[0])
-    np.matmul(rays[n:], R2.T, out=dirs[1])
+    n = len(uv1)                            # unequal lengths raise in triangulate_rays
+    return triangulate_rays(camera, rays[:n], pose1, rays[n:], pose2)
+
+
+def triangulate_rays(camera: CameraModel, rays1: np.ndarray, pose1: Pose2D, rays2: np.ndarray,
+                     pose2: Pose2D):
+    """:func:`triangulate` of (N, 3) optical-frame rays (``camera.rays_optical``)."""
+    (R1, C1), (R2, C2) = camera_pose(camera, pose1), camera_pose(camera, pose2)
+    dirs = np.empty((2, len(rays1), 3))     # unit directions of both views' rays
+    np.matmul(rays1, R1.T, out=dirs[0])
+    np.matmul(rays2, R2.T, out=dirs[1])
     dirs /= np.sqrt((dirs * dirs).sum(axis=2, keepdims=True))
     d1, d2 = dirs
     b = np.einsum('ij,ij->i', d1, d2)

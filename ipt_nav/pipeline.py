@@ -25,7 +25,7 @@ from ipt_nav.config import (STALL_TRAVEL_FACTOR, STATIC_MAX_TILT_RAD, STATIC_MAX
 from ipt_nav.features import FeatureExtractor, FrameFeatures, position_keys
 from ipt_nav.geometry import (Pose2D, backproject_to_floor, base_to_world, camera_pose,
                               discrepancy_mm, floor_flow_ratio, floor_gradient_mm_per_px,
-                              rays_to_floor, rotate_about, signed_discrepancy_mm, triangulate,
+                              rays_to_floor, rotate_about, signed_discrepancy_mm, triangulate_rays,
                               world_to_base, wrap_angle, yaw_correction)
 from ipt_nav.edges import Contours
 from ipt_nav.occupancy import Contacts, Occupancy
@@ -837,7 +837,7 @@ class Pipeline:
                 return self._waiting(ctx, BLIND, reason, **pair)
             return self._result(ctx, TOO_FEW_FEATURES, reason, self._stop(ctx, reason), **pair)
         self._blind_turns, self._blind = 0, False
-        return self._five_steps(ctx, ref, matches, xy_prev, rays_cur, pair)
+        return self._five_steps(ctx, ref, matches, xy_prev, (rays_prev, rays_cur), pair)
 
     def _static_pair(self, ctx: '_Context', share: float, counted: int, pair) -> FrameResult:
         """Handle a pair whose images did not move with the odometry (``min_flow_fraction``).
@@ -906,19 +906,22 @@ class Pipeline:
         return Features(matches.uv_cur, matches.uv_prev, zone, d, score, label, travel), pose, \
             chains
 
-    def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features, pose: Pose2D,
+    def _triangulated(self, ctx: '_Context', ref: _Keyframe, features: Features,
+                      rays: Tuple[np.ndarray, np.ndarray], pose: Pose2D,
                       chains: Optional[Chains]):
         """Pixels and floor points (base_link) under well-triangulated obstacle features.
 
         (K, 2) each; (K,) bool, confirmed (all, unless ``triangulated_confirm_m``); and
-        ``chains`` (if any) holding the points.
+        ``chains`` (if any) holding the points. ``rays``: (N, 3) optical rays of
+        ``features.uv_prev`` and ``features.uv``.
         """
         cfg = self._cfg
         if not cfg.triangulate_obstacles:
             return np.zeros((0, 2)), np.zeros((0, 2)), np.ones(0, bool), chains
         sel = features.label == classifier.OBSTACLE
         uv, uv_prev = features.uv.compress(sel, axis=0), features.uv_prev.compress(sel, axis=0)
-        points, parallax = triangulate(ctx.camera, uv_prev, ref.pose, uv, pose)
+        points, parallax = triangulate_rays(ctx.camera, rays[0].compress(sel, axis=0), ref.pose,
+                                            rays[1].compress(sel, axis=0), pose)
         reach = points - camera_pose(ctx.camera, pose)[1]
         with np.errstate(invalid='ignore'):
             good = (parallax >= cfg.min_parallax_rad) & \
@@ -976,10 +979,14 @@ class Pipeline:
         return recalled
 
     def _five_steps(self, ctx: '_Context', ref: _Keyframe, matches, xy_prev: np.ndarray,
-                    rays_cur: np.ndarray, pair) -> FrameResult:
+                    rays: Tuple[np.ndarray, np.ndarray], pair) -> FrameResult:
+        """Run steps 1-5 on a pair.
+
+        ``rays``: (N, 3) optical rays of ``matches.uv_prev`` and ``matches.uv_cur``.
+        """
         cfg = self._cfg
         t = time.perf_counter()
-        features, pose, chains = self._classify(ctx, ref, matches, xy_prev, rays_cur,
+        features, pose, chains = self._classify(ctx, ref, matches, xy_prev, rays[1],
                                                 pair['baseline_m'])
         yaw_fix = pose[2] - ctx.pose[2]
         ctx.timings['classification'] = _ms(t)
@@ -993,7 +1000,8 @@ class Pipeline:
         t = time.perf_counter()
         ends = occupancy.floor_end_pixels(ctx.camera, ctx.gray, ground_uv,
                                           self._keys[-1].features.uv, cfg)
-        tri_uv, tri_xy, confirmed, chains = self._triangulated(ctx, ref, features, pose, chains)
+        tri_uv, tri_xy, confirmed, chains = self._triangulated(ctx, ref, features, rays, pose,
+                                                               chains)
         if chains is not None:      # the newest keyframe is this frame
             self._keys[-1] = replace(self._keys[-1], chains=chains)
         contacts = occupancy.contact_points(ctx.camera, contours.contact_uv, cfg,
