@@ -98,6 +98,8 @@ def test_confusion_recall_fallout():
     assert c.fallout == pytest.approx(1 / 2)
     assert c.n == 6 and c.fp_per_n == pytest.approx(1 / 6)
     assert math.isnan(metrics.confusion([0], [True]).fallout)
+    # As many misses as hits: defined, one half.
+    assert metrics.Counts(tp=2, fp=0, tn=0, fn=2, unclassified=0).recall == 0.5
 
 
 def test_confusion_with_lead_classifier_refinement():
@@ -250,6 +252,8 @@ def test_each_summary_part_counts_its_own_obstacles_and_n_prints_as_an_integer()
     s, _ = metrics.summary(SCORE, zone, TRUTH, labels)
     assert [s[f'zone{z}']['n_obstacle'] for z in range(4)] == [0, 1, 1, 1]
     assert s['below_horizon']['n_obstacle'] == 2 and s['all']['n_obstacle'] == 3
+    assert [s[f'zone{z}']['n_floor'] for z in range(4)] == [2, 1, 0, 0]
+    assert s['all']['n_floor'] == 3
     row = metrics.format_table({'x': metrics.table1_row(s['all'])}).splitlines()[1]
     assert row.split()[1] == '6'
 

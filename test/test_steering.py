@@ -10,7 +10,7 @@ from ipt_nav.camera import camera_model
 from ipt_nav.config import Config
 from ipt_nav.geometry import backproject_to_floor
 from ipt_nav.occupancy import contact_points, floor_end_pixels, polar_histogram, sector_edges
-from ipt_nav.steering import command, free_gaps, in_path, min_gap_rad, steer
+from ipt_nav.steering import Steering, command, free_gaps, in_path, min_gap_rad, steer
 
 # The paper's rules: no inflation of contact points, the centre of the widest gap.
 CFG = Config(obstacle_inflation_m=0.0, steering_rule='widest')
@@ -60,7 +60,7 @@ def test_mirrored_scene_gives_mirrored_command():
 def test_fully_blocked_roi_stops():
     bearings = np.arange(-87.5, 90.0, 5.0)
     _, decision, cmd = decide(np.full(len(bearings), 1.0), bearings)
-    assert decision.stop
+    assert decision.stop and decision.angle_rad == 0.0 and decision.gaps == []
     assert cmd.stop and cmd.linear_m_s == 0.0 and cmd.angular_rad_s == 0.0
 
 
@@ -90,13 +90,17 @@ def test_widest_gap_centre_is_the_heading():
 
 def test_between_gaps_of_equal_width_the_one_nearer_straight_ahead_wins():
     # Free 10 to 30 deg and -60 to -40 deg (both 20 deg wide), and mirrored; all else blocked.
+    # Then free -25 to -5 deg and 0 to 20 deg: the nearer centre (10 deg) has the gap end
+    # farther from straight ahead (20 deg against 5).
     centres = np.arange(-87.5, 90.0, 5.0)
-    for side in (1.0, -1.0):
-        free = ((centres > 10) & (centres < 30)) | ((centres > -60) & (centres < -40))
-        bearings = side * centres[~free]
-        _, decision, _ = decide(np.full(len(bearings), 1.0), bearings)
-        assert len(decision.gaps) == 2
-        assert math.degrees(decision.angle_rad) == pytest.approx(side * 20.0)
+    layouts = [(((10, 30), (-60, -40)), 20.0), (((-25, -5), (0, 20)), 10.0)]
+    for (a, b), heading_deg in layouts:
+        for side in (1.0, -1.0):
+            free = ((centres > a[0]) & (centres < a[1])) | ((centres > b[0]) & (centres < b[1]))
+            bearings = side * centres[~free]
+            _, decision, _ = decide(np.full(len(bearings), 1.0), bearings)
+            assert len(decision.gaps) == 2
+            assert math.degrees(decision.angle_rad) == pytest.approx(side * heading_deg)
 
 
 def test_command_never_exceeds_its_limits():
@@ -107,6 +111,13 @@ def test_command_never_exceeds_its_limits():
         _, _, cmd = decide(rng.uniform(0.2, 1.5, n), rng.uniform(-90, 90, n), cfg)
         assert abs(cmd.angular_rad_s) <= 0.3 + 1e-12
         assert 0.0 <= cmd.linear_m_s <= cfg.linear_speed_m_s
+
+
+def test_speed_falls_linearly_with_the_angle_to_min_speed_fraction_at_90_degrees():
+    cfg = CFG.replace(min_speed_fraction=0.25)
+    for angle_deg, share in ((0.0, 1.0), (45.0, 0.625), (-90.0, 0.25), (135.0, 0.25)):
+        cmd = command(Steering(math.radians(angle_deg), False, []), cfg)
+        assert cmd.linear_m_s == pytest.approx(share * cfg.linear_speed_m_s)
 
 
 def test_laser_ranges_follow_rep117():
@@ -276,10 +287,13 @@ def test_nearest_rule_breaks_a_tie_of_headings_towards_the_wider_gap():
     cfg = Config()
     # Contacts 1 m ahead on either side of 0 block [-25, 25] deg; one 62.5 deg right leaves
     # a 20 deg gap there, against 65 deg on the left. Both headings are 32.3 deg off.
-    occ, decision, cmd = decide([1.0, 1.0, 1.4], [2.5, -2.5, -62.5], cfg)
-    assert len(decision.gaps) == 2
-    assert decision.angle_rad == pytest.approx(math.radians(25.0) + 0.5 * min_gap_rad(cfg))
-    assert cmd.angular_rad_s > 0                # REP-103: turns left
+    # Mirrored, the wider gap is on the right.
+    for side in (1.0, -1.0):
+        occ, decision, cmd = decide([1.0, 1.0, 1.4], side * np.array([2.5, -2.5, -62.5]), cfg)
+        assert len(decision.gaps) == 2
+        assert decision.angle_rad == pytest.approx(
+            side * (math.radians(25.0) + 0.5 * min_gap_rad(cfg)))
+        assert side * cmd.angular_rad_s > 0     # REP-103: + turns left
 
 
 def test_a_contact_straight_to_the_left_occupies_the_leftmost_sector():
