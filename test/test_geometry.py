@@ -11,9 +11,9 @@ from ipt_nav import camera, occupancy
 from ipt_nav.camera import CameraModel, Intrinsics, IntrinsicsMismatch, camera_model
 from ipt_nav.config import SCHEMA, Config
 from ipt_nav.geometry import (backproject_to_floor, base_to_world, camera_pose, discrepancy_mm,
-                              floor_flow_ratio, floor_gradient_mm_per_px, range_bearing,
-                              rotate_about, signed_discrepancy_mm, triangulate, world_to_base,
-                              wrap_angle, yaw_correction)
+                              epipolar_turn, floor_flow_ratio, floor_gradient_mm_per_px,
+                              range_bearing, rotate_about, signed_discrepancy_mm, triangulate,
+                              world_to_base, wrap_angle, yaw_correction)
 
 PAPER = Config()
 
@@ -626,3 +626,88 @@ def test_yaw_refinement_needs_eight_usable_features():
 def test_signed_discrepancy_of_a_standing_camera_is_zero():
     xy1, xy2 = np.array([[1.0, 0.0]]), np.array([[1.01, 0.02]])
     assert signed_discrepancy_mm(xy1, xy2, np.zeros(2)).tolist() == [0.0]
+
+
+def test_floor_gradient_across_the_view_is_the_depth_over_the_focal_length():
+    # At the principal column a pixel to the right moves the floor point Zc / f to the right
+    # (-y), Zc the depth of the floor point along the optical axis; along x it does not move.
+    cam = paper_camera()
+    f, cx, cy = cam.intrinsics.K[0, 0], cam.intrinsics.K[0, 2], cam.intrinsics.K[1, 2]
+    v = np.array([100.0, 140.0, 185.0])
+    t = (v - cy) / f
+    depth = PAPER.camera_height_m / np.sin(PAPER.camera_pitch_rad + np.arctan(t)) / \
+        np.sqrt(1 + t ** 2)
+    uv = np.column_stack((np.full(3, cx), v))
+    left = floor_gradient_mm_per_px(cam, uv, (0.0, 0.0, 0.0), np.array([0.0, 1.0]))
+    np.testing.assert_allclose(left[:, 0], -1000.0 * depth / f, rtol=1e-3)
+    np.testing.assert_allclose(left[:, 1], 0.0, atol=1e-9)
+    finer = floor_gradient_mm_per_px(cam, uv, (0.0, 0.0, 0.0), np.array([0.0, 1.0]), 0.25)
+    np.testing.assert_allclose(finer, left, rtol=1e-3, atol=1e-9)
+
+
+def test_yaw_refinement_does_not_depend_on_where_the_robot_is():
+    # 20 points at 1.5 m turned by 8 mrad, 40 at 5 m by -10 mrad (too far to count); then
+    # the points, the camera and the pose moved 4 m and -2.5 m: the same correction.
+    near, far = _ring(20, 1.5, 0.008), _ring(40, 5.0, -0.01)
+    shift = np.array([4.0, -2.5])
+    xy1, xy2 = (np.vstack((near[k], far[k])) for k in (0, 1))
+    here = yaw_correction(xy1, xy2, np.zeros(2), (0.0, 0.0, 0.0), 0.02)
+    there = yaw_correction(xy1 + shift, xy2 + shift, shift, (*shift, 0.0), 0.02)
+    assert here == pytest.approx(-0.008, abs=5e-4) and there == pytest.approx(here, abs=1e-12)
+
+
+def test_floor_flow_ratio_returns_the_lower_nearest_rank_of_the_shares():
+    cam = paper_camera()
+    rng = np.random.default_rng(6)
+    pose1, pose2 = (0.0, 0.0, 0.0), (0.05, 0.0, 0.0)
+    floor = np.column_stack((rng.uniform(0.8, 2.0, 40), rng.uniform(-0.4, 0.4, 40), np.zeros(40)))
+    uv1, uv2 = (project_world(cam, pose, floor)[0] for pose in (pose1, pose2))
+    fraction = rng.permutation(40)[:, None] / 39.0        # feature k moved this share
+    moved = uv1 + fraction * (uv2 - uv1)
+    for percentile, rank in ((0.0, 0), (50.0, 19), (90.0, 35), (100.0, 39)):
+        share, counted = flow_ratio(cam, uv1, pose1, moved, pose2, percentile=percentile)
+        assert counted == 40 and share == pytest.approx(rank / 39.0)
+
+
+def _epipolar_scene(rng, n, noise):
+    """Points 1-4 m ahead of a camera that moved 5 cm right and 3 cm ahead, without turning.
+
+    Returns the second view's normalised points with ``noise`` added, the first view's rays'
+    points at infinity there, and the first centre in the second view's frame.
+    """
+    points = np.column_stack((rng.uniform(-1.0, 1.0, n), rng.uniform(-0.5, 0.5, n),
+                              rng.uniform(1.0, 4.0, n)))
+    move = np.array([0.05, 0.0, 0.03])
+    seen = points - move
+    x2 = seen[:, :2] / seen[:, 2:] + rng.normal(0.0, noise, (n, 2))
+    return x2, points[:, :2] / points[:, 2:], -move
+
+
+def test_epipolar_turn_sigma_is_the_spread_of_the_fitted_turn():
+    # Over seeded trials with 1 px of noise (f 200 px), the root of the summed variances
+    # of the fitted turn is what sigma says it is.
+    rng = np.random.default_rng(9)
+    omegas, sigmas = [], []
+    for _ in range(300):
+        omega, _, sigma = epipolar_turn(*_epipolar_scene(rng, 60, 1.0 / 200.0))
+        omegas.append(omega)
+        sigmas.append(sigma)
+    spread = math.sqrt(np.sum(np.var(omegas, axis=0)))
+    assert np.median(sigmas) == pytest.approx(spread, rel=0.25)
+    # Without noise the turn is 0 to rounding, and so is its sigma.
+    omega, shift, sigma = epipolar_turn(*_epipolar_scene(rng, 60, 0.0))
+    assert np.abs(omega).max() < 1e-9 and sigma < 1e-9 and np.abs(shift).max() < 1e-9
+
+
+def test_epipolar_turn_leaves_out_moderate_mismatches_after_its_first_fit():
+    # A tenth of the points 3 px off (f 200 px), across a view turned by a known rotation:
+    # the second fit recovers the turn from the others.
+    rng = np.random.default_rng(10)
+    x2, far, centre1 = _epipolar_scene(rng, 80, 0.0)
+    turn = np.array([0.004, -0.006, 0.003])
+    rays = np.column_stack((x2, np.ones(len(x2))))
+    turned = rays - np.cross(turn, rays)        # the view turned by turn: rays turn back
+    x2 = turned[:, :2] / turned[:, 2:]
+    x2[:8] += 3.0 / 200.0
+    omega, _, _ = epipolar_turn(x2, far, centre1)
+    np.testing.assert_allclose(omega, turn, atol=2e-4)
