@@ -129,7 +129,7 @@ def test_contour_trace_stops_within_the_ground_stop_radius_of_a_ground_feature()
 
 
 def test_point_mask_ignores_pixels_outside_the_image():
-    uv = np.array([[-2.0, 5.0], [5.0, -3.0], [10.4, 5.0], [3.0, 4.0]])
+    uv = np.array([[-2.0, 5.0], [5.0, -3.0], [10.4, 5.0], [5.0, 9.6], [3.0, 4.0]])
     mask = point_mask((10, 10), uv, np.ones((1, 1), np.uint8))
     assert mask.sum() == 1 and mask[4, 3] == 1
 
@@ -176,3 +176,31 @@ def test_a_trace_down_every_row_of_the_image_ends_on_the_last():
         seed = np.zeros_like(edges)
         seed[0, 1] = True
         assert Trace.build(edges, np.zeros_like(edges), seed).ends().tolist() == [[1, h - 1]]
+
+
+def test_the_kernel_is_the_derivative_of_a_gaussian_with_unit_positive_lobe():
+    # -x exp(-x^2 / (2 sigma^2)) on x = -r..r, r = ceil(3 sigma), scaled so that the
+    # positive lobe sums to 1 (a step of height A answers A).
+    for sigma in (1.0, 1.3, 3.0):
+        k = gaussian_derivative_kernel(sigma).ravel()
+        r = int(np.ceil(3.0 * sigma))
+        x = np.arange(-r, r + 1)
+        shape = -x * np.exp(-0.5 * (x / sigma) ** 2)
+        np.testing.assert_allclose(k, shape / shape[shape > 0].sum(), rtol=1e-6, atol=1e-9)
+        assert np.argmax(k) == r - round(sigma)        # the lobe peaks one sigma left
+
+
+def test_an_edge_on_the_last_column_peaks_against_its_left_neighbour_only():
+    # Strengths by hand, all above high: the last column is a peak when it is at least its
+    # left neighbour, whatever the next row in memory or the columns further left hold.
+    strength = np.array([[0, 0, 0, 0, 50, 50],       # a plateau ends there: a peak
+                         [60, 0, 0, 70, 80, 50],     # below its neighbour: none
+                         [0, 0, 0, 90, 46, 47],      # above it, below column 3: a peak
+                         [0, 0, 100, 0, 0, 48]], np.float32)
+    e = hysteresis(strength, 40.0, 45.0)
+    assert np.argwhere(e).tolist() == [[0, 5], [1, 0], [1, 4], [2, 3], [2, 5], [3, 2], [3, 5]]
+
+
+def test_point_mask_keeps_the_first_row_and_column():
+    mask = point_mask((10, 8), np.array([[0.0, 0.0], [-0.4, 0.3]]), np.ones((1, 1), np.uint8))
+    assert mask.sum() == 1 and mask[0, 0] == 1
