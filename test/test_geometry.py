@@ -711,3 +711,21 @@ def test_epipolar_turn_leaves_out_moderate_mismatches_after_its_first_fit():
     x2[:8] += 3.0 / 200.0
     omega, _, _ = epipolar_turn(x2, far, centre1)
     np.testing.assert_allclose(omega, turn, atol=2e-4)
+
+
+def test_the_lens_parameters_give_a_pinhole_matrix_without_skew():
+    K = paper_camera().intrinsics.K
+    f = 3.72 / (4 * 4.65e-3)
+    np.testing.assert_allclose(K, [[f, 0.0, 128.0], [0.0, f, 96.0], [0.0, 0.0, 1.0]],
+                               rtol=1e-12, atol=0.0)
+
+
+def test_a_distorted_lens_puts_the_horizon_where_a_level_ray_ahead_lands():
+    # Barrel distortion moves the horizon row off the pinhole's; it stays the image row of
+    # a point far straight ahead at the camera's height.
+    cfg = PAPER.replace(distortion_coeffs=(-0.3, 0.1, 0.0, 0.0, 0.0))
+    cam = camera_model(cfg, 256, 192)
+    far_ahead = cam.t_base_cam + np.array([1e6, 0.0, 0.0])
+    uv, seen = cam.project_base(far_ahead)
+    assert seen[0] and cam.horizon_row() == pytest.approx(uv[0, 1], abs=1e-3)
+    assert abs(cam.horizon_row() - paper_camera().horizon_row()) > 0.2
