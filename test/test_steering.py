@@ -237,6 +237,20 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     # Bands 0, 2 and 3 end at their top feature (band 3 has one ground feature, but the
     # floor is textured in a quarter of the bands); band 1 has texture above.
     assert ends.tolist() == [[20.0, 172.0], [148.0, 172.0], [200.0, 180.0]]
+    # Each band's patch is its own columns: band 1's wall textured in the image (and no
+    # keypoint on it) ends nothing there and leaves its neighbours' patches plain.
+    textured = image.copy()
+    textured[:160, 64:128] = np.random.default_rng(5).integers(40, 200, (160, 64))
+    unseen = np.delete(keypoints, len(ground), axis=0)
+    assert floor_end_pixels(cam, textured, ground, unseen, cfg).tolist() == ends.tolist()
+    # The patch ends floor_end_margin_px (6) above the band's top ground feature: plain
+    # rows 150-173 in a textured view reach into that margin in bands 0 and 2 (row 172), not
+    # in band 3 (row 180).
+    low = np.random.default_rng(6).integers(40, 200, (192, 256)).astype(np.uint8)
+    low[150:174] = 90
+    assert floor_end_pixels(cam, low, ground, keypoints, cfg).tolist() == [[200.0, 180.0]]
+    low[142:150] = 90           # plain from row 142: the 24 rows up to 166 are
+    assert floor_end_pixels(cam, low, ground, keypoints, cfg).tolist() == ends.tolist()
     # Plain is a grey-level std below floor_end_max_std (6): a plain wall with camera noise of
     # std 3.7 still is, a surface of std 8.4 is not.
     noisy = image.copy()
