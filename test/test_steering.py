@@ -138,6 +138,10 @@ def test_laser_ranges_follow_rep117():
     unseen = ~observed
     unseen[j] = False
     assert np.all(np.isnan(ranges[unseen]))
+    # The counts (the scan's intensities) are per sector: two contacts in sector i, one in j.
+    counts = np.zeros(n)
+    counts[i], counts[j] = 2, 1
+    np.testing.assert_array_equal(occ.counts, counts)
     assert ranges.dtype == np.float32 and len(ranges) == 36
 
 
