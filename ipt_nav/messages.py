@@ -175,8 +175,7 @@ def compressed_image_to_array(msg) -> np.ndarray:
         raise ImageFormatError(
             f'compressed image of format {str(msg.format)!r} decodes to {image.dtype.name}, '
             'not unsigned 8 or 16 bits')
-    if image.ndim == 3 and image.shape[2] == 1:
-        return np.ascontiguousarray(image[:, :, 0])
+    # OpenCV decodes one channel as (H, W): no (H, W, 1) comes back.
     if image.ndim == 3 and image.shape[2] == 4:
         return np.ascontiguousarray(image[:, :, :3])
     return image

@@ -210,6 +210,11 @@ def test_compressed_images():
     ok, png = cv2.imencode('.png', CASES['mono16'][0])
     out = compressed_image_to_array(SimpleNamespace(format='png', data=png))
     np.testing.assert_array_equal(out, GRAY)
+    # One channel decodes as (H, W), not (H, W, 1), in these formats (JPEG is lossy).
+    for ext in ('.jpg', '.tiff', '.bmp', '.pgm'):
+        ok, data = cv2.imencode(ext, GRAY)
+        out = compressed_image_to_array(SimpleNamespace(format=ext[1:], data=data))
+        assert out.shape == GRAY.shape and out.dtype == np.uint8, ext
     with pytest.raises(ImageFormatError, match="4-byte compressed image of format 'jpeg'"):
         compressed_image_to_array(SimpleNamespace(format='jpeg', data=b'\x00\x01\x02\x03'))
     for dtype in (np.int8, np.int16, np.float32):     # TIFF keeps them
