@@ -13,20 +13,37 @@ from ipt_nav.supervision import (LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Arrival, Lat
                                  scan_fields, status_level, watchdog_reason)
 
 
+def _reader(box):
+    """Start ``box.get()`` in a daemon thread; return the thread and the list it fills.
+
+    A get() that never returns then fails its test instead of hanging it.
+    """
+    got = []
+    reader = threading.Thread(target=lambda: got.append(box.get()), daemon=True)
+    reader.start()
+    return reader, got
+
+
+def _get(box):
+    """``box.get()``, failing after 2 s instead of blocking for ever."""
+    reader, got = _reader(box)
+    reader.join(2.0)
+    assert got, 'get() did not return'
+    return got[0]
+
+
 def test_latest_only_keeps_the_newest_and_counts_drops():
     box = LatestOnly()
     for item in range(3):
         box.put(item)
-    assert box.get() == 2 and box.dropped == 2
-    got = []
-    reader = threading.Thread(target=lambda: got.append(box.get()))
-    reader.start()
+    assert _get(box) == 2 and box.dropped == 2
+    reader, got = _reader(box)
     box.put('x')
     reader.join(2.0)
     assert got == ['x']
     box.put('y')
     box.close()
-    assert box.get() is None
+    assert _get(box) is None
 
 
 def test_watchdog_reason_names_the_stale_input():
