@@ -71,6 +71,8 @@ def test_scan_fields_follow_rep117():
     assert ranges[3] == pytest.approx(0.005) and f['range_min'] <= ranges[3]
     assert list(f['intensities']) == [0.0, 3.0, 0.0, 1.0]
     assert f['range_max'] == 1.5
+    # All beams come from one image at once: no time between beams or scans to report.
+    assert f['time_increment'] == 0.0 and f['scan_time'] == 0.0
 
 
 def test_a_stop_or_a_turn_on_the_spot_is_never_ok():
