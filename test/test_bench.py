@@ -248,3 +248,25 @@ def test_frames_outside_2_to_100000_are_an_argument_error(frames, capsys, monkey
     assert exit_info.value.code == 2
     assert capsys.readouterr().err.strip().splitlines()[-1].endswith(
         f' bench: error: argument --frames: expected 2 to 100000, got {frames}')
+
+
+def test_the_total_holds_the_stages_and_little_besides(frames):
+    # Milliseconds throughout: per frame the total is at least its stages' sum, and what
+    # Pipeline.process spends outside them is small next to it (timings, not speed).
+    times, _ = bench._run(CFG, frames)
+    inner = [sum(times[stage][k] for stage in bench.STAGES[1:-1])
+             for k in range(len(times['total']))]
+    assert all(total >= part for total, part in zip(times['total'], inner))
+    outside = sorted(total - part for total, part in zip(times['total'], inner))
+    assert outside[len(outside) // 2] < 0.3 * sorted(inner)[len(inner) // 2]
+    assert all(0 < ms < 1000.0 for ms in times['message_decode'])
+
+
+def test_linear_fit_r2_is_one_minus_the_residual_over_the_total_variance():
+    # y = 0, 1, 1 at 0, 100, 200 matches: slope 0.5 per 100, intercept 1/6, residuals
+    # -1/6, 1/3, -1/6: 1 - (1/6) / (2/3) = 0.75.
+    rows = [dict(mean_matches=m, megapixels=0.05, median_ms={'edges': y})
+            for m, y in ((0, 0.0), (100, 1.0), (200, 1.0))]
+    fit = bench.linear_fit(rows, 'edges')
+    assert fit['ms_per_100_features'] == pytest.approx(0.5)
+    assert fit['intercept_ms'] == pytest.approx(1 / 6) and fit['r2'] == pytest.approx(0.75)
