@@ -559,6 +559,30 @@ def test_restarts_at_every_frame_stop_instead_of_creeping_blind():
         assert held.status == pipeline.UNPAIRED and held.command == pipeline.STOP
 
 
+def test_a_window_of_turning_in_place_without_a_restart_clears_the_restarts():
+    # Blank frames: too few matches turn the robot 69 deg left on the spot (4 s at 0.3
+    # rad/s), the odometry following the command. New parameters 0.5 s into the turn restart
+    # pairing; then 3 s of turning (a window without a restart) clear the count, so one more
+    # restart 4 s in creeps once the turn ends. Two restarts within the window stop instead.
+    blank = np.full((192, 256), 128, np.uint8)
+    for changes, status, speed in (((3, 17), pipeline.FIRST_FRAME, CFG.startup_speed_m_s),
+                                   ((3, 16, 17), pipeline.UNPAIRED, 0.0)):
+        pipe = Pipeline(CFG)
+        x, yaw, t, results = 0.0, 0.0, 0.0, []
+        for k in range(24):
+            if k in changes:
+                pipe.configure(CFG.replace(beta_zone1_mm=20.0 + k))
+            results.append(pipe.process(Frame(blank, int(t * 1e9), (x, 0.0, yaw))))
+            cmd = results[-1].command
+            x, yaw = (0.04, 0.0) if k == 0 else (x + 0.25 * cmd.linear_m_s,
+                                                 yaw + 0.25 * cmd.angular_rad_s)
+            t += 1.0 if k == 0 else 0.25
+        assert results[1].status == pipeline.TOO_FEW_FEATURES
+        assert {r.status for r in results[2:changes[-1] + 1]} == {pipeline.TURNING}
+        after = next(r for r in results[changes[-1]:] if r.status != pipeline.TURNING)
+        assert after.status == status and after.command.linear_m_s == speed, changes
+
+
 def test_restarts_more_often_than_pairs_stop_the_creep():
     # A core parameter changed every 2nd or 3rd frame: between two changes the creep never
     # reaches the baseline. It stops at the second restart instead of creeping on blind.
