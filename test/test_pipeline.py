@@ -583,6 +583,28 @@ def test_a_window_of_turning_in_place_without_a_restart_clears_the_restarts():
         assert after.status == status and after.command.linear_m_s == speed, changes
 
 
+def test_a_cleared_turn_stall_counts_its_slow_windows_afresh():
+    # Blank frames: too few matches start a turn in place, but the odometry's yaw never
+    # follows. After stall_windows (3) slow windows of 3 s the robot is stalled; a pair (it
+    # moved 4 cm) clears the stall and the turn goes on, and the next stall again takes
+    # three whole windows, not what was left of the count.
+    blank = np.full((192, 256), 128, np.uint8)
+    pipe = Pipeline(CFG)
+    x, stalls, last = 0.0, [], None
+    for k in range(100):
+        x = 0.04 if k == 1 else 0.08 if k == 40 else x      # driven, then moved at 10 s
+        res = pipe.process(Frame(blank, int(k * 0.25e9), (x, 0.0, 0.0)))
+        if res.status == pipeline.STALLED != last:          # each stall where it starts
+            stalls.append((k, res.reason))
+        last = res.status
+        if k == 40:
+            assert res.status == pipeline.TOO_FEW_FEATURES and res.command.angular_rad_s > 0
+    window_s = CFG.stall_windows * CFG.max_pair_interval_s
+    assert [k for k, _ in stalls] == [38, 77]
+    assert 0.25 * 38 >= 0.25 + window_s and 0.25 * 77 >= 10.0 + window_s
+    assert all('3 times in a row' in reason for _, reason in stalls)
+
+
 def test_restarts_more_often_than_pairs_stop_the_creep():
     # A core parameter changed every 2nd or 3rd frame: between two changes the creep never
     # reaches the baseline. It stops at the second restart instead of creeping on blind.
