@@ -1,7 +1,9 @@
 """ipt_nav bench on a few small synthetic frames (structure, not speed)."""
 
 import argparse
+import itertools
 import json
+import time
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -250,16 +252,20 @@ def test_frames_outside_2_to_100000_are_an_argument_error(frames, capsys, monkey
         f' bench: error: argument --frames: expected 2 to 100000, got {frames}')
 
 
-def test_the_total_holds_the_stages_and_little_besides(frames):
-    # Milliseconds throughout: per frame the total is at least its stages' sum, and what
-    # Pipeline.process spends outside them is small next to it (timings, not speed).
+def test_stage_times_are_milliseconds_of_perf_counter(frames, monkeypatch):
+    # A clock that ticks 1 ms per reading: each stage, read at its start and end, takes
+    # exactly 1 ms, the decode too, and the total holds them all and the readings between,
+    # the same number for every pair.
+    ticks = itertools.count()
+    monkeypatch.setattr(time, 'perf_counter', lambda: 1e-3 * next(ticks))
     times, _ = bench._run(CFG, frames)
-    inner = [sum(times[stage][k] for stage in bench.STAGES[1:-1])
-             for k in range(len(times['total']))]
-    assert all(total >= part for total, part in zip(times['total'], inner))
-    outside = sorted(total - part for total, part in zip(times['total'], inner))
-    assert outside[len(outside) // 2] < 0.3 * sorted(inner)[len(inner) // 2]
-    assert all(0 < ms < 1000.0 for ms in times['message_decode'])
+    assert len(times['total']) == 3
+    for stage in bench.STAGES[:-1]:
+        assert times[stage] == pytest.approx([1.0] * 3), stage
+    inner = len(bench.STAGES) - 2
+    assert all(total == pytest.approx(round(total)) and total > inner
+               for total in times['total'])
+    assert len({round(total, 6) for total in times['total']}) == 1
 
 
 def test_linear_fit_r2_is_one_minus_the_residual_over_the_total_variance():
