@@ -605,6 +605,28 @@ def test_a_cleared_turn_stall_counts_its_slow_windows_afresh():
     assert all('3 times in a row' in reason for _, reason in stalls)
 
 
+def test_where_the_odometry_frame_lies_changes_nothing():
+    # The same two images, their odometry turned by 0.7 rad and moved 5 m and -3 m (another
+    # origin and heading of the odometry frame): the same labels, scores and command.
+    def moved(pose):
+        x, y, yaw = pose
+        c, s = math.cos(0.7), math.sin(0.7)
+        return 5.0 + c * x - s * y, -3.0 + s * x + c * y, yaw + 0.7
+
+    sc = scene()
+    for mode in ('adaptive', 'signed', 'paper'):
+        cfg = CFG.replace(classifier_mode=mode)
+        here, there = Pipeline(cfg), Pipeline(cfg)
+        for x, t in ((0.0, 0.0), (0.04, 1.0)):
+            f = frame(here, sc, x, t)[0]
+            a, b = here.process(f), there.process(dataclasses.replace(f, pose=moved(f.pose)))
+        assert a.status == b.status == pipeline.OK, mode
+        assert np.array_equal(a.features.label, b.features.label), mode
+        np.testing.assert_allclose(b.features.score_mm, a.features.score_mm, atol=1e-6)
+        assert b.command.angular_rad_s == pytest.approx(a.command.angular_rad_s, abs=1e-9)
+        assert b.command.linear_m_s == pytest.approx(a.command.linear_m_s, abs=1e-9)
+
+
 def test_restarts_more_often_than_pairs_stop_the_creep():
     # A core parameter changed every 2nd or 3rd frame: between two changes the creep never
     # reaches the baseline. It stops at the second restart instead of creeping on blind.
