@@ -627,6 +627,24 @@ def test_where_the_odometry_frame_lies_changes_nothing():
         assert b.command.linear_m_s == pytest.approx(a.command.linear_m_s, abs=1e-9)
 
 
+def test_triangulated_contacts_use_the_refined_yaw():
+    # The newer frame's odometry yaw 6 mrad off: the yaw refinement takes it out, and the
+    # triangulated contacts (base_link at the refined pose) are those of exact odometry.
+    sc = scene()
+    results = []
+    for error in (0.0, 0.006):
+        pipe = Pipeline(CFG)
+        for x, t in ((0.0, 0.0), (0.04, 1.0)):
+            f = frame(pipe, sc, x, t)[0]
+            res = pipe.process(dataclasses.replace(f, pose=(x, 0.0, error * t)))
+        results.append(res)
+    exact, off = results
+    assert off.yaw_correction_rad == pytest.approx(-0.006, abs=5e-4)
+    points = [r.contacts.xy_base[r.contacts.triangulated] for r in results]
+    assert len(points[0]) >= 5 and points[1].shape == points[0].shape
+    np.testing.assert_allclose(points[1], points[0], atol=2e-3)
+
+
 def test_restarts_more_often_than_pairs_stop_the_creep():
     # A core parameter changed every 2nd or 3rd frame: between two changes the creep never
     # reaches the baseline. It stops at the second restart instead of creeping on blind.
