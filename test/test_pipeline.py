@@ -1112,6 +1112,25 @@ def go_blind(pipe):
     return results, (x, yaw, t)
 
 
+def test_after_a_good_pair_going_blind_takes_a_whole_turn_around_again():
+    # A pair that matched clears the count of turns for too few matches: blank frames after
+    # it stop the robot as BLIND after as many turns as from the start, a whole turn around.
+    pipe = Pipeline(CFG)
+    sc = scene()
+    good = [pipe.process(frame(pipe, sc, x, t)[0]) for x, t in ((0.0, 0.0), (0.04, 1.0))]
+    assert good[1].status == pipeline.OK
+    blank = np.full((192, 256), 128, np.uint8)
+    x, yaw, t, statuses = 0.04, 0.0, 1.25, []
+    while len(statuses) < 600 and pipeline.BLIND not in statuses:
+        res = pipe.process(Frame(blank, int(t * 1e9), (x, 0.0, yaw)))
+        statuses.append(res.status)
+        x, yaw, t = x + 0.25 * res.command.linear_m_s, yaw + 0.25 * res.command.angular_rad_s, \
+            t + 0.25
+    assert statuses[-1] == pipeline.BLIND
+    turns = math.ceil(2 * math.pi / CFG.blocked_turn_rad)
+    assert statuses.count(pipeline.TOO_FEW_FEATURES) == turns
+
+
 def test_a_camera_that_sees_nothing_a_whole_turn_around_stops_until_it_does():
     pipe = Pipeline(CFG)
     results, (x, yaw, t) = go_blind(pipe)
