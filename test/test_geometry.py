@@ -434,10 +434,19 @@ def test_floor_gradient_matches_the_closed_form_derivative_of_the_floor_distance
     t = (v - cy) / f
     a = PAPER.camera_pitch_rad + np.arctan(t)
     dx_dv = -1000.0 * PAPER.camera_height_m / np.sin(a) ** 2 / (f * (1 + t ** 2))
-    grad = floor_gradient_mm_per_px(cam, np.column_stack((np.full(3, cx), v)), (0.0, 0.0, 0.0),
-                                    np.array([1.0, 0.0]))
+    uv = np.column_stack((np.full(3, cx), v))
+    grad = floor_gradient_mm_per_px(cam, uv, (0.0, 0.0, 0.0), np.array([1.0, 0.0]))
     np.testing.assert_allclose(grad[:, 1], dx_dv, rtol=1e-3)
     np.testing.assert_allclose(grad[:, 0], 0.0, atol=1e-9)
+    # Across the view a pixel to the right moves the floor point Zc / f to the right (-y),
+    # Zc = Z0 / sin(a) / sqrt(1 + t^2) its depth along the optical axis; along x it does not
+    # move. A finer step gives the same.
+    depth = PAPER.camera_height_m / np.sin(a) / np.sqrt(1 + t ** 2)
+    left = floor_gradient_mm_per_px(cam, uv, (0.0, 0.0, 0.0), np.array([0.0, 1.0]))
+    np.testing.assert_allclose(left[:, 0], -1000.0 * depth / f, rtol=1e-3)
+    np.testing.assert_allclose(left[:, 1], 0.0, atol=1e-9)
+    finer = floor_gradient_mm_per_px(cam, uv, (0.0, 0.0, 0.0), np.array([0.0, 1.0]), 0.25)
+    np.testing.assert_allclose(finer, left, rtol=1e-3, atol=1e-9)
 
 
 def test_half_the_horizontal_field_of_view_spans_the_outer_pixel_edges():
@@ -626,23 +635,6 @@ def test_yaw_refinement_needs_eight_usable_features():
 def test_signed_discrepancy_of_a_standing_camera_is_zero():
     xy1, xy2 = np.array([[1.0, 0.0]]), np.array([[1.01, 0.02]])
     assert signed_discrepancy_mm(xy1, xy2, np.zeros(2)).tolist() == [0.0]
-
-
-def test_floor_gradient_across_the_view_is_the_depth_over_the_focal_length():
-    # At the principal column a pixel to the right moves the floor point Zc / f to the right
-    # (-y), Zc the depth of the floor point along the optical axis; along x it does not move.
-    cam = paper_camera()
-    f, cx, cy = cam.intrinsics.K[0, 0], cam.intrinsics.K[0, 2], cam.intrinsics.K[1, 2]
-    v = np.array([100.0, 140.0, 185.0])
-    t = (v - cy) / f
-    depth = PAPER.camera_height_m / np.sin(PAPER.camera_pitch_rad + np.arctan(t)) / \
-        np.sqrt(1 + t ** 2)
-    uv = np.column_stack((np.full(3, cx), v))
-    left = floor_gradient_mm_per_px(cam, uv, (0.0, 0.0, 0.0), np.array([0.0, 1.0]))
-    np.testing.assert_allclose(left[:, 0], -1000.0 * depth / f, rtol=1e-3)
-    np.testing.assert_allclose(left[:, 1], 0.0, atol=1e-9)
-    finer = floor_gradient_mm_per_px(cam, uv, (0.0, 0.0, 0.0), np.array([0.0, 1.0]), 0.25)
-    np.testing.assert_allclose(finer, left, rtol=1e-3, atol=1e-9)
 
 
 def test_yaw_refinement_does_not_depend_on_where_the_robot_is():

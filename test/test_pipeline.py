@@ -1097,13 +1097,14 @@ def test_an_obstacle_ahead_during_a_turn_names_the_turn_that_goes_on():
     assert box.reason.endswith('fewer than 12; turning 69 deg more to the left')
 
 
-def go_blind(pipe):
+def go_blind(pipe, start=(0.0, 0.0, 0.0)):
     """Drive ``pipe`` on blank frames, the odometry following its commands, until ``BLIND``.
 
-    Returns the results and the final (x [m], yaw [rad], t [s]).
+    ``start`` is the first frame's (x [m], yaw [rad], t [s]). Returns the results and the
+    final (x, yaw, t).
     """
     blank = np.full((192, 256), 128, np.uint8)
-    x, yaw, t, results = 0.0, 0.0, 0.0, []
+    (x, yaw, t), results = start, []
     while len(results) < 600 and (not results or results[-1].status != pipeline.BLIND):
         res = pipe.process(Frame(blank, int(t * 1e9), (x, 0.0, yaw)))
         results.append(res)
@@ -1119,13 +1120,7 @@ def test_after_a_good_pair_going_blind_takes_a_whole_turn_around_again():
     sc = scene()
     good = [pipe.process(frame(pipe, sc, x, t)[0]) for x, t in ((0.0, 0.0), (0.04, 1.0))]
     assert good[1].status == pipeline.OK
-    blank = np.full((192, 256), 128, np.uint8)
-    x, yaw, t, statuses = 0.04, 0.0, 1.25, []
-    while len(statuses) < 600 and pipeline.BLIND not in statuses:
-        res = pipe.process(Frame(blank, int(t * 1e9), (x, 0.0, yaw)))
-        statuses.append(res.status)
-        x, yaw, t = x + 0.25 * res.command.linear_m_s, yaw + 0.25 * res.command.angular_rad_s, \
-            t + 0.25
+    statuses = [r.status for r in go_blind(pipe, (0.04, 0.0, 1.25))[0]]
     assert statuses[-1] == pipeline.BLIND
     turns = math.ceil(2 * math.pi / CFG.blocked_turn_rad)
     assert statuses.count(pipeline.TOO_FEW_FEATURES) == turns

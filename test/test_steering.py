@@ -253,7 +253,7 @@ def test_floor_end_is_the_base_of_a_plain_patch_above_a_textured_band():
     low = np.random.default_rng(6).integers(40, 200, (192, 256)).astype(np.uint8)
     low[150:174] = 90
     assert floor_end_pixels(cam, low, ground, keypoints, cfg).tolist() == [[200.0, 180.0]]
-    low[142:150] = 90           # plain from row 142: the 24 rows up to 166 are
+    low[142:150] = 90           # plain from row 142: a 24-row patch ends at row 166 = 172 - 6
     assert floor_end_pixels(cam, low, ground, keypoints, cfg).tolist() == ends.tolist()
     # Plain is a grey-level std below floor_end_max_std (6): a plain wall with camera noise of
     # std 3.7 still is, a surface of std 8.4 is not.

@@ -126,12 +126,9 @@ class _CountingCondition(threading.Condition):
 
 
 def test_close_wakes_every_waiting_reader():
-    box, got = LatestOnly(), []
+    box = LatestOnly()
     box._cond = _CountingCondition()
-    readers = [threading.Thread(target=lambda: got.append(box.get()), daemon=True)
-               for _ in range(2)]
-    for reader in readers:
-        reader.start()
+    readers = [_reader(box) for _ in range(2)]
     deadline, waits = time.monotonic() + 10.0, 0
     while waits < 2 and time.monotonic() < deadline:    # both wait in get(), the lock released
         threading.Event().wait(0.001)
@@ -139,6 +136,6 @@ def test_close_wakes_every_waiting_reader():
             waits = box._cond.waits
     assert waits == 2
     box.close()
-    for reader in readers:
+    for reader, _ in readers:
         reader.join(2.0)
-    assert got == [None, None]
+    assert [got for _, got in readers] == [[None], [None]]
