@@ -18,10 +18,10 @@ def buffer(samples, history_s=5.0):
 
 
 def test_linear_interpolation_and_exact_stamps():
-    odo = buffer([(10 * S, 0.0, 0.0, 0.0), (11 * S, 1.0, -2.0, 0.4)])
-    assert odo.pose_at(10 * S + S // 4, 0.3) == pytest.approx((0.25, -0.5, 0.1))
-    assert odo.pose_at(11 * S, 0.0) == (1.0, -2.0, 0.4)
-    assert odo.pose_at(10 * S, 0.0) == (0.0, 0.0, 0.0)
+    odo = buffer([(10 * S, 3.0, 5.0, 0.2), (11 * S, 4.0, 3.0, 0.6)])
+    assert odo.pose_at(10 * S + S // 4, 0.3) == pytest.approx((3.25, 4.5, 0.3))
+    assert odo.pose_at(11 * S, 0.0) == (4.0, 3.0, 0.6)
+    assert odo.pose_at(10 * S, 0.0) == (3.0, 5.0, 0.2)
 
 
 def test_yaw_interpolates_along_the_short_arc_across_pi():
@@ -44,6 +44,10 @@ def test_a_sample_exactly_tolerance_s_away_is_used():
     odo = buffer([(10 * S, 1.0, 2.0, 0.3), (11 * S, 2.0, 2.0, 0.3)])
     assert odo.pose_at(10 * S - S // 5, 0.2) == (1.0, 2.0, 0.3)
     assert odo.pose_at(11 * S + S // 5, 0.2) == (2.0, 2.0, 0.3)
+    assert odo.pose_at(11 * S + S // 5 + 1, 0.2) is None
+    # Between two samples, the nearer one exactly tolerance_s away.
+    odo.add(12 * S, 3.0, 2.0, 0.3)
+    assert odo.pose_at(11 * S + S // 5, 0.2) == pytest.approx((2.2, 2.0, 0.3))
     assert odo.pose_at(11 * S + S // 5 + 1, 0.2) is None
 
 
@@ -82,6 +86,7 @@ def test_unlimited_history_keeps_everything():
 def test_invalid_history():
     with pytest.raises(ValueError, match='history_s'):
         OdometryBuffer(0.0)
+    assert OdometryBuffer(0.5).history_s == 0.5
 
 
 def test_wrap_angle():
@@ -105,10 +110,24 @@ def test_odometry_breaks_at_clock_resets_and_pose_jumps_not_at_motion():
             (1_010 * ms, (1.0, 0.0, 2.7), None),                   # 40 rad/s, but under 0.5 rad
             (1_050 * ms, (1.0, 0.0, -3.0), None),                  # 0.18 rad across +-pi
             (1_050 * ms, (1.0, 0.0, 2.5), POSE_JUMP),              # 0.6 rad in 50 ms
+            (1_010 * ms, (1.0, 0.11, 3.1), POSE_JUMP),             # 0.11 m at 11 m/s
+            (1_100 * ms, (1.0, 0.0, 2.4), POSE_JUMP),              # 0.7 rad at 7 rad/s
+            (1_200 * ms, (1.0, 0.0, 2.4), None),                   # 0.7 rad at 3.5 rad/s
             (3_000 * ms, (1.0, 0.0, 0.0), None)]:                  # 3.1 rad in 2 s: turning
         broke = odometry_break(buf, stamp, pose, 0.2)
         assert (broke and broke[0]) == kind, (stamp, pose)
     assert 'went back by 0.250 s' in odometry_break(buf, 750 * ms, (1.0, 0.0, 3.1), 0.2)[1]
+
+
+def test_steps_and_turns_are_measured_from_the_newest_pose_wherever_it_lies():
+    buf = OdometryBuffer()
+    buf.add(S, -2.0, -1.5, 0.4)
+    ms = 1_000_000
+    for pose, kind in [((-2.0, -1.5, 0.4), None), ((-2.05, -1.46, 0.0), None),
+                       ((-2.0, -1.61, 0.4), POSE_JUMP), ((-1.89, -1.5, 0.4), POSE_JUMP),
+                       ((-2.0, -1.5, -0.2), POSE_JUMP)]:
+        broke = odometry_break(buf, S + 10 * ms, pose, 0.2)
+        assert (broke and broke[0]) == kind, pose
 
 
 def test_a_sample_at_the_newest_stamp_that_jumps_breaks_and_one_that_refines_it_does_not():
@@ -147,6 +166,11 @@ def test_a_break_counts_once_the_next_sample_follows_it():
     # Time went back, and the next sample too: a clock reset, both samples in the new epoch.
     stamps, breaks, dropped = _settle_all(motion + [(0.2, 0.0), (0.25, 0.0)])
     assert breaks == [TIME_RESET] and stamps == [[1.0, 1.05], [0.2, 0.25]] and not dropped
+    # Back by 0.55 s, the next sample 0.05 s on from it: nearer the held sample than the
+    # history's newest, and at the held sample's very stamp too.
+    for after in (0.55, 0.5):
+        stamps, breaks, dropped = _settle_all(motion + [(0.5, 0.0), (after, 0.0)])
+        assert breaks == [TIME_RESET] and stamps[0] == [1.0, 1.05] and not dropped
     # One sample late by more than the tolerance, the next one newer: it was late, dropped.
     stamps, breaks, dropped = _settle_all(motion + [(0.7, 0.0), (1.1, 0.02)])
     assert not breaks and stamps == [[1.0, 1.05, 1.1]] and dropped == 1
@@ -201,5 +225,7 @@ def test_a_late_sample_is_judged_over_the_time_to_its_nearer_neighbour():
     history = buffer([(0, 0.0, 0.0, 0.0), (10 * S, 0.0, 0.0, 0.0)], math.inf)
     assert history.nearest_ns(int(0.01 * S)) == int(0.01 * S)
     assert history.nearest_ns(int(9.5 * S)) == int(0.5 * S)
+    assert history.nearest_ns(11 * S) == S and history.nearest_ns(-S) == S
+    assert OdometryBuffer().nearest_ns(0) is None
     # 0.3 m off 0.01 s after a sample is no motion, however far the newest sample is.
     assert '0.30 m' in late_stray(history, int(0.01 * S), (0.3, 0.0, 0.0))

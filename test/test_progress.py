@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from ipt_nav import bench, cli, dmap, evaluate, player, replay
+from ipt_nav import bench, cli, dmap, evaluate, player, progress, replay
 from ipt_nav.progress import ProgressLine, stop_process
 
 
@@ -19,13 +19,14 @@ class Terminal(io.StringIO):
         return True
 
 
-def test_a_log_gets_a_line_at_every_tenth_and_the_final_one():
+@pytest.mark.parametrize('total', [20, 0.5])
+def test_a_log_gets_a_line_at_every_tenth_and_the_final_one(total):
     log = io.StringIO()
-    meter = ProgressLine(20, log)
+    meter = ProgressLine(total, log)
     for done in range(1, 20):
-        meter.update(done, f'{done}/20')
-    meter.update(20, '20/20', final=True)
-    meter.update(20, '20/20', final=True)       # the same line again is not repeated
+        meter.update(done * total / 20, f'{done}/20')
+    meter.update(total, '20/20', final=True)
+    meter.update(total, '20/20', final=True)    # the same line again is not repeated
     assert log.getvalue().splitlines() == [f'{n}/20' for n in range(2, 21, 2)]
     assert '\r' not in log.getvalue()
 
@@ -37,6 +38,16 @@ def test_a_terminal_gets_one_line_rewritten_in_place_and_ended():
     meter.update(2, 'two')          # within 0.2 s of the last: not shown
     meter.update(3, 'three', final=True)
     assert tty.getvalue() == '\rone\rthree\n'
+
+
+def test_a_terminal_line_is_rewritten_at_most_every_fifth_of_a_second(monkeypatch):
+    now = iter([10.0, 10.125, 10.25, 10.3125, 10.5])
+    monkeypatch.setattr(progress.time, 'monotonic', lambda: next(now))
+    tty = Terminal()
+    meter = ProgressLine(5, tty)
+    for done in range(1, 6):
+        meter.update(done, str(done))
+    assert tty.getvalue() == '\r1\r3\r5'
 
 
 def test_no_stream_and_no_total():
