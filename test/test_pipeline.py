@@ -461,6 +461,15 @@ def test_intrinsics_of_another_aspect_ratio_stop_with_a_reason():
     res = pipe.process(Frame(np.zeros((192, 256), np.uint8), 0, (0.0, 0.0, 0.0)))
     assert res.status == pipeline.BAD_CAMERA_INFO and res.command == pipeline.STOP
     assert 'intrinsics of a 256x256 image do not scale to the 256x192' in res.reason
+    # The same intrinsics coming after frames of that size: the next frame stops too.
+    pipe = Pipeline(CFG)
+    sc = scene()
+    f0, f1 = (frame(pipe, sc, x, t)[0] for x, t in ((0.0, 0.0), (0.04, 0.5)))
+    assert pipe.process(f0).status == pipeline.FIRST_FRAME
+    pipe.set_intrinsics(Intrinsics(K, np.zeros(5), 256, 256))
+    res = pipe.process(f1)
+    assert res.status == pipeline.BAD_CAMERA_INFO and res.command == pipeline.STOP
+    assert 'intrinsics of a 256x256 image do not scale to the 256x192' in res.reason
 
 
 def test_an_unusable_camera_info_stops_the_frames_as_if_they_had_not_come():
@@ -902,10 +911,19 @@ def test_time_going_backwards_restarts_the_pairing_if_the_odometry_went_back_too
 
 
 @pytest.mark.parametrize('image', [np.zeros((4, 4), np.uint8), np.zeros((50, 50, 2), np.uint8),
-                                   np.zeros((50, 50), np.float32), 'not an image'])
+                                   np.zeros((50, 50), np.float32), 'not an image',
+                                   np.zeros((7, 50), np.uint8), np.zeros((50, 7, 3), np.uint8),
+                                   np.zeros((50, 50, 4), np.uint8)])
 def test_bad_image_stops_with_a_reason(image):
     res = Pipeline(CFG).process(Frame(image, 0, (0.0, 0.0, 0.0)))
     assert res.status == pipeline.BAD_IMAGE and res.command.stop and res.reason
+
+
+@pytest.mark.parametrize('shape', [(8, 8), (8, 8, 3), (8, 50), (50, 8, 3)])
+def test_an_image_of_at_least_8x8_pixels_is_taken(shape):
+    # Taken as an image (at this size the default camera sees no floor: NO_VIEW).
+    res = Pipeline(CFG).process(Frame(np.zeros(shape, np.uint8), 0, (0.0, 0.0, 0.0)))
+    assert res.status == pipeline.NO_VIEW
 
 
 def test_featureless_pair_stops_with_a_reason():
@@ -1659,6 +1677,28 @@ def test_a_turn_in_place_that_does_not_turn_stalls():
              for i, y in enumerate(yaws)]
     assert pipeline.STALLED not in {r.status for r in later}
     assert later[-1].status != pipeline.TURNING and not later[-1].command.stop
+
+
+def test_a_restart_or_a_resumed_pause_counts_a_turns_slow_windows_afresh():
+    # Frozen yaw, two slow windows of 3 s to a stall: one slow window (at 4.5 s), then new
+    # parameters or a pause of the turn rate at 5 s; the windows count afresh from there.
+    def first_stall_s(change):
+        pipe, _ = blocked_by_the_wall(WIDE.replace(stall_windows=2, blocked_turn_rad=6.0))
+        wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
+        for t in np.arange(1.5, 14.0, 0.5):
+            if t == 5.0:
+                change(pipe)
+            if pipe.process(Frame(wall, int(t * 1e9), (0.04, 0.0, 0.0))).status == \
+                    pipeline.STALLED:
+                return t
+
+    def pause(pipe):
+        pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=0.0))
+        pipe.configure(pipe.cfg.replace(blocked_turn_rad_s=0.3))
+
+    assert first_stall_s(lambda pipe: None) == 7.5
+    assert first_stall_s(lambda pipe: pipe.configure(pipe.cfg.replace(edge_low=41.0))) == 11.0
+    assert first_stall_s(pause) == 11.0
 
 
 def test_only_yaw_towards_the_turn_counts_and_a_yaw_jump_is_no_turn():

@@ -6,6 +6,7 @@ import os
 import struct
 import subprocess
 import sys
+from dataclasses import fields, replace
 from pathlib import Path
 
 import cv2
@@ -22,7 +23,8 @@ from ipt_nav.cli import main
 from ipt_nav.config import Config
 from ipt_nav.messages import array_to_image_fields
 from ipt_nav.params import default_params_path
-from ipt_nav.pipeline import FrameResult
+from ipt_nav.occupancy import Contacts
+from ipt_nav.pipeline import Features, FrameResult
 from ipt_nav.replay import FEATURE_COLUMNS, STEERING_COLUMNS, Calibration
 from ipt_nav.steering import STOP, Command, Steering
 
@@ -132,6 +134,48 @@ def test_a_blocked_row_has_no_steering_angle_and_a_driving_one_has_its_own():
     assert [r[angle] for r in rows] == ['', '0.000000']
 
 
+def test_each_field_of_a_pair_goes_to_its_own_column():
+    feats = Features(uv=np.array([[10.5, 20.25], [30.0, 40.125], [50.0, 60.0]]),
+                     uv_prev=np.array([[11.0, 19.5], [29.0, 39.0], [49.5, 59.5]]),
+                     zone=np.array([2, 3, 0], np.int8),
+                     discrepancy_mm=np.array([4.5, np.nan, 1.25]),
+                     score_mm=np.array([5.5, np.nan, -0.75]),
+                     label=np.array([1, -1, -1], np.int8),
+                     travel_m=np.array([0.05, np.inf, 0.031]))
+    contacts = Contacts(*(np.zeros((3, 2)),) * 2, *(np.zeros(3),) * 2,
+                        np.array([True, False, True]), *(np.zeros(3, bool),) * 2)
+    res = FrameResult(7, 'ok', 'why', Command(0.1, 0.2, False), processed=True,
+                      prev_stamp_ns=5, features=feats, contacts=contacts, n_keypoints=9,
+                      n_matches=3, inlier_ratio=0.75, yaw_correction_rad=0.001, baseline_m=0.05,
+                      steering=Steering(0.125, False, [(0.0, 0.25)]))
+    rows = [dict(zip(FEATURE_COLUMNS, line.split(',')))
+            for line in replay_module.feature_rows(res).splitlines()]
+    assert rows == [
+        dict(stamp_ns='7', u='10.500', v='20.250', zone='2', discrepancy_mm='4.500',
+             label='obstacle', prev_stamp_ns='5', u_prev='11.000', v_prev='19.500',
+             score_mm='5.500', travel_m='0.0500'),
+        dict(stamp_ns='7', u='30.000', v='40.125', zone='3', discrepancy_mm='',
+             label='unclassified', prev_stamp_ns='5', u_prev='29.000', v_prev='39.000',
+             score_mm='', travel_m=''),
+        dict(stamp_ns='7', u='50.000', v='60.000', zone='0', discrepancy_mm='1.250',
+             label='unclassified', prev_stamp_ns='5', u_prev='49.500', v_prev='59.500',
+             score_mm='-0.750', travel_m='0.0310')]
+    row = dict(zip(STEERING_COLUMNS, replay_module.steering_row(res, 2.5)))
+    assert row == dict(
+        stamp_ns=7, status='ok', steer_angle_rad='0.125000', linear_m_s='0.100000',
+        angular_rad_s='0.200000', stop=0, n_features=3, n_obstacle=1, n_ground=0,
+        n_unclassified=2, n_contacts=3, n_contacts_roi=2, n_keypoints=9, n_matches=3,
+        inlier_ratio='0.7500', yaw_correction_rad='0.001000', baseline_m='0.050000',
+        process_ms='2.500', reason='why')
+    # A frame that closed no pair: no features, no contacts, nothing counted.
+    waiting = dict(zip(STEERING_COLUMNS, replay_module.steering_row(
+        FrameResult(8, 'accumulating', 'waiting', STOP), 0.5)))
+    assert [waiting[c] for c in STEERING_COLUMNS[6:14]] == [0] * 8
+    assert waiting['steer_angle_rad'] == '' and waiting['stop'] == 1
+    assert replay_module.feature_rows(replace(res, features=replace(
+        feats, **{f.name: getattr(feats, f.name)[:0] for f in fields(feats)}))) == ''
+
+
 def test_features_csv_gives_the_chain_of_each_summed_score(scene_bag, tmp_path):
     # Pairs of consecutive keyframes (40 mm apart), so the second pair continues chains.
     params = tmp_path / 'chains.yaml'
@@ -233,6 +277,7 @@ def test_max_frames_does_not_wait_for_camera_info_on_a_topic_without_any(tmp_pat
 
 def test_debug_images_follow_keeps_debug(scene_bag, tmp_path, monkeypatch):
     assert [replay_module.keeps_debug(n, 2) for n in range(1, 6)] == [1, 0, 1, 0, 1]
+    assert [replay_module.keeps_debug(n, 3) for n in range(1, 8)] == [1, 0, 0, 1, 0, 0, 1]
     assert not any(replay_module.keeps_debug(n, 0) for n in range(1, 6))
     kept = []
     monkeypatch.setattr(replay_module, 'keeps_debug',
@@ -555,13 +600,13 @@ def test_images_logged_late_take_the_odometry_logged_before_them(tmp_path):
 
 def test_the_error_gives_the_spans_of_the_stamps_not_of_the_log_times(tmp_path, capsys):
     with BagWriter(tmp_path / 'bag') as writer:
-        for i in range(2):
+        for i in range(3):
             writer.write_odometry(ODOM, bagutil.stamp(i) + 100 * bagutil.NS, bagutil.pose(i))
             write_late_image(writer, bagutil.stamp(i), bagutil.stamp(i) + 6 * bagutil.NS // 10,
                              np.zeros((16, 16), np.uint8))
     assert replay(tmp_path / 'bag', tmp_path / 'out') == 2
-    assert '(odometry stamps 1700000100.000-1700000100.500 s, images ' \
-        '1700000000.000-1700000000.500 s)' in one_error_line(capsys.readouterr().err, 'replay')
+    assert '(odometry stamps 1700000100.000-1700000101.000 s, images ' \
+        '1700000000.000-1700000001.000 s)' in one_error_line(capsys.readouterr().err, 'replay')
 
 
 def test_a_jump_in_the_last_odometry_sample_counts_as_dropped(tmp_path):
