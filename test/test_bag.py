@@ -385,6 +385,10 @@ def test_writer_refuses_existing_path_unknown_storage_and_type_change(tmp_path):
             with pytest.raises(BagError, match=f'stamp {2 ** 31 * S} ns is out of range'):
                 write(2 ** 31 * S)
         writer.write_clock((2 ** 31 - 1) * S)
+        # And back to 1901: the lowest int32 second, not one before it.
+        assert writer.time(-2 ** 31 * S).sec == -2 ** 31
+        with pytest.raises(BagError, match='out of range'):
+            writer.time(-2 ** 31 * S - 1)
 
 
 def test_compressed_mcap_round_trip(tmp_path):
