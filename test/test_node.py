@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 from ipt_nav import config, draw, messages, params, synth
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
-from ipt_nav.node import (DEFAULTS, IptNavNode, main, node_path, param_overrides,
+from ipt_nav.node import (DEFAULTS, THROTTLE_S, IptNavNode, main, node_path, param_overrides,
                           params_file_paths)
 from ipt_nav.supervision import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, Decision
 from ipt_nav.steering import STOP, Command
@@ -571,6 +571,31 @@ def test_stamp_0_is_a_time_on_a_clock_that_starts_at_0(context, monkeypatch):
         assert sim._counts['unstamped_images'] == sim._counts['unstamped_odometry'] == 0
     finally:
         sim.destroy_node()
+
+
+class RecordingLogger:
+    """Stands in for the node's logger: records (level, text, throttle_duration_sec)."""
+
+    def __init__(self):
+        self.calls = []
+
+    def __getattr__(self, level):
+        return lambda text, throttle_duration_sec=None: self.calls.append(
+            (level, text, throttle_duration_sec))
+
+
+def test_a_new_image_error_and_a_watchdog_stop_are_logged_and_repeats_throttled(
+        node, monkeypatch):
+    log = RecordingLogger()
+    monkeypatch.setattr(node, 'get_logger', lambda: log)
+    for text in ('bad a', 'bad a', 'bad b', 'bad a'):
+        node._log_image_error(text)
+    assert log.calls == [('error', 'bad a', None), ('error', 'bad a', THROTTLE_S),
+                         ('error', 'bad b', None), ('error', 'bad a', None)]
+    log.calls.clear()
+    node._on_command_timer()                # no input yet: the watchdog stops the robot
+    ((level, text, throttle),) = log.calls
+    assert level == 'warning' and text.startswith('stopping: ') and throttle == THROTTLE_S
 
 
 def test_images_the_pipeline_rejects_count_as_bad(node):
