@@ -584,7 +584,7 @@ class RecordingLogger:
             (level, text, throttle_duration_sec))
 
 
-def test_a_new_image_error_and_a_watchdog_stop_are_logged_and_repeats_throttled(
+def test_new_image_errors_watchdog_stops_and_the_intrinsics_source_are_logged(
         node, monkeypatch):
     log = RecordingLogger()
     monkeypatch.setattr(node, 'get_logger', lambda: log)
@@ -596,6 +596,13 @@ def test_a_new_image_error_and_a_watchdog_stop_are_logged_and_repeats_throttled(
     node._on_command_timer()                # no input yet: the watchdog stops the robot
     ((level, text, throttle),) = log.calls
     assert level == 'warning' and text.startswith('stopping: ') and throttle == THROTTLE_S
+    # Frames without CameraInfo: where the intrinsics come from is said once.
+    log.calls.clear()
+    for k in range(3):
+        node._on_odometry(_odometry(NS + k * NS // 2, 0.01 * k))
+        node._handle_image(_image(NS + k * NS // 2, k))
+    said = [text for level, text, _ in log.calls if 'no CameraInfo yet' in text]
+    assert len(said) == 1 and ('info', said[0], None) in log.calls
 
 
 def test_images_the_pipeline_rejects_count_as_bad(node):
