@@ -1679,6 +1679,15 @@ def test_a_turn_in_place_that_does_not_turn_stalls():
     assert later[-1].status != pipeline.TURNING and not later[-1].command.stop
 
 
+def test_a_stop_turns_to_the_clearer_side_and_left_when_both_are_as_clear():
+    # Left is +angular.z (REP-103).
+    ctx = SimpleNamespace(pose=(0.0, 0.0, 0.0))
+    for left, right, sign in ((2.0, 2.0, 1.0), (2.0, 3.0, -1.0), (3.0, 2.0, 1.0)):
+        pipe = Pipeline(WIDE)
+        cmd = pipe._stop(ctx, 'blocked', left, right)
+        assert cmd.linear_m_s == 0.0 and np.sign(cmd.angular_rad_s) == sign, (left, right)
+
+
 def test_a_restart_or_a_resumed_pause_counts_a_turns_slow_windows_afresh():
     # Frozen yaw, two slow windows of 3 s to a stall: one slow window (at 4.5 s), then new
     # parameters or a pause of the turn rate at 5 s; the windows count afresh from there.
