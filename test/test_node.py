@@ -8,6 +8,7 @@ import os
 import signal
 import threading
 import time
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -27,6 +28,7 @@ from nav_msgs.msg import Odometry
 from std_srvs.srv import Trigger
 
 from ipt_nav import config, draw, messages, params, synth
+from ipt_nav import node as node_module
 from ipt_nav.config import ConfigError
 from ipt_nav.messages import array_to_image_fields, ns_to_stamp_fields
 from ipt_nav.node import (DEFAULTS, THROTTLE_S, IptNavNode, main, node_path, param_overrides,
@@ -603,6 +605,27 @@ def test_new_image_errors_watchdog_stops_and_the_intrinsics_source_are_logged(
         node._handle_image(_image(NS + k * NS // 2, k))
     said = [text for level, text, _ in log.calls if 'no CameraInfo yet' in text]
     assert len(said) == 1 and ('info', said[0], None) in log.calls
+
+
+def test_diagnostics_give_each_inputs_rate_since_the_last_report(node, monkeypatch):
+    sent = []
+    monkeypatch.setattr(node, '_diag_pub', SimpleNamespace(publish=sent.append))
+    wall = [100.0]
+    monkeypatch.setattr(node_module.time, 'monotonic', lambda: wall[0])
+    node._on_diagnostics_timer()                            # the first report, at 100 s
+    for key, n in (('images', 10), ('odometry', 40), ('camera_info', 2)):
+        node._counts[key] += n
+    wall[0] = 102.0
+    node._on_diagnostics_timer()                            # 2 s later
+    node._counts['images'] += 3
+    wall[0] = 103.0
+    node._on_diagnostics_timer()
+    rates = [{k: v[k] for k in ('image_rate_hz', 'odometry_rate_hz', 'camera_info_rate_hz')}
+             for v in map(diagnostic_values, sent[1:])]
+    assert rates == [dict(image_rate_hz='5.00', odometry_rate_hz='20.00',
+                          camera_info_rate_hz='1.00'),
+                     dict(image_rate_hz='3.00', odometry_rate_hz='0.00',
+                          camera_info_rate_hz='0.00')]
 
 
 def test_images_the_pipeline_rejects_count_as_bad(node):
