@@ -1679,6 +1679,28 @@ def test_a_turn_in_place_that_does_not_turn_stalls():
     assert later[-1].status != pipeline.TURNING and not later[-1].command.stop
 
 
+def test_the_betas_decide_the_signed_mode_and_the_noise_most_of_the_adaptive_one():
+    # Every zone's beta from 21 mm to 500 mm: the signed mode takes most of the box's
+    # features below the horizon for ground; the adaptive one decides them by their noise.
+    sc = scene()
+
+    def labels(mode, beta_mm):
+        cfg = CFG.replace(classifier_mode=mode, beta_zone0_mm=beta_mm, beta_zone1_mm=beta_mm,
+                          beta_zone2_mm=beta_mm, refine_enabled=False)
+        pipe = Pipeline(cfg)
+        for x, t in ((0.0, 0.0), (0.04, 1.0)):
+            res = pipe.process(frame(pipe, sc, x, t)[0])
+        assert res.status == pipeline.OK
+        return np.where(res.features.zone == 3, -1, res.features.label)    # below the horizon
+
+    signed, signed_high = labels('signed', 21.0), labels('signed', 500.0)
+    adaptive, adaptive_high = labels('adaptive', 21.0), labels('adaptive', 500.0)
+    assert np.count_nonzero(signed == OBSTACLE) >= 10
+    assert np.count_nonzero(signed_high == OBSTACLE) <= 3
+    assert np.count_nonzero(adaptive_high == OBSTACLE) >= 10
+    assert np.count_nonzero(adaptive != adaptive_high) <= 3
+
+
 def test_a_stop_turns_to_the_clearer_side_and_left_when_both_are_as_clear():
     # Left is +angular.z (REP-103).
     ctx = SimpleNamespace(pose=(0.0, 0.0, 0.0))
