@@ -1679,6 +1679,26 @@ def test_a_turn_in_place_that_does_not_turn_stalls():
     assert later[-1].status != pipeline.TURNING and not later[-1].command.stop
 
 
+def test_klt_tracks_do_not_chain_so_confirmation_and_summed_scores_change_nothing():
+    sc = scene()
+
+    def last_pair(**changes):
+        pipe = Pipeline(CFG.replace(detector='klt', **changes))
+        for x, t in ((0.0, 0.0), (0.04, 1.0), (0.08, 2.0)):
+            res = pipe.process(frame(pipe, sc, x, t)[0])
+        assert res.status == pipeline.OK
+        return res
+
+    for mode in ('adaptive', 'paper'):
+        plain = last_pair(classifier_mode=mode)
+        assert np.count_nonzero(plain.contacts.triangulated) > 10
+        for changes in (dict(triangulated_confirm_m=0.05), dict(track_max_baseline_m=1.0)):
+            res = last_pair(classifier_mode=mode, **changes)
+            np.testing.assert_array_equal(res.features.score_mm, plain.features.score_mm)
+            np.testing.assert_array_equal(res.features.label, plain.features.label)
+            np.testing.assert_array_equal(res.contacts.xy_base, plain.contacts.xy_base)
+
+
 def test_the_betas_decide_the_signed_mode_and_the_noise_most_of_the_adaptive_one():
     # Every zone's beta from 21 mm to 500 mm: the signed mode takes most of the box's
     # features below the horizon for ground; the adaptive one decides them by their noise.
