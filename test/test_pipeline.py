@@ -1699,6 +1699,22 @@ def test_klt_tracks_do_not_chain_so_confirmation_and_summed_scores_change_nothin
             np.testing.assert_array_equal(res.contacts.xy_base, plain.contacts.xy_base)
 
 
+def test_without_triangulated_confirm_m_every_triangulated_point_counts_chains_or_not():
+    # Chains kept for track_max_baseline_m: the first pair's triangulated contacts count
+    # in view all the same (no earlier pair confirms them, none needs to).
+    sc = scene()
+    contacts = []
+    for track_m in (0.0, 1.0):
+        pipe = Pipeline(CFG.replace(classifier_mode='paper', track_max_baseline_m=track_m))
+        for x, t in ((0.0, 0.0), (0.04, 1.0)):
+            res = pipe.process(frame(pipe, sc, x, t)[0])
+        assert res.status == pipeline.OK
+        contacts.append(res.contacts)
+    assert np.count_nonzero(contacts[0].triangulated) > 5
+    np.testing.assert_array_equal(contacts[1].xy_base, contacts[0].xy_base)
+    np.testing.assert_array_equal(contacts[1].triangulated, contacts[0].triangulated)
+
+
 def test_the_betas_decide_the_signed_mode_and_the_noise_most_of_the_adaptive_one():
     # Every zone's beta from 21 mm to 500 mm: the signed mode takes most of the box's
     # features below the horizon for ground; the adaptive one decides them by their noise.
