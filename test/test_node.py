@@ -366,6 +366,8 @@ def test_main_returns_2_on_bad_parameters(tmp_path, main_signals):
     # Not a ROS argument: rclpy would ignore it and run on the defaults.
     assert main(['ipt_nav_node', '--params-file', str(quoted)]) == 2
     assert main(['ipt_nav_node', '--ros-args', '--params-file', YAML, '--', 'extra']) == 2
+    # A ROS argument rcl cannot parse: rclpy.init fails.
+    assert main(['ipt_nav_node', '--ros-args', '-r', 'no_remap_rule']) == 2
 
 
 def test_node_path_resolves_the_remaps_as_rcl():
