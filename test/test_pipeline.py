@@ -1957,6 +1957,13 @@ def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
     assert abs(yaws[done] - end) > np.pi / 2 > abs(yaws[done - 1] - end) - 0.35
     assert res[done].status == pipeline.FIRST_FRAME and res[done].command.linear_m_s > 0
     assert all(r.command.linear_m_s == 0 for r in res[:done])
+    # With min_turn_rad 0 the turn goes on by blocked_turn_rad (1.2 rad) instead.
+    pipe, _ = blocked_by_the_wall(WIDE.replace(min_turn_rad=0.0))
+    pipe._memory = pipeline._Memory(np.array([10 ** 9]), np.array(
+        [[0.04 + 0.3 * np.cos(end), 0.3 * np.sin(end)]]), np.array([False]))
+    res = [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
+           for k, yaw in enumerate(yaws[:3])]
+    assert 'remembered obstacle 0.30 m ahead; turning 69 deg more' in res[2].reason
 
 
 def remembered_at_the_turn_end(pipe, direction, points_base, triangulated, t_s=1.0):
