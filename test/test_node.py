@@ -474,6 +474,12 @@ def test_held_stops_keep_the_reason_of_the_stop(node):
     node._decide(Decision(STOP, 'blocked', 'no free gap', LEVEL_WARN))
     node._decide(Decision(STOP, 'accumulating', 'baseline 0.0 mm so far', LEVEL_WARN))
     assert node._last_stop == 'blocked: no free gap'
+    # A turn in place is a stop of the base's travel too; driving on is not.
+    node._decide(Decision(Command(0.0, 0.3, False), 'turning', 'turning 40 deg more',
+                          LEVEL_WARN))
+    assert node._last_stop == 'turning: turning 40 deg more'
+    node._decide(Decision(Command(0.05, 0.1, False), 'ok', 'heading +10 deg', LEVEL_OK))
+    assert node._last_stop == 'turning: turning 40 deg more'
 
 
 def test_repeated_image_stamps_are_ignored_and_late_odometry_is_reordered(node):
