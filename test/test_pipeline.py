@@ -1386,6 +1386,19 @@ def test_a_featureless_wall_ahead_is_not_driven_into_when_floor_is_required():
     assert paper.command.linear_m_s > 0.0
 
 
+def test_the_floor_counted_in_the_corridor_is_that_ahead_within_the_roi_and_half_the_width():
+    # Floor points in base_link projected into the image and back: those ahead, within
+    # roi_radius_m (1.5 m) and within half robot_width_m (0.19 m) aside count.
+    pipe = Pipeline(CFG)
+    cam = pipe.camera(256, 192)
+    points = np.array([[0.8, 0.0], [1.0, 0.15], [0.9, -0.15], [1.4, 0.05],     # inside
+                       [0.9, 0.25], [1.0, -0.3], [1.6, 0.0], [1.2, 0.5]])      # outside
+    uv, seen = cam.project_base(np.hstack((points, np.zeros((len(points), 1)))))
+    assert seen.all()
+    floor = pipe._corridor_floor(SimpleNamespace(camera=cam), uv)
+    np.testing.assert_allclose(floor, points[:4], atol=1e-6)
+
+
 def test_without_floor_in_the_corridor_the_turn_goes_to_the_side_with_more_floor_seen():
     # A plain wall from 0.2 m right to 1.2 m left hides the corridor and the left of the view;
     # the floor is seen on the right only. Mirrored, on the left only.
