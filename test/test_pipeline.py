@@ -1715,12 +1715,10 @@ def test_klt_tracks_do_not_chain_so_confirmation_and_summed_scores_change_nothin
 def test_without_triangulated_confirm_m_every_triangulated_point_counts_chains_or_not():
     # Chains kept for track_max_baseline_m: the first pair's triangulated contacts count
     # in view all the same (no earlier pair confirms them, none needs to).
-    sc = scene()
     contacts = []
     for track_m in (0.0, 1.0):
-        pipe = Pipeline(CFG.replace(classifier_mode='paper', track_max_baseline_m=track_m))
-        for x, t in ((0.0, 0.0), (0.04, 1.0)):
-            res = pipe.process(frame(pipe, sc, x, t)[0])
+        cfg = CFG.replace(classifier_mode='paper', track_max_baseline_m=track_m)
+        _, res, _ = run_pair(cfg=cfg)
         assert res.status == pipeline.OK
         contacts.append(res.contacts)
     assert np.count_nonzero(contacts[0].triangulated) > 5
@@ -1731,14 +1729,10 @@ def test_without_triangulated_confirm_m_every_triangulated_point_counts_chains_o
 def test_the_betas_decide_the_signed_mode_and_the_noise_most_of_the_adaptive_one():
     # Every zone's beta from 21 mm to 500 mm: the signed mode takes most of the box's
     # features below the horizon for ground; the adaptive one decides them by their noise.
-    sc = scene()
-
     def labels(mode, beta_mm):
-        cfg = CFG.replace(classifier_mode=mode, beta_zone0_mm=beta_mm, beta_zone1_mm=beta_mm,
-                          beta_zone2_mm=beta_mm, refine_enabled=False)
-        pipe = Pipeline(cfg)
-        for x, t in ((0.0, 0.0), (0.04, 1.0)):
-            res = pipe.process(frame(pipe, sc, x, t)[0])
+        _, res, _ = run_pair(cfg=CFG.replace(
+            classifier_mode=mode, beta_zone0_mm=beta_mm, beta_zone1_mm=beta_mm,
+            beta_zone2_mm=beta_mm, refine_enabled=False))
         assert res.status == pipeline.OK
         return np.where(res.features.zone == 3, -1, res.features.label)    # below the horizon
 
@@ -1955,9 +1949,7 @@ def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
     direction = np.sign(blocked.command.angular_rad_s)
     wall = frame(pipe, wall_scene(), 0.04, 0.0)[0].image
     # A contour contact remembered 0.3 m ahead of where the 1.2 rad turn ends.
-    end = direction * WIDE.blocked_turn_rad
-    pipe._memory = pipeline._Memory(np.array([10 ** 9]), np.array(
-        [[0.04 + 0.3 * np.cos(end), 0.3 * np.sin(end)]]), np.array([False]))
+    end = remembered_at_the_turn_end(pipe, direction, [(0.3, 0.0)], [False])
     yaws = direction * np.array([0.4, 0.8, 1.25, 1.6, 1.95, 2.3, 2.65, 3.0])
     res = [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
            for k, yaw in enumerate(yaws)]
@@ -1972,8 +1964,7 @@ def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
     assert all(r.command.linear_m_s == 0 for r in res[:done])
     # With min_turn_rad 0 the turn goes on by blocked_turn_rad (1.2 rad) instead.
     pipe, _ = blocked_by_the_wall(WIDE.replace(min_turn_rad=0.0))
-    pipe._memory = pipeline._Memory(np.array([10 ** 9]), np.array(
-        [[0.04 + 0.3 * np.cos(end), 0.3 * np.sin(end)]]), np.array([False]))
+    remembered_at_the_turn_end(pipe, direction, [(0.3, 0.0)], [False])
     res = [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
            for k, yaw in enumerate(yaws[:3])]
     assert 'remembered obstacle 0.30 m ahead; turning 69 deg more' in res[2].reason
