@@ -1,4 +1,4 @@
-"""Shared test set-up: DDS isolation for every test process and its children."""
+"""Shared test set-up: DDS isolation for every test process and its children, and a hang guard."""
 
 import atexit
 import os
@@ -6,6 +6,7 @@ import shutil
 import tempfile
 
 from domains import claim_domain_pair
+from hang_guard import pytest_configure, pytest_runtest_protocol  # noqa: F401 (hooks)
 
 # Every process touching DDS in these tests stays on localhost and on a domain
 # pair of its own (N and N + 1), so concurrent test runs never hear each other.

@@ -248,3 +248,19 @@ def test_concurrent_test_runs_get_their_own_domain_pairs():
         assert again == int(other.stdout)
     finally:
         lock.close()
+
+
+def test_a_hanging_test_ends_the_run_with_its_traceback(tmp_path):
+    # With this suite's conftest.py, which arms the guard (hang_guard.py).
+    shutil.copy(os.path.join(ROOT, 'test', 'conftest.py'), tmp_path)
+    (tmp_path / 'test_hang.py').write_text(
+        'import time\n\n\ndef test_quick():\n    pass\n\n\n'
+        'def test_never_returns():\n    time.sleep(600)\n')
+    env = dict(os.environ, IPT_NAV_TEST_HANG_S='3', PYTHONPATH=os.path.join(ROOT, 'test'))
+    run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                          str(tmp_path)], capture_output=True, text=True,
+                         env=env, cwd=tmp_path, timeout=120)
+    assert run.returncode == 1
+    assert 'Timeout' in run.stderr and 'test_never_returns' in run.stderr
+    # The guard is re-armed per test: the quick test before it passed.
+    assert run.stdout.startswith('.')
