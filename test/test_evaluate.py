@@ -393,6 +393,23 @@ def test_a_depth_image_of_another_size_is_a_one_line_error(tmp_path, capsys):
     assert f'{evaluate.DEPTH_TOPIC} at stamp ' in line and '128x96' in line, line
 
 
+def test_depth_rows_shorter_than_the_width_or_data_shorter_than_the_rows_are_errors():
+    from types import SimpleNamespace
+    depth = np.arange(12, dtype='<f4').reshape(3, 4)
+
+    def msg(step, data):
+        return SimpleNamespace(encoding='32FC1', height=3, width=4, step=step, data=data,
+                               is_bigendian=False)
+    # Rows padded to 20 bytes: read through the step.
+    padded = np.zeros((3, 5), '<f4')
+    padded[:, :4] = depth
+    assert np.array_equal(evaluate.depth_to_array(msg(20, padded.tobytes())), depth)
+    # A step under 4 bytes per pixel, with data enough for it; data short of the rows.
+    for step, data in ((12, depth.tobytes()), (16, depth.tobytes()[:-1])):
+        with pytest.raises(evaluate.BagError, match=f'4x3 32FC1 depth image: step {step}'):
+            evaluate.depth_to_array(msg(step, data))
+
+
 def test_max_frames_reads_the_truth_only_as_far_as_those_frames(tmp_path, capsys):
     # The 4th frame's label image is broken: with --max-frames 3 eval never reads it.
     def labels(writer, stamp, truth):
@@ -714,7 +731,9 @@ def test_eval_on_the_sample_bag(tmp_path, capsys):
     sample = str(Path(__file__).resolve().parent.parent / 'bags' / 'sample')
     out = tmp_path / 'eval'
     assert run(['eval', sample, '--max-frames', '30', '--out', str(out)]) == 0
-    assert 'FPAF/N' in capsys.readouterr().out
+    text = capsys.readouterr().out
+    # One mode: its tables and no side-by-side comparison.
+    assert 'FPAF/N' in text and 'modes side by side' not in text
     result = json.loads((out / 'eval.json').read_text())
     assert set(result) == _documented_keys('``eval.json`` fields:')
     frames = result['frames'][sample]
@@ -885,6 +904,12 @@ def test_histogram_panel_of_a_zone_without_positives_says_so():
     assert [t.get_text() for t in empty.texts] == ['no positives in this zone']
     assert empty.get_ylim() == (0.0, 1.0)
     assert not full.texts and full.get_ylim()[1] >= 3
+    # Only zone 1 shows the refinement band; false positives alone are positives.
+    assert full.get_legend_handles_labels()[1] == ['refinement band', 'TP', 'FP']
+    assert empty.get_legend_handles_labels()[1] == ['TP', 'FP']
+    evaluate.histogram_panel(empty, 'zone2', {'bin_edges_mm': edges, 'tp': [0, 0, 0],
+                                              'fp': [0, 2, 0]}, Config())
+    assert len(empty.texts) == 1
     plt.close(fig)
 
 
@@ -1074,6 +1099,21 @@ def test_row_fractions_re_zone_the_features_as_the_pipeline_zoned_them(bags):
     row, zone = evaluate.pooled(pairs, ('row_frac', 'zone'))
     assert len(zone) > 100 and len(set(zone.tolist())) == 4
     assert np.array_equal(classifier.zones(row, zone == 3, 1, cfg), zone)
+
+
+def test_the_true_contact_line_holds_obstacle_pixels_up_to_5_cm_high():
+    # Two obstacle pixels on a floor, with depths putting them 4.9 and 5.1 cm high.
+    camera = synth.paper_camera()
+    labels = np.full((camera.height, camera.width), evaluate.TRUTH_FLOOR, np.uint8)
+    depth_m = np.full(labels.shape, np.inf, np.float32)
+    uv = np.array([[128, 150], [100, 160]])
+    rays = camera.rays_base(uv.astype(np.float64))
+    heights = np.array([0.049, 0.051])
+    depth = (heights - camera.t_base_cam[2]) / rays[:, 2]
+    labels[uv[:, 1], uv[:, 0]] = evaluate.TRUTH_OBSTACLE
+    depth_m[uv[:, 1], uv[:, 0]] = depth
+    line = evaluate.true_contacts(camera, labels, depth_m)
+    assert line == pytest.approx((rays[:1] * depth[0] + camera.t_base_cam)[:, :2], abs=1e-5)
 
 
 def test_a_depth_of_zero_or_less_is_no_hit():
