@@ -920,6 +920,8 @@ def test_histograms_count_true_and_false_positives_per_zone():
     label = np.array([1, 1, 0, 1, 1, 1], np.int8)
     h = evaluate.histograms(d, zone, truth, label)
     edges = np.asarray(h['zone1']['bin_edges_mm'])
+    # Fig. 9's axis: 5 mm bins from 0 to 300 mm, the last one also holding all beyond.
+    assert np.array_equal(edges, np.arange(0.0, 301.0, 5.0))
     tp, fp = np.asarray(h['zone1']['tp']), np.asarray(h['zone1']['fp'])
     assert tp.sum() == 2 and fp.sum() == 1
     assert tp[np.searchsorted(edges, 30.0, 'right') - 1] == 1 and tp[-1] == 1
@@ -1068,7 +1070,12 @@ def test_split_cost_does_not_count_obstacles_left_in_the_band():
 
 def test_split_candidates_start_at_the_highest_row_below_the_horizon():
     fracs = evaluate.split_candidates(np.array([0.1, 0.35, 0.6]), np.array([3, 2, 1]), Config())
-    assert fracs[0] == 0.34
+    top = Config().zone0_top_frac
+    assert fracs[0] == 0.34 and fracs[-1] < top <= fracs[-1] + evaluate.SPLIT_STEP
+    assert np.allclose(np.diff(fracs), evaluate.SPLIT_STEP)
+    # No feature below the horizon: from the image's top row.
+    fracs = evaluate.split_candidates(np.array([0.1]), np.array([3]), Config())
+    assert fracs[0] == 0.0 and len(fracs) == math.ceil(top / evaluate.SPLIT_STEP)
 
 
 @pytest.mark.parametrize('option, accepted, refused', [
