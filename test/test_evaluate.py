@@ -738,6 +738,8 @@ def test_eval_on_the_sample_bag(tmp_path, capsys):
     assert set(result) == _documented_keys('``eval.json`` fields:')
     frames = result['frames'][sample]
     assert frames['images_read'] == 30 and frames['pairs_scored'] > 3
+    # Each frame the pipeline took has one status.
+    assert sum(frames['statuses'].values()) == frames['frames_to_pipeline'] == 30
     assert frames['pairs_without_labels'] == 0 and frames['depth'] and not frames['world']
     assert result['overall']['all']['auc'] > 0.9
     assert result['contacts']['roi']['n'] > 0 and result['contacts_footprints'] is None
