@@ -410,6 +410,18 @@ def test_depth_rows_shorter_than_the_width_or_data_shorter_than_the_rows_are_err
             evaluate.depth_to_array(msg(step, data))
 
 
+def test_eval_does_not_turn_in_place_after_a_stop(tmp_path):
+    # A wall 0.6 m ahead stops the robot from the second pair on. The recorded robot drives
+    # on, so eval's pipeline keeps stopping (blocked) and scoring, and never turns in place
+    # (which it would report as ok, turning).
+    bag = str(tmp_path / 'wall')
+    write_bag(bag, synth.Scene(boxes=(synth.Box(0.75, 0.0, 0.0, 0.3, 1.2, 0.5,
+                                                texture_seed=3),)), n_frames=6)
+    pairs, frames, _ = evaluate.score_bag(bag, Config())
+    assert len(pairs) == 5
+    assert frames['statuses'] == {'first_frame': 1, 'ok': 1, 'blocked': 4}
+
+
 def test_max_frames_reads_the_truth_only_as_far_as_those_frames(tmp_path, capsys):
     # The 4th frame's label image is broken: with --max-frames 3 eval never reads it.
     def labels(writer, stamp, truth):
