@@ -951,6 +951,10 @@ def test_eval_histograms_are_the_zoned_positives(tmp_path, capsys):
     zoned, h = r['overall']['zone1']['zoned'], r['histograms']['zone1']
     assert (sum(h['tp']), sum(h['fp'])) == (zoned['tp'], zoned['fp'])
     assert r['overall']['zone1']['zoned']['fp'] != r['overall']['zone1']['refined']['fp']
+    # Into an --out that exists, and one whose parents do not yet.
+    for out in (tmp_path / 'e', tmp_path / 'new' / 'e'):
+        assert run(['eval', bag, '--max-frames', '2', '--out', str(out)]) == 0
+        assert json.loads((out / 'eval.json').read_text())['frames'][bag]['images_read'] == 2
 
 
 def test_features_on_unknown_pixels_are_not_scored(tmp_path):
