@@ -41,7 +41,8 @@ def write_mono8_labels(writer, stamp, labels):
 
 
 def write_bag(path, scene, n_frames=5, label_frames=None, depth=False,
-              write_labels=write_mono8_labels, world_yaml=None, true_poses=False):
+              write_labels=write_mono8_labels, world_yaml=None, true_poses=False,
+              encoding='mono8'):
     camera = synth.paper_camera()
     label_frames = range(n_frames) if label_frames is None else label_frames
     with BagWriter(path) as writer:
@@ -55,7 +56,8 @@ def write_bag(path, scene, n_frames=5, label_frames=None, depth=False,
             writer.write_odometry('/odom', stamp, pose)
             if true_poses:
                 writer.write_odometry(evaluate.POSE_TOPIC, stamp, pose, frame_id='world')
-            writer.write_image('/camera/image_raw', stamp, r.gray, 'mono8')
+            image = r.gray if encoding == 'mono8' else np.dstack((r.gray,) * 3)
+            writer.write_image('/camera/image_raw', stamp, image, encoding)
             if i in label_frames:
                 write_labels(writer, stamp, r.labels)
             if depth:
@@ -446,6 +448,14 @@ def test_8uc1_labels_score_like_mono8(bags, tmp_path):
     assert frames['features_scored'] > 0
     assert frames['features_scored'] == evaluate.score_bag(bags['a'], Config())[1][
         'features_scored']
+
+
+def test_colour_camera_images_score_like_mono8(bags, tmp_path):
+    # The (H, W, 3) image has the labels' (H, W) size.
+    write_bag(tmp_path / 'bag', SCENES['a'], label_frames=range(1, 5), encoding='bgr8')
+    frames = evaluate.score_bag(str(tmp_path / 'bag'), Config())[1]
+    assert frames['features_scored'] > 0
+    assert frames == evaluate.score_bag(bags['a'], Config())[1]
 
 
 def test_eval_json_stays_valid_without_obstacles(tmp_path):
