@@ -683,6 +683,25 @@ def test_train_options_spell_the_zones_as_given(bags, tmp_path):
     assert out.read_text().splitlines()[0].startswith('# ipt_nav train --delta 0.5 --zones 2 ')
 
 
+def test_zones_may_name_every_zone_with_a_beta_in_any_order():
+    assert evaluate.zone_list('2,0,1') == (2, 0, 1)
+
+
+def test_train_needs_an_out(bags, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        run(['train', bags['a']])
+    assert exit_.value.code == 2 and '--out' in capsys.readouterr().err
+
+
+def test_a_training_bag_gone_from_disk_is_still_recognised_by_its_path(tmp_path):
+    # os.path.samefile fails for a bag that no longer exists: the normalised paths decide.
+    overlay = tmp_path / 'trained.yaml'
+    overlay.write_text(f'# {evaluate.TRAIN_COMMAND} --delta 0.5\n'
+                       f'# {evaluate.TRAINED_ON}gone/bag\n')
+    assert len(evaluate.scored_on_training([str(overlay)], ['gone/./bag'])) == 1
+    assert evaluate.scored_on_training([str(overlay)], ['gone/other']) == []
+
+
 def test_train_optimum_on_pooled_features():
     # Zone 1: floor below 20 mm, obstacles above 40: cost 0 at 30 mm; zone 2
     # lacks floor features and keeps its beta.
