@@ -356,6 +356,9 @@ BAD_LABELS = {
     'many values': (lambda writer, stamp, labels: write_mono8_labels(
         writer, stamp, np.vstack([np.arange(256) % 253 + 3, labels[1:]]).astype(np.uint8)),
         '256 label pixels hold 3, 4, 5, 6, 7 and 248 other values, expected only 0'),
+    'five values': (lambda writer, stamp, labels: write_mono8_labels(
+        writer, stamp, np.vstack([np.arange(256) % 5 + 3, labels[1:]]).astype(np.uint8)),
+        '256 label pixels hold 3, 4, 5, 6, 7, expected only 0'),
     'size': (lambda writer, stamp, labels: write_mono8_labels(writer, stamp, labels[::2, ::2]),
              '128x96 label image, expected the camera image size 256x192'),
 }
