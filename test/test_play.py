@@ -377,6 +377,8 @@ def test_a_wait_of_exactly_gap_warn_s_is_not_warned_about(tmp_path, monkeypatch)
     with BagWriter(bag) as writer:
         for t_ns in (stamp(0), stamp(0) + NS // 5):
             writer.write_odometry(ODOM, t_ns, (0.0, 0.0, 0.0))
+    with BagReader(bag) as reader:      # two messages: one step
+        assert largest_log_gap(reader, [ODOM]) == (NS // 5, 1)
     monkeypatch.setattr(player, 'GAP_WARN_S', 0.1)
     monkeypatch.setattr(player, 'DISCOVERY_S', 0.1)
     err = io.StringIO()
