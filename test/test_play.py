@@ -194,6 +194,7 @@ def test_rate_outside_1e_3_to_1e6_is_an_argument_error(rate, capsys):
         f'ipt_nav play: error: argument --rate: expected 0.001 to 1e+06, got {rate}'
     assert [build_parser().parse_args(['play', '--rate', r, SAMPLE]).rate
             for r in ('0.001', '1e6')] == [0.001, 1e6]
+    assert build_parser().parse_args(['play', SAMPLE]).rate == 1.0     # the recorded pace
 
 
 def test_unreadable_bag_is_an_error(tmp_path):
@@ -382,8 +383,15 @@ def test_a_wait_of_exactly_gap_warn_s_is_not_warned_about(tmp_path, monkeypatch)
     monkeypatch.setattr(player, 'GAP_WARN_S', 0.1)
     monkeypatch.setattr(player, 'DISCOVERY_S', 0.1)
     err = io.StringIO()
-    player.play(str(bag), rate=2.0, progress=err)      # 0.2 s at 2x: a wait of 0.1 s
+    # 0.2 s at 2x: a wait of 0.1 s. Each message counted once, the last progress line too.
+    assert player.play(str(bag), rate=2.0, progress=err) == {ODOM: 2}
     assert 'jump' not in err.getvalue()
+    assert err.getvalue().rstrip().endswith('2/2 messages, 0.2 s played')
+    # With /clock: one at each message (here without the ticks in between).
+    paced = player.paced
+    monkeypatch.setattr(player, 'paced', lambda stream, rate, tick: paced(stream, rate))
+    assert player.play(str(bag), rate=2.0, clock=True, progress=io.StringIO()) == \
+        {ODOM: 2, '/clock': 2}
 
 
 def test_loop_plays_again_until_ctrl_c_with_a_clock_that_keeps_increasing(listener_on):
