@@ -779,6 +779,9 @@ def test_eval_on_the_sample_bag(tmp_path, capsys):
     # One mode: its tables and no side-by-side comparison.
     assert 'FPAF/N' in text and 'modes side by side' not in text
     result = json.loads((out / 'eval.json').read_text())
+    tri = result['contacts']['roi_triangulated']
+    assert f"contact points in the ROI, triangulated: {tri['n']}, {tri['n_unmatched']} " \
+        'farther than 20 cm from the true contact line; the others: range error median ' in text
     assert set(result) == _documented_keys('``eval.json`` fields:')
     frames = result['frames'][sample]
     assert frames['images_read'] == 30 and frames['pairs_scored'] > 3
