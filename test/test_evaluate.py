@@ -681,7 +681,7 @@ def test_train_overwrites_its_own_overlay(bags, tmp_path):
 
 
 def test_train_options_spell_the_zones_as_given(bags, tmp_path):
-    out = tmp_path / 'zones.yaml'
+    out = tmp_path / 'new' / 'dir' / 'zones.yaml'       # its directories made too
     assert run(['train', bags['a'], bags['b'], '--zones', '2', '--out', str(out)]) == 0
     assert out.read_text().splitlines()[0].startswith('# ipt_nav train --delta 0.5 --zones 2 ')
 
@@ -780,8 +780,13 @@ def test_eval_on_the_sample_bag(tmp_path, capsys):
     assert 'FPAF/N' in text and 'modes side by side' not in text
     result = json.loads((out / 'eval.json').read_text())
     tri = result['contacts']['roi_triangulated']
-    assert f"contact points in the ROI, triangulated: {tri['n']}, {tri['n_unmatched']} " \
-        'farther than 20 cm from the true contact line; the others: range error median ' in text
+    rng, bearing = tri['range_abs_err_m'], tri['bearing_abs_err_deg']
+    assert tri['n'] and (
+        f"contact points in the ROI, triangulated: {tri['n']}, {tri['n_unmatched']} farther "
+        'than 20 cm from the true contact line; the others: range error median '
+        f"{100 * rng['median']:.1f} cm (p90 {100 * rng['p90']:.1f} cm, bias "
+        f"{100 * tri['range_bias_m']:+.1f} cm), bearing error median {bearing['median']:.2f} "
+        f"deg (p90 {bearing['p90']:.2f} deg)") in text.splitlines()
     assert set(result) == _documented_keys('``eval.json`` fields:')
     frames = result['frames'][sample]
     assert frames['images_read'] == 30 and frames['pairs_scored'] > 3
