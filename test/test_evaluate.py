@@ -547,6 +547,14 @@ def test_train_writes_overlay_and_eval_accepts_it(bags, tmp_path, capsys):
     assert [before[i] for i in rates] != [after[i] for i in rates]
     intervals = re.findall(r'optimal for \[([^,]+), ([^)]+)\) mm', text)
     assert intervals and all(float(lo) < float(hi) for lo, hi in intervals)
+    # The after row is what eval gives with the overlay on the training bag.
+    assert run(['eval', bags['a'], '--params', str(out), '--out', str(tmp_path / 'a')]) == 0
+    capsys.readouterr()
+    own = json.loads((tmp_path / 'a' / 'eval.json').read_text())['overall']['all']
+    assert [float(after[header.index(c)]) for c in
+            ('N', 'FP/N', 'FallOut', 'Recall', 'FallOut_ref', 'Recall_ref')] == pytest.approx(
+        [own['n'], own['zoned']['fp_per_n'], own['zoned']['fallout'], own['zoned']['recall'],
+         own['refined']['fallout'], own['refined']['recall']], abs=5e-5)
     cfg = load_params_file(str(out))
     assert cfg.refine_low_mm == pytest.approx(cfg.beta_zone1_mm, abs=1e-3)
     assert cfg.refine_high_mm >= cfg.refine_low_mm
