@@ -286,6 +286,10 @@ def test_paced_ticks_start_a_period_after_each_item(monkeypatch):
     # 40 Hz between the items, none at an item's own time (its clock goes out with it).
     ms = [round(t / 1e6) for t in ticks]
     assert ms == [25, 50, 75, 125, 150, 175]
+    # At twice the pace, a tick 25 ms of wall time in is 50 ms into the recording.
+    ticks.clear()
+    assert len(list(paced(items, rate=2.0, wait=wait, tick=ticks.append, tick_hz=40.0))) == 3
+    assert [round(t / 1e6) for t in ticks] == [50, 150]
 
 
 def test_to_rclpy_converts_nested_and_array_fields():
