@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Dict
 
 import numpy as np
@@ -399,7 +400,6 @@ def test_a_depth_image_of_another_size_is_a_one_line_error(tmp_path, capsys):
 
 
 def test_depth_rows_shorter_than_the_width_or_data_shorter_than_the_rows_are_errors():
-    from types import SimpleNamespace
     depth = np.arange(12, dtype='<f4').reshape(3, 4)
 
     def msg(step, data):

@@ -1951,8 +1951,12 @@ def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
     # A contour contact remembered 0.3 m ahead of where the 1.2 rad turn ends.
     end = remembered_at_the_turn_end(pipe, direction, [(0.3, 0.0)], [False])
     yaws = direction * np.array([0.4, 0.8, 1.25, 1.6, 1.95, 2.3, 2.65, 3.0])
-    res = [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
-           for k, yaw in enumerate(yaws)]
+
+    def turn(pipe, yaws):
+        """The results of the wall frames seen at ``yaws``, one a second from 2 s on."""
+        return [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
+                for k, yaw in enumerate(yaws)]
+    res = turn(pipe, yaws)
     assert [r.status for r in res[:2]] == [pipeline.TURNING] * 2
     # At 1.2 rad the turn would be done, but the contact is ahead: 0.3 rad more, and again
     # until it has left the corridor (past 90 deg: it is nearer than the corridor is wide).
@@ -1965,8 +1969,7 @@ def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
     # With min_turn_rad 0 the turn goes on by blocked_turn_rad (1.2 rad) instead.
     pipe, _ = blocked_by_the_wall(WIDE.replace(min_turn_rad=0.0))
     remembered_at_the_turn_end(pipe, direction, [(0.3, 0.0)], [False])
-    res = [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
-           for k, yaw in enumerate(yaws[:3])]
+    res = turn(pipe, yaws[:3])
     assert 'remembered obstacle 0.30 m ahead; turning 69 deg more' in res[2].reason
 
 
