@@ -1953,7 +1953,7 @@ def test_a_turn_goes_on_while_a_remembered_obstacle_lies_ahead():
     yaws = direction * np.array([0.4, 0.8, 1.25, 1.6, 1.95, 2.3, 2.65, 3.0])
 
     def turn(pipe, yaws):
-        """The results of the wall frames seen at ``yaws``, one a second from 2 s on."""
+        """Process the wall frames seen at ``yaws``, one a second from 2 s on."""
         return [pipe.process(Frame(wall, int((2 + k) * 1e9), (0.04, 0.0, yaw)))
                 for k, yaw in enumerate(yaws)]
     res = turn(pipe, yaws)
